@@ -1,0 +1,95 @@
+"""Per-face geometry over CSR polygon arrays: Newell normals, centroids, areas, sizes, volume.
+
+All functions take plain arrays and return plain arrays (shapes in the docstrings), so each can
+be tested and timed alone. Per-corner quantities are kept one coordinate per contiguous row,
+shape (3, C): gathers and arithmetic on contiguous rows run several times faster than on (C, 3)
+rows. Sums reduce per face with `np.add.reduceat`. Newell vectors use corner positions relative
+to the face centroid, so small faces far from the origin keep their precision (fractal detail
+is exactly that).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def face_sums(values: np.ndarray, face_offsets: np.ndarray) -> np.ndarray:
+    """(F,) per-face sums of per-corner `values` (C,)."""
+    if len(face_offsets) <= 1:
+        return np.zeros(0, dtype=values.dtype)
+    return np.add.reduceat(values, face_offsets[:-1])
+
+
+def corner_positions(vertices: np.ndarray, corner_vertex: np.ndarray) -> np.ndarray:
+    """(3, C) position of each corner, one coordinate per row."""
+    out = np.empty((3, len(corner_vertex)))
+    for k in range(3):
+        np.take(vertices[:, k], corner_vertex, out=out[k], mode="clip")
+    return out
+
+
+def edge_vectors(corner_xyz: np.ndarray, next_corner: np.ndarray) -> np.ndarray:
+    """(3, C) vector along each corner's outgoing edge."""
+    out = np.empty_like(corner_xyz)
+    for k in range(3):
+        np.take(corner_xyz[k], next_corner, out=out[k], mode="clip")
+        out[k] -= corner_xyz[k]
+    return out
+
+
+def face_centroids(corner_xyz: np.ndarray, face_offsets: np.ndarray) -> np.ndarray:
+    """(F, 3) mean of each face's corner positions."""
+    degree = np.diff(face_offsets)
+    out = np.empty((len(degree), 3))
+    for k in range(3):
+        out[:, k] = face_sums(corner_xyz[k], face_offsets) / degree
+    return out
+
+
+def newell_vectors(
+    corner_xyz: np.ndarray,
+    edge_xyz: np.ndarray,
+    corner_face: np.ndarray,
+    face_offsets: np.ndarray,
+    centroids: np.ndarray,
+) -> np.ndarray:
+    """(F, 3) Newell vector of each face: twice its vector area, exact for planar faces and the
+    area of the centroid fan for non-planar ones.
+
+    With r_i the corner relative to the centroid and d_i its edge, r_i x r_{i+1} = r_i x d_i.
+    """
+    rel = np.empty_like(corner_xyz)
+    for k in range(3):
+        np.take(centroids[:, k], corner_face, out=rel[k], mode="clip")
+        np.subtract(corner_xyz[k], rel[k], out=rel[k])
+    out = np.empty((len(face_offsets) - 1, 3))
+    for k in range(3):
+        a, b = (k + 1) % 3, (k + 2) % 3
+        out[:, k] = face_sums(rel[a] * edge_xyz[b] - rel[b] * edge_xyz[a], face_offsets)
+    return out
+
+
+def row_norms(vectors: np.ndarray) -> np.ndarray:
+    """(N,) Euclidean length of each row of an (N, 3) array."""
+    x, y, z = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    return np.sqrt(x * x + y * y + z * z)
+
+
+def unit_normals(newell: np.ndarray) -> np.ndarray:
+    """(F, 3) unit normals from Newell vectors; zero where the face has no area."""
+    length = row_norms(newell)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = newell / length[:, None]
+    unit[length == 0] = 0.0
+    return unit
+
+
+def edge_lengths(edge_xyz: np.ndarray) -> np.ndarray:
+    """(C,) length of each corner's outgoing edge from (3, C) edge vectors."""
+    x, y, z = edge_xyz
+    return np.sqrt(x * x + y * y + z * z)
+
+
+def signed_volume(centroids: np.ndarray, newell: np.ndarray, origin: np.ndarray) -> float:
+    """Volume enclosed by the faces' centroid fans; positive when normals point outward."""
+    return float(np.einsum("ij,ij->", centroids - origin, newell) / 6.0)

@@ -1,0 +1,243 @@
+"""Corner topology of a polygon mesh, derived from its CSR face arrays in whole-array passes.
+
+Vocabulary (as in the corner-table and half-edge literature):
+- corner `c` is the `i`-th corner of its face; it sits at vertex `corner_vertex[c]` and owns the
+  directed edge from its vertex to the vertex of `next_corner[c]`;
+- `opposite_corner[c]` is the corner owning the reverse directed edge in the neighbouring face,
+  or -1 where the edge is not shared by exactly two faces in opposite directions;
+- `edge_of_corner[c]` numbers undirected edges; `edge_vertices[e]` is (low, high) vertex id;
+- `swing[c] = opposite_corner[prev_corner[c]]` is the next corner counter-clockwise around the
+  same vertex (seen from outside); its cycles are the vertex fans ("orbits").
+
+Every array is computed once, by sorting or gathering, never by a Python loop over elements.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from facelsys.errors import TopologyError
+
+
+def _pointer_rounds(max_cycle: int) -> int:
+    """Pointer-jumping rounds that cover a cycle of `max_cycle` elements."""
+    return max(1, int(max_cycle - 1).bit_length())
+
+
+class Topology:
+    """Derived, read-only connectivity of one mesh; built lazily, each part on first use."""
+
+    def __init__(self, face_offsets: np.ndarray, corner_vertex: np.ndarray, n_vertices: int):
+        self.face_offsets = face_offsets
+        self.corner_vertex = corner_vertex
+        self.n_vertices = int(n_vertices)
+        self.n_faces = len(face_offsets) - 1
+        self.n_corners = len(corner_vertex)
+
+    # -- per face / per corner -----------------------------------------------------------
+    @cached_property
+    def face_degree(self) -> np.ndarray:
+        """(F,) number of corners of each face."""
+        return _frozen(np.diff(self.face_offsets))
+
+    @cached_property
+    def corner_face(self) -> np.ndarray:
+        """(C,) the face each corner belongs to."""
+        starts = np.zeros(self.n_corners, dtype=np.int64)
+        starts[self.face_offsets[1:-1]] = 1
+        return _frozen(np.cumsum(starts, out=starts))
+
+    @cached_property
+    def corner_index(self) -> np.ndarray:
+        """(C,) position `i` of each corner within its face (corner 0 is the face's anchor)."""
+        index = np.arange(self.n_corners, dtype=np.int64)
+        index -= self.face_offsets[self.corner_face]
+        return _frozen(index)
+
+    @cached_property
+    def next_corner(self) -> np.ndarray:
+        """(C,) the following corner of the same face (counter-clockwise)."""
+        nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
+        nxt[self.face_offsets[1:] - 1] = self.face_offsets[:-1]
+        return _frozen(nxt)
+
+    @cached_property
+    def prev_corner(self) -> np.ndarray:
+        """(C,) the preceding corner of the same face."""
+        prv = np.arange(-1, self.n_corners - 1, dtype=np.int64)
+        prv[self.face_offsets[:-1]] = self.face_offsets[1:] - 1
+        return _frozen(prv)
+
+    @cached_property
+    def corner_head(self) -> np.ndarray:
+        """(C,) the vertex each corner's directed edge points to."""
+        return _frozen(self.corner_vertex[self.next_corner])
+
+    # -- edges ---------------------------------------------------------------------------
+    @cached_property
+    def _edge_grouping(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Sort corners by undirected edge key; returns (sorted corners, group starts,
+        edge id per corner, use count per edge)."""
+        tail = self.corner_vertex
+        head = self.corner_head
+        low = np.minimum(tail, head)
+        high = np.maximum(tail, head)
+        key = low * np.int64(max(self.n_vertices, 1)) + high
+        corner_bits = max(int(self.n_corners).bit_length(), 1)
+        key_bits = max(int(self.n_vertices) ** 2, 1).bit_length()
+        if key_bits + corner_bits <= 64:
+            # Pack the corner id under the key: a plain SIMD sort beats argsort ~6x.
+            packed = key.view(np.uint64)
+            packed <<= np.uint64(corner_bits)
+            packed |= np.arange(self.n_corners, dtype=np.uint64)
+            packed.sort()
+            sorted_corner = (packed & np.uint64((1 << corner_bits) - 1)).view(np.int64)
+            packed >>= np.uint64(corner_bits)
+            sorted_key = packed.view(np.int64)
+        else:
+            sorted_corner = np.argsort(key, kind="stable")
+            sorted_key = key[sorted_corner]
+        is_start = np.empty(self.n_corners, dtype=bool)
+        if self.n_corners:
+            is_start[0] = True
+            np.not_equal(sorted_key[1:], sorted_key[:-1], out=is_start[1:])
+        starts = np.flatnonzero(is_start)
+        edge_sorted = np.cumsum(is_start) - 1
+        edge_of_corner = np.empty(self.n_corners, dtype=np.int64)
+        edge_of_corner[sorted_corner] = edge_sorted
+        counts = np.diff(np.append(starts, self.n_corners))
+        return sorted_corner, starts, edge_of_corner, counts
+
+    @cached_property
+    def edge_of_corner(self) -> np.ndarray:
+        """(C,) undirected edge id of each corner's edge."""
+        return _frozen(self._edge_grouping[2])
+
+    @cached_property
+    def edge_use_count(self) -> np.ndarray:
+        """(E,) how many corners use each undirected edge (2 on a closed manifold)."""
+        return _frozen(self._edge_grouping[3])
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edge_use_count)
+
+    @cached_property
+    def edge_corner(self) -> np.ndarray:
+        """(E,) one corner of each edge (the first in sorted order)."""
+        sorted_corner, starts, _, _ = self._edge_grouping
+        return _frozen(sorted_corner[starts])
+
+    @cached_property
+    def edge_vertices(self) -> np.ndarray:
+        """(E, 2) vertex ids (low, high) of each undirected edge."""
+        c = self.edge_corner
+        a, b = self.corner_vertex[c], self.corner_head[c]
+        return _frozen(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
+
+    @cached_property
+    def opposite_corner(self) -> np.ndarray:
+        """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
+        exactly two corners running in opposite directions."""
+        sorted_corner, starts, _, counts = self._edge_grouping
+        opposite = np.full(self.n_corners, -1, dtype=np.int64)
+        pair_start = starts[counts == 2]
+        first = sorted_corner[pair_start]
+        second = sorted_corner[pair_start + 1]
+        reversed_pair = (self.corner_vertex[first] == self.corner_head[second]) & (
+            self.corner_vertex[first] != self.corner_vertex[second]
+        )
+        first, second = first[reversed_pair], second[reversed_pair]
+        opposite[first] = second
+        opposite[second] = first
+        return _frozen(opposite)
+
+    @cached_property
+    def is_closed_manifold_edges(self) -> bool:
+        """True when every edge is shared by exactly two faces with opposite directions."""
+        return bool(self.n_corners) and bool(np.all(self.opposite_corner >= 0))
+
+    # -- vertices ------------------------------------------------------------------------
+    @cached_property
+    def vertex_valence(self) -> np.ndarray:
+        """(V,) corners (= faces, = edges on a closed manifold) at each vertex."""
+        return _frozen(np.bincount(self.corner_vertex, minlength=self.n_vertices))
+
+    @cached_property
+    def swing(self) -> np.ndarray:
+        """(C,) next corner counter-clockwise around the same vertex; needs closed edges."""
+        self._require_closed_edges("swing")
+        return _frozen(self.opposite_corner[self.prev_corner])
+
+    @cached_property
+    def fan_root(self) -> np.ndarray:
+        """(C,) the smallest corner id in each corner's swing cycle: one value per vertex fan."""
+        succ = self.swing.copy()
+        root = np.arange(self.n_corners, dtype=np.int64)
+        for _ in range(_pointer_rounds(int(self.vertex_valence.max(initial=1)))):
+            np.minimum(root, root[succ], out=root)
+            succ = succ[succ]
+        return _frozen(root)
+
+    @cached_property
+    def vertex_fan_count(self) -> np.ndarray:
+        """(V,) number of separate corner fans at each vertex (1 on a manifold vertex)."""
+        roots = np.flatnonzero(self.fan_root == np.arange(self.n_corners))
+        return _frozen(np.bincount(self.corner_vertex[roots], minlength=self.n_vertices))
+
+    @cached_property
+    def _vertex_orbits(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR of corners ordered counter-clockwise around each vertex, starting at the fan root."""
+        if np.any(self.vertex_fan_count > 1):
+            bad = np.flatnonzero(self.vertex_fan_count > 1)
+            raise TopologyError(
+                f"vertices {bad[:8].tolist()} have more than one fan: orbits are undefined"
+            )
+        # List ranking: cut every cycle before its root, then count steps to the cut.
+        root = self.fan_root
+        succ = self.swing.copy()
+        is_tail = root[succ] == succ
+        succ[is_tail] = np.flatnonzero(is_tail)
+        steps = (~is_tail).astype(np.int64)
+        for _ in range(_pointer_rounds(int(self.vertex_valence.max(initial=1)))):
+            steps += steps[succ]
+            succ = succ[succ]
+        valence = self.vertex_valence
+        offsets = np.zeros(self.n_vertices + 1, dtype=np.int64)
+        np.cumsum(valence, out=offsets[1:])
+        vertex = self.corner_vertex
+        rank = valence[vertex] - 1 - steps
+        ordered = np.empty(self.n_corners, dtype=np.int64)
+        ordered[offsets[vertex] + rank] = np.arange(self.n_corners, dtype=np.int64)
+        return _frozen(offsets), _frozen(ordered)
+
+    @property
+    def vertex_corner_offsets(self) -> np.ndarray:
+        """(V+1,) CSR offsets into `vertex_corners`."""
+        return self._vertex_orbits[0]
+
+    @property
+    def vertex_corners(self) -> np.ndarray:
+        """(C,) corners grouped by vertex, each group counter-clockwise seen from outside."""
+        return self._vertex_orbits[1]
+
+    # -- faces ---------------------------------------------------------------------------
+    @cached_property
+    def face_neighbours(self) -> np.ndarray:
+        """(C,) the face across each corner's edge, -1 where there is no unique neighbour."""
+        opp = self.opposite_corner
+        out = np.where(opp >= 0, self.corner_face[np.maximum(opp, 0)], -1)
+        return _frozen(out)
+
+    def _require_closed_edges(self, what: str) -> None:
+        if not self.is_closed_manifold_edges:
+            raise TopologyError(
+                f"{what} needs every edge shared by exactly two consistently oriented faces"
+            )
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array

@@ -1,0 +1,450 @@
+"""The validator: is this mesh a closed, oriented, connected 2-manifold that bounds a solid?
+
+Common checkers each miss some defect (a pinched vertex passes trimesh, an inside-out or
+two-part mesh passes manifold3d), so facelsys checks everything itself, in whole-array passes:
+
+- `finite`: every used coordinate is finite;
+- `face_degree`: every face has at least 3 corners;
+- `repeated_vertex`: no face visits a vertex twice;
+- `unused_vertex`: every vertex is used by some face;
+- `closed`: no edge belongs to only one face;
+- `edge_manifold`: no edge belongs to more than two faces (duplicated faces are named);
+- `oriented`: the two faces of every edge run through it in opposite directions;
+- `vertex_manifold`: the faces around each vertex form one fan (no "bowtie" vertex);
+- `connected`: one connected surface;
+- `euler`: V - E + F = 2 - 2g with an integral genus g >= 0;
+- `short_edge`: no edge shorter than `edge_tolerance` times the bounding-box diagonal;
+- `zero_area`: no face whose area is below `area_tolerance` times its perimeter squared;
+- `volume`: the signed volume is positive (normals point outward).
+
+A check that depends on an earlier failed one is reported as not run, never as passed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from facelsys.errors import MeshValidityError
+from facelsys.runtime.mesh import PolyMesh
+
+EXAMPLES_SHOWN = 8
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check's verdict. `ok` is None when the check could not run; the index arrays
+    say where it failed."""
+
+    name: str
+    ok: bool | None
+    message: str = ""
+    faces: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    vertices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "ok": self.ok, "message": self.message}
+        if self.ok is False:
+            out["faces"] = self.faces[:100].tolist()
+            out["edges"] = self.edges[:100].tolist()
+            out["vertices"] = self.vertices[:100].tolist()
+            out["counts"] = {
+                "faces": len(self.faces),
+                "edges": len(self.edges),
+                "vertices": len(self.vertices),
+            }
+        return out
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """All checks of one mesh, and the numbers that describe it."""
+
+    checks: tuple[Check, ...]
+    n_vertices: int
+    n_edges: int
+    n_faces: int
+    euler_characteristic: int
+    components: int | None
+    genus: int | None
+    volume: float | None
+
+    @property
+    def ok(self) -> bool:
+        return all(check.ok for check in self.checks)
+
+    @property
+    def failures(self) -> tuple[Check, ...]:
+        return tuple(check for check in self.checks if check.ok is False)
+
+    def check(self, name: str) -> Check:
+        for check in self.checks:
+            if check.name == name:
+                return check
+        raise KeyError(name)
+
+    def summary(self) -> str:
+        """One line: valid or the names of the failed checks."""
+        if self.ok:
+            return (
+                f"valid closed 2-manifold: V={self.n_vertices} E={self.n_edges} "
+                f"F={self.n_faces} genus={self.genus} volume={self.volume:.6g}"
+            )
+        return "invalid: " + ", ".join(f"{c.name} ({c.message})" for c in self.failures)
+
+    def __str__(self) -> str:
+        lines = [self.summary()]
+        for check in self.checks:
+            mark = {True: "ok  ", False: "FAIL", None: "skip"}[check.ok]
+            lines.append(f"  {mark} {check.name:<16} {check.message}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "ok": self.ok,
+            "vertices": self.n_vertices,
+            "edges": self.n_edges,
+            "faces": self.n_faces,
+            "euler_characteristic": self.euler_characteristic,
+            "components": self.components,
+            "genus": self.genus,
+            "volume": self.volume,
+            "checks": [check.to_dict() for check in self.checks],
+        }
+
+
+def _first(values: np.ndarray) -> str:
+    shown = ", ".join(str(v) for v in values[:EXAMPLES_SHOWN].tolist())
+    more = len(values) - EXAMPLES_SHOWN
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
+def _edge_text(edges: np.ndarray) -> str:
+    shown = ", ".join(f"{a}-{b}" for a, b in edges[:EXAMPLES_SHOWN].tolist())
+    more = len(edges) - EXAMPLES_SHOWN
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
+def _skipped(name: str, reason: str) -> Check:
+    return Check(name, None, f"not run: {reason}")
+
+
+def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
+    """Faces that visit some vertex twice, adjacent or not."""
+    topo = mesh.topology
+    cv = mesh.corner_vertex
+    hit = np.zeros(mesh.n_faces, dtype=bool)
+    hit[topo.corner_face[cv == topo.corner_head]] = True
+    # Non-adjacent repeats: compare each corner with the one k steps ahead, 2 <= k <= d/2.
+    degree_of_corner = topo.face_degree[topo.corner_face]
+    candidates = np.flatnonzero(degree_of_corner >= 4)
+    k = 2
+    while len(candidates):
+        face = topo.corner_face[candidates]
+        degree = degree_of_corner[candidates]
+        ahead = mesh.face_offsets[face] + (topo.corner_index[candidates] + k) % degree
+        hit[face[cv[candidates] == cv[ahead]]] = True
+        k += 1
+        candidates = candidates[degree >= 2 * k]
+    return np.flatnonzero(hit)
+
+
+def _duplicate_faces(mesh: PolyMesh, faces: np.ndarray) -> list[tuple[int, int]]:
+    """Pairs among `faces` (a small set near a defect) that use the same vertex set."""
+    seen: dict[tuple[int, ...], int] = {}
+    pairs: list[tuple[int, int]] = []
+    for f in faces[:10_000].tolist():  # diagnostic on the failure path only, bounded
+        key = tuple(sorted(mesh.face(f).tolist()))
+        if key in seen:
+            pairs.append((seen[key], f))
+        else:
+            seen[key] = f
+    return pairs
+
+
+def _component_labels(mesh: PolyMesh) -> tuple[int, np.ndarray]:
+    """Connected components of faces linked through shared edges."""
+    topo = mesh.topology
+    if topo.is_closed_manifold_edges:
+        graph = csr_matrix(
+            (np.ones(mesh.n_corners, np.int8), topo.face_neighbours, mesh.face_offsets),
+            shape=(mesh.n_faces, mesh.n_faces),
+        )
+        return connected_components(graph, directed=False)
+    # General case: a face-edge incidence graph, so any shared edge links its faces.
+    n = mesh.n_faces + topo.n_edges
+    graph = csr_matrix(
+        (np.ones(mesh.n_corners, np.int8), (topo.corner_face, mesh.n_faces + topo.edge_of_corner)),
+        shape=(n, n),
+    )
+    _, labels = connected_components(graph, directed=False)
+    face_labels = labels[: mesh.n_faces]
+    _, face_labels = np.unique(face_labels, return_inverse=True)
+    return int(face_labels.max()) + 1 if mesh.n_faces else 0, face_labels
+
+
+def validate(
+    mesh: PolyMesh, *, edge_tolerance: float = 1e-9, area_tolerance: float = 1e-12
+) -> ValidationReport:
+    """Run every check on `mesh` and return the report (never raises on a bad mesh)."""
+    topo = mesh.topology
+    checks: list[Check] = []
+    n_faces = mesh.n_faces
+
+    if n_faces == 0:
+        empty = Check("faces", False, "the mesh has no faces")
+        return ValidationReport((empty,), mesh.n_vertices, 0, 0, mesh.n_vertices, 0, None, None)
+
+    used = mesh.vertex_used
+    n_used = int(used.sum())
+    finite_rows = np.isfinite(mesh.vertices).all(axis=1)
+    bad_vertices = np.flatnonzero(used & ~finite_rows)
+    finite_ok = len(bad_vertices) == 0
+    checks.append(
+        Check("finite", True, "all coordinates finite")
+        if finite_ok
+        else Check(
+            "finite",
+            False,
+            f"{len(bad_vertices)} vertices with NaN or infinite coordinates: "
+            f"{_first(bad_vertices)}",
+            vertices=bad_vertices,
+        )
+    )
+
+    small = np.flatnonzero(topo.face_degree < 3)
+    checks.append(
+        Check("face_degree", True, "every face has >= 3 corners")
+        if len(small) == 0
+        else Check(
+            "face_degree", False, f"{len(small)} faces with < 3 corners: {_first(small)}", small
+        )
+    )
+
+    repeated = _faces_with_repeated_vertex(mesh)
+    checks.append(
+        Check("repeated_vertex", True, "no face visits a vertex twice")
+        if len(repeated) == 0
+        else Check(
+            "repeated_vertex",
+            False,
+            f"{len(repeated)} faces visit a vertex twice: {_first(repeated)}",
+            repeated,
+        )
+    )
+
+    unused = np.flatnonzero(~used)
+    checks.append(
+        Check("unused_vertex", True, "every vertex is used")
+        if len(unused) == 0
+        else Check(
+            "unused_vertex",
+            False,
+            f"{len(unused)} vertices used by no face: {_first(unused)}",
+            vertices=unused,
+        )
+    )
+
+    counts = topo.edge_use_count
+    edge_vertices = topo.edge_vertices
+    corner_edge = topo.edge_of_corner
+    open_edges = np.flatnonzero(counts == 1)
+    open_faces = np.unique(topo.corner_face[np.isin(corner_edge, open_edges)])
+    checks.append(
+        Check("closed", True, "every edge has two faces")
+        if len(open_edges) == 0
+        else Check(
+            "closed",
+            False,
+            f"{len(open_edges)} boundary edges (belong to one face): "
+            f"{_edge_text(edge_vertices[open_edges])}",
+            faces=open_faces,
+            edges=edge_vertices[open_edges],
+        )
+    )
+
+    crowded = np.flatnonzero(counts > 2)
+    if len(crowded) == 0:
+        checks.append(Check("edge_manifold", True, "no edge has more than two faces"))
+    else:
+        crowded_faces = np.unique(topo.corner_face[np.isin(corner_edge, crowded)])
+        duplicates = _duplicate_faces(mesh, crowded_faces)
+        note = (
+            "; duplicated faces: " + ", ".join(f"{a} = {b}" for a, b in duplicates[:8])
+            if duplicates
+            else ""
+        )
+        checks.append(
+            Check(
+                "edge_manifold",
+                False,
+                f"{len(crowded)} edges shared by more than two faces: "
+                f"{_edge_text(edge_vertices[crowded])}{note}",
+                faces=crowded_faces,
+                edges=edge_vertices[crowded],
+            )
+        )
+
+    paired = counts == 2
+    has_partner = topo.opposite_corner >= 0
+    consistent = np.zeros(topo.n_edges, dtype=bool)
+    consistent[corner_edge[has_partner]] = True
+    misoriented = np.flatnonzero(paired & ~consistent)
+    if len(misoriented) == 0:
+        checks.append(Check("oriented", True, "neighbouring faces agree in orientation"))
+    else:
+        bad_corner = np.isin(corner_edge, misoriented)
+        per_face = np.bincount(topo.corner_face[bad_corner], minlength=n_faces)
+        flipped = np.flatnonzero(per_face * 2 > topo.face_degree)
+        faces = flipped if len(flipped) else np.flatnonzero(per_face)
+        checks.append(
+            Check(
+                "oriented",
+                False,
+                f"{len(misoriented)} edges run the same way in both faces: "
+                f"{_edge_text(edge_vertices[misoriented])}; "
+                + (
+                    f"faces flipped against most neighbours: {_first(flipped)}"
+                    if len(flipped)
+                    else f"faces involved: {_first(faces)}"
+                ),
+                faces=faces,
+                edges=edge_vertices[misoriented],
+            )
+        )
+
+    edges_ok = topo.is_closed_manifold_edges
+    if edges_ok and len(repeated) == 0:
+        pinched = np.flatnonzero(topo.vertex_fan_count > 1)
+        checks.append(
+            Check("vertex_manifold", True, "one fan of faces around every vertex")
+            if len(pinched) == 0
+            else Check(
+                "vertex_manifold",
+                False,
+                f"{len(pinched)} vertices where separate fans of faces touch: {_first(pinched)}",
+                vertices=pinched,
+            )
+        )
+        vertex_ok = len(pinched) == 0
+    else:
+        checks.append(_skipped("vertex_manifold", "needs closed, manifold, oriented edges"))
+        vertex_ok = False
+
+    n_components, face_component = _component_labels(mesh)
+    if n_components == 1:
+        checks.append(Check("connected", True, "one connected surface"))
+    else:
+        sizes = np.bincount(face_component)
+        smallest = np.argsort(sizes, kind="stable")[: n_components - 1]
+        stray = np.flatnonzero(np.isin(face_component, smallest))
+        checks.append(
+            Check(
+                "connected",
+                False,
+                f"{n_components} separate pieces (face counts {sorted(sizes.tolist())[::-1][:8]})",
+                faces=stray,
+            )
+        )
+
+    euler = n_used - topo.n_edges + n_faces
+    genus: int | None = None
+    if edges_ok and vertex_ok:
+        # Per component: chi_c = V_c - E_c + F_c must be 2 - 2 g_c with g_c >= 0.
+        corner_component = face_component[topo.corner_face]
+        vertex_component = np.zeros(mesh.n_vertices, dtype=np.int64)
+        vertex_component[mesh.corner_vertex] = corner_component  # one piece per manifold vertex
+        v_c = np.bincount(vertex_component[used], minlength=n_components)
+        e_c = np.bincount(corner_component, minlength=n_components) // 2
+        f_c = np.bincount(face_component, minlength=n_components)
+        chi_c = v_c - e_c + f_c
+        bad = np.flatnonzero((chi_c > 2) | (chi_c % 2 != 0))
+        if len(bad) == 0:
+            genus = int((2 * n_components - euler) // 2)
+            checks.append(
+                Check("euler", True, f"V - E + F = {euler}, genus {genus}"),
+            )
+        else:
+            checks.append(
+                Check(
+                    "euler",
+                    False,
+                    f"Euler characteristic {chi_c[bad].tolist()} of pieces {bad.tolist()} "
+                    "is not 2 - 2g",
+                    faces=np.flatnonzero(np.isin(face_component, bad)),
+                )
+            )
+    else:
+        checks.append(_skipped("euler", "needs a closed manifold"))
+
+    volume: float | None = None
+    if finite_ok:
+        diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+        lengths = mesh.corner_edge_lengths
+        short = lengths < edge_tolerance * diagonal
+        short_edges = np.unique(corner_edge[short])
+        checks.append(
+            Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
+            if len(short_edges) == 0
+            else Check(
+                "short_edge",
+                False,
+                f"{len(short_edges)} edges shorter than {edge_tolerance:g} x the bounding-box "
+                f"diagonal: {_edge_text(edge_vertices[short_edges])}",
+                faces=np.unique(topo.corner_face[short]),
+                edges=edge_vertices[short_edges],
+            )
+        )
+        perimeter = mesh.face_sizes * topo.face_degree
+        flat = np.flatnonzero(mesh.face_areas <= area_tolerance * perimeter * perimeter)
+        checks.append(
+            Check("zero_area", True, "no face without area")
+            if len(flat) == 0
+            else Check(
+                "zero_area",
+                False,
+                f"{len(flat)} faces with (nearly) zero area: {_first(flat)}",
+                faces=flat,
+            )
+        )
+        volume = mesh.volume
+        tiny = max(diagonal, 1e-300) ** 3 * 1e-15
+        if volume > tiny:
+            checks.append(Check("volume", True, f"signed volume {volume:.6g} > 0"))
+        else:
+            checks.append(
+                Check(
+                    "volume",
+                    False,
+                    f"signed volume {volume:.6g} is not positive"
+                    + (": the faces point inward (inside-out)" if volume < 0 else ""),
+                )
+            )
+    else:
+        for name in ("short_edge", "zero_area", "volume"):
+            checks.append(_skipped(name, "coordinates are not finite"))
+
+    return ValidationReport(
+        tuple(checks),
+        n_used,
+        topo.n_edges,
+        n_faces,
+        euler,
+        n_components,
+        genus,
+        volume,
+    )
+
+
+def require_valid(mesh: PolyMesh, context: str) -> ValidationReport:
+    """Validate `mesh`; raise `MeshValidityError` naming `context` and every failure."""
+    report = validate(mesh)
+    if not report.ok:
+        details = "\n".join(f"  {c.name}: {c.message}" for c in report.failures)
+        raise MeshValidityError(f"{context}: not a closed 2-manifold mesh\n{details}", report)
+    return report

@@ -1,0 +1,106 @@
+"""Hypothesis strategies and test shapes for facelsys and for users testing their own code.
+
+`closed_meshes()` draws valid closed oriented 2-manifolds: a seed shape (with random
+parameters), a random orientation-preserving affine transform, and random face labels.
+`polycube()` builds the surface of a set of unit cubes, which gives controls of any genus.
+Later layers add strategies that apply random operator sequences.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from facelsys.runtime import seeds
+from facelsys.runtime.labels import LabelTable
+from facelsys.runtime.mesh import PolyMesh
+
+# Outward quads of a unit cell, per axis and side: corner offsets (dx, dy, dz), CCW from outside.
+_CELL_FACES = {
+    (0, +1): [(1, 0, 0), (1, 1, 0), (1, 1, 1), (1, 0, 1)],
+    (0, -1): [(0, 0, 0), (0, 0, 1), (0, 1, 1), (0, 1, 0)],
+    (1, +1): [(0, 1, 0), (0, 1, 1), (1, 1, 1), (1, 1, 0)],
+    (1, -1): [(0, 0, 0), (1, 0, 0), (1, 0, 1), (0, 0, 1)],
+    (2, +1): [(0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)],
+    (2, -1): [(0, 0, 0), (0, 1, 0), (1, 1, 0), (1, 0, 0)],
+}
+
+
+def polycube(occupancy: np.ndarray) -> PolyMesh:
+    """The quad surface of the filled cells of a boolean (X, Y, Z) grid, unused grid points
+    dropped. It is a 2-manifold when no two filled cells touch only along an edge or a corner."""
+    occ = np.pad(np.asarray(occupancy, dtype=bool), 1)
+    shape = np.array(occ.shape) + 1
+    quads = []
+    for (axis, side), corners in _CELL_FACES.items():
+        neighbour = np.roll(occ, -side, axis=axis)
+        cells = np.argwhere(occ & ~neighbour)
+        points = cells[:, None, :] + np.array(corners)[None, :, :]
+        quads.append(np.ravel_multi_index(points.reshape(-1, 3).T, shape).reshape(-1, 4))
+    faces = np.concatenate(quads)
+    used, faces = np.unique(faces, return_inverse=True)
+    grid = np.stack(np.unravel_index(used, shape), axis=1).astype(np.float64)
+    return PolyMesh.from_faces(grid, faces.reshape(-1, 4))
+
+
+def genus_two() -> PolyMesh:
+    """A 5 x 3 x 1 slab of cubes with two square holes through it: a genus-2 surface."""
+    occupancy = np.ones((5, 3, 1), dtype=bool)
+    occupancy[1, 1, 0] = occupancy[3, 1, 0] = False
+    return polycube(occupancy)
+
+
+@st.composite
+def seed_meshes(draw: st.DrawFn) -> PolyMesh:
+    """A seed shape with random parameters."""
+    name = draw(st.sampled_from(sorted(seeds.SEEDS)))
+    if name in ("prism", "antiprism", "pyramid"):
+        return seeds.make_seed(name, draw(st.integers(3, 12)))
+    if name == "torus":
+        return seeds.torus(
+            draw(st.integers(3, 12)),
+            draw(st.integers(3, 8)),
+            draw(st.floats(0.1, 0.8)),
+        )
+    return seeds.make_seed(name)
+
+
+@st.composite
+def rigid_affine(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray]:
+    """An orientation-preserving affine map (3x3 matrix with det > 0, translation)."""
+    q = np.array([draw(st.floats(-1.0, 1.0)) for _ in range(4)])
+    norm = np.linalg.norm(q)
+    q = np.array([1.0, 0.0, 0.0, 0.0]) if norm < 1e-3 else q / norm
+    w, x, y, z = q
+    rotation = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    scale = np.diag([draw(st.floats(0.25, 4.0)) for _ in range(3)])
+    shift = np.array([draw(st.floats(-10.0, 10.0)) for _ in range(3)])
+    return rotation @ scale, shift
+
+
+@st.composite
+def labelled(draw: st.DrawFn, mesh: PolyMesh, max_labels: int = 4) -> PolyMesh:
+    """`mesh` with random face labels from a table of 1..`max_labels` labels."""
+    count = draw(st.integers(1, max_labels))
+    labels = draw(st.lists(st.integers(0, count - 1), min_size=mesh.n_faces, max_size=mesh.n_faces))
+    table = LabelTable.from_names([f"L{i}" for i in range(count)])
+    return mesh.replace(face_label=np.array(labels, dtype=np.int32), labels=table)
+
+
+@st.composite
+def closed_meshes(draw: st.DrawFn, max_labels: int = 4) -> PolyMesh:
+    """A valid closed oriented 2-manifold: a transformed seed or polycube with random labels."""
+    kind = draw(st.sampled_from(["seed", "seed", "seed", "polycube"]))
+    if kind == "seed":
+        mesh = draw(seed_meshes())
+    else:
+        mesh = genus_two() if draw(st.booleans()) else polycube(np.ones((2, 1, 1), bool))
+    matrix, shift = draw(rigid_affine())
+    mesh = mesh.replace(vertices=mesh.vertices @ matrix.T + shift)
+    return draw(labelled(mesh, max_labels))

@@ -1,0 +1,193 @@
+"""PolyMesh construction, immutability, derived topology and geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from facelsys.errors import MeshStructureError, TopologyError
+from facelsys.runtime import seeds
+from facelsys.runtime.labels import LabelTable
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.testing import closed_meshes
+
+TRI = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0)], float)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "fragment"),
+    [
+        ({"vertices": np.zeros((3, 2))}, "shape (V, 3)"),
+        ({"vertices": np.array([["a"] * 3] * 3)}, "numbers"),
+        ({"face_offsets": [1, 3]}, "start at 0"),
+        ({"face_offsets": [0, 4]}, "corners"),
+        ({"face_offsets": [0, 0, 3]}, "no corners"),
+        ({"corner_vertex": [0, 1, 5]}, "outside 0..2"),
+        ({"corner_vertex": [0, 1, -1]}, "outside 0..2"),
+        ({"corner_vertex": [0.0, 1.0, 2.0]}, "integers"),
+        ({"face_label": [0, 1]}, "shape (1,)"),
+        ({"face_label": [3], "labels": LabelTable.default(2)}, "label table"),
+        ({"face_label": [-1]}, "label table"),
+        ({"face_attrs": {"gen": [1, 2]}}, "'gen' must have 1 rows"),
+    ],
+)
+def test_construction_rejects_bad_arrays(kwargs: dict, fragment: str) -> None:
+    args = {"vertices": TRI, "face_offsets": [0, 3], "corner_vertex": [0, 1, 2]} | kwargs
+    with pytest.raises(MeshStructureError, match=None) as caught:
+        PolyMesh(**args)
+    assert fragment in str(caught.value)
+
+
+def test_mesh_is_immutable() -> None:
+    mesh = seeds.cube()
+    with pytest.raises(ValueError):
+        mesh.vertices[0, 0] = 5.0
+    with pytest.raises(ValueError):
+        mesh.corner_vertex[0] = 1
+    with pytest.raises(AttributeError):
+        mesh.vertices = np.zeros((8, 3))
+    with pytest.raises(ValueError):
+        mesh.topology.opposite_corner[0] = 3
+
+
+def test_construction_does_not_alias_caller_arrays_writably() -> None:
+    verts = seeds.cube().vertices.copy()
+    mesh = PolyMesh.from_faces(verts, seeds.cube().faces())
+    assert not mesh.vertices.flags.writeable
+
+
+def test_labels_and_attributes_travel() -> None:
+    table = LabelTable.from_names(["Body", "Spike"], [(200, 200, 200), None])
+    cube = seeds.cube()
+    mesh = cube.replace(
+        face_label=np.array([0, 1, 0, 1, 0, 1]),
+        labels=table,
+        face_attrs={"generation": np.arange(6)},
+    )
+    assert mesh.label_counts() == {"Body": 3, "Spike": 3}
+    assert mesh.face_attrs["generation"].tolist() == list(range(6))
+    assert mesh.labels.colors[1] == (0xF2, 0x8E, 0x2B)
+    assert mesh.face_label.dtype == np.int32
+
+
+def test_cube_topology() -> None:
+    mesh = seeds.cube()
+    topo = mesh.topology
+    assert topo.n_edges == 12
+    assert topo.face_degree.tolist() == [4] * 6
+    assert topo.corner_face.tolist() == np.repeat(np.arange(6), 4).tolist()
+    assert topo.corner_index.tolist() == [0, 1, 2, 3] * 6
+    assert topo.vertex_valence.tolist() == [3] * 8
+    assert topo.edge_use_count.tolist() == [2] * 12
+    assert topo.is_closed_manifold_edges
+
+
+@settings(max_examples=80, deadline=None)
+@given(closed_meshes())
+def test_corner_topology_laws(mesh: PolyMesh) -> None:
+    topo = mesh.topology
+    c = np.arange(mesh.n_corners)
+    cv = mesh.corner_vertex
+    assert np.array_equal(topo.prev_corner[topo.next_corner], c)
+    assert np.array_equal(topo.corner_face[topo.next_corner], topo.corner_face)
+    opp = topo.opposite_corner
+    assert np.all(opp >= 0) and np.array_equal(opp[opp], c)
+    assert np.all(opp != c)
+    # The opposite corner runs the same edge backwards.
+    assert np.array_equal(cv[opp], topo.corner_head)
+    assert np.array_equal(topo.edge_of_corner[opp], topo.edge_of_corner)
+    ev = topo.edge_vertices[topo.edge_of_corner]
+    assert np.array_equal(ev[:, 0], np.minimum(cv, topo.corner_head))
+    assert topo.n_edges * 2 == mesh.n_corners
+    # Swing stays at the vertex; orbits list each vertex's corners once, in swing order.
+    assert np.array_equal(cv[topo.swing], cv)
+    offsets, ordered = topo.vertex_corner_offsets, topo.vertex_corners
+    assert np.array_equal(np.sort(ordered), c)
+    assert np.array_equal(np.diff(offsets), topo.vertex_valence)
+    vertex_of_slot = np.repeat(np.arange(mesh.n_vertices), np.diff(offsets))
+    assert np.array_equal(cv[ordered], vertex_of_slot)
+    slot = np.arange(mesh.n_corners)
+    following = np.where(slot + 1 == offsets[vertex_of_slot + 1], offsets[vertex_of_slot], slot + 1)
+    assert np.array_equal(topo.swing[ordered], ordered[following])
+
+
+def test_vertex_orbits_run_counter_clockwise_from_outside() -> None:
+    mesh = seeds.cube()
+    topo = mesh.topology
+    normals = mesh.face_normals
+    for v in range(mesh.n_vertices):
+        start, stop = topo.vertex_corner_offsets[v : v + 2]
+        corners = topo.vertex_corners[start:stop]
+        a, b = normals[topo.corner_face[corners[0]]], normals[topo.corner_face[corners[1]]]
+        outward = mesh.vertices[v]  # the cube is centred: the vertex points outward
+        assert np.dot(np.cross(a, b), outward) > 0
+
+
+def test_orbits_refuse_pinched_vertices() -> None:
+    import defects
+
+    mesh = defects.cubes_sharing_vertex()
+    assert mesh.topology.vertex_fan_count.max() == 2
+    with pytest.raises(TopologyError):
+        _ = mesh.topology.vertex_corners
+
+
+def test_swing_needs_closed_edges() -> None:
+    import defects
+
+    with pytest.raises(TopologyError):
+        _ = defects.open_cube().topology.swing
+
+
+def test_open_and_crowded_edges_have_no_opposite() -> None:
+    import defects
+
+    topo = defects.open_cube().topology
+    assert (topo.opposite_corner < 0).sum() == 4
+    assert sorted(np.unique(topo.edge_use_count).tolist()) == [1, 2]
+
+
+def test_geometry_of_the_cube() -> None:
+    mesh = seeds.cube()
+    np.testing.assert_allclose(mesh.face_areas, 1.0)
+    np.testing.assert_allclose(mesh.face_sizes, 1.0)
+    np.testing.assert_allclose(
+        mesh.face_normals,
+        [(-1, 0, 0), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)],
+        atol=1e-15,
+    )
+    np.testing.assert_allclose(mesh.face_centroids, 0.5 * mesh.face_normals, atol=1e-15)
+    assert mesh.volume == pytest.approx(1.0)
+    np.testing.assert_allclose(mesh.bounds, [[-0.5] * 3, [0.5] * 3])
+
+
+def test_regular_polygon_area_and_volume() -> None:
+    hexagonal = seeds.prism(6)
+    top = hexagonal.face_areas[1]
+    edge = hexagonal.face_sizes[1]
+    assert top == pytest.approx(3 * math.sqrt(3) / 2 * edge * edge)
+    height = float(np.ptp(hexagonal.vertices[:, 2]))
+    assert hexagonal.volume == pytest.approx(top * height)
+
+
+def test_non_planar_face_area_is_the_centroid_fan() -> None:
+    v = np.array([(0, 0, 0), (1, 0, 0), (1, 1, 1), (0, 1, 0)], float)
+    mesh = PolyMesh.from_faces(v, [[0, 1, 2, 3]])
+    c = v.mean(axis=0)
+    expected = sum(0.5 * np.linalg.norm(np.cross(v[i] - c, v[(i + 1) % 4] - c)) for i in range(4))
+    # Not equal in general: the Newell vector sums the fan triangles' vector areas.
+    newell = sum(np.cross(v[i] - c, v[(i + 1) % 4] - c) for i in range(4))
+    assert mesh.face_areas[0] == pytest.approx(0.5 * np.linalg.norm(newell))
+    assert mesh.face_areas[0] <= expected + 1e-12
+
+
+@settings(max_examples=40, deadline=None)
+@given(closed_meshes())
+def test_volume_and_area_are_invariant_under_rigid_motion(mesh: PolyMesh) -> None:
+    rotation = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], float)
+    moved = mesh.replace(vertices=mesh.vertices @ rotation.T + 7.0)
+    assert moved.volume == pytest.approx(mesh.volume, rel=1e-9)
+    np.testing.assert_allclose(moved.face_areas, mesh.face_areas, rtol=1e-9, atol=1e-12)
