@@ -1,0 +1,51 @@
+"""Counter-based random numbers: a hash of (seed, face lineage, generation, ...) per face.
+
+A face's random draws depend only on who it is (its lineage: the chain of rules and role
+indices that made it from a seed face), never on its position in the arrays, so results are
+reproducible bit for bit whatever the face order. SplitMix64's finaliser mixes each part in.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+def splitmix64(x: np.ndarray) -> np.ndarray:
+    """SplitMix64's output function on a uint64 array (wrapping arithmetic)."""
+    z = np.asarray(x, dtype=np.uint64) + _GOLDEN
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+def hash_parts(*parts: Any) -> np.ndarray:
+    """A uint64 hash of the parts, broadcast elementwise (ints or integer arrays)."""
+    h = np.uint64(0x853C49E6748FEA9B)
+    with np.errstate(over="ignore"):
+        for part in parts:
+            value = np.asarray(part)
+            if value.dtype != np.uint64:
+                value = value.astype(np.int64).view(np.uint64)
+            h = splitmix64(h ^ value)
+    return np.asarray(h, dtype=np.uint64)
+
+
+def uniform(*parts: Any) -> np.ndarray:
+    """Floats in [0, 1) from the hash of the parts (53 random bits each)."""
+    return (hash_parts(*parts) >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
+
+
+def seed_lineage(n_faces: int) -> np.ndarray:
+    """Lineage ids of the faces of a seed or imported mesh: a hash of the face index."""
+    return hash_parts(np.arange(n_faces, dtype=np.int64), 0x5EED)
+
+
+def child_lineage(parent: np.ndarray, template: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Lineage ids of faces made from `parent` lineages by operator template and role index."""
+    return hash_parts(parent, template, index)

@@ -1,0 +1,87 @@
+"""A selection of faces with their corners and frames, gathered once for an operator call."""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from facelsys.runtime.mesh import PolyMesh
+
+
+def exclusive_cumsum(values: np.ndarray) -> np.ndarray:
+    """(N,) running totals before each element: [0, v0, v0+v1, ...]."""
+    out = np.zeros(len(values), dtype=np.int64)
+    np.cumsum(values[:-1], out=out[1:])
+    return out
+
+
+class Selection:
+    """Faces `faces` of `mesh` (sorted, unique) and their corners laid end to end.
+
+    Per selected corner `k`: `corner[k]` is the mesh corner, `owner[k]` the position of its
+    face in `faces`, `index[k]` its position `i` in that face. Geometric frames are gathered
+    from the mesh's cached per-face geometry.
+    """
+
+    def __init__(self, mesh: PolyMesh, faces: np.ndarray):
+        self.mesh = mesh
+        self.faces = faces
+        self.degree = mesh.face_degree[faces]
+        total = int(self.degree.sum())
+        self.corner_start = exclusive_cumsum(self.degree)
+        self.owner = np.repeat(np.arange(len(faces), dtype=np.int64), self.degree)
+        self.index = np.arange(total, dtype=np.int64) - self.corner_start[self.owner]
+        self.corner = mesh.face_offsets[faces][self.owner] + self.index
+
+    def __len__(self) -> int:
+        return len(self.faces)
+
+    @property
+    def n_corners(self) -> int:
+        return len(self.corner)
+
+    def shifted(self, offset: int | np.ndarray) -> np.ndarray:
+        """(Cs,) selected-corner positions of corner `i + offset` (mod n) of the same face."""
+        n = self.degree[self.owner]
+        return self.corner_start[self.owner] + (self.index + offset) % n
+
+    @cached_property
+    def corner_degree(self) -> np.ndarray:
+        """(Cs,) degree of each selected corner's face."""
+        return self.degree[self.owner]
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """(Cs, 3) positions p_i of the selected corners."""
+        return self.mesh.vertices[self.mesh.corner_vertex[self.corner]]
+
+    @cached_property
+    def midpoints(self) -> np.ndarray:
+        """(Cs, 3) midpoints of edges e_i = (p_i, p_{i+1})."""
+        return 0.5 * (self.points + self.points[self.shifted(1)])
+
+    @cached_property
+    def centroid(self) -> np.ndarray:
+        """(S, 3) face centroids."""
+        return self.mesh.face_centroids[self.faces]
+
+    @cached_property
+    def normal(self) -> np.ndarray:
+        """(S, 3) unit Newell normals."""
+        return self.mesh.face_normals[self.faces]
+
+    @cached_property
+    def size(self) -> np.ndarray:
+        """(S,) mean edge lengths."""
+        return self.mesh.face_sizes[self.faces]
+
+    @cached_property
+    def radius(self) -> np.ndarray:
+        """(S,) mean distance of the corners from the centroid (circumradius when regular)."""
+        d = np.linalg.norm(self.points - self.centroid[self.owner], axis=1)
+        return np.add.reduceat(d, self.corner_start) / self.degree
+
+    def per_corner(self, values: np.ndarray) -> np.ndarray:
+        """Per-face values (S, ...) repeated for each selected corner (Cs, ...)."""
+        return values[self.owner]
