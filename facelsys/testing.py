@@ -104,3 +104,44 @@ def closed_meshes(draw: st.DrawFn, max_labels: int = 4) -> PolyMesh:
     matrix, shift = draw(rigid_affine())
     mesh = mesh.replace(vertices=mesh.vertices @ matrix.T + shift)
     return draw(labelled(mesh, max_labels))
+
+
+# Parameter values that keep an operator's output free of degenerate faces, per name: a
+# (low, high) range, "length" for lengths drawn per face as a multiple of the face size.
+_SAFE = {
+    "height": "length",
+    "spike": "length",
+    "scale": (0.3, 1.5),
+    "twist": (-60.0, 60.0),
+    "segments": (1, 3),
+    "tau": (0.0, 0.9),
+    "angle": (0.0, 60.0),
+    "length": (0.5, 1.5),
+}
+
+
+@st.composite
+def operator_params(
+    draw: st.DrawFn, operator: str, mesh: PolyMesh, faces: np.ndarray
+) -> dict[str, object]:
+    """Random valid parameters for `operator` on `faces` of `mesh` (some left at defaults);
+    length-like ones are per-face arrays proportional to each face's size."""
+    from facelsys.runtime.ops import get_operator
+
+    spec = get_operator(operator)
+    params: dict[str, object] = {}
+    for param in spec.params:
+        if not draw(st.booleans()):
+            continue
+        safe = _SAFE[param.name]
+        if safe == "length":
+            magnitude = draw(st.floats(0.1, 1.5))
+            sign = draw(st.sampled_from([1.0, -1.0]))
+            params[param.name] = sign * magnitude * mesh.face_sizes[faces]
+        elif param.integer:
+            params[param.name] = draw(st.integers(int(safe[0]), int(safe[1])))
+        else:
+            low = max(safe[0], param.low + 0.05 if param.low_open else param.low)
+            high = min(safe[1], param.high - 0.05 if param.high_open else param.high)
+            params[param.name] = draw(st.floats(low, high))
+    return params

@@ -146,12 +146,18 @@ doo_sabin = register(
         summary="Doo-Sabin extrusion: as extrude, the cap a Doo-Sabin smoothing of the face",
         params=(
             ParamSpec(
-                "height", "lift of the cap along the normal", lambda sel: 0.5 * sel.size,
+                "height",
+                "lift of the cap along the normal",
+                lambda sel: 0.5 * sel.size,
                 "0.5 * size",
             ),
             ParamSpec(
-                "tau", "slide of each cap point along its edge (0: at the corner)", 0.0, "0",
-                0.0, 1.0,
+                "tau",
+                "slide of each cap point along its edge (0: at the corner)",
+                0.0,
+                "0",
+                0.0,
+                1.0,
             ),
         ),
         roles=(TOP, SIDES),

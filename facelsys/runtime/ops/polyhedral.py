@@ -59,9 +59,7 @@ def _octahedral_recipe() -> Recipe:
     )
 
 
-def _place_octahedral(
-    sel: Selection, p: Mapping[str, np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
+def _place_octahedral(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     radial = rotate_about(edge_radial(sel), sel.per_corner(sel.normal), sel.per_corner(p["twist"]))
     m = lifted(sel, radial, p["scale"], p["height"])
     return m[None], np.zeros((0, len(sel), 3))
@@ -210,9 +208,10 @@ def _icosahedron_profile() -> tuple[tuple[float, float], ...]:
     rel = solid.vertices[others] - c
     height = rel @ up
     radial = np.linalg.norm(rel - height[:, None] * up, axis=1)
-    levels = np.round(height / edge, 9)
+    levels = np.round(height / edge, 6)
     return tuple(
-        (float(radial[levels == h].mean() / radius), float(h)) for h in np.unique(levels)
+        (float(radial[levels == h].mean() / radius), float(height[levels == h].mean() / edge))
+        for h in np.unique(levels)
     )
 
 

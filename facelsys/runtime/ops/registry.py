@@ -243,9 +243,7 @@ class Application:
 
 def apply_operators(mesh: PolyMesh, applications: Sequence[Application]) -> RewriteResult:
     """Apply several operators to disjoint face sets of `mesh` in one rewrite pass."""
-    groups = [
-        get_operator(app.operator).plan(mesh, app.faces, app.params) for app in applications
-    ]
+    groups = [get_operator(app.operator).plan(mesh, app.faces, app.params) for app in applications]
     return rewrite(mesh, groups)
 
 
