@@ -87,7 +87,7 @@ extrude = register(
             TWIST,
             ParamSpec(
                 "segments",
-                "stacked rings of side quads (changes the topology: one value per rule)",
+                "stacked rings of side quads; the cap stays where one segment puts it",
                 1.0,
                 "1",
                 1.0,

@@ -51,6 +51,8 @@ class ParamSpec:
     per_face: bool = True
 
     def range_text(self) -> str:
+        if math.isinf(self.low) and math.isinf(self.high):
+            return "any value"
         lo = "(" if self.low_open else "["
         hi = ")" if self.high_open else "]"
         fmt = "{:g}".format
