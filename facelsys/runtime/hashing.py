@@ -17,11 +17,15 @@ _M2 = np.uint64(0x94D049BB133111EB)
 
 
 def splitmix64(x: np.ndarray) -> np.ndarray:
-    """SplitMix64's output function on a uint64 array (wrapping arithmetic)."""
-    z = np.asarray(x, dtype=np.uint64) + _GOLDEN
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+    """SplitMix64's output function on a uint64 array (wrapping arithmetic, in place on one
+    temporary)."""
+    z = np.add(np.asarray(x, dtype=np.uint64), _GOLDEN)
+    z ^= z >> np.uint64(30)
+    z *= _M1
+    z ^= z >> np.uint64(27)
+    z *= _M2
+    z ^= z >> np.uint64(31)
+    return z
 
 
 def hash_parts(*parts: Any) -> np.ndarray:
@@ -47,5 +51,14 @@ def seed_lineage(n_faces: int) -> np.ndarray:
 
 
 def child_lineage(parent: np.ndarray, template: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """Lineage ids of faces made from `parent` lineages by operator template and role index."""
-    return hash_parts(parent, template, index)
+    """Lineage ids of faces made from `parent` lineages (already well mixed) by an operator
+    template code and role index: one mixing round, as this runs on every new face."""
+    with np.errstate(over="ignore"):
+        mixed = parent * _M2
+        mixed += (
+            np.uint64(template) << np.uint64(24)
+            if np.ndim(template) == 0
+            else (np.asarray(template, dtype=np.uint64) << np.uint64(24))
+        )
+        mixed += np.asarray(index).astype(np.uint64)
+        return splitmix64(mixed)

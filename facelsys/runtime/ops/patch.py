@@ -14,8 +14,9 @@ Recipes make counts exact and known before any geometry (face-count prediction r
 let one vectorized engine build the connectivity of every operator: per template it gathers
 vertex ids for all selected corners at once; a Python loop runs over templates, never faces.
 
-Output order keeps locality: each old face is replaced in place by its patch (kept faces stay
-where they were, relative to the others), new vertices follow the old ones parent by parent.
+Output order: kept faces first, in their old order; then one block per template, its faces in
+parent order; new vertices after the old ones, ring by ring in parent order. So every block is
+one contiguous copy, and gathers over a block stay local.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 
 from facelsys.runtime.hashing import child_lineage, seed_lineage
 from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops.selection import Selection, exclusive_cumsum
+from facelsys.runtime.ops.selection import Selection
 
 LINEAGE = "lineage"
 
@@ -98,13 +99,6 @@ class Recipe:
     def roles(self) -> tuple[str, ...]:
         """Role names in first-appearance order."""
         return tuple(dict.fromkeys(t.role for t in self.faces))
-
-    @cached_property
-    def _template_layout(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per template: faces before it as (per-corner count, fixed count)."""
-        per_corner = np.array([t.per_corner for t in self.faces], dtype=np.int64)
-        fixed = 1 - per_corner
-        return exclusive_cumsum(per_corner), exclusive_cumsum(fixed)
 
     @property
     def corner_templates(self) -> int:
@@ -179,26 +173,28 @@ def lineage_of(mesh: PolyMesh) -> np.ndarray:
 
 
 class _GroupLayout:
-    """Where one rewrite group's new vertices go: each parent owns a block of
-    `rings * n + apexes` ids, ring k's vertex at corner i at `block + (k-1) n + i`."""
+    """Where one rewrite group's new vertices go: ring k's vertex at selected corner j is
+    `first + (k-1) Cs + j`, apex m of selected face s is `first + rings Cs + m S + s`."""
 
     def __init__(self, mesh: PolyMesh, group: Rewrite, first_vertex: int):
         sel, recipe = group.selection, group.recipe
         self.selection, self.recipe = sel, recipe
-        self.block = first_vertex + exclusive_cumsum(recipe.rings * sel.degree + recipe.apexes)
-        self.corner_block = self.block[sel.owner]
+        self.first = first_vertex
         self.parent_vertex = mesh.corner_vertex[sel.corner]
+        self.count = recipe.rings * sel.n_corners + recipe.apexes * len(sel)
 
     def vertex_ids(self, ref: Ref) -> np.ndarray:
         """(Cs,) vertex ids of `ref` taken at every selected corner."""
         sel = self.selection
-        n = sel.corner_degree
         if ref.ring < 0:
-            return self.corner_block + self.recipe.rings * n + ref.apex
-        shifted = sel.shifted(ref.offset) if ref.offset else np.arange(sel.n_corners)
+            base = self.first + self.recipe.rings * sel.n_corners + ref.apex * len(sel)
+            return base + sel.owner
         if ref.ring == 0:
-            return self.parent_vertex[shifted]
-        return self.corner_block + (ref.ring - 1) * n + sel.index[shifted]
+            return self.parent_vertex[sel.shifted(ref.offset)] if ref.offset else self.parent_vertex
+        base = self.first + (ref.ring - 1) * sel.n_corners
+        if ref.offset:
+            return base + sel.shifted(ref.offset)
+        return base + np.arange(sel.n_corners, dtype=np.int64)
 
 
 def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
@@ -206,95 +202,88 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
 
     Selections must be disjoint. Faces in no selection are copied unchanged, as are all old
     vertices (with the same ids), so the unselected part of the mesh is untouched.
+
+    Output layout: the kept faces first, in their old order, then for each group and each
+    template of its recipe one contiguous block of faces in parent order. Every block is
+    written with contiguous array copies; new vertices likewise (ring by ring, then apexes).
     """
     topo = mesh.topology
-    n_faces = mesh.n_faces
-    face_group = np.full(n_faces, -1, dtype=np.int64)
-    out_count = np.ones(n_faces, dtype=np.int64)
-    vertex_base = []
-    n_vertices = mesh.n_vertices
-    for g, rw in enumerate(groups):
-        sel = rw.selection
-        if np.any(face_group[sel.faces] >= 0):
+    selected = np.zeros(mesh.n_faces, dtype=bool)
+    for rw in groups:
+        if np.any(selected[rw.selection.faces]):
             raise ValueError("rewrite groups must select disjoint faces")
-        face_group[sel.faces] = g
-        recipe = rw.recipe
-        out_count[sel.faces] = recipe.face_count(sel.degree)
-        vertex_base.append(n_vertices)
-        n_vertices += int(recipe.rings * sel.degree.sum() + recipe.apexes * len(sel))
+        selected[rw.selection.faces] = True
+    kept_faces = np.flatnonzero(~selected)
+    kept_corners = mesh.corner_vertex[~selected[topo.corner_face]]
 
-    out_start = exclusive_cumsum(out_count)
-    n_out = int(out_count.sum())
-    out_degree = np.empty(n_out, dtype=np.int64)
-    out_parent = np.repeat(np.arange(n_faces, dtype=np.int64), out_count)
-    out_group = np.full(n_out, -1, dtype=np.int16)
-    out_template = np.full(n_out, -1, dtype=np.int16)
-    out_index = np.zeros(n_out, dtype=np.int32)
+    # Sizes first, so every block is written straight into its slice of the output.
+    n_faces, n_corners, n_vertices = len(kept_faces), len(kept_corners), mesh.n_vertices
+    for rw in groups:
+        sel = rw.selection
+        for template in rw.recipe.faces:
+            n_faces += sel.n_corners if template.per_corner else len(sel)
+            n_corners += sel.n_corners * (len(template.corners) if template.per_corner else 1)
+        n_vertices += rw.recipe.rings * sel.n_corners + rw.recipe.apexes * len(sel)
 
-    kept = face_group < 0
-    kept_out = out_start[kept]
-    out_degree[kept_out] = topo.face_degree[kept]
-
-    # Per group and template: output face ids, corner positions in them, vertex ids.
-    pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    out_degree = np.empty(n_faces, dtype=np.int64)
+    corner_vertex = np.empty(n_corners, dtype=np.int64)
+    out_parent = np.empty(n_faces, dtype=np.int64)
+    out_group = np.full(n_faces, -1, dtype=np.int16)
+    out_template = np.full(n_faces, -1, dtype=np.int16)
+    out_index = np.zeros(n_faces, dtype=np.int32)
     vertices = np.empty((n_vertices, 3))
+    lineage = lineage_of(mesh)
+    out_lineage = np.empty(n_faces, dtype=np.uint64)
+
+    f, c = len(kept_faces), len(kept_corners)
+    out_degree[:f] = topo.face_degree[kept_faces]
+    corner_vertex[:c] = kept_corners
+    out_parent[:f] = kept_faces
+    out_lineage[:f] = lineage[kept_faces]
     vertices[: mesh.n_vertices] = mesh.vertices
+    v = mesh.n_vertices
     for g, rw in enumerate(groups):
         sel, recipe = rw.selection, rw.recipe
-        owner = sel.owner
-        layout = _GroupLayout(mesh, rw, vertex_base[g])
-        before_corner, before_fixed = recipe._template_layout
-        patch_start = out_start[sel.faces]
+        layout = _GroupLayout(mesh, rw, v)
+        vertices[v : v + recipe.rings * sel.n_corners] = rw.ring_positions.reshape(-1, 3)
+        v += recipe.rings * sel.n_corners
+        vertices[v : v + recipe.apexes * len(sel)] = rw.apex_positions.reshape(-1, 3)
+        v += recipe.apexes * len(sel)
+        corner_parent = sel.faces[sel.owner]
+        corner_lineage = lineage[corner_parent]
         for t, template in enumerate(recipe.faces):
-            first = patch_start + before_corner[t] * sel.degree + before_fixed[t]
+            code = np.uint64(recipe.key * 4096 + t)
             if template.per_corner:
-                face_ids = first[owner] + sel.index
-                out_degree[face_ids] = len(template.corners)
-                out_index[face_ids] = sel.index
-                out_group[face_ids] = g
-                out_template[face_ids] = t
+                degree = len(template.corners)
+                block = slice(f, f + sel.n_corners)
+                ids = corner_vertex[c : c + sel.n_corners * degree].reshape(-1, degree)
                 for j, ref in enumerate(template.corners):
-                    pending.append((face_ids, np.full(1, j), layout.vertex_ids(ref)))
+                    ids[:, j] = layout.vertex_ids(ref)
+                out_degree[block] = degree
+                out_parent[block] = corner_parent
+                out_index[block] = sel.index
+                out_lineage[block] = child_lineage(corner_lineage, code, sel.index)
+                c += sel.n_corners * degree
             else:
                 # One n-gon per parent; its corner i follows the parent's corner i.
-                out_degree[first] = sel.degree
-                out_group[first] = g
-                out_template[first] = t
-                ids = layout.vertex_ids(Ref(template.ring_face or 0))
-                pending.append((first[owner], sel.index, ids))
+                block = slice(f, f + len(sel))
+                corner_vertex[c : c + sel.n_corners] = layout.vertex_ids(
+                    Ref(template.ring_face or 0)
+                )
+                out_degree[block] = sel.degree
+                out_parent[block] = sel.faces
+                out_lineage[block] = child_lineage(lineage[sel.faces], code, 0)
+                c += sel.n_corners
+            out_group[block] = g
+            out_template[block] = t
+            f = block.stop
 
-        # New vertex positions.
-        for k in range(recipe.rings):
-            vertices[layout.vertex_ids(ring(k + 1))] = rw.ring_positions[k]
-        for k in range(recipe.apexes):
-            vertices[layout.block + recipe.rings * sel.degree + k] = rw.apex_positions[k]
-
-    out_offsets = np.zeros(n_out + 1, dtype=np.int64)
+    out_offsets = np.zeros(n_faces + 1, dtype=np.int64)
     np.cumsum(out_degree, out=out_offsets[1:])
-    corner_vertex = np.empty(int(out_offsets[-1]), dtype=np.int64)
-    kept_corners = np.flatnonzero(kept[topo.corner_face])
-    corner_vertex[
-        out_offsets[out_start[topo.corner_face[kept_corners]]] + topo.corner_index[kept_corners]
-    ] = mesh.corner_vertex[kept_corners]
-    for face_ids, position, ids in pending:
-        corner_vertex[out_offsets[face_ids] + position] = ids
-
-    lineage = lineage_of(mesh)
-    out_lineage = lineage[out_parent].copy()
-    made = out_group >= 0
-    if np.any(made):
-        keys = np.array([rw.recipe.key for rw in groups], dtype=np.int64)
-        code = keys[out_group[made]] * 4096 + out_template[made]
-        out_lineage[made] = child_lineage(lineage[out_parent[made]], code, out_index[made])
     attrs = {name: values[out_parent] for name, values in mesh.face_attrs.items()}
     attrs[LINEAGE] = out_lineage
     new_mesh = PolyMesh(
-        vertices,
-        out_offsets,
-        corner_vertex,
-        mesh.face_label[out_parent],
-        mesh.labels,
-        attrs,
+        vertices, out_offsets, corner_vertex, mesh.face_label[out_parent], mesh.labels, attrs
     )
     return RewriteResult(
         new_mesh,

@@ -9,12 +9,28 @@ import numpy as np
 from facelsys.runtime.ops.selection import Selection
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rowwise cross product of (N, 3) arrays (np.cross is several times slower)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rowwise dot product of (N, 3) arrays."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
 def rotate_about(vectors: np.ndarray, axes: np.ndarray, degrees: np.ndarray) -> np.ndarray:
     """Rotate rows of `vectors` about unit `axes` by `degrees` (Rodrigues), rowwise."""
+    if not np.any(degrees):
+        return vectors
     theta = np.radians(degrees)[:, None]
     cos, sin = np.cos(theta), np.sin(theta)
-    along = np.einsum("ij,ij->i", axes, vectors)[:, None] * axes
-    return vectors * cos + np.cross(axes, vectors) * sin + along * (1.0 - cos)
+    along = dot(axes, vectors)[:, None] * axes
+    return vectors * cos + cross(axes, vectors) * sin + along * (1.0 - cos)
 
 
 def unit(vectors: np.ndarray) -> np.ndarray:

@@ -21,6 +21,8 @@ from facelsys.runtime import seeds
 from facelsys.runtime.ops.patch import FaceTemplate, Recipe, parent, ring
 from facelsys.runtime.ops.placement import (
     corner_radial,
+    cross,
+    dot,
     edge_radial,
     lifted,
     rotate_about,
@@ -122,7 +124,7 @@ def _place_dodecahedral(
     edge = p1 - p0
     length = np.linalg.norm(edge, axis=1) * sel.per_corner(p["length"])
     along = unit(edge)
-    outward = unit(np.cross(along, normal))
+    outward = unit(cross(along, normal))
     tilt = np.radians(sel.per_corner(p["angle"]))[:, None]
     up = np.cos(tilt) * normal + np.sin(tilt) * outward
     side = length[:, None]
@@ -131,8 +133,8 @@ def _place_dodecahedral(
     a = 0.5 * (at_start + at_end[sel.shifted(-1)])
     b = 0.5 * (p0 + p1) + side * PENTAGON_HEIGHT * up
     centre = sel.per_corner(sel.centroid)
-    height_a = np.einsum("ij,ij->i", a - centre, normal)
-    height_b = np.einsum("ij,ij->i", b - centre, normal)
+    height_a = dot(a - centre, normal)
+    height_b = dot(b - centre, normal)
     cap_height = np.add.reduceat(height_a + height_b, sel.corner_start) / sel.degree
     t = lifted(sel, edge_radial(sel), p["scale"], cap_height)
     return np.stack([a, b, t]), np.zeros((0, len(sel), 3))

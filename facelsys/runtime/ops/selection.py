@@ -27,7 +27,16 @@ class Selection:
     def __init__(self, mesh: PolyMesh, faces: np.ndarray):
         self.mesh = mesh
         self.faces = faces
-        self.degree = mesh.face_degree[faces]
+        self._shifted: dict[int, np.ndarray] = {}
+        topo = mesh.topology
+        if len(faces) == mesh.n_faces:  # everything: the mesh's own corner arrays
+            self.degree = topo.face_degree
+            self.corner_start = mesh.face_offsets[:-1]
+            self.owner = topo.corner_face
+            self.index = topo.corner_index
+            self.corner = np.arange(mesh.n_corners, dtype=np.int64)
+            return
+        self.degree = topo.face_degree[faces]
         total = int(self.degree.sum())
         self.corner_start = exclusive_cumsum(self.degree)
         self.owner = np.repeat(np.arange(len(faces), dtype=np.int64), self.degree)
@@ -41,15 +50,26 @@ class Selection:
     def n_corners(self) -> int:
         return len(self.corner)
 
-    def shifted(self, offset: int | np.ndarray) -> np.ndarray:
+    def shifted(self, offset: int) -> np.ndarray:
         """(Cs,) selected-corner positions of corner `i + offset` (mod n) of the same face."""
-        n = self.degree[self.owner]
-        return self.corner_start[self.owner] + (self.index + offset) % n
+        if offset not in self._shifted:
+            here = np.arange(self.n_corners, dtype=np.int64)
+            n = self.corner_degree
+            if offset == 1:
+                out = here + 1
+                out[self.corner_start + self.degree - 1] = self.corner_start
+            elif offset == -1:
+                out = here - 1
+                out[self.corner_start] = self.corner_start + self.degree - 1
+            else:
+                out = here - self.index + (self.index + offset) % n
+            self._shifted[offset] = out
+        return self._shifted[offset]
 
     @cached_property
     def corner_degree(self) -> np.ndarray:
         """(Cs,) degree of each selected corner's face."""
-        return self.degree[self.owner]
+        return np.take(self.degree, self.owner)
 
     @cached_property
     def points(self) -> np.ndarray:
@@ -84,4 +104,4 @@ class Selection:
 
     def per_corner(self, values: np.ndarray) -> np.ndarray:
         """Per-face values (S, ...) repeated for each selected corner (Cs, ...)."""
-        return values[self.owner]
+        return np.take(values, self.owner, axis=0)

@@ -15,7 +15,7 @@ from functools import cache
 import numpy as np
 
 from facelsys.runtime.ops.patch import FaceTemplate, Recipe, apex, parent, ring
-from facelsys.runtime.ops.placement import unit
+from facelsys.runtime.ops.placement import cross, unit
 from facelsys.runtime.ops.registry import OperatorSpec, ParamSpec, RoleSpec, register
 from facelsys.runtime.ops.selection import Selection
 
@@ -73,7 +73,7 @@ def _place_double(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarr
     a_c = sel.per_corner(a)
     q0, q1 = sel.points, sel.points[sel.shifted(1)]
     centre = (q0 + q1 + a_c) / 3.0
-    outward = unit(np.cross(q1 - q0, a_c - q0))
+    outward = unit(cross(q1 - q0, a_c - q0))
     b = centre + outward * sel.per_corner(p["spike"])[:, None]
     return b[None], a[None]
 
