@@ -10,6 +10,7 @@ from facelsys.errors import (
     MeshValidityError,
     TopologyError,
 )
+from facelsys.io import load_mesh, save_mesh
 from facelsys.runtime.labels import LabelTable
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.seeds import SEEDS, make_seed
@@ -27,7 +28,9 @@ __all__ = [
     "PolyMesh",
     "TopologyError",
     "ValidationReport",
+    "load_mesh",
     "make_seed",
     "require_valid",
+    "save_mesh",
     "validate",
 ]

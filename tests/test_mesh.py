@@ -191,3 +191,17 @@ def test_volume_and_area_are_invariant_under_rigid_motion(mesh: PolyMesh) -> Non
     moved = mesh.replace(vertices=mesh.vertices @ rotation.T + 7.0)
     assert moved.volume == pytest.approx(mesh.volume, rel=1e-9)
     np.testing.assert_allclose(moved.face_areas, mesh.face_areas, rtol=1e-9, atol=1e-12)
+
+
+def test_caller_arrays_cannot_reach_the_mesh() -> None:
+    verts = seeds.cube().vertices.copy()
+    mesh = PolyMesh.from_faces(verts, seeds.cube().faces())
+    area = mesh.face_areas.copy()
+    verts[:] *= 3.0
+    np.testing.assert_array_equal(mesh.face_areas, area)
+    np.testing.assert_array_equal(mesh.vertices, seeds.cube().vertices)
+
+
+def test_label_names_must_be_identifiers() -> None:
+    with pytest.raises(ValueError, match="label name 'two words'"):
+        LabelTable.from_names(["two words"])

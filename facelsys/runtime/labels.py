@@ -59,6 +59,12 @@ class LabelTable:
     def __post_init__(self) -> None:
         if len(self.names) != len(self.colors):
             raise ValueError("a label table needs one colour per name")
+        for name in self.names:
+            if not _NAME.match(name):
+                raise ValueError(
+                    f"label name {name!r} must start with a letter or _ and hold only letters, "
+                    "digits, _ . -"
+                )
         if len(set(self.names)) != len(self.names):
             raise ValueError(f"label names must be unique, got {self.names}")
         for color in self.colors:

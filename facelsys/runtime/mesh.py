@@ -27,9 +27,26 @@ from facelsys.runtime.topology import Topology
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
+    """A read-only view of an array this module just computed."""
     if array.flags.writeable:
         array = array.view()
         array.flags.writeable = False
+    return array
+
+
+def _owned(array: np.ndarray) -> np.ndarray:
+    """`array` if it is already read-only, else a read-only copy: the caller may still write
+    to what it passed in, which must not reach the mesh (its cached geometry would go stale).
+    Kernels hand over fresh arrays marked read-only (`frozen`) to skip the copy."""
+    if array.flags.writeable:
+        array = array.copy()
+        array.flags.writeable = False
+    return array
+
+
+def frozen(array: np.ndarray) -> np.ndarray:
+    """Mark a freshly built array read-only, handing it over to a PolyMesh without a copy."""
+    array.flags.writeable = False
     return array
 
 
@@ -121,12 +138,12 @@ class PolyMesh:
                 raise MeshStructureError(
                     f"face attribute {name!r} must have {n_faces} rows, got shape {array.shape}"
                 )
-            attrs[name] = _readonly(array)
+            attrs[name] = _owned(array)
 
-        self.vertices = _readonly(verts)
-        self.face_offsets = _readonly(offsets)
-        self.corner_vertex = _readonly(corners)
-        self.face_label = _readonly(label_array)
+        self.vertices = _owned(verts)
+        self.face_offsets = _owned(offsets)
+        self.corner_vertex = _owned(corners)
+        self.face_label = _owned(label_array)
         self.labels = labels
         self.face_attrs: Mapping[str, np.ndarray] = MappingProxyType(attrs)
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from facelsys.runtime.hashing import child_lineage, seed_lineage
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.mesh import PolyMesh, frozen
 from facelsys.runtime.ops.selection import Selection
 
 LINEAGE = "lineage"
@@ -280,10 +280,15 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
 
     out_offsets = np.zeros(n_faces + 1, dtype=np.int64)
     np.cumsum(out_degree, out=out_offsets[1:])
-    attrs = {name: values[out_parent] for name, values in mesh.face_attrs.items()}
-    attrs[LINEAGE] = out_lineage
+    attrs = {name: frozen(values[out_parent]) for name, values in mesh.face_attrs.items()}
+    attrs[LINEAGE] = frozen(out_lineage)
     new_mesh = PolyMesh(
-        vertices, out_offsets, corner_vertex, mesh.face_label[out_parent], mesh.labels, attrs
+        frozen(vertices),
+        frozen(out_offsets),
+        frozen(corner_vertex),
+        frozen(mesh.face_label[out_parent]),
+        mesh.labels,
+        attrs,
     )
     return RewriteResult(
         new_mesh,

@@ -1,0 +1,237 @@
+"""The `facelsys` command line: a thin layer that parses flags and calls the library.
+
+Exit codes: 0 success, 1 an invalid result (the mesh is not a closed 2-manifold), 2 bad input
+or usage (unreadable file, unknown seed, bad flag).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from facelsys.errors import FacelsysError
+from facelsys.io import FORMATS, load_mesh, save_mesh
+from facelsys.runtime.labelling import RoleLabels, label_roles
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.ops import apply_operator, get_operator
+from facelsys.runtime.ops.catalog import operators_markdown, operators_text
+from facelsys.runtime.ops.patch import lineage_of
+from facelsys.runtime.seeds import SEEDS, make_seed
+from facelsys.runtime.validate import validate
+
+EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits 2 on usage errors (its default too) with our prefix."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_BAD_INPUT, f"facelsys: error: {message}\n")
+
+
+def _formats_help() -> str:
+    return ", ".join(f"{ext} ({desc})" for ext, desc in FORMATS.items())
+
+
+def _cmd_seed(args: argparse.Namespace) -> int:
+    mesh = make_seed(args.name, *args.params)
+    save_mesh(mesh, args.output)
+    if not args.quiet:
+        print(f"wrote {args.output}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
+    return EXIT_OK
+
+
+def _cmd_seeds(args: argparse.Namespace) -> int:
+    for shape in SEEDS.values():
+        params = f"({', '.join(shape.params)})" if shape.params else ""
+        print(f"{shape.name + params:<36} {shape.summary}")
+    return EXIT_OK
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    mesh = load_mesh(args.file, validate=False)
+    report = validate(mesh)
+    if args.json:
+        print(json.dumps({"file": str(args.file), **report.to_dict()}, indent=2))
+    else:
+        print(f"{args.file}: {report}")
+    return EXIT_OK if report.ok else EXIT_INVALID
+
+
+def mesh_stats(mesh: PolyMesh) -> dict[str, Any]:
+    """The numbers `facelsys stats` prints, as a JSON-ready dict."""
+    report = validate(mesh)
+    per_degree = np.bincount(mesh.face_degree)
+    degree_counts = {str(d): int(per_degree[d]) for d in np.flatnonzero(per_degree)}
+    return {
+        "vertices": report.n_vertices,
+        "edges": report.n_edges,
+        "faces": report.n_faces,
+        "euler_characteristic": report.euler_characteristic,
+        "genus": report.genus,
+        "components": report.components,
+        "valid": report.ok,
+        "faces_per_label": mesh.label_counts(),
+        "faces_per_degree": degree_counts,
+        "bounding_box": {"min": mesh.bounds[0].tolist(), "max": mesh.bounds[1].tolist()},
+        "volume": report.volume,
+        "area": float(mesh.face_areas.sum()) if report.check("finite").ok else None,
+    }
+
+
+def _cmd_stats(args: argparse.Namespace) -> int:
+    mesh = load_mesh(args.file, validate=False)
+    stats = mesh_stats(mesh)
+    if args.json:
+        print(json.dumps({"file": str(args.file), **stats}, indent=2))
+        return EXIT_OK
+    lo, hi = stats["bounding_box"]["min"], stats["bounding_box"]["max"]
+    lines = [
+        f"file        {args.file}",
+        f"V E F       {stats['vertices']} {stats['edges']} {stats['faces']}",
+        f"euler       {stats['euler_characteristic']}"
+        + (f" (genus {stats['genus']})" if stats["genus"] is not None else ""),
+        f"components  {stats['components']}",
+        "valid       " + ("yes" if stats["valid"] else "no (run facelsys validate for details)"),
+        "labels      " + ", ".join(f"{name}: {n}" for name, n in stats["faces_per_label"].items()),
+        "degrees     " + ", ".join(f"{d}-gons: {n}" for d, n in stats["faces_per_degree"].items()),
+        "bbox        "
+        + " .. ".join("(" + ", ".join(f"{x:.6g}" for x in p) + ")" for p in (lo, hi)),
+        "volume      " + (f"{stats['volume']:.6g}" if stats["volume"] is not None else "-"),
+        "area        " + (f"{stats['area']:.6g}" if stats["area"] is not None else "-"),
+    ]
+    print("\n".join(lines))
+    return EXIT_OK
+
+
+def _parse_assignment(text: str, what: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name or not value:
+        raise ValueError(f"{what} {text!r} is not of the form NAME=VALUE")
+    return name.strip(), value.strip()
+
+
+def _cmd_apply(args: argparse.Namespace) -> int:
+    mesh = load_mesh(args.mesh)
+    operator = get_operator(args.operator)
+    params = {}
+    for item in args.param:
+        name, value = _parse_assignment(item, "parameter")
+        operator.param(name)
+        try:
+            params[name] = float(value)
+        except ValueError:
+            raise ValueError(f"parameter {name}: {value!r} is not a number") from None
+    faces = None
+    if args.label is not None:
+        if args.label not in mesh.labels.names:
+            known = ", ".join(mesh.labels.names)
+            raise ValueError(f"{args.mesh} has no label {args.label!r} (labels: {known})")
+        faces = mesh.face_label == mesh.labels.id(args.label)
+    table = mesh.labels
+    mapping: dict[str, RoleLabels] = {}
+    for item in args.role:
+        role, value = _parse_assignment(item, "role")
+        names, _, start = value.partition("@")
+        for name in names.split(","):
+            table = table.with_label(name.strip())
+        ids = tuple(table.id(name.strip()) for name in names.split(","))
+        mapping[role] = RoleLabels(ids, None if start == "random" else int(start or 0))
+    mesh = mesh.replace(labels=table)
+    result = apply_operator(mesh, args.operator, faces, **params)
+    labels = label_roles(result, [mapping], lineage_of(mesh), seed=args.seed)
+    out = result.mesh.replace(face_label=labels)
+    report = validate(out)
+    if not report.ok:
+        print(
+            f"facelsys: error: the result is not a valid mesh, nothing written\n{report}",
+            file=sys.stderr,
+        )
+        return EXIT_INVALID
+    save_mesh(out, args.output)
+    if not args.quiet:
+        print(f"wrote {args.output}: {out.n_faces} faces ({out.label_counts()})")
+    return EXIT_OK
+
+
+def _cmd_ops(args: argparse.Namespace) -> int:
+    print(operators_markdown() if args.markdown else operators_text(), end="")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="facelsys",
+        description="Labelled face replacement: grow closed, printable 2-manifold meshes.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser(
+        "seed",
+        help="write a seed shape to a mesh file",
+        description="Write a seed shape. Formats by extension: " + _formats_help(),
+    )
+    p.add_argument("name", choices=sorted(SEEDS), metavar="NAME", help="seed name (see `seeds`)")
+    p.add_argument("params", nargs="*", type=float, metavar="PARAM", help="e.g. 5 for prism 5")
+    p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=_cmd_seed)
+
+    p = sub.add_parser("seeds", help="list the seed shapes and their parameters")
+    p.set_defaults(run=_cmd_seeds)
+
+    p = sub.add_parser(
+        "validate",
+        help="check that a mesh file is a closed, oriented, connected 2-manifold",
+        description="Exit 0 when valid, 1 when invalid, 2 when the file cannot be read.",
+    )
+    p.add_argument("file", type=Path)
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(run=_cmd_validate)
+
+    p = sub.add_parser(
+        "apply",
+        help="apply one operator to a mesh file's faces (all, or those of one label)",
+        description="Apply a face-local operator and write the validated result. Roles get "
+        "labels with --role ROLE=A,B (modulus 2; append @N or @random for the start).",
+    )
+    p.add_argument("operator", metavar="OPERATOR", help="operator name (see `facelsys ops`)")
+    p.add_argument("mesh", type=Path, help="input mesh file")
+    p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
+    p.add_argument("-l", "--label", help="only the faces of this label")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("-r", "--role", action="append", default=[], metavar="ROLE=LABELS[@START]")
+    p.add_argument("--seed", type=int, default=0, help="seed for @random starts")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=_cmd_apply)
+
+    p = sub.add_parser("ops", help="list the operators: parameters, defaults, ranges, roles")
+    p.add_argument("--markdown", action="store_true", help="as the README's Markdown table")
+    p.set_defaults(run=_cmd_ops)
+
+    p = sub.add_parser("stats", help="print V, E, F, genus, labels, bounding box, volume")
+    p.add_argument("file", type=Path)
+    p.add_argument("--json", action="store_true", help="print as JSON")
+    p.set_defaults(run=_cmd_stats)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args))
+    except (FacelsysError, ValueError, OSError) as error:
+        print(f"facelsys: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""Mesh files: readers, writers and the triangulation the triangle-only formats need.
+
+`save_mesh` and `load_mesh` pick the format from the file extension (or `format=`). Polygon
+formats (OBJ, PLY, OFF) keep n-gons and read back exactly; STL, GLB and 3MF are triangulated
+on export. Every writer replaces its file atomically; every reader validates by default, so a
+mesh that is open or non-manifold is reported, never silently repaired.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from facelsys.io._common import PathLike, format_error
+from facelsys.io.atomic import atomic_write
+from facelsys.io.glb import save_glb
+from facelsys.io.obj import load_obj, save_obj
+from facelsys.io.off import load_off, save_off
+from facelsys.io.ply import load_ply, save_ply
+from facelsys.io.stl import save_stl
+from facelsys.io.threemf import save_3mf
+from facelsys.io.triangulate import triangulate
+from facelsys.runtime.mesh import PolyMesh
+
+FORMATS: dict[str, str] = {
+    "obj": "Wavefront OBJ + MTL: polygons, one material per label (read/write)",
+    "ply": "Stanford PLY: polygons, face colours and labels (read/write)",
+    "off": "OFF: polygons, face colours (read/write)",
+    "stl": "binary STL: triangles, geometry only (write)",
+    "glb": "binary glTF 2.0: triangles, one material per label (write)",
+    "3mf": "3MF: triangles, one base material per label (write)",
+}
+
+_WRITERS: dict[str, Callable[[PolyMesh, PathLike], None]] = {
+    "obj": save_obj,
+    "ply": save_ply,
+    "off": save_off,
+    "stl": save_stl,
+    "glb": save_glb,
+    "3mf": save_3mf,
+}
+_READERS: dict[str, Callable[[PathLike, bool], PolyMesh]] = {
+    "obj": load_obj,
+    "ply": load_ply,
+    "off": load_off,
+}
+
+
+def _format_of(path: Path, format: str | None, known: dict[str, object], action: str) -> str:
+    name = (format or path.suffix.lstrip(".")).lower()
+    if name not in known:
+        choices = ", ".join(sorted(known))
+        raise format_error(path, f"cannot {action} format {name or '(none)'!r}; use {choices}")
+    return name
+
+
+def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None) -> None:
+    """Write `mesh` to `path` in `format` (default: from the extension)."""
+    path = Path(path)
+    _WRITERS[_format_of(path, format, _WRITERS, "write")](mesh, path)
+
+
+def load_mesh(path: PathLike, validate: bool = True, format: str | None = None) -> PolyMesh:
+    """Read a mesh; with `validate`, raise `MeshValidityError` unless it is a closed,
+    oriented 2-manifold (malformed files raise `MeshFormatError`)."""
+    path = Path(path)
+    return _READERS[_format_of(path, format, _READERS, "read")](path, validate)
+
+
+__all__ = ["FORMATS", "atomic_write", "load_mesh", "save_mesh", "triangulate"]

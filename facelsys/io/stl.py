@@ -1,0 +1,33 @@
+"""Binary STL: float32 triangles with unit normals; geometry only (no labels).
+
+The whole body is one structured numpy array (50-byte records), written in one call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from facelsys.io._common import PathLike
+from facelsys.io.atomic import atomic_write
+from facelsys.io.triangulate import triangulate
+from facelsys.runtime.geometry import unit_normals
+from facelsys.runtime.mesh import PolyMesh
+
+_RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+# Readers sniff "solid" at the start to detect ascii STL; a binary header must not begin so.
+_HEADER = b"facelsys binary STL".ljust(80, b" ")
+
+
+def save_stl(mesh: PolyMesh, path: PathLike) -> None:
+    """Write the triangulated `mesh` as binary STL."""
+    tris, _ = triangulate(mesh)
+    corners = mesh.vertices[tris]
+    records = np.zeros(len(tris), dtype=_RECORD)
+    records["normal"] = unit_normals(
+        np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    )
+    records["corners"] = corners
+    with atomic_write(path, "wb") as out:
+        out.write(_HEADER)
+        out.write(np.uint32(len(tris)).astype("<u4").tobytes())
+        out.write(records.tobytes())

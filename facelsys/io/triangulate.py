@@ -1,0 +1,106 @@
+"""Polygon faces to triangles for the triangle-only formats (STL, GLB, 3MF).
+
+A face of degree k becomes exactly k - 2 triangles, oriented like the face, so a closed
+oriented polygon mesh stays a closed oriented triangle mesh with the same vertices.
+
+Why a fan is enough for most faces: in a strictly convex polygon every diagonal from one corner
+lies inside the polygon, so the fan (c0, ci, ci+1) covers it exactly once, keeps its winding and
+adds no vertex. Convexity is judged in the face's own plane (its Newell normal): every turn
+between consecutive edges, measured about that normal, must be a left turn clearly away from
+zero, and the turns must add up to one full revolution (ruling out star polygons, whose turns
+are all left but wind twice). That is one numpy pass over all corners.
+
+Every other face with area - concave, with (nearly) collinear corners where a fan would make
+slivers, or so far from planar that its projection folds over - is projected onto its plane
+and handed to `manifold3d.triangulate`, which returns k - 2 triangles following the input's
+edge directions even for self-overlapping input. Only those faces are looped over. Faces
+without area (zero Newell vector) have no plane to project to and keep the fan.
+"""
+
+from __future__ import annotations
+
+import manifold3d
+import numpy as np
+
+from facelsys.io._common import ranges
+from facelsys.runtime.geometry import face_sums
+from facelsys.runtime.mesh import PolyMesh
+
+# A corner turning by less than this (radians) counts as straight: a fan through it could
+# produce a zero-area triangle.
+STRAIGHT_TURN = 1e-6
+
+
+def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles (T, 3) int64 vertex ids and their source faces (T,) int64, ordered by face.
+
+    Faces of degree below 3 yield no triangle (the validator rejects such meshes).
+    """
+    topo = mesh.topology
+    n_tris = np.maximum(topo.face_degree - 2, 0)
+    tri_offsets = np.zeros(mesh.n_faces + 1, dtype=np.int64)
+    np.cumsum(n_tris, out=tri_offsets[1:])
+    tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), n_tris)
+
+    # Fan for every face first: triangle j of face f is corners (0, j + 1, j + 2).
+    first = mesh.face_offsets[tri_face]
+    step = np.arange(len(tri_face), dtype=np.int64) - tri_offsets[tri_face]
+    tri_corners = np.stack([first, first + step + 1, first + step + 2], axis=1)
+
+    robust = np.flatnonzero(~_fan_safe(mesh) & (n_tris > 1) & (mesh.face_areas > 0))
+    if len(robust):
+        tri_corners[ranges(tri_offsets[robust], n_tris[robust])] = _triangulate_projected(
+            mesh, robust
+        )
+    return mesh.corner_vertex[tri_corners], tri_face
+
+
+def _fan_safe(mesh: PolyMesh) -> np.ndarray:
+    """(F,) True where the face, projected onto its Newell plane, is strictly convex."""
+    topo = mesh.topology
+    ox, oy, oz = mesh.corner_edge_vectors  # (3, C): one coordinate per contiguous row
+    ix, iy, iz = (np.take(row, topo.prev_corner) for row in (ox, oy, oz))
+    nx, ny, nz = (np.take(mesh.face_normals[:, k], topo.corner_face) for k in range(3))
+    # Turn from the incoming to the outgoing edge about the normal, both projected onto the
+    # face plane: sine from the cross product's normal part, cosine from the in-plane dot.
+    sine = nx * (iy * oz - iz * oy) + ny * (iz * ox - ix * oz) + nz * (ix * oy - iy * ox)
+    cosine = (ix * ox + iy * oy + iz * oz) - (ix * nx + iy * ny + iz * nz) * (
+        ox * nx + oy * ny + oz * nz
+    )
+    turn = np.arctan2(sine, cosine)
+    all_left = face_sums((turn < STRAIGHT_TURN).astype(np.int64), mesh.face_offsets) == 0
+    one_revolution = face_sums(turn, mesh.face_offsets) < 3.0 * np.pi
+    return all_left & one_revolution
+
+
+def _triangulate_projected(mesh: PolyMesh, faces: np.ndarray) -> np.ndarray:
+    """Corner ids (sum of degree - 2 over `faces`, 3) triangulating `faces` in their planes."""
+    degree = mesh.face_degree[faces]
+    starts = mesh.face_offsets[faces]
+    corners = ranges(starts, degree)
+    u, w = _plane_basis(mesh.face_normals[faces])
+    centre = np.repeat(mesh.face_centroids[faces], degree, axis=0)
+    relative = mesh.vertices[mesh.corner_vertex[corners]] - centre
+    planar = np.stack(
+        [
+            np.einsum("ij,ij->i", relative, np.repeat(u, degree, axis=0)),
+            np.einsum("ij,ij->i", relative, np.repeat(w, degree, axis=0)),
+        ],
+        axis=1,
+    )
+    polygons = np.split(planar, np.cumsum(degree)[:-1])
+    local = [manifold3d.triangulate([polygon]) for polygon in polygons]
+    counts = np.array([len(t) for t in local], dtype=np.int64)
+    if not np.array_equal(counts, degree - 2):
+        bad = faces[counts != degree - 2]
+        raise RuntimeError(f"manifold3d.triangulate returned a wrong triangle count for {bad}")
+    return np.concatenate(local).astype(np.int64) + np.repeat(starts, degree - 2)[:, None]
+
+
+def _plane_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit in-plane axes (u, w) with u x w = normal, so counter-clockwise stays so in 2D."""
+    helper = np.zeros_like(normals)
+    helper[np.arange(len(normals)), np.argmin(np.abs(normals), axis=1)] = 1.0
+    u = np.cross(helper, normals)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    return u, np.cross(normals, u)

@@ -1,0 +1,620 @@
+"""Mesh files: round trips, triangulated exports checked by independent libraries, atomic
+writes, and readers that reject malformed or invalid input with a useful message."""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import struct
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import manifold3d
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import facelsys.io.obj
+import facelsys.io.ply
+from facelsys.errors import MeshFormatError, MeshValidityError
+from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh, triangulate
+from facelsys.io.triangulate import _fan_safe
+from facelsys.runtime.labels import LabelTable
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.testing import closed_meshes
+
+POLYGON_FORMATS = ("obj", "ply", "off")
+TRIANGLE_FORMATS = ("stl", "glb", "3mf")
+
+
+# -- test meshes --------------------------------------------------------------------------
+def unit_cube() -> PolyMesh:
+    v = np.array([(x, y, z) for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
+    faces = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [1, 3, 7, 5], [3, 2, 6, 7], [2, 0, 4, 6]]
+    labels = LabelTable.from_names(["bottom", "top", "side"], [(255, 0, 0), (0, 128, 255), None])
+    return PolyMesh.from_faces(v, faces, [0, 1, 2, 2, 2, 2], labels)
+
+
+def prism(outline: np.ndarray, labels: LabelTable | None = None) -> PolyMesh:
+    """Extrude a counter-clockwise 2D outline by 1: two n-gon caps and n quads."""
+    n = len(outline)
+    v = np.vstack([np.c_[outline, np.zeros(n)], np.c_[outline, np.ones(n)]])
+    caps = [list(range(n - 1, -1, -1)), list(range(n, 2 * n))]
+    sides = [[i, (i + 1) % n, (i + 1) % n + n, i + n] for i in range(n)]
+    face_label = [0, 1] + [2] * n
+    labels = labels or LabelTable.from_names(["cap_low", "cap_high", "wall"])
+    return PolyMesh.from_faces(v, caps + sides, face_label, labels)
+
+
+L_OUTLINE = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], dtype=float)
+
+
+def l_prism() -> PolyMesh:
+    return prism(L_OUTLINE)
+
+
+def hex_prism() -> PolyMesh:
+    angle = np.arange(6) * np.pi / 3
+    return prism(np.c_[np.cos(angle), np.sin(angle)])
+
+
+def torus_grid(ring: int = 24, sides: int = 12, labels: int = 3) -> PolyMesh:
+    i, j = np.meshgrid(np.arange(ring), np.arange(sides), indexing="ij")
+    a, b = 2 * np.pi * i / ring, 2 * np.pi * j / sides
+    r = 2.0 + np.cos(b)
+    v = np.stack([r * np.cos(a), r * np.sin(a), np.sin(b)], axis=-1).reshape(-1, 3)
+    i1, j1 = (i + 1) % ring, (j + 1) % sides
+    quads = np.stack([i * sides + j, i1 * sides + j, i1 * sides + j1, i * sides + j1], axis=-1)
+    face_label = ((i + j) % labels).reshape(-1)
+    table = LabelTable.from_names([f"band{k}" for k in range(labels)])
+    return PolyMesh.from_faces(v, quads.reshape(-1, 4), face_label, table)
+
+
+def bent_l_prism() -> PolyMesh:
+    """The L prism with one top corner raised: a non-planar concave L and two skew quads."""
+    mesh = l_prism()
+    v = mesh.vertices.copy()
+    v[10, 2] = 1.5
+    return mesh.replace(vertices=v)
+
+
+VALID_MESHES = {
+    "cube": unit_cube,
+    "l_prism": l_prism,
+    "bent_l_prism": bent_l_prism,
+    "hex_prism": hex_prism,
+    "torus": torus_grid,
+}
+
+
+def open_cube() -> PolyMesh:
+    cube = unit_cube()
+    return PolyMesh.from_faces(cube.vertices, cube.faces()[1:])
+
+
+def canonical(mesh: PolyMesh) -> list[tuple[str, tuple[int, ...]]]:
+    """Faces with their label names, each rotated to start at its smallest vertex, sorted:
+    equal for meshes that differ only in face order and starting corner."""
+    out = []
+    for face, label in zip(mesh.faces(), mesh.face_label.tolist(), strict=True):
+        k = face.index(min(face))
+        out.append((mesh.labels.names[label], tuple(face[k:] + face[:k])))
+    return sorted(out)
+
+
+# -- round trips --------------------------------------------------------------------------
+@pytest.mark.parametrize("fmt", POLYGON_FORMATS)
+@pytest.mark.parametrize("name", sorted(VALID_MESHES))
+def test_polygon_round_trip(tmp_path: Path, fmt: str, name: str) -> None:
+    mesh = VALID_MESHES[name]()
+    path = tmp_path / f"mesh.{fmt}"
+    save_mesh(mesh, path)
+    back = load_mesh(path)
+    assert np.array_equal(back.vertices, mesh.vertices)  # bit-exact
+    assert back.n_faces == mesh.n_faces
+    if fmt == "off":  # labels travel as colours only
+        assert sorted(back.faces()) == sorted(mesh.faces())
+        colors = mesh.labels.color_array()[mesh.face_label]
+        assert np.array_equal(back.labels.color_array()[back.face_label], colors)
+    else:
+        assert back.labels == mesh.labels
+        assert canonical(back) == canonical(mesh)
+    if fmt in ("ply", "off"):  # these keep the face order
+        assert back.faces() == mesh.faces()
+
+
+def test_round_trip_keeps_awkward_coordinates(tmp_path: Path) -> None:
+    cube = unit_cube()
+    v = cube.vertices * np.array([1e-300, np.pi, 1 / 3]) + np.array([1e17, -0.1, 5e-324])
+    mesh = cube.replace(vertices=v)
+    for fmt in POLYGON_FORMATS:
+        save_mesh(mesh, tmp_path / f"m.{fmt}")
+        assert np.array_equal(load_mesh(tmp_path / f"m.{fmt}", validate=False).vertices, v)
+
+
+def test_ply_keeps_unused_labels_and_reads_in_trimesh(tmp_path: Path) -> None:
+    mesh = unit_cube().replace(labels=unit_cube().labels.with_label("spare", (1, 2, 3)))
+    save_mesh(mesh, tmp_path / "m.ply")
+    assert load_mesh(tmp_path / "m.ply").labels == mesh.labels
+    loaded = trimesh.load(tmp_path / "m.ply", process=False)
+    assert len(loaded.faces) == 12
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mesh=closed_meshes(), fmt=st.sampled_from(POLYGON_FORMATS))
+def test_random_closed_meshes_round_trip(tmp_path_factory, mesh: PolyMesh, fmt: str) -> None:
+    path = tmp_path_factory.mktemp("rt") / f"m.{fmt}"
+    save_mesh(mesh, path)
+    back = load_mesh(path)
+    assert np.array_equal(back.vertices, mesh.vertices)
+    assert sorted(back.faces()) == sorted(mesh.faces())
+
+
+# -- triangulated exports -----------------------------------------------------------------
+def load_triangles(path: Path) -> trimesh.Trimesh:
+    """The file as one trimesh mesh. GLB primitives share one POSITION accessor, but trimesh
+    copies it into each primitive, so coincident vertices are merged back (exactly: they are
+    the same float32 values)."""
+    loaded = trimesh.load(path, force="mesh")
+    loaded.merge_vertices()
+    return loaded
+
+
+def manifold_of(tri: trimesh.Trimesh) -> manifold3d.Manifold:
+    mesh = manifold3d.Mesh(
+        vert_properties=np.asarray(tri.vertices, dtype=np.float32),
+        tri_verts=np.asarray(tri.faces, dtype=np.uint32),
+    )
+    mesh.merge()
+    return manifold3d.Manifold(mesh)
+
+
+@pytest.mark.parametrize("fmt", TRIANGLE_FORMATS)
+@pytest.mark.parametrize("name", sorted(VALID_MESHES))
+def test_triangulated_export_is_a_closed_solid(tmp_path: Path, fmt: str, name: str) -> None:
+    if fmt == "3mf":
+        pytest.importorskip("lxml", reason="trimesh reads 3MF only with lxml installed")
+    mesh = VALID_MESHES[name]()
+    path = tmp_path / f"mesh.{fmt}"
+    save_mesh(mesh, path)
+    tri = load_triangles(path)
+    assert len(tri.faces) == int((mesh.face_degree - 2).sum())
+    assert tri.is_watertight
+    assert tri.is_winding_consistent
+    # the volume our own triangulation encloses (differs from mesh.volume for skew faces)
+    p = mesh.vertices[triangulate(mesh)[0]]
+    volume = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6
+    assert volume > 0
+    assert tri.volume == pytest.approx(volume, rel=1e-5)
+    solid = manifold_of(tri)
+    assert solid.status() == manifold3d.Error.NoError
+    assert solid.volume() == pytest.approx(volume, rel=1e-5)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mesh=closed_meshes())
+def test_random_closed_meshes_triangulate_to_manifolds(mesh: PolyMesh) -> None:
+    tris, _ = triangulate(mesh)
+    solid = manifold3d.Manifold(
+        manifold3d.Mesh(
+            vert_properties=mesh.vertices.astype(np.float32), tri_verts=tris.astype(np.uint32)
+        )
+    )
+    assert solid.status() == manifold3d.Error.NoError
+    assert solid.volume() > 0
+
+
+def srgb_to_linear_reference(c: float) -> float:
+    return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+
+def read_glb(path: Path) -> tuple[dict, bytes]:
+    data = path.read_bytes()
+    magic, version, length = struct.unpack_from("<4sII", data)
+    assert (magic, version, length) == (b"glTF", 2, len(data))
+    json_length, json_kind = struct.unpack_from("<I4s", data, 12)
+    assert json_kind == b"JSON" and json_length % 4 == 0
+    bin_length, bin_kind = struct.unpack_from("<I4s", data, 20 + json_length)
+    assert bin_kind == b"BIN\x00" and bin_length % 4 == 0
+    body = data[28 + json_length :]
+    assert len(body) == bin_length
+    return json.loads(data[20 : 20 + json_length]), body
+
+
+def test_glb_materials_are_linearised_label_colours(tmp_path: Path) -> None:
+    mesh = unit_cube()
+    save_mesh(mesh, tmp_path / "m.glb")
+    doc, _ = read_glb(tmp_path / "m.glb")
+    assert [m["name"] for m in doc["materials"]] == list(mesh.labels.names)
+    for material, color in zip(doc["materials"], mesh.labels.colors, strict=True):
+        pbr = material["pbrMetallicRoughness"]
+        expected = [srgb_to_linear_reference(c / 255) for c in color] + [1.0]
+        assert pbr["baseColorFactor"] == pytest.approx(expected, abs=1e-12)
+        assert pbr["metallicFactor"] == 0.0
+    # the top label is sRGB (0, 128, 255): 128/255 decodes to 0.2158605, not 0.502
+    top = doc["materials"][1]["pbrMetallicRoughness"]["baseColorFactor"]
+    assert top == pytest.approx([0.0, 0.2158605, 1.0, 1.0], abs=1e-6)
+    primitives = doc["meshes"][0]["primitives"]
+    assert {p["attributes"]["POSITION"] for p in primitives} == {0}
+    counts = {p["material"]: doc["accessors"][p["indices"]]["count"] // 3 for p in primitives}
+    assert counts == {0: 2, 1: 2, 2: 8}
+    assert "NORMAL" not in primitives[0]["attributes"]
+
+
+def test_3mf_has_a_named_material_per_label(tmp_path: Path) -> None:
+    mesh = l_prism()
+    save_mesh(mesh, tmp_path / "m.3mf")
+    with zipfile.ZipFile(tmp_path / "m.3mf") as package:
+        root = ET.fromstring(package.read("3D/3dmodel.model"))
+    ns = {"m": "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"}
+    bases = root.findall(".//m:basematerials/m:base", ns)
+    assert [b.get("name") for b in bases] == list(mesh.labels.names)
+    expected = [f"#{r:02X}{g:02X}{b:02X}FF" for r, g, b in mesh.labels.colors]
+    assert [b.get("displaycolor") for b in bases] == expected
+    triangles = root.findall(".//m:triangle", ns)
+    default = root.find(".//m:object", ns).get("pindex")  # triangles without p1 use it
+    _, tri_face = triangulate(mesh)
+    labels = [int(t.get("p1", default)) for t in triangles]
+    assert labels == mesh.face_label[tri_face].tolist()
+    coords = [float(v.get("x")) for v in root.findall(".//m:vertex", ns)]
+    assert np.array_equal(np.float32(coords), mesh.vertices[:, 0].astype(np.float32))
+
+
+def test_stl_normals_point_outward(tmp_path: Path) -> None:
+    mesh = hex_prism()
+    save_mesh(mesh, tmp_path / "m.stl")
+    data = (tmp_path / "m.stl").read_bytes()
+    assert not data.startswith(b"solid")
+    (count,) = struct.unpack_from("<I", data, 80)
+    records = np.frombuffer(data, dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")],
+                            offset=84)  # fmt: skip
+    assert count == len(records) == int((mesh.face_degree - 2).sum())
+    centre = records["v"].mean(axis=1) - mesh.vertices.mean(axis=0)
+    assert np.all(np.einsum("ij,ij->i", records["n"], centre) > 0)
+    assert np.allclose(np.linalg.norm(records["n"], axis=1), 1.0)
+
+
+# -- triangulation ------------------------------------------------------------------------
+def triangle_vectors(mesh: PolyMesh, tris: np.ndarray) -> np.ndarray:
+    p = mesh.vertices[tris]
+    return 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def check_triangulation(mesh: PolyMesh) -> None:
+    tris, tri_face = triangulate(mesh)
+    assert tris.dtype == tri_face.dtype == np.int64
+    assert np.array_equal(np.bincount(tri_face, minlength=mesh.n_faces), mesh.face_degree - 2)
+    assert np.all(np.diff(tri_face) >= 0)
+    for f in range(mesh.n_faces):  # every triangle uses only its own face's vertices
+        assert set(tris[tri_face == f].ravel()) <= set(mesh.face(f).tolist())
+    area = triangle_vectors(mesh, tris)
+    along = np.einsum("ij,ij->i", area, mesh.face_normals[tri_face])
+    assert np.all(along > 0), "a triangle is flipped against its face or has no area"
+    assert np.allclose(np.bincount(tri_face, weights=along), mesh.face_areas)
+
+
+@pytest.mark.parametrize("name", sorted(VALID_MESHES))
+def test_triangulation_covers_each_face_once(name: str) -> None:
+    check_triangulation(VALID_MESHES[name]())
+
+
+def test_l_faces_are_concave_and_triangulated_inside() -> None:
+    mesh = l_prism()
+    assert _fan_safe(mesh).tolist() == [False, False] + [True] * 6
+    check_triangulation(mesh)
+    tris, tri_face = triangulate(mesh)
+    # The fan from the L's corner 0 would cross the notch: (0, 1, 2), (0, 2, 3) ... covers
+    # area outside the L, so the per-face area check above would fail for a fan.
+    assert np.bincount(tri_face, weights=np.linalg.norm(triangle_vectors(mesh, tris), axis=1))[
+        :2
+    ] == pytest.approx([3.0, 3.0])
+
+
+def test_collinear_corners_make_no_slivers() -> None:
+    # A square cap with a midpoint on every edge: a fan from corner 0 would make two
+    # zero-area triangles along the edges through corner 0's neighbours.
+    outline = np.array(
+        [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2], [0, 1]], dtype=float
+    )
+    mesh = prism(outline)
+    assert not _fan_safe(mesh)[0]
+    check_triangulation(mesh)
+
+
+def test_star_polygon_winding_twice_is_not_fanned() -> None:
+    angle = np.arange(5) * 4 * np.pi / 5  # the pentagram {5/2}: all left turns, two turns
+    v = np.c_[np.cos(angle), np.sin(angle), np.zeros(5)]
+    mesh = PolyMesh.from_faces(v, [[0, 1, 2, 3, 4]])
+    assert not _fan_safe(mesh)[0]
+    tris, _ = triangulate(mesh)
+    assert tris.shape == (3, 3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    radii=st.lists(st.floats(0.1, 10.0), min_size=3, max_size=24),
+    tilt=st.floats(-1.0, 1.0),
+)
+def test_star_shaped_polygons(radii: list[float], tilt: float) -> None:
+    """Polygons star-shaped about the origin (simple, often concave), in a tilted plane."""
+    n = len(radii)
+    angle = 2 * np.pi * np.arange(n) / n
+    flat = np.c_[np.array(radii) * np.cos(angle), np.array(radii) * np.sin(angle), np.zeros(n)]
+    c, s = np.cos(tilt), np.sin(tilt)
+    v = flat @ np.array([[1, 0, 0], [0, c, s], [0, -s, c]])
+    mesh = PolyMesh.from_faces(v, [list(range(n))])
+    if mesh.face_areas[0] < 1e-6:
+        return
+    check_triangulation(mesh)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    points=st.lists(
+        st.tuples(*[st.floats(-1.0, 1.0, allow_subnormal=False)] * 3), min_size=3, max_size=12
+    )
+)
+def test_any_polygon_gets_degree_minus_two_triangles_of_its_own(points: list) -> None:
+    """Random 3D polygons (non-planar, self-intersecting, repeated points): the count and the
+    vertex ids are always right, even where no good triangulation exists."""
+    mesh = PolyMesh.from_faces(np.array(points), [list(range(len(points)))])
+    tris, tri_face = triangulate(mesh)
+    assert tris.shape == (len(points) - 2, 3)
+    assert np.all(tri_face == 0)
+    assert np.all((tris >= 0) & (tris < len(points)))
+
+
+def test_triangulation_of_mixed_convex_and_concave_faces_in_bulk() -> None:
+    convex = torus_grid(16, 8)
+    concave = l_prism()
+    both = PolyMesh.from_faces(
+        np.vstack([convex.vertices, concave.vertices + 10]),
+        convex.faces() + [[i + convex.n_vertices for i in f] for f in concave.faces()],
+    )
+    check_triangulation(both)
+
+
+# -- OBJ details --------------------------------------------------------------------------
+def test_obj_writes_a_material_per_label(tmp_path: Path) -> None:
+    mesh = unit_cube()
+    save_mesh(mesh, tmp_path / "m.obj")
+    obj = (tmp_path / "m.obj").read_text().splitlines()
+    mtl = (tmp_path / "m.mtl").read_text().splitlines()
+    assert "mtllib m.mtl" in obj
+    assert [line for line in obj if line.startswith("usemtl")] == [
+        "usemtl bottom",
+        "usemtl top",
+        "usemtl side",
+    ]
+    assert [line.split()[1] for line in mtl if line.startswith("newmtl")] == list(mesh.labels.names)
+    kd = [tuple(float(x) for x in line.split()[1:]) for line in mtl if line.startswith("Kd")]
+    assert kd[0] == (1.0, 0.0, 0.0)
+    assert kd[1] == pytest.approx((0.0, 128 / 255, 1.0))
+    quads = [line for line in obj if line.startswith("f ")]
+    assert len(quads) == 6 and all(len(q.split()) == 5 for q in quads)  # n-gons kept
+
+
+def test_obj_reader_handles_indices_groups_and_unused_vertices(tmp_path: Path) -> None:
+    text = """# a cube: relative indices, texture/normal indices, g names, stray vertices
+v 9 9 9
+v 0 0 0
+v 1 0 0
+v 0 1 0
+v 1 1 0
+v 0 0 1
+v 1 0 1
+v 0 1 1
+v 1 1 1
+vt 0 0
+vn 0 0 1
+g bottom
+f 2/1 4/1 5/1 3/1
+g top
+f -4//1 -3//1 -1//1 -2//1
+g wall side
+f 2/1/1 3/1/1 7/1/1 6/1/1
+f 3 5 9 7
+f 5 4 8 9
+f 4 2 6 8
+v 5 5 5
+"""
+    (tmp_path / "c.obj").write_text(text)
+    mesh = load_mesh(tmp_path / "c.obj")
+    assert mesh.n_vertices == 8  # the two stray vertices are dropped
+    assert mesh.labels.names == ("bottom", "top", "wall_side")
+    assert mesh.face_label.tolist() == [0, 1, 2, 2, 2, 2]
+    assert mesh.faces()[1] == [4, 5, 7, 6]
+    assert mesh.volume == pytest.approx(1.0)
+
+
+def test_obj_colours_from_mtl_or_palette(tmp_path: Path) -> None:
+    save_mesh(unit_cube(), tmp_path / "m.obj")
+    assert load_mesh(tmp_path / "m.obj").labels.colors[0] == (255, 0, 0)
+    os.remove(tmp_path / "m.mtl")
+    labels = load_mesh(tmp_path / "m.obj").labels
+    assert labels.names == ("bottom", "top", "side")
+    assert labels.colors[0] == LabelTable.default(3).colors[0]
+
+
+# -- PLY and OFF readers ------------------------------------------------------------------
+def ply_header(fmt: str, n_vertices: int, n_faces: int, face_props: str) -> bytes:
+    return (
+        f"ply\nformat {fmt} 1.0\nelement vertex {n_vertices}\nproperty float x\n"
+        f"property float y\nproperty float z\nproperty uchar alpha\nelement face {n_faces}\n"
+        f"{face_props}end_header\n"
+    ).encode()
+
+
+def test_ply_big_endian_mixed_degrees(tmp_path: Path) -> None:
+    mesh = hex_prism()
+    vertex = np.zeros(mesh.n_vertices, dtype=[("xyz", ">f4", 3), ("a", "u1")])
+    vertex["xyz"] = mesh.vertices
+    records = b"".join(
+        struct.pack(f">i{len(f)}I", len(f), *f) + struct.pack(">h", 7) for f in mesh.faces()
+    )
+    props = "property list int uint vertex_index\nproperty short flags\n"
+    header = ply_header("binary_big_endian", mesh.n_vertices, mesh.n_faces, props)
+    (tmp_path / "be.ply").write_bytes(header + vertex.tobytes() + records)
+    back = load_mesh(tmp_path / "be.ply")
+    assert back.faces() == mesh.faces()
+    assert np.array_equal(back.vertices, mesh.vertices.astype(np.float32))
+
+
+def test_ply_ascii_colours_become_labels(tmp_path: Path) -> None:
+    mesh = unit_cube()
+    colors = [(255, 0, 0), (0, 0, 255), (9, 9, 9), (9, 9, 9), (9, 9, 9), (255, 0, 0)]
+    lines = [" ".join(map(repr, p)) + " 255" for p in mesh.vertices.tolist()]
+    lines += [
+        f"{len(f)} {' '.join(map(str, f))} {r} {g} {b}"
+        for f, (r, g, b) in zip(mesh.faces(), colors, strict=True)
+    ]
+    props = (
+        "property list uchar int vertex_indices\nproperty uchar red\n"
+        "property uchar green\nproperty uchar blue\n"
+    )
+    header = ply_header("ascii", mesh.n_vertices, mesh.n_faces, props)
+    (tmp_path / "a.ply").write_bytes(header + ("\n".join(lines) + "\n").encode())
+    back = load_mesh(tmp_path / "a.ply")
+    assert back.face_label.tolist() == [0, 1, 2, 2, 2, 0]
+    assert back.labels.colors == ((255, 0, 0), (0, 0, 255), (9, 9, 9))
+
+
+def test_off_reader_comments_and_float_colours(tmp_path: Path) -> None:
+    mesh = unit_cube()
+    lines = ["COFF  # coloured", f"{mesh.n_vertices} {mesh.n_faces} 12", ""]
+    lines += [" ".join(map(repr, p)) + " 0.5 0.5 0.5 1" for p in mesh.vertices.tolist()]
+    lines += [f"4 {' '.join(map(str, f))} 1.0 0.0 0.0 1.0" for f in mesh.faces()]
+    (tmp_path / "c.off").write_text("\n".join(lines) + "\n")
+    back = load_mesh(tmp_path / "c.off")
+    assert back.faces() == mesh.faces()
+    assert back.labels.colors == ((255, 0, 0),)
+
+
+# -- malformed and invalid input ----------------------------------------------------------
+MALFORMED = {
+    "bad_number.obj": ("v 0 0 0\nv 1 0 x\nv 0 1 0\nf 1 2 3\n", ":2:", "coordinate"),
+    "bad_index.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 4\n", ":5:", "out of range"),
+    "zero_index.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", ":4:", "out of range"),
+    "bad_token.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3a\n", ":4:", "vertex index"),
+    "digon.obj": ("v 0 0 0\nv 1 0 0\nf 1 2\n", ":3:", "three vertices"),
+    "short_vertex.obj": ("v 0 0\n", ":1:", "three coordinates"),
+    "bad_count.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n", ":6:", "vertex count"),
+    "bad_index.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", ":6:", "out of range"),
+    "short.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n", ":4:", "ends before"),
+    "not_off.off": ("PLY\n", ":1:", "not an OFF"),
+    "ascii_bad.ply": (
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 nope\n0 1 0\n3 0 1 2\n",
+        ":11:",
+        "bad number",
+    ),
+    "ascii_short.ply": (
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n",
+        ":13:",
+        "wrong number of values",
+    ),
+    "bad_header.ply": ("ply\nformat ascii 1.0\nelement vertex\nend_header\n", ":3:", "header"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MALFORMED))
+def test_malformed_text_names_file_and_line(tmp_path: Path, name: str) -> None:
+    text, where, what = MALFORMED[name]
+    (tmp_path / name).write_text(text)
+    with pytest.raises(MeshFormatError, match=what) as error:
+        load_mesh(tmp_path / name)
+    assert f"{name}{where}" in str(error.value)
+
+
+@pytest.mark.parametrize("cut", [1, 20, 200])
+def test_truncated_binary_ply(tmp_path: Path, cut: int) -> None:
+    save_mesh(hex_prism(), tmp_path / "m.ply")
+    data = (tmp_path / "m.ply").read_bytes()
+    (tmp_path / "m.ply").write_bytes(data[:-cut])
+    with pytest.raises(MeshFormatError, match=r"m\.ply.*truncated"):
+        load_mesh(tmp_path / "m.ply")
+
+
+def test_unknown_formats(tmp_path: Path) -> None:
+    with pytest.raises(MeshFormatError, match="cannot write format 'xyz'"):
+        save_mesh(unit_cube(), tmp_path / "m.xyz")
+    save_mesh(unit_cube(), tmp_path / "m.stl")
+    with pytest.raises(MeshFormatError, match="cannot read format 'stl'"):
+        load_mesh(tmp_path / "m.stl")
+    assert set(FORMATS) == {*POLYGON_FORMATS, *TRIANGLE_FORMATS}
+
+
+@pytest.mark.parametrize("fmt", POLYGON_FORMATS)
+def test_open_mesh_is_rejected_with_the_reason(tmp_path: Path, fmt: str) -> None:
+    save_mesh(open_cube(), tmp_path / f"open.{fmt}")
+    with pytest.raises(MeshValidityError, match=r"open\.\w+.*closed") as error:
+        load_mesh(tmp_path / f"open.{fmt}")
+    assert error.value.report.check("closed").ok is False
+    assert load_mesh(tmp_path / f"open.{fmt}", validate=False).n_faces == 5
+
+
+def test_non_manifold_input_is_rejected(tmp_path: Path) -> None:
+    cube = unit_cube()
+    v = np.vstack([cube.vertices, cube.vertices + np.array([1.0, 1.0, 0.0])])
+    shifted = [[i + 8 for i in f] for f in cube.faces()]
+    # merge the second cube's vertices on the shared vertical edge into the first's
+    edge = {8 + 0: 3, 8 + 4: 7}
+    shifted = [[edge.get(i, i) for i in f] for f in shifted]
+    mesh = PolyMesh.from_faces(v, cube.faces() + shifted)
+    save_mesh(mesh, tmp_path / "two.ply")
+    with pytest.raises(MeshValidityError, match=r"two\.ply") as error:
+        load_mesh(tmp_path / "two.ply")
+    assert "edge_manifold" in str(error.value)
+
+
+# -- atomic writes ------------------------------------------------------------------------
+def fail(*args, **kwargs):
+    raise RuntimeError("disk on fire")
+
+
+def test_atomic_write_commits_only_on_success(tmp_path: Path) -> None:
+    target = tmp_path / "out.bin"
+    with atomic_write(target, "wb") as handle:
+        handle.write(b"new")
+        assert not target.exists()
+    assert target.read_bytes() == b"new"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+    with pytest.raises(RuntimeError), atomic_write(target, "w") as handle:
+        handle.write("partial")
+        fail()
+    assert target.read_bytes() == b"new"
+    assert os.listdir(tmp_path) == ["out.bin"]
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_failing_writer_leaves_nothing_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, existing: bool
+) -> None:
+    if existing:
+        (tmp_path / "m.ply").write_bytes(b"old ply")
+        (tmp_path / "m.obj").write_bytes(b"old obj")
+    before = sorted(os.listdir(tmp_path))
+    monkeypatch.setattr(facelsys.io.ply, "_pack_faces", fail)  # after the header is written
+    monkeypatch.setattr(facelsys.io.obj, "row_text", fail)  # after MTL and vertices
+    for fmt in ("ply", "obj"):
+        with pytest.raises(RuntimeError, match="disk on fire"):
+            save_mesh(unit_cube(), tmp_path / f"m.{fmt}")
+    assert sorted(os.listdir(tmp_path)) == before
+    # 3MF: lib3mf streams through ctypes callbacks, which swallow exceptions; the writer
+    # must still notice the failure and discard the file.
+    monkeypatch.setattr(ctypes, "string_at", fail)
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        save_mesh(unit_cube(), tmp_path / "m.3mf")
+    assert sorted(os.listdir(tmp_path)) == before
+    if existing:
+        assert (tmp_path / "m.ply").read_bytes() == b"old ply"
+        assert (tmp_path / "m.obj").read_bytes() == b"old obj"
