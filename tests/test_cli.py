@@ -1,0 +1,126 @@
+"""The command line as a user meets it: outputs, messages and exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from facelsys.cli import main
+from facelsys.io import load_mesh
+from facelsys.runtime.seeds import SEEDS
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("name", sorted(SEEDS))
+def test_every_seed_writes_a_valid_file(tmp_path: Path, capsys, name: str) -> None:
+    target = tmp_path / f"{name}.ply"
+    code, out, _ = run(capsys, "seed", name, "-o", str(target))
+    assert code == 0 and "wrote" in out
+    code, out, _ = run(capsys, "validate", str(target))
+    assert code == 0 and "valid closed 2-manifold" in out
+
+
+def test_seed_parameters_and_bad_seed(tmp_path: Path, capsys) -> None:
+    code, _, _ = run(capsys, "seed", "prism", "7", "-o", str(tmp_path / "p.obj"))
+    assert code == 0
+    assert load_mesh(tmp_path / "p.obj").n_faces == 9
+    code, _, err = run(capsys, "seed", "prism", "2", "-o", str(tmp_path / "q.obj"))
+    assert code == 2 and "n >= 3" in err
+    assert not (tmp_path / "q.obj").exists()
+    with pytest.raises(SystemExit) as caught:
+        main(["seed", "sphere", "-o", str(tmp_path / "s.obj")])
+    assert caught.value.code == 2
+
+
+def test_validate_exit_codes(tmp_path: Path, capsys) -> None:
+    open_mesh = tmp_path / "open.obj"
+    open_mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    code, out, _ = run(capsys, "validate", str(open_mesh))
+    assert code == 1 and "boundary edges" in out
+    code, out, _ = run(capsys, "validate", "--json", str(open_mesh))
+    report = json.loads(out)
+    assert code == 1 and report["ok"] is False
+    code, _, err = run(capsys, "validate", str(tmp_path / "missing.obj"))
+    assert code == 2 and "missing.obj" in err
+    garbage = tmp_path / "bad.ply"
+    garbage.write_text("not a ply file\n")
+    code, _, err = run(capsys, "validate", str(garbage))
+    assert code == 2 and "bad.ply" in err
+
+
+def test_stats_text_and_json(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "torus.obj"
+    run(capsys, "seed", "torus", "12", "6", "-o", str(target))
+    code, out, _ = run(capsys, "stats", str(target))
+    assert code == 0 and "genus 1" in out and "V E F       72 144 72" in out
+    code, out, _ = run(capsys, "stats", "--json", str(target))
+    stats = json.loads(out)
+    assert stats["genus"] == 1 and stats["faces_per_degree"] == {"4": 72}
+    assert stats["euler_characteristic"] == 0
+
+
+def test_apply_labels_roles_with_modulus(tmp_path: Path, capsys) -> None:
+    cube, out_file = tmp_path / "cube.obj", tmp_path / "spiky.obj"
+    run(capsys, "seed", "cube", "-o", str(cube))
+    code, _, _ = run(
+        capsys, "apply", "extrude", str(cube), "-o", str(out_file),
+        "-p", "height=0.4", "-r", "top=Spike", "-r", "sides=RimA,RimB",
+    )  # fmt: skip
+    assert code == 0
+    mesh = load_mesh(out_file)
+    assert mesh.label_counts() == {"Spike": 6, "RimA": 12, "RimB": 12}
+    # Only one label's faces.
+    code, _, _ = run(
+        capsys, "apply", "stellate", str(out_file), "-l", "Spike", "-o", str(out_file),
+        "-r", "sides=Tip",
+    )  # fmt: skip
+    assert code == 0
+    assert load_mesh(out_file).label_counts()["Tip"] == 24
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["apply", "extrud"], "did you mean 'extrude'"),
+        (["apply", "extrude", "-p", "hieght=1"], "did you mean 'height'"),
+        (["apply", "extrude", "-p", "height=tall"], "not a number"),
+        (["apply", "extrude", "-p", "scale=0"], "outside its range"),
+        (["apply", "extrude", "-l", "Nope"], "has no label 'Nope'"),
+        (["apply", "extrude", "-r", "sides"], "NAME=VALUE"),
+    ],
+)
+def test_apply_bad_input_exits_2_and_writes_nothing(tmp_path: Path, capsys, argv, fragment) -> None:
+    cube, target = tmp_path / "cube.obj", tmp_path / "out.obj"
+    run(capsys, "seed", "cube", "-o", str(cube))
+    operator, *rest = argv[1:]
+    code, _, err = run(capsys, "apply", operator, str(cube), "-o", str(target), *rest)
+    assert code == 2
+    assert fragment in err
+    assert not target.exists()
+
+
+def test_ops_lists_every_operator(capsys) -> None:
+    from facelsys.runtime.ops import OPERATORS
+
+    code, out, _ = run(capsys, "ops")
+    assert code == 0
+    for name in OPERATORS:
+        assert f"{name}:" in out
+
+
+def test_console_script_help() -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "facelsys.cli", "--help"], capture_output=True, text=True
+    )
+    assert done.returncode == 0
+    for command in ("seed", "validate", "stats", "apply", "ops"):
+        assert command in done.stdout

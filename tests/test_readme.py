@@ -1,0 +1,16 @@
+"""The README's operator table is the registry's: regenerate it with `facelsys ops --markdown`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from facelsys.runtime.ops.catalog import operators_markdown
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_operator_table_matches_the_registry() -> None:
+    text = README.read_text()
+    begin, end = "<!-- operators:begin -->\n", "<!-- operators:end -->"
+    table = text[text.index(begin) + len(begin) : text.index(end)]
+    assert table == operators_markdown(), "README operator table is stale: run `make readme`"
