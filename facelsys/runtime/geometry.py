@@ -13,10 +13,25 @@ from __future__ import annotations
 import numpy as np
 
 
+def uniform_degree(face_offsets: np.ndarray) -> int | None:
+    """The common degree when every face has the same number of corners (all-triangle and
+    all-quad meshes are the usual case), else None: such meshes reshape instead of gather."""
+    n_faces = len(face_offsets) - 1
+    if n_faces == 0:
+        return None
+    degree = int(face_offsets[1] - face_offsets[0])
+    if face_offsets[-1] != degree * n_faces or np.any(np.diff(face_offsets) != degree):
+        return None
+    return degree
+
+
 def face_sums(values: np.ndarray, face_offsets: np.ndarray) -> np.ndarray:
     """(F,) per-face sums of per-corner `values` (C,)."""
     if len(face_offsets) <= 1:
         return np.zeros(0, dtype=values.dtype)
+    degree = uniform_degree(face_offsets)
+    if degree is not None:
+        return values.reshape(-1, degree).sum(axis=1)
     return np.add.reduceat(values, face_offsets[:-1])
 
 
@@ -59,9 +74,16 @@ def newell_vectors(
     With r_i the corner relative to the centroid and d_i its edge, r_i x r_{i+1} = r_i x d_i.
     """
     rel = np.empty_like(corner_xyz)
+    degree = uniform_degree(face_offsets)
     for k in range(3):
-        np.take(centroids[:, k], corner_face, out=rel[k], mode="clip")
-        np.subtract(corner_xyz[k], rel[k], out=rel[k])
+        if degree is not None:
+            shape = (len(centroids), degree)
+            np.subtract(
+                corner_xyz[k].reshape(shape), centroids[:, k, None], out=rel[k].reshape(shape)
+            )
+        else:
+            np.take(centroids[:, k], corner_face, out=rel[k], mode="clip")
+            np.subtract(corner_xyz[k], rel[k], out=rel[k])
     out = np.empty((len(face_offsets) - 1, 3))
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3

@@ -287,9 +287,7 @@ class PolyMesh:
     @cached_property
     def vertex_used(self) -> np.ndarray:
         """(V,) True for vertices that some corner refers to."""
-        used = np.zeros(self.n_vertices, dtype=bool)
-        used[self.corner_vertex] = True
-        return _readonly(used)
+        return _readonly(self.topology.vertex_valence > 0)
 
     @cached_property
     def volume(self) -> float:

@@ -175,7 +175,9 @@ def _component_labels(mesh: PolyMesh) -> tuple[int, np.ndarray]:
             (np.ones(mesh.n_corners, np.int8), topo.face_neighbours, mesh.face_offsets),
             shape=(mesh.n_faces, mesh.n_faces),
         )
-        return connected_components(graph, directed=False)
+        # Symmetric (opposite corners pair up), so strong components are the components,
+        # and scipy finds them without first symmetrising the graph (4x faster).
+        return connected_components(graph, directed=True, connection="strong")
     # General case: a face-edge incidence graph, so any shared edge links its faces.
     n = mesh.n_faces + topo.n_edges
     graph = csr_matrix(
@@ -188,68 +190,18 @@ def _component_labels(mesh: PolyMesh) -> tuple[int, np.ndarray]:
     return int(face_labels.max()) + 1 if mesh.n_faces else 0, face_labels
 
 
-def validate(
-    mesh: PolyMesh, *, edge_tolerance: float = 1e-9, area_tolerance: float = 1e-12
-) -> ValidationReport:
-    """Run every check on `mesh` and return the report (never raises on a bad mesh)."""
+def _edge_checks(mesh: PolyMesh) -> list[Check]:
+    """`closed`, `edge_manifold` and `oriented`: all pass at once when every corner has an
+    opposite corner; otherwise each failure is located."""
     topo = mesh.topology
+    if topo.is_closed_manifold_edges:
+        return [
+            Check("closed", True, "every edge has two faces"),
+            Check("edge_manifold", True, "no edge has more than two faces"),
+            Check("oriented", True, "neighbouring faces agree in orientation"),
+        ]
     checks: list[Check] = []
     n_faces = mesh.n_faces
-
-    if n_faces == 0:
-        empty = Check("faces", False, "the mesh has no faces")
-        return ValidationReport((empty,), mesh.n_vertices, 0, 0, mesh.n_vertices, 0, None, None)
-
-    used = mesh.vertex_used
-    n_used = int(used.sum())
-    finite_rows = np.isfinite(mesh.vertices).all(axis=1)
-    bad_vertices = np.flatnonzero(used & ~finite_rows)
-    finite_ok = len(bad_vertices) == 0
-    checks.append(
-        Check("finite", True, "all coordinates finite")
-        if finite_ok
-        else Check(
-            "finite",
-            False,
-            f"{len(bad_vertices)} vertices with NaN or infinite coordinates: "
-            f"{_first(bad_vertices)}",
-            vertices=bad_vertices,
-        )
-    )
-
-    small = np.flatnonzero(topo.face_degree < 3)
-    checks.append(
-        Check("face_degree", True, "every face has >= 3 corners")
-        if len(small) == 0
-        else Check(
-            "face_degree", False, f"{len(small)} faces with < 3 corners: {_first(small)}", small
-        )
-    )
-
-    repeated = _faces_with_repeated_vertex(mesh)
-    checks.append(
-        Check("repeated_vertex", True, "no face visits a vertex twice")
-        if len(repeated) == 0
-        else Check(
-            "repeated_vertex",
-            False,
-            f"{len(repeated)} faces visit a vertex twice: {_first(repeated)}",
-            repeated,
-        )
-    )
-
-    unused = np.flatnonzero(~used)
-    checks.append(
-        Check("unused_vertex", True, "every vertex is used")
-        if len(unused) == 0
-        else Check(
-            "unused_vertex",
-            False,
-            f"{len(unused)} vertices used by no face: {_first(unused)}",
-            vertices=unused,
-        )
-    )
-
     counts = topo.edge_use_count
     edge_vertices = topo.edge_vertices
     corner_edge = topo.edge_of_corner
@@ -317,6 +269,73 @@ def validate(
                 edges=edge_vertices[misoriented],
             )
         )
+
+    return checks
+
+
+def validate(
+    mesh: PolyMesh, *, edge_tolerance: float = 1e-9, area_tolerance: float = 1e-12
+) -> ValidationReport:
+    """Run every check on `mesh` and return the report (never raises on a bad mesh)."""
+    topo = mesh.topology
+    checks: list[Check] = []
+    n_faces = mesh.n_faces
+
+    if n_faces == 0:
+        empty = Check("faces", False, "the mesh has no faces")
+        return ValidationReport((empty,), mesh.n_vertices, 0, 0, mesh.n_vertices, 0, None, None)
+
+    used = topo.vertex_valence > 0
+    n_used = int(used.sum())
+    finite_rows = np.isfinite(mesh.vertices).all(axis=1)
+    bad_vertices = np.flatnonzero(used & ~finite_rows)
+    finite_ok = len(bad_vertices) == 0
+    checks.append(
+        Check("finite", True, "all coordinates finite")
+        if finite_ok
+        else Check(
+            "finite",
+            False,
+            f"{len(bad_vertices)} vertices with NaN or infinite coordinates: "
+            f"{_first(bad_vertices)}",
+            vertices=bad_vertices,
+        )
+    )
+
+    small = np.flatnonzero(topo.face_degree < 3)
+    checks.append(
+        Check("face_degree", True, "every face has >= 3 corners")
+        if len(small) == 0
+        else Check(
+            "face_degree", False, f"{len(small)} faces with < 3 corners: {_first(small)}", small
+        )
+    )
+
+    repeated = _faces_with_repeated_vertex(mesh)
+    checks.append(
+        Check("repeated_vertex", True, "no face visits a vertex twice")
+        if len(repeated) == 0
+        else Check(
+            "repeated_vertex",
+            False,
+            f"{len(repeated)} faces visit a vertex twice: {_first(repeated)}",
+            repeated,
+        )
+    )
+
+    unused = np.flatnonzero(~used)
+    checks.append(
+        Check("unused_vertex", True, "every vertex is used")
+        if len(unused) == 0
+        else Check(
+            "unused_vertex",
+            False,
+            f"{len(unused)} vertices used by no face: {_first(unused)}",
+            vertices=unused,
+        )
+    )
+
+    checks.extend(_edge_checks(mesh))
 
     edges_ok = topo.is_closed_manifold_edges
     if edges_ok and len(repeated) == 0:
@@ -387,7 +406,7 @@ def validate(
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
         lengths = mesh.corner_edge_lengths
         short = lengths < edge_tolerance * diagonal
-        short_edges = np.unique(corner_edge[short])
+        short_edges = np.unique(topo.edge_of_corner[short])
         checks.append(
             Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
             if len(short_edges) == 0
@@ -395,9 +414,9 @@ def validate(
                 "short_edge",
                 False,
                 f"{len(short_edges)} edges shorter than {edge_tolerance:g} x the bounding-box "
-                f"diagonal: {_edge_text(edge_vertices[short_edges])}",
+                f"diagonal: {_edge_text(topo.edge_vertices[short_edges])}",
                 faces=np.unique(topo.corner_face[short]),
-                edges=edge_vertices[short_edges],
+                edges=topo.edge_vertices[short_edges],
             )
         )
         perimeter = mesh.face_sizes * topo.face_degree
