@@ -116,7 +116,7 @@ def test_operators_keep_a_closed_manifold_and_touch_only_their_faces(case) -> No
 @given(operator_cases())
 def test_positive_settings_give_fully_valid_meshes(case) -> None:
     mesh, name, faces, params = case
-    if any(np.any(np.asarray(v) < 0) for k, v in params.items() if k == "height"):
+    if any(np.any(np.asarray(v) < 0) for k, v in params.items() if k in ("height", "spike")):
         return
     report = validate(apply_operator(mesh, name, faces, **params).mesh)
     assert report.ok, f"{name} {params}\n{report}"

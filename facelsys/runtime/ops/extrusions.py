@@ -48,11 +48,14 @@ def stacked_recipe(name: str, segments: int) -> Recipe:
 def _cap_rings(sel: Selection, p: Mapping[str, np.ndarray], segments: int) -> np.ndarray:
     """(segments, Cs, 3): ring j at fraction j/k of the height, scale and twist."""
     radial = corner_radial(sel)
-    normal = sel.per_corner(sel.normal)
+    twist = p["twist"]
+    normal = sel.per_corner(sel.normal) if np.any(twist) else None
     rings = []
     for j in range(1, segments + 1):
         f = j / segments
-        twisted = rotate_about(radial, normal, sel.per_corner(p["twist"]) * f)
+        twisted = (
+            radial if normal is None else rotate_about(radial, normal, sel.per_corner(twist) * f)
+        )
         factor = 1.0 + (p["scale"] - 1.0) * f
         rings.append(lifted(sel, twisted, factor, p["height"] * f))
     return np.stack(rings)

@@ -41,23 +41,22 @@ def unit(vectors: np.ndarray) -> np.ndarray:
 
 def corner_radial(sel: Selection) -> np.ndarray:
     """(Cs, 3) p_i - c: from the centroid to each corner."""
-    return sel.points - sel.per_corner(sel.centroid)
+    return sel.radial
 
 
 def edge_radial(sel: Selection) -> np.ndarray:
     """(Cs, 3) (mid(e_i) - c) / cos(pi/n): towards each edge midpoint, scaled so that on a
     regular polygon it has the length of the circumradius (the half-step rotated polygon)."""
-    scale = 1.0 / np.cos(np.pi / sel.corner_degree)
-    return (sel.midpoints - sel.per_corner(sel.centroid)) * scale[:, None]
+    to_mid = sel.add_per_face(sel.midpoints.copy(), -sel.centroid)
+    return sel.scale_per_face(to_mid, 1.0 / np.cos(np.pi / sel.degree))
 
 
 def lifted(
     sel: Selection, radial: np.ndarray, factor: np.ndarray, height: np.ndarray
 ) -> np.ndarray:
     """(Cs, 3) c + factor * radial + height * N, with per-face `factor` and `height`."""
-    c = sel.per_corner(sel.centroid)
-    n = sel.per_corner(sel.normal)
-    return c + radial * sel.per_corner(factor)[:, None] + n * sel.per_corner(height)[:, None]
+    out = sel.scale_per_face(radial, np.broadcast_to(factor, (len(sel),)))
+    return sel.add_per_face(out, sel.centroid + sel.normal * height[:, None])
 
 
 def uniform_antiprism_height(n: np.ndarray) -> np.ndarray:

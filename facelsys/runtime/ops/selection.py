@@ -72,9 +72,36 @@ class Selection:
         return np.take(self.degree, self.owner)
 
     @cached_property
+    def uniform_degree(self) -> int | None:
+        """The degree shared by every selected face, or None: then per-face values broadcast
+        over (S, n, ...) views instead of being gathered per corner."""
+        if len(self.degree) == 0:
+            return None
+        n = int(self.degree[0])
+        return (
+            n if n * len(self.degree) == self.n_corners and bool(np.all(self.degree == n)) else None
+        )
+
+    def add_per_face(self, out: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """out (Cs, k) += per-face values (S, k) of each corner's face, in place."""
+        n = self.uniform_degree
+        if n is not None:
+            out.reshape(len(self), n, -1)[...] += values[:, None, :]
+        else:
+            out += np.repeat(values, self.degree, axis=0)
+        return out
+
+    def scale_per_face(self, values: np.ndarray, factors: np.ndarray) -> np.ndarray:
+        """(Cs, k) per-corner `values` times the per-face `factors` (S,) of their faces."""
+        n = self.uniform_degree
+        if n is not None:
+            return (values.reshape(len(self), n, -1) * factors[:, None, None]).reshape(values.shape)
+        return values * np.repeat(factors, self.degree)[:, None]
+
+    @cached_property
     def points(self) -> np.ndarray:
         """(Cs, 3) positions p_i of the selected corners."""
-        return self.mesh.vertices[self.mesh.corner_vertex[self.corner]]
+        return np.take(self.mesh.vertices, np.take(self.mesh.corner_vertex, self.corner), axis=0)
 
     @cached_property
     def midpoints(self) -> np.ndarray:
@@ -97,9 +124,14 @@ class Selection:
         return self.mesh.face_sizes[self.faces]
 
     @cached_property
+    def radial(self) -> np.ndarray:
+        """(Cs, 3) p_i - c: from the centroid to each corner."""
+        return self.add_per_face(self.points.copy(), -self.centroid)
+
+    @cached_property
     def radius(self) -> np.ndarray:
         """(S,) mean distance of the corners from the centroid (circumradius when regular)."""
-        d = np.linalg.norm(self.points - self.centroid[self.owner], axis=1)
+        d = np.linalg.norm(self.radial, axis=1)
         return np.add.reduceat(d, self.corner_start) / self.degree
 
     def per_corner(self, values: np.ndarray) -> np.ndarray:
