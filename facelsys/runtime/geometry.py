@@ -72,9 +72,23 @@ def newell_vectors(
     area of the centroid fan for non-planar ones.
 
     With r_i the corner relative to the centroid and d_i its edge, r_i x r_{i+1} = r_i x d_i.
+    A triangle's Newell vector is d_0 x d_1 and a quad's the cross product of its diagonals
+    (d_0 + d_1) x (d_1 + d_2): all-triangle and all-quad meshes take those shortcuts.
     """
-    rel = np.empty_like(corner_xyz)
     degree = uniform_degree(face_offsets)
+    if degree in (3, 4):
+        e = edge_xyz.reshape(3, -1, degree)
+        a, b = (
+            (e[:, :, 0], e[:, :, 1])
+            if degree == 3
+            else (e[:, :, 0] + e[:, :, 1], e[:, :, 1] + e[:, :, 2])
+        )
+        out = np.empty((e.shape[1], 3))
+        for k in range(3):
+            i, j = (k + 1) % 3, (k + 2) % 3
+            np.subtract(a[i] * b[j], a[j] * b[i], out=out[:, k])
+        return out
+    rel = np.empty_like(corner_xyz)
     for k in range(3):
         if degree is not None:
             shape = (len(centroids), degree)

@@ -279,7 +279,7 @@ class PolyMesh:
     @cached_property
     def bounds(self) -> np.ndarray:
         """(2, 3) min and max corner of the axis-aligned bounding box of used vertices."""
-        used = self.vertices[self.vertex_used] if self.n_corners else self.vertices
+        used = self.vertices if self.vertex_used.all() else self.vertices[self.vertex_used]
         if len(used) == 0:
             return np.zeros((2, 3))
         return _readonly(np.stack([used.min(axis=0), used.max(axis=0)]))

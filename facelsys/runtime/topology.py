@@ -77,14 +77,13 @@ class Topology:
 
     # -- edges ---------------------------------------------------------------------------
     @cached_property
-    def _edge_grouping(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Sort corners by undirected edge key; returns (sorted corners, group starts,
-        edge id per corner, use count per edge)."""
+    def _edge_sort(self) -> tuple[np.ndarray, np.ndarray]:
+        """Corners sorted by undirected edge key, and where each key's run starts."""
         tail = self.corner_vertex
         head = self.corner_head
-        low = np.minimum(tail, head)
-        high = np.maximum(tail, head)
-        key = low * np.int64(max(self.n_vertices, 1)) + high
+        key = np.minimum(tail, head)
+        key *= np.int64(max(self.n_vertices, 1))
+        key += np.maximum(tail, head)
         corner_bits = max(int(self.n_corners).bit_length(), 1)
         key_bits = max(int(self.n_vertices) ** 2, 1).bit_length()
         if key_bits + corner_bits <= 64:
@@ -103,32 +102,51 @@ class Topology:
         if self.n_corners:
             is_start[0] = True
             np.not_equal(sorted_key[1:], sorted_key[:-1], out=is_start[1:])
-        starts = np.flatnonzero(is_start)
-        edge_sorted = np.cumsum(is_start) - 1
-        edge_of_corner = np.empty(self.n_corners, dtype=np.int64)
-        edge_of_corner[sorted_corner] = edge_sorted
-        counts = np.diff(np.append(starts, self.n_corners))
-        return sorted_corner, starts, edge_of_corner, counts
+        return sorted_corner, is_start
+
+    @cached_property
+    def _all_edges_paired(self) -> bool:
+        """True when every undirected edge is used by exactly two corners (the usual case:
+        then sorted positions 2k and 2k+1 are edge k, and no search is needed)."""
+        _, is_start = self._edge_sort
+        return (
+            self.n_corners % 2 == 0
+            and bool(np.all(is_start[0::2]))
+            and not bool(np.any(is_start[1::2]))
+        )
+
+    @cached_property
+    def _edge_starts(self) -> np.ndarray:
+        if self._all_edges_paired:
+            return np.arange(0, self.n_corners, 2, dtype=np.int64)
+        return np.flatnonzero(self._edge_sort[1])
 
     @cached_property
     def edge_of_corner(self) -> np.ndarray:
         """(C,) undirected edge id of each corner's edge."""
-        return _frozen(self._edge_grouping[2])
+        sorted_corner, is_start = self._edge_sort
+        edge_of_corner = np.empty(self.n_corners, dtype=np.int64)
+        if self._all_edges_paired:
+            edge_of_corner[sorted_corner] = np.arange(self.n_corners, dtype=np.int64) >> 1
+        else:
+            edge_of_corner[sorted_corner] = np.cumsum(is_start) - 1
+        return _frozen(edge_of_corner)
 
     @cached_property
     def edge_use_count(self) -> np.ndarray:
         """(E,) how many corners use each undirected edge (2 on a closed manifold)."""
-        return _frozen(self._edge_grouping[3])
+        if self._all_edges_paired:
+            return _frozen(np.full(self.n_corners // 2, 2, dtype=np.int64))
+        return _frozen(np.diff(np.append(self._edge_starts, self.n_corners)))
 
     @property
     def n_edges(self) -> int:
-        return len(self.edge_use_count)
+        return len(self._edge_starts)
 
     @cached_property
     def edge_corner(self) -> np.ndarray:
         """(E,) one corner of each edge (the first in sorted order)."""
-        sorted_corner, starts, _, _ = self._edge_grouping
-        return _frozen(sorted_corner[starts])
+        return _frozen(self._edge_sort[0][self._edge_starts])
 
     @cached_property
     def edge_vertices(self) -> np.ndarray:
@@ -141,15 +159,18 @@ class Topology:
     def opposite_corner(self) -> np.ndarray:
         """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
         exactly two corners running in opposite directions."""
-        sorted_corner, starts, _, counts = self._edge_grouping
-        opposite = np.full(self.n_corners, -1, dtype=np.int64)
-        pair_start = starts[counts == 2]
-        first = sorted_corner[pair_start]
-        second = sorted_corner[pair_start + 1]
+        sorted_corner, _ = self._edge_sort
+        if self._all_edges_paired:
+            first, second = sorted_corner[0::2], sorted_corner[1::2]
+        else:
+            pair_start = self._edge_starts[self.edge_use_count == 2]
+            first, second = sorted_corner[pair_start], sorted_corner[pair_start + 1]
         reversed_pair = (self.corner_vertex[first] == self.corner_head[second]) & (
             self.corner_vertex[first] != self.corner_vertex[second]
         )
-        first, second = first[reversed_pair], second[reversed_pair]
+        if not reversed_pair.all():
+            first, second = first[reversed_pair], second[reversed_pair]
+        opposite = np.full(self.n_corners, -1, dtype=np.int64)
         opposite[first] = second
         opposite[second] = first
         return _frozen(opposite)

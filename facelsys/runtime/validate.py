@@ -30,6 +30,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
+from facelsys.runtime.geometry import uniform_degree
 from facelsys.runtime.mesh import PolyMesh
 
 EXAMPLES_SHOWN = 8
@@ -138,6 +139,14 @@ def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
     """Faces that visit some vertex twice, adjacent or not."""
     topo = mesh.topology
     cv = mesh.corner_vertex
+    degree = uniform_degree(mesh.face_offsets)
+    if degree is not None:
+        # Compare columns of the (F, d) corner table: corner i with corner i + k.
+        table = cv.reshape(-1, degree)
+        hit = np.zeros(mesh.n_faces, dtype=bool)
+        for k in range(1, degree // 2 + 1):
+            hit |= (table == np.roll(table, -k, axis=1)).any(axis=1)
+        return np.flatnonzero(hit)
     hit = np.zeros(mesh.n_faces, dtype=bool)
     hit[topo.corner_face[cv == topo.corner_head]] = True
     # Non-adjacent repeats: compare each corner with the one k steps ahead, 2 <= k <= d/2.
@@ -146,11 +155,11 @@ def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
     k = 2
     while len(candidates):
         face = topo.corner_face[candidates]
-        degree = degree_of_corner[candidates]
-        ahead = mesh.face_offsets[face] + (topo.corner_index[candidates] + k) % degree
+        degree_here = degree_of_corner[candidates]
+        ahead = mesh.face_offsets[face] + (topo.corner_index[candidates] + k) % degree_here
         hit[face[cv[candidates] == cv[ahead]]] = True
         k += 1
-        candidates = candidates[degree >= 2 * k]
+        candidates = candidates[degree_here >= 2 * k]
     return np.flatnonzero(hit)
 
 
@@ -374,20 +383,21 @@ def validate(
     euler = n_used - topo.n_edges + n_faces
     genus: int | None = None
     if edges_ok and vertex_ok:
-        # Per component: chi_c = V_c - E_c + F_c must be 2 - 2 g_c with g_c >= 0.
-        corner_component = face_component[topo.corner_face]
-        vertex_component = np.zeros(mesh.n_vertices, dtype=np.int64)
-        vertex_component[mesh.corner_vertex] = corner_component  # one piece per manifold vertex
-        v_c = np.bincount(vertex_component[used], minlength=n_components)
-        e_c = np.bincount(corner_component, minlength=n_components) // 2
-        f_c = np.bincount(face_component, minlength=n_components)
-        chi_c = v_c - e_c + f_c
+        # Per piece: chi = V - E + F must be 2 - 2g with g >= 0.
+        if n_components == 1:
+            chi_c = np.array([euler])
+        else:
+            corner_component = face_component[topo.corner_face]
+            vertex_component = np.zeros(mesh.n_vertices, dtype=np.int64)
+            vertex_component[mesh.corner_vertex] = corner_component  # one piece per vertex
+            v_c = np.bincount(vertex_component[used], minlength=n_components)
+            e_c = np.bincount(corner_component, minlength=n_components) // 2
+            f_c = np.bincount(face_component, minlength=n_components)
+            chi_c = v_c - e_c + f_c
         bad = np.flatnonzero((chi_c > 2) | (chi_c % 2 != 0))
         if len(bad) == 0:
             genus = int((2 * n_components - euler) // 2)
-            checks.append(
-                Check("euler", True, f"V - E + F = {euler}, genus {genus}"),
-            )
+            checks.append(Check("euler", True, f"V - E + F = {euler}, genus {genus}"))
         else:
             checks.append(
                 Check(
@@ -406,7 +416,7 @@ def validate(
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
         lengths = mesh.corner_edge_lengths
         short = lengths < edge_tolerance * diagonal
-        short_edges = np.unique(topo.edge_of_corner[short])
+        short_edges = np.unique(topo.edge_of_corner[short]) if short.any() else short[:0]
         checks.append(
             Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
             if len(short_edges) == 0
