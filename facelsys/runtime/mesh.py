@@ -293,6 +293,10 @@ class PolyMesh:
     def volume(self) -> float:
         """Signed enclosed volume; positive for outward-facing normals."""
         centre = self.bounds.mean(axis=0)
+        if geometry.uniform_degree(self.face_offsets) == 3:
+            # Planar faces: any corner is as good as the centroid, and corner 0 is at hand.
+            first = self.corner_positions[:, 0::3].T
+            return geometry.signed_volume(first, self.face_newell, centre)
         return geometry.signed_volume(self.face_centroids, self.face_newell, centre)
 
     def label_counts(self) -> dict[str, int]:

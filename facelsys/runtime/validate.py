@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
@@ -176,17 +176,25 @@ def _duplicate_faces(mesh: PolyMesh, faces: np.ndarray) -> list[tuple[int, int]]
     return pairs
 
 
-def _component_labels(mesh: PolyMesh) -> tuple[int, np.ndarray]:
-    """Connected components of faces linked through shared edges."""
+def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
+    """Connected components of faces linked through shared edges, as (count, label per face).
+
+    On a manifold (closed edges, one fan per vertex) the pieces are those of the vertex-edge
+    graph, the smallest graph to search; otherwise faces are linked through shared edges only,
+    so pieces touching at a pinched vertex or a crowded edge still count apart."""
     topo = mesh.topology
-    if topo.is_closed_manifold_edges:
-        graph = csr_matrix(
-            (np.ones(mesh.n_corners, np.int8), topo.face_neighbours, mesh.face_offsets),
-            shape=(mesh.n_faces, mesh.n_faces),
-        )
-        # Symmetric (opposite corners pair up), so strong components are the components,
-        # and scipy finds them without first symmetrising the graph (4x faster).
-        return connected_components(graph, directed=True, connection="strong")
+    if manifold:
+        edges = topo.edge_vertices
+        graph = coo_matrix(
+            (np.ones(len(edges), np.int8), (edges[:, 0], edges[:, 1])),
+            shape=(mesh.n_vertices, mesh.n_vertices),
+        ).tocsr()
+        count, vertex_labels = connected_components(graph, directed=False)
+        face_labels = vertex_labels[mesh.corner_vertex[mesh.face_offsets[:-1]]]
+        if count > 1:  # unused vertices form pieces of their own: renumber the used ones
+            _, face_labels = np.unique(face_labels, return_inverse=True)
+            count = int(face_labels.max()) + 1
+        return count, face_labels
     # General case: a face-edge incidence graph, so any shared edge links its faces.
     n = mesh.n_faces + topo.n_edges
     graph = csr_matrix(
@@ -364,7 +372,7 @@ def validate(
         checks.append(_skipped("vertex_manifold", "needs closed, manifold, oriented edges"))
         vertex_ok = False
 
-    n_components, face_component = _component_labels(mesh)
+    n_components, face_component = _component_labels(mesh, edges_ok and vertex_ok)
     if n_components == 1:
         checks.append(Check("connected", True, "one connected surface"))
     else:
