@@ -145,3 +145,23 @@ def operator_params(
             high = min(safe[1], param.high - 0.05 if param.high_open else param.high)
             params[param.name] = draw(st.floats(low, high))
     return params
+
+
+@st.composite
+def operated_meshes(draw: st.DrawFn, max_steps: int = 3, max_faces: int = 2000) -> PolyMesh:
+    """A closed mesh after a random sequence of operators on random selections with random
+    valid parameters: still a closed oriented 2-manifold, with richer shapes than seeds."""
+    from facelsys.runtime.ops import OPERATORS, apply_operator
+
+    mesh = draw(closed_meshes())
+    for _ in range(draw(st.integers(1, max_steps))):
+        if mesh.n_faces >= max_faces:
+            break
+        name = draw(st.sampled_from(sorted(OPERATORS)))
+        mask = np.array(draw(st.lists(st.booleans(), min_size=mesh.n_faces, max_size=mesh.n_faces)))
+        faces = np.flatnonzero(mask)
+        if len(faces) == 0:
+            continue
+        params = draw(operator_params(name, mesh, faces))
+        mesh = apply_operator(mesh, name, faces, **params).mesh
+    return mesh

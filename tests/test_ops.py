@@ -299,3 +299,33 @@ def test_per_face_parameters_follow_the_selection() -> None:
         apex = result.mesh.vertices[result.mesh.face(tri)[2]]
         lift = (apex - cube.face_centroids[parent]) @ cube.face_normals[parent]
         assert lift == pytest.approx(heights[k])
+
+
+# The operator table of the reference catalogue (shared/reference/operators.md): new vertices
+# and faces replacing one n-gon, written out independently of the recipes.
+CATALOGUE = {
+    "extrude": (lambda n: n, lambda n: n + 1),
+    "inset": (lambda n: n, lambda n: n + 1),
+    "doo_sabin": (lambda n: n, lambda n: n + 1),
+    "stellate": (lambda n: 1, lambda n: n),
+    "double_stellate": (lambda n: n + 1, lambda n: 3 * n),
+    "octahedral": (lambda n: n, lambda n: 2 * n + 1),
+    "dodecahedral": (lambda n: 3 * n, lambda n: 2 * n + 1),
+    "icosahedral": (lambda n: 3 * n, lambda n: 6 * n + 1),
+    "cuboctahedral": (lambda n: 2 * n, lambda n: 3 * n + 1),
+    "dome": (lambda n: 5 * n + 1, lambda n: 6 * n),
+    "keep": (lambda n: 0, lambda n: 1),
+    "relabel": (lambda n: 0, lambda n: 1),
+}
+
+
+@pytest.mark.parametrize("name", sorted(OPERATORS))
+@pytest.mark.parametrize("seed", ["tetrahedron", "cube", "dodecahedron", "prism"])
+def test_counts_match_the_catalogue(name: str, seed: str) -> None:
+    mesh = seeds.make_seed(seed)
+    new_vertices, new_faces = CATALOGUE[name]
+    out = apply_operator(mesh, name, None).mesh
+    degrees = mesh.face_degree.tolist()
+    assert out.n_vertices == mesh.n_vertices + sum(new_vertices(n) for n in degrees)
+    assert out.n_faces == sum(new_faces(n) for n in degrees)
+    assert validate(out).euler_characteristic == 2

@@ -11,7 +11,7 @@ from facelsys.errors import MeshValidityError
 from facelsys.runtime import seeds
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.validate import require_valid, validate
-from facelsys.testing import closed_meshes, genus_two, polycube
+from facelsys.testing import closed_meshes, genus_two, operated_meshes, polycube
 
 CONTROLS = {
     **{name: (lambda name=name: seeds.make_seed(name)) for name in seeds.SEEDS},
@@ -188,3 +188,11 @@ def test_any_removed_face_opens_the_mesh(mesh: PolyMesh) -> None:
     report = validate(PolyMesh.from_faces(mesh.vertices, faces))
     assert "closed" in failed(report)
     assert len(report.check("closed").edges) == len(removed)
+
+
+@settings(max_examples=40, deadline=None)
+@given(operated_meshes())
+def test_operated_meshes_keep_their_topology(mesh: PolyMesh) -> None:
+    report = validate(mesh)
+    for name in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected", "euler"):
+        assert report.check(name).ok, str(report)
