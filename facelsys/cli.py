@@ -16,6 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from facelsys.compiler import Compiled, compile_file
+from facelsys.compiler.diagnostics import CompileError, render_all
+from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
+from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, load_mesh, save_mesh
 from facelsys.runtime.labelling import RoleLabels, label_roles
@@ -162,6 +166,78 @@ def _cmd_apply(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _defines(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, value = _parse_assignment(item, "-D")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ValueError(f"-D {name}: {value!r} is not a number") from None
+    return out
+
+
+def _compile(args: argparse.Namespace) -> Compiled | int:
+    """Compile args.file, printing diagnostics; an exit code when it fails."""
+    try:
+        compiled = compile_file(args.file, _defines(args.define))
+    except CompileError as error:
+        if args.json:
+            print(
+                json.dumps(
+                    {
+                        "file": str(args.file),
+                        "ok": False,
+                        "diagnostics": [diagnostic_dict(e) for e in error.errors],
+                    },
+                    indent=2,
+                )
+            )
+        else:
+            print(render_all(error.errors, error.sources), file=sys.stderr)
+            count = len(error.errors)
+            print(f"{count} error{'s' if count != 1 else ''}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not args.json and compiled.warnings and not getattr(args, "quiet", False):
+        print(render_all(compiled.warnings, compiled.sources), file=sys.stderr)
+    return compiled
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    compiled = _compile(args)
+    if isinstance(compiled, int):
+        return compiled
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "file": str(args.file),
+                    "ok": True,
+                    "diagnostics": [diagnostic_dict(w) for w in compiled.warnings],
+                },
+                indent=2,
+            )
+        )
+    else:
+        rules = len(compiled.program.rules)
+        print(
+            f"{args.file}: ok ({rules} rule{'s' if rules != 1 else ''}, "
+            f"{len(compiled.warnings)} warning{'s' if len(compiled.warnings) != 1 else ''})"
+        )
+    return EXIT_OK
+
+
+def _cmd_compile(args: argparse.Namespace) -> int:
+    compiled = _compile(args)
+    if isinstance(compiled, int):
+        return compiled
+    print(
+        compiled.program.to_json() if args.json else to_source(compiled.program),
+        end="\n" if args.json else "",
+    )
+    return EXIT_OK
+
+
 def _cmd_ops(args: argparse.Namespace) -> int:
     print(operators_markdown() if args.markdown else operators_text(), end="")
     return EXIT_OK
@@ -212,6 +288,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed for @random starts")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=_cmd_apply)
+
+    p = sub.add_parser(
+        "check",
+        help="check a rule file: located errors (exit 2) and warnings",
+        description="Compile a .flsys file without running it.",
+    )
+    p.add_argument("file", type=Path)
+    p.add_argument(
+        "-D", "--define", action="append", default=[], metavar="NAME=VALUE", help="override a param"
+    )
+    p.add_argument("--json", action="store_true", help="machine-readable diagnostics")
+    p.set_defaults(run=_cmd_check)
+
+    p = sub.add_parser(
+        "compile",
+        help="print a rule file's operation IR (as canonical source, or --json)",
+    )
+    p.add_argument("file", type=Path)
+    p.add_argument("--ir", action="store_true", help="print the IR (the default output)")
+    p.add_argument("-D", "--define", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--json", action="store_true", help="the IR as JSON")
+    p.set_defaults(run=_cmd_compile)
 
     p = sub.add_parser("ops", help="list the operators: parameters, defaults, ranges, roles")
     p.add_argument("--markdown", action="store_true", help="as the README's Markdown table")

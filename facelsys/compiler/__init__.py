@@ -1,4 +1,51 @@
 """The `.flsys` compiler: source text -> parse tree -> typed AST -> checked -> operation IR.
 
-Its passes land with the language issue; the grammar itself lives in `grammar/flsys.lark`.
+Passes, one module each: `parse` (grammar `grammar/flsys.lark`, Lark LALR) -> `ast`;
+`imports` (files and their imports); `check` (names, types, folded constants, warnings);
+`lower` (-> `ir`); `printer` (IR -> canonical source). `compile_file` runs them all.
 """
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from facelsys.compiler import ir
+from facelsys.compiler.check import Checker
+from facelsys.compiler.diagnostics import CompileError, FlsysWarning
+from facelsys.compiler.imports import load_modules
+from facelsys.compiler.lower import Lowering
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """A compiled program, the warnings found on the way, and the sources (for messages)."""
+
+    program: ir.Program
+    warnings: tuple[FlsysWarning, ...]
+    sources: dict[str, str]
+
+
+def compile_file(
+    path: str | Path, defines: dict[str, float] | None = None, text: str | None = None
+) -> Compiled:
+    """Compile a rule file (or `text` under the name `path`); raise `CompileError` with every
+    error found."""
+    modules, sources = load_modules(Path(path), text)
+    symbols = Checker(defines).check(modules)
+    if symbols.errors:
+        errors = sorted(
+            symbols.errors,
+            key=lambda e: (e.span.file, e.span.line, e.span.column) if e.span else ("", 0, 0),
+        )
+        raise CompileError(errors, sources)
+    program = Lowering(symbols).program(modules)
+    return Compiled(program, tuple(symbols.warnings), sources)
+
+
+def compile_source(text: str, defines: dict[str, float] | None = None) -> Compiled:
+    """Compile program text (imports resolve relative to the current folder)."""
+    return compile_file("<string>", defines, text)
+
+
+__all__ = ["CompileError", "Compiled", "compile_file", "compile_source"]

@@ -49,6 +49,7 @@ class ParamSpec:
     high_open: bool = False
     integer: bool = False
     per_face: bool = True
+    kind: str = "number"  # or "bool" (true / false, stored as 1.0 / 0.0)
 
     def range_text(self) -> str:
         if math.isinf(self.low) and math.isinf(self.high):

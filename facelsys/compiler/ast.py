@@ -1,0 +1,246 @@
+"""The typed syntax tree of a rule file: every node carries the source span it came from.
+
+Built from Lark's parse tree by `parse.py`; read by the checker and the lowering pass. Nodes are
+frozen dataclasses: a pass never edits the tree it is given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from facelsys.compiler.diagnostics import Span
+
+# -- expressions ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Number:
+    value: float
+    span: Span
+
+
+@dataclass(frozen=True)
+class Bool:
+    value: bool
+    span: Span
+
+
+@dataclass(frozen=True)
+class Name:
+    """A param, a rule's label parameter, or a per-face query (`size`, `area`, `i`, ...)."""
+
+    id: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Member:
+    """`normal.x`, `center.z`."""
+
+    base: str
+    field: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Call:
+    """`min(a, b)`, `rand()`, `count(neighbours, Spike)`."""
+
+    function: str
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Unary:
+    op: str  # "-" or "not"
+    operand: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Binary:
+    op: str  # + - * / ^ < <= > >= == != and or
+    left: Expr
+    right: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class AnyNeighbour:
+    """`any neighbour is Spike`."""
+
+    label: str
+    span: Span
+
+
+Expr = Number | Bool | Name | Member | Call | Unary | Binary | AnyNeighbour
+
+# -- labels and outputs -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LabelRef:
+    """`Spike` or `Spike(k + 1)`."""
+
+    name: str
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class LabelList:
+    """`[A, B] start random`: modulus labelling of a role."""
+
+    labels: tuple[LabelRef, ...]
+    start: float | str | None  # a number, "random", or None (0)
+    span: Span
+
+
+@dataclass(frozen=True)
+class NamedArg:
+    name: str
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class Output:
+    role: str
+    target: LabelRef | LabelList | Action
+    span: Span
+
+
+@dataclass(frozen=True)
+class Action:
+    """An operator application `extrude(height: 1) { top: A }`; also a nested output."""
+
+    operator: str
+    args: tuple[NamedArg, ...]
+    outputs: tuple[Output, ...]
+    span: Span
+    name_span: Span
+
+
+# -- statements -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Import:
+    path: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class SeedShape:
+    name: str
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class SeedMesh:
+    path: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Generations:
+    count: float
+    span: Span
+
+
+@dataclass(frozen=True)
+class RandomSeed:
+    value: float
+    span: Span
+
+
+@dataclass(frozen=True)
+class LabelDecl:
+    name: str
+    params: tuple[str, ...]
+    color: str | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Paint:
+    label: LabelRef
+    where: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class ParamDecl:
+    name: str
+    value: Expr
+    low: Expr | None
+    high: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Alternative:
+    weight: float | None  # percent, None when the rule has a single alternative
+    action: Action
+    span: Span
+
+
+@dataclass(frozen=True)
+class Rule:
+    label: str
+    params: tuple[str, ...]
+    guard: Expr | None
+    alternatives: tuple[Alternative, ...]
+    span: Span
+    label_span: Span
+
+
+@dataclass(frozen=True)
+class RulesMarker:
+    """`rules` inside `each { ... }`: where the face-rule pass runs."""
+
+    span: Span
+
+
+@dataclass(frozen=True)
+class SchemeCall:
+    name: str
+    args: tuple[NamedArg, ...]
+    outputs: tuple[Output, ...]
+    times: float
+    span: Span
+    name_span: Span
+
+
+@dataclass(frozen=True)
+class Step:
+    """`each { ... }`, `at N { ... }` or `finally { ... }`."""
+
+    when: str  # "each", "at", "finally"
+    generation: float | None
+    items: tuple[RulesMarker | SchemeCall, ...]
+    span: Span
+
+
+Statement = (
+    Import
+    | SeedShape
+    | SeedMesh
+    | Generations
+    | RandomSeed
+    | LabelDecl
+    | Paint
+    | ParamDecl
+    | Rule
+    | Step
+)
+
+
+@dataclass(frozen=True)
+class Module:
+    """One parsed file."""
+
+    file: str
+    statements: tuple[Statement, ...] = field(default_factory=tuple)

@@ -1,0 +1,668 @@
+"""Pass 2: names and types. Finds every semantic error it can in one walk, with spans.
+
+Labels, params, operators, schemes, roles and parameters are resolved against the declarations
+and the registries; expressions are typed (number or truth value) in the scope they appear in;
+constant values (params, topology-shaping operator arguments, seed arguments) are folded and
+range-checked. The result, `Symbols`, is what lowering needs; warnings ride along.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import operator
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from facelsys.compiler import ast
+from facelsys.compiler.diagnostics import (
+    FlsysError,
+    FlsysNameError,
+    FlsysTypeError,
+    FlsysValueError,
+    FlsysWarning,
+    Span,
+    did_you_mean,
+)
+from facelsys.runtime.labels import parse_hex_color
+from facelsys.runtime.ops import OPERATORS
+from facelsys.runtime.ops.registry import ParamSpec
+from facelsys.runtime.schemes import SCHEMES
+from facelsys.runtime.seeds import SEEDS
+
+NUMBER, BOOL = "number", "truth value"
+FACE_QUERIES = {"size", "area", "degree"}
+VECTOR_QUERIES = {"normal", "center"}
+FUNCTIONS: dict[str, tuple[int, int | None, Callable[..., float]]] = {
+    "min": (2, None, min),
+    "max": (2, None, max),
+    "abs": (1, 1, abs),
+    "sqrt": (1, 1, math.sqrt),
+    "sin": (1, 1, math.sin),
+    "cos": (1, 1, math.cos),
+}
+ARITHMETIC: dict[str, Callable[[float, float], float]] = {
+    "+": operator.add,
+    "-": operator.sub,
+    "*": operator.mul,
+    "/": operator.truediv,
+    "^": operator.pow,
+}
+COMPARISONS = {"<", "<=", ">", ">=", "==", "!="}
+
+
+@dataclass
+class LabelInfo:
+    index: int
+    name: str
+    arity: int
+    color: tuple[int, int, int] | None
+    span: Span
+    painted: bool = False
+    produced: bool = False
+    has_rule: bool = False
+
+
+@dataclass
+class Symbols:
+    """What the checker resolved: declarations, folded constants, and findings."""
+
+    labels: dict[str, LabelInfo] = field(default_factory=dict)
+    params: dict[str, float] = field(default_factory=dict)
+    param_ranges: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    seed: ast.SeedShape | ast.SeedMesh | None = None
+    seed_args: tuple[float, ...] = ()
+    generations: int = 1
+    random_seed: int = 0
+    errors: list[FlsysError] = field(default_factory=list)
+    warnings: list[FlsysWarning] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Scope:
+    """Which names an expression may use where it stands."""
+
+    formals: tuple[str, ...] = ()
+    per_face: bool = True  # size, area, normal, ... (False: constants only)
+    roles: bool = False  # i, n: inside a role's output
+    paint: bool = False  # face: the seed face index, in paint lines
+    neighbours: bool = True
+    generation: bool = True
+
+
+CONSTANT = Scope(per_face=False, neighbours=False, generation=False)
+
+
+class Checker:
+    """Walks the modules (imports first, the main file last) and fills `Symbols`."""
+
+    def __init__(self, defines: dict[str, float] | None = None) -> None:
+        self.symbols = Symbols()
+        self.defines = dict(defines or {})
+
+    # -- reporting ---------------------------------------------------------------------
+    def error(self, kind: type[FlsysError], message: str, span: Span, hint: str | None = None):
+        self.symbols.errors.append(kind(message, span, hint))
+
+    def warn(self, message: str, span: Span | None, hint: str | None = None) -> None:
+        self.symbols.warnings.append(FlsysWarning(message, span, hint))
+
+    # -- entry -------------------------------------------------------------------------
+    def check(self, modules: Sequence[ast.Module]) -> Symbols:
+        statements = [s for m in modules for s in m.statements]
+        # Declarations first, so rules may use labels declared below them.
+        for statement in statements:
+            if isinstance(statement, ast.LabelDecl):
+                self._label_decl(statement)
+        for statement in statements:
+            if isinstance(statement, ast.ParamDecl):
+                self._param_decl(statement)
+        self._apply_defines(modules)
+        for statement in statements:
+            self._statement(statement)
+        self._finish(statements)
+        return self.symbols
+
+    def _apply_defines(self, modules: Sequence[ast.Module]) -> None:
+        for name, value in self.defines.items():
+            if name not in self.symbols.params:
+                hint = did_you_mean(name, self.symbols.params)
+                span = Span(modules[-1].file if modules else "<command line>", 1, 1, 1, 1)
+                self.error(
+                    FlsysNameError, f"-D {name}: the program has no param '{name}'", span, hint
+                )
+                continue
+            low, high = self.symbols.param_ranges[name]
+            if (low is not None and value < low) or (high is not None and value > high):
+                span = Span(modules[-1].file, 1, 1, 1, 1)
+                self.error(
+                    FlsysValueError,
+                    f"-D {name}={value:g} is outside the param's range {low:g}..{high:g}",
+                    span,
+                )
+                continue
+            self.symbols.params[name] = float(value)
+
+    def _statement(self, s: ast.Statement) -> None:
+        if isinstance(s, ast.SeedShape | ast.SeedMesh):
+            self._seed(s)
+        elif isinstance(s, ast.Generations):
+            self.symbols.generations = self._whole(s.count, s.span, "generations", 0)
+        elif isinstance(s, ast.RandomSeed):
+            self.symbols.random_seed = self._whole(s.value, s.span, "random", 0)
+        elif isinstance(s, ast.Paint):
+            info = self._label_ref(s.label, Scope(paint=True, neighbours=False, generation=False))
+            if info is not None:
+                info.painted = True
+            if s.where is not None:
+                self._expect(
+                    s.where,
+                    BOOL,
+                    Scope(paint=True, neighbours=False, generation=False),
+                    "a paint condition",
+                )
+        elif isinstance(s, ast.Rule):
+            self._rule(s)
+        elif isinstance(s, ast.Step):
+            self._step(s)
+
+    # -- declarations ------------------------------------------------------------------
+    def _label_decl(self, s: ast.LabelDecl) -> None:
+        labels = self.symbols.labels
+        if s.name in labels:
+            first = labels[s.name].span
+            self.error(
+                FlsysNameError,
+                f"label '{s.name}' is declared twice",
+                s.span,
+                f"first declared at {first}",
+            )
+            return
+        color = None
+        if s.color is not None:
+            try:
+                color = parse_hex_color(s.color)
+            except ValueError:
+                self.error(
+                    FlsysValueError,
+                    f"colour {s.color} is not of the form #rrggbb",
+                    s.span,
+                    "a comment after a label starts with '# ' (a space)",
+                )
+        if len(set(s.params)) != len(s.params):
+            self.error(FlsysNameError, f"label '{s.name}' repeats a parameter name", s.span)
+        labels[s.name] = LabelInfo(len(labels), s.name, len(s.params), color, s.span)
+
+    def _param_decl(self, s: ast.ParamDecl) -> None:
+        if s.name in self.symbols.params:
+            self.error(FlsysNameError, f"param '{s.name}' is declared twice", s.span)
+            return
+        if s.name in FACE_QUERIES | VECTOR_QUERIES | {"gen", "i", "n", "face"}:
+            self.error(
+                FlsysNameError, f"'{s.name}' is a per-face query and cannot be a param", s.span
+            )
+            return
+        value = self._constant(s.value, "a param value")
+        low = self._constant(s.low, "a range bound") if s.low is not None else None
+        high = self._constant(s.high, "a range bound") if s.high is not None else None
+        if value is None:
+            return
+        if low is not None and high is not None:
+            if low > high:
+                self.error(
+                    FlsysValueError, f"param '{s.name}': range {low:g}..{high:g} is empty", s.span
+                )
+            elif not low <= value <= high:
+                self.error(
+                    FlsysValueError,
+                    f"param '{s.name}' = {value:g} is outside its range {low:g}..{high:g}",
+                    s.span,
+                )
+        self.symbols.params[s.name] = value
+        self.symbols.param_ranges[s.name] = (low, high)
+
+    def _seed(self, s: ast.SeedShape | ast.SeedMesh) -> None:
+        if self.symbols.seed is not None:
+            self.error(
+                FlsysNameError,
+                "the program has two seed lines",
+                s.span,
+                f"the first is at {self.symbols.seed.span}",
+            )
+            return
+        self.symbols.seed = s
+        if isinstance(s, ast.SeedMesh):
+            return
+        if s.name not in SEEDS:
+            self.error(
+                FlsysNameError,
+                f"unknown seed '{s.name}'",
+                s.span,
+                did_you_mean(s.name, SEEDS) or f"seeds: {', '.join(SEEDS)}",
+            )
+            return
+        spec = SEEDS[s.name]
+        if len(s.args) > len(spec.params):
+            self.error(
+                FlsysTypeError,
+                f"seed {s.name} takes at most {len(spec.params)} arguments "
+                f"({', '.join(spec.params) or 'none'}), got {len(s.args)}",
+                s.span,
+            )
+            return
+        values = [self._constant(a, "a seed argument") for a in s.args]
+        if all(v is not None for v in values):
+            self.symbols.seed_args = tuple(float(v) for v in values)  # type: ignore[arg-type]
+
+    # -- rules -------------------------------------------------------------------------
+    def _rule(self, s: ast.Rule) -> None:
+        info = self._label_name(s.label, s.label_span)
+        if info is not None:
+            info.has_rule = True
+            if s.params and len(s.params) != info.arity:
+                self.error(
+                    FlsysTypeError,
+                    f"label '{s.label}' has {info.arity} parameters, the rule names "
+                    f"{len(s.params)}",
+                    s.label_span,
+                )
+            elif info.arity and not s.params:
+                self.error(
+                    FlsysTypeError,
+                    f"label '{s.label}' has parameters: write rule {s.label}("
+                    + ", ".join(f"p{k}" for k in range(info.arity))
+                    + ") -> ...",
+                    s.label_span,
+                )
+        scope = Scope(formals=s.params)
+        if s.guard is not None:
+            self._expect(s.guard, BOOL, scope, "a rule guard")
+        weights = [a.weight for a in s.alternatives]
+        if len(s.alternatives) > 1 or weights[0] is not None:
+            if any(w is None for w in weights):
+                self.error(
+                    FlsysValueError,
+                    "every alternative of a stochastic rule needs a weight like 30%",
+                    s.span,
+                )
+            else:
+                total = sum(w for w in weights if w is not None)
+                if abs(total - 100.0) > 1e-9:
+                    self.error(
+                        FlsysValueError,
+                        f"the alternatives' weights add up to {total:g}%, not 100%",
+                        s.span,
+                        "make the percentages sum to 100",
+                    )
+        for alternative in s.alternatives:
+            self._action(alternative.action, scope)
+
+    def _action(self, a: ast.Action, scope: Scope) -> None:
+        spec = OPERATORS.get(a.operator)
+        if spec is None:
+            hint = did_you_mean(a.operator, OPERATORS) or (
+                f"'{a.operator}' is a global scheme: use it in each/at/finally"
+                if a.operator in SCHEMES
+                else f"operators: {', '.join(OPERATORS)}"
+            )
+            self.error(FlsysNameError, f"unknown operator '{a.operator}'", a.name_span, hint)
+            return
+        self._args(a.operator, a.args, {p.name: p for p in spec.params}, scope)
+        self._outputs(a.operator, a.outputs, [r.name for r in spec.roles], scope)
+
+    def _args(
+        self, owner: str, args: Sequence[ast.NamedArg], params: dict[str, ParamSpec], scope: Scope
+    ) -> None:
+        seen: set[str] = set()
+        for arg in args:
+            if arg.name in seen:
+                self.error(FlsysNameError, f"{owner}: parameter '{arg.name}' given twice", arg.span)
+                continue
+            seen.add(arg.name)
+            spec = params.get(arg.name)
+            if spec is None:
+                self.error(
+                    FlsysNameError,
+                    f"{owner} has no parameter '{arg.name}'",
+                    arg.span,
+                    did_you_mean(arg.name, params) or f"parameters: {', '.join(params) or 'none'}",
+                )
+                continue
+            wanted = BOOL if spec.kind == "bool" else NUMBER
+            arg_scope = scope if spec.per_face else CONSTANT
+            if self._expect(arg.value, wanted, arg_scope, f"parameter '{arg.name}'") is None:
+                continue
+            value = self._try_constant(arg.value)
+            if value is not None and wanted == NUMBER:
+                self._in_range(owner, spec, value, arg.span)
+
+    def _in_range(self, owner: str, spec: ParamSpec, value: float, span: Span) -> None:
+        below = value <= spec.low if spec.low_open else value < spec.low
+        above = value >= spec.high if spec.high_open else value > spec.high
+        if below or above or not math.isfinite(value):
+            self.error(
+                FlsysValueError,
+                f"{owner}: parameter '{spec.name}' = {value:g} is outside its range "
+                f"{spec.range_text()}",
+                span,
+            )
+        elif spec.integer and value != round(value):
+            self.error(
+                FlsysValueError, f"{owner}: parameter '{spec.name}' must be a whole number", span
+            )
+
+    def _outputs(
+        self, owner: str, outputs: Sequence[ast.Output], roles: list[str], scope: Scope
+    ) -> None:
+        seen: set[str] = set()
+        role_scope = Scope(formals=scope.formals, roles=True)
+        for out in outputs:
+            if out.role in seen:
+                self.error(FlsysNameError, f"{owner}: role '{out.role}' given twice", out.span)
+                continue
+            seen.add(out.role)
+            if out.role not in roles:
+                self.error(
+                    FlsysNameError,
+                    f"{owner} has no role '{out.role}'",
+                    out.span,
+                    did_you_mean(out.role, roles) or f"roles: {', '.join(roles) or 'none'}",
+                )
+                continue
+            target = out.target
+            if isinstance(target, ast.Action):
+                self._action(target, role_scope)
+            elif isinstance(target, ast.LabelList):
+                if not target.labels:
+                    self.error(
+                        FlsysValueError,
+                        "a modulus list needs at least one label",
+                        target.span,
+                        "write [A] or just A for a single label",
+                    )
+                for ref in target.labels:
+                    self._produced(ref, role_scope)
+                if isinstance(target.start, float) and target.start != round(target.start):
+                    self.error(
+                        FlsysValueError, "start must be a whole number or random", target.span
+                    )
+            else:
+                self._produced(target, role_scope)
+
+    def _produced(self, ref: ast.LabelRef, scope: Scope) -> None:
+        info = self._label_ref(ref, scope)
+        if info is not None:
+            info.produced = True
+
+    def _label_name(self, name: str, span: Span) -> LabelInfo | None:
+        info = self.symbols.labels.get(name)
+        if info is None:
+            self.error(
+                FlsysNameError,
+                f"unknown label '{name}'",
+                span,
+                did_you_mean(name, self.symbols.labels) or f"declare it: label {name} #rrggbb",
+            )
+        return info
+
+    def _label_ref(self, ref: ast.LabelRef, scope: Scope) -> LabelInfo | None:
+        info = self._label_name(ref.name, ref.span)
+        if info is None:
+            return None
+        if len(ref.args) != info.arity:
+            self.error(
+                FlsysTypeError,
+                f"label '{ref.name}' takes {info.arity} argument"
+                f"{'s' if info.arity != 1 else ''}, got {len(ref.args)}",
+                ref.span,
+            )
+        for arg in ref.args:
+            self._expect(arg, NUMBER, scope, "a label argument")
+        return info
+
+    # -- steps -------------------------------------------------------------------------
+    def _step(self, s: ast.Step) -> None:
+        if s.when == "at":
+            assert s.generation is not None
+            self._whole(s.generation, s.span, "at", 1)
+        for item in s.items:
+            if isinstance(item, ast.RulesMarker):
+                if s.when == "finally":
+                    self.error(FlsysNameError, "'rules' cannot run in finally", item.span)
+                continue
+            spec = SCHEMES.get(item.name)
+            if spec is None:
+                hint = did_you_mean(item.name, SCHEMES) or (
+                    f"'{item.name}' is a face operator: use it in a rule"
+                    if item.name in OPERATORS
+                    else f"schemes: {', '.join(SCHEMES)}"
+                )
+                self.error(FlsysNameError, f"unknown scheme '{item.name}'", item.name_span, hint)
+                continue
+            scope = Scope(neighbours=False)
+            self._args(item.name, item.args, {p.name: p for p in spec.params}, scope)
+            self._outputs(item.name, item.outputs, [r.name for r in spec.roles], scope)
+            self._whole(item.times, item.span, "times", 1)
+
+    # -- expressions -------------------------------------------------------------------
+    def _expect(self, e: ast.Expr, wanted: str, scope: Scope, what: str) -> str | None:
+        got = self._type(e, scope)
+        if got is not None and got != wanted:
+            self.error(
+                FlsysTypeError,
+                f"{what} must be a {wanted}, got a {got}",
+                e.span,
+                "compare it, e.g. x > 0" if wanted == BOOL else None,
+            )
+            return None
+        return got
+
+    def _type(self, e: ast.Expr, scope: Scope) -> str | None:
+        if isinstance(e, ast.Number):
+            return NUMBER
+        if isinstance(e, ast.Bool):
+            return BOOL
+        if isinstance(e, ast.Name):
+            return self._name_type(e, scope)
+        if isinstance(e, ast.Member):
+            if e.base not in VECTOR_QUERIES or e.field not in ("x", "y", "z"):
+                self.error(
+                    FlsysNameError,
+                    f"unknown query '{e.base}.{e.field}'",
+                    e.span,
+                    "queries: normal.x/y/z, center.x/y/z",
+                )
+                return None
+            if not scope.per_face:
+                self.error(
+                    FlsysTypeError,
+                    f"'{e.base}.{e.field}' is per face; a constant is needed here",
+                    e.span,
+                )
+                return None
+            return NUMBER
+        if isinstance(e, ast.AnyNeighbour):
+            if not scope.neighbours:
+                self.error(FlsysTypeError, "neighbour context is not available here", e.span)
+                return None
+            self._label_name(e.label, e.span)
+            return BOOL
+        if isinstance(e, ast.Call):
+            return self._call_type(e, scope)
+        if isinstance(e, ast.Unary):
+            wanted = BOOL if e.op == "not" else NUMBER
+            return (
+                wanted if self._expect(e.operand, wanted, scope, f"the operand of {e.op}") else None
+            )
+        if isinstance(e, ast.Binary):
+            if e.op in ("and", "or"):
+                left = self._expect(e.left, BOOL, scope, f"the left side of {e.op}")
+                right = self._expect(e.right, BOOL, scope, f"the right side of {e.op}")
+                return BOOL if left and right else None
+            left = self._expect(e.left, NUMBER, scope, f"the left side of {e.op}")
+            right = self._expect(e.right, NUMBER, scope, f"the right side of {e.op}")
+            if not (left and right):
+                return None
+            return BOOL if e.op in COMPARISONS else NUMBER
+        raise AssertionError(e)  # pragma: no cover
+
+    def _name_type(self, e: ast.Name, scope: Scope) -> str | None:
+        name = e.id
+        if name in scope.formals or name in self.symbols.params:
+            return NUMBER
+        available = set(self.symbols.params) | set(scope.formals)
+        if scope.per_face:
+            available |= FACE_QUERIES
+        if scope.generation:
+            available.add("gen")
+        if scope.roles:
+            available |= {"i", "n"}
+        if scope.paint:
+            available.add("face")
+        if name in available:
+            return NUMBER
+        where = {
+            "i": "i and n are the role index and count, inside a role's output",
+            "n": "i and n are the role index and count, inside a role's output",
+            "face": "face (the seed face index) is for paint lines",
+            "gen": "gen is not defined here",
+        }
+        if name in FACE_QUERIES and not scope.per_face:
+            hint = f"'{name}' is per face; a constant is needed here"
+        else:
+            hint = where.get(name) or did_you_mean(name, available | set(FUNCTIONS))
+        self.error(FlsysNameError, f"unknown name '{name}'", e.span, hint)
+        return None
+
+    def _call_type(self, e: ast.Call, scope: Scope) -> str | None:
+        if e.function == "rand":
+            if e.args:
+                self.error(FlsysTypeError, "rand() takes no arguments", e.span)
+            if not scope.per_face:
+                self.error(FlsysTypeError, "rand() is per face; a constant is needed here", e.span)
+                return None
+            return NUMBER
+        if e.function == "count":
+            if not scope.neighbours:
+                self.error(FlsysTypeError, "neighbour context is not available here", e.span)
+                return None
+            if (
+                len(e.args) != 2
+                or not isinstance(e.args[0], ast.Name)
+                or e.args[0].id != "neighbours"
+                or not isinstance(e.args[1], ast.Name)
+            ):
+                self.error(FlsysTypeError, "count takes (neighbours, LABEL)", e.span)
+                return None
+            return NUMBER if self._label_name(e.args[1].id, e.args[1].span) else None
+        spec = FUNCTIONS.get(e.function)
+        if spec is None:
+            self.error(
+                FlsysNameError,
+                f"unknown function '{e.function}'",
+                e.span,
+                did_you_mean(e.function, [*FUNCTIONS, "rand", "count"]),
+            )
+            return None
+        low, high, _ = spec
+        if len(e.args) < low or (high is not None and len(e.args) > high):
+            count = f"{low}" if low == high else f"at least {low}"
+            self.error(
+                FlsysTypeError, f"{e.function} takes {count} arguments, got {len(e.args)}", e.span
+            )
+            return None
+        ok = all(self._expect(a, NUMBER, scope, f"an argument of {e.function}") for a in e.args)
+        return NUMBER if ok else None
+
+    # -- constants ---------------------------------------------------------------------
+    def _constant(self, e: ast.Expr, what: str) -> float | None:
+        if self._expect(e, NUMBER, CONSTANT, what) is None:
+            return None
+        return self._try_constant(e)
+
+    def _try_constant(self, e: ast.Expr) -> float | None:
+        """The value of a constant expression, None when it depends on the face."""
+        try:
+            return fold(e, self.symbols.params)
+        except (ZeroDivisionError, OverflowError, ValueError) as error:
+            self.error(FlsysValueError, f"cannot compute this value: {error}", e.span)
+            return None
+
+    def _whole(self, value: float, span: Span, what: str, low: int) -> int:
+        if value != round(value) or value < low:
+            self.error(
+                FlsysValueError, f"{what} needs a whole number >= {low}, got {value:g}", span
+            )
+            return low
+        return int(value)
+
+    # -- warnings ----------------------------------------------------------------------
+    def _finish(self, statements: Sequence[ast.Statement]) -> None:
+        if self.symbols.seed is None:
+            self.error(
+                FlsysNameError,
+                "the program has no seed line",
+                Span(statements[0].span.file if statements else "<string>", 1, 1, 1, 2),
+                "start with e.g. seed cube",
+            )
+        painted_any = any(info.painted for info in self.symbols.labels.values())
+        for info in self.symbols.labels.values():
+            if not info.painted and not info.produced and (painted_any or info.index > 0):
+                self.warn(f"label '{info.name}' is never painted or produced", info.span)
+            elif not info.has_rule and info.produced:
+                self.warn(f"label '{info.name}' has no rule: its faces are kept", info.span)
+        by_label: dict[str, list[ast.Rule]] = {}
+        for statement in statements:
+            if isinstance(statement, ast.Rule):
+                by_label.setdefault(statement.label, []).append(statement)
+        for rules in by_label.values():
+            for earlier, later in itertools.pairwise(rules):
+                if earlier.guard is None:
+                    self.warn(
+                        f"rule for '{later.label}' can never apply: the rule before it "
+                        "has no guard",
+                        later.span,
+                        f"see {earlier.span}",
+                    )
+                    break
+
+
+def fold(e: ast.Expr, params: dict[str, float]) -> float | None:
+    """Evaluate a constant expression (numbers, params, arithmetic, functions); None when it
+    involves a per-face value."""
+    if isinstance(e, ast.Number):
+        return e.value
+    if isinstance(e, ast.Bool):
+        return 1.0 if e.value else 0.0
+    if isinstance(e, ast.Name):
+        return params.get(e.id)
+    if isinstance(e, ast.Unary):
+        inner = fold(e.operand, params)
+        if inner is None:
+            return None
+        return -inner if e.op == "-" else float(not inner)
+    if isinstance(e, ast.Binary):
+        left, right = fold(e.left, params), fold(e.right, params)
+        if left is None or right is None:
+            return None
+        if e.op in ARITHMETIC:
+            return float(ARITHMETIC[e.op](left, right))
+        return float(_COMPARE[e.op](left, right))
+    if isinstance(e, ast.Call) and e.function in FUNCTIONS:
+        values = [fold(a, params) for a in e.args]
+        if any(v is None for v in values):
+            return None
+        return float(FUNCTIONS[e.function][2](*values))
+    return None
+
+
+_COMPARE: dict[str, Callable[[float, float], bool]] = {
+    "<": operator.lt,
+    "<=": operator.le,
+    ">": operator.gt,
+    ">=": operator.ge,
+    "==": operator.eq,
+    "!=": operator.ne,
+    "and": lambda a, b: bool(a) and bool(b),
+    "or": lambda a, b: bool(a) or bool(b),
+}

@@ -1,0 +1,208 @@
+"""The operation IR: all the runtime sees of a program.
+
+Params are folded to constants (a `-D` override recompiles), names are resolved to label ids,
+operator and scheme names are checked against the registries. Expressions stay trees of a few
+node kinds that the runtime evaluates over all faces of a label at once. Printable as text
+(`facelsys compile FILE --ir`) and JSON (`--ir --json`), and back to `.flsys` source
+(`to_source`), which compiles to the same IR.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any
+
+# -- expressions ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Const:
+    value: float
+    boolean: bool = False  # a folded truth value (1.0 / 0.0)
+
+
+@dataclass(frozen=True)
+class Query:
+    """A per-face value: size, area, degree, gen, face, i, n, normal.x/y/z, center.x/y/z."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class LabelArg:
+    """The rule's label parameter number `index` (`k` in `rule Spike(k)`)."""
+
+    index: int
+    name: str
+
+
+@dataclass(frozen=True)
+class Unary:
+    op: str  # "-" or "not"
+    operand: Expr
+
+
+@dataclass(frozen=True)
+class Binary:
+    op: str
+    left: Expr
+    right: Expr
+
+
+@dataclass(frozen=True)
+class Func:
+    """min, max, abs, sqrt, sin, cos."""
+
+    name: str
+    args: tuple[Expr, ...]
+
+
+@dataclass(frozen=True)
+class Rand:
+    """A per-face uniform number in [0, 1); `draw` tells calls in one program apart."""
+
+    draw: int
+
+
+@dataclass(frozen=True)
+class Neighbours:
+    """`any neighbour is L` (kind "any") or `count(neighbours, L)` (kind "count")."""
+
+    kind: str
+    label: int
+
+
+Expr = Const | Query | LabelArg | Unary | Binary | Func | Rand | Neighbours
+
+# -- outputs and rules ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LabelOut:
+    label: int
+    args: tuple[Expr, ...] = ()
+
+
+@dataclass(frozen=True)
+class Modulus:
+    """Role face i gets labels[(i + start) mod m]; start None draws it per parent face."""
+
+    labels: tuple[LabelOut, ...]
+    start: int | None
+
+
+@dataclass(frozen=True)
+class Apply:
+    operator: str
+    args: tuple[tuple[str, Expr], ...]
+    outputs: tuple[tuple[str, Output], ...]
+
+
+Output = LabelOut | Modulus | Apply
+
+
+@dataclass(frozen=True)
+class Alternative:
+    weight: float  # percent, as written (100 for a rule without alternatives)
+    apply: Apply
+
+
+@dataclass(frozen=True)
+class Rule:
+    label: int
+    params: tuple[str, ...]  # names of the label's parameters in this rule
+    guard: Expr | None
+    alternatives: tuple[Alternative, ...]
+    source: str = field(default="", compare=False)  # file:line, for provenance
+
+
+@dataclass(frozen=True)
+class Paint:
+    label: LabelOut
+    where: Expr | None
+
+
+@dataclass(frozen=True)
+class RulesPass:
+    """Where the face rules run within a generation's steps."""
+
+
+@dataclass(frozen=True)
+class Scheme:
+    name: str
+    args: tuple[tuple[str, Expr], ...]
+    outputs: tuple[tuple[str, Output], ...]
+    times: int
+
+
+@dataclass(frozen=True)
+class Label:
+    name: str
+    color: tuple[int, int, int] | None
+    arity: int
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    value: float
+    low: float | None
+    high: float | None
+
+
+@dataclass(frozen=True)
+class SeedShape:
+    name: str
+    args: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SeedMesh:
+    path: str
+
+
+@dataclass(frozen=True)
+class Program:
+    seed: SeedShape | SeedMesh
+    generations: int
+    random_seed: int
+    labels: tuple[Label, ...]
+    params: tuple[Param, ...]
+    paints: tuple[Paint, ...]
+    rules: tuple[Rule, ...]
+    each: tuple[RulesPass | Scheme, ...]
+    at: tuple[tuple[int, tuple[RulesPass | Scheme, ...]], ...]
+    final: tuple[Scheme, ...]
+
+    def steps_of(self, generation: int) -> tuple[RulesPass | Scheme, ...]:
+        """What runs in generation `generation` (1-based): the `each` steps (the face rules
+        first unless `rules` places them), then that generation's `at` steps."""
+        each = (
+            self.each
+            if any(isinstance(s, RulesPass) for s in self.each)
+            else (
+                RulesPass(),
+                *self.each,
+            )
+        )
+        extra = next((items for g, items in self.at if g == generation), ())
+        return (*each, *extra)
+
+    def rules_for(self, label: int) -> tuple[Rule, ...]:
+        return tuple(rule for rule in self.rules if rule.label == label)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _to_data(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+
+def _to_data(value: Any) -> Any:
+    if is_dataclass(value):
+        data = {f.name: _to_data(getattr(value, f.name)) for f in fields(value)}
+        return {"node": type(value).__name__, **data}
+    if isinstance(value, tuple | list):
+        return [_to_data(v) for v in value]
+    return value

@@ -1,0 +1,386 @@
+"""Pass 1: source text -> typed AST, with syntax errors located and explained.
+
+The grammar is `grammar/flsys.lark`, installed as package data `facelsys.grammar`, parsed with
+Lark's LALR parser in strict mode (no conflicts allowed) with positions on every node. On a
+syntax error the parser skips ahead and goes on, so several errors are reported at once.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from importlib import resources
+from typing import Any
+
+from lark import Lark, Token, Transformer, Tree, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.lexer import PatternStr
+
+from facelsys.compiler import ast
+from facelsys.compiler.diagnostics import CompileError, FlsysSyntaxError, Span
+
+MAX_SYNTAX_ERRORS = 10
+
+# How expected terminals read in an error message.
+_TERMINAL_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "STRING": 'a "quoted string"',
+    "COLOR": "a colour #rrggbb",
+    "COMPARE": "a comparison",
+    "ADD": "'+' or '-'",
+    "MUL": "'*' or '/'",
+}
+
+
+@cache
+def grammar_text() -> str:
+    """The grammar, read from the installed package (works from a wheel, not only a checkout)."""
+    return resources.files("facelsys.grammar").joinpath("flsys.lark").read_text(encoding="utf-8")
+
+
+@cache
+def parser() -> Lark:
+    return Lark(
+        grammar_text(),
+        parser="lalr",
+        strict=True,
+        propagate_positions=True,
+        maybe_placeholders=False,
+    )
+
+
+def _describe(terminal: str) -> str:
+    if terminal in _TERMINAL_WORDS:
+        return _TERMINAL_WORDS[terminal]
+    try:
+        pattern = parser().get_terminal(terminal).pattern
+    except KeyError:
+        return terminal
+    if isinstance(pattern, PatternStr):
+        return repr(pattern.value)
+    return terminal.lower()
+
+
+def _expected_text(expected: set[str]) -> str:
+    words = sorted({_describe(t) for t in expected if not t.startswith("$")})
+    if not words:
+        return "the end of the file"
+    if len(words) > 8:
+        return ", ".join(words[:8]) + f" or one of {len(words) - 8} more"
+    return ", ".join(words[:-1]) + (" or " if len(words) > 1 else "") + words[-1]
+
+
+def _syntax_error(error: UnexpectedInput, file: str) -> FlsysSyntaxError:
+    line, column = max(error.line, 1), max(error.column, 1)
+    if isinstance(error, UnexpectedToken):
+        token = error.token
+        if token.type == "$END":
+            message = "unexpected end of file"
+            width = 1
+        else:
+            message = f"unexpected {token.value!r}"
+            width = max(1, len(str(token.value)))
+        try:
+            expected = set(error.interactive_parser.accepts())
+        except Exception:  # lark computes this by simulation; fall back to the LALR state
+            expected = set(error.expected)
+        hint = f"expected {_expected_text(expected)}"
+    elif isinstance(error, UnexpectedCharacters):
+        message = f"unexpected character {error.char!r}"
+        width = 1
+        hint = f"expected {_expected_text(set(error.allowed or ()))}"
+    elif isinstance(error, UnexpectedEOF):
+        message = "unexpected end of file"
+        width = 1
+        hint = f"expected {_expected_text(set(error.expected))}"
+    else:  # pragma: no cover - lark has no other kinds
+        message, width, hint = str(error), 1, None
+    span = Span(file, line, column, line, column + width)
+    return FlsysSyntaxError(message, span, hint)
+
+
+STATEMENT_KEYWORDS = frozenset(
+    ("import", "seed", "generations", "random", "label", "paint", "param", "rule", "each",
+     "at", "finally")
+)  # fmt: skip
+
+
+def parse(text: str, file: str = "<string>") -> ast.Module:
+    """Parse one file's text; raise `CompileError` listing the syntax errors found."""
+    try:
+        tree = parser().parse(text)
+    except UnexpectedInput:
+        raise CompileError(_errors_by_statement(text, file), {file: text}) from None
+    return _Builder(file).transform(tree)
+
+
+def _errors_by_statement(text: str, file: str) -> list[FlsysSyntaxError]:
+    """Recovery: every statement starts with a keyword at the start of a line, so parse each
+    such chunk on its own and report the first error of each broken one (no cascades)."""
+    lines = text.splitlines(keepends=True)
+    starts = [
+        k
+        for k, line in enumerate(lines)
+        if line.split(maxsplit=1)[:1] and line.split(maxsplit=1)[0] in STATEMENT_KEYWORDS
+    ]
+    if not starts or starts[0] != 0:
+        starts.insert(0, 0)
+    errors = []
+    for begin, end in zip(starts, [*starts[1:], len(lines)], strict=True):
+        chunk = "\n" * begin + "".join(lines[begin:end])  # keep line numbers
+        try:
+            parser().parse(chunk)
+        except UnexpectedInput as error:
+            errors.append(_syntax_error(error, file))
+            if len(errors) == MAX_SYNTAX_ERRORS:
+                break
+    return errors or [FlsysSyntaxError("the file does not parse", Span(file, 1, 1, 1, 2))]
+
+
+@v_args(meta=True)
+class _Builder(Transformer):
+    """Lark tree -> AST, one method per grammar rule."""
+
+    def __init__(self, file: str) -> None:
+        super().__init__()
+        self.file = file
+
+    # -- helpers -------------------------------------------------------------------------
+    def _span(self, meta: Any) -> Span:
+        if getattr(meta, "empty", False):
+            return Span(self.file, 1, 1, 1, 1)
+        return Span(self.file, meta.line, meta.column, meta.end_line, meta.end_column)
+
+    def _token_span(self, token: Token) -> Span:
+        return Span(self.file, token.line, token.column, token.end_line, token.end_column)
+
+    def _fold(self, meta: Any, children: list[Any]) -> ast.Expr:
+        """Left-fold `a op b op c` (sum, product, comparison)."""
+        result = children[0]
+        for op, right in zip(children[1::2], children[2::2], strict=True):
+            result = ast.Binary(str(op), result, right, self._span(meta))
+        return result
+
+    # -- module --------------------------------------------------------------------------
+    def start(self, meta: Any, children: list[Any]) -> ast.Module:
+        return ast.Module(self.file, tuple(children))
+
+    def import_stmt(self, meta: Any, children: list[Any]) -> ast.Import:
+        return ast.Import(_unquote(children[0]), self._span(meta))
+
+    def seed_shape(self, meta: Any, children: list[Any]) -> ast.SeedShape:
+        args = children[1] if len(children) > 1 else ()
+        return ast.SeedShape(str(children[0]), tuple(args), self._span(meta))
+
+    def seed_mesh(self, meta: Any, children: list[Any]) -> ast.SeedMesh:
+        return ast.SeedMesh(_unquote(children[0]), self._span(meta))
+
+    def generations_stmt(self, meta: Any, children: list[Any]) -> ast.Generations:
+        return ast.Generations(float(children[0]), self._span(meta))
+
+    def random_stmt(self, meta: Any, children: list[Any]) -> ast.RandomSeed:
+        return ast.RandomSeed(float(children[0]), self._span(meta))
+
+    def label_stmt(self, meta: Any, children: list[Any]) -> ast.LabelDecl:
+        name = str(children[0])
+        params: tuple[str, ...] = ()
+        color = None
+        for child in children[1:]:
+            if isinstance(child, tuple):
+                params = child
+            else:
+                color = str(child)
+        return ast.LabelDecl(name, params, color, self._span(meta))
+
+    def formals(self, meta: Any, children: list[Any]) -> tuple[str, ...]:
+        return tuple(str(c) for c in children)
+
+    def paint_stmt(self, meta: Any, children: list[Any]) -> ast.Paint:
+        where = children[1] if len(children) > 1 else None
+        return ast.Paint(children[0], where, self._span(meta))
+
+    def where(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return children[0]
+
+    def param_stmt(self, meta: Any, children: list[Any]) -> ast.ParamDecl:
+        low = high = None
+        if len(children) > 2:
+            low, high = children[2]
+        return ast.ParamDecl(str(children[0]), children[1], low, high, self._span(meta))
+
+    def range(self, meta: Any, children: list[Any]) -> tuple[ast.Expr, ast.Expr]:
+        return children[0], children[1]
+
+    # -- rules ---------------------------------------------------------------------------
+    def rule_stmt(self, meta: Any, children: list[Any]) -> ast.Rule:
+        label_token = children[0]
+        params: tuple[str, ...] = ()
+        guard = None
+        alternatives = []
+        for child in children[1:]:
+            if isinstance(child, tuple):
+                params = child
+            elif isinstance(child, ast.Alternative):
+                alternatives.append(child)
+            else:
+                guard = child
+        return ast.Rule(
+            str(label_token),
+            params,
+            guard,
+            tuple(alternatives),
+            self._span(meta),
+            self._token_span(label_token),
+        )
+
+    def guard(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return children[0]
+
+    def alternative(self, meta: Any, children: list[Any]) -> ast.Alternative:
+        weight = children[0] if len(children) == 2 else None
+        return ast.Alternative(weight, children[-1], self._span(meta))
+
+    def weight(self, meta: Any, children: list[Any]) -> float:
+        return float(children[0])
+
+    def action(self, meta: Any, children: list[Any]) -> ast.Action:
+        name = children[0]
+        args: tuple[ast.NamedArg, ...] = ()
+        outputs: tuple[ast.Output, ...] = ()
+        for child in children[1:]:
+            if child and isinstance(child[0], ast.Output):
+                outputs = child
+            else:
+                args = child
+        return ast.Action(str(name), args, outputs, self._span(meta), self._token_span(name))
+
+    nested = action
+
+    def named_args(self, meta: Any, children: list[Any]) -> tuple[ast.NamedArg, ...]:
+        return tuple(c for c in children if c is not None)
+
+    def named_arg(self, meta: Any, children: list[Any]) -> ast.NamedArg:
+        return ast.NamedArg(str(children[0]), children[1], self._span(meta))
+
+    def outputs(self, meta: Any, children: list[Any]) -> tuple[ast.Output, ...]:
+        return tuple(c for c in children if c is not None)
+
+    def output(self, meta: Any, children: list[Any]) -> ast.Output:
+        return ast.Output(str(children[0]), children[1], self._span(meta))
+
+    def label_list(self, meta: Any, children: list[Any]) -> ast.LabelList:
+        start = None
+        labels = []
+        for child in children:
+            if isinstance(child, ast.LabelRef):
+                labels.append(child)
+            else:
+                start = child
+        return ast.LabelList(tuple(labels), start, self._span(meta))
+
+    def start_phase(self, meta: Any, children: list[Any]) -> float | str:
+        token = children[0]
+        return "random" if token.type == "RANDOM" else float(token)
+
+    def plain_label(self, meta: Any, children: list[Any]) -> ast.LabelRef:
+        return ast.LabelRef(str(children[0]), (), self._span(meta))
+
+    def parametric_label(self, meta: Any, children: list[Any]) -> ast.LabelRef:
+        return ast.LabelRef(str(children[0]), tuple(children[1:]), self._span(meta))
+
+    # -- steps ---------------------------------------------------------------------------
+    def each_step(self, meta: Any, children: list[Any]) -> ast.Step:
+        return ast.Step("each", None, children[0], self._span(meta))
+
+    def at_step(self, meta: Any, children: list[Any]) -> ast.Step:
+        return ast.Step("at", float(children[0]), children[1], self._span(meta))
+
+    def finally_step(self, meta: Any, children: list[Any]) -> ast.Step:
+        return ast.Step("finally", None, children[0], self._span(meta))
+
+    def block(self, meta: Any, children: list[Any]) -> tuple[Any, ...]:
+        return tuple(children)
+
+    def rules_marker(self, meta: Any, children: list[Any]) -> ast.RulesMarker:
+        return ast.RulesMarker(self._span(meta))
+
+    def scheme_call(self, meta: Any, children: list[Any]) -> ast.SchemeCall:
+        name = children[0]
+        args: tuple[ast.NamedArg, ...] = ()
+        outputs: tuple[ast.Output, ...] = ()
+        times = 1.0
+        for child in children[1:]:
+            if isinstance(child, float):
+                times = child
+            elif child and isinstance(child[0], ast.Output):
+                outputs = child
+            else:
+                args = child
+        return ast.SchemeCall(
+            str(name), args, outputs, times, self._span(meta), self._token_span(name)
+        )
+
+    def times(self, meta: Any, children: list[Any]) -> float:
+        return float(children[0])
+
+    # -- expressions ---------------------------------------------------------------------
+    def or_expr(self, meta: Any, children: list[Any]) -> ast.Expr:
+        result = children[0]
+        for right in children[1:]:
+            result = ast.Binary("or", result, right, self._span(meta))
+        return result
+
+    def and_expr(self, meta: Any, children: list[Any]) -> ast.Expr:
+        result = children[0]
+        for right in children[1:]:
+            result = ast.Binary("and", result, right, self._span(meta))
+        return result
+
+    def not_(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Unary("not", children[0], self._span(meta))
+
+    def comparison(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return self._fold(meta, children)
+
+    sum = comparison
+    product = comparison
+
+    def neg(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Unary("-", children[0], self._span(meta))
+
+    def power(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Binary("^", children[0], children[1], self._span(meta))
+
+    def number(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Number(float(children[0]), self._span(meta))
+
+    def true(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Bool(True, self._span(meta))
+
+    def false(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Bool(False, self._span(meta))
+
+    def name(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Name(str(children[0]), self._span(meta))
+
+    def member(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Member(str(children[0]), str(children[1]), self._span(meta))
+
+    def call(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.Call(str(children[0]), tuple(children[1]), self._span(meta))
+
+    def call_args(self, meta: Any, children: list[Any]) -> tuple[ast.Expr, ...]:
+        return tuple(c for c in children if c is not None)
+
+    def any_neighbour(self, meta: Any, children: list[Any]) -> ast.Expr:
+        return ast.AnyNeighbour(str(children[0]), self._span(meta))
+
+    def __default__(self, data: str, children: list[Any], meta: Any) -> Any:  # pragma: no cover
+        raise AssertionError(f"grammar rule {data!r} has no AST builder")
+
+
+def _unquote(token: Token) -> str:
+    return str(token)[1:-1]
+
+
+__all__ = ["Tree", "grammar_text", "parse", "parser"]

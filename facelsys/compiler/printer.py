@@ -1,0 +1,131 @@
+"""The IR back to canonical `.flsys` source: `facelsys compile FILE --ir` prints this, and
+compiling it gives the same IR (params appear folded into the rules that use them)."""
+
+from __future__ import annotations
+
+from facelsys.compiler import ir
+
+
+def to_source(program: ir.Program) -> str:
+    labels = program.labels
+    lines = [_seed(program.seed), f"generations {program.generations}"]
+    lines.append(f"random {program.random_seed}")
+    for label in labels:
+        formals = f"({', '.join(f'p{k}' for k in range(label.arity))})" if label.arity else ""
+        color = " #{:02x}{:02x}{:02x}".format(*label.color) if label.color else ""
+        lines.append(f"label {label.name}{formals}{color}")
+    for param in program.params:
+        bounds = ""
+        if param.low is not None and param.high is not None:
+            bounds = f" in {_number(param.low)} .. {_number(param.high)}"
+        lines.append(f"param {param.name} = {_number(param.value)}{bounds}")
+    for paint in program.paints:
+        where = f" where {_expr(paint.where, labels)}" if paint.where is not None else ""
+        lines.append(f"paint {_label(paint.label, labels)}{where}")
+    for rule in program.rules:
+        head = labels[rule.label].name + (f"({', '.join(rule.params)})" if rule.params else "")
+        guard = f" when {_expr(rule.guard, labels)}" if rule.guard is not None else ""
+        if len(rule.alternatives) == 1 and rule.alternatives[0].weight == 100.0:
+            body = _apply(rule.alternatives[0].apply, labels, nested=False)
+        else:
+            body = " | ".join(
+                f"{_number(a.weight)}%: {_apply(a.apply, labels, nested=False)}"
+                for a in rule.alternatives
+            )
+        lines.append(f"rule {head}{guard} -> {body}")
+    if program.each:
+        lines.append(f"each {{ {_items(program.each, labels)} }}")
+    for generation, items in program.at:
+        lines.append(f"at {generation} {{ {_items(items, labels)} }}")
+    if program.final:
+        lines.append(f"finally {{ {_items(program.final, labels)} }}")
+    return "\n".join(lines) + "\n"
+
+
+def _seed(seed: ir.SeedShape | ir.SeedMesh) -> str:
+    if isinstance(seed, ir.SeedMesh):
+        return f'seed mesh "{seed.path}"'
+    args = f"({', '.join(_number(a) for a in seed.args)})" if seed.args else ""
+    return f"seed {seed.name}{args}"
+
+
+def _items(items, labels) -> str:
+    out = []
+    for item in items:
+        if isinstance(item, ir.RulesPass):
+            out.append("rules")
+            continue
+        text = item.name
+        if item.args:
+            text += "(" + ", ".join(f"{k}: {_expr(v, labels)}" for k, v in item.args) + ")"
+        if item.outputs:
+            text += " " + _outputs(item.outputs, labels)
+        if item.times != 1:
+            text += f" times {item.times}"
+        out.append(text)
+    return " ".join(out)
+
+
+def _apply(apply: ir.Apply, labels, nested: bool) -> str:
+    text = apply.operator
+    if apply.args or nested:
+        text += "(" + ", ".join(f"{k}: {_expr(v, labels)}" for k, v in apply.args) + ")"
+    if apply.outputs:
+        text += " " + _outputs(apply.outputs, labels)
+    return text
+
+
+def _outputs(outputs, labels) -> str:
+    return "{ " + ", ".join(f"{role}: {_output(o, labels)}" for role, o in outputs) + " }"
+
+
+def _output(output: ir.Output, labels) -> str:
+    if isinstance(output, ir.Apply):
+        return _apply(output, labels, nested=True)
+    if isinstance(output, ir.Modulus):
+        items = ", ".join(_label(o, labels) for o in output.labels)
+        start = (
+            ""
+            if output.start == 0
+            else (" start random" if output.start is None else f" start {output.start}")
+        )
+        return f"[{items}]{start}"
+    return _label(output, labels)
+
+
+def _label(out: ir.LabelOut, labels) -> str:
+    name = labels[out.label].name
+    if not out.args:
+        return name
+    return f"{name}({', '.join(_expr(a, labels) for a in out.args)})"
+
+
+def _number(value: float) -> str:
+    return repr(float(value))
+
+
+def _expr(e: ir.Expr, labels) -> str:
+    if isinstance(e, ir.Const):
+        if e.boolean:
+            return "true" if e.value else "false"
+        return _number(e.value) if e.value >= 0 else f"(-{_number(-e.value)})"
+    if isinstance(e, ir.Query):
+        return e.name
+    if isinstance(e, ir.LabelArg):
+        return e.name
+    if isinstance(e, ir.Rand):
+        return "rand()"
+    if isinstance(e, ir.Neighbours):
+        name = labels[e.label].name
+        return f"(any neighbour is {name})" if e.kind == "any" else f"count(neighbours, {name})"
+    if isinstance(e, ir.Func):
+        return f"{e.name}({', '.join(_expr(a, labels) for a in e.args)})"
+    if isinstance(e, ir.Unary):
+        return (
+            f"(not {_expr(e.operand, labels)})"
+            if e.op == "not"
+            else f"(-{_expr(e.operand, labels)})"
+        )
+    if isinstance(e, ir.Binary):
+        return f"({_expr(e.left, labels)} {e.op} {_expr(e.right, labels)})"
+    raise AssertionError(e)  # pragma: no cover

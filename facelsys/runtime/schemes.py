@@ -1,0 +1,88 @@
+"""Global remeshing schemes: their names, parameters and label roles.
+
+A scheme rewrites every face at once (the paper's section 3.4). Rule files name schemes in
+`each`, `at N` and `finally` steps with a role mapping, so the compiler checks them against this
+table; their kernels arrive with the remeshing issue, and until then running a program that
+uses one stops with a clear error naming the scheme.
+
+Roles (see the operator reference): `face`, the shrunken copy of an old face (inherits its
+label by default); `child`, faces inside an old face (default: the parent's label); `edge`,
+faces at old edges; `vertex`, faces at old vertices (default for both: the label of one of the
+faces around them, documented per scheme once its kernel lands).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from facelsys.runtime.ops.registry import ParamSpec, RoleSpec
+
+FACE = RoleSpec("face", "the shrunken copy of each old face")
+CHILD = RoleSpec("child", "the faces inside each old face, child i at old corner i")
+EDGE = RoleSpec("edge", "the faces at old edges")
+VERTEX = RoleSpec("vertex", "the faces at old vertices")
+CORNER = RoleSpec("corner", "the faces at the old corners of each face")
+
+SMOOTH = ParamSpec(
+    "smooth", "move vertices by the scheme's smoothing masks", 0.0, "false", kind="bool"
+)
+RATIO = ParamSpec(
+    "ratio", "corner points at v + ratio (c - v)", 1.0 / 3.0, "1/3", 0.0, 1.0, True, True
+)
+THICKNESS = ParamSpec(
+    "thickness", "width of the edge and corner bands", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
+)
+
+
+@dataclass(frozen=True)
+class SchemeSpec:
+    """A global scheme: what it does, its parameters and the roles of the faces it makes."""
+
+    name: str
+    summary: str
+    params: tuple[ParamSpec, ...]
+    roles: tuple[RoleSpec, ...]
+    conway: str | None = None
+
+
+SCHEMES: dict[str, SchemeSpec] = {
+    s.name: s
+    for s in (
+        SchemeSpec(
+            "loop_style",
+            "central face on edge midpoints + a triangle at each corner",
+            (SMOOTH,),
+            (FACE, CORNER),
+            "u",
+        ),
+        SchemeSpec("catmull_clark", "vertex insertion: n quads per face", (SMOOTH,), (CHILD,), "o"),
+        SchemeSpec(
+            "corner_cutting",
+            "Doo-Sabin: face, edge quads and vertex faces",
+            (SMOOTH, RATIO),
+            (FACE, EDGE, VERTEX),
+            "e",
+        ),
+        SchemeSpec("simplest", "face on midpoints + vertex faces", (), (FACE, VERTEX), "a"),
+        SchemeSpec("sqrt3", "two triangles per old edge", (SMOOTH,), (EDGE,), "n"),
+        SchemeSpec("honeycomb", "dual of sqrt3: face + vertex 2k-gons", (), (FACE, VERTEX), "z"),
+        SchemeSpec("hexagonal", "dual of Loop: face + edge hexagons", (), (FACE, EDGE), "c"),
+        SchemeSpec("pentagonal", "pentagonalization: n pentagons per face", (), (CHILD,), "g"),
+        SchemeSpec(
+            "dual_pentagonal",
+            "face + vertex faces + two triangles per edge",
+            (),
+            (FACE, VERTEX, EDGE),
+            "s",
+        ),
+        SchemeSpec(
+            "checkerboard",
+            "face + edge quads + corner quads (Menger look-alikes)",
+            (THICKNESS,),
+            (FACE, EDGE, CORNER),
+        ),
+        SchemeSpec("pentagon_preserving", "face + n pentagons", (), (FACE, CHILD), "q"),
+        SchemeSpec("dual", "one face per old vertex", (), (VERTEX,), "d"),
+        SchemeSpec("smooth", "plain relaxation of vertex positions", (), ()),
+    )
+}
