@@ -27,6 +27,8 @@ from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import apply_operator, get_operator
 from facelsys.runtime.ops.catalog import operators_markdown, operators_text
 from facelsys.runtime.ops.patch import lineage_of
+from facelsys.runtime.paint import painted_seed, seed_mesh
+from facelsys.runtime.predict import predict
 from facelsys.runtime.seeds import SEEDS, make_seed
 from facelsys.runtime.validate import validate
 
@@ -207,23 +209,29 @@ def _cmd_check(args: argparse.Namespace) -> int:
     compiled = _compile(args)
     if isinstance(compiled, int):
         return compiled
+    prediction = None
+    if args.predict:
+        program = compiled.program
+        seed = painted_seed(program, seed_mesh(program, Path(args.file).parent))
+        prediction = predict(program, seed)
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "file": str(args.file),
-                    "ok": True,
-                    "diagnostics": [diagnostic_dict(w) for w in compiled.warnings],
-                },
-                indent=2,
-            )
-        )
-    else:
-        rules = len(compiled.program.rules)
-        print(
-            f"{args.file}: ok ({rules} rule{'s' if rules != 1 else ''}, "
-            f"{len(compiled.warnings)} warning{'s' if len(compiled.warnings) != 1 else ''})"
-        )
+        report: dict[str, Any] = {
+            "file": str(args.file),
+            "ok": True,
+            "diagnostics": [diagnostic_dict(w) for w in compiled.warnings],
+        }
+        if prediction is not None:
+            report["prediction"] = prediction.to_dict()
+        print(json.dumps(report, indent=2))
+        return EXIT_OK
+    rules = len(compiled.program.rules)
+    warnings = len(compiled.warnings)
+    print(
+        f"{args.file}: ok ({rules} rule{'s' if rules != 1 else ''}, "
+        f"{warnings} warning{'s' if warnings != 1 else ''})"
+    )
+    if prediction is not None:
+        print(prediction.table())
     return EXIT_OK
 
 
@@ -299,6 +307,11 @@ def build_parser() -> argparse.ArgumentParser:
         "-D", "--define", action="append", default=[], metavar="NAME=VALUE", help="override a param"
     )
     p.add_argument("--json", action="store_true", help="machine-readable diagnostics")
+    p.add_argument(
+        "--predict",
+        action="store_true",
+        help="print face, vertex and edge counts per generation, before any geometry",
+    )
     p.set_defaults(run=_cmd_check)
 
     p = sub.add_parser(

@@ -1,0 +1,78 @@
+"""The start of a run: the seed mesh, labelled by the program's paint lines.
+
+Labels are the program's, in declaration order. A seed shape starts all faces on the first
+declared label; an imported mesh keeps the labels its file gave it, matched by name (file labels
+the program does not declare are appended and kept). Paint lines then apply in order, later
+ones overriding earlier ones, each to the faces its `where` condition selects.
+Parametric labels carry their argument values per face in the attribute `label_args`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from facelsys.compiler import ir
+from facelsys.io import load_mesh
+from facelsys.runtime.evaluate import FaceContext, evaluate
+from facelsys.runtime.labels import LabelTable
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.ops.patch import LINEAGE, lineage_of
+from facelsys.runtime.seeds import make_seed
+
+LABEL_ARGS = "label_args"
+
+
+def label_table(program: ir.Program) -> LabelTable:
+    return LabelTable.from_names(
+        [label.name for label in program.labels], [label.color for label in program.labels]
+    )
+
+
+def max_arity(program: ir.Program) -> int:
+    return max((label.arity for label in program.labels), default=0)
+
+
+def seed_mesh(program: ir.Program, base: Path | None = None) -> PolyMesh:
+    """The unpainted seed: a seed shape, or the mesh file (relative to the program's folder)."""
+    seed = program.seed
+    if isinstance(seed, ir.SeedMesh):
+        path = Path(seed.path)
+        if base is not None and not path.is_absolute():
+            path = base / path
+        return load_mesh(path)
+    return make_seed(seed.name, *seed.args)
+
+
+def painted_seed(program: ir.Program, mesh: PolyMesh, seed: int | None = None) -> PolyMesh:
+    """`mesh` relabelled into the program's label table and painted."""
+    table = label_table(program)
+    if isinstance(program.seed, ir.SeedMesh):
+        ids = []
+        for name in mesh.labels.names:
+            table = table.with_label(name)
+            ids.append(table.id(name))
+        labels = np.asarray(ids, dtype=np.int32)[mesh.face_label]
+    else:
+        labels = np.zeros(mesh.n_faces, dtype=np.int32)
+    args = np.zeros((mesh.n_faces, max_arity(program)))
+    lineage = lineage_of(mesh)
+    everything = FaceContext(
+        mesh,
+        np.arange(mesh.n_faces),
+        lineage,
+        generation=0,
+        seed=program.random_seed if seed is None else seed,
+    )
+    for paint in program.paints:
+        chosen = (
+            np.ones(mesh.n_faces, dtype=bool)
+            if paint.where is None
+            else evaluate(paint.where, everything) != 0
+        )
+        labels[chosen] = paint.label.label
+        for k, expr in enumerate(paint.label.args):
+            args[chosen, k] = evaluate(expr, everything)[chosen]
+    attrs = {**mesh.face_attrs, LINEAGE: lineage, LABEL_ARGS: args}
+    return mesh.replace(face_label=labels, labels=table, face_attrs=attrs)
