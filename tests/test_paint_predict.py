@@ -27,7 +27,7 @@ def _painted(text: str):
 
 
 def test_paint_lines_override_in_order() -> None:
-    program, mesh = _painted(
+    _, mesh = _painted(
         HEADER + "paint Body\npaint Top(7) where normal.z > 0.5\npaint Side where center.x > 0.4\n"
     )
     names = [mesh.labels.names[k] for k in mesh.face_label]
