@@ -10,6 +10,7 @@ import argparse
 import ctypes
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, load_mesh, save_mesh
+from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, Interpreter, check_budget
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import apply_operator, get_operator
@@ -33,6 +35,10 @@ from facelsys.runtime.seeds import SEEDS, make_seed
 from facelsys.runtime.validate import validate
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class InvalidResult(Exception):
+    """A generation produced an invalid mesh (exit 1)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -246,6 +252,70 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class _ProgressLine:
+    """A progress line on stderr (generation, faces so far, time) once a run passes 1 s."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, generation: int, total: int, mesh: PolyMesh) -> None:
+        elapsed = time.perf_counter() - self.start
+        if self.quiet or (elapsed < 1.0 and not self.shown):
+            return
+        self.shown = True
+        end = "\n" if generation == total or not sys.stderr.isatty() else ""
+        print(
+            f"\rgeneration {generation}/{total}: {mesh.n_faces:,} faces, {elapsed:.1f} s",
+            end=end,
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    compiled = _compile(args)
+    if isinstance(compiled, int):
+        return compiled
+    program = compiled.program
+    generations = program.generations if args.generations is None else args.generations
+    interpreter = Interpreter(program, args.seed)
+    mesh = interpreter.start(Path(args.file).parent)
+    budget_error = check_budget(program, mesh, generations, args.max_faces)
+    if budget_error:
+        print(f"facelsys: error: {budget_error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    def check_generation(generation: int, current: PolyMesh) -> None:
+        report = validate(current)
+        if not report.ok:
+            raise InvalidResult(f"generation {generation} is not a valid mesh\n{report}")
+
+    try:
+        mesh = interpreter.run(
+            mesh, generations, _ProgressLine(args.quiet), check_generation if args.debug else None
+        )
+    except InvalidResult as error:
+        print(f"facelsys: error: {error}; nothing written", file=sys.stderr)
+        return EXIT_INVALID
+    report = validate(mesh)
+    if not report.ok:
+        print(
+            f"facelsys: error: the result is not a valid mesh; nothing written (run with "
+            f"--debug to find the generation)\n{report}",
+            file=sys.stderr,
+        )
+        return EXIT_INVALID
+    save_mesh(mesh, args.output)
+    if not args.quiet:
+        print(
+            f"wrote {args.output}: {mesh.n_faces:,} faces, {mesh.n_vertices:,} vertices, "
+            f"genus {report.genus} ({len(mesh.label_counts())} labels)"
+        )
+    return EXIT_OK
+
+
 def _cmd_ops(args: argparse.Namespace) -> int:
     print(operators_markdown() if args.markdown else operators_text(), end="")
     return EXIT_OK
@@ -313,6 +383,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="print face, vertex and edge counts per generation, before any geometry",
     )
     p.set_defaults(run=_cmd_check)
+
+    p = sub.add_parser(
+        "run",
+        help="run a rule file for N generations and write the validated mesh",
+        description="Formats by extension: " + _formats_help(),
+    )
+    p.add_argument("file", type=Path)
+    p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
+    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument(
+        "-D", "--define", action="append", default=[], metavar="NAME=VALUE", help="override a param"
+    )
+    p.add_argument("--seed", type=int, help="override the file's random seed")
+    p.add_argument(
+        "--max-faces",
+        type=int,
+        default=DEFAULT_MAX_FACES,
+        help=f"refuse runs predicted to exceed this (default {DEFAULT_MAX_FACES:,})",
+    )
+    p.add_argument("--debug", action="store_true", help="validate every generation")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
+    p.add_argument("--json", action="store_true", help="diagnostics as JSON")
+    p.set_defaults(run=_cmd_run)
 
     p = sub.add_parser(
         "compile",

@@ -183,8 +183,11 @@ class OperatorSpec:
 
     def plan(self, mesh: PolyMesh, faces: Any, given: Mapping[str, Any] | None = None) -> Rewrite:
         """The rewrite group for applying this operator to `faces` of `mesh`."""
-        given = dict(given or {})
-        selection = Selection(mesh, _face_indices(mesh, faces))
+        return self.plan_selection(Selection(mesh, _face_indices(mesh, faces)), given or {})
+
+    def plan_selection(self, selection: Selection, given: Mapping[str, Any]) -> Rewrite:
+        """The rewrite group for a prepared selection; `given` values may be per-face arrays."""
+        given = dict(given)
         recipe = self.recipe_for({k: v for k, v in given.items() if not self.param(k).per_face})
         values = self.resolve(selection, given)
         rings, apexes = self.place(selection, values)

@@ -1,0 +1,296 @@
+"""The interpreter: runs a compiled program's IR for N generations on a painted seed.
+
+Parallel semantics: a generation rewrites every face from the label it had at the start of that
+generation; faces whose label has no rule (or no rule whose guard holds) are kept. The faces of
+each label are handled together: guards, alternative choices and operator arguments are
+evaluated for all of them at once, and all the rules' operator applications of a generation go
+into one rewrite pass. So the number of kernel calls per generation depends on the number of
+rules, never on the number of faces. Nested outputs (`top: stellate(...) { ... }`) are further
+passes within the same generation, one per nesting depth.
+
+Every face records its provenance in face attributes: `rule` (index into the program's rules,
+-1 for seed faces), `generation` (when it was made) and `lineage` (its identity, which random
+draws hash, so results do not depend on face order).
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from facelsys.compiler import ir
+from facelsys.errors import FacelsysError
+from facelsys.runtime.evaluate import FaceContext, evaluate
+from facelsys.runtime.hashing import uniform
+from facelsys.runtime.labelling import modulus_labels, random_phase
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.ops import get_operator
+from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
+from facelsys.runtime.ops.selection import Selection
+from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
+from facelsys.runtime.predict import predict
+
+RULE, GENERATION = "rule", "generation"
+# Sized so a run fits in memory here (24 GiB): about 1 KB of peak memory per output face.
+DEFAULT_MAX_FACES = 20_000_000
+Progress = Callable[[int, int, PolyMesh], None]
+
+
+class RuntimeError_(FacelsysError):
+    """A program could not be run (a scheme without a kernel, a bad per-face value, ...)."""
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """Faces waiting for an operator in this pass, with what to evaluate their args with."""
+
+    apply: ir.Apply
+    rule: int
+    faces: np.ndarray  # face ids in the current mesh
+    label_args: np.ndarray  # (S, arity) of the rule's label (the parent's)
+    role_index: np.ndarray  # (S,) i of each face in the role that made it (0 at top level)
+    role_count: np.ndarray  # (S,) n
+
+
+class Interpreter:
+    def __init__(self, program: ir.Program, seed: int | None = None) -> None:
+        self.program = program
+        self.seed = program.random_seed if seed is None else seed
+        self.arity = max((label.arity for label in program.labels), default=0)
+
+    def start(self, base: Path | None = None) -> PolyMesh:
+        mesh = painted_seed(self.program, seed_mesh(self.program, base), self.seed)
+        attrs = {
+            **mesh.face_attrs,
+            RULE: np.full(mesh.n_faces, -1, dtype=np.int32),
+            GENERATION: np.zeros(mesh.n_faces, dtype=np.int32),
+        }
+        return mesh.replace(face_attrs=attrs)
+
+    def run(
+        self,
+        mesh: PolyMesh,
+        generations: int,
+        progress: Progress | None = None,
+        check: Callable[[int, PolyMesh], None] | None = None,
+    ) -> PolyMesh:
+        for generation in range(1, generations + 1):
+            for step in self.program.steps_of(generation):
+                if isinstance(step, ir.RulesPass):
+                    mesh = self.rules_pass(mesh, generation)
+                else:
+                    raise RuntimeError_(
+                        f"scheme '{step.name}' has no kernel yet (it arrives with the "
+                        "remeshing schemes); the program cannot run past generation "
+                        f"{generation - 1}"
+                    )
+            if check is not None:
+                check(generation, mesh)
+            if progress is not None:
+                progress(generation, generations, mesh)
+        return mesh
+
+    # -- one generation ----------------------------------------------------------------
+    def rules_pass(self, mesh: PolyMesh, generation: int) -> PolyMesh:
+        labels = mesh.face_label
+        args = mesh.face_attrs[LABEL_ARGS]
+        lineage = mesh.face_attrs[LINEAGE]
+        pending: list[_Pending] = []
+        for label in np.unique(labels).tolist():
+            rules = [k for k, rule in enumerate(self.program.rules) if rule.label == label]
+            if not rules:
+                continue
+            remaining = np.flatnonzero(labels == label)
+            for k in rules:
+                if len(remaining) == 0:
+                    break
+                rule = self.program.rules[k]
+                ctx = FaceContext(
+                    mesh,
+                    remaining,
+                    lineage[remaining],
+                    generation,
+                    self.seed,
+                    args[remaining],
+                    face_labels=labels,
+                )
+                if rule.guard is not None:
+                    holds = evaluate(rule.guard, ctx) != 0
+                    chosen, remaining = remaining[holds], remaining[~holds]
+                else:
+                    chosen, remaining = remaining, remaining[:0]
+                pending.extend(self._alternatives(rule, k, chosen, args, lineage, generation))
+        return self._apply_all(mesh, pending, generation)
+
+    def _alternatives(self, rule, k, faces, args, lineage, generation) -> list[_Pending]:
+        if len(faces) == 0:
+            return []
+        zeros = np.zeros(len(faces), dtype=np.int64)
+        if len(rule.alternatives) == 1:
+            choice = zeros
+        else:
+            # One reproducible draw per face picks the alternative by cumulative weight.
+            draw = uniform(
+                self.seed, lineage[faces], generation, zlib.crc32(rule.source.encode()), k
+            )
+            edges = np.cumsum([a.weight for a in rule.alternatives]) / 100.0
+            choice = np.minimum(np.searchsorted(edges, draw, side="right"), len(edges) - 1)
+        out = []
+        for a, alternative in enumerate(rule.alternatives):
+            picked = faces[choice == a]
+            if len(picked):
+                out.append(
+                    _Pending(
+                        alternative.apply,
+                        k,
+                        picked,
+                        args[picked],
+                        zeros[: len(picked)],
+                        zeros[: len(picked)],
+                    )
+                )
+        return out
+
+    def _apply_all(self, mesh: PolyMesh, pending: list[_Pending], generation: int) -> PolyMesh:
+        """Apply every pending operator in one rewrite pass, label the results, then go on
+        with the nested applications those outputs asked for."""
+        while pending:
+            pending = [
+                p for p in pending if p.apply.operator not in ("keep", "relabel") or p.apply.outputs
+            ]
+            if not pending:
+                break
+            groups = [self._plan(mesh, p, generation) for p in pending]
+            result = rewrite(mesh, groups)
+            mesh, pending = self._label(mesh, result, pending, generation)
+        return mesh
+
+    def _plan(self, mesh: PolyMesh, p: _Pending, generation: int) -> Rewrite:
+        spec = get_operator(p.apply.operator)
+        selection = Selection(mesh, p.faces)
+        ctx = self._context(mesh, p, generation)
+        values = {}
+        for name, expr in p.apply.args:
+            value = evaluate(expr, ctx)
+            values[name] = value[0] if not spec.param(name).per_face else value
+        try:
+            return spec.plan_selection(selection, values)
+        except FacelsysError as error:
+            raise RuntimeError_(f"rule at {self.program.rules[p.rule].source}: {error}") from error
+
+    def _context(self, mesh: PolyMesh, p: _Pending, generation: int) -> FaceContext:
+        return FaceContext(
+            mesh,
+            p.faces,
+            mesh.face_attrs[LINEAGE][p.faces],
+            generation,
+            self.seed,
+            p.label_args,
+            p.role_index,
+            p.role_count,
+            mesh.face_label,
+        )
+
+    def _label(
+        self, before: PolyMesh, result: RewriteResult, pending: list[_Pending], generation: int
+    ) -> tuple[PolyMesh, list[_Pending]]:
+        """Labels (and label arguments, provenance) of the faces each group made; the nested
+        applications their roles ask for, to run next."""
+        mesh = result.mesh
+        labels = mesh.face_label.copy()
+        args = mesh.face_attrs[LABEL_ARGS].copy()
+        rule = mesh.face_attrs[RULE].copy()
+        made = mesh.face_attrs[GENERATION].copy()
+        nested: list[_Pending] = []
+        for g, p in enumerate(pending):
+            in_group = result.group == g
+            rule[in_group] = p.rule
+            made[in_group] = generation
+            outputs = dict(p.apply.outputs)
+            for role in result.recipes[g].roles:
+                output = outputs.get(role)
+                if output is None:
+                    continue  # the role keeps its parent's label and arguments
+                faces = np.flatnonzero(result.role_mask(g, role))
+                parents = result.parent[faces]
+                position = np.searchsorted(p.faces, parents)
+                role_index = result.index[faces].astype(np.int64)
+                parent_degree = before.face_degree[parents]
+                if isinstance(output, ir.Apply):
+                    nested.append(
+                        _Pending(
+                            output, p.rule, faces, p.label_args[position], role_index, parent_degree
+                        )
+                    )
+                    continue
+                ctx = FaceContext(
+                    mesh,
+                    faces,
+                    mesh.face_attrs[LINEAGE][faces],
+                    generation,
+                    self.seed,
+                    p.label_args[position],
+                    role_index,
+                    parent_degree,
+                    labels,
+                )
+                parent_lineage = before.face_attrs[LINEAGE][parents]
+                self._assign(output, faces, ctx, labels, args, parent_lineage, role, generation)
+        attrs = {**mesh.face_attrs, LABEL_ARGS: args, RULE: rule, GENERATION: made}
+        return mesh.replace(face_label=labels, face_attrs=attrs), nested
+
+    def _assign(self, output, faces, ctx, labels, args, parent_lineage, role, generation) -> None:
+        """Write the labels (and label arguments) an output gives `faces` into the arrays."""
+        if isinstance(output, ir.LabelOut):
+            labels[faces] = output.label
+            for j, expr in enumerate(output.args):
+                args[faces, j] = evaluate(expr, ctx)
+            return
+        m = len(output.labels)
+        if output.start is None:
+            start = random_phase(
+                parent_lineage, m, seed=self.seed, generation=generation, role=role
+            )
+        else:
+            start = output.start
+        pick = modulus_labels(ctx.role_index, list(range(m)), start)
+        for j, choice in enumerate(output.labels):
+            chosen = pick == j
+            labels[faces[chosen]] = choice.label
+            for a, expr in enumerate(choice.args):
+                args[faces[chosen], a] = evaluate(expr, ctx)[chosen]
+
+
+def generate(
+    path: str | Path,
+    generations: int | None = None,
+    params: dict[str, float] | None = None,
+    seed: int | None = None,
+) -> PolyMesh:
+    """Compile and run a rule file: the Python API behind `facelsys run`."""
+    from facelsys.compiler import compile_file
+
+    program = compile_file(path, params).program
+    interpreter = Interpreter(program, seed)
+    mesh = interpreter.start(Path(path).parent)
+    return interpreter.run(mesh, program.generations if generations is None else generations)
+
+
+def check_budget(
+    program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
+) -> str | None:
+    """A message when the prediction says the run would exceed `max_faces`, else None."""
+    prediction = predict(program, seed, generations)
+    for row in prediction.rows:
+        if row.faces_max > max_faces:
+            growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]
+            biggest = ", ".join(f"{name} ({count:,.0f})" for name, count in growth)
+            return (
+                f"generation {row.generation} would have up to {row.faces_max:,.0f} faces, over "
+                f"the budget of {max_faces:,} (--max-faces); the largest labels: {biggest}"
+            )
+    return None
