@@ -72,17 +72,35 @@ def test_apply_labels_roles_with_modulus(tmp_path: Path, capsys) -> None:
     cube, out_file = tmp_path / "cube.obj", tmp_path / "spiky.obj"
     run(capsys, "seed", "cube", "-o", str(cube))
     code, _, _ = run(
-        capsys, "apply", "extrude", str(cube), "-o", str(out_file),
-        "-p", "height=0.4", "-r", "top=Spike", "-r", "sides=RimA,RimB",
-    )  # fmt: skip
+        capsys,
+        "apply",
+        "extrude",
+        str(cube),
+        "-o",
+        str(out_file),
+        "-p",
+        "height=0.4",
+        "-r",
+        "top=Spike",
+        "-r",
+        "sides=RimA,RimB",
+    )
     assert code == 0
     mesh = load_mesh(out_file)
     assert mesh.label_counts() == {"Spike": 6, "RimA": 12, "RimB": 12}
     # Only one label's faces.
     code, _, _ = run(
-        capsys, "apply", "stellate", str(out_file), "-l", "Spike", "-o", str(out_file),
-        "-r", "sides=Tip",
-    )  # fmt: skip
+        capsys,
+        "apply",
+        "stellate",
+        str(out_file),
+        "-l",
+        "Spike",
+        "-o",
+        str(out_file),
+        "-r",
+        "sides=Tip",
+    )
     assert code == 0
     assert load_mesh(out_file).label_counts()["Tip"] == 24
 
@@ -124,3 +142,62 @@ def test_console_script_help() -> None:
     assert done.returncode == 0
     for command in ("seed", "validate", "stats", "apply", "ops"):
         assert command in done.stdout
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_run_writes_a_valid_mesh_and_is_reproducible(tmp_path: Path, capsys) -> None:
+    first, second = tmp_path / "a.ply", tmp_path / "b.ply"
+    for target in (first, second):
+        code, out, _ = run(capsys, "run", str(EXAMPLES / "rubble.flsys"), "-o", str(target))
+        assert code == 0 and "wrote" in out
+    assert first.read_bytes() == second.read_bytes()
+    code, _, _ = run(
+        capsys, "run", str(EXAMPLES / "rubble.flsys"), "--seed", "5", "-o", str(second)
+    )
+    assert code == 0 and first.read_bytes() != second.read_bytes()
+    assert validate_file(first)
+
+
+def validate_file(path: Path) -> bool:
+    from facelsys.runtime.validate import validate
+
+    return validate(load_mesh(path, validate=False)).ok
+
+
+def test_run_generations_params_and_budget(tmp_path: Path, capsys) -> None:
+    target = tmp_path / "spiky.obj"
+    spiky = str(EXAMPLES / "spiky-cube.flsys")
+    code, _, _ = run(capsys, "run", spiky, "-n", "1", "-D", "h=1.5", "-o", str(target))
+    assert code == 0 and load_mesh(target).n_faces == 30
+    code, _, err = run(capsys, "run", spiky, "-D", "h=9", "-o", str(target))
+    assert code == 2 and "outside the param's range" in err
+    code, _, err = run(
+        capsys, "run", spiky, "-n", "9", "--max-faces", "100000", "-o", str(tmp_path / "big.obj")
+    )
+    assert code == 2 and "over the budget" in err and "generation" in err
+    assert not (tmp_path / "big.obj").exists()
+
+
+def test_run_and_check_report_located_errors(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.flsys"
+    bad.write_text("seed cube\nlabel A\nrule A -> extrud(height: 1)\n")
+    for command in ("run", "check"):
+        extra = ["-o", str(tmp_path / "x.obj")] if command == "run" else []
+        code, _, err = run(capsys, command, str(bad), *extra)
+        assert code == 2
+        assert f"{bad}:3:11: error: unknown operator 'extrud'" in err
+        assert "did you mean 'extrude'?" in err
+    code, out, _ = run(capsys, "check", "--json", str(bad))
+    assert code == 2 and json.loads(out)["diagnostics"][0]["span"]["line"] == 3
+    assert not (tmp_path / "x.obj").exists()
+
+
+def test_check_predict_and_compile_ir(capsys) -> None:
+    code, out, _ = run(capsys, "check", "--predict", str(EXAMPLES / "spiky-cube.flsys"))
+    assert code == 0 and "exact" in out and "gen" in out
+    code, out, _ = run(capsys, "compile", "--ir", str(EXAMPLES / "spiky-cube.flsys"))
+    assert code == 0 and out.startswith("seed cube")
+    code, out, _ = run(capsys, "compile", "--ir", "--json", str(EXAMPLES / "spire.flsys"))
+    assert code == 0 and json.loads(out)["node"] == "Program"

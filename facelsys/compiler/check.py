@@ -606,7 +606,10 @@ class Checker:
                 "start with e.g. seed cube",
             )
         painted_any = any(info.painted for info in self.symbols.labels.values())
+        from_file = isinstance(self.symbols.seed, ast.SeedMesh)  # the file may carry labels
         for info in self.symbols.labels.values():
+            if from_file and not info.painted and not info.produced:
+                continue
             if not info.painted and not info.produced and (painted_any or info.index > 0):
                 self.warn(f"label '{info.name}' is never painted or produced", info.span)
             elif not info.has_rule and info.produced:
