@@ -30,8 +30,12 @@ def face_sums(values: np.ndarray, face_offsets: np.ndarray) -> np.ndarray:
     if len(face_offsets) <= 1:
         return np.zeros(0, dtype=values.dtype)
     degree = uniform_degree(face_offsets)
-    if degree is not None:
-        return values.reshape(-1, degree).sum(axis=1)
+    if degree is not None and degree <= 8:
+        # Strided adds beat both reduceat and reshape-sum for small uniform degrees.
+        total = values[0::degree].copy()
+        for k in range(1, degree):
+            total += values[k::degree]
+        return total
     return np.add.reduceat(values, face_offsets[:-1])
 
 

@@ -47,6 +47,16 @@ def stacked_recipe(name: str, segments: int) -> Recipe:
 
 def _cap_rings(sel: Selection, p: Mapping[str, np.ndarray], segments: int) -> np.ndarray:
     """(segments, Cs, 3): ring j at fraction j/k of the height, scale and twist."""
+    if np.all(p["scale"] == 1.0) and not np.any(p["twist"]):
+        # A straight prism (the common case): each ring is the face moved along its normal.
+        return np.stack(
+            [
+                sel.add_per_face(
+                    sel.points.copy(), sel.normal * (p["height"] * (j / segments))[:, None]
+                )
+                for j in range(1, segments + 1)
+            ]
+        )
     radial = corner_radial(sel)
     twist = p["twist"]
     normal = sel.per_corner(sel.normal) if np.any(twist) else None
