@@ -22,8 +22,8 @@ from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
-from facelsys.io import FORMATS, load_mesh, save_mesh
-from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, Interpreter, check_budget
+from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
+from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, Interpreter, check_budget, explain
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import apply_operator, get_operator
@@ -316,6 +316,81 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_explain(args: argparse.Namespace) -> int:
+    compiled = _compile(args)
+    if isinstance(compiled, int):
+        return compiled
+    program = compiled.program
+    generations = program.generations if args.generations is None else args.generations
+    interpreter = Interpreter(program, args.seed, trace=True)
+    mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
+    print("\n".join(explain(interpreter, mesh, args.face)))
+    return EXIT_OK
+
+
+def _generation_range(text: str) -> tuple[int, int]:
+    low, sep, high = text.partition("..")
+    try:
+        return (int(low), int(high)) if sep else (0, int(low))
+    except ValueError:
+        raise ValueError(f"--gens {text!r}: write A..B, e.g. 0..5") from None
+
+
+def _cmd_family(args: argparse.Namespace) -> int:
+    compiled = _compile(args)
+    if isinstance(compiled, int):
+        return compiled
+    program = compiled.program
+    first, last = _generation_range(args.gens)
+    if not 0 <= first <= last:
+        raise ValueError(f"--gens {args.gens}: need 0 <= first <= last")
+    interpreter = Interpreter(program, args.seed)
+    mesh = interpreter.start(Path(args.file).parent)
+    budget_error = check_budget(program, mesh, last, args.max_faces)
+    if budget_error:
+        print(f"facelsys: error: {budget_error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    args.output.mkdir(parents=True, exist_ok=True)
+    rows = []
+    started = time.perf_counter()
+    progress = _ProgressLine(args.quiet)
+    for generation in range(0, last + 1):
+        if generation:
+            mesh = interpreter.run(mesh, generation, first=generation)
+        if generation < first:
+            continue
+        report = validate(mesh)
+        if not report.ok:
+            print(
+                f"facelsys: error: generation {generation} is not a valid mesh; stopped\n{report}",
+                file=sys.stderr,
+            )
+            return EXIT_INVALID
+        target = args.output / f"gen-{generation:02d}.{args.format}"
+        save_mesh(mesh, target)
+        lo, hi = mesh.bounds
+        rows.append(
+            {
+                "generation": generation,
+                "file": target.name,
+                "vertices": report.n_vertices,
+                "edges": report.n_edges,
+                "faces": report.n_faces,
+                "faces_per_label": mesh.label_counts(),
+                "bounding_box": {"min": lo.tolist(), "max": hi.tolist()},
+                "volume": report.volume,
+                "seconds": round(time.perf_counter() - started, 4),
+            }
+        )
+        progress(generation, last, mesh)
+    summary = {"program": str(args.file), "seed": interpreter.seed, "generations": rows}
+    with atomic_write(args.output / "family.json", "w") as handle:
+        json.dump(summary, handle, indent=2)
+    if not args.quiet:
+        print(f"wrote {len(rows)} meshes and family.json to {args.output}")
+    return EXIT_OK
+
+
 def _cmd_ops(args: argparse.Namespace) -> int:
     print(operators_markdown() if args.markdown else operators_text(), end="")
     return EXIT_OK
@@ -408,6 +483,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_run)
 
     p = sub.add_parser(
+        "family",
+        help="one mesh per generation of a rule file, plus family.json with their numbers",
+    )
+    p.add_argument("file", type=Path)
+    p.add_argument("--gens", default="0..3", help="generations A..B (default 0..3)")
+    p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
+    p.add_argument("--format", default="ply", choices=sorted(FORMATS), help="mesh format")
+    p.add_argument("-D", "--define", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--seed", type=int, help="override the file's random seed")
+    p.add_argument("--max-faces", type=int, default=DEFAULT_MAX_FACES)
+    p.add_argument("-q", "--quiet", action="store_true")
+    p.add_argument("--json", action="store_true", help="diagnostics as JSON")
+    p.set_defaults(run=_cmd_family)
+
+    p = sub.add_parser(
+        "explain",
+        help="why is this face this label? the chain of rules back to its seed face",
+    )
+    p.add_argument("file", type=Path, help="the rule file (it is run again, traced)")
+    p.add_argument("--face", type=int, required=True, help="face index in the final mesh")
+    p.add_argument("-n", "--generations", type=int)
+    p.add_argument("-D", "--define", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--json", action="store_true", help="diagnostics as JSON")
+    p.set_defaults(run=_cmd_explain)
+
+    p = sub.add_parser(
         "compile",
         help="print a rule file's operation IR (as canonical source, or --json)",
     )
@@ -450,6 +552,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return EXIT_OK
     except (FacelsysError, ValueError, OSError) as error:
         print(f"facelsys: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT

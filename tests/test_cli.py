@@ -201,3 +201,32 @@ def test_check_predict_and_compile_ir(capsys) -> None:
     assert code == 0 and out.startswith("seed cube")
     code, out, _ = run(capsys, "compile", "--ir", "--json", str(EXAMPLES / "spire.flsys"))
     assert code == 0 and json.loads(out)["node"] == "Program"
+
+
+def test_family_writes_each_generation_and_a_summary(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "family"
+    code, _, _ = run(
+        capsys, "family", str(EXAMPLES / "spiky-cube.flsys"), "--gens", "0..2", "-o", str(out)
+    )
+    assert code == 0
+    summary = json.loads((out / "family.json").read_text())
+    faces = [row["faces"] for row in summary["generations"]]
+    assert faces == [6, 30, 6 * 4 + 12 * 5 + 12]  # spikes, inset RimA, kept RimB
+    for row in summary["generations"]:
+        assert load_mesh(out / row["file"]).n_faces == row["faces"]
+    # The last generation of a family is the mesh `run` makes.
+    single = tmp_path / "two.ply"
+    run(capsys, "run", str(EXAMPLES / "spiky-cube.flsys"), "-n", "2", "-o", str(single))
+    assert load_mesh(single).n_faces == faces[-1]
+
+
+def test_explain_walks_back_to_the_seed(capsys) -> None:
+    code, out, _ = run(capsys, "explain", str(EXAMPLES / "spire.flsys"), "--face", "36")
+    assert code == 0
+    lines = out.splitlines()
+    assert lines[0] == "face 36 (Spire)"
+    assert "stellate, role sides" in lines[1] and "Tier(4)" in lines[1]
+    assert lines[-1].startswith("  <- seed face")
+    assert sum("extrude, role top" in line for line in lines) == 4
+    code, _, err = run(capsys, "explain", str(EXAMPLES / "spire.flsys"), "--face", "999")
+    assert code == 2 and "not in the mesh" in err

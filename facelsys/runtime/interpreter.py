@@ -56,11 +56,24 @@ class _Pending:
     role_count: np.ndarray  # (S,) n
 
 
+@dataclass(frozen=True)
+class TracedPass:
+    """One rewrite pass of a traced run: the mesh before, the rewrite, what asked for it."""
+
+    generation: int
+    before: PolyMesh
+    result: RewriteResult
+    pending: tuple[_Pending, ...]
+    after: PolyMesh
+
+
 class Interpreter:
-    def __init__(self, program: ir.Program, seed: int | None = None) -> None:
+    def __init__(self, program: ir.Program, seed: int | None = None, trace: bool = False) -> None:
         self.program = program
         self.seed = program.random_seed if seed is None else seed
         self.arity = max((label.arity for label in program.labels), default=0)
+        # With trace on, every rewrite pass is kept, so `explain` can walk a face's ancestry.
+        self.passes: list[TracedPass] | None = [] if trace else None
 
     def start(self, base: Path | None = None) -> PolyMesh:
         mesh = painted_seed(self.program, seed_mesh(self.program, base), self.seed)
@@ -77,8 +90,10 @@ class Interpreter:
         generations: int,
         progress: Progress | None = None,
         check: Callable[[int, PolyMesh], None] | None = None,
+        first: int = 1,
     ) -> PolyMesh:
-        for generation in range(1, generations + 1):
+        """Generations `first`..`generations` (1-based) on `mesh`."""
+        for generation in range(first, generations + 1):
             for step in self.program.steps_of(generation):
                 if isinstance(step, ir.RulesPass):
                     mesh = self.rules_pass(mesh, generation)
@@ -166,7 +181,11 @@ class Interpreter:
                 break
             groups = [self._plan(mesh, p, generation) for p in pending]
             result = rewrite(mesh, groups)
-            mesh, pending = self._label(mesh, result, pending, generation)
+            before = mesh
+            mesh, next_pending = self._label(mesh, result, pending, generation)
+            if self.passes is not None:
+                self.passes.append(TracedPass(generation, before, result, tuple(pending), mesh))
+            pending = next_pending
         return mesh
 
     def _plan(self, mesh: PolyMesh, p: _Pending, generation: int) -> Rewrite:
@@ -294,3 +313,44 @@ def check_budget(
                 f"the budget of {max_faces:,} (--max-faces); the largest labels: {biggest}"
             )
     return None
+
+
+def explain(interpreter: Interpreter, mesh: PolyMesh, face: int) -> list[str]:
+    """Why face `face` of a traced run's final mesh is what it is: the chain of rules back to
+    the seed face it came from, newest first."""
+    if interpreter.passes is None:
+        raise ValueError("explain needs an Interpreter(..., trace=True) run")
+    if not 0 <= face < mesh.n_faces:
+        raise ValueError(f"face {face} is not in the mesh (0..{mesh.n_faces - 1})")
+    program = interpreter.program
+
+    def describe(m: PolyMesh, f: int) -> str:
+        label = int(m.face_label[f])
+        name = m.labels.names[label]
+        arity = program.labels[label].arity if label < len(program.labels) else 0
+        if arity:
+            values = ", ".join(f"{v:g}" for v in m.face_attrs[LABEL_ARGS][f, :arity])
+            name += f"({values})"
+        return f"face {f} ({name})"
+
+    lines = [describe(mesh, face)]
+    current = face
+    for step in reversed(interpreter.passes):
+        result = step.result
+        group = int(result.group[current])
+        parent = int(result.parent[current])
+        if group < 0:
+            current = parent  # kept through this pass
+            continue
+        pending = step.pending[group]
+        rule = program.rules[pending.rule]
+        recipe = result.recipes[group]
+        role = recipe.faces[int(result.template[current])].role
+        lines.append(
+            f"  <- made in generation {step.generation} by the rule at {rule.source} "
+            f"({pending.apply.operator}, role {role} i={int(result.index[current])}) "
+            f"from {describe(step.before, parent)}"
+        )
+        current = parent
+    lines.append(f"  <- seed face {current}")
+    return lines

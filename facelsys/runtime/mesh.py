@@ -299,6 +299,12 @@ class PolyMesh:
             return geometry.signed_volume(first, self.face_newell, centre)
         return geometry.signed_volume(self.face_centroids, self.face_newell, centre)
 
+    def export(self, path: Any, format: str | None = None) -> None:
+        """Write the mesh to a file (format from the extension; see `facelsys.io.FORMATS`)."""
+        from facelsys.io import save_mesh  # io builds on this module
+
+        save_mesh(self, path, format)
+
     def label_counts(self) -> dict[str, int]:
         """Faces per label name (labels with no face are left out)."""
         counts = np.bincount(self.face_label, minlength=len(self.labels))
