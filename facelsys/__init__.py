@@ -11,7 +11,7 @@ from facelsys.errors import (
     TopologyError,
 )
 from facelsys.io import load_mesh, save_mesh
-from facelsys.runtime.interpreter import generate
+from facelsys.runtime.interpreter import family, generate
 from facelsys.runtime.labels import LabelTable
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.seeds import SEEDS, make_seed
@@ -29,6 +29,7 @@ __all__ = [
     "PolyMesh",
     "TopologyError",
     "ValidationReport",
+    "family",
     "generate",
     "load_mesh",
     "make_seed",

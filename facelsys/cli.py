@@ -23,7 +23,13 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
-from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, Interpreter, check_budget, explain
+from facelsys.runtime.interpreter import (
+    DEFAULT_MAX_FACES,
+    RULE,
+    Interpreter,
+    check_budget,
+    explain,
+)
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import apply_operator, get_operator
@@ -252,6 +258,14 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _blame(program, mesh: PolyMesh, report) -> str:
+    """' (faces made by the rules at file:line, ...)' for the faces the failed checks name."""
+    faces = np.unique(np.concatenate([check.faces for check in report.failures] or [[]]))
+    made_by = np.unique(mesh.face_attrs[RULE][faces.astype(np.int64)]) if len(faces) else []
+    sources = [program.rules[k].source for k in made_by if k >= 0]
+    return f" (faces made by the rules at {', '.join(sources)})" if sources else ""
+
+
 class _ProgressLine:
     """A progress line on stderr (generation, faces so far, time) once a run passes 1 s."""
 
@@ -290,7 +304,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def check_generation(generation: int, current: PolyMesh) -> None:
         report = validate(current)
         if not report.ok:
-            raise InvalidResult(f"generation {generation} is not a valid mesh\n{report}")
+            raise InvalidResult(
+                f"generation {generation} is not a valid mesh{_blame(program, current, report)}"
+                f"\n{report}"
+            )
 
     try:
         mesh = interpreter.run(
@@ -302,7 +319,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     report = validate(mesh)
     if not report.ok:
         print(
-            f"facelsys: error: the result is not a valid mesh; nothing written (run with "
+            f"facelsys: error: the result is not a valid mesh{_blame(program, mesh, report)}; "
+            f"nothing written (run with "
             f"--debug to find the generation)\n{report}",
             file=sys.stderr,
         )

@@ -230,3 +230,15 @@ def test_explain_walks_back_to_the_seed(capsys) -> None:
     assert sum("extrude, role top" in line for line in lines) == 4
     code, _, err = run(capsys, "explain", str(EXAMPLES / "spire.flsys"), "--face", "999")
     assert code == 2 and "not in the mesh" in err
+
+
+def test_invalid_result_names_rule_and_generation(tmp_path: Path, capsys) -> None:
+    program = tmp_path / "flat.flsys"
+    program.write_text(
+        "seed cube\nlabel A\nlabel B\npaint A\nrule A -> extrude(height: 0, scale: 1) { top: B }\n"
+    )
+    target = tmp_path / "flat.ply"
+    code, _, err = run(capsys, "run", str(program), "--debug", "-o", str(target))
+    assert code == 1
+    assert "generation 1 is not a valid mesh" in err and f"{program}:5" in err
+    assert "zero_area" in err and not target.exists()

@@ -55,3 +55,46 @@ def test_example_is_reproducible(path: Path) -> None:
     assert np.array_equal(first.vertices, second.vertices)
     assert np.array_equal(first.corner_vertex, second.corner_vertex)
     assert np.array_equal(first.face_label, second.face_label)
+
+
+def test_results_ignore_face_order() -> None:
+    """Random choices hash face lineage, not position: shuffling the seed's faces changes the
+    order of the output, never its content."""
+    from facelsys.runtime.mesh import PolyMesh
+    from facelsys.runtime.ops.patch import LINEAGE
+
+    path = EXAMPLES[0].parent / "rubble.flsys"
+    program = compile_file(path).program
+    interpreter = Interpreter(program)
+    start = interpreter.start(path.parent)
+    order = np.random.default_rng(3).permutation(start.n_faces)
+    faces = start.faces()
+    shuffled = PolyMesh.from_faces(
+        start.vertices,
+        [faces[k] for k in order],
+        start.face_label[order],
+        start.labels,
+        {name: values[order] for name, values in start.face_attrs.items()},
+    )
+    a = interpreter.run(start, program.generations)
+    b = interpreter.run(shuffled, program.generations)
+
+    def content(mesh):
+        by_lineage = {}
+        for f, key in enumerate(mesh.face_attrs[LINEAGE].tolist()):
+            corners = mesh.vertices[mesh.face(f)]
+            by_lineage[key] = (int(mesh.face_label[f]), np.round(corners, 12).tolist())
+        return by_lineage
+
+    assert content(a) == content(b)
+    assert a.label_counts() == b.label_counts()
+
+
+def test_family_api_matches_generate() -> None:
+    import facelsys
+
+    path = EXAMPLES[0].parent / "spiky-cube.flsys"
+    meshes = facelsys.family(path, generations=2)
+    assert [m.n_faces for m in meshes] == [6, 30, 96]
+    last = facelsys.generate(path, generations=2)
+    assert np.array_equal(last.vertices, meshes[-1].vertices)

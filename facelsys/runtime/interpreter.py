@@ -284,6 +284,35 @@ class Interpreter:
                 args[faces[chosen], a] = evaluate(expr, ctx)[chosen]
 
 
+def generations_of(
+    path: str | Path,
+    last: int | None = None,
+    params: dict[str, float] | None = None,
+    seed: int | None = None,
+):
+    """Yield (generation, mesh) for generations 0..last of a rule file, one run."""
+    from facelsys.compiler import compile_file
+
+    program = compile_file(path, params).program
+    last = program.generations if last is None else last
+    interpreter = Interpreter(program, seed)
+    mesh = interpreter.start(Path(path).parent)
+    yield 0, mesh
+    for generation in range(1, last + 1):
+        mesh = interpreter.run(mesh, generation, first=generation)
+        yield generation, mesh
+
+
+def family(
+    path: str | Path,
+    generations: int | None = None,
+    params: dict[str, float] | None = None,
+    seed: int | None = None,
+) -> list[PolyMesh]:
+    """The meshes of generations 0..N of a rule file: the Python API behind `facelsys family`."""
+    return [mesh for _, mesh in generations_of(path, generations, params, seed)]
+
+
 def generate(
     path: str | Path,
     generations: int | None = None,
