@@ -205,3 +205,19 @@ def test_caller_arrays_cannot_reach_the_mesh() -> None:
 def test_label_names_must_be_identifiers() -> None:
     with pytest.raises(ValueError, match="label name 'two words'"):
         LabelTable.from_names(["two words"])
+
+
+@pytest.mark.parametrize("max_bits", [64, 30, 24])
+def test_edge_key_sort_paths_agree(max_bits: int) -> None:
+    from facelsys.runtime.topology import sort_edge_keys
+
+    rng = np.random.default_rng(max_bits)
+    n_vertices = 3000
+    a = rng.integers(0, n_vertices, 5000)
+    b = rng.integers(0, n_vertices, 5000)
+    low, high = np.minimum(a, b), np.maximum(a, b)
+    corners, keys = sort_edge_keys(low, high, n_vertices, max_bits=max_bits)
+    expected = low * n_vertices + high
+    assert np.array_equal(np.sort(corners), np.arange(5000))
+    assert np.array_equal(keys, expected[corners])
+    assert np.all(np.diff(keys) >= 0)

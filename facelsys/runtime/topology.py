@@ -14,6 +14,7 @@ Every array is computed once, by sorting or gathering, never by a Python loop ov
 
 from __future__ import annotations
 
+import itertools
 from functools import cached_property
 
 import numpy as np
@@ -81,23 +82,9 @@ class Topology:
         """Corners sorted by undirected edge key, and where each key's run starts."""
         tail = self.corner_vertex
         head = self.corner_head
-        key = np.minimum(tail, head)
-        key *= np.int64(max(self.n_vertices, 1))
-        key += np.maximum(tail, head)
-        corner_bits = max(int(self.n_corners).bit_length(), 1)
-        key_bits = max(int(self.n_vertices) ** 2, 1).bit_length()
-        if key_bits + corner_bits <= 64:
-            # Pack the corner id under the key: a plain SIMD sort beats argsort ~6x.
-            packed = key.view(np.uint64)
-            packed <<= np.uint64(corner_bits)
-            packed |= np.arange(self.n_corners, dtype=np.uint64)
-            packed.sort()
-            sorted_corner = (packed & np.uint64((1 << corner_bits) - 1)).view(np.int64)
-            packed >>= np.uint64(corner_bits)
-            sorted_key = packed.view(np.int64)
-        else:
-            sorted_corner = np.argsort(key, kind="stable")
-            sorted_key = key[sorted_corner]
+        sorted_corner, sorted_key = sort_edge_keys(
+            np.minimum(tail, head), np.maximum(tail, head), self.n_vertices
+        )
         is_start = np.empty(self.n_corners, dtype=bool)
         if self.n_corners:
             is_start[0] = True
@@ -257,6 +244,49 @@ class Topology:
             raise TopologyError(
                 f"{what} needs every edge shared by exactly two consistently oriented faces"
             )
+
+
+def sort_edge_keys(
+    low: np.ndarray, high: np.ndarray, n_vertices: int, max_bits: int = 64
+) -> tuple[np.ndarray, np.ndarray]:
+    """Corner ids ordered by the edge key low * V + high, and the keys in that order.
+
+    The corner id is packed under the key so a plain SIMD `np.sort` does the work (an argsort
+    is 6-9x slower). When key and id need more than `max_bits`, corners are first bucketed by
+    the top bits of `low` with a 16-bit radix sort, which frees those bits, and each bucket is
+    sorted the same way.
+    """
+    n = len(low)
+    v = np.int64(max(n_vertices, 1))
+    low_bits = max(int(n_vertices - 1).bit_length(), 1)
+    high_bits = low_bits
+    corner_bits = max(int(n).bit_length(), 1)
+    corner_mask = np.uint64((1 << corner_bits) - 1)
+    spare = low_bits + high_bits + corner_bits - max_bits
+    if spare <= 0:
+        packed = (low * v + high).view(np.uint64)
+        packed <<= np.uint64(corner_bits)
+        packed |= np.arange(n, dtype=np.uint64)
+        packed.sort()
+        sorted_corner = (packed & corner_mask).view(np.int64)
+        packed >>= np.uint64(corner_bits)
+        return sorted_corner, packed.view(np.int64)
+    if spare > 16 or spare >= low_bits:
+        order = np.argsort(low * v + high)
+        return order, (low * v + high)[order]
+    shift = low_bits - spare
+    bucket = (low >> shift).astype(np.uint16)
+    order = np.argsort(bucket, kind="stable")  # radix sort on 16-bit keys
+    reduced = (low & ((1 << shift) - 1)) * v + high
+    packed = reduced[order].view(np.uint64)
+    packed <<= np.uint64(corner_bits)
+    packed |= order.view(np.uint64)
+    bounds = np.searchsorted(bucket[order], np.arange((1 << spare) + 1))
+    for start, stop in itertools.pairwise(bounds):  # over buckets, not faces
+        if stop - start > 1:
+            packed[start:stop].sort()
+    sorted_corner = (packed & corner_mask).view(np.int64)
+    return sorted_corner, low[sorted_corner] * v + high[sorted_corner]
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

@@ -1,0 +1,79 @@
+"""End to end: compile, paint, run a deterministic program to ~5M faces, validate.
+
+Run: python benchmarks/bench_run.py [--faces-goal 5000000] [--default-memory]
+Prints per-generation times, the end-to-end output faces per second (goal: >= 2M/s including
+validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
+it keeps freed memory in the process unless --default-memory (see facelsys/cli.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+from facelsys.cli import keep_freed_memory
+from facelsys.compiler import compile_file
+from facelsys.runtime.interpreter import Interpreter
+from facelsys.runtime.validate import validate
+
+PROGRAM = """
+# Every face extrudes each generation: faces x5 per generation, labels by modulus.
+seed torus({ring}, 100)
+generations 4
+label Body #c8c8c8
+label SideA #2864ff
+label SideB #28c864
+paint Body
+rule Body -> extrude(height: 0.2 * size, scale: 0.8) {{ top: Body, sides: [SideA, SideB] }}
+rule SideA -> extrude(height: 0.1 * size) {{ top: SideA, sides: SideB }}
+rule SideB -> inset(scale: 0.7) {{ top: Body, sides: SideA }}
+"""
+
+
+def max_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--ring", type=int, default=80, help="torus ring (80 -> ~5M faces)")
+    parser.add_argument("--default-memory", action="store_true")
+    args = parser.parse_args()
+    if not args.default_memory:
+        keep_freed_memory()
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "bench.flsys"
+        path.write_text(PROGRAM.format(ring=args.ring))
+        baseline = max_rss_mb()
+        t0 = time.perf_counter()
+        program = compile_file(path).program
+        interpreter = Interpreter(program)
+        mesh = interpreter.start()
+        t1 = time.perf_counter()
+        print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
+        last = t1
+        for generation in range(1, program.generations + 1):
+            mesh = interpreter.run(mesh, generation, first=generation)
+            now = time.perf_counter()
+            print(f"generation {generation}: {mesh.n_faces:>11,} faces  {now - last:.3f} s")
+            last = now
+        report = validate(mesh)
+        t2 = time.perf_counter()
+        print(f"validate:     {t2 - last:.3f} s ({'valid' if report.ok else 'INVALID'})")
+        total = t2 - t0
+        peak = max_rss_mb() - baseline
+        print(
+            f"end to end:   {total:.3f} s for {mesh.n_faces:,} faces = "
+            f"{mesh.n_faces / total / 1e6:.2f}M output faces/s (goal >= 2M/s)"
+        )
+        print(
+            f"peak memory:  {peak:,.0f} MB over the baseline = "
+            f"{peak * 1e6 / mesh.n_faces:,.0f} bytes per output face"
+        )
+
+
+if __name__ == "__main__":
+    main()
