@@ -313,6 +313,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         mesh = interpreter.run(
             mesh, generations, _ProgressLine(args.quiet), check_generation if args.debug else None
         )
+        mesh = interpreter.finish(mesh)
     except InvalidResult as error:
         print(f"facelsys: error: {error}; nothing written", file=sys.stderr)
         return EXIT_INVALID

@@ -25,6 +25,8 @@ def _run(path: Path, seed: int | None = None):
     mesh = interpreter.run(
         start, program.generations, progress=lambda g, n, m: counts.append(m.n_faces)
     )
+    mesh = interpreter.finish(mesh)
+    counts[-1] = mesh.n_faces  # the output is after the `finally` steps, as predicted
     return program, start, mesh, [start.n_faces, *counts]
 
 

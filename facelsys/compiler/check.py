@@ -439,9 +439,21 @@ class Checker:
                 )
                 self.error(FlsysNameError, f"unknown scheme '{item.name}'", item.name_span, hint)
                 continue
-            scope = Scope(neighbours=False)
-            self._args(item.name, item.args, {p.name: p for p in spec.params}, scope)
-            self._outputs(item.name, item.outputs, [r.name for r in spec.roles], scope)
+            self._args(item.name, item.args, {p.name: p for p in spec.params}, CONSTANT)
+            for out in item.outputs:
+                if isinstance(out.target, ast.Action):
+                    self.error(
+                        FlsysTypeError,
+                        "a scheme's role takes labels, not an operator",
+                        out.target.span,
+                        "give the faces a label and write a rule for it",
+                    )
+            self._outputs(
+                item.name,
+                [o for o in item.outputs if not isinstance(o.target, ast.Action)],
+                [r.name for r in spec.roles],
+                Scope(neighbours=False),
+            )
             self._whole(item.times, item.span, "times", 1)
 
     # -- expressions -------------------------------------------------------------------

@@ -33,6 +33,7 @@ from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
 from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
+from facelsys.runtime.remesh import KERNELS
 
 RULE, GENERATION = "rule", "generation"
 # Sized so a run fits in memory here (24 GiB): about 1 KB of peak memory per output face.
@@ -98,15 +99,60 @@ class Interpreter:
                 if isinstance(step, ir.RulesPass):
                     mesh = self.rules_pass(mesh, generation)
                 else:
-                    raise RuntimeError_(
-                        f"scheme '{step.name}' has no kernel yet (it arrives with the "
-                        "remeshing schemes); the program cannot run past generation "
-                        f"{generation - 1}"
-                    )
+                    mesh = self.scheme(mesh, step, generation)
             if check is not None:
                 check(generation, mesh)
             if progress is not None:
                 progress(generation, generations, mesh)
+        return mesh
+
+    def finish(self, mesh: PolyMesh) -> PolyMesh:
+        """The `finally` steps, after the last generation."""
+        for step in self.program.final:
+            mesh = self.scheme(mesh, step, self.program.generations + 1)
+        return mesh
+
+    def scheme(self, mesh: PolyMesh, step: ir.Scheme, generation: int) -> PolyMesh:
+        """A global scheme, `times` times, its roles labelled as the step says."""
+        kernel = KERNELS.get(step.name)
+        if kernel is None:
+            raise RuntimeError_(
+                f"scheme '{step.name}' has no kernel yet; kernels so far: {', '.join(KERNELS)}"
+            )
+        ctx = FaceContext(mesh, np.zeros(1, dtype=np.int64), np.zeros(1, np.uint64), generation)
+        args = {name: float(evaluate(expr, ctx)[0]) for name, expr in step.args}
+        outputs = dict(step.outputs)
+        for _ in range(step.times):
+            result = kernel(mesh, **args)
+            out = result.mesh
+            labels = out.face_label.copy()
+            label_args = out.face_attrs[LABEL_ARGS].copy()
+            for role, output in outputs.items():
+                faces = np.flatnonzero(result.role_mask(role))
+                role_index = result.index[faces].astype(np.int64)
+                degree = mesh.face_degree[result.parent[faces]]
+                role_ctx = FaceContext(
+                    out,
+                    faces,
+                    out.face_attrs[LINEAGE][faces],
+                    generation,
+                    self.seed,
+                    label_args[faces],
+                    role_index,
+                    degree,
+                    labels,
+                )
+                parent_lineage = mesh.face_attrs[LINEAGE][result.parent[faces]]
+                self._assign(
+                    output, faces, role_ctx, labels, label_args, parent_lineage, role, generation
+                )
+            attrs = {
+                **out.face_attrs,
+                LABEL_ARGS: label_args,
+                RULE: np.full(out.n_faces, -1, dtype=np.int32),  # made by a scheme, not a rule
+                GENERATION: np.full(out.n_faces, generation, dtype=np.int32),
+            }
+            mesh = out.replace(face_label=labels, face_attrs=attrs)
         return mesh
 
     # -- one generation ----------------------------------------------------------------
@@ -325,7 +371,8 @@ def generate(
     program = compile_file(path, params).program
     interpreter = Interpreter(program, seed)
     mesh = interpreter.start(Path(path).parent)
-    return interpreter.run(mesh, program.generations if generations is None else generations)
+    mesh = interpreter.run(mesh, program.generations if generations is None else generations)
+    return interpreter.finish(mesh)
 
 
 def check_budget(

@@ -21,6 +21,7 @@ from facelsys.compiler import ir
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import get_operator
 from facelsys.runtime.paint import LABEL_ARGS
+from facelsys.runtime.remesh import COUNTS
 
 Group = tuple[int, tuple[float, ...], int]  # label, label args, degree
 
@@ -125,6 +126,28 @@ class _Predictor:
                 share = 1.0 if bound else alternative.weight / 100.0
                 self.apply(alternative.apply, (label, args, degree), count * share, env, out)
         return out
+
+    def scheme(self, counts: Counts, step: ir.Scheme, euler: int) -> Counts:
+        """A global scheme, `times` times: per-face counts from its table, roles labelled."""
+        faces_of, vertices_of = COUNTS[step.name]
+        outputs = dict(step.outputs)
+        for _ in range(step.times):
+            faces = counts.faces
+            edges = counts.vertices + faces - euler
+            out = Counts(vertices=vertices_of(counts.vertices, edges, faces))
+            for (label, args, n), count in counts.groups.items():
+                for role, by_degree in faces_of(n).items():
+                    for degree, made in by_degree.items():
+                        indices = range(n) if made == n else (0,) * made
+                        for i in indices:
+                            env = {"args": args, "i": float(i), "n": float(n)}
+                            choices = self.labels_of(
+                                outputs.get(role), (label, args, n), degree, i, env
+                            )
+                            for group, share in choices:
+                                out.groups[group] += count * share
+            counts = out
+        return counts
 
     def choose(self, label: int, env: dict) -> ir.Rule | None:
         for rule in self.program.rules_for(label):
@@ -238,6 +261,9 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
             if isinstance(step, ir.RulesPass):
                 expected = predictor.rules_pass(expected, generation, bound=False)
                 bound = predictor.rules_pass(bound, generation, bound=True)
+            elif step.name in COUNTS:
+                expected = predictor.scheme(expected, step, euler)
+                bound = predictor.scheme(bound, step, euler)
             else:
                 predictor.note(
                     f"scheme '{step.name}' has no face counts yet (generation {generation}); "
@@ -248,6 +274,16 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
         if stopped:
             break
         rows.append(_row(generation, expected, bound, euler, names, seed))
+    if not stopped and program.final:
+        for step in program.final:
+            if step.name not in COUNTS:
+                predictor.note(f"scheme '{step.name}' has no face counts yet (finally)")
+                break
+            expected = predictor.scheme(expected, step, euler)
+            bound = predictor.scheme(bound, step, euler)
+        else:
+            last = rows[-1].generation
+            rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
     if any(len(rule.alternatives) > 1 for rule in program.rules):
         predictor.note("stochastic alternatives: faces are expected counts, max faces a bound")
     return Prediction(tuple(rows), not predictor.notes, tuple(predictor.notes))

@@ -1,0 +1,29 @@
+"""Global remeshing schemes: every face rewritten at once, new faces labelled by role.
+
+Each kernel takes a closed manifold `PolyMesh` and returns a `SchemeResult`: the new mesh and,
+per new face, the old face it belongs to (`parent`), its `role` and its index `i` in that role.
+Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNELS` maps the
+names that have a kernel to it.
+"""
+
+from facelsys.runtime.remesh.result import SchemeResult
+from facelsys.runtime.remesh.subdivide import catmull_clark, checkerboard, loop_style
+
+KERNELS = {
+    "loop_style": loop_style,
+    "catmull_clark": catmull_clark,
+    "checkerboard": checkerboard,
+}
+
+# What each scheme makes of one n-gon ({role: {degree: count}}), and the new vertex count from
+# the old (V, E, F): face-count prediction reads these, the tests check the kernels against them.
+COUNTS = {
+    "loop_style": (lambda n: {"face": {n: 1}, "corner": {3: n}}, lambda v, e, f: v + e),
+    "catmull_clark": (lambda n: {"child": {4: n}}, lambda v, e, f: v + e + f),
+    "checkerboard": (
+        lambda n: {"face": {n: 1}, "edge": {4: n}, "corner": {4: n}},
+        lambda v, e, f: v + 4 * e,
+    ),
+}
+
+__all__ = ["COUNTS", "KERNELS", "SchemeResult", "catmull_clark", "checkerboard", "loop_style"]

@@ -1,0 +1,113 @@
+"""Remeshing schemes: counts as the table says, closed manifolds, positions against
+independent implementations."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings
+
+from facelsys.runtime import seeds
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.remesh import COUNTS, KERNELS
+from facelsys.runtime.validate import validate
+from facelsys.testing import operated_meshes
+
+
+@settings(max_examples=40, deadline=None)
+@given(operated_meshes(max_steps=2, max_faces=600))
+def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh) -> None:
+    before = validate(mesh)
+    v, e, f = mesh.n_vertices, mesh.n_edges, mesh.n_faces
+    for name, kernel in KERNELS.items():
+        result = kernel(mesh)
+        out = result.mesh
+        report = validate(out)
+        for check in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected"):
+            assert report.check(check).ok, f"{name}: {report}"
+        assert report.euler_characteristic == before.euler_characteristic
+        faces_of, vertices_of = COUNTS[name]
+        assert out.n_vertices == vertices_of(v, e, f)
+        expected: dict[tuple[str, int], int] = defaultdict(int)
+        for n in mesh.face_degree.tolist():
+            for role, by_degree in faces_of(n).items():
+                for degree, count in by_degree.items():
+                    expected[(role, degree)] += count
+        got: dict[tuple[str, int], int] = defaultdict(int)
+        for role, degree in zip(result.role.tolist(), out.face_degree.tolist(), strict=True):
+            got[(result.roles[role], degree)] += 1
+        assert got == expected, name
+
+
+def test_labels_and_parents_pass_on() -> None:
+    from facelsys.runtime.labels import LabelTable
+
+    cube = seeds.cube().replace(
+        face_label=np.arange(6, dtype=np.int32), labels=LabelTable.default(6)
+    )
+    for kernel in KERNELS.values():
+        result = kernel(cube)
+        assert np.array_equal(result.mesh.face_label, cube.face_label[result.parent])
+
+
+def _sorted_rows(points: np.ndarray) -> np.ndarray:
+    rounded = np.round(points, 10)
+    return rounded[np.lexsort(rounded.T[::-1])]
+
+
+@pytest.mark.parametrize("seed", ["icosahedron", "octahedron", "tetrahedron"])
+def test_loop_smoothing_equals_trimesh(seed: str) -> None:
+    mesh = seeds.make_seed(seed)
+    ours = KERNELS["loop_style"](mesh, smooth=1.0).mesh
+    theirs, faces = trimesh.remesh.subdivide_loop(mesh.vertices, mesh.corner_vertex.reshape(-1, 3))
+    np.testing.assert_allclose(_sorted_rows(ours.vertices), _sorted_rows(theirs), atol=1e-9)
+    assert ours.n_faces == len(faces)
+
+
+def _reference_catmull_clark(mesh: PolyMesh) -> np.ndarray:
+    """Catmull-Clark vertex positions from plain dicts and loops (independent of facelsys)."""
+    faces = mesh.faces()
+    points = [np.asarray(p) for p in mesh.vertices]
+    face_point = [np.mean([points[v] for v in f], axis=0) for f in faces]
+    edge_faces = defaultdict(list)
+    for k, f in enumerate(faces):
+        for i, a in enumerate(f):
+            edge_faces[frozenset((a, f[(i + 1) % len(f)]))].append(k)
+    edge_point = {
+        e: (sum(points[v] for v in e) + sum(face_point[k] for k in fs)) / 4.0
+        for e, fs in edge_faces.items()
+    }
+    moved = []
+    for v in range(len(points)):
+        around = [k for k, f in enumerate(faces) if v in f]
+        edges = [e for e in edge_faces if v in e]
+        n = len(around)
+        mid = np.mean([sum(points[u] for u in e) / 2.0 for e in edges], axis=0)
+        avg_face = np.mean([face_point[k] for k in around], axis=0)
+        moved.append((avg_face + 2.0 * mid + (n - 3.0) * points[v]) / n)
+    return np.array(moved + list(edge_point.values()) + face_point)
+
+
+@pytest.mark.parametrize("seed", ["cube", "dodecahedron", "prism", "torus"])
+def test_catmull_clark_equals_an_independent_implementation(seed: str) -> None:
+    mesh = seeds.make_seed(seed)
+    rng = np.random.default_rng(1)
+    mesh = mesh.replace(vertices=mesh.vertices + rng.normal(0, 0.01, mesh.vertices.shape))
+    ours = KERNELS["catmull_clark"](mesh, smooth=1.0).mesh.vertices
+    np.testing.assert_allclose(
+        _sorted_rows(ours), _sorted_rows(_reference_catmull_clark(mesh)), atol=1e-9
+    )
+
+
+def test_checkerboard_on_a_quad_is_its_three_by_three_grid() -> None:
+    square = seeds.cube()
+    out = KERNELS["checkerboard"](square).mesh
+    top = out.vertices[np.isclose(out.vertices[:, 2], 0.5)]
+    grid = np.array(
+        [(x, y) for x in (-0.5, -1 / 6, 1 / 6, 0.5) for y in (-0.5, -1 / 6, 1 / 6, 0.5)]
+    )
+    np.testing.assert_allclose(_sorted_rows(top[:, :2]), _sorted_rows(grid), atol=1e-12)
+    np.testing.assert_allclose(out.face_areas[np.isclose(out.face_centroids[:, 2], 0.5)], 1 / 9)
