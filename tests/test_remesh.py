@@ -16,6 +16,22 @@ from facelsys.runtime.remesh import COUNTS, KERNELS
 from facelsys.runtime.validate import validate
 from facelsys.testing import operated_meshes
 
+# V', E', F' of the reference catalogue's remeshing table (shared/reference/operators.md).
+TABLE = {
+    "loop_style": lambda v, e, f: (v + e, 4 * e, f + 2 * e),
+    "catmull_clark": lambda v, e, f: (v + e + f, 4 * e, 2 * e),
+    "checkerboard": lambda v, e, f: (v + 4 * e, 9 * e, f + 4 * e),
+    "dual": lambda v, e, f: (f, e, v),
+    "kis": lambda v, e, f: (v + f, 3 * e, 2 * e),
+    "ambo": lambda v, e, f: (e, 2 * e, v + f),
+    "simplest": lambda v, e, f: (e, 2 * e, v + f),
+    "corner_cutting": lambda v, e, f: (2 * e, 4 * e, v + e + f),
+}
+
+
+def test_every_kernel_is_in_the_table() -> None:
+    assert set(KERNELS) == set(TABLE) == set(COUNTS)
+
 
 @settings(max_examples=40, deadline=None)
 @given(operated_meshes(max_steps=2, max_faces=600))
@@ -29,8 +45,11 @@ def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh) ->
         for check in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected"):
             assert report.check(check).ok, f"{name}: {report}"
         assert report.euler_characteristic == before.euler_characteristic
+        assert (out.n_vertices, out.n_edges, out.n_faces) == TABLE[name](v, e, f), name
         faces_of, vertices_of = COUNTS[name]
         assert out.n_vertices == vertices_of(v, e, f)
+        if faces_of is None:
+            continue
         expected: dict[tuple[str, int], int] = defaultdict(int)
         for n in mesh.face_degree.tolist():
             for role, by_degree in faces_of(n).items():
@@ -111,3 +130,28 @@ def test_checkerboard_on_a_quad_is_its_three_by_three_grid() -> None:
     )
     np.testing.assert_allclose(_sorted_rows(top[:, :2]), _sorted_rows(grid), atol=1e-12)
     np.testing.assert_allclose(out.face_areas[np.isclose(out.face_centroids[:, 2], 0.5)], 1 / 9)
+
+
+def test_dual_of_dual_gives_back_the_mesh() -> None:
+    for seed in ("cube", "dodecahedron", "torus", "prism"):
+        mesh = seeds.make_seed(seed)
+        twice = KERNELS["dual"](KERNELS["dual"](mesh).mesh).mesh
+        assert (twice.n_vertices, twice.n_edges, twice.n_faces) == (
+            mesh.n_vertices,
+            mesh.n_edges,
+            mesh.n_faces,
+        )
+        degrees = np.sort(twice.face_degree)
+        assert np.array_equal(degrees, np.sort(mesh.face_degree))
+        assert validate(twice).ok
+
+
+def test_composition_identities_on_counts() -> None:
+    """expand = ambo ambo (corner cutting's topology); ortho = dual expand (Catmull-Clark's)."""
+    mesh = seeds.make_seed("dodecahedron")
+    expand = KERNELS["corner_cutting"](mesh).mesh
+    ambo_ambo = KERNELS["ambo"](KERNELS["ambo"](mesh).mesh).mesh
+    counts = lambda m: (m.n_vertices, m.n_edges, m.n_faces, sorted(m.face_degree.tolist()))  # noqa: E731
+    assert counts(expand) == counts(ambo_ambo)
+    ortho = KERNELS["dual"](expand).mesh
+    assert counts(ortho) == counts(KERNELS["catmull_clark"](mesh).mesh)

@@ -261,13 +261,13 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
             if isinstance(step, ir.RulesPass):
                 expected = predictor.rules_pass(expected, generation, bound=False)
                 bound = predictor.rules_pass(bound, generation, bound=True)
-            elif step.name in COUNTS:
+            elif step.name in COUNTS and COUNTS[step.name][0] is not None:
                 expected = predictor.scheme(expected, step, euler)
                 bound = predictor.scheme(bound, step, euler)
             else:
                 predictor.note(
-                    f"scheme '{step.name}' has no face counts yet (generation {generation}); "
-                    "the table stops there"
+                    f"scheme '{step.name}' makes faces whose degrees the table does not track "
+                    f"(generation {generation}); the table stops there"
                 )
                 stopped = True
                 break
@@ -276,7 +276,7 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
         rows.append(_row(generation, expected, bound, euler, names, seed))
     if not stopped and program.final:
         for step in program.final:
-            if step.name not in COUNTS:
+            if step.name not in COUNTS or COUNTS[step.name][0] is None:
                 predictor.note(f"scheme '{step.name}' has no face counts yet (finally)")
                 break
             expected = predictor.scheme(expected, step, euler)

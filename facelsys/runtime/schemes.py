@@ -27,8 +27,9 @@ SMOOTH = ParamSpec(
     "smooth", "move vertices by the scheme's smoothing masks", 0.0, "false", kind="bool"
 )
 RATIO = ParamSpec(
-    "ratio", "corner points at v + ratio (c - v)", 1.0 / 3.0, "1/3", 0.0, 1.0, True, True
+    "ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True
 )
+HEIGHT = ParamSpec("height", "apex lift in units of the face size", 0.0, "0")
 THICKNESS = ParamSpec(
     "thickness", "width of the edge and corner bands", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
 )
@@ -64,6 +65,8 @@ SCHEMES: dict[str, SchemeSpec] = {
             "e",
         ),
         SchemeSpec("simplest", "face on midpoints + vertex faces", (), (FACE, VERTEX), "a"),
+        SchemeSpec("ambo", "Conway ambo (= simplest): midpoint faces", (), (FACE, VERTEX), "a"),
+        SchemeSpec("kis", "a triangle fan on every face", (HEIGHT,), (CHILD,), "k"),
         SchemeSpec("sqrt3", "two triangles per old edge", (SMOOTH,), (EDGE,), "n"),
         SchemeSpec("honeycomb", "dual of sqrt3: face + vertex 2k-gons", (), (FACE, VERTEX), "z"),
         SchemeSpec("hexagonal", "dual of Loop: face + edge hexagons", (), (FACE, EDGE), "c"),

@@ -6,6 +6,7 @@ Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNE
 names that have a kernel to it.
 """
 
+from facelsys.runtime.remesh.conway import ambo, corner_cutting, dual, kis
 from facelsys.runtime.remesh.result import SchemeResult
 from facelsys.runtime.remesh.subdivide import catmull_clark, checkerboard, loop_style
 
@@ -13,6 +14,11 @@ KERNELS = {
     "loop_style": loop_style,
     "catmull_clark": catmull_clark,
     "checkerboard": checkerboard,
+    "dual": dual,
+    "kis": kis,
+    "ambo": ambo,
+    "simplest": ambo,
+    "corner_cutting": corner_cutting,
 }
 
 # What each scheme makes of one n-gon ({role: {degree: count}}), and the new vertex count from
@@ -24,6 +30,24 @@ COUNTS = {
         lambda n: {"face": {n: 1}, "edge": {4: n}, "corner": {4: n}},
         lambda v, e, f: v + 4 * e,
     ),
+    "dual": (None, lambda v, e, f: f),
+    "kis": (lambda n: {"child": {3: n}}, lambda v, e, f: v + f),
+    "ambo": (None, lambda v, e, f: e),
+    "simplest": (None, lambda v, e, f: e),
+    "corner_cutting": (None, lambda v, e, f: 2 * e),
 }
+# None: the scheme makes faces at old vertices, whose degrees (valences) the face-count table
+# does not track; prediction stops there and says so.
 
-__all__ = ["COUNTS", "KERNELS", "SchemeResult", "catmull_clark", "checkerboard", "loop_style"]
+__all__ = [
+    "COUNTS",
+    "KERNELS",
+    "SchemeResult",
+    "ambo",
+    "catmull_clark",
+    "checkerboard",
+    "corner_cutting",
+    "dual",
+    "kis",
+    "loop_style",
+]
