@@ -14,4 +14,4 @@ test:
 
 # Regenerate the README's operator table from the registry.
 readme:
-	$(PYTHON) -c "import pathlib; from facelsys.runtime.ops.catalog import operators_markdown as t; p = pathlib.Path('README.md'); s = p.read_text(); a, b = '<!-- operators:begin -->\n', '<!-- operators:end -->'; p.write_text(s[: s.index(a) + len(a)] + t() + s[s.index(b):])"
+	$(PYTHON) tools/readme_tables.py

@@ -33,7 +33,7 @@ from facelsys.runtime.interpreter import (
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import apply_operator, get_operator
-from facelsys.runtime.ops.catalog import operators_markdown, operators_text
+from facelsys.runtime.ops.catalog import operators_markdown, operators_text, schemes_text
 from facelsys.runtime.ops.patch import lineage_of
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
@@ -411,7 +411,10 @@ def _cmd_family(args: argparse.Namespace) -> int:
 
 
 def _cmd_ops(args: argparse.Namespace) -> int:
-    print(operators_markdown() if args.markdown else operators_text(), end="")
+    if args.markdown:
+        print(operators_markdown(), end="")
+    else:
+        print(operators_text() + "\n" + schemes_text(), end="")
     return EXIT_OK
 
 

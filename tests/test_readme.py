@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from facelsys.runtime.ops.catalog import operators_markdown
+from facelsys.runtime.ops.catalog import operators_markdown, schemes_markdown
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -14,3 +14,10 @@ def test_operator_table_matches_the_registry() -> None:
     begin, end = "<!-- operators:begin -->\n", "<!-- operators:end -->"
     table = text[text.index(begin) + len(begin) : text.index(end)]
     assert table == operators_markdown(), "README operator table is stale: run `make readme`"
+
+
+def test_scheme_table_matches_the_registry() -> None:
+    text = README.read_text()
+    begin, end = "<!-- schemes:begin -->\n", "<!-- schemes:end -->"
+    table = text[text.index(begin) + len(begin) : text.index(end)]
+    assert table == schemes_markdown(), "README scheme table is stale: run `make readme`"

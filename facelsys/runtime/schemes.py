@@ -26,9 +26,7 @@ CORNER = RoleSpec("corner", "the faces at the old corners of each face")
 SMOOTH = ParamSpec(
     "smooth", "move vertices by the scheme's smoothing masks", 0.0, "false", kind="bool"
 )
-RATIO = ParamSpec(
-    "ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True
-)
+RATIO = ParamSpec("ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True)
 HEIGHT = ParamSpec("height", "apex lift in units of the face size", 0.0, "0")
 THICKNESS = ParamSpec(
     "thickness", "width of the edge and corner bands", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True

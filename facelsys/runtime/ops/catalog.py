@@ -49,6 +49,43 @@ def operators_text() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def schemes_text() -> str:
+    """The global schemes, for `facelsys ops`."""
+    from facelsys.runtime.remesh import KERNELS
+    from facelsys.runtime.schemes import SCHEMES
+
+    lines = ["global schemes (in each / at N / finally steps):"]
+    for spec in SCHEMES.values():
+        status = "" if spec.name in KERNELS else "  [kernel not yet available]"
+        conway = f" (Conway {spec.conway})" if spec.conway else ""
+        roles = ", ".join(r.name for r in spec.roles) or "-"
+        params = ", ".join(f"{p.name} = {p.default_doc}" for p in spec.params) or "-"
+        lines.append(
+            f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}{status}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def schemes_markdown() -> str:
+    """The global schemes as a Markdown table, for the README."""
+    from facelsys.runtime.remesh import KERNELS
+    from facelsys.runtime.schemes import SCHEMES
+
+    rows = [
+        "| scheme | Conway | what it does | roles | parameters | kernel |",
+        "|---|---|---|---|---|---|",
+    ]
+    for spec in SCHEMES.values():
+        roles = ", ".join(f"`{r.name}`" for r in spec.roles) or "—"
+        params = ", ".join(f"`{p.name}` = {p.default_doc}" for p in spec.params) or "—"
+        kernel = "yes" if spec.name in KERNELS else "not yet"
+        conway = spec.conway or "—"
+        rows.append(
+            f"| `{spec.name}` | {conway} | {spec.summary} | {roles} | {params} | {kernel} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
 def operators_markdown() -> str:
     """The registry as a Markdown table, for the README."""
     rows = [
