@@ -26,6 +26,12 @@ TABLE = {
     "ambo": lambda v, e, f: (e, 2 * e, v + f),
     "simplest": lambda v, e, f: (e, 2 * e, v + f),
     "corner_cutting": lambda v, e, f: (2 * e, 4 * e, v + e + f),
+    "sqrt3": lambda v, e, f: (v + f, 3 * e, 2 * e),
+    "honeycomb": lambda v, e, f: (2 * e, 3 * e, v + f),
+    "hexagonal": lambda v, e, f: (v + 2 * e, 4 * e, f + e),
+    "pentagonal": lambda v, e, f: (v + 2 * e + f, 5 * e, 2 * e),
+    "dual_pentagonal": lambda v, e, f: (2 * e, 5 * e, v + f + 2 * e),
+    "pentagon_preserving": lambda v, e, f: (v + 3 * e, 6 * e, f + 2 * e),
 }
 
 
@@ -155,3 +161,22 @@ def test_composition_identities_on_counts() -> None:
     assert counts(expand) == counts(ambo_ambo)
     ortho = KERNELS["dual"](expand).mesh
     assert counts(ortho) == counts(KERNELS["catmull_clark"](mesh).mesh)
+
+
+def test_conversion_schemes_reach_their_valence_or_degree() -> None:
+    """sqrt3 triangulates, pentagonal makes pentagons; honeycomb is 3-valent, snub 5-valent."""
+    mesh = seeds.make_seed("dodecahedron")
+    assert set(KERNELS["sqrt3"](mesh).mesh.face_degree.tolist()) == {3}
+    assert set(KERNELS["pentagonal"](mesh).mesh.face_degree.tolist()) == {5}
+    assert set(KERNELS["honeycomb"](mesh).mesh.topology.vertex_valence.tolist()) == {3}
+    assert set(KERNELS["dual_pentagonal"](mesh).mesh.topology.vertex_valence.tolist()) == {5}
+    assert set(KERNELS["corner_cutting"](mesh).mesh.topology.vertex_valence.tolist()) == {4}
+    snub = KERNELS["dual_pentagonal"](seeds.cube())
+    assert int(snub.role_mask("edge").sum()) == 2 * 12
+
+
+def test_sqrt3_twice_is_a_ternary_refinement() -> None:
+    """Two sqrt(3) steps split every triangle in 9 (Kobbelt's 1-to-9)."""
+    mesh = seeds.make_seed("icosahedron")
+    twice = KERNELS["sqrt3"](KERNELS["sqrt3"](mesh).mesh).mesh
+    assert twice.n_faces == 9 * mesh.n_faces

@@ -6,7 +6,15 @@ Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNE
 names that have a kernel to it.
 """
 
-from facelsys.runtime.remesh.conway import ambo, corner_cutting, dual, kis
+from facelsys.runtime.remesh.conway import (
+    ambo,
+    corner_cutting,
+    dual,
+    dual_pentagonal,
+    honeycomb,
+    kis,
+)
+from facelsys.runtime.remesh.edges import hexagonal, pentagon_preserving, pentagonal, sqrt3
 from facelsys.runtime.remesh.result import SchemeResult
 from facelsys.runtime.remesh.subdivide import catmull_clark, checkerboard, loop_style
 
@@ -19,6 +27,12 @@ KERNELS = {
     "ambo": ambo,
     "simplest": ambo,
     "corner_cutting": corner_cutting,
+    "sqrt3": sqrt3,
+    "honeycomb": honeycomb,
+    "hexagonal": hexagonal,
+    "pentagonal": pentagonal,
+    "dual_pentagonal": dual_pentagonal,
+    "pentagon_preserving": pentagon_preserving,
 }
 
 # What each scheme makes of one n-gon ({role: {degree: count}}), and the new vertex count from
@@ -35,9 +49,18 @@ COUNTS = {
     "ambo": (None, lambda v, e, f: e),
     "simplest": (None, lambda v, e, f: e),
     "corner_cutting": (None, lambda v, e, f: 2 * e),
+    "sqrt3": (None, lambda v, e, f: v + f),
+    "honeycomb": (None, lambda v, e, f: 2 * e),
+    "hexagonal": (None, lambda v, e, f: v + 2 * e),
+    "pentagonal": (lambda n: {"child": {5: n}}, lambda v, e, f: v + 2 * e + f),
+    "dual_pentagonal": (None, lambda v, e, f: 2 * e),
+    "pentagon_preserving": (
+        lambda n: {"face": {n: 1}, "child": {5: n}},
+        lambda v, e, f: v + 3 * e,
+    ),
 }
-# None: the scheme makes faces at old vertices, whose degrees (valences) the face-count table
-# does not track; prediction stops there and says so.
+# None: the scheme makes faces at old vertices or edges, whose degrees (valences) or labels the
+# face-count table does not track per face; prediction stops there and says so.
 
 __all__ = [
     "COUNTS",

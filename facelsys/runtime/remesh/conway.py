@@ -97,3 +97,54 @@ def corner_cutting(mesh: PolyMesh, smooth: float = 0.0, ratio: float = 0.25) -> 
     edge = ("edge", np.full(topo.n_edges, 4), quads, face[c], np.zeros(topo.n_edges))
     vertex = _vertex_block(mesh, np.arange(mesh.n_corners))
     return assemble(mesh, points, [own, edge, vertex], zlib.crc32(b"corner_cutting"))
+
+
+def _dual_of(mesh: PolyMesh, inner: SchemeResult, role_of_vertex: np.ndarray, key: bytes):
+    """The dual of `inner.mesh`, told in terms of `mesh`: each new face (one per vertex of the
+    inner mesh) takes the role `role_of_vertex` names and, as parent, the old face under the
+    first inner face around it."""
+    out = inner.mesh
+    topo = out.topology
+    ordered = topo.vertex_corners
+    first = ordered[topo.vertex_corner_offsets[:-1]]
+    parent = inner.parent[topo.corner_face[first]]
+    roles = tuple(dict.fromkeys(role_of_vertex.tolist()))
+    blocks = []
+    for role in roles:
+        chosen = np.flatnonzero(role_of_vertex == role)
+        degree = topo.vertex_valence[chosen]
+        starts = topo.vertex_corner_offsets[chosen]
+        corners = ordered[_ranges(starts, degree)]
+        blocks.append((role, degree, topo.corner_face[corners], parent[chosen],
+                       np.zeros(len(chosen))))  # fmt: skip
+    return assemble(mesh, out.face_centroids.copy(), blocks, zlib.crc32(key))
+
+
+def _ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Concatenated ranges starts[k] .. starts[k] + lengths[k] as one index array."""
+    total = int(lengths.sum())
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return np.repeat(starts - offsets[:-1], lengths) + np.arange(total)
+
+
+def honeycomb(mesh: PolyMesh) -> SchemeResult:
+    """Honeycomb (Conway zip, the dual of kis): each old face shrinks to an n-gon (`face`) and
+    every old vertex of valence k becomes a 2k-gon (`vertex`); all vertices end 3-valent."""
+    _require_closed(mesh, "honeycomb")
+    inner = kis(mesh)
+    role = np.where(np.arange(inner.mesh.n_vertices) < mesh.n_vertices, "vertex", "face")
+    return _dual_of(mesh, inner, role, b"honeycomb")
+
+
+def dual_pentagonal(mesh: PolyMesh) -> SchemeResult:
+    """Snub (the dual of gyro): a face per old face (`face`), per old vertex (`vertex`), and two
+    triangles per old edge (`edge`); all vertices end 5-valent."""
+    from facelsys.runtime.remesh.edges import pentagonal
+
+    _require_closed(mesh, "dual_pentagonal")
+    inner = pentagonal(mesh)
+    ids = np.arange(inner.mesh.n_vertices)
+    v, e = mesh.n_vertices, mesh.n_edges
+    role = np.where(ids < v, "vertex", np.where(ids < v + 2 * e, "edge", "face"))
+    return _dual_of(mesh, inner, role, b"dual_pentagonal")
