@@ -116,3 +116,31 @@ def test_geometry_guards_make_the_prediction_inexact() -> None:
     prediction = predict(program, mesh, generations=1)
     assert not prediction.exact
     assert "reads geometry" in prediction.notes[0]
+
+
+@pytest.mark.parametrize(
+    "steps",
+    [
+        "each { rules kis(degree: 4) { child: Side } }",
+        "each { loop_style { face: Top(1), corner: Side } rules }",
+        "at 2 { checkerboard(thickness: 0.25) { face: Side } } finally { catmull_clark }",
+        "finally { pentagon_preserving smooth(strength: 0.3) }",
+    ],
+)
+def test_prediction_of_schemes_matches_the_run(steps: str) -> None:
+    from facelsys.runtime.interpreter import Interpreter
+
+    text = (
+        "seed prism(6)\ngenerations 2\nlabel Body\nlabel Top(k)\nlabel Side\npaint Body\n"
+        "rule Top(k) -> extrude(height: 0.2 * size) { top: Body }\n" + steps + "\n"
+    )
+    program, mesh = _painted(text)
+    prediction = predict(program, mesh)
+    assert prediction.exact, prediction.notes
+    interpreter = Interpreter(program)
+    counts = [mesh.n_faces]
+    out = interpreter.run(mesh, 2, progress=lambda g, n, m: counts.append(m.n_faces))
+    out = interpreter.finish(out)
+    counts[-1] = out.n_faces
+    assert [row.faces for row in prediction.rows] == counts
+    assert prediction.rows[-1].vertices == out.n_vertices

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 
 from facelsys.runtime import seeds
 from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.remesh import COUNTS, KERNELS
+from facelsys.runtime.remesh import ALIASES, COUNTS, KERNELS
 from facelsys.runtime.validate import validate
 from facelsys.testing import operated_meshes
 
@@ -32,7 +32,11 @@ TABLE = {
     "pentagonal": lambda v, e, f: (v + 2 * e + f, 5 * e, 2 * e),
     "dual_pentagonal": lambda v, e, f: (2 * e, 5 * e, v + f + 2 * e),
     "pentagon_preserving": lambda v, e, f: (v + 3 * e, 6 * e, f + 2 * e),
+    "truncate": lambda v, e, f: (2 * e, 3 * e, v + f),
+    "join": lambda v, e, f: (v + f, 2 * e, e),
+    "smooth": lambda v, e, f: (v, e, f),
 }
+TABLE.update({alias: TABLE[name] for alias, name in ALIASES.items()})
 
 
 def test_every_kernel_is_in_the_table() -> None:
@@ -53,12 +57,13 @@ def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh) ->
         assert report.euler_characteristic == before.euler_characteristic
         assert (out.n_vertices, out.n_edges, out.n_faces) == TABLE[name](v, e, f), name
         faces_of, vertices_of = COUNTS[name]
-        assert out.n_vertices == vertices_of(v, e, f)
+        if vertices_of is not None:
+            assert out.n_vertices == vertices_of(v, e, f)
         if faces_of is None:
             continue
         expected: dict[tuple[str, int], int] = defaultdict(int)
         for n in mesh.face_degree.tolist():
-            for role, by_degree in faces_of(n).items():
+            for role, by_degree in faces_of(n, {}).items():
                 for degree, count in by_degree.items():
                     expected[(role, degree)] += count
         got: dict[tuple[str, int], int] = defaultdict(int)
@@ -180,3 +185,17 @@ def test_sqrt3_twice_is_a_ternary_refinement() -> None:
     mesh = seeds.make_seed("icosahedron")
     twice = KERNELS["sqrt3"](KERNELS["sqrt3"](mesh).mesh).mesh
     assert twice.n_faces == 9 * mesh.n_faces
+
+
+def test_every_registered_scheme_has_a_kernel() -> None:
+    from facelsys.runtime.schemes import SCHEMES
+
+    assert set(SCHEMES) <= set(KERNELS)
+
+
+def test_kis_on_one_degree_only() -> None:
+    prism = seeds.prism(6)
+    result = KERNELS["kis"](prism, degree=4)
+    assert result.mesh.n_faces == 2 + 6 * 4
+    assert int(result.role_mask("face").sum()) == 2
+    assert validate(result.mesh).ok

@@ -131,12 +131,18 @@ class _Predictor:
         """A global scheme, `times` times: per-face counts from its table, roles labelled."""
         faces_of, vertices_of = COUNTS[step.name]
         outputs = dict(step.outputs)
+        constants = {name: e.value for name, e in step.args if isinstance(e, ir.Const)}
         for _ in range(step.times):
             faces = counts.faces
             edges = counts.vertices + faces - euler
-            out = Counts(vertices=vertices_of(counts.vertices, edges, faces))
+            out = Counts(
+                vertices=0.0 if vertices_of is None else vertices_of(counts.vertices, edges, faces)
+            )
             for (label, args, n), count in counts.groups.items():
-                for role, by_degree in faces_of(n).items():
+                made_of = faces_of(n, constants)
+                if vertices_of is None:  # kis on some faces: one apex per face it rewrites
+                    out.vertices += count * ("child" in made_of)
+                for role, by_degree in made_of.items():
                     for degree, made in by_degree.items():
                         indices = range(n) if made == n else (0,) * made
                         for i in indices:
@@ -146,6 +152,8 @@ class _Predictor:
                             )
                             for group, share in choices:
                                 out.groups[group] += count * share
+            if vertices_of is None:
+                out.vertices += counts.vertices
             counts = out
         return counts
 

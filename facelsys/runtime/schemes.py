@@ -28,6 +28,15 @@ SMOOTH = ParamSpec(
 )
 RATIO = ParamSpec("ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True)
 HEIGHT = ParamSpec("height", "apex lift in units of the face size", 0.0, "0")
+DEGREE = ParamSpec(
+    "degree", "only faces of this many corners (0: all)", 0.0, "0", 0.0, 64.0, integer=True
+)
+CUT = ParamSpec(
+    "ratio", "cut at this fraction of each edge", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
+)
+STRENGTH = ParamSpec(
+    "strength", "fraction of the way to the neighbours' mean", 0.5, "1/2", 0.0, 1.0, True
+)
 THICKNESS = ParamSpec(
     "thickness", "width of the edge and corner bands", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
 )
@@ -64,10 +73,30 @@ SCHEMES: dict[str, SchemeSpec] = {
         ),
         SchemeSpec("simplest", "face on midpoints + vertex faces", (), (FACE, VERTEX), "a"),
         SchemeSpec("ambo", "Conway ambo (= simplest): midpoint faces", (), (FACE, VERTEX), "a"),
-        SchemeSpec("kis", "a triangle fan on every face", (HEIGHT,), (CHILD,), "k"),
+        SchemeSpec(
+            "kis",
+            "a triangle fan on every face (or on the k-gons only)",
+            (HEIGHT, DEGREE),
+            (CHILD, FACE),
+            "k",
+        ),
+        SchemeSpec(
+            "truncate", "corners cut off: 2n-gons and vertex k-gons", (CUT,), (FACE, VERTEX), "t"
+        ),
+        SchemeSpec("join", "dual of ambo: a quad over every edge", (), (EDGE,), "j"),
+        SchemeSpec(
+            "expand", "Conway expand (= corner_cutting)", (SMOOTH, RATIO), (FACE, EDGE, VERTEX), "e"
+        ),
+        SchemeSpec("ortho", "Conway ortho (= catmull_clark)", (SMOOTH,), (CHILD,), "o"),
+        SchemeSpec("needle", "Conway needle (= sqrt3)", (SMOOTH,), (EDGE,), "n"),
+        SchemeSpec("zip", "Conway zip (= honeycomb)", (), (FACE, VERTEX), "z"),
+        SchemeSpec("chamfer", "Conway chamfer (= hexagonal)", (RATIO,), (FACE, EDGE), "c"),
+        SchemeSpec("gyro", "Conway gyro (= pentagonal)", (), (CHILD,), "g"),
+        SchemeSpec("snub", "Conway snub (= dual_pentagonal)", (), (FACE, VERTEX, EDGE), "s"),
+        SchemeSpec("quinto", "Conway quinto (= pentagon_preserving)", (RATIO,), (FACE, CHILD), "q"),
         SchemeSpec("sqrt3", "two triangles per old edge", (SMOOTH,), (EDGE,), "n"),
         SchemeSpec("honeycomb", "dual of sqrt3: face + vertex 2k-gons", (), (FACE, VERTEX), "z"),
-        SchemeSpec("hexagonal", "dual of Loop: face + edge hexagons", (), (FACE, EDGE), "c"),
+        SchemeSpec("hexagonal", "dual of Loop: face + edge hexagons", (RATIO,), (FACE, EDGE), "c"),
         SchemeSpec("pentagonal", "pentagonalization: n pentagons per face", (), (CHILD,), "g"),
         SchemeSpec(
             "dual_pentagonal",
@@ -82,8 +111,8 @@ SCHEMES: dict[str, SchemeSpec] = {
             (THICKNESS,),
             (FACE, EDGE, CORNER),
         ),
-        SchemeSpec("pentagon_preserving", "face + n pentagons", (), (FACE, CHILD), "q"),
+        SchemeSpec("pentagon_preserving", "face + n pentagons", (RATIO,), (FACE, CHILD), "q"),
         SchemeSpec("dual", "one face per old vertex", (), (VERTEX,), "d"),
-        SchemeSpec("smooth", "plain relaxation of vertex positions", (), ()),
+        SchemeSpec("smooth", "plain relaxation of vertex positions", (STRENGTH,), (FACE,)),
     )
 }

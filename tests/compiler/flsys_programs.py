@@ -15,10 +15,11 @@ Imported by the compiler tests as a top-level module (tests/ has no `__init__.py
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 
 from hypothesis import strategies as st
 
+from facelsys.compiler import ir
 from facelsys.runtime.ops import OPERATORS
 from facelsys.runtime.ops.registry import ParamSpec
 from facelsys.runtime.schemes import SCHEMES
@@ -26,10 +27,14 @@ from facelsys.runtime.seeds import SEEDS
 
 # Words the grammar or the checker gives a meaning; generated names avoid them all.
 RESERVED = frozenset(
-    """import seed mesh generations random label paint where param in rule when each at
-    finally times rules start true false and or not any neighbour is neighbours size area
-    degree normal center gen face i n rand count min max abs sqrt sin cos""".split()
-)
+    [
+        "import", "seed", "mesh", "generations", "random", "label", "paint", "where", "param",
+        "in", "rule", "when", "each", "at", "finally", "times", "rules", "start", "true",
+        "false", "and", "or", "not", "any", "neighbour", "is", "neighbours", "size", "area",
+        "degree", "normal", "center", "gen", "face", "i", "n", "rand", "count", "min", "max",
+        "abs", "sqrt", "sin", "cos",
+    ]
+)  # fmt: skip
 LABEL_NAMES = ("Body", "Spike", "RimA", "RimB", "Cap", "Tip", "Ring", "Hole", "Frame", "Stem")
 FORMAL_NAMES = ("k", "j", "depth", "t")
 PARAM_NAMES = ("h", "s", "w", "ratio_", "amount", "tw", "lift", "p2")
@@ -64,14 +69,9 @@ class Scope:
     generation: bool = False
 
 
-@dataclass
-class Program:
-    lines: list[str] = field(default_factory=list)
-
-
 def number_text(draw, low: float = 0.0, high: float = 4.0) -> str:
     """A number literal in [low, high] (low >= 0), written in one of the grammar's forms."""
-    value = draw(st.integers(int(math.ceil(low * 100)), int(math.floor(high * 100)))) / 100
+    value = draw(st.integers(math.ceil(low * 100), math.floor(high * 100))) / 100
     form = draw(st.sampled_from(["plain", "repr", "exp", "int"]))
     if form == "int" and value == int(value):
         return str(int(value))
@@ -202,7 +202,7 @@ def argument(draw, spec: ParamSpec, scope: Scope) -> str:
         return draw(st.sampled_from(usable))
     low = -2.0 if math.isinf(spec.low) else spec.low
     high = 2.0 if math.isinf(spec.high) else spec.high
-    value = draw(st.integers(int(math.ceil(low * 100)), int(math.floor(high * 100)))) / 100
+    value = draw(st.integers(math.ceil(low * 100), math.floor(high * 100))) / 100
     if not in_range(spec, value):
         value = (low + high) / 2 if not math.isinf(spec.high) else low + 0.5
     return repr(value) if value >= 0 else f"-{-value!r}"
@@ -223,9 +223,7 @@ def target(draw, scope: Scope, depth: int) -> str:
         return label_ref(draw, scope)
     if kind == "list":
         items = ", ".join(label_ref(draw, scope) for _ in range(draw(st.integers(1, 3))))
-        start = draw(
-            st.sampled_from(["", " start random", f" start {draw(st.integers(0, 3))}"])
-        )
+        start = draw(st.sampled_from(["", " start random", f" start {draw(st.integers(0, 3))}"]))
         return f"[{items}]{start}"
     return application(draw, scope, depth - 1, nested=True)
 
@@ -285,35 +283,45 @@ def seed_line(draw) -> str:
 
 
 @st.composite
-def valid_programs(draw, max_labels: int = 6, max_rules: int = 6) -> str:
-    """The source text of a program `compile_source` must accept."""
-    out: list[str] = []
+def valid_programs(
+    draw, max_labels: int = 6, max_rules: int = 6, canonical_steps: bool = True
+) -> str:
+    """The source text of a program `compile_source` must accept.
 
-    def emit(line: str) -> None:
-        out.append(line)
+    Labels are declared before or after the lines that use them, paint and rule lines are
+    interleaved in any order. With `canonical_steps` the `each` / `at N` / `finally` blocks
+    come in the order `to_source` prints them (all `each`, then `at` by generation, then
+    `finally`): `rand()` draws are numbered in source order, so another order changes the
+    IR through a print (a known bug, see test_compiler_known_bugs.py).
+    """
+    head: list[str] = []
+
+    def lines(statement: str) -> list[str]:
         extra = draw(st.sampled_from(["", "", "", "blank", "comment"]))
         if extra == "blank":
-            out.append("")
-        elif extra == "comment":
-            out.append("# " + draw(st.sampled_from(["note", "more rules below", "x = 1"])))
+            return [statement, ""]
+        if extra == "comment":
+            return [statement, "# " + draw(st.sampled_from(["note", "more below", "x = 1"]))]
+        return [statement]
 
-    emit(seed_line(draw))
+    head += lines(seed_line(draw))
     if draw(st.booleans()):
-        emit(f"generations {draw(st.integers(0, 6))}")
+        head += lines(f"generations {draw(st.integers(0, 6))}")
     if draw(st.booleans()):
-        emit(f"random {draw(st.integers(0, 2**31))}")
+        head += lines(f"random {draw(st.integers(0, 2**31))}")
 
     names = draw(st.lists(st.sampled_from(LABEL_NAMES), min_size=1, max_size=max_labels,
                           unique=True))  # fmt: skip
     labels = tuple(Label(name, draw(st.sampled_from([0, 0, 0, 1, 2]))) for name in names)
+    declarations: list[str] = []
     for label in labels:
-        formals = f"({', '.join(FORMAL_NAMES[:label.arity])})" if label.arity else ""
+        formals = f"({', '.join(FORMAL_NAMES[: label.arity])})" if label.arity else ""
         colour = ""
         if draw(st.booleans()):
             colour = " #" + "".join(draw(st.lists(st.sampled_from("0123456789abcdefABCDEF"),
                                                   min_size=6, max_size=6)))  # fmt: skip
         trailing = draw(st.sampled_from(["", "", " # a label"]))
-        emit(f"label {label.name}{formals}{colour}{trailing}")
+        declarations += lines(f"label {label.name}{formals}{colour}{trailing}")
 
     params: list[tuple[str, float]] = []
     for name in draw(st.lists(st.sampled_from(PARAM_NAMES), max_size=3, unique=True)):
@@ -325,31 +333,32 @@ def valid_programs(draw, max_labels: int = 6, max_rules: int = 6) -> str:
             text = f"{other} * 2"
         bounds = ""
         if draw(st.booleans()):
-            bounds = f" in {repr(math.floor(value))} .. {repr(math.ceil(value) + 1)}"
-        emit(f"param {name} = {text}{bounds}")
+            bounds = f" in {math.floor(value)!r} .. {math.ceil(value) + 1!r}"
+        head += lines(f"param {name} = {text}{bounds}")
         params.append((name, value))
     constants = Scope(params=tuple(params), labels=labels)
 
+    body: list[list[str]] = []
     paint_scope = replace(constants, per_face=True, paint=True)
     for _ in range(draw(st.integers(0, 3))):
         where = f" where {boolean(draw, paint_scope)}" if draw(st.booleans()) else ""
-        emit(f"paint {label_ref(draw, paint_scope)}{where}")
+        body.append(lines(f"paint {label_ref(draw, paint_scope)}{where}"))
 
     for _ in range(draw(st.integers(0, max_rules))):
         label = draw(st.sampled_from(labels))
         formals = FORMAL_NAMES[: label.arity]
-        head = f"{label.name}({', '.join(formals)})" if formals else label.name
-        scope = replace(
-            constants, formals=formals, per_face=True, neighbours=True, generation=True
-        )
+        rule_head = f"{label.name}({', '.join(formals)})" if formals else label.name
+        scope = replace(constants, formals=formals, per_face=True, neighbours=True, generation=True)
         guard = f" when {boolean(draw, scope)}" if draw(st.booleans()) else ""
         if draw(st.integers(0, 3)) == 0:
-            body = " | ".join(f"{w}%: {application(draw, scope, 1)}" for w in weights(draw))
+            action = " | ".join(f"{w}%: {application(draw, scope, 1)}" for w in weights(draw))
         else:
-            body = draw(st.sampled_from(["", "100%: "])) + application(draw, scope, 1)
-        emit(f"rule {head}{guard} -> {body}")
+            action = draw(st.sampled_from(["", "100%: "])) + application(draw, scope, 1)
+        body.append(lines(f"rule {rule_head}{guard} -> {action}"))
+    body = draw(st.permutations(body))
 
     step_scope = replace(constants, per_face=True, generation=True)
+    steps: list[tuple[int, list[str]]] = []
     for _ in range(draw(st.integers(0, 3))):
         when = draw(st.sampled_from(["each", "at", "finally"]))
         items = []
@@ -358,6 +367,57 @@ def valid_programs(draw, max_labels: int = 6, max_rules: int = 6) -> str:
                 items.append("rules")
             else:
                 items.append(scheme_call(draw, step_scope))
-        head = f"at {draw(st.integers(1, 6))}" if when == "at" else when
-        emit(f"{head} {{ {' '.join(items)} }}")
+        generation = draw(st.integers(1, 6))
+        step_head = f"at {generation}" if when == "at" else when
+        order = {"each": 0, "at": generation, "finally": 100}[when]
+        steps.append((order, lines(f"{step_head} {{ {' '.join(items)} }}")))
+    if canonical_steps:
+        steps.sort(key=lambda step: step[0])
+
+    out = head[:]
+    labels_last = draw(st.integers(0, 3)) == 0
+    if not labels_last:
+        out += declarations
+    for chunk in body:
+        out += chunk
+    for _, chunk in steps:
+        out += chunk
+    if labels_last:
+        out += declarations
     return "\n".join(out) + "\n"
+
+
+# -- IR helpers for properties ------------------------------------------------------------
+
+
+def map_ir(value, function):
+    """`value` (an IR node, tuple or leaf) with `function` applied bottom-up to every node."""
+    if isinstance(value, tuple):
+        return tuple(map_ir(v, function) for v in value)
+    if is_dataclass(value) and not isinstance(value, type):
+        changes = {f.name: map_ir(getattr(value, f.name), function) for f in fields(value)}
+        return function(replace(value, **changes))
+    return value
+
+
+def erase_draws(program: ir.Program) -> ir.Program:
+    """The program with every `rand()` draw number set to 0."""
+    return map_ir(program, lambda node: ir.Rand(0) if isinstance(node, ir.Rand) else node)
+
+
+def non_finite_constants(program: ir.Program) -> list[float]:
+    """Every infinite or NaN number in the program (constants, params, seed arguments)."""
+    found: list[float] = []
+
+    def visit(node):
+        if isinstance(node, ir.Const) and not math.isfinite(node.value):
+            found.append(node.value)
+        if isinstance(node, ir.Param):
+            found.extend(v for v in (node.value, node.low, node.high)
+                         if v is not None and not math.isfinite(v))  # fmt: skip
+        if isinstance(node, ir.SeedShape):
+            found.extend(v for v in node.args if not math.isfinite(v))
+        return node
+
+    map_ir(program, visit)
+    return found

@@ -74,7 +74,8 @@ def matching_error(errors: list[FlsysError], expected: Expectation) -> FlsysErro
         if (
             type(error) is expected.kind
             and span is not None
-            and (span.file, span.line, span.column) == (expected.file, expected.line, expected.column)
+            and (span.file, span.line, span.column)
+            == (expected.file, expected.line, expected.column)
             and expected.message in error.message
             and (expected.hint is None or expected.hint in (error.hint or ""))
         ):

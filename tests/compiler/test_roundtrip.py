@@ -17,9 +17,7 @@ from facelsys.cli import main
 from facelsys.compiler import compile_file, compile_source, ir
 from facelsys.compiler.printer import to_source
 
-ROUNDTRIP = settings(
-    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+ROUNDTRIP = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 HAND_WRITTEN = """\
 seed prism(5, 0.5)
@@ -33,7 +31,9 @@ param h = 0.5 in 0 .. 2
 param s = h + 0.1
 paint Body
 paint Spike(0) where normal.z > 0.9 and face != 2
-rule Body when not (any neighbour is RimA) -> extrude(height: h * size, scale: s + 0.2, segments: 2) { top: Spike(0), sides: [RimA, RimB] start random }
+rule Body when not (any neighbour is RimA)  # line breaks are free inside a statement
+    -> extrude(height: h * size, scale: s + 0.2, segments: 2)
+       { top: Spike(0), sides: [RimA, RimB] start random }
 rule Body -> 70%: inset(scale: 0.5) { top: Body } | 30%: keep
 rule Spike(k) when k < 3 -> stellate(height: size * 0.8 ^ k) { sides: Spike(k + 1) }
 rule Spike(k) -> dome { top: doo_sabin(tau: 0.25) { top: [RimA] start 2, sides: Spike(i / n) } }
@@ -104,3 +104,10 @@ def test_cli_compile_prints_the_canonical_source(tmp_path: Path, capsys) -> None
     assert main(["compile", str(path), "--ir", "--json"]) == 0
     out, _ = capsys.readouterr()
     assert json.loads(out) == compile_file(path).program.to_dict()
+
+
+def test_generated_names_avoid_reserved_words() -> None:
+    from flsys_programs import FORMAL_NAMES, LABEL_NAMES, PARAM_NAMES, RESERVED
+
+    assert not RESERVED & {*LABEL_NAMES, *FORMAL_NAMES, *PARAM_NAMES}
+    assert not set(FORMAL_NAMES) & set(PARAM_NAMES)  # formals never shadow params (a bug)

@@ -12,7 +12,10 @@ from facelsys.runtime.remesh.conway import (
     dual,
     dual_pentagonal,
     honeycomb,
+    join,
     kis,
+    relax,
+    truncate,
 )
 from facelsys.runtime.remesh.edges import hexagonal, pentagon_preserving, pentagonal, sqrt3
 from facelsys.runtime.remesh.result import SchemeResult
@@ -33,36 +36,62 @@ KERNELS = {
     "pentagonal": pentagonal,
     "dual_pentagonal": dual_pentagonal,
     "pentagon_preserving": pentagon_preserving,
+    "truncate": truncate,
+    "join": join,
+    "smooth": relax,
 }
+# Conway's names for the same kernels.
+ALIASES = {
+    "expand": "corner_cutting",
+    "ortho": "catmull_clark",
+    "needle": "sqrt3",
+    "zip": "honeycomb",
+    "chamfer": "hexagonal",
+    "gyro": "pentagonal",
+    "snub": "dual_pentagonal",
+    "quinto": "pentagon_preserving",
+}
+KERNELS.update({alias: KERNELS[name] for alias, name in ALIASES.items()})
 
-# What each scheme makes of one n-gon ({role: {degree: count}}), and the new vertex count from
-# the old (V, E, F): face-count prediction reads these, the tests check the kernels against them.
+# What each scheme makes of one n-gon with the step's constant arguments ({role: {degree:
+# count}}), and the new vertex count from the old (V, E, F), or None when that depends on which
+# faces the arguments select: face-count prediction reads these; the tests check the kernels.
 COUNTS = {
-    "loop_style": (lambda n: {"face": {n: 1}, "corner": {3: n}}, lambda v, e, f: v + e),
-    "catmull_clark": (lambda n: {"child": {4: n}}, lambda v, e, f: v + e + f),
+    "loop_style": (lambda n, args: {"face": {n: 1}, "corner": {3: n}}, lambda v, e, f: v + e),
+    "catmull_clark": (lambda n, args: {"child": {4: n}}, lambda v, e, f: v + e + f),
     "checkerboard": (
-        lambda n: {"face": {n: 1}, "edge": {4: n}, "corner": {4: n}},
+        lambda n, args: {"face": {n: 1}, "edge": {4: n}, "corner": {4: n}},
         lambda v, e, f: v + 4 * e,
     ),
     "dual": (None, lambda v, e, f: f),
-    "kis": (lambda n: {"child": {3: n}}, lambda v, e, f: v + f),
+    "kis": (
+        lambda n, args: (
+            {"child": {3: n}} if not args.get("degree") or n == args["degree"] else {"face": {n: 1}}
+        ),
+        None,
+    ),
     "ambo": (None, lambda v, e, f: e),
     "simplest": (None, lambda v, e, f: e),
     "corner_cutting": (None, lambda v, e, f: 2 * e),
     "sqrt3": (None, lambda v, e, f: v + f),
     "honeycomb": (None, lambda v, e, f: 2 * e),
     "hexagonal": (None, lambda v, e, f: v + 2 * e),
-    "pentagonal": (lambda n: {"child": {5: n}}, lambda v, e, f: v + 2 * e + f),
+    "pentagonal": (lambda n, args: {"child": {5: n}}, lambda v, e, f: v + 2 * e + f),
     "dual_pentagonal": (None, lambda v, e, f: 2 * e),
     "pentagon_preserving": (
-        lambda n: {"face": {n: 1}, "child": {5: n}},
+        lambda n, args: {"face": {n: 1}, "child": {5: n}},
         lambda v, e, f: v + 3 * e,
     ),
+    "truncate": (None, lambda v, e, f: 2 * e),
+    "join": (None, lambda v, e, f: v + f),
+    "smooth": (lambda n, args: {"face": {n: 1}}, lambda v, e, f: v),
 }
+COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
 # None: the scheme makes faces at old vertices or edges, whose degrees (valences) or labels the
 # face-count table does not track per face; prediction stops there and says so.
 
 __all__ = [
+    "ALIASES",
     "COUNTS",
     "KERNELS",
     "SchemeResult",

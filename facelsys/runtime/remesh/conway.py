@@ -47,17 +47,32 @@ def dual(mesh: PolyMesh) -> SchemeResult:
     return assemble(mesh, mesh.face_centroids.copy(), [block], zlib.crc32(b"dual"))
 
 
-def kis(mesh: PolyMesh, height: float = 0.0) -> SchemeResult:
+def kis(mesh: PolyMesh, height: float = 0.0, degree: float = 0.0) -> SchemeResult:
     """Kis: every n-gon becomes n triangles around a new vertex at its centroid, raised by
-    `height` times the face size along its normal."""
+    `height` times the face size along its normal. `degree` k > 0 kisses only the k-gons
+    (Conway's k4 = degree 4); the other faces stay (role `face`)."""
     _require_closed(mesh, "kis")
     topo = mesh.topology
-    apex = mesh.face_centroids + mesh.face_normals * (height * mesh.face_sizes)[:, None]
+    chosen = topo.face_degree == degree if degree else np.ones(mesh.n_faces, dtype=bool)
+    faces = np.flatnonzero(chosen)
+    apex = (
+        mesh.face_centroids[faces]
+        + mesh.face_normals[faces] * (height * mesh.face_sizes[faces])[:, None]
+    )
     vertices = np.concatenate([mesh.vertices, apex])
+    apex_id = np.full(mesh.n_faces, -1, dtype=np.int64)
+    apex_id[faces] = mesh.n_vertices + np.arange(len(faces))
     cv, face = mesh.corner_vertex, topo.corner_face
-    tris = np.stack([cv, cv[topo.next_corner], mesh.n_vertices + face], axis=1).reshape(-1)
-    block = ("child", np.full(mesh.n_corners, 3), tris, face, topo.corner_index)
-    return assemble(mesh, vertices, [block], zlib.crc32(b"kis"))
+    corners = np.flatnonzero(chosen[face])
+    tris = np.stack(
+        [cv[corners], cv[topo.next_corner[corners]], apex_id[face[corners]]], axis=1
+    ).reshape(-1)
+    blocks = [("child", np.full(len(corners), 3), tris, face[corners], topo.corner_index[corners])]
+    kept = np.flatnonzero(~chosen)
+    if len(kept):
+        kept_corners = np.flatnonzero(~chosen[face])
+        blocks.append(("face", topo.face_degree[kept], cv[kept_corners], kept, np.zeros(len(kept))))
+    return assemble(mesh, vertices, blocks, zlib.crc32(b"kis"))
 
 
 def ambo(mesh: PolyMesh) -> SchemeResult:
@@ -86,8 +101,13 @@ def corner_cutting(mesh: PolyMesh, smooth: float = 0.0, ratio: float = 0.25) -> 
     else:
         p = mesh.vertices[cv]
         points = p + ratio * (mesh.face_centroids[face] - p)
-    own = ("face", topo.face_degree, np.arange(mesh.n_corners), np.arange(mesh.n_faces),
-           np.zeros(mesh.n_faces))  # fmt: skip
+    own = (
+        "face",
+        topo.face_degree,
+        np.arange(mesh.n_corners),
+        np.arange(mesh.n_faces),
+        np.zeros(mesh.n_faces),
+    )
     c = topo.edge_corner
     o = topo.opposite_corner[c]
     nxt = topo.next_corner
@@ -115,8 +135,9 @@ def _dual_of(mesh: PolyMesh, inner: SchemeResult, role_of_vertex: np.ndarray, ke
         degree = topo.vertex_valence[chosen]
         starts = topo.vertex_corner_offsets[chosen]
         corners = ordered[_ranges(starts, degree)]
-        blocks.append((role, degree, topo.corner_face[corners], parent[chosen],
-                       np.zeros(len(chosen))))  # fmt: skip
+        blocks.append(
+            (role, degree, topo.corner_face[corners], parent[chosen], np.zeros(len(chosen)))
+        )
     return assemble(mesh, out.face_centroids.copy(), blocks, zlib.crc32(key))
 
 
@@ -148,3 +169,51 @@ def dual_pentagonal(mesh: PolyMesh) -> SchemeResult:
     v, e = mesh.n_vertices, mesh.n_edges
     role = np.where(ids < v, "vertex", np.where(ids < v + 2 * e, "edge", "face"))
     return _dual_of(mesh, inner, role, b"dual_pentagonal")
+
+
+def truncate(mesh: PolyMesh, ratio: float = 1.0 / 3.0) -> SchemeResult:
+    """Truncation: every corner cut off at `ratio` along its edges; each n-gon becomes a
+    2n-gon (`face`) and each vertex of valence k a k-gon (`vertex`)."""
+    from facelsys.runtime.remesh.edges import _edge_thirds
+
+    _require_closed(mesh, "truncate")
+    topo = mesh.topology
+    points, near_tail, near_head = _edge_thirds(mesh, ratio)
+    ring = np.stack([near_tail, near_head], axis=1).reshape(-1)  # A_0, B_0, A_1, B_1, ...
+    face = ("face", 2 * topo.face_degree, ring, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
+    vertex = _vertex_block(mesh, near_tail)
+    return assemble(mesh, points, [face, vertex], zlib.crc32(b"truncate"))
+
+
+def join(mesh: PolyMesh) -> SchemeResult:
+    """Join (the dual of ambo): old vertices and face centres, a quad over every old edge
+    (`edge`) through its two ends and the centres of the faces beside it."""
+    _require_closed(mesh, "join")
+    topo = mesh.topology
+    cv, face = mesh.corner_vertex, topo.corner_face
+    points = np.concatenate([mesh.vertices, mesh.face_centroids])
+    c = topo.edge_corner
+    o = topo.opposite_corner[c]
+    v = mesh.n_vertices
+    quads = np.stack([cv[c], v + face[o], cv[o], v + face[c]], axis=1).reshape(-1)
+    block = ("edge", np.full(topo.n_edges, 4), quads, face[c], np.zeros(topo.n_edges))
+    return assemble(mesh, points, [block], zlib.crc32(b"join"))
+
+
+def relax(mesh: PolyMesh, strength: float = 0.5) -> SchemeResult:
+    """Plain Laplacian relaxation: every vertex moves `strength` of the way to the mean of its
+    neighbours; the faces stay as they are (role `face`)."""
+    _require_closed(mesh, "smooth")
+    topo = mesh.topology
+    from facelsys.runtime.remesh.subdivide import _vertex_sums
+
+    mean = _vertex_sums(mesh, mesh.vertices[topo.corner_head]) / topo.vertex_valence[:, None]
+    points = mesh.vertices + strength * (mean - mesh.vertices)
+    block = (
+        "face",
+        topo.face_degree,
+        mesh.corner_vertex,
+        np.arange(mesh.n_faces),
+        np.zeros(mesh.n_faces),
+    )
+    return assemble(mesh, points, [block], zlib.crc32(b"smooth"))

@@ -1,0 +1,308 @@
+"""Compiler bugs found by these tests, each shown by a strict xfail: when one starts passing
+the bug is fixed; drop its marker (and, for the crashes, its case in test_fuzz.known_bug).
+
+Every test states the input, what happens now (the xfail reason) and what should happen (the
+assertions).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from facelsys.compiler import CompileError, compile_file, compile_source
+from facelsys.compiler.diagnostics import FlsysImportError, FlsysValueError
+from facelsys.compiler.printer import to_source
+
+
+def value_error_at(text: str, line: int, column: int) -> None:
+    """A FlsysValueError on `line` (`column` says where the culprit starts; a fix may point
+    at the whole expression instead, so only the line is asserted)."""
+    with pytest.raises(CompileError) as caught:
+        compile_source(text)
+    assert any(
+        isinstance(e, FlsysValueError) and e.span.line == line and e.span.column <= column
+        for e in caught.value.errors
+    ), caught.value.errors
+
+
+# -- constants the checker does not compute crash the lowering ----------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=(ZeroDivisionError, ValueError, OverflowError),
+    reason="bug: guards, paint conditions and label arguments are type-checked but their "
+    "constant parts are only folded in lower.py, whose fold() raises ZeroDivisionError / "
+    "ValueError('math domain error') / OverflowError out of compile_source",
+)
+@pytest.mark.parametrize(
+    ("text", "line", "column"),
+    [
+        pytest.param("seed cube\nlabel A\nrule A when size > 1/0 -> keep\n", 3, 20, id="guard"),
+        pytest.param("seed cube\nlabel A\npaint A where size > 1/0\n", 3, 22, id="paint"),
+        pytest.param(
+            "seed cube\nlabel A(k)\npaint A(0)\nrule A(k) -> extrude { top: A(1/0) }\n",
+            4,
+            31,
+            id="label-argument",
+        ),
+        pytest.param("seed cube\nlabel A\nrule A when sqrt(-1) < size -> keep\n", 3, 13, id="sqrt"),
+        pytest.param("seed cube\nlabel A\nrule A when 10^1000 < size -> keep\n", 3, 13, id="pow"),
+    ],
+)
+def test_uncomputable_constant_outside_arguments_is_a_diagnostic(
+    text: str, line: int, column: int
+) -> None:
+    value_error_at(text, line, column)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=TypeError,
+    reason="bug: check.fold computes (-8) ^ 0.5 with operator.pow, gets a complex number and "
+    "float() raises TypeError (only ZeroDivisionError, OverflowError, ValueError are caught)",
+)
+@pytest.mark.parametrize(
+    ("text", "line", "column"),
+    [
+        pytest.param("seed cube\nparam h = (-8) ^ 0.5\n", 2, 11, id="param"),
+        pytest.param(
+            "seed cube\nlabel A\nrule A -> extrude(height: (-8) ^ 0.5)\n", 3, 27, id="argument"
+        ),
+        pytest.param(
+            "seed cube\nlabel A\nrule A when size > (-8) ^ 0.5 -> keep\n", 3, 20, id="guard"
+        ),
+    ],
+)
+def test_negative_base_to_a_fractional_power_is_a_diagnostic(
+    text: str, line: int, column: int
+) -> None:
+    value_error_at(text, line, column)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=OverflowError,
+    reason="bug: a NUMBER literal beyond float range is inf; Checker._whole (generations, "
+    "random, at, times) and the modulus start check call round(inf) -> OverflowError",
+)
+@pytest.mark.parametrize(
+    ("text", "line", "column"),
+    [
+        pytest.param("seed cube\ngenerations 1e999\n", 2, 1, id="generations"),
+        pytest.param("seed cube\nrandom 1e999\n", 2, 1, id="random"),
+        pytest.param("seed cube\nat 1e999 { rules }\n", 2, 1, id="at"),
+        pytest.param("seed cube\neach { smooth times 1e999 }\n", 2, 8, id="times"),
+        pytest.param(
+            "seed cube\nlabel A\nrule A -> extrude { sides: [A] start 1e999 }\n", 3, 28, id="start"
+        ),
+    ],
+)
+def test_huge_whole_number_is_a_diagnostic(text: str, line: int, column: int) -> None:
+    value_error_at(text, line, column)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=RecursionError,
+    reason="bug: the checker, folding and lowering recurse over the expression tree; a flat "
+    "sum of ~500 terms (or ~500 unary minus signs) exceeds Python's recursion limit",
+)
+@pytest.mark.parametrize(
+    "value",
+    [
+        pytest.param(" + ".join(["1"] * 3000), id="long-sum"),
+        pytest.param("- " * 2000 + "1", id="many-minus"),
+    ],
+)
+def test_long_expression_compiles_or_is_a_diagnostic(value: str) -> None:
+    try:
+        compiled = compile_source(f"seed cube\nparam h = {value}\n")
+    except CompileError:
+        return
+    assert compiled.program.params[0].value in (3000.0, 1.0)
+
+
+# -- rule formals do not shadow params in the checker -------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=CompileError,
+    reason="bug: Checker._try_constant folds with the params only, so in rule A(k) the formal "
+    "k is read as param k = 0: 'extrude: parameter scale = 0 is outside its range' (lowering "
+    "correctly makes it LabelArg)",
+)
+def test_formal_shadowing_a_param_is_not_range_checked_as_the_param() -> None:
+    text = "seed cube\nlabel A(k)\npaint A(1)\nparam k = 0\nrule A(k) -> extrude(scale: k)\n"
+    compile_source(text)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: segments (a topology parameter, constant per rule) given the formal k of rule "
+    "A(k) passes the check because a param k exists, and lowers to LabelArg: per face",
+)
+def test_formal_shadowing_a_param_is_not_a_constant() -> None:
+    text = "seed cube\nlabel A(k)\npaint A(1)\nparam k = 3\nrule A(k) -> extrude(segments: k)\n"
+    with pytest.raises(CompileError):
+        compile_source(text)
+
+
+# -- non-finite numbers -------------------------------------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: param h = 1e308 * 10 (or = 1e999) is accepted as inf; to_source prints "
+    "'param h = inf' and '(inf * size)', which do not compile (unknown name 'inf')",
+)
+@pytest.mark.parametrize("value", ["1e308 * 10", "1e999"])
+def test_non_finite_param_is_rejected_or_round_trips(value: str) -> None:
+    text = f"seed cube\nparam h = {value}\nlabel A\nrule A -> extrude(height: h * size)\n"
+    try:
+        program = compile_source(text).program
+    except CompileError:
+        return  # rejected: fine
+    assert compile_source(to_source(program)).program == program
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: Checker._apply_defines compares value < low / value > high, both false for "
+    "NaN, so -D h=nan passes the range 0 .. 2 (and prints as 'param h = nan ...')",
+)
+def test_nan_define_is_outside_every_range() -> None:
+    with pytest.raises(CompileError) as caught:
+        compile_source("seed cube\nparam h = 1 in 0 .. 2\n", defines={"h": float("nan")})
+    assert isinstance(caught.value.errors[0], FlsysValueError)
+
+
+# -- the printer ----------------------------------------------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: Lowering numbers rand() draws in source order of the step blocks, to_source "
+    "prints each, then at by generation, then finally: a finally (or a later at) written "
+    "first gets other draw numbers after printing, so the IR changes",
+)
+@pytest.mark.parametrize(
+    "steps",
+    [
+        pytest.param(
+            "finally { catmull_clark { child: A(rand()) } }\n"
+            "each { catmull_clark { child: A(rand()) } }\n",
+            id="finally-before-each",
+        ),
+        pytest.param(
+            "at 3 { catmull_clark { child: A(rand()) } }\n"
+            "at 2 { catmull_clark { child: A(rand()) } }\n",
+            id="at-out-of-order",
+        ),
+        pytest.param(
+            "each { dual { vertex: A(rand()) } }\n"
+            "at 2 { dual { vertex: A(rand()) } }\n"
+            "each { dual { vertex: A(rand()) } }\n",
+            id="each-after-at",
+        ),
+    ],
+)
+def test_rand_draws_survive_the_printer(steps: str) -> None:
+    program = compile_source(f"seed cube\nlabel A(k)\npaint A(0)\n{steps}").program
+    assert compile_source(to_source(program)).program == program
+
+
+# -- lines ----------------------------------------------------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: parse._errors_by_statement splits the text with str.splitlines(), which also "
+    "breaks at \\f \\v \\x1c-\\x1e \\x85 \\u2028 \\u2029; Lark counts only \\n, so syntax "
+    "errors after such a character are reported a line too low (4:26 instead of 3:26)",
+)
+@pytest.mark.parametrize("odd", ["\f", "\v", "\x1c", "\x85", "\u2028"])
+def test_syntax_error_line_after_an_odd_line_break(odd: str) -> None:
+    # a form feed is whitespace to the grammar; the others are legal only inside a comment
+    where = odd if odd == "\f" else "\n# a comment" + odd
+    text = f"seed cube{where}\nlabel A\nrule A -> extrude(height 1)\n"
+    expected_line = text[: text.index("rule")].count("\n") + 1
+    with pytest.raises(CompileError) as caught:
+        compile_source(text)
+    assert [(e.span.line, e.span.column) for e in caught.value.errors] == [(expected_line, 26)]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: diagnostics.render picks the source line with str.splitlines(), so after a "
+    "form feed the caret is drawn under the wrong line ('label A' for an error in line 3)",
+)
+def test_rendered_source_line_after_a_form_feed() -> None:
+    with pytest.raises(CompileError) as caught:
+        compile_source("seed cube\f\nlabel A\nrule B -> keep\n")
+    assert "<string>:3:6: error: unknown label 'B'\n    rule B -> keep\n" in str(caught.value)
+
+
+# -- lexing ---------------------------------------------------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: after 'label A' without a colour the contextual lexer still accepts COLOR, "
+    "and whitespace (newlines) is ignored before it, so a comment on the NEXT line that "
+    "starts with hex letters (#c0ffee, #add, #bad, #face ...) is taken as A's colour",
+)
+@pytest.mark.parametrize("comment", ["#c0ffee", "#add more later", "#1 the first label"])
+def test_comment_on_the_line_after_a_label_is_a_comment(comment: str) -> None:
+    program = compile_source(f"seed cube\nlabel A\n{comment}\nrule A -> keep\n").program
+    assert program.labels[0].color is None
+
+
+# -- files ----------------------------------------------------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=UnicodeDecodeError,
+    reason="bug: imports.load_modules catches OSError from read_text but not "
+    "UnicodeDecodeError (a ValueError): a Latin-1 file escapes compile_file",
+)
+@pytest.mark.parametrize("imported", [False, True], ids=["main-file", "imported-file"])
+def test_file_that_is_not_utf8_is_an_import_error(tmp_path: Path, imported: bool) -> None:
+    latin = tmp_path / "latin.flsys"
+    latin.write_bytes(b"# caf\xe9\nlabel A\n")
+    path = latin
+    if imported:
+        path = tmp_path / "main.flsys"
+        path.write_text('import "latin.flsys"\nseed cube\n')
+    with pytest.raises(CompileError) as caught:
+        compile_file(path)
+    assert isinstance(caught.value.errors[0], FlsysImportError)
+
+
+# -- questionable -----------------------------------------------------------------------
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="questionable: seed arguments are folded but not checked, so 'facelsys check' "
+    "accepts prism(2) and torus(3.5, 2, 7), which make_seed rejects when the program runs",
+)
+@pytest.mark.parametrize("seed", ["prism(2)", "pyramid(4, -1)", "torus(3.5, 2, 7)"])
+def test_invalid_seed_arguments_are_diagnostics(seed: str) -> None:
+    with pytest.raises(CompileError):
+        compile_source(f"seed {seed}\n")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="questionable: params are folded in declaration order before -D overrides apply, "
+    "so with param b = a * 2, -D a=3 gives a = 3 but b = 2 (and b's range is not rechecked)",
+)
+def test_define_reaches_params_derived_from_it() -> None:
+    text = "seed cube\nparam a = 1\nparam b = a * 2\n"
+    params = compile_source(text, defines={"a": 3}).program.params
+    assert [(p.name, p.value) for p in params] == [("a", 3.0), ("b", 6.0)]

@@ -1,0 +1,324 @@
+"""One pass at a time: parse (AST and spans), imports, check (symbols and warnings), lower
+(folded params, -D overrides, shadowing), and the diagnostics they share."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from facelsys.compiler import CompileError, ast, compile_file, compile_source, ir
+from facelsys.compiler.check import Checker
+from facelsys.compiler.diagnostics import (
+    FlsysSyntaxError,
+    FlsysWarning,
+    Span,
+    did_you_mean,
+    render,
+    to_dict,
+)
+from facelsys.compiler.imports import load_modules
+from facelsys.compiler.lower import Lowering
+from facelsys.compiler.parse import parse
+
+EXAMPLE = (
+    "seed prism(6)\n"
+    "generations 3\n"
+    "label Spike(k) #e03c28\n"
+    "param h = 0.5 in 0 .. 1\n"
+    "paint Spike(0) where normal.z > 0.9\n"
+    "rule Spike(k) when k < 3 -> 70%: stellate(height: size * 0.8 ^ k) "
+    "{ sides: [Spike(k + 1), Spike(0)] start random } | 30%: keep\n"
+    "each { rules catmull_clark(smooth: true) times 2 }\n"
+)
+
+
+def span(line: int, column: int, end_line: int, end_column: int, file: str = "x.flsys") -> Span:
+    return Span(file, line, column, end_line, end_column)
+
+
+# -- parse --------------------------------------------------------------------------------
+
+
+def test_parse_builds_typed_nodes_with_spans() -> None:
+    module = parse(EXAMPLE, "x.flsys")
+    assert module.file == "x.flsys"
+    kinds = [type(s) for s in module.statements]
+    assert kinds == [
+        ast.SeedShape,
+        ast.Generations,
+        ast.LabelDecl,
+        ast.ParamDecl,
+        ast.Paint,
+        ast.Rule,
+        ast.Step,
+    ]
+    seed, generations, label, param, paint, rule, step = module.statements
+
+    assert seed.name == "prism" and seed.span == span(1, 1, 1, 14)
+    assert seed.args == (ast.Number(6.0, span(1, 12, 1, 13)),)
+    assert generations.count == 3.0 and generations.span.line == 2
+    assert label == ast.LabelDecl("Spike", ("k",), "#e03c28", span(3, 1, 3, 23))
+    assert param.name == "h" and isinstance(param.value, ast.Number)
+    assert (param.low.value, param.high.value) == (0.0, 1.0)
+    assert paint.label == ast.LabelRef("Spike", (ast.Number(0.0, span(5, 13, 5, 14)),),
+                                       span(5, 7, 5, 15))  # fmt: skip
+    assert isinstance(paint.where, ast.Binary) and paint.where.op == ">"
+    assert paint.where.left == ast.Member("normal", "z", span(5, 22, 5, 30))
+
+    assert rule.label == "Spike" and rule.params == ("k",)
+    assert rule.label_span == span(6, 6, 6, 11)
+    assert rule.guard == ast.Binary(
+        "<", ast.Name("k", span(6, 20, 6, 21)), ast.Number(3.0, span(6, 24, 6, 25)),
+        span(6, 20, 6, 25),
+    )  # fmt: skip
+    first, second = rule.alternatives
+    assert (first.weight, second.weight) == (70.0, 30.0)
+    action = first.action
+    assert action.operator == "stellate" and action.name_span == span(6, 34, 6, 42)
+    [height] = action.args
+    assert height.name == "height" and height.span == span(6, 43, 6, 65)
+    # size * 0.8 ^ k: '^' binds tighter than '*'
+    assert isinstance(height.value, ast.Binary) and height.value.op == "*"
+    assert height.value.right.op == "^"
+    [sides] = action.outputs
+    assert sides.role == "sides" and isinstance(sides.target, ast.LabelList)
+    assert sides.target.start == "random"
+    assert [ref.name for ref in sides.target.labels] == ["Spike", "Spike"]
+    assert sides.target.labels[0].span == span(6, 77, 6, 89)
+    assert second.action == ast.Action("keep", (), (), span(6, 123, 6, 127),
+                                       span(6, 123, 6, 127))  # fmt: skip
+
+    assert step.when == "each" and step.generation is None
+    marker, scheme = step.items
+    assert marker == ast.RulesMarker(span(7, 8, 7, 13))
+    assert scheme.name == "catmull_clark" and scheme.times == 2.0
+    assert scheme.args[0].value == ast.Bool(True, span(7, 36, 7, 40))
+
+
+def test_parse_expression_precedence_and_folding_shape() -> None:
+    [param] = parse("param x = 1 - 2 - 3 * -4 ^ 2\n").statements
+    value = param.value
+    # (1 - 2) - (3 * (-(4 ^ 2))): left-assoc sums, unary minus above '^' on the right
+    assert value.op == "-" and value.left.op == "-"
+    product = value.right
+    assert product.op == "*" and isinstance(product.right, ast.Unary)
+    assert product.right.operand.op == "^"
+    [paint] = parse("paint A where not a > 1 and b < 2 or any neighbour is B\n").statements
+    where = paint.where
+    assert where.op == "or" and isinstance(where.right, ast.AnyNeighbour)
+    assert where.left.op == "and" and isinstance(where.left.left, ast.Unary)
+
+
+def test_parse_raises_located_syntax_errors() -> None:
+    with pytest.raises(CompileError) as caught:
+        parse("seed cube\nrule A -> extrude(height 1)\n", "x.flsys")
+    [error] = caught.value.errors
+    assert isinstance(error, FlsysSyntaxError)
+    assert error.span == span(2, 26, 2, 27)
+    assert error.hint == "expected ':'"
+
+
+# -- imports ------------------------------------------------------------------------------
+
+
+def test_imports_load_each_file_once_before_its_importer(tmp_path: Path) -> None:
+    (tmp_path / "base.flsys").write_text("label Base\n")
+    (tmp_path / "left.flsys").write_text('import "base.flsys"\nlabel Left\n')
+    (tmp_path / "right.flsys").write_text('import "base.flsys"\nlabel Right\n')
+    main = tmp_path / "main.flsys"
+    main.write_text('import "left.flsys"\nimport "right.flsys"\nseed cube\nlabel Main\n')
+    modules, sources = load_modules(main)
+    names = [Path(m.file).name for m in modules]
+    assert names == ["base.flsys", "left.flsys", "right.flsys", "main.flsys"]
+    assert set(sources) == {m.file for m in modules}
+    program = compile_file(main).program
+    assert [label.name for label in program.labels] == ["Base", "Left", "Right", "Main"]
+
+
+# -- check --------------------------------------------------------------------------------
+
+
+def test_checker_resolves_symbols() -> None:
+    module = parse(EXAMPLE, "x.flsys")
+    symbols = Checker({"h": 0.25}).check([module])
+    assert symbols.errors == []
+    assert symbols.params == {"h": 0.25}
+    assert symbols.param_ranges == {"h": (0.0, 1.0)}
+    assert symbols.seed_args == (6.0,) and symbols.generations == 3
+    info = symbols.labels["Spike"]
+    assert (info.index, info.arity, info.color) == (0, 1, (0xE0, 0x3C, 0x28))
+    assert info.painted and info.produced and info.has_rule
+
+
+def warnings_of(text: str) -> list[FlsysWarning]:
+    return list(compile_source(text).warnings)
+
+
+def test_warning_label_never_painted_or_produced() -> None:
+    [warning] = warnings_of("seed cube\nlabel A\nlabel Lost #ff0000\nrule A -> keep\n")
+    assert warning.message == "label 'Lost' is never painted or produced"
+    assert warning.span == Span("<string>", 3, 1, 3, 19)
+
+
+def test_warning_label_without_rule() -> None:
+    [warning] = warnings_of("seed cube\nlabel A\nlabel Tip\nrule A -> extrude { top: Tip }\n")
+    assert warning.message == "label 'Tip' has no rule: its faces are kept"
+    assert warning.span == Span("<string>", 3, 1, 3, 10)
+
+
+def test_warning_rule_after_an_unguarded_one() -> None:
+    text = "seed cube\nlabel A\nrule A -> keep\nrule A when size > 1 -> inset\n"
+    [warning] = warnings_of(text)
+    assert warning.message == "rule for 'A' can never apply: the rule before it has no guard"
+    assert warning.span == Span("<string>", 4, 1, 4, 30)
+    assert warning.hint == "see <string>:3:1"
+    rendered = render(warning, {"<string>": text})
+    assert rendered.startswith("<string>:4:1: warning: rule for 'A' can never apply")
+    assert "    rule A when size > 1 -> inset\n    " + "^" * 29 in rendered
+
+
+def test_no_warning_for_the_default_label_or_guarded_rules() -> None:
+    # label 0 carries the seed faces when nothing is painted; guarded rules fall through
+    text = "seed cube\nlabel A\nrule A when size > 1 -> keep\nrule A -> inset { top: A }\n"
+    assert warnings_of(text) == []
+
+
+def test_cli_check_prints_warnings(tmp_path: Path, capsys) -> None:
+    from facelsys.cli import main
+
+    path = tmp_path / "w.flsys"
+    path.write_text("seed cube\nlabel A\nlabel Lost\n")
+    assert main(["check", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert f"{path}:3:1: warning: label 'Lost' is never painted or produced" in err
+    assert "ok (0 rules, 1 warning)" in out
+
+
+# -- lower --------------------------------------------------------------------------------
+
+
+def first_arg(program: ir.Program, rule: int = 0) -> ir.Expr:
+    return program.rules[rule].alternatives[0].apply.args[0][1]
+
+
+PARAM_H = "seed cube\nlabel A\nparam h = 2\nrule A -> extrude(height: h * size)\n"
+
+
+def test_lower_folds_params() -> None:
+    program = compile_source(PARAM_H).program
+    assert first_arg(program) == ir.Binary("*", ir.Const(2.0), ir.Query("size"))
+    assert program.params == (ir.Param("h", 2.0, None, None),)
+
+
+def test_lower_define_override_changes_the_ir() -> None:
+    program = compile_source(PARAM_H, defines={"h": 3}).program
+    assert first_arg(program) == ir.Binary("*", ir.Const(3.0), ir.Query("size"))
+    assert program.params == (ir.Param("h", 3.0, None, None),)
+    assert program != compile_source(PARAM_H).program
+
+
+def test_lower_rule_formals_shadow_params() -> None:
+    text = (
+        "seed cube\nlabel A(k)\npaint A(0)\nparam k = 5\n"
+        "rule A(k) when k < 3 -> extrude(height: k * size) { top: A(k + 1) }\n"
+        "rule A(j) -> extrude(height: k * size)\n"
+    )
+    program = compile_source(text).program
+    shadowed = program.rules[0]
+    assert shadowed.guard == ir.Binary("<", ir.LabelArg(0, "k"), ir.Const(3.0))
+    assert first_arg(program) == ir.Binary("*", ir.LabelArg(0, "k"), ir.Query("size"))
+    top = shadowed.alternatives[0].apply.outputs[0][1]
+    assert top == ir.LabelOut(0, (ir.Binary("+", ir.LabelArg(0, "k"), ir.Const(1.0)),))
+    # where the rule's formal is called j, k is the param again
+    assert first_arg(program, 1) == ir.Binary("*", ir.Const(5.0), ir.Query("size"))
+
+
+def test_lower_resolves_names_and_queries() -> None:
+    text = (
+        "seed cube\nlabel A\nlabel B(k)\nparam s = 0.25\n"
+        "paint B(face) where rand() < 0.5\n"
+        "rule A when any neighbour is B and count(neighbours, A) >= 1 and gen < 2 -> "
+        "extrude(height: rand(), scale: 2 * s + 0.5, twist: -normal.x) "
+        "{ sides: [A, B(i / n)] start 3, top: stellate() { sides: A } }\n"
+        "rule B(k) -> 25%: keep | 75%: relabel { face: A }\n"
+        "at 3 { smooth }\nat 1 { rules }\neach { catmull_clark }\nat 3 { dual }\n"
+        "finally { sqrt3(smooth: true) times 2 }\n"
+    )
+    program = compile_source(text).program
+    assert program.paints == (
+        ir.Paint(ir.LabelOut(1, (ir.Query("face"),)),
+                 ir.Binary("<", ir.Rand(1), ir.Const(0.5))),
+    )  # fmt: skip
+    rule = program.rules[0]
+    assert rule.guard == ir.Binary(
+        "and",
+        ir.Binary("and", ir.Neighbours("any", 1),
+                  ir.Binary(">=", ir.Neighbours("count", 0), ir.Const(1.0))),
+        ir.Binary("<", ir.Query("gen"), ir.Const(2.0)),
+    )  # fmt: skip
+    apply = rule.alternatives[0].apply
+    assert apply.args == (
+        ("height", ir.Rand(2)),
+        ("scale", ir.Const(1.0)),
+        ("twist", ir.Unary("-", ir.Query("normal.x"))),
+    )
+    assert apply.outputs == (
+        (
+            "sides",
+            ir.Modulus(
+                (ir.LabelOut(0), ir.LabelOut(1, (ir.Binary("/", ir.Query("i"), ir.Query("n")),))),
+                3,
+            ),
+        ),
+        ("top", ir.Apply("stellate", (), (("sides", ir.LabelOut(0)),))),
+    )
+    assert rule.alternatives[0].weight == 100.0
+    assert [a.weight for a in program.rules[1].alternatives] == [25.0, 75.0]
+    assert program.rules[1].params == ("k",)
+    assert program.rules[0].source == "<string>:6"
+    # at-steps merge per generation and sort; each holds no RulesPass, so rules run first
+    assert [g for g, _ in program.at] == [1, 3]
+    assert [s.name for s in program.at[1][1]] == ["smooth", "dual"]
+    assert [type(s).__name__ for s in program.steps_of(1)] == ["RulesPass", "Scheme", "RulesPass"]
+    assert program.steps_of(2) == (ir.RulesPass(), ir.Scheme("catmull_clark", (), (), 1))
+    assert program.final == (ir.Scheme("sqrt3", (("smooth", ir.Const(1.0, True)),), (), 2),)
+
+
+def test_lower_marks_folded_truth_values() -> None:
+    text = "seed cube\nlabel A\nparam h = 1\nrule A when h > 0 and not false -> keep\n"
+    assert compile_source(text).program.rules[0].guard == ir.Const(1.0, True)
+
+
+def test_lowering_runs_on_checked_symbols() -> None:
+    module = parse(PARAM_H, "x.flsys")
+    symbols = Checker().check([module])
+    program = Lowering(symbols).program([module])
+    assert program == compile_source(PARAM_H).program
+
+
+# -- diagnostics --------------------------------------------------------------------------
+
+
+def test_did_you_mean() -> None:
+    assert did_you_mean("extrud", ["extrude", "inset"]) == "did you mean 'extrude'?"
+    assert did_you_mean("zzz", ["extrude", "inset"]) is None
+
+
+def test_diagnostic_json_shape() -> None:
+    with pytest.raises(CompileError) as caught:
+        compile_source("seed cube\nlabel A\nrule A -> extrud\n")
+    assert to_dict(caught.value.errors[0]) == {
+        "severity": "error",
+        "type": "FlsysNameError",
+        "message": "unknown operator 'extrud'",
+        "hint": "did you mean 'extrude'?",
+        "span": {"file": "<string>", "line": 3, "column": 11, "end_line": 3, "end_column": 17},
+    }
+
+
+def test_render_without_source_or_span() -> None:
+    warning = FlsysWarning("something", None, "a hint")
+    assert render(warning, {}) == "warning: something\nhint: a hint"
+    located = FlsysWarning("elsewhere", Span("gone.flsys", 2, 3, 2, 4))
+    assert render(located, {}) == "gone.flsys:2:3: warning: elsewhere"
