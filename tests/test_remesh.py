@@ -35,6 +35,9 @@ TABLE = {
     "truncate": lambda v, e, f: (2 * e, 3 * e, v + f),
     "join": lambda v, e, f: (v + f, 2 * e, e),
     "smooth": lambda v, e, f: (v, e, f),
+    "bevel": lambda v, e, f: (4 * e, 6 * e, v + e + f),
+    "meta": lambda v, e, f: (v + e + f, 6 * e, 4 * e),
+    "loft": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
 }
 TABLE.update({alias: TABLE[name] for alias, name in ALIASES.items()})
 
@@ -199,3 +202,12 @@ def test_kis_on_one_degree_only() -> None:
     assert result.mesh.n_faces == 2 + 6 * 4
     assert int(result.role_mask("face").sum()) == 2
     assert validate(result.mesh).ok
+
+
+def test_composite_roles_follow_their_origin() -> None:
+    cube = seeds.cube()
+    bevel = KERNELS["bevel"](cube)
+    assert sorted(bevel.mesh.face_degree[bevel.role_mask("face")].tolist()) == [8] * 6
+    assert sorted(bevel.mesh.face_degree[bevel.role_mask("vertex")].tolist()) == [6] * 8
+    assert sorted(bevel.mesh.face_degree[bevel.role_mask("edge")].tolist()) == [4] * 12
+    assert set(bevel.parent[bevel.role_mask("face")].tolist()) == set(range(6))

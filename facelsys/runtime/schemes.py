@@ -28,6 +28,7 @@ SMOOTH = ParamSpec(
 )
 RATIO = ParamSpec("ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True)
 HEIGHT = ParamSpec("height", "apex lift in units of the face size", 0.0, "0")
+LOFT = ParamSpec("scale", "inner copy's size", 0.5, "1/2", 0.0, 1.0, True, True)
 DEGREE = ParamSpec(
     "degree", "only faces of this many corners (0: all)", 0.0, "0", 0.0, 64.0, integer=True
 )
@@ -84,6 +85,13 @@ SCHEMES: dict[str, SchemeSpec] = {
             "truncate", "corners cut off: 2n-gons and vertex k-gons", (CUT,), (FACE, VERTEX), "t"
         ),
         SchemeSpec("join", "dual of ambo: a quad over every edge", (), (EDGE,), "j"),
+        SchemeSpec(
+            "bevel", "truncate ambo: 2n-gons, 2k-gons and edge quads", (), (FACE, VERTEX, EDGE), "b"
+        ),
+        SchemeSpec("meta", "kis join: triangle fans on the edge quads", (), (EDGE,), "m"),
+        SchemeSpec(
+            "loft", "every face inset: inner copy and edge quads", (LOFT,), (FACE, EDGE), "l"
+        ),
         SchemeSpec(
             "expand", "Conway expand (= corner_cutting)", (SMOOTH, RATIO), (FACE, EDGE, VERTEX), "e"
         ),

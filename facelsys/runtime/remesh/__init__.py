@@ -6,6 +6,7 @@ Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNE
 names that have a kernel to it.
 """
 
+from facelsys.runtime.remesh.compose import bevel, loft, meta
 from facelsys.runtime.remesh.conway import (
     ambo,
     corner_cutting,
@@ -39,6 +40,9 @@ KERNELS = {
     "truncate": truncate,
     "join": join,
     "smooth": relax,
+    "bevel": bevel,
+    "meta": meta,
+    "loft": loft,
 }
 # Conway's names for the same kernels.
 ALIASES = {
@@ -85,6 +89,9 @@ COUNTS = {
     "truncate": (None, lambda v, e, f: 2 * e),
     "join": (None, lambda v, e, f: v + f),
     "smooth": (lambda n, args: {"face": {n: 1}}, lambda v, e, f: v),
+    "bevel": (None, lambda v, e, f: 4 * e),
+    "meta": (None, lambda v, e, f: v + e + f),
+    "loft": (lambda n, args: {"face": {n: 1}, "edge": {4: n}}, lambda v, e, f: v + 2 * e),
 }
 COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
 # None: the scheme makes faces at old vertices or edges, whose degrees (valences) or labels the

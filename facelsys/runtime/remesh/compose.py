@@ -1,0 +1,64 @@
+"""Schemes made of other schemes (Conway's recipes: bevel = truncate ambo, meta = kis join),
+and loft, which is the inset operator on every face. Roles of the result follow the first
+scheme's faces unless the second scheme's role says where they came from."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.remesh.conway import ambo, join, kis, truncate
+from facelsys.runtime.remesh.result import SchemeResult, assemble
+
+
+def then(
+    mesh: PolyMesh, first: SchemeResult, second: SchemeResult, roles: dict[str, str | None]
+) -> SchemeResult:
+    """`second` applied to `first.mesh`, told in terms of `mesh`: parents composed; a face of
+    role r in `second` gets role `roles[r]`, or its first-scheme parent's role when None."""
+    out = second.mesh
+    parent = first.parent[second.parent]
+    inherited = np.asarray(first.roles, dtype=object)[first.role[second.parent]]
+    mapped = np.array([roles.get(n) for n in second.roles], dtype=object)[second.role]
+    role_names = np.where(mapped == None, inherited, mapped)  # noqa: E711 (object array)
+    order = tuple(dict.fromkeys(role_names.tolist()))
+    blocks = []
+    offsets = out.face_offsets
+    for role in order:
+        faces = np.flatnonzero(role_names == role)
+        degree = out.face_degree[faces]
+        starts = offsets[faces]
+        total = int(degree.sum())
+        run = np.zeros(len(faces) + 1, dtype=np.int64)
+        np.cumsum(degree, out=run[1:])
+        corners = np.repeat(starts - run[:-1], degree) + np.arange(total)
+        blocks.append(
+            (role, degree, out.corner_vertex[corners], parent[faces], second.index[faces])
+        )
+    key = zlib.crc32(f"{first.roles}{second.roles}".encode())
+    return assemble(mesh, out.vertices.copy(), blocks, key)
+
+
+def bevel(mesh: PolyMesh) -> SchemeResult:
+    """Bevel (truncate ambo): every face a 2n-gon (`face`), every vertex a 2k-gon (`vertex`),
+    every edge a quad (`edge`)."""
+    return then(mesh, ambo(mesh), truncate(ambo(mesh).mesh), {"face": None, "vertex": "edge"})
+
+
+def meta(mesh: PolyMesh) -> SchemeResult:
+    """Meta (kis join): every face's kite fan of triangles, by old edge (`edge`)."""
+    joined = join(mesh)
+    return then(mesh, joined, kis(joined.mesh), {"child": None})
+
+
+def loft(mesh: PolyMesh, scale: float = 0.5) -> SchemeResult:
+    """Loft: every face inset by `scale` (the inset operator on all faces): the inner copy
+    (`face`) and a quad on every old edge (`edge`)."""
+    from facelsys.runtime.ops import apply_operator
+
+    result = apply_operator(mesh, "inset", None, scale=scale)
+    out = result.mesh
+    role = np.where(result.role_mask(0, "top"), 0, 1).astype(np.int16)
+    return SchemeResult(out, result.parent, role, ("face", "edge"), result.index)
