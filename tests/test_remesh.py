@@ -38,6 +38,7 @@ TABLE = {
     "bevel": lambda v, e, f: (4 * e, 6 * e, v + e + f),
     "meta": lambda v, e, f: (v + e + f, 6 * e, 4 * e),
     "loft": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
+    "propeller": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
 }
 TABLE.update({alias: TABLE[name] for alias, name in ALIASES.items()})
 

@@ -90,6 +90,9 @@ SCHEMES: dict[str, SchemeSpec] = {
         ),
         SchemeSpec("meta", "kis join: triangle fans on the edge quads", (), (EDGE,), "m"),
         SchemeSpec(
+            "propeller", "a turned central face and a blade quad per corner", (), (FACE, CHILD), "p"
+        ),
+        SchemeSpec(
             "loft", "every face inset: inner copy and edge quads", (LOFT,), (FACE, EDGE), "l"
         ),
         SchemeSpec(

@@ -176,15 +176,20 @@ def in_range(spec: ParamSpec, value: float) -> bool:
 
 def argument(draw, spec: ParamSpec, scope: Scope) -> str:
     """A value for an operator or scheme parameter that the checker accepts."""
+    if not spec.per_face:  # one value per rule (it shapes the topology): constants only
+        scope = Scope(params=scope.params, labels=scope.labels)
     if spec.kind == "bool":
-        if spec.per_face and draw(st.booleans()):
+        if draw(st.booleans()):
             return boolean(draw, scope)
         return draw(st.sampled_from(["true", "false"]))
-    if not spec.per_face:  # shapes the topology: a whole constant in range
-        low = max(spec.low, 1.0)
-        high = min(spec.high, 6.0)
-        value = draw(st.integers(int(low), int(high)))
-        return draw(st.sampled_from([str(value), f"{value - 1} + 1" if value > 1 else "1"]))
+    if spec.integer:
+        low = -3 if math.isinf(spec.low) else math.ceil(spec.low)
+        low += 1 if spec.low_open and low == spec.low else 0
+        high = low + 5 if math.isinf(spec.high) else math.floor(spec.high)
+        high -= 1 if spec.high_open and high == spec.high else 0
+        value = draw(st.integers(low, min(high, low + 5)))
+        text = str(value) if value >= 0 else f"-{-value}"
+        return draw(st.sampled_from([text, f"{text} - 1 + 1", f"({text})"]))
     unbounded = math.isinf(spec.low) and math.isinf(spec.high)
     if unbounded and draw(st.booleans()):
         return numeric(draw, scope)
@@ -193,7 +198,7 @@ def argument(draw, spec: ParamSpec, scope: Scope) -> str:
         # length-like: a positive multiple of the face size
         return f"{number_text(draw, 0.1, 2.0)} * {draw(st.sampled_from(['size', 'sqrt(area)']))}"
     bounded = not (math.isinf(spec.low) or math.isinf(spec.high))
-    if bounded and scope.per_face and draw(st.booleans()):
+    if bounded and draw(st.booleans()):
         margin = (spec.high - spec.low) / 10  # clamped strictly inside the range
         low, high = spec.low + margin, spec.high - margin
         return f"min({high!r}, max({low!r}, {numeric(draw, scope, 1)}))"

@@ -18,7 +18,13 @@ from facelsys.runtime.remesh.conway import (
     relax,
     truncate,
 )
-from facelsys.runtime.remesh.edges import hexagonal, pentagon_preserving, pentagonal, sqrt3
+from facelsys.runtime.remesh.edges import (
+    hexagonal,
+    pentagon_preserving,
+    pentagonal,
+    propeller,
+    sqrt3,
+)
 from facelsys.runtime.remesh.result import SchemeResult
 from facelsys.runtime.remesh.subdivide import catmull_clark, checkerboard, loop_style
 
@@ -43,6 +49,7 @@ KERNELS = {
     "bevel": bevel,
     "meta": meta,
     "loft": loft,
+    "propeller": propeller,
 }
 # Conway's names for the same kernels.
 ALIASES = {
@@ -92,6 +99,7 @@ COUNTS = {
     "bevel": (None, lambda v, e, f: 4 * e),
     "meta": (None, lambda v, e, f: v + e + f),
     "loft": (lambda n, args: {"face": {n: 1}, "edge": {4: n}}, lambda v, e, f: v + 2 * e),
+    "propeller": (lambda n, args: {"face": {n: 1}, "child": {4: n}}, lambda v, e, f: v + 2 * e),
 }
 COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
 # None: the scheme makes faces at old vertices or edges, whose degrees (valences) or labels the

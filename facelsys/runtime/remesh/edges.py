@@ -117,3 +117,20 @@ def pentagon_preserving(mesh: PolyMesh, ratio: float = 0.5) -> SchemeResult:
     pentagons = np.stack([m[prev], cv, m, q, q[prev]], axis=1).reshape(-1)
     child = ("child", np.full(mesh.n_corners, 5), pentagons, face, topo.corner_index)
     return assemble(mesh, points, [own, child], zlib.crc32(b"pentagon_preserving"))
+
+
+def propeller(mesh: PolyMesh) -> SchemeResult:
+    """Propeller: edges in thirds; per n-gon a central n-gon through the third points nearest
+    each edge's start (`face`, turned against the old one) and a blade quad at every corner
+    (`child`): V + 2E vertices, F + 2E faces."""
+    _require_closed(mesh, "propeller")
+    topo = mesh.topology
+    v = mesh.n_vertices
+    thirds, near_tail, near_head = _edge_thirds(mesh, 1.0 / 3.0)
+    points = np.concatenate([mesh.vertices, thirds])
+    a, b = v + near_tail, v + near_head
+    prev = topo.prev_corner
+    centre = ("face", topo.face_degree, a, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
+    blades = np.stack([mesh.corner_vertex, a, a[prev], b[prev]], axis=1).reshape(-1)
+    child = ("child", np.full(mesh.n_corners, 4), blades, topo.corner_face, topo.corner_index)
+    return assemble(mesh, points, [centre, child], zlib.crc32(b"propeller"))
