@@ -418,6 +418,29 @@ def _cmd_ops(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _program_options(p: argparse.ArgumentParser, seed: bool = True, budget: bool = False) -> None:
+    """The options every command that compiles a rule file shares."""
+    p.add_argument("file", type=Path, help="the .flsys rule file")
+    p.add_argument(
+        "-D",
+        "--define",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a param (checked against its range)",
+    )
+    p.add_argument("--json", action="store_true", help="diagnostics (and results) as JSON")
+    if seed:
+        p.add_argument("--seed", type=int, help="override the file's random seed")
+    if budget:
+        p.add_argument(
+            "--max-faces",
+            type=int,
+            default=DEFAULT_MAX_FACES,
+            help=f"refuse runs predicted to exceed this (default {DEFAULT_MAX_FACES:,})",
+        )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="facelsys",
@@ -469,11 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="check a rule file: located errors (exit 2) and warnings",
         description="Compile a .flsys file without running it.",
     )
-    p.add_argument("file", type=Path)
-    p.add_argument(
-        "-D", "--define", action="append", default=[], metavar="NAME=VALUE", help="override a param"
-    )
-    p.add_argument("--json", action="store_true", help="machine-readable diagnostics")
+    _program_options(p, seed=False)
     p.add_argument(
         "--predict",
         action="store_true",
@@ -486,59 +505,40 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a rule file for N generations and write the validated mesh",
         description="Formats by extension: " + _formats_help(),
     )
-    p.add_argument("file", type=Path)
+    _program_options(p, budget=True)
     p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
     p.add_argument("-n", "--generations", type=int, help="override the file's generations")
-    p.add_argument(
-        "-D", "--define", action="append", default=[], metavar="NAME=VALUE", help="override a param"
-    )
-    p.add_argument("--seed", type=int, help="override the file's random seed")
-    p.add_argument(
-        "--max-faces",
-        type=int,
-        default=DEFAULT_MAX_FACES,
-        help=f"refuse runs predicted to exceed this (default {DEFAULT_MAX_FACES:,})",
-    )
     p.add_argument("--debug", action="store_true", help="validate every generation")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
-    p.add_argument("--json", action="store_true", help="diagnostics as JSON")
     p.set_defaults(run=_cmd_run)
 
     p = sub.add_parser(
         "family",
         help="one mesh per generation of a rule file, plus family.json with their numbers",
     )
-    p.add_argument("file", type=Path)
+    _program_options(p, budget=True)
     p.add_argument("--gens", default="0..3", help="generations A..B (default 0..3)")
     p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
     p.add_argument("--format", default="ply", choices=sorted(FORMATS), help="mesh format")
-    p.add_argument("-D", "--define", action="append", default=[], metavar="NAME=VALUE")
-    p.add_argument("--seed", type=int, help="override the file's random seed")
-    p.add_argument("--max-faces", type=int, default=DEFAULT_MAX_FACES)
-    p.add_argument("-q", "--quiet", action="store_true")
-    p.add_argument("--json", action="store_true", help="diagnostics as JSON")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     p.set_defaults(run=_cmd_family)
 
     p = sub.add_parser(
         "explain",
         help="why is this face this label? the chain of rules back to its seed face",
+        description="Runs the rule file again, traced, and walks face K's ancestry.",
     )
-    p.add_argument("file", type=Path, help="the rule file (it is run again, traced)")
+    _program_options(p)
     p.add_argument("--face", type=int, required=True, help="face index in the final mesh")
-    p.add_argument("-n", "--generations", type=int)
-    p.add_argument("-D", "--define", action="append", default=[], metavar="NAME=VALUE")
-    p.add_argument("--seed", type=int)
-    p.add_argument("--json", action="store_true", help="diagnostics as JSON")
+    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
     p.set_defaults(run=_cmd_explain)
 
     p = sub.add_parser(
         "compile",
         help="print a rule file's operation IR (as canonical source, or --json)",
     )
-    p.add_argument("file", type=Path)
+    _program_options(p, seed=False)
     p.add_argument("--ir", action="store_true", help="print the IR (the default output)")
-    p.add_argument("-D", "--define", action="append", default=[], metavar="NAME=VALUE")
-    p.add_argument("--json", action="store_true", help="the IR as JSON")
     p.set_defaults(run=_cmd_compile)
 
     p = sub.add_parser("ops", help="list the operators: parameters, defaults, ranges, roles")

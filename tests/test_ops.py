@@ -19,20 +19,8 @@ from facelsys.runtime.ops import (
     apply_operators,
     get_operator,
 )
-from facelsys.runtime.validate import validate
+from facelsys.runtime.validate import TOPOLOGY_CHECKS, validate
 from facelsys.testing import closed_meshes, operator_params
-
-COMBINATORIAL = (
-    "face_degree",
-    "repeated_vertex",
-    "unused_vertex",
-    "closed",
-    "edge_manifold",
-    "oriented",
-    "vertex_manifold",
-    "connected",
-    "euler",
-)
 
 
 def test_registry_roles_match_recipes() -> None:
@@ -71,7 +59,7 @@ def test_operators_keep_a_closed_manifold_and_touch_only_their_faces(case) -> No
     result = apply_operator(mesh, name, faces, **params)
     out = result.mesh
     report = validate(out)
-    for check in COMBINATORIAL:
+    for check in TOPOLOGY_CHECKS:
         assert report.check(check).ok, f"{name} {params}: {report}"
     before = validate(mesh)
     assert report.euler_characteristic == before.euler_characteristic

@@ -10,21 +10,9 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
 from facelsys.runtime.ops import OPERATORS, apply_operator
-from facelsys.runtime.validate import validate
+from facelsys.runtime.validate import TOPOLOGY_CHECKS, validate
 from facelsys.testing import closed_meshes, operator_params
 
-TOPOLOGY = (
-    "finite",
-    "face_degree",
-    "repeated_vertex",
-    "unused_vertex",
-    "closed",
-    "edge_manifold",
-    "oriented",
-    "vertex_manifold",
-    "connected",
-    "euler",
-)
 MAX_FACES = 4000
 
 
@@ -65,7 +53,7 @@ class OperatorSequence(RuleBasedStateMachine):
     @invariant()
     def stays_a_closed_manifold(self) -> None:
         report = validate(self.mesh)
-        for name in TOPOLOGY:
+        for name in TOPOLOGY_CHECKS:
             assert report.check(name).ok, f"after {self.history}: {report}"
         assert report.euler_characteristic == self.euler
 

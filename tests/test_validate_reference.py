@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from reference_checker import euler_characteristic, topology_ok
 
 from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.validate import validate
+from facelsys.runtime.validate import TOPOLOGY_CHECKS, validate
 from facelsys.testing import closed_meshes
 
 DAMAGE = ["none", "delete", "flip", "duplicate", "weld", "reverse_all", "glue_vertex", "split"]
@@ -52,16 +52,7 @@ def damaged_meshes(draw: st.DrawFn) -> tuple[str, int, list[list[int]], np.ndarr
     return kind, len(vertices), faces, vertices
 
 
-COMBINATORIAL = (
-    "face_degree",
-    "repeated_vertex",
-    "unused_vertex",
-    "closed",
-    "edge_manifold",
-    "oriented",
-    "vertex_manifold",
-    "connected",
-)
+COMBINATORIAL = tuple(c for c in TOPOLOGY_CHECKS if c not in ("finite", "euler"))
 
 
 @settings(max_examples=300, deadline=None)

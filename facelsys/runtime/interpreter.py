@@ -65,7 +65,6 @@ class TracedPass:
     before: PolyMesh
     result: RewriteResult
     pending: tuple[_Pending, ...]
-    after: PolyMesh
 
 
 class Interpreter:
@@ -230,7 +229,7 @@ class Interpreter:
             before = mesh
             mesh, next_pending = self._label(mesh, result, pending, generation)
             if self.passes is not None:
-                self.passes.append(TracedPass(generation, before, result, tuple(pending), mesh))
+                self.passes.append(TracedPass(generation, before, result, tuple(pending)))
             pending = next_pending
         return mesh
 

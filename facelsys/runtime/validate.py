@@ -35,6 +35,21 @@ from facelsys.runtime.mesh import PolyMesh
 
 EXAMPLES_SHOWN = 8
 
+# The checks about connectivity alone: an operator or scheme keeps all of these by construction,
+# whatever its parameters (the geometric ones can fail for degenerate settings).
+TOPOLOGY_CHECKS = (
+    "finite",
+    "face_degree",
+    "repeated_vertex",
+    "unused_vertex",
+    "closed",
+    "edge_manifold",
+    "oriented",
+    "vertex_manifold",
+    "connected",
+    "euler",
+)
+
 
 @dataclass(frozen=True)
 class Check:
