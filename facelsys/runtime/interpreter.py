@@ -41,7 +41,7 @@ DEFAULT_MAX_FACES = 20_000_000
 Progress = Callable[[int, int, PolyMesh], None]
 
 
-class RuntimeError_(FacelsysError):
+class ProgramRunError(FacelsysError):
     """A program could not be run (a scheme without a kernel, a bad per-face value, ...)."""
 
 
@@ -72,6 +72,9 @@ class Interpreter:
         self.program = program
         self.seed = program.random_seed if seed is None else seed
         self.arity = max((label.arity for label in program.labels), default=0)
+        self.rules_by_label: dict[int, list[int]] = {}
+        for k, rule in enumerate(program.rules):
+            self.rules_by_label.setdefault(rule.label, []).append(k)
         # With trace on, every rewrite pass is kept, so `explain` can walk a face's ancestry.
         self.passes: list[TracedPass] | None = [] if trace else None
 
@@ -115,7 +118,7 @@ class Interpreter:
         """A global scheme, `times` times, its roles labelled as the step says."""
         kernel = KERNELS.get(step.name)
         if kernel is None:
-            raise RuntimeError_(
+            raise ProgramRunError(
                 f"scheme '{step.name}' has no kernel yet; kernels so far: {', '.join(KERNELS)}"
             )
         ctx = FaceContext(mesh, np.zeros(1, dtype=np.int64), np.zeros(1, np.uint64), generation)
@@ -160,10 +163,7 @@ class Interpreter:
         args = mesh.face_attrs[LABEL_ARGS]
         lineage = mesh.face_attrs[LINEAGE]
         pending: list[_Pending] = []
-        for label in np.unique(labels).tolist():
-            rules = [k for k, rule in enumerate(self.program.rules) if rule.label == label]
-            if not rules:
-                continue
+        for label, rules in self.rules_by_label.items():
             remaining = np.flatnonzero(labels == label)
             for k in rules:
                 if len(remaining) == 0:
@@ -244,7 +244,9 @@ class Interpreter:
         try:
             return spec.plan_selection(selection, values)
         except FacelsysError as error:
-            raise RuntimeError_(f"rule at {self.program.rules[p.rule].source}: {error}") from error
+            raise ProgramRunError(
+                f"rule at {self.program.rules[p.rule].source}: {error}"
+            ) from error
 
     def _context(self, mesh: PolyMesh, p: _Pending, generation: int) -> FaceContext:
         return FaceContext(
