@@ -260,8 +260,10 @@ def application(draw, scope: Scope, depth: int, nested: bool = False) -> str:
 
 def scheme_call(draw, scope: Scope) -> str:
     spec = SCHEMES[draw(st.sampled_from(sorted(SCHEMES)))]
-    text = spec.name + named_args(draw, spec.params, scope, nested=False)
-    # role outputs of a scheme: no rule formals, no neighbour context
+    # a scheme's arguments are constants (one value for the whole mesh)
+    constants = Scope(params=scope.params, labels=scope.labels)
+    text = spec.name + named_args(draw, spec.params, constants, nested=False)
+    # its roles take labels (no nested operators), without rule formals or neighbours
     text += outputs(draw, [r.name for r in spec.roles], replace(scope, neighbours=False), 0)
     if draw(st.booleans()):
         text += f" times {draw(st.integers(1, 3))}"

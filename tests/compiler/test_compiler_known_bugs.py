@@ -246,6 +246,21 @@ def test_rendered_source_line_after_a_form_feed() -> None:
     assert "<string>:3:6: error: unknown label 'B'\n    rule B -> keep\n" in str(caught.value)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="bug: error recovery cuts the text at every line that starts with a statement "
+    "keyword, but line breaks are free inside a statement: a valid rule continued on a line "
+    "starting with 'random' (start random) is reported as two spurious errors (3:32, 4:8) "
+    "once the file has a real error elsewhere",
+)
+def test_recovery_does_not_split_a_statement_at_a_continuation_line() -> None:
+    text = "seed cube\nlabel A\nrule A -> extrude { sides: [A] start\nrandom }\nlabel B C\n"
+    compile_source(text.replace("label B C", "label B"))  # valid without the real error
+    with pytest.raises(CompileError) as caught:
+        compile_source(text)
+    assert [(e.span.line, e.span.column) for e in caught.value.errors] == [(5, 9)]
+
+
 # -- lexing ---------------------------------------------------------------------------------
 
 

@@ -6,8 +6,9 @@ programs with a few characters deleted, inserted or duplicated. A text that does
 also survive the printer (IR -> source -> the same IR).
 
 Known compiler bugs (test_compiler_known_bugs.py) would make these tests fail at random, so
-`KnownBug` recognises exactly those failures and lets them pass as a hypothesis `event`.
-Remove an entry once its xfail test there starts passing.
+`known_bug()` (and the two checks in `check_printer_roundtrip`) recognise exactly those
+failures and let them pass as a hypothesis `event`. Remove a case once its strict xfail
+test there starts passing.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from facelsys.compiler.parse import grammar_text, parser
 from facelsys.compiler.printer import to_source
 
 FUZZ = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# drawing from the grammar is slower: fewer examples keep each test well under 20 s
+GRAMMAR_FUZZ = settings(FUZZ, max_examples=150)
 
 # -- recognising the known bugs -----------------------------------------------------------
 
@@ -149,7 +152,7 @@ STATEMENT_TEXTS = st.builds(
 )
 
 
-@FUZZ
+@GRAMMAR_FUZZ
 @given(GRAMMAR_TEXTS)
 @example("seed cube\nlabel A\nrule A -> extrude(height: 0.5 * size) { top: A }\n")
 @example(" seed  cube \n label  A \n paint  A \n")
@@ -157,13 +160,13 @@ def test_grammar_texts_raise_only_diagnostics(text: str) -> None:
     event(outcome(text))
 
 
-@FUZZ
+@GRAMMAR_FUZZ
 @given(STATEMENT_TEXTS)
 def test_grammar_statements_raise_only_diagnostics(text: str) -> None:
     event(outcome(text))
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(GRAMMAR_FUZZ, max_examples=60)
 @given(GRAMMAR_TEXTS | STATEMENT_TEXTS)
 def test_grammar_strategies_pad_names(text: str) -> None:
     """Adjacent names stay apart: every drawn text parses, as the grammar says it must."""
