@@ -1,6 +1,6 @@
 PYTHON ?= python
 
-.PHONY: bench bench-quick test readme
+.PHONY: bench bench-quick test readme pictures
 
 # Validation benchmark beside trimesh / manifold3d (/ libigl if importable); see benchmarks/README.md.
 bench:
@@ -15,3 +15,7 @@ test:
 # Regenerate the README's operator table from the registry.
 readme:
 	$(PYTHON) tools/readme_tables.py
+
+# Pictures of every example for the README (docs/pictures/).
+pictures:
+	$(PYTHON) tools/pictures.py

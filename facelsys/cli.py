@@ -403,10 +403,58 @@ def _cmd_family(args: argparse.Namespace) -> int:
         )
         progress(generation, last, mesh)
     summary = {"program": str(args.file), "seed": interpreter.seed, "generations": rows}
+    if args.sheet is not None:
+        from facelsys.render import contact_sheet
+
+        panels = [
+            (
+                f"gen {row['generation']}: {row['faces']:,} faces",
+                load_mesh(args.output / row["file"]),
+            )
+            for row in rows
+        ]
+        contact_sheet(panels, args.sheet)
     with atomic_write(args.output / "family.json", "w") as handle:
         json.dump(summary, handle, indent=2)
     if not args.quiet:
         print(f"wrote {len(rows)} meshes and family.json to {args.output}")
+    return EXIT_OK
+
+
+def _size(text: str) -> tuple[int, int]:
+    width, sep, height = text.lower().partition("x")
+    try:
+        size = (int(width), int(height))
+    except ValueError:
+        raise ValueError(f"--size {text!r}: write WIDTHxHEIGHT, e.g. 1024x768") from None
+    if not sep or min(size) < 16 or max(size) > 8192:
+        raise ValueError(f"--size {text!r}: each side must lie in 16..8192")
+    return size
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from facelsys.render import render
+
+    if args.file.suffix == ".flsys":
+        compiled = _compile(args)
+        if isinstance(compiled, int):
+            return compiled
+        program = compiled.program
+        interpreter = Interpreter(program, args.seed)
+        mesh = interpreter.start(Path(args.file).parent)
+        generations = program.generations if args.generations is None else args.generations
+        budget_error = check_budget(program, mesh, generations, args.max_faces)
+        if budget_error:
+            print(f"facelsys: error: {budget_error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        mesh = interpreter.finish(interpreter.run(mesh, generations, _ProgressLine(args.quiet)))
+    else:
+        mesh = load_mesh(args.file)
+    render(
+        mesh, args.output, _size(args.size), args.view, None if args.edges is None else args.edges
+    )
+    if not args.quiet:
+        print(f"wrote {args.output}: {mesh.n_faces:,} faces, view {args.view}")
     return EXIT_OK
 
 
@@ -520,6 +568,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gens", default="0..3", help="generations A..B (default 0..3)")
     p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
     p.add_argument("--format", default="ply", choices=sorted(FORMATS), help="mesh format")
+    p.add_argument("--sheet", type=Path, help="also a PNG contact sheet, a panel per generation")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     p.set_defaults(run=_cmd_family)
 
@@ -532,6 +581,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--face", type=int, required=True, help="face index in the final mesh")
     p.add_argument("-n", "--generations", type=int, help="override the file's generations")
     p.set_defaults(run=_cmd_explain)
+
+    p = sub.add_parser(
+        "render",
+        help="render a rule file's result or a mesh file to PNG, in label colours",
+        description="Offscreen rendering (no GPU or display needed).",
+    )
+    _program_options(p, budget=True)
+    p.add_argument("-o", "--output", required=True, type=Path, help="output PNG")
+    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument("--size", default="1024x768", help="WIDTHxHEIGHT (default 1024x768)")
+    p.add_argument(
+        "--view", default="iso", choices=["iso", "front", "back", "side", "top", "bottom"]
+    )
+    edges = p.add_mutually_exclusive_group()
+    edges.add_argument(
+        "--edges",
+        dest="edges",
+        action="store_true",
+        default=None,
+        help="draw face edges (default: when under 200k faces)",
+    )
+    edges.add_argument("--no-edges", dest="edges", action="store_false")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=_cmd_render)
 
     p = sub.add_parser(
         "compile",

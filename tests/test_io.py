@@ -158,9 +158,10 @@ def test_random_closed_meshes_round_trip(tmp_path_factory, mesh: PolyMesh, fmt: 
 def load_triangles(path: Path) -> trimesh.Trimesh:
     """The file as one trimesh mesh. GLB primitives share one POSITION accessor, but trimesh
     copies it into each primitive, so coincident vertices are merged back (exactly: they are
-    the same float32 values)."""
+    the same float32 values; with Pillow installed trimesh gives each material its own texture
+    visuals, which merging must ignore)."""
     loaded = trimesh.load(path, force="mesh")
-    loaded.merge_vertices()
+    loaded.merge_vertices(merge_tex=True, merge_norm=True)
     return loaded
 
 

@@ -7,6 +7,7 @@ Passes, one module each: `parse` (grammar `grammar/flsys.lark`, Lark LALR) -> `a
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,6 +16,8 @@ from facelsys.compiler.check import Checker
 from facelsys.compiler.diagnostics import CompileError, FlsysWarning
 from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
+
+DEEPEST_EXPRESSION = 20_000  # recursion limit while compiling: 1000s of nested terms are fine
 
 
 @dataclass(frozen=True)
@@ -31,7 +34,16 @@ def compile_file(
 ) -> Compiled:
     """Compile a rule file (or `text` under the name `path`); raise `CompileError` with every
     error found."""
-    modules, sources = load_modules(Path(path), text)
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, DEEPEST_EXPRESSION))  # the passes recurse over the tree
+    try:
+        return _compile(Path(path), defines, text)
+    finally:
+        sys.setrecursionlimit(limit)
+
+
+def _compile(path: Path, defines: dict[str, float] | None, text: str | None) -> Compiled:
+    modules, sources = load_modules(path, text)
     symbols = Checker(defines).check(modules)
     if symbols.errors:
         errors = sorted(

@@ -28,7 +28,7 @@ from facelsys.runtime.labels import parse_hex_color
 from facelsys.runtime.ops import OPERATORS
 from facelsys.runtime.ops.registry import ParamSpec
 from facelsys.runtime.schemes import SCHEMES
-from facelsys.runtime.seeds import SEEDS
+from facelsys.runtime.seeds import SEEDS, check_seed_args
 
 NUMBER, BOOL = "number", "truth value"
 FACE_QUERIES = {"size", "area", "degree"}
@@ -117,31 +117,21 @@ class Checker:
         for statement in statements:
             if isinstance(statement, ast.ParamDecl):
                 self._param_decl(statement)
-        self._apply_defines(modules)
+        self._check_defines(modules)
         for statement in statements:
             self._statement(statement)
         self._finish(statements)
         return self.symbols
 
-    def _apply_defines(self, modules: Sequence[ast.Module]) -> None:
-        for name, value in self.defines.items():
+    def _check_defines(self, modules: Sequence[ast.Module]) -> None:
+        """Every -D must name a declared param (its value was taken at the declaration)."""
+        for name in self.defines:
             if name not in self.symbols.params:
                 hint = did_you_mean(name, self.symbols.params)
                 span = Span(modules[-1].file if modules else "<command line>", 1, 1, 1, 1)
                 self.error(
                     FlsysNameError, f"-D {name}: the program has no param '{name}'", span, hint
                 )
-                continue
-            low, high = self.symbols.param_ranges[name]
-            if (low is not None and value < low) or (high is not None and value > high):
-                span = Span(modules[-1].file, 1, 1, 1, 1)
-                self.error(
-                    FlsysValueError,
-                    f"-D {name}={value:g} is outside the param's range {low:g}..{high:g}",
-                    span,
-                )
-                continue
-            self.symbols.params[name] = float(value)
 
     def _statement(self, s: ast.Statement) -> None:
         if isinstance(s, ast.SeedShape | ast.SeedMesh):
@@ -205,6 +195,20 @@ class Checker:
         value = self._constant(s.value, "a param value")
         low = self._constant(s.low, "a range bound") if s.low is not None else None
         high = self._constant(s.high, "a range bound") if s.high is not None else None
+        if s.name in self.defines:  # -D overrides here, so params derived from it follow
+            override = float(self.defines[s.name])
+            if not math.isfinite(override):
+                self.error(
+                    FlsysValueError, f"-D {s.name}={override} is not a finite number", s.span
+                )
+            elif (low is not None and override < low) or (high is not None and override > high):
+                self.error(
+                    FlsysValueError,
+                    f"-D {s.name}={override:g} is outside the param's range {low:g}..{high:g}",
+                    s.span,
+                )
+            else:
+                value = override
         if value is None:
             return
         if low is not None and high is not None:
@@ -252,7 +256,11 @@ class Checker:
             return
         values = [self._constant(a, "a seed argument") for a in s.args]
         if all(v is not None for v in values):
-            self.symbols.seed_args = tuple(float(v) for v in values)  # type: ignore[arg-type]
+            args = tuple(float(v) for v in values)  # type: ignore[arg-type]
+            problem = check_seed_args(s.name, args)
+            if problem:
+                self.error(FlsysValueError, problem, s.span)
+            self.symbols.seed_args = args
 
     # -- rules -------------------------------------------------------------------------
     def _rule(self, s: ast.Rule) -> None:
@@ -329,10 +337,16 @@ class Checker:
                 )
                 continue
             wanted = BOOL if spec.kind == "bool" else NUMBER
-            arg_scope = scope if spec.per_face else CONSTANT
+            arg_scope = (
+                scope
+                if spec.per_face
+                else Scope(
+                    formals=scope.formals, per_face=False, neighbours=False, generation=False
+                )
+            )
             if self._expect(arg.value, wanted, arg_scope, f"parameter '{arg.name}'") is None:
                 continue
-            value = self._try_constant(arg.value)
+            value = self._try_constant(arg.value, arg_scope)
             if value is not None and wanted == NUMBER:
                 self._in_range(owner, spec, value, arg.span)
 
@@ -382,7 +396,9 @@ class Checker:
                     )
                 for ref in target.labels:
                     self._produced(ref, role_scope)
-                if isinstance(target.start, float) and target.start != round(target.start):
+                if isinstance(target.start, float) and (
+                    not math.isfinite(target.start) or target.start != round(target.start)
+                ):
                     self.error(
                         FlsysValueError, "start must be a whole number or random", target.span
                     )
@@ -459,6 +475,11 @@ class Checker:
     # -- expressions -------------------------------------------------------------------
     def _expect(self, e: ast.Expr, wanted: str, scope: Scope, what: str) -> str | None:
         got = self._type(e, scope)
+        if got is not None:
+            reported = len(self.symbols.errors)
+            self._try_constant(e, scope)  # finds 1/0, sqrt(-1), 10^1000 in any part
+            if len(self.symbols.errors) > reported:
+                return None
         if got is not None and got != wanted:
             self.error(
                 FlsysTypeError,
@@ -520,7 +541,16 @@ class Checker:
 
     def _name_type(self, e: ast.Name, scope: Scope) -> str | None:
         name = e.id
-        if name in scope.formals or name in self.symbols.params:
+        if name in scope.formals:
+            if scope.per_face:
+                return NUMBER
+            self.error(
+                FlsysTypeError,
+                f"rule parameter '{name}' varies per face; a constant is needed here",
+                e.span,
+            )
+            return None
+        if name in self.symbols.params:
             return NUMBER
         available = set(self.symbols.params) | set(scope.formals)
         if scope.per_face:
@@ -592,16 +622,20 @@ class Checker:
             return None
         return self._try_constant(e)
 
-    def _try_constant(self, e: ast.Expr) -> float | None:
-        """The value of a constant expression, None when it depends on the face."""
+    def _try_constant(self, e: ast.Expr, scope: Scope = CONSTANT) -> float | None:
+        """The value of a constant expression, None when it depends on the face (rule
+        parameters shadow params of the same name)."""
+        params = self.symbols.params
+        if scope.formals:
+            params = {k: v for k, v in params.items() if k not in scope.formals}
         try:
-            return fold(e, self.symbols.params)
-        except (ZeroDivisionError, OverflowError, ValueError) as error:
-            self.error(FlsysValueError, f"cannot compute this value: {error}", e.span)
+            return fold(e, params)
+        except FoldError as error:
+            self.error(FlsysValueError, f"cannot compute this value: {error}", error.expr.span)
             return None
 
     def _whole(self, value: float, span: Span, what: str, low: int) -> int:
-        if value != round(value) or value < low:
+        if not math.isfinite(value) or value != round(value) or value < low:
             self.error(
                 FlsysValueError, f"{what} needs a whole number >= {low}, got {value:g}", span
             )
@@ -642,32 +676,62 @@ class Checker:
                     break
 
 
+class FoldError(ValueError):
+    """A constant expression with no finite real value (1/0, sqrt(-1), (-8)^0.5, 10^1000)."""
+
+    def __init__(self, message: str, expr: ast.Expr) -> None:
+        super().__init__(message)
+        self.expr = expr
+
+
+def _finite(value: object, e: ast.Expr) -> float:
+    if isinstance(value, complex) or not math.isfinite(value):  # type: ignore[arg-type]
+        raise FoldError("the value is not a finite real number", e)
+    return float(value)  # type: ignore[arg-type]
+
+
 def fold(e: ast.Expr, params: dict[str, float]) -> float | None:
     """Evaluate a constant expression (numbers, params, arithmetic, functions); None when it
-    involves a per-face value."""
+    involves a per-face value; `FoldError` when it has no finite real value. Every part is
+    evaluated, so an uncomputable part is found even beside a per-face one."""
+    try:
+        return _fold(e, params)
+    except (ZeroDivisionError, OverflowError, ValueError) as error:
+        if isinstance(error, FoldError):
+            raise
+        raise FoldError(str(error), e) from None
+
+
+def _fold(e: ast.Expr, params: dict[str, float]) -> float | None:
     if isinstance(e, ast.Number):
-        return e.value
+        return _finite(e.value, e)
     if isinstance(e, ast.Bool):
         return 1.0 if e.value else 0.0
     if isinstance(e, ast.Name):
         return params.get(e.id)
     if isinstance(e, ast.Unary):
-        inner = fold(e.operand, params)
+        inner = _fold(e.operand, params)
         if inner is None:
             return None
         return -inner if e.op == "-" else float(not inner)
     if isinstance(e, ast.Binary):
-        left, right = fold(e.left, params), fold(e.right, params)
+        left, right = _fold(e.left, params), _fold(e.right, params)
         if left is None or right is None:
             return None
-        if e.op in ARITHMETIC:
-            return float(ARITHMETIC[e.op](left, right))
+        try:
+            if e.op in ARITHMETIC:
+                return _finite(ARITHMETIC[e.op](left, right), e)
+        except (ZeroDivisionError, OverflowError, ValueError) as error:
+            raise FoldError(str(error), e) from None
         return float(_COMPARE[e.op](left, right))
-    if isinstance(e, ast.Call) and e.function in FUNCTIONS:
-        values = [fold(a, params) for a in e.args]
-        if any(v is None for v in values):
+    if isinstance(e, ast.Call):
+        values = [_fold(a, params) for a in e.args]
+        if e.function not in FUNCTIONS or any(v is None for v in values):
             return None
-        return float(FUNCTIONS[e.function][2](*values))
+        try:
+            return _finite(FUNCTIONS[e.function][2](*values), e)
+        except (ValueError, OverflowError) as error:
+            raise FoldError(str(error), e) from None
     return None
 
 

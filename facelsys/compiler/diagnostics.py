@@ -109,7 +109,7 @@ def render(item: FlsysError | FlsysWarning, sources: dict[str, str]) -> str:
         lines = [f"{span}: {kind}: {message}"]
         text = sources.get(span.file)
         if text is not None:
-            source_lines = text.splitlines()
+            source_lines = text.split("\n")
             if 1 <= span.line <= len(source_lines):
                 line = source_lines[span.line - 1]
                 end = span.end_column if span.end_line == span.line else len(line) + 1

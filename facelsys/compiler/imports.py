@@ -30,6 +30,15 @@ def load_modules(path: Path, text: str | None = None) -> tuple[list[ast.Module],
             except OSError as error:
                 errors.append(FlsysImportError(f"cannot read {name}: {error.strerror}", via))
                 return
+            except UnicodeDecodeError as error:
+                errors.append(
+                    FlsysImportError(
+                        f"{name} is not UTF-8 text (byte {error.start})",
+                        via,
+                        "save the file as UTF-8",
+                    )
+                )
+                return
         sources[name] = text
         try:
             module = parse(text, name)

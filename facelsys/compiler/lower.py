@@ -37,19 +37,25 @@ class Lowering:
             if isinstance(s, ast.Paint)
         )
         rules = tuple(self.rule(s) for s in statements if isinstance(s, ast.Rule))
-        each: list[ir.RulesPass | ir.Scheme] = []
+        # Steps lower in the order the printer writes them (each, at N by N, finally), so
+        # rand() draws are numbered the same after a round trip through the source.
+        steps = [s for s in statements if isinstance(s, ast.Step)]
+        each = [self.step_item(i) for s in steps if s.when == "each" for i in s.items]
         at: dict[int, list[ir.RulesPass | ir.Scheme]] = {}
-        final: list[ir.Scheme] = []
-        for s in statements:
-            if not isinstance(s, ast.Step):
-                continue
-            items = [self.step_item(item) for item in s.items]
-            if s.when == "each":
-                each.extend(items)
-            elif s.when == "at":
-                at.setdefault(int(s.generation or 0), []).extend(items)
-            else:
-                final.extend(item for item in items if isinstance(item, ir.Scheme))
+        for generation in sorted({int(s.generation or 0) for s in steps if s.when == "at"}):
+            at[generation] = [
+                self.step_item(item)
+                for s in steps
+                if s.when == "at" and int(s.generation or 0) == generation
+                for item in s.items
+            ]
+        final = [
+            item
+            for s in steps
+            if s.when == "finally"
+            for item in (self.step_item(i) for i in s.items)
+            if isinstance(item, ir.Scheme)
+        ]
         return ir.Program(
             ir_seed,
             symbols.generations,

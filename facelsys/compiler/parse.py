@@ -7,6 +7,7 @@ syntax error the parser skips ahead and goes on, so several errors are reported 
 
 from __future__ import annotations
 
+import re
 from functools import cache
 from importlib import resources
 from typing import Any
@@ -105,35 +106,68 @@ STATEMENT_KEYWORDS = frozenset(
 )  # fmt: skip
 
 
+_FULL_LINE_COMMENT = re.compile(r"^([ \t]*)#[^\n]*", flags=re.MULTILINE)
+
+
+def _blank_full_line_comments(text: str) -> str:
+    """A line that starts with '#' is a comment, never a label's colour: blank it (keeping
+    every line and column where it was) before the lexer sees it."""
+    return _FULL_LINE_COMMENT.sub(
+        lambda m: m.group(1) + " " * (len(m.group(0)) - len(m.group(1))), text
+    )
+
+
 def parse(text: str, file: str = "<string>") -> ast.Module:
     """Parse one file's text; raise `CompileError` listing the syntax errors found."""
+    source = _blank_full_line_comments(text)
     try:
-        tree = parser().parse(text)
+        tree = parser().parse(source)
     except UnexpectedInput:
-        raise CompileError(_errors_by_statement(text, file), {file: text}) from None
+        raise CompileError(_errors_by_statement(source, file), {file: text}) from None
     return _Builder(file).transform(tree)
 
 
 def _errors_by_statement(text: str, file: str) -> list[FlsysSyntaxError]:
     """Recovery: every statement starts with a keyword at the start of a line, so parse each
     such chunk on its own and report the first error of each broken one (no cascades)."""
-    lines = text.splitlines(keepends=True)
+    lines = text.split("\n")
+    lines = [line + "\n" for line in lines[:-1]] + lines[-1:]
+    # A statement starts at column 1; an indented keyword continues the statement above.
     starts = [
         k
         for k, line in enumerate(lines)
-        if line.split(maxsplit=1)[:1] and line.split(maxsplit=1)[0] in STATEMENT_KEYWORDS
+        if line[:1].isalpha() and line.split(maxsplit=1)[0] in STATEMENT_KEYWORDS
     ]
     if not starts or starts[0] != 0:
         starts.insert(0, 0)
+    bounds = [*starts, len(lines)]
     errors = []
-    for begin, end in zip(starts, [*starts[1:], len(lines)], strict=True):
-        chunk = "\n" * begin + "".join(lines[begin:end])  # keep line numbers
-        try:
-            parser().parse(chunk)
-        except UnexpectedInput as error:
-            errors.append(_syntax_error(error, file))
-            if len(errors) == MAX_SYNTAX_ERRORS:
+    k = 0
+    while k < len(starts):
+        end, first_error = k + 1, None
+        while True:
+            chunk = "\n" * bounds[k] + "".join(lines[bounds[k] : bounds[end]])  # keep lines
+            try:
+                parser().parse(chunk)
                 break
+            except UnexpectedInput as error:
+                first_error = first_error or error
+                at_end = isinstance(error, UnexpectedEOF) or (
+                    isinstance(error, UnexpectedToken) and error.token.type == "$END"
+                )
+                if at_end and end < len(starts):
+                    end += 1  # the statement may go on past the next keyword line
+                    continue
+                # Stopped right at a statement's first token: the statement did not go on,
+                # so the error is where the earlier line ended.
+                starts_statement = error.column == 1 and error.line - 1 in bounds[k + 1 : end]
+                errors.append(_syntax_error(first_error if starts_statement else error, file))
+                if starts_statement:
+                    end = k + 1
+                break
+        if len(errors) == MAX_SYNTAX_ERRORS:
+            break
+        k = end
     return errors or [FlsysSyntaxError("the file does not parse", Span(file, 1, 1, 1, 2))]
 
 

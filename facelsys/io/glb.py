@@ -5,9 +5,9 @@ POSITION array shared by every primitive (so the surface stays one connected ver
 after it, each label's uint32 triangle indices. Each label is a material named after it whose
 `baseColorFactor` is the label colour decoded from sRGB to linear, as glTF requires of factors;
 metallic 0 and roughness 0.8 read as matte paint. No normals are stored: glTF viewers must then
-shade flat, which is what a faceted polyhedron wants. facelsys is Z-up and glTF Y-up: the
-positions are written as they are and the node carries the -90 degree turn about x that stands
-the model upright in glTF viewers.
+shade flat, which is what a faceted polyhedron wants. facelsys is Z-up and glTF Y-up: positions
+are written turned -90 degrees about x, (x, y, z) -> (x, z, -y), so the model stands upright in
+glTF viewers.
 """
 
 from __future__ import annotations
@@ -26,7 +26,6 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _UNSIGNED_INT = 5126, 5125
 _TRIANGLES = 4
 ROUGHNESS = 0.8
-Z_UP_TO_Y_UP = [-(0.5**0.5), 0.0, 0.0, 0.5**0.5]  # quaternion (x, y, z, w)
 
 
 def save_glb(mesh: PolyMesh, path: PathLike) -> None:
@@ -34,7 +33,10 @@ def save_glb(mesh: PolyMesh, path: PathLike) -> None:
     tris, tri_face = triangulate(mesh)
     if len(tris) == 0:
         raise format_error(path, "a GLB needs at least one triangle")
-    positions = np.ascontiguousarray(mesh.vertices, dtype="<f4")
+    v = mesh.vertices
+    positions = np.ascontiguousarray(
+        np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1) + 0.0, dtype="<f4"
+    )
     tri_label = mesh.face_label[tri_face]
     order = np.argsort(tri_label, kind="stable")
     indices = np.ascontiguousarray(tris[order], dtype="<u4")
@@ -75,7 +77,7 @@ def save_glb(mesh: PolyMesh, path: PathLike) -> None:
         "asset": {"version": "2.0", "generator": "facelsys"},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": "facelsys", "rotation": Z_UP_TO_Y_UP}],
+        "nodes": [{"mesh": 0, "name": "facelsys"}],
         "meshes": [{"name": "facelsys", "primitives": primitives}],
         "materials": [
             {

@@ -201,6 +201,21 @@ SEEDS: dict[str, SeedShape] = {
 }
 
 
+def check_seed_args(name: str, args: tuple[float, ...]) -> str | None:
+    """What is wrong with `args` for seed `name` (without building it), or None."""
+    shape = SEEDS[name]
+    if len(args) > len(shape.params):
+        return f"seed {name} takes at most {len(shape.params)} parameters, got {len(args)}"
+    for param, value in zip(shape.params, args, strict=False):
+        if param in ("n", "ring", "sides") and (value != int(value) or value < 3):
+            return f"seed {name}: {param} must be a whole number >= 3, got {value:g}"
+        if param == "height" and not value > 0:
+            return f"seed {name}: height must be positive, got {value:g}"
+        if param == "thickness" and not 0.0 < value < 1.0:
+            return f"seed {name}: thickness must lie in (0, 1), got {value:g}"
+    return None
+
+
 def make_seed(name: str, *args: float) -> PolyMesh:
     """Build seed `name` with positional parameters (e.g. `make_seed("prism", 5)`)."""
     try:

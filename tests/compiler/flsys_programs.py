@@ -15,11 +15,10 @@ Imported by the compiler tests as a top-level module (tests/ has no `__init__.py
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, replace
 
 from hypothesis import strategies as st
 
-from facelsys.compiler import ir
 from facelsys.runtime.ops import OPERATORS
 from facelsys.runtime.ops.registry import ParamSpec
 from facelsys.runtime.schemes import SCHEMES
@@ -299,7 +298,7 @@ def valid_programs(
     interleaved in any order. With `canonical_steps` the `each` / `at N` / `finally` blocks
     come in the order `to_source` prints them (all `each`, then `at` by generation, then
     `finally`): `rand()` draws are numbered in source order, so another order changes the
-    IR through a print (a known bug, see test_compiler_known_bugs.py).
+    IR through a print (fixed; see test_compiler_regressions.py).
     """
     head: list[str] = []
 
@@ -395,36 +394,3 @@ def valid_programs(
 
 
 # -- IR helpers for properties ------------------------------------------------------------
-
-
-def map_ir(value, function):
-    """`value` (an IR node, tuple or leaf) with `function` applied bottom-up to every node."""
-    if isinstance(value, tuple):
-        return tuple(map_ir(v, function) for v in value)
-    if is_dataclass(value) and not isinstance(value, type):
-        changes = {f.name: map_ir(getattr(value, f.name), function) for f in fields(value)}
-        return function(replace(value, **changes))
-    return value
-
-
-def erase_draws(program: ir.Program) -> ir.Program:
-    """The program with every `rand()` draw number set to 0."""
-    return map_ir(program, lambda node: ir.Rand(0) if isinstance(node, ir.Rand) else node)
-
-
-def non_finite_constants(program: ir.Program) -> list[float]:
-    """Every infinite or NaN number in the program (constants, params, seed arguments)."""
-    found: list[float] = []
-
-    def visit(node):
-        if isinstance(node, ir.Const) and not math.isfinite(node.value):
-            found.append(node.value)
-        if isinstance(node, ir.Param):
-            found.extend(v for v in (node.value, node.low, node.high)
-                         if v is not None and not math.isfinite(v))  # fmt: skip
-        if isinstance(node, ir.SeedShape):
-            found.extend(v for v in node.args if not math.isfinite(v))
-        return node
-
-    map_ir(program, visit)
-    return found

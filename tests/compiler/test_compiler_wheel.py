@@ -160,12 +160,6 @@ def package_dirs() -> set[str]:
     return found | {"facelsys.grammar"}
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug (packaging): pyproject.toml [tool.setuptools] packages lists packages by hand "
-    "and misses facelsys.runtime.remesh, so the wheel lacks it and 'import facelsys' fails "
-    "there (facelsys.runtime.predict imports facelsys.runtime.remesh)",
-)
 def test_pyproject_lists_every_package() -> None:
     listed = set(tomllib.loads((CHECKOUT / "pyproject.toml").read_text())["tool"]["setuptools"][
         "packages"
@@ -174,11 +168,6 @@ def test_pyproject_lists_every_package() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug (packaging): the wheel lacks facelsys.runtime.remesh (see "
-    "test_pyproject_lists_every_package), so importing facelsys from it fails",
-)
 def test_installed_wheel_compiles_a_program(installed: Installed) -> None:
     result = run(installed.python, "-c", SNIPPET, cwd=installed.elsewhere, env=installed.env)
     assert result.returncode == 0, result.stderr

@@ -164,13 +164,14 @@ def test_define_outside_the_param_range(tmp_path: Path) -> None:
         compile_file(path, defines={"h": 3})
     [error] = caught.value.errors
     assert type(error) is diagnostics.FlsysValueError
+    # Located at the param's declaration, whose range it breaks.
     assert error.span is not None and (error.span.file, error.span.line, error.span.column) == (
         str(path),
-        1,
+        2,
         1,
     )
     assert error.message == "-D h=3 is outside the param's range 0..2"
-    assert f"{path}:1:1: error: -D h=3 is outside the param's range 0..2" in str(caught.value)
+    assert f"{path}:2:1: error: -D h=3 is outside the param's range 0..2" in str(caught.value)
     # Inside the range, and at its bounds, the override is taken.
     for value in (0.0, 1.5, 2.0):
         params = compile_file(path, defines={"h": value}).program.params

@@ -5,10 +5,7 @@ tokens padded by spaces so adjacent ones do not merge into one), arbitrary text,
 programs with a few characters deleted, inserted or duplicated. A text that does compile must
 also survive the printer (IR -> source -> the same IR).
 
-Known compiler bugs (test_compiler_known_bugs.py) would make these tests fail at random, so
-`known_bug()` (and the two checks in `check_printer_roundtrip`) recognise exactly those
-failures and let them pass as a hypothesis `event`. Remove a case once its strict xfail
-test there starts passing.
+The bugs these found are fixed and kept fixed by test_compiler_regressions.py.
 """
 
 from __future__ import annotations
@@ -18,11 +15,9 @@ import io
 import os
 import re
 import tempfile
-import traceback
 from pathlib import Path
 
-import pytest
-from flsys_programs import erase_draws, non_finite_constants, valid_programs
+from flsys_programs import valid_programs
 from hypothesis import HealthCheck, event, example, given, note, settings
 from hypothesis import strategies as st
 from hypothesis.extra.lark import from_lark
@@ -44,45 +39,14 @@ GRAMMAR_FUZZ = settings(FUZZ, max_examples=150)
 CHECK_PY = os.path.join("facelsys", "compiler", "check.py")
 
 
-def known_bug(error: BaseException) -> str | None:
-    """The name of the known bug `error` comes from, or None for anything else."""
-    frames = traceback.extract_tb(error.__traceback__)
-    if not frames:
-        return None
-    last = frames[-1]
-    if isinstance(error, RecursionError) and any(
-        os.path.join("facelsys", "compiler") in f.filename for f in frames
-    ):
-        return "deep expressions overflow the Python stack"
-    if (
-        isinstance(error, ZeroDivisionError | OverflowError | ValueError | TypeError)
-        and last.name == "fold"
-        and last.filename.endswith(CHECK_PY)
-    ):
-        return f"constant folding raised {type(error).__name__}"
-    if (
-        isinstance(error, OverflowError)
-        and "infinity" in str(error)
-        and last.filename.endswith(CHECK_PY)
-    ):
-        return "a number literal too large for a float in a whole-number place"
-    return None
-
-
 def outcome(text: str) -> str:
-    """'ok' or 'error' (a CompileError); a known bug is an event; anything else fails."""
+    """'ok' or 'error' (a CompileError); anything else escaping fails the test."""
     try:
         compiled = compile_source(text)
     except CompileError as error:
         assert error.errors and all(isinstance(e, FlsysError) for e in error.errors)
         assert str(error)  # renders
         return "error"
-    except Exception as error:
-        bug = known_bug(error)
-        if bug is None:
-            raise
-        event(f"known bug: {bug}")
-        return "known bug"
     check_printer_roundtrip(compiled.program)
     return "ok"
 
@@ -90,14 +54,7 @@ def outcome(text: str) -> str:
 def check_printer_roundtrip(program) -> None:
     printed = to_source(program)
     note(printed)
-    if non_finite_constants(program):
-        event("known bug: a non-finite constant does not print as source")
-        return
-    again = compile_source(printed).program
-    if again != program and erase_draws(again) == erase_draws(program):
-        event("known bug: rand() draws renumbered by the printer's step order")
-        return
-    assert again == program
+    assert compile_source(printed).program == program
 
 
 # -- from the grammar ---------------------------------------------------------------------
@@ -183,14 +140,8 @@ def test_cli_check_exits_0_or_2_on_grammar_texts(text: str) -> None:
         path = Path(folder) / "fuzz.flsys"
         path.write_text(text, encoding="utf-8")
         out, err = io.StringIO(), io.StringIO()
-        try:
-            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-                code = main(["check", str(path)])
-        except Exception as error:
-            if known_bug(error) is None:
-                raise
-            event(f"known bug: {known_bug(error)}")
-            return
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(["check", str(path)])
     assert code in (0, 2), err.getvalue()
     assert (code == 0) == ("ok (" in out.getvalue())
     if code == 2:
@@ -249,22 +200,3 @@ def mutated_programs(draw) -> str:
 @given(mutated_programs())
 def test_mutated_programs_raise_only_diagnostics(text: str) -> None:
     event(outcome(text))
-
-
-@pytest.mark.parametrize(
-    "text",
-    [
-        pytest.param("seed cube\nlabel A\nrule A when size > 1/0 -> keep\n", id="div0"),
-        pytest.param("seed cube\nparam h = (-8) ^ 0.5\n", id="complex"),
-        pytest.param("seed cube\nparam h = " + " + ".join(["1"] * 3000) + "\n", id="deep"),
-        pytest.param("seed cube\ngenerations 1e999\n", id="infinite-whole"),
-    ],
-)
-def test_known_bugs_are_recognised(text: str) -> None:
-    """The tolerance above matches exactly the reported bugs. When this fails because the
-    compiler now reports a CompileError, remove the bug's case from `known_bug`."""
-    with pytest.raises(Exception) as caught:
-        compile_source(text)
-    assert not isinstance(caught.value, CompileError), "fixed: drop it from known_bug()"
-    assert known_bug(caught.value) is not None
-    assert known_bug(ZeroDivisionError("no traceback")) is None

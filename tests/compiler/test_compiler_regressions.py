@@ -1,9 +1,5 @@
-"""Compiler bugs found by these tests, each shown by a strict xfail: when one starts passing
-the bug is fixed; drop its marker (and, for the crashes, its case in test_fuzz.known_bug).
-
-Every test states the input, what happens now (the xfail reason) and what should happen (the
-assertions).
-"""
+"""Regression tests for compiler bugs found by fuzzing and review: each states the input and
+what must happen (a located diagnostic, a faithful round trip, the right line)."""
 
 from __future__ import annotations
 
@@ -30,13 +26,6 @@ def value_error_at(text: str, line: int, column: int) -> None:
 # -- constants the checker does not compute crash the lowering ----------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(ZeroDivisionError, ValueError, OverflowError),
-    reason="bug: guards, paint conditions and label arguments are type-checked but their "
-    "constant parts are only folded in lower.py, whose fold() raises ZeroDivisionError / "
-    "ValueError('math domain error') / OverflowError out of compile_source",
-)
 @pytest.mark.parametrize(
     ("text", "line", "column"),
     [
@@ -58,12 +47,6 @@ def test_uncomputable_constant_outside_arguments_is_a_diagnostic(
     value_error_at(text, line, column)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="bug: check.fold computes (-8) ^ 0.5 with operator.pow, gets a complex number and "
-    "float() raises TypeError (only ZeroDivisionError, OverflowError, ValueError are caught)",
-)
 @pytest.mark.parametrize(
     ("text", "line", "column"),
     [
@@ -82,12 +65,6 @@ def test_negative_base_to_a_fractional_power_is_a_diagnostic(
     value_error_at(text, line, column)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=OverflowError,
-    reason="bug: a NUMBER literal beyond float range is inf; Checker._whole (generations, "
-    "random, at, times) and the modulus start check call round(inf) -> OverflowError",
-)
 @pytest.mark.parametrize(
     ("text", "line", "column"),
     [
@@ -104,12 +81,6 @@ def test_huge_whole_number_is_a_diagnostic(text: str, line: int, column: int) ->
     value_error_at(text, line, column)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RecursionError,
-    reason="bug: the checker, folding and lowering recurse over the expression tree; a flat "
-    "sum of ~500 terms (or ~500 unary minus signs) exceeds Python's recursion limit",
-)
 @pytest.mark.parametrize(
     "value",
     [
@@ -128,23 +99,11 @@ def test_long_expression_compiles_or_is_a_diagnostic(value: str) -> None:
 # -- rule formals do not shadow params in the checker -------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=CompileError,
-    reason="bug: Checker._try_constant folds with the params only, so in rule A(k) the formal "
-    "k is read as param k = 0: 'extrude: parameter scale = 0 is outside its range' (lowering "
-    "correctly makes it LabelArg)",
-)
 def test_formal_shadowing_a_param_is_not_range_checked_as_the_param() -> None:
     text = "seed cube\nlabel A(k)\npaint A(1)\nparam k = 0\nrule A(k) -> extrude(scale: k)\n"
     compile_source(text)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: segments (a topology parameter, constant per rule) given the formal k of rule "
-    "A(k) passes the check because a param k exists, and lowers to LabelArg: per face",
-)
 def test_formal_shadowing_a_param_is_not_a_constant() -> None:
     text = "seed cube\nlabel A(k)\npaint A(1)\nparam k = 3\nrule A(k) -> extrude(segments: k)\n"
     with pytest.raises(CompileError):
@@ -154,11 +113,6 @@ def test_formal_shadowing_a_param_is_not_a_constant() -> None:
 # -- non-finite numbers -------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: param h = 1e308 * 10 (or = 1e999) is accepted as inf; to_source prints "
-    "'param h = inf' and '(inf * size)', which do not compile (unknown name 'inf')",
-)
 @pytest.mark.parametrize("value", ["1e308 * 10", "1e999"])
 def test_non_finite_param_is_rejected_or_round_trips(value: str) -> None:
     text = f"seed cube\nparam h = {value}\nlabel A\nrule A -> extrude(height: h * size)\n"
@@ -169,11 +123,6 @@ def test_non_finite_param_is_rejected_or_round_trips(value: str) -> None:
     assert compile_source(to_source(program)).program == program
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: Checker._apply_defines compares value < low / value > high, both false for "
-    "NaN, so -D h=nan passes the range 0 .. 2 (and prints as 'param h = nan ...')",
-)
 def test_nan_define_is_outside_every_range() -> None:
     with pytest.raises(CompileError) as caught:
         compile_source("seed cube\nparam h = 1 in 0 .. 2\n", defines={"h": float("nan")})
@@ -183,12 +132,6 @@ def test_nan_define_is_outside_every_range() -> None:
 # -- the printer ----------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: Lowering numbers rand() draws in source order of the step blocks, to_source "
-    "prints each, then at by generation, then finally: a finally (or a later at) written "
-    "first gets other draw numbers after printing, so the IR changes",
-)
 @pytest.mark.parametrize(
     "steps",
     [
@@ -218,12 +161,6 @@ def test_rand_draws_survive_the_printer(steps: str) -> None:
 # -- lines ----------------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: parse._errors_by_statement splits the text with str.splitlines(), which also "
-    "breaks at \\f \\v \\x1c-\\x1e \\x85 \\u2028 \\u2029; Lark counts only \\n, so syntax "
-    "errors after such a character are reported a line too low (4:26 instead of 3:26)",
-)
 @pytest.mark.parametrize("odd", ["\f", "\v", "\x1c", "\x85", "\u2028"])
 def test_syntax_error_line_after_an_odd_line_break(odd: str) -> None:
     # a form feed is whitespace to the grammar; the others are legal only inside a comment
@@ -235,24 +172,12 @@ def test_syntax_error_line_after_an_odd_line_break(odd: str) -> None:
     assert [(e.span.line, e.span.column) for e in caught.value.errors] == [(expected_line, 26)]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: diagnostics.render picks the source line with str.splitlines(), so after a "
-    "form feed the caret is drawn under the wrong line ('label A' for an error in line 3)",
-)
 def test_rendered_source_line_after_a_form_feed() -> None:
     with pytest.raises(CompileError) as caught:
         compile_source("seed cube\f\nlabel A\nrule B -> keep\n")
     assert "<string>:3:6: error: unknown label 'B'\n    rule B -> keep\n" in str(caught.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: error recovery cuts the text at every line that starts with a statement "
-    "keyword, but line breaks are free inside a statement: a valid rule continued on a line "
-    "starting with 'random' (start random) is reported as two spurious errors (3:32, 4:8) "
-    "once the file has a real error elsewhere",
-)
 def test_recovery_does_not_split_a_statement_at_a_continuation_line() -> None:
     text = "seed cube\nlabel A\nrule A -> extrude { sides: [A] start\nrandom }\nlabel B C\n"
     compile_source(text.replace("label B C", "label B"))  # valid without the real error
@@ -264,12 +189,6 @@ def test_recovery_does_not_split_a_statement_at_a_continuation_line() -> None:
 # -- lexing ---------------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: after 'label A' without a colour the contextual lexer still accepts COLOR, "
-    "and whitespace (newlines) is ignored before it, so a comment on the NEXT line that "
-    "starts with hex letters (#c0ffee, #add, #bad, #face ...) is taken as A's colour",
-)
 @pytest.mark.parametrize("comment", ["#c0ffee", "#add more later", "#1 the first label"])
 def test_comment_on_the_line_after_a_label_is_a_comment(comment: str) -> None:
     program = compile_source(f"seed cube\nlabel A\n{comment}\nrule A -> keep\n").program
@@ -279,12 +198,6 @@ def test_comment_on_the_line_after_a_label_is_a_comment(comment: str) -> None:
 # -- files ----------------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=UnicodeDecodeError,
-    reason="bug: imports.load_modules catches OSError from read_text but not "
-    "UnicodeDecodeError (a ValueError): a Latin-1 file escapes compile_file",
-)
 @pytest.mark.parametrize("imported", [False, True], ids=["main-file", "imported-file"])
 def test_file_that_is_not_utf8_is_an_import_error(tmp_path: Path, imported: bool) -> None:
     latin = tmp_path / "latin.flsys"
@@ -301,22 +214,12 @@ def test_file_that_is_not_utf8_is_an_import_error(tmp_path: Path, imported: bool
 # -- questionable -----------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="questionable: seed arguments are folded but not checked, so 'facelsys check' "
-    "accepts prism(2) and torus(3.5, 2, 7), which make_seed rejects when the program runs",
-)
 @pytest.mark.parametrize("seed", ["prism(2)", "pyramid(4, -1)", "torus(3.5, 2, 7)"])
 def test_invalid_seed_arguments_are_diagnostics(seed: str) -> None:
     with pytest.raises(CompileError):
         compile_source(f"seed {seed}\n")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="questionable: params are folded in declaration order before -D overrides apply, "
-    "so with param b = a * 2, -D a=3 gives a = 3 but b = 2 (and b's range is not rechecked)",
-)
 def test_define_reaches_params_derived_from_it() -> None:
     text = "seed cube\nparam a = 1\nparam b = a * 2\n"
     params = compile_source(text, defines={"a": 3}).program.params

@@ -1,0 +1,77 @@
+"""Offscreen pictures: the requested size, every label's colour visible."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from facelsys.cli import main
+from facelsys.render import contact_sheet, render
+from facelsys.runtime import seeds
+from facelsys.runtime.labels import LabelTable
+
+COLORS = [
+    (230, 40, 40),
+    (40, 200, 60),
+    (40, 80, 230),
+    (240, 200, 20),
+    (160, 60, 200),
+    (20, 200, 200),
+]
+
+
+def _painted_cube():
+    table = LabelTable.from_names([f"L{k}" for k in range(6)], COLORS)
+    return seeds.cube().replace(face_label=np.arange(6, dtype=np.int32), labels=table)
+
+
+def _colours(path: Path) -> set[tuple[int, int, int]]:
+    pixels = np.asarray(Image.open(path).convert("RGB")).reshape(-1, 3)
+    return {tuple(int(c) for c in row) for row in np.unique(pixels, axis=0)}
+
+
+@pytest.mark.parametrize("view", ["iso", "top", "front"])
+def test_render_size_and_label_colours(tmp_path: Path, view: str) -> None:
+    target = tmp_path / "cube.png"
+    render(_painted_cube(), target, size=(320, 240), view=view, edges=False, lighting=False)
+    image = Image.open(target)
+    assert image.size == (320, 240)
+    seen = _colours(target)
+    visible = {"iso": [1, 2, 5], "top": [5], "front": [2]}[view]  # +x, -y, +z / +z / -y
+    for k in visible:
+        assert COLORS[k] in seen, (view, COLORS[k])
+
+
+def test_contact_sheet_has_a_panel_per_mesh(tmp_path: Path) -> None:
+    target = tmp_path / "sheet.png"
+    meshes = [(f"gen {g}", seeds.cube()) for g in range(3)]
+    contact_sheet(meshes, target, panel=(200, 150))
+    assert Image.open(target).size == (600, 150)
+
+
+def test_render_command(tmp_path: Path, capsys) -> None:
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    target = tmp_path / "spiky.png"
+    assert (
+        main(
+            [
+                "render",
+                str(examples / "spiky-cube.flsys"),
+                "-o",
+                str(target),
+                "--size",
+                "200x150",
+                "-n",
+                "1",
+            ]
+        )
+        == 0
+    )
+    assert Image.open(target).size == (200, 150)
+    assert (
+        main(["render", str(examples / "spiky-cube.flsys"), "-o", str(target), "--size", "huge"])
+        == 2
+    )
