@@ -653,12 +653,16 @@ class Checker:
             )
         painted_any = any(info.painted for info in self.symbols.labels.values())
         from_file = isinstance(self.symbols.seed, ast.SeedMesh)  # the file may carry labels
+        # Global schemes rewrite every face: a label without a rule is still remeshed.
+        remeshed = any(
+            isinstance(s, ast.Step) and s.when != "finally" and s.items for s in statements
+        )
         for info in self.symbols.labels.values():
             if from_file and not info.painted and not info.produced:
                 continue
             if not info.painted and not info.produced and (painted_any or info.index > 0):
                 self.warn(f"label '{info.name}' is never painted or produced", info.span)
-            elif not info.has_rule and info.produced:
+            elif not info.has_rule and info.produced and not remeshed:
                 self.warn(f"label '{info.name}' has no rule: its faces are kept", info.span)
         by_label: dict[str, list[ast.Rule]] = {}
         for statement in statements:

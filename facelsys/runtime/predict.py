@@ -53,11 +53,13 @@ class Prediction:
     rows: tuple[GenerationCounts, ...]
     exact: bool
     notes: tuple[str, ...]
+    after_finally: bool = False  # the last row counts the output, after `finally`
 
     def to_dict(self) -> dict:
         return {
             "exact": self.exact,
             "notes": list(self.notes),
+            "last_row_after_finally": self.after_finally,
             "generations": [row.__dict__ for row in self.rows],
         }
 
@@ -68,7 +70,11 @@ class Prediction:
                 f"{row.generation:>4} {_count(row.faces):>14} {_count(row.faces_max):>14} "
                 f"{_count(row.vertices):>14} {_count(row.edges):>14}"
             )
-        lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
+        exact = not [n for n in self.notes if not n.startswith("the generation")]
+        lines.append(
+            ("exact" if exact else "inexact")
+            + ("" if not self.notes else ": " + "; ".join(self.notes))
+        )
         return "\n".join(lines)
 
 
@@ -282,6 +288,7 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
         if stopped:
             break
         rows.append(_row(generation, expected, bound, euler, names, seed))
+    after_finally = False
     if not stopped and program.final:
         for step in program.final:
             if step.name not in COUNTS or COUNTS[step.name][0] is None:
@@ -292,9 +299,10 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
         else:
             last = rows[-1].generation
             rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
+            after_finally = True
     if any(len(rule.alternatives) > 1 for rule in program.rules):
         predictor.note("stochastic alternatives: faces are expected counts, max faces a bound")
-    return Prediction(tuple(rows), not predictor.notes, tuple(predictor.notes))
+    return Prediction(tuple(rows), not predictor.notes, tuple(predictor.notes), after_finally)
 
 
 def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> GenerationCounts:
