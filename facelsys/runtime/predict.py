@@ -70,11 +70,9 @@ class Prediction:
                 f"{row.generation:>4} {_count(row.faces):>14} {_count(row.faces_max):>14} "
                 f"{_count(row.vertices):>14} {_count(row.edges):>14}"
             )
-        exact = not [n for n in self.notes if not n.startswith("the generation")]
-        lines.append(
-            ("exact" if exact else "inexact")
-            + ("" if not self.notes else ": " + "; ".join(self.notes))
-        )
+        if self.after_finally:
+            lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
+        lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
         return "\n".join(lines)
 
 
