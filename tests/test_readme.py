@@ -21,3 +21,11 @@ def test_scheme_table_matches_the_registry() -> None:
     begin, end = "<!-- schemes:begin -->\n", "<!-- schemes:end -->"
     table = text[text.index(begin) + len(begin) : text.index(end)]
     assert table == schemes_markdown(), "README scheme table is stale: run `make readme`"
+
+
+def test_every_example_is_pictured_in_the_readme() -> None:
+    text = README.read_text()
+    for program in sorted((README.parent / "examples").glob("*.flsys")):
+        picture = README.parent / "docs" / "pictures" / f"{program.stem}.png"
+        assert picture.exists(), f"run `make pictures` for {program.name}"
+        assert f"docs/pictures/{program.stem}.png" in text, f"README lacks {program.name}"
