@@ -288,7 +288,9 @@ class _ProgressLine:
         )
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def _run_program(args: argparse.Namespace) -> tuple[Any, PolyMesh] | int:
+    """Compile args.file, check the face budget, run it (validating each generation with
+    --debug) and its finally steps: (program, mesh), or an exit code."""
     compiled = _compile(args)
     if isinstance(compiled, int):
         return compiled
@@ -309,14 +311,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 f"\n{report}"
             )
 
+    debug = getattr(args, "debug", False)
     try:
         mesh = interpreter.run(
-            mesh, generations, _ProgressLine(args.quiet), check_generation if args.debug else None
+            mesh, generations, _ProgressLine(args.quiet), check_generation if debug else None
         )
-        mesh = interpreter.finish(mesh)
+        return program, interpreter.finish(mesh)
     except InvalidResult as error:
         print(f"facelsys: error: {error}; nothing written", file=sys.stderr)
         return EXIT_INVALID
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    outcome = _run_program(args)
+    if isinstance(outcome, int):
+        return outcome
+    program, mesh = outcome
     report = validate(mesh)
     if not report.ok:
         print(
@@ -436,18 +446,10 @@ def _cmd_render(args: argparse.Namespace) -> int:
     from facelsys.render import render
 
     if args.file.suffix == ".flsys":
-        compiled = _compile(args)
-        if isinstance(compiled, int):
-            return compiled
-        program = compiled.program
-        interpreter = Interpreter(program, args.seed)
-        mesh = interpreter.start(Path(args.file).parent)
-        generations = program.generations if args.generations is None else args.generations
-        budget_error = check_budget(program, mesh, generations, args.max_faces)
-        if budget_error:
-            print(f"facelsys: error: {budget_error}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        mesh = interpreter.finish(interpreter.run(mesh, generations, _ProgressLine(args.quiet)))
+        outcome = _run_program(args)
+        if isinstance(outcome, int):
+            return outcome
+        mesh = outcome[1]
     else:
         mesh = load_mesh(args.file)
     render(

@@ -217,17 +217,27 @@ def _icosahedron_profile() -> tuple[tuple[float, float], ...]:
     )
 
 
-def _place_icosahedral(
-    sel: Selection, p: Mapping[str, np.ndarray]
+def _place_profile(
+    sel: Selection,
+    p: Mapping[str, np.ndarray],
+    directions: tuple[np.ndarray, ...],
+    profile: tuple[tuple[float, float], ...],
 ) -> tuple[np.ndarray, np.ndarray]:
-    profile = _icosahedron_profile()
+    """Rings at a regular solid's (radial factor, height / edge) profile, scaled so the last
+    ring (the cap) is at `height` and radially by `scale`."""
     cap_height = profile[-1][1]
-    directions = (edge_radial(sel), corner_radial(sel), edge_radial(sel))
     rings = [
         lifted(sel, direction, p["scale"] * rho, p["height"] * (eta / cap_height))
         for direction, (rho, eta) in zip(directions, profile, strict=True)
     ]
     return np.stack(rings), np.zeros((0, len(sel), 3))
+
+
+def _place_icosahedral(
+    sel: Selection, p: Mapping[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    directions = (edge_radial(sel), corner_radial(sel), edge_radial(sel))
+    return _place_profile(sel, p, directions, _icosahedron_profile())
 
 
 icosahedral = register(
@@ -280,13 +290,8 @@ def _cuboctahedral_recipe() -> Recipe:
 def _place_cuboctahedral(
     sel: Selection, p: Mapping[str, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
-    cap_height = CUBOCTAHEDRON_PROFILE[-1][1]
     directions = (edge_radial(sel), corner_radial(sel))
-    rings = [
-        lifted(sel, direction, p["scale"] * rho, p["height"] * (eta / cap_height))
-        for direction, (rho, eta) in zip(directions, CUBOCTAHEDRON_PROFILE, strict=True)
-    ]
-    return np.stack(rings), np.zeros((0, len(sel), 3))
+    return _place_profile(sel, p, directions, CUBOCTAHEDRON_PROFILE)
 
 
 cuboctahedral = register(
