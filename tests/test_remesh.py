@@ -43,6 +43,20 @@ TABLE = {
 TABLE.update({alias: TABLE[name] for alias, name in ALIASES.items()})
 
 
+def _dual_counts(name: str):
+    """dual X = d X d: X's counts on the dual (F, E, V), read back as (F', E', V')."""
+    return lambda v, e, f: tuple(reversed(TABLE[name](f, e, v)))
+
+
+TABLE.update(
+    {
+        name: _dual_counts(name[len("dual_") :])
+        for name in KERNELS
+        if name.startswith("dual_") and name[len("dual_") :] in TABLE
+    }
+)
+
+
 def test_every_kernel_is_in_the_table() -> None:
     assert set(KERNELS) == set(TABLE) == set(COUNTS)
 
@@ -212,3 +226,13 @@ def test_composite_roles_follow_their_origin() -> None:
     assert sorted(bevel.mesh.face_degree[bevel.role_mask("vertex")].tolist()) == [6] * 8
     assert sorted(bevel.mesh.face_degree[bevel.role_mask("edge")].tolist()) == [4] * 12
     assert set(bevel.parent[bevel.role_mask("face")].tolist()) == set(range(6))
+
+
+def test_dual_schemes_agree_with_their_named_twins() -> None:
+    """dual Loop (d u d) is the hexagonal (chamfer) scheme, dual kis (d k d) truncation."""
+    for seed in ("cube", "dodecahedron"):
+        mesh = seeds.make_seed(seed)
+        for dual_name, twin in (("dual_loop_style", "hexagonal"), ("dual_kis", "truncate")):
+            a, b = KERNELS[dual_name](mesh).mesh, KERNELS[twin](mesh).mesh
+            assert (a.n_vertices, a.n_edges, a.n_faces) == (b.n_vertices, b.n_edges, b.n_faces)
+            assert sorted(a.face_degree.tolist()) == sorted(b.face_degree.tolist())

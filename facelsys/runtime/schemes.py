@@ -127,3 +127,25 @@ SCHEMES: dict[str, SchemeSpec] = {
         SchemeSpec("smooth", "plain relaxation of vertex positions", (STRENGTH,), (FACE,)),
     )
 }
+
+
+def _dual_schemes() -> dict[str, SchemeSpec]:
+    """`dual_X` for every scheme X with a known vertex layout: d X d, X's parameters."""
+    from facelsys.runtime.remesh.compose import _SWAPPED, VERTEX_LAYOUT
+
+    roles = {"face": FACE, "edge": EDGE, "vertex": VERTEX, "corner": CORNER}
+    out = {}
+    for name, layout in VERTEX_LAYOUT.items():
+        kinds = dict.fromkeys(_SWAPPED[kind] for kind, _ in layout(1, 1, 1, 1))
+        spec = SCHEMES[name]
+        out[f"dual_{name}"] = SchemeSpec(
+            f"dual_{name}",
+            f"the dual of {name} (d {name} d)",
+            spec.params,
+            tuple(roles[k] for k in kinds),
+            f"d{spec.conway}d" if spec.conway else None,
+        )
+    return out
+
+
+SCHEMES.update(_dual_schemes())

@@ -6,7 +6,7 @@ Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNE
 names that have a kernel to it.
 """
 
-from facelsys.runtime.remesh.compose import bevel, loft, meta
+from facelsys.runtime.remesh.compose import VERTEX_LAYOUT, bevel, dual_of, loft, meta
 from facelsys.runtime.remesh.conway import (
     ambo,
     corner_cutting,
@@ -63,6 +63,7 @@ ALIASES = {
     "quinto": "pentagon_preserving",
 }
 KERNELS.update({alias: KERNELS[name] for alias, name in ALIASES.items()})
+KERNELS.update({f"dual_{name}": dual_of(name, KERNELS[name]) for name in VERTEX_LAYOUT})
 
 # What each scheme makes of one n-gon with the step's constant arguments ({role: {degree:
 # count}}), and the new vertex count from the old (V, E, F), or None when that depends on which
@@ -102,6 +103,7 @@ COUNTS = {
     "propeller": (lambda n, args: {"face": {n: 1}, "child": {4: n}}, lambda v, e, f: v + 2 * e),
 }
 COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
+COUNTS.update({f"dual_{name}": (None, None) for name in VERTEX_LAYOUT})
 # None: the scheme makes faces at old vertices or edges, whose degrees (valences) or labels the
 # face-count table does not track per face; prediction stops there and says so.
 

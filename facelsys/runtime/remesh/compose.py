@@ -62,3 +62,51 @@ def loft(mesh: PolyMesh, scale: float = 0.5) -> SchemeResult:
     out = result.mesh
     role = np.where(result.role_mask(0, "top"), 0, 1).astype(np.int16)
     return SchemeResult(out, result.parent, role, ("face", "edge"), result.index)
+
+
+# Where each scheme puts its new vertices, in order, as (kind, count) from the input's counts
+# (V, E, F, C = corners): `dual_X` reads it to give the dual's faces their roles.
+VERTEX_LAYOUT = {
+    "loop_style": lambda v, e, f, c: (("vertex", v), ("edge", e)),
+    "catmull_clark": lambda v, e, f, c: (("vertex", v), ("edge", e), ("face", f)),
+    "checkerboard": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("corner", c)),
+    "corner_cutting": lambda v, e, f, c: (("corner", c),),
+    "ambo": lambda v, e, f, c: (("edge", e),),
+    "kis": lambda v, e, f, c: (("vertex", v), ("face", f)),
+    "sqrt3": lambda v, e, f, c: (("vertex", v), ("face", f)),
+    "pentagonal": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("face", f)),
+    "hexagonal": lambda v, e, f, c: (("vertex", v), ("corner", c)),
+    "pentagon_preserving": lambda v, e, f, c: (("vertex", v), ("edge", e), ("corner", c)),
+    "truncate": lambda v, e, f, c: (("edge", 2 * e),),
+    "join": lambda v, e, f, c: (("vertex", v), ("face", f)),
+    "propeller": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e)),
+}
+# In the dual, the input's vertices are the mesh's faces and the other way round.
+_SWAPPED = {"vertex": "face", "face": "vertex", "edge": "edge", "corner": "corner"}
+
+
+def dual_of(name: str, kernel):
+    """The scheme `dual X` = d X d: one face per vertex that X makes on the dual mesh; its
+    role says what of the original that vertex came from (a face's copy, an edge's, ...)."""
+    layout = VERTEX_LAYOUT[name]
+
+    def dual_scheme(mesh: PolyMesh, **args: float) -> SchemeResult:
+        from facelsys.runtime.remesh.conway import _dual_of, dual
+
+        outer = dual(mesh)
+        d = outer.mesh
+        inner = kernel(d, **args)
+        kinds = np.concatenate(
+            [
+                np.full(count, _SWAPPED[kind], dtype=object)
+                for kind, count in layout(d.n_vertices, d.n_edges, d.n_faces, d.n_corners)
+            ]
+        )
+        composed = SchemeResult(
+            inner.mesh, outer.parent[inner.parent], inner.role, inner.roles, inner.index
+        )
+        return _dual_of(mesh, composed, kinds, f"dual_{name}".encode())
+
+    dual_scheme.__name__ = f"dual_{name}"
+    dual_scheme.__doc__ = f"The dual of {name} (d {name} d)."
+    return dual_scheme
