@@ -39,6 +39,7 @@ TABLE = {
     "meta": lambda v, e, f: (v + e + f, 6 * e, 4 * e),
     "loft": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
     "propeller": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
+    "whirl": lambda v, e, f: (v + 4 * e, 7 * e, f + 2 * e),
 }
 TABLE.update({alias: TABLE[name] for alias, name in ALIASES.items()})
 

@@ -28,6 +28,9 @@ SMOOTH = ParamSpec(
 )
 RATIO = ParamSpec("ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True)
 HEIGHT = ParamSpec("height", "apex lift in units of the face size", 0.0, "0")
+RATIO3 = ParamSpec(
+    "ratio", "inner points this far towards the centre", 1.0 / 3.0, "1/3", 0.0, 1.0, True, True
+)
 LOFT = ParamSpec("scale", "inner copy's size", 0.5, "1/2", 0.0, 1.0, True, True)
 DEGREE = ParamSpec(
     "degree", "only faces of this many corners (0: all)", 0.0, "0", 0.0, 64.0, integer=True
@@ -91,6 +94,9 @@ SCHEMES: dict[str, SchemeSpec] = {
         SchemeSpec("meta", "kis join: triangle fans on the edge quads", (), (EDGE,), "m"),
         SchemeSpec(
             "propeller", "a turned central face and a blade quad per corner", (), (FACE, CHILD), "p"
+        ),
+        SchemeSpec(
+            "whirl", "a turned central face and a hexagon per corner", (RATIO3,), (FACE, CHILD), "w"
         ),
         SchemeSpec(
             "loft", "every face inset: inner copy and edge quads", (LOFT,), (FACE, EDGE), "l"

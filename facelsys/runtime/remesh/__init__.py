@@ -24,6 +24,7 @@ from facelsys.runtime.remesh.edges import (
     pentagonal,
     propeller,
     sqrt3,
+    whirl,
 )
 from facelsys.runtime.remesh.result import SchemeResult
 from facelsys.runtime.remesh.subdivide import catmull_clark, checkerboard, loop_style
@@ -50,6 +51,7 @@ KERNELS = {
     "meta": meta,
     "loft": loft,
     "propeller": propeller,
+    "whirl": whirl,
 }
 # Conway's names for the same kernels.
 ALIASES = {
@@ -101,6 +103,7 @@ COUNTS = {
     "meta": (None, lambda v, e, f: v + e + f),
     "loft": (lambda n, args: {"face": {n: 1}, "edge": {4: n}}, lambda v, e, f: v + 2 * e),
     "propeller": (lambda n, args: {"face": {n: 1}, "child": {4: n}}, lambda v, e, f: v + 2 * e),
+    "whirl": (lambda n, args: {"face": {n: 1}, "child": {6: n}}, lambda v, e, f: v + 4 * e),
 }
 COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
 COUNTS.update({f"dual_{name}": (None, None) for name in VERTEX_LAYOUT})

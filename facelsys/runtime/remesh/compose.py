@@ -80,6 +80,7 @@ VERTEX_LAYOUT = {
     "truncate": lambda v, e, f, c: (("edge", 2 * e),),
     "join": lambda v, e, f, c: (("vertex", v), ("face", f)),
     "propeller": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e)),
+    "whirl": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("corner", c)),
 }
 # In the dual, the input's vertices are the mesh's faces and the other way round.
 _SWAPPED = {"vertex": "face", "face": "vertex", "edge": "edge", "corner": "corner"}

@@ -134,3 +134,23 @@ def propeller(mesh: PolyMesh) -> SchemeResult:
     blades = np.stack([mesh.corner_vertex, a, a[prev], b[prev]], axis=1).reshape(-1)
     child = ("child", np.full(mesh.n_corners, 4), blades, topo.corner_face, topo.corner_index)
     return assemble(mesh, points, [centre, child], zlib.crc32(b"propeller"))
+
+
+def whirl(mesh: PolyMesh, ratio: float = 1.0 / 3.0) -> SchemeResult:
+    """Whirl: gyro with its centre opened into a turned n-gon (`face`); per corner i the
+    hexagon (q_{i-1}, B_{i-1}, p_i, A_i, B_i, q_i) (`child`), q_i a point `ratio` of the way
+    from B_i to the centroid: V + 4E vertices, F + 2E faces."""
+    _require_closed(mesh, "whirl")
+    topo = mesh.topology
+    v, e = mesh.n_vertices, topo.n_edges
+    thirds, near_tail, near_head = _edge_thirds(mesh, 1.0 / 3.0)
+    b_points = thirds[near_head]
+    inner = b_points + ratio * (mesh.face_centroids[topo.corner_face] - b_points)
+    points = np.concatenate([mesh.vertices, thirds, inner])
+    a, b = v + near_tail, v + near_head
+    q = v + 2 * e + np.arange(mesh.n_corners)
+    prev = topo.prev_corner
+    centre = ("face", topo.face_degree, q, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
+    hexagons = np.stack([q[prev], b[prev], mesh.corner_vertex, a, b, q], axis=1).reshape(-1)
+    child = ("child", np.full(mesh.n_corners, 6), hexagons, topo.corner_face, topo.corner_index)
+    return assemble(mesh, points, [centre, child], zlib.crc32(b"whirl"))
