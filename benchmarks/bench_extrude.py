@@ -76,6 +76,8 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bench_common import keep_memory, peak_new_memory
+
 from facelsys.runtime import seeds
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops.registry import apply_operator, get_operator
@@ -238,23 +240,6 @@ def busy_cores(seconds: float = 1.0) -> float:
     except OSError:
         return float("nan")
     return (1.0 - (idle1 - idle0) / max(total1 - total0, 1)) * (os.cpu_count() or 1)
-
-
-def peak_new_memory(setup: Callable[[], Any], fn: Callable[[Any], Any]) -> int:
-    """Peak bytes allocated (numpy arrays included) by one untimed fn(setup()) run, above
-    what setup() made: fresh memory is what costs page faults here."""
-    import tracemalloc
-
-    arg = setup()
-    gc.collect()
-    tracemalloc.start()
-    try:
-        result = fn(arg)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    del arg, result
-    return int(peak)
 
 
 # -- facelsys -------------------------------------------------------------------------
@@ -630,18 +615,6 @@ def goal_lines(rows: list[Row], n_faces: int) -> list[str]:
                 f"{r:.2f}x, " + ("met" if r >= 5 else "not met")
             )
     return lines
-
-
-def keep_memory() -> bool:
-    """Make glibc keep freed memory in the process (no munmap, no trim). False if not glibc."""
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return False
-    m_trim_threshold, m_mmap_max = -1, -4
-    return bool(libc.mallopt(m_mmap_max, 0)) and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
 
 
 def _environment() -> dict[str, Any]:

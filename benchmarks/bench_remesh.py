@@ -183,18 +183,6 @@ def timed_interleaved(
     return timings
 
 
-def keep_memory() -> bool:
-    """Make glibc keep freed memory in the process (no munmap, no trim). False if not glibc."""
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return False
-    m_trim_threshold, m_mmap_max = -1, -4
-    return bool(libc.mallopt(m_mmap_max, 0)) and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
-
-
 def _tail(text: str, lines: int = 6) -> str:
     return " | ".join(text.strip().splitlines()[-lines:])
 
@@ -333,6 +321,8 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
     import facelsys  # noqa: F401
 except ImportError:
     sys.path.insert(0, str(HERE.parent))
+
+from bench_common import keep_memory, peak_new_memory  # noqa: E402
 
 from facelsys.runtime import seeds  # noqa: E402
 from facelsys.runtime.mesh import PolyMesh  # noqa: E402
@@ -549,23 +539,6 @@ def run_in_process(
         )
         log(f"  {spec.method} ({spec.grid}): {t.median():.3f} s, {len(t.samples)} runs")
     return rows, positions, versions, missing
-
-
-def peak_new_memory(setup: Callable[[], Any], fn: Callable[[Any], Any]) -> int:
-    """Peak bytes allocated (numpy arrays included) by one untimed fn(setup()) run, above
-    what setup() made: fresh memory is what costs page faults here."""
-    import tracemalloc
-
-    arg = setup()
-    gc.collect()
-    tracemalloc.start()
-    try:
-        result = fn(arg)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    del arg, result
-    return int(peak)
 
 
 # -- peers in subprocesses ------------------------------------------------------------

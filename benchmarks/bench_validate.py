@@ -52,6 +52,8 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bench_common import keep_memory
+
 from facelsys.runtime import seeds
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.validate import validate
@@ -471,18 +473,6 @@ def print_report(
         totals = ", ".join(f"{k} {v:.3f}" for k, v in ph["phases"].items())
         out.write(f"  by phase: {totals}\n  * also spent again inside the checks line\n")
     out.flush()
-
-
-def keep_memory() -> bool:
-    """Make glibc keep freed memory in the process (no munmap, no trim). False if not glibc."""
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return False
-    m_trim_threshold, m_mmap_max = -1, -4
-    return bool(libc.mallopt(m_mmap_max, 0)) and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -627,20 +627,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def keep_freed_memory() -> None:
+def keep_freed_memory() -> bool:
     """Ask glibc to keep freed memory in this process (no munmap, no trim).
 
     Mesh kernels allocate and free arrays of hundreds of MB per step; on virtual machines that
     hand freed pages back to the host, touching fresh pages again cost more than the compute
     (measured: 1M-triangle validation 1.9 s by default, 0.6 s with memory kept). A command-line
-    process is short-lived, so holding on to its peak is the right trade. No-op off glibc."""
+    process is short-lived, so holding on to its peak is the right trade. False off glibc."""
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
-        return
+        return False
     m_trim_threshold, m_mmap_max = -1, -4
-    libc.mallopt(m_mmap_max, 0)
-    libc.mallopt(m_trim_threshold, 2**31 - 1)
+    return bool(libc.mallopt(m_mmap_max, 0)) and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
