@@ -609,8 +609,9 @@ class Checker:
         low, high, _ = spec
         if len(e.args) < low or (high is not None and len(e.args) > high):
             count = f"{low}" if low == high else f"at least {low}"
+            noun = "argument" if low == high == 1 else "arguments"
             self.error(
-                FlsysTypeError, f"{e.function} takes {count} arguments, got {len(e.args)}", e.span
+                FlsysTypeError, f"{e.function} takes {count} {noun}, got {len(e.args)}", e.span
             )
             return None
         ok = all(self._expect(a, NUMBER, scope, f"an argument of {e.function}") for a in e.args)
@@ -664,6 +665,23 @@ class Checker:
                 self.warn(f"label '{info.name}' is never painted or produced", info.span)
             elif not info.has_rule and info.produced and not remeshed:
                 self.warn(f"label '{info.name}' has no rule: its faces are kept", info.span)
+        late = {}
+        for statement in statements:  # one warning per generation, however many blocks
+            if (
+                isinstance(statement, ast.Step)
+                and statement.when == "at"
+                and statement.generation is not None
+                and statement.generation > self.symbols.generations
+            ):
+                late.setdefault(statement.generation, statement)
+        for statement in late.values():
+            if statement.generation is not None:
+                self.warn(
+                    f"at {statement.generation:g} never runs: the program has "
+                    f"{self.symbols.generations} generations",
+                    statement.span,
+                    "facelsys run -n N runs more",
+                )
         by_label: dict[str, list[ast.Rule]] = {}
         for statement in statements:
             if isinstance(statement, ast.Rule):
