@@ -110,9 +110,9 @@ def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
         ends = mesh.vertices[cv[c]] + mesh.vertices[cv[o]]
         edge_points = 0.25 * (ends + face_points[face[c]] + face_points[face[o]])
         k = topo.vertex_valence.astype(np.float64)[:, None]
-        neighbours = _vertex_sums(mesh, mesh.vertices[topo.corner_head])
-        around = _vertex_sums(mesh, face_points[face])
-        moved = ((k - 2.0) * mesh.vertices + (neighbours + around) / k) / k
+        # Neighbours and face points summed per corner first: one pass of bincounts, not two.
+        both = _vertex_sums(mesh, mesh.vertices[topo.corner_head] + face_points[face])
+        moved = ((k - 2.0) * mesh.vertices + both / k) / k
         vertices = np.concatenate([moved, edge_points, face_points])
     else:
         vertices = np.concatenate([mesh.vertices, _midpoints(mesh), face_points])
