@@ -329,6 +329,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     program, mesh = outcome
     report = validate(mesh)
     if not report.ok:
+        if args.json:
+            print(json.dumps({"file": str(args.file), "ok": False, **report.to_dict()}, indent=2))
         print(
             f"facelsys: error: the result is not a valid mesh{_blame(program, mesh, report)}; "
             f"nothing written (run with "
@@ -337,7 +339,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
         return EXIT_INVALID
     save_mesh(mesh, args.output)
-    if not args.quiet:
+    if args.json:
+        summary = {"file": str(args.file), "ok": True, "output": str(args.output)}
+        print(json.dumps({**summary, **mesh_stats(mesh)}, indent=2))
+    elif not args.quiet:
         print(
             f"wrote {args.output}: {mesh.n_faces:,} faces, {mesh.n_vertices:,} vertices, "
             f"genus {report.genus} ({len(mesh.label_counts())} labels)"
@@ -390,8 +395,11 @@ def _cmd_family(args: argparse.Namespace) -> int:
             continue
         report = validate(mesh)
         if not report.ok:
+            for row in rows:  # a failed family leaves nothing half-written behind
+                (args.output / row["file"]).unlink(missing_ok=True)
             print(
-                f"facelsys: error: generation {generation} is not a valid mesh; stopped\n{report}",
+                f"facelsys: error: generation {generation} is not a valid mesh; stopped, "
+                f"nothing written\n{report}",
                 file=sys.stderr,
             )
             return EXIT_INVALID
@@ -426,7 +434,9 @@ def _cmd_family(args: argparse.Namespace) -> int:
         contact_sheet(panels, args.sheet)
     with atomic_write(args.output / "family.json", "w") as handle:
         json.dump(summary, handle, indent=2)
-    if not args.quiet:
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    elif not args.quiet:
         print(f"wrote {len(rows)} meshes and family.json to {args.output}")
     return EXIT_OK
 
@@ -445,6 +455,8 @@ def _size(text: str) -> tuple[int, int]:
 def _cmd_render(args: argparse.Namespace) -> int:
     from facelsys.render import render
 
+    if args.output.suffix.lower() != ".png":
+        raise ValueError(f"render writes PNG: name the output *.png, not {args.output.name}")
     if args.file.suffix == ".flsys":
         outcome = _run_program(args)
         if isinstance(outcome, int):
@@ -587,7 +599,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "render",
         help="render a rule file's result or a mesh file to PNG, in label colours",
-        description="Offscreen rendering (no GPU or display needed).",
+        description="Offscreen rendering (no GPU or display needed). FILE is a .flsys rule "
+        "file (run first) or a mesh file facelsys reads: obj, ply, off.",
     )
     _program_options(p, budget=True)
     p.add_argument("-o", "--output", required=True, type=Path, help="output PNG")

@@ -242,3 +242,39 @@ def test_invalid_result_names_rule_and_generation(tmp_path: Path, capsys) -> Non
     assert code == 1
     assert "generation 1 is not a valid mesh" in err and f"{program}:5" in err
     assert "zero_area" in err and not target.exists()
+
+
+def test_failed_family_and_run_json(tmp_path: Path, capsys) -> None:
+    program = tmp_path / "flat.flsys"
+    program.write_text(
+        "seed cube\ngenerations 2\nlabel A\nlabel B\npaint A\n"
+        "rule A -> extrude(height: 0, scale: 1) { top: B }\n"
+    )
+    out = tmp_path / "family"
+    code, _, err = run(capsys, "family", str(program), "--gens", "0..2", "-o", str(out))
+    assert code == 1 and "nothing written" in err
+    assert list(out.iterdir()) == []  # generation 0 was written, then taken back
+    code, text, _ = run(
+        capsys, "run", str(EXAMPLES / "spire.flsys"), "--json", "-o", str(tmp_path / "s.ply")
+    )
+    result = json.loads(text)
+    assert code == 0 and result["ok"] and result["faces"] == 37
+    code, text, _ = run(capsys, "run", str(program), "--json", "-o", str(tmp_path / "f.ply"))
+    assert code == 1 and json.loads(text)["ok"] is False
+    code, _, err = run(
+        capsys, "render", str(EXAMPLES / "spire.flsys"), "-o", str(tmp_path / "s.jpg")
+    )
+    assert code == 2 and "PNG" in err
+
+
+def test_nested_operator_needs_no_brackets_and_operator_names_get_a_hint(tmp_path: Path) -> None:
+    from facelsys.compiler import CompileError, compile_source
+
+    ok = compile_source(
+        "seed cube\nlabel A\nlabel Tip\npaint A\n"
+        "rule A -> extrude { top: stellate { sides: Tip } }\n"
+    )
+    assert ok.program.rules[0].alternatives[0].apply.outputs[0][1].operator == "stellate"
+    with pytest.raises(CompileError) as caught:
+        compile_source("seed cube\nlabel A\npaint A\nrule A -> extrude { top: stellate }\n")
+    assert "is an operator: write stellate()" in caught.value.errors[0].hint

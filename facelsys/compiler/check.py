@@ -413,12 +413,13 @@ class Checker:
     def _label_name(self, name: str, span: Span) -> LabelInfo | None:
         info = self.symbols.labels.get(name)
         if info is None:
-            self.error(
-                FlsysNameError,
-                f"unknown label '{name}'",
-                span,
-                did_you_mean(name, self.symbols.labels) or f"declare it: label {name} #rrggbb",
-            )
+            if name in OPERATORS:
+                hint = f"'{name}' is an operator: write {name}() {{ ... }} to apply it here"
+            else:
+                hint = (
+                    did_you_mean(name, self.symbols.labels) or f"declare it: label {name} #rrggbb"
+                )
+            self.error(FlsysNameError, f"unknown label '{name}'", span, hint)
         return info
 
     def _label_ref(self, ref: ast.LabelRef, scope: Scope) -> LabelInfo | None:
@@ -569,7 +570,9 @@ class Checker:
             "face": "face (the seed face index) is for paint lines",
             "gen": "gen is not defined here",
         }
-        if name in FACE_QUERIES and not scope.per_face:
+        if name in self.symbols.labels:
+            hint = f"'{name}' is a label, not a number"
+        elif name in FACE_QUERIES and not scope.per_face:
             hint = f"'{name}' is per face; a constant is needed here"
         else:
             hint = where.get(name) or did_you_mean(name, available | set(FUNCTIONS))
@@ -594,7 +597,15 @@ class Checker:
                 or e.args[0].id != "neighbours"
                 or not isinstance(e.args[1], ast.Name)
             ):
-                self.error(FlsysTypeError, "count takes (neighbours, LABEL)", e.span)
+                misspelt = (
+                    e.args
+                    and isinstance(e.args[0], ast.Name)
+                    and e.args[0].id != "neighbours"
+                    and did_you_mean(e.args[0].id, ["neighbours"])
+                )
+                self.error(
+                    FlsysTypeError, "count takes (neighbours, LABEL)", e.span, misspelt or None
+                )
                 return None
             return NUMBER if self._label_name(e.args[1].id, e.args[1].span) else None
         spec = FUNCTIONS.get(e.function)
@@ -654,6 +665,7 @@ class Checker:
             )
         painted_any = any(info.painted for info in self.symbols.labels.values())
         from_file = isinstance(self.symbols.seed, ast.SeedMesh)  # the file may carry labels
+        final: list[LabelInfo] = []
         # Global schemes rewrite every face: a label without a rule is still remeshed.
         remeshed = any(
             isinstance(s, ast.Step) and s.when != "finally" and s.items for s in statements
@@ -664,7 +676,10 @@ class Checker:
             if not info.painted and not info.produced and (painted_any or info.index > 0):
                 self.warn(f"label '{info.name}' is never painted or produced", info.span)
             elif not info.has_rule and info.produced and not remeshed:
-                self.warn(f"label '{info.name}' has no rule: its faces are kept", info.span)
+                final.append(info)
+        if final:  # one line for all end labels: having some is normal design
+            names = ", ".join(info.name for info in final)
+            self.warn(f"labels with no rule, kept as they are: {names}", final[0].span)
         late = {}
         for statement in statements:  # one warning per generation, however many blocks
             if (

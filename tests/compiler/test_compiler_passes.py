@@ -162,8 +162,9 @@ def test_warning_label_never_painted_or_produced() -> None:
 
 
 def test_warning_label_without_rule() -> None:
-    [warning] = warnings_of("seed cube\nlabel A\nlabel Tip\nrule A -> extrude { top: Tip }\n")
-    assert warning.message == "label 'Tip' has no rule: its faces are kept"
+    text = "seed cube\nlabel A\nlabel Tip\nlabel Rim\nrule A -> extrude { top: Tip, sides: Rim }\n"
+    [warning] = warnings_of(text)  # one warning names every end label
+    assert warning.message == "labels with no rule, kept as they are: Tip, Rim"
     assert warning.span == Span("<string>", 3, 1, 3, 10)
 
 
