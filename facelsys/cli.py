@@ -600,7 +600,7 @@ def build_parser() -> argparse.ArgumentParser:
         "render",
         help="render a rule file's result or a mesh file to PNG, in label colours",
         description="Offscreen rendering (no GPU or display needed). FILE is a .flsys rule "
-        "file (run first) or a mesh file facelsys reads: obj, ply, off.",
+        "file (run first) or a mesh file facelsys reads: " + ", ".join(FORMATS) + ".",
     )
     _program_options(p, budget=True)
     p.add_argument("-o", "--output", required=True, type=Path, help="output PNG")

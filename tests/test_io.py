@@ -546,9 +546,9 @@ def test_truncated_binary_ply(tmp_path: Path, cut: int) -> None:
 def test_unknown_formats(tmp_path: Path) -> None:
     with pytest.raises(MeshFormatError, match="cannot write format 'xyz'"):
         save_mesh(unit_cube(), tmp_path / "m.xyz")
-    save_mesh(unit_cube(), tmp_path / "m.stl")
-    with pytest.raises(MeshFormatError, match="cannot read format 'stl'"):
-        load_mesh(tmp_path / "m.stl")
+    (tmp_path / "m.xyz").write_text("1 2 3\n")
+    with pytest.raises(MeshFormatError, match="cannot read format 'xyz'"):
+        load_mesh(tmp_path / "m.xyz")
     assert set(FORMATS) == {*POLYGON_FORMATS, *TRIANGLE_FORMATS}
 
 
@@ -619,3 +619,24 @@ def test_failing_writer_leaves_nothing_behind(
     if existing:
         assert (tmp_path / "m.ply").read_bytes() == b"old ply"
         assert (tmp_path / "m.obj").read_bytes() == b"old obj"
+
+
+@pytest.mark.parametrize("fmt", ["glb", "stl", "3mf"])
+def test_triangle_formats_read_back(tmp_path: Path, fmt: str) -> None:
+    if fmt == "3mf":
+        pytest.importorskip("lxml", reason="trimesh reads 3MF only with lxml installed")
+    mesh = VALID_MESHES["cube"]()
+    path = tmp_path / f"cube.{fmt}"
+    save_mesh(mesh, path)
+    back = load_mesh(path)  # validated on the way in
+    assert back.n_faces == int((mesh.face_degree - 2).sum())
+    assert back.n_vertices == mesh.n_vertices  # welded back into one surface
+    np.testing.assert_allclose(back.bounds, mesh.bounds, atol=1e-6)  # Z-up again for GLB
+    if fmt == "glb":
+        assert set(back.labels.names) == set(mesh.labels.names)
+
+
+def test_open_triangle_file_is_rejected(tmp_path: Path) -> None:
+    save_mesh(open_cube(), tmp_path / "open.stl")
+    with pytest.raises(MeshValidityError, match="closed"):
+        load_mesh(tmp_path / "open.stl")

@@ -19,6 +19,7 @@ from facelsys.io.off import load_off, save_off
 from facelsys.io.ply import load_ply, save_ply
 from facelsys.io.stl import save_stl
 from facelsys.io.threemf import save_3mf
+from facelsys.io.triangles import load_triangles
 from facelsys.io.triangulate import triangulate
 from facelsys.runtime.mesh import PolyMesh
 
@@ -26,9 +27,9 @@ FORMATS: dict[str, str] = {
     "obj": "Wavefront OBJ + MTL: polygons, one material per label (read/write)",
     "ply": "Stanford PLY: polygons, face colours and labels (read/write)",
     "off": "OFF: polygons, face colours (read/write)",
-    "stl": "binary STL: triangles, geometry only (write)",
-    "glb": "binary glTF 2.0: triangles, one material per label (write)",
-    "3mf": "3MF: triangles, one base material per label (write)",
+    "stl": "binary STL: triangles, geometry only (read/write)",
+    "glb": "binary glTF 2.0: triangles, one material per label (read/write)",
+    "3mf": "3MF: triangles, one base material per label (read/write)",
 }
 
 _WRITERS: dict[str, Callable[[PolyMesh, PathLike], None]] = {
@@ -43,6 +44,9 @@ _READERS: dict[str, Callable[[PathLike, bool], PolyMesh]] = {
     "obj": load_obj,
     "ply": load_ply,
     "off": load_off,
+    "stl": load_triangles,
+    "glb": load_triangles,
+    "3mf": load_triangles,
 }
 
 
