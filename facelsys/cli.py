@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import difflib
 import json
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -59,8 +61,26 @@ def _formats_help() -> str:
     return ", ".join(f"{ext} ({desc})" for ext, desc in FORMATS.items())
 
 
+def _seed_call(name: str, params: list[str]) -> tuple[str, list[float]]:
+    """`torus 8 4` or `torus(8, 4)` (as `facelsys seeds` and rule files write it)."""
+    text = " ".join([name, *params])
+    match = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*(?:\((.*)\))?\s*", text) if "(" in text else None
+    if match:
+        name, inside = match.group(1), match.group(2) or ""
+        params = [part for part in re.split(r"[,\s]+", inside) if part]
+    if name not in SEEDS:
+        hint = difflib.get_close_matches(name, list(SEEDS), n=1)
+        extra = f"; did you mean '{hint[0]}'?" if hint else f" (seeds: {', '.join(SEEDS)})"
+        raise ValueError(f"unknown seed {name!r}{extra}")
+    try:
+        return name, [float(p) for p in params]
+    except ValueError:
+        raise ValueError(f"seed {name}: parameters must be numbers, got {params}") from None
+
+
 def _cmd_seed(args: argparse.Namespace) -> int:
-    mesh = make_seed(args.name, *args.params)
+    name, params = _seed_call(args.name, args.params)
+    mesh = make_seed(name, *params)
     save_mesh(mesh, args.output)
     if not args.quiet:
         print(f"wrote {args.output}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
@@ -515,8 +535,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a seed shape to a mesh file",
         description="Write a seed shape. Formats by extension: " + _formats_help(),
     )
-    p.add_argument("name", choices=sorted(SEEDS), metavar="NAME", help="seed name (see `seeds`)")
-    p.add_argument("params", nargs="*", type=float, metavar="PARAM", help="e.g. 5 for prism 5")
+    p.add_argument("name", metavar="NAME", help="seed name (see `seeds`), or NAME(ARGS)")
+    p.add_argument("params", nargs="*", metavar="PARAM", help="e.g. 5 for prism 5")
     p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=_cmd_seed)

@@ -36,9 +36,10 @@ def test_seed_parameters_and_bad_seed(tmp_path: Path, capsys) -> None:
     code, _, err = run(capsys, "seed", "prism", "2", "-o", str(tmp_path / "q.obj"))
     assert code == 2 and "n >= 3" in err
     assert not (tmp_path / "q.obj").exists()
-    with pytest.raises(SystemExit) as caught:
-        main(["seed", "sphere", "-o", str(tmp_path / "s.obj")])
-    assert caught.value.code == 2
+    code, _, err = run(capsys, "seed", "sphere", "-o", str(tmp_path / "s.obj"))
+    assert code == 2 and "unknown seed 'sphere'" in err
+    code, _, _ = run(capsys, "seed", "prism(7)", "-o", str(tmp_path / "p7.obj"))
+    assert code == 0 and load_mesh(tmp_path / "p7.obj").n_faces == 9
 
 
 def test_validate_exit_codes(tmp_path: Path, capsys) -> None:
