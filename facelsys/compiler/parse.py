@@ -71,7 +71,34 @@ def _expected_text(expected: set[str]) -> str:
     return ", ".join(words[:-1]) + (" or " if len(words) > 1 else "") + words[-1]
 
 
-def _syntax_error(error: UnexpectedInput, file: str) -> FlsysSyntaxError:
+_CLOSERS = {"(": ")", "{": "}", "[": "]"}
+
+
+def _open_bracket(text: str, line: int, column: int) -> str | None:
+    """'unclosed ( at 9:21' for the innermost bracket still open before line:column."""
+    stack: list[tuple[str, int, int]] = []
+    for number, content in enumerate(text.split("\n")[:line], start=1):
+        if number == line:
+            content = content[: column - 1]
+        in_string = False
+        for position, char in enumerate(content, start=1):
+            if char == '"':
+                in_string = not in_string
+            elif in_string:
+                continue
+            elif char == "#" and not re.match(r"#[0-9a-fA-F]+\b", content[position - 1 :]):
+                break  # a comment (not a colour)
+            elif char in _CLOSERS:
+                stack.append((char, number, position))
+            elif char in _CLOSERS.values() and stack and _CLOSERS[stack[-1][0]] == char:
+                stack.pop()
+    if not stack:
+        return None
+    char, number, position = stack[-1]
+    return f"unclosed '{char}' at {number}:{position}"
+
+
+def _syntax_error(error: UnexpectedInput, file: str, text: str = "") -> FlsysSyntaxError:
     line, column = max(error.line, 1), max(error.column, 1)
     if isinstance(error, UnexpectedToken):
         token = error.token
@@ -96,6 +123,9 @@ def _syntax_error(error: UnexpectedInput, file: str) -> FlsysSyntaxError:
         hint = f"expected {_expected_text(set(error.expected))}"
     else:  # pragma: no cover - lark has no other kinds
         message, width, hint = str(error), 1, None
+    unclosed = _open_bracket(text, line, column) if text else None
+    if unclosed and hint and any(closer in hint for closer in ("')'", "'}'", "']'")):
+        hint = f"{unclosed}; {hint}"
     span = Span(file, line, column, line, column + width)
     return FlsysSyntaxError(message, span, hint)
 
@@ -161,7 +191,9 @@ def _errors_by_statement(text: str, file: str) -> list[FlsysSyntaxError]:
                 # Stopped right at a statement's first token: the statement did not go on,
                 # so the error is where the earlier line ended.
                 starts_statement = error.column == 1 and error.line - 1 in bounds[k + 1 : end]
-                errors.append(_syntax_error(first_error if starts_statement else error, file))
+                errors.append(
+                    _syntax_error(first_error if starts_statement else error, file, chunk)
+                )
                 if starts_statement:
                     end = k + 1
                 break

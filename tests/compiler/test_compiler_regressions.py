@@ -224,3 +224,12 @@ def test_define_reaches_params_derived_from_it() -> None:
     text = "seed cube\nparam a = 1\nparam b = a * 2\n"
     params = compile_source(text, defines={"a": 3}).program.params
     assert [(p.name, p.value) for p in params] == [("a", 3.0), ("b", 6.0)]
+
+
+def test_syntax_hint_names_the_unclosed_bracket() -> None:
+    text = "seed cube\nlabel A\nrule A -> extrude(height: 0.5 * (size + 1) { top: A }\n"
+    with pytest.raises(CompileError) as caught:
+        compile_source(text)
+    [error] = caught.value.errors
+    assert (error.span.line, error.span.column) == (3, 44)
+    assert error.hint.startswith("unclosed '(' at 3:18; expected ')'")
