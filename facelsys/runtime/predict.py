@@ -54,21 +54,28 @@ class Prediction:
     exact: bool
     notes: tuple[str, ...]
     after_finally: bool = False  # the last row counts the output, after `finally`
+    expected_known: bool = True  # False: a guard could not be decided; only max faces holds
 
     def to_dict(self) -> dict:
         return {
             "exact": self.exact,
             "notes": list(self.notes),
             "last_row_after_finally": self.after_finally,
+            "expected_known": self.expected_known,
             "generations": [row.__dict__ for row in self.rows],
         }
 
     def table(self) -> str:
         lines = [f"{'gen':>4} {'faces':>14} {'max faces':>14} {'vertices':>14} {'edges':>14}"]
         for row in self.rows:
+            faces, vertices, edges = (
+                (_count(row.faces), _count(row.vertices), _count(row.edges))
+                if self.expected_known or row.generation == 0
+                else ("?", "?", "?")
+            )
             lines.append(
-                f"{row.generation:>4} {_count(row.faces):>14} {_count(row.faces_max):>14} "
-                f"{_count(row.vertices):>14} {_count(row.edges):>14}"
+                f"{row.generation:>4} {faces:>14} {_count(row.faces_max):>14} "
+                f"{vertices:>14} {edges:>14}"
             )
         if self.after_finally:
             lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
@@ -84,6 +91,7 @@ class _Predictor:
     def __init__(self, program: ir.Program):
         self.program = program
         self.notes: list[str] = []
+        self.guessed = False
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -168,6 +176,7 @@ class _Predictor:
             verdict = self.static(rule.guard, env)
             if verdict is None:
                 self.note(f"the guard of the rule at {rule.source} reads geometry or neighbours")
+                self.guessed = True  # counts as if it held: only the bound stays sound
                 return rule
             if verdict:
                 return rule
@@ -300,7 +309,13 @@ def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None)
             after_finally = True
     if any(len(rule.alternatives) > 1 for rule in program.rules):
         predictor.note("stochastic alternatives: faces are expected counts, max faces a bound")
-    return Prediction(tuple(rows), not predictor.notes, tuple(predictor.notes), after_finally)
+    return Prediction(
+        tuple(rows),
+        not predictor.notes,
+        tuple(predictor.notes),
+        after_finally,
+        expected_known=not predictor.guessed,
+    )
 
 
 def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> GenerationCounts:
