@@ -3,16 +3,55 @@
 from __future__ import annotations
 
 import gc
+import statistics
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
-
-from facelsys.cli import keep_freed_memory
 
 
 def keep_memory() -> bool:
     """Keep freed memory mapped in the process, as the CLI does (no munmap, no trim), so a
     benchmark times compute, not page faults on fresh memory. False off glibc."""
+    from facelsys.cli import keep_freed_memory
+
     return keep_freed_memory()
+
+
+@dataclass
+class Sample:
+    """One timed run: wall and CPU seconds, minor page faults."""
+
+    wall: float
+    user: float
+    sys: float
+    minflt: int
+
+
+@dataclass
+class Timing:
+    """The timed runs of one method, its last result and per-part times."""
+
+    samples: list[Sample] = field(default_factory=list)
+    warmup: float = 0.0
+    result: Any = None
+    parts: dict[str, list[float]] = field(default_factory=dict)
+
+    def median(self, attr: str = "wall") -> float:
+        return float(statistics.median(getattr(s, attr) for s in self.samples))
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "median_s": self.median(),
+            "min_s": min(s.wall for s in self.samples),
+            "max_s": max(s.wall for s in self.samples),
+            "runs": len(self.samples),
+            "warmup_s": round(self.warmup, 5),
+            "user_s": self.median("user"),
+            "sys_s": self.median("sys"),
+            "minor_faults": int(self.median("minflt")),
+            "runs_s": [round(s.wall, 5) for s in self.samples],
+            "parts_median_s": {k: float(statistics.median(v)) for k, v in self.parts.items()},
+        }
 
 
 def peak_new_memory(setup: Callable[[], Any], fn: Callable[[Any], Any]) -> int:

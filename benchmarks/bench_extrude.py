@@ -76,7 +76,7 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bench_common import keep_memory, peak_new_memory
+from bench_common import Sample, Timing, keep_memory, peak_new_memory
 
 from facelsys.runtime import seeds
 from facelsys.runtime.mesh import PolyMesh
@@ -148,34 +148,6 @@ def expected_counts(op: str, grid: Grid) -> tuple[int, int]:
 # -- timing ---------------------------------------------------------------------------
 
 
-@dataclass
-class Sample:
-    wall: float
-    user: float
-    sys: float
-    minflt: int
-
-
-@dataclass
-class Timing:
-    samples: list[Sample] = field(default_factory=list)
-    result: Any = None
-
-    def median(self, attr: str = "wall") -> float:
-        return float(statistics.median(getattr(s, attr) for s in self.samples))
-
-    def summary(self) -> dict[str, Any]:
-        return {
-            "median_s": self.median(),
-            "min_s": min(s.wall for s in self.samples),
-            "max_s": max(s.wall for s in self.samples),
-            "user_s": self.median("user"),
-            "sys_s": self.median("sys"),
-            "minor_faults": int(self.median("minflt")),
-            "runs_s": [round(s.wall, 5) for s in self.samples],
-        }
-
-
 def timed(setup: Callable[[], Any], fn: Callable[[Any], Any], repeat: int) -> Timing:
     """One warm-up then `repeat` runs of fn(setup()); only fn is timed."""
     timing = Timing()
@@ -218,7 +190,7 @@ def timed_once(setup: Callable[[], Any], fn: Callable[[Any], Any]) -> Timing:
     sample = Sample(
         t1 - t0, r1.ru_utime - r0.ru_utime, r1.ru_stime - r0.ru_stime, r1.ru_minflt - r0.ru_minflt
     )
-    return Timing([sample], result)
+    return Timing([sample], result=result)
 
 
 def _load() -> float:

@@ -102,39 +102,6 @@ GOALS = {"Catmull-Clark": 0.7, "Loop": 0.6}
 # -- timing (shared by the main process and the worker) -------------------------------
 
 
-@dataclass
-class Sample:
-    wall: float
-    user: float
-    sys: float
-    minflt: int
-
-
-@dataclass
-class Timing:
-    samples: list[Sample] = field(default_factory=list)
-    warmup: float = 0.0
-    result: Any = None
-    parts: dict[str, list[float]] = field(default_factory=dict)
-
-    def median(self, attr: str = "wall") -> float:
-        return float(statistics.median(getattr(s, attr) for s in self.samples))
-
-    def summary(self) -> dict[str, Any]:
-        return {
-            "median_s": self.median(),
-            "min_s": min(s.wall for s in self.samples),
-            "max_s": max(s.wall for s in self.samples),
-            "runs": len(self.samples),
-            "warmup_s": round(self.warmup, 5),
-            "user_s": self.median("user"),
-            "sys_s": self.median("sys"),
-            "minor_faults": int(self.median("minflt")),
-            "runs_s": [round(s.wall, 5) for s in self.samples],
-            "parts_median_s": {k: float(statistics.median(v)) for k, v in self.parts.items()},
-        }
-
-
 # A method: setup() -> argument made outside the timer; fn(argument) -> (result, {part: s}).
 Method = tuple[Callable[[], Any], Callable[[Any], tuple[Any, dict[str, float]]]]
 
@@ -322,7 +289,7 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(HERE.parent))
 
-from bench_common import keep_memory, peak_new_memory  # noqa: E402
+from bench_common import Sample, Timing, keep_memory, peak_new_memory  # noqa: E402
 
 from facelsys.runtime import seeds  # noqa: E402
 from facelsys.runtime.mesh import PolyMesh  # noqa: E402

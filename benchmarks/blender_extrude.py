@@ -30,16 +30,14 @@ lazily, so every geometry-nodes timing ends by reading the evaluated mesh.
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import os
-import resource
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from blender_timing import median_runs
 
 # isort: off
 import bpy  # first: importing bpy is what makes `bmesh` importable
@@ -134,34 +132,6 @@ def object_with_modifier(mesh: bpy.types.Mesh, group: bpy.types.NodeTree) -> bpy
     return obj
 
 
-def _median_runs(fn, repeat: int) -> dict:
-    """fn() -> ((out vertices, out faces), timed seconds, {part: seconds}); one warm-up call,
-    then `repeat` timed calls. Each fn times itself, so set-up and clean-up stay outside."""
-    fn()  # warm-up
-    runs: list[float] = []
-    cpu: list[float] = []
-    parts: dict[str, list[float]] = {}
-    counts = (0, 0)
-    for _ in range(repeat):
-        gc.collect()
-        r0 = resource.getrusage(resource.RUSAGE_SELF)
-        counts, seconds, split = fn()
-        r1 = resource.getrusage(resource.RUSAGE_SELF)
-        runs.append(seconds)
-        cpu.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
-        for key, value in split.items():
-            parts.setdefault(key, []).append(value)
-    return {
-        "median_s": statistics.median(runs),
-        "min_s": min(runs),
-        "runs_s": [round(r, 5) for r in runs],
-        "cpu_per_run_s": statistics.median(cpu),  # whole call, set-up and clean-up included
-        "parts_median_s": {k: statistics.median(v) for k, v in parts.items()},
-        "out_vertices": counts[0],
-        "out_faces": counts[1],
-    }
-
-
 def bench_bmesh(mesh: bpy.types.Mesh, repeat: int) -> dict:
     """The op's time: `bm.faces[:]` plus `extrude_discrete_faces`; `from_mesh` beside it."""
 
@@ -178,7 +148,7 @@ def bench_bmesh(mesh: bpy.types.Mesh, repeat: int) -> dict:
         bm.free()
         return counts, t2 - t1, {"from_mesh (not in the time)": t1 - t0}
 
-    return _median_runs(run, repeat)
+    return median_runs(run, repeat)
 
 
 def _evaluated_counts(obj: bpy.types.Object) -> tuple[tuple[int, int], bpy.types.Mesh]:
@@ -197,7 +167,7 @@ def bench_gn_in_blender(mesh: bpy.types.Mesh, group: bpy.types.NodeTree, repeat:
         return counts, time.perf_counter() - t0, {}
 
     try:
-        return _median_runs(run, repeat)
+        return median_runs(run, repeat)
     finally:
         bpy.data.objects.remove(obj, do_unlink=True)
 
@@ -232,7 +202,7 @@ def bench_gn_numpy(
             },
         )
 
-    return _median_runs(run, repeat)
+    return median_runs(run, repeat)
 
 
 def main() -> int:

@@ -39,17 +39,15 @@ compare with facelsys's (outside every timer).
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 import os
-import resource
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import bpy
 import numpy as np
+from blender_timing import median_runs
 
 METHODS = (
     "in_blender_limit",
@@ -112,39 +110,6 @@ def _evaluated(obj: bpy.types.Object) -> tuple[tuple[int, int, int], bpy.types.M
     return counts, evaluated
 
 
-def _median_runs(fn, repeat: int, budget: float) -> dict:
-    """fn() -> ((V, F, C) out, timed seconds, {part: seconds}); one warm-up call, then up to
-    `repeat` timed calls, stopping early once the timed calls pass `budget` seconds."""
-    t0 = time.perf_counter()
-    fn()  # warm-up
-    warmup = time.perf_counter() - t0
-    runs: list[float] = []
-    cpu: list[float] = []
-    parts: dict[str, list[float]] = {}
-    counts = (0, 0, 0)
-    while len(runs) < repeat and (not runs or sum(runs) < budget):
-        gc.collect()
-        r0 = resource.getrusage(resource.RUSAGE_SELF)
-        counts, seconds, split = fn()
-        r1 = resource.getrusage(resource.RUSAGE_SELF)
-        runs.append(seconds)
-        cpu.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
-        for key, value in split.items():
-            parts.setdefault(key, []).append(value)
-    return {
-        "median_s": statistics.median(runs),
-        "min_s": min(runs),
-        "max_s": max(runs),
-        "runs_s": [round(r, 5) for r in runs],
-        "warmup_s": round(warmup, 5),
-        "cpu_per_run_s": statistics.median(cpu),  # whole call, set-up and clean-up included
-        "parts_median_s": {k: statistics.median(v) for k, v in parts.items()},
-        "out_vertices": counts[0],
-        "out_faces": counts[1],
-        "out_corners": counts[2],
-    }
-
-
 def bench_in_blender(mesh: bpy.types.Mesh, limit: bool, repeat: int, budget: float) -> dict:
     obj = object_with_subsurf(mesh, limit)
 
@@ -155,7 +120,7 @@ def bench_in_blender(mesh: bpy.types.Mesh, limit: bool, repeat: int, budget: flo
         return counts, time.perf_counter() - t0, {}
 
     try:
-        return _median_runs(run, repeat, budget)
+        return median_runs(run, repeat, budget)
     finally:
         bpy.data.objects.remove(obj, do_unlink=True)
 
@@ -178,7 +143,7 @@ def bench_fresh(mesh: bpy.types.Mesh, limit: bool, repeat: int, budget: float) -
         bpy.data.meshes.remove(copy)
         return counts, seconds, {}
 
-    return _median_runs(run, repeat, budget)
+    return median_runs(run, repeat, budget)
 
 
 def bench_numpy(
@@ -207,7 +172,7 @@ def bench_numpy(
             },
         )
 
-    return _median_runs(run, repeat, budget)
+    return median_runs(run, repeat, budget)
 
 
 def save_positions(mesh: bpy.types.Mesh, folder: Path, method: str) -> None:
