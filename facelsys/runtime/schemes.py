@@ -35,6 +35,9 @@ LOFT = ParamSpec("scale", "inner copy's size", 0.5, "1/2", 0.0, 1.0, True, True)
 DEGREE = ParamSpec(
     "degree", "only faces of this many corners (0: all)", 0.0, "0", 0.0, 64.0, integer=True
 )
+VALENCE = ParamSpec(
+    "degree", "only vertices where this many edges meet (0: all)", 0.0, "0", 0.0, 64.0, integer=True
+)
 CUT = ParamSpec(
     "ratio", "cut at this fraction of each edge", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
 )
@@ -85,7 +88,11 @@ SCHEMES: dict[str, SchemeSpec] = {
             "k",
         ),
         SchemeSpec(
-            "truncate", "corners cut off: 2n-gons and vertex k-gons", (CUT,), (FACE, VERTEX), "t"
+            "truncate",
+            "corners cut off: 2n-gons and vertex k-gons (or at the k-valent vertices only)",
+            (CUT, VALENCE),
+            (FACE, VERTEX),
+            "t",
         ),
         SchemeSpec("join", "dual of ambo: a quad over every edge", (), (EDGE,), "j"),
         SchemeSpec(
@@ -99,7 +106,11 @@ SCHEMES: dict[str, SchemeSpec] = {
             "whirl", "a turned central face and a hexagon per corner", (RATIO3,), (FACE, CHILD), "w"
         ),
         SchemeSpec(
-            "loft", "every face inset: inner copy and edge quads", (LOFT,), (FACE, EDGE), "l"
+            "loft",
+            "every face (or every k-gon) inset: inner copy and edge quads",
+            (LOFT, DEGREE),
+            (FACE, EDGE),
+            "l",
         ),
         SchemeSpec(
             "expand", "Conway expand (= corner_cutting)", (SMOOTH, RATIO), (FACE, EDGE, VERTEX), "e"

@@ -53,14 +53,17 @@ def meta(mesh: PolyMesh) -> SchemeResult:
     return then(mesh, joined, kis(joined.mesh), {"child": None})
 
 
-def loft(mesh: PolyMesh, scale: float = 0.5) -> SchemeResult:
+def loft(mesh: PolyMesh, scale: float = 0.5, degree: float = 0.0) -> SchemeResult:
     """Loft: every face inset by `scale` (the inset operator on all faces): the inner copy
-    (`face`) and a quad on every old edge (`edge`)."""
+    (`face`) and a quad on every old edge (`edge`). `degree` k > 0 lofts only the k-gons
+    (l4 = degree 4); the other faces stay (role `face`)."""
     from facelsys.runtime.ops import apply_operator
 
-    result = apply_operator(mesh, "inset", None, scale=scale)
+    faces = np.flatnonzero(mesh.face_degree == degree) if degree else None
+    result = apply_operator(mesh, "inset", faces, scale=scale)
     out = result.mesh
-    role = np.where(result.role_mask(0, "top"), 0, 1).astype(np.int16)
+    side = (result.group >= 0) & ~result.role_mask(0, "top")
+    role = side.astype(np.int16)
     return SchemeResult(out, result.parent, role, ("face", "edge"), result.index)
 
 
@@ -82,6 +85,20 @@ VERTEX_LAYOUT = {
     "propeller": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e)),
     "whirl": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("corner", c)),
 }
+
+
+def vertex_layout(name: str, mesh: PolyMesh, args: dict[str, float]) -> tuple[tuple[str, int], ...]:
+    """`VERTEX_LAYOUT[name]` for `mesh`, with the degree-selective forms (kis and truncate with
+    `degree`), whose counts depend on which faces or vertices have that degree."""
+    degree = args.get("degree", 0.0)
+    if degree and name == "kis":
+        return (("vertex", mesh.n_vertices), ("face", int(np.sum(mesh.face_degree == degree))))
+    if degree and name == "truncate":
+        cut = int(np.sum(mesh.topology.vertex_valence == degree))
+        return (("vertex", mesh.n_vertices - cut), ("edge", int(degree) * cut))
+    return VERTEX_LAYOUT[name](mesh.n_vertices, mesh.n_edges, mesh.n_faces, mesh.n_corners)
+
+
 # In the dual, the input's vertices are the mesh's faces and the other way round.
 _SWAPPED = {"vertex": "face", "face": "vertex", "edge": "edge", "corner": "corner"}
 
@@ -89,7 +106,6 @@ _SWAPPED = {"vertex": "face", "face": "vertex", "edge": "edge", "corner": "corne
 def dual_of(name: str, kernel):
     """The scheme `dual X` = d X d: one face per vertex that X makes on the dual mesh; its
     role says what of the original that vertex came from (a face's copy, an edge's, ...)."""
-    layout = VERTEX_LAYOUT[name]
 
     def dual_scheme(mesh: PolyMesh, **args: float) -> SchemeResult:
         from facelsys.runtime.remesh.conway import _dual_of, dual
@@ -100,7 +116,7 @@ def dual_of(name: str, kernel):
         kinds = np.concatenate(
             [
                 np.full(count, _SWAPPED[kind], dtype=object)
-                for kind, count in layout(d.n_vertices, d.n_edges, d.n_faces, d.n_corners)
+                for kind, count in vertex_layout(name, d, args)
             ]
         )
         composed = SchemeResult(

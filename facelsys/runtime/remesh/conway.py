@@ -24,19 +24,32 @@ from facelsys.runtime.remesh.result import SchemeResult, assemble
 from facelsys.runtime.remesh.subdivide import _midpoints, _require_closed
 
 
-def _vertex_block(mesh: PolyMesh, corner_vertex_ids: np.ndarray, role: str = "vertex"):
-    """One face per old vertex through `corner_vertex_ids[c]` for its corners c in orbit
-    order; parent: the face of the orbit's first corner."""
+def _vertex_block(
+    mesh: PolyMesh,
+    corner_vertex_ids: np.ndarray,
+    role: str = "vertex",
+    chosen: np.ndarray | None = None,
+):
+    """One face per old vertex (or per `chosen` one) through `corner_vertex_ids[c]` for its
+    corners c in orbit order; parent: the face of the orbit's first corner."""
     topo = mesh.topology
     ordered = topo.vertex_corners
     offsets = topo.vertex_corner_offsets
+    valence = topo.vertex_valence
+    vertices = np.arange(mesh.n_vertices)
+    if chosen is not None:
+        ordered = ordered[chosen[mesh.corner_vertex[ordered]]]
+        vertices = np.flatnonzero(chosen)
+        valence = valence[vertices]
+        offsets = np.zeros(len(vertices) + 1, dtype=np.int64)
+        np.cumsum(valence, out=offsets[1:])
     first = ordered[offsets[:-1]]
     return (
         role,
-        topo.vertex_valence,
+        valence,
         corner_vertex_ids[ordered],
         topo.corner_face[first],
-        np.zeros(mesh.n_vertices),
+        np.zeros(len(vertices)),
     )
 
 
@@ -171,18 +184,41 @@ def dual_pentagonal(mesh: PolyMesh) -> SchemeResult:
     return _dual_of(mesh, inner, role, b"dual_pentagonal")
 
 
-def truncate(mesh: PolyMesh, ratio: float = 1.0 / 3.0) -> SchemeResult:
+def truncate(mesh: PolyMesh, ratio: float = 1.0 / 3.0, degree: float = 0.0) -> SchemeResult:
     """Truncation: every corner cut off at `ratio` along its edges; each n-gon becomes a
-    2n-gon (`face`) and each vertex of valence k a k-gon (`vertex`)."""
+    2n-gon (`face`) and each vertex of valence k a k-gon (`vertex`). `degree` k > 0 cuts only
+    the vertices of valence k (Conway's t3 = degree 3): an n-gon gains one corner per cut
+    corner, the other vertices stay."""
     from facelsys.runtime.remesh.edges import _edge_thirds
 
     _require_closed(mesh, "truncate")
     topo = mesh.topology
+    cv = mesh.corner_vertex
+    cut = topo.vertex_valence == degree if degree else np.ones(mesh.n_vertices, dtype=bool)
     points, near_tail, near_head = _edge_thirds(mesh, ratio)
-    ring = np.stack([near_tail, near_head], axis=1).reshape(-1)  # A_0, B_0, A_1, B_1, ...
-    face = ("face", 2 * topo.face_degree, ring, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
-    vertex = _vertex_block(mesh, near_tail)
-    return assemble(mesh, points, [face, vertex], zlib.crc32(b"truncate"))
+    # Kept: the old vertices not cut, then the edge points beside a cut vertex.
+    ends = topo.edge_vertices
+    needed = np.concatenate([~cut, cut[ends].reshape(-1)])
+    new_id = np.cumsum(needed) - 1
+    old_id, point_id = new_id[: mesh.n_vertices], new_id[mesh.n_vertices :]
+    vertices = np.concatenate([mesh.vertices, points])[needed]
+    # Per corner c: the point after corner c's vertex (or the vertex itself, kept), then the
+    # point before the next corner's vertex when that one is cut.
+    head_cut = cut[cv[topo.next_corner]]
+    ring = np.stack(
+        [
+            np.where(cut[cv], point_id[near_tail], old_id[cv]),
+            np.where(head_cut, point_id[near_head], -1),
+        ],
+        axis=1,
+    ).reshape(-1)
+    ring = ring[ring >= 0]
+    face_degree = topo.face_degree + np.bincount(
+        topo.corner_face, head_cut, minlength=mesh.n_faces
+    ).astype(np.int64)
+    face = ("face", face_degree, ring, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
+    vertex = _vertex_block(mesh, point_id[near_tail], chosen=None if not degree else cut)
+    return assemble(mesh, vertices, [face, vertex], zlib.crc32(b"truncate"))
 
 
 def join(mesh: PolyMesh) -> SchemeResult:
