@@ -492,6 +492,34 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from facelsys.viewer import write_view
+
+    if args.output.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"view writes HTML: name the output *.html, not {args.output.name}")
+    if args.file.suffix == ".flsys":
+        outcome = _run_program(args)
+        if isinstance(outcome, int):
+            return outcome
+        mesh = outcome[1]
+    else:
+        mesh = load_mesh(args.file)
+    size = write_view(mesh, args.output, args.file.name)
+    if not args.quiet:
+        print(f"wrote {args.output}: {mesh.n_faces:,} faces, {size / 1e6:.1f} MB")
+    return EXIT_OK
+
+
+def _cmd_watch(args: argparse.Namespace) -> int:
+    from facelsys.watch import serve
+
+    if args.file.suffix != ".flsys":
+        raise ValueError(f"watch runs a .flsys rule file, not {args.file.name}")
+    if not args.file.is_file():
+        raise ValueError(f"{args.file}: no such file")
+    return serve(args)
+
+
 def _cmd_ops(args: argparse.Namespace) -> int:
     if args.markdown:
         print(operators_markdown(), end="")
@@ -640,6 +668,32 @@ def build_parser() -> argparse.ArgumentParser:
     edges.add_argument("--no-edges", dest="edges", action="store_false")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=_cmd_render)
+
+    p = sub.add_parser(
+        "view",
+        help="one self-contained HTML page showing a rule file's result or a mesh file",
+        description="A WebGL viewer page that works offline: label colours, orbit controls "
+        "(drag turns, wheel zooms, right-drag pans), a legend with face counts, edges.",
+    )
+    _program_options(p, budget=True)
+    p.add_argument("-o", "--output", required=True, type=Path, help="output HTML page")
+    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=_cmd_view)
+
+    p = sub.add_parser(
+        "watch",
+        help="serve a live page of a rule file on 127.0.0.1, re-run on every save",
+        description="Re-runs the program whenever it (or a file it imports) is saved; the "
+        "page shows the new mesh or the errors, has sliders for the params and paints seed "
+        "faces into the file's paint lines. Ctrl-C stops.",
+    )
+    _program_options(p, budget=True)
+    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (0: any free)")
+    p.add_argument("--png", type=Path, help="also rewrite this PNG after every good run")
+    p.add_argument("-q", "--quiet", action="store_true", help="no line per run")
+    p.set_defaults(run=_cmd_watch)
 
     p = sub.add_parser(
         "compile",
