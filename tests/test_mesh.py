@@ -221,3 +221,69 @@ def test_edge_key_sort_paths_agree(max_bits: int) -> None:
     assert np.array_equal(np.sort(corners), np.arange(5000))
     assert np.array_equal(keys, expected[corners])
     assert np.all(np.diff(keys) >= 0)
+
+
+def _general_topology(mesh: PolyMesh):
+    """The same mesh's topology forced onto the general edge search (no oriented pairing)."""
+    from facelsys.runtime.topology import Topology
+
+    topo = Topology(mesh.face_offsets, mesh.corner_vertex, mesh.n_vertices)
+    topo.__dict__["_oriented_pairs"] = None
+    return topo
+
+
+@settings(max_examples=60, deadline=None)
+@given(closed_meshes())
+def test_oriented_pairing_agrees_with_the_general_edge_search(mesh: PolyMesh) -> None:
+    fast, general = mesh.topology, _general_topology(mesh)
+    assert fast._oriented_pairs is not None
+    assert fast.n_edges == general.n_edges
+    for name in ("edge_of_corner", "edge_corner", "edge_vertices", "opposite_corner", "swing"):
+        assert np.array_equal(getattr(fast, name), getattr(general, name)), name
+
+
+@pytest.mark.parametrize(
+    "defect", ["open_cube", "flipped_face_cube", "cubes_sharing_edge", "duplicated_face_cube"]
+)
+def test_broken_edges_fall_back_to_the_general_search(defect: str) -> None:
+    import defects
+
+    topo = getattr(defects, defect)().topology
+    assert topo._oriented_pairs is None
+    assert not topo.is_closed_manifold_edges
+    assert np.any(topo.opposite_corner < 0)
+
+
+@pytest.mark.parametrize("walk_limit", [64, 2])
+def test_pinched_vertices_by_walking_agree_with_pointer_jumping(
+    walk_limit: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import defects
+
+    from facelsys.runtime import topology
+
+    monkeypatch.setattr(topology, "_MAX_WALK", walk_limit)
+    pinched = defects.cubes_sharing_vertex()
+    topo = pinched.topology
+    assert topo.pinched_vertices.tolist() == np.flatnonzero(topo.vertex_fan_count > 1).tolist()
+    assert len(topo.pinched_vertices) == 1
+    for mesh in (seeds.cube(), seeds.make_seed("torus", 6, 4)):
+        assert mesh.topology.pinched_vertices.tolist() == []
+
+
+@settings(max_examples=40, deadline=None)
+@given(closed_meshes())
+def test_measures_in_blocks_equal_the_whole_mesh_properties(mesh: PolyMesh) -> None:
+    from facelsys.runtime.geometry import measure_faces
+
+    centre = mesh.bounds.mean(axis=0)
+    measures = measure_faces(
+        mesh.vertices, mesh.face_offsets, mesh.corner_vertex, centre, block_corners=7
+    )
+    lengths = mesh.corner_edge_lengths
+    assert np.allclose(
+        measures.edge_lengths_min, np.minimum.reduceat(lengths, mesh.face_offsets[:-1])
+    )
+    assert np.allclose(measures.perimeters, mesh.face_sizes * mesh.face_degree)
+    assert np.allclose(measures.areas, mesh.face_areas)
+    assert math.isclose(measures.volume, mesh.volume, rel_tol=1e-9)

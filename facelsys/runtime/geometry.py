@@ -10,7 +10,12 @@ is exactly that).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+# Corners per block in `measure_faces`: per-block temporaries stay in cache-sized arrays.
+MEASURE_BLOCK_CORNERS = 1 << 18
 
 
 def uniform_degree(face_offsets: np.ndarray) -> int | None:
@@ -133,3 +138,59 @@ def edge_lengths(edge_xyz: np.ndarray) -> np.ndarray:
 def signed_volume(centroids: np.ndarray, newell: np.ndarray, origin: np.ndarray) -> float:
     """Volume enclosed by the faces' centroid fans; positive when normals point outward."""
     return float(np.einsum("ij,ij->", centroids - origin, newell) / 6.0)
+
+
+@dataclass(frozen=True)
+class FaceMeasures:
+    """What the validator needs of the geometry, without keeping per-corner arrays."""
+
+    edge_lengths_min: np.ndarray  # (F,) shortest edge of each face
+    areas: np.ndarray  # (F,) area (of the centroid fan for non-planar faces)
+    perimeters: np.ndarray  # (F,) sum of edge lengths
+    volume: float  # signed enclosed volume about `origin`
+
+
+def measure_faces(
+    vertices: np.ndarray,
+    face_offsets: np.ndarray,
+    corner_vertex: np.ndarray,
+    origin: np.ndarray,
+    block_corners: int = MEASURE_BLOCK_CORNERS,
+) -> FaceMeasures:
+    """Edge lengths, areas and volume of every face, computed block by block of faces.
+
+    The whole-mesh arrays (corner positions, edge vectors: 48 bytes a corner each) would be
+    allocated, touched once and dropped; in blocks they stay small and are reused, which on
+    millions of faces saves more time than the arithmetic takes. Each block is its own small
+    CSR mesh, measured by the same functions as `PolyMesh`'s cached properties."""
+    n_faces = len(face_offsets) - 1
+    shortest = np.empty(n_faces)
+    areas = np.empty(n_faces)
+    perimeters = np.empty(n_faces)
+    volume = 0.0
+    columns = np.ascontiguousarray(vertices.T)  # take() copies a strided source per call
+    cuts = np.searchsorted(face_offsets, np.arange(block_corners, face_offsets[-1], block_corners))
+    bounds = np.unique(np.concatenate([[0], cuts, [n_faces]]))
+    for f0, f1 in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
+        offsets = face_offsets[f0 : f1 + 1] - face_offsets[f0]
+        corners = corner_vertex[face_offsets[f0] : face_offsets[f1]]
+        xyz = np.empty((3, len(corners)))
+        for k in range(3):
+            np.take(columns[k], corners, out=xyz[k], mode="clip")
+        edges = edge_vectors(xyz, _next_in_block(offsets))
+        lengths = edge_lengths(edges)
+        shortest[f0:f1] = np.minimum.reduceat(lengths, offsets[:-1])
+        perimeters[f0:f1] = face_sums(lengths, offsets)
+        corner_face = np.repeat(np.arange(f1 - f0), np.diff(offsets))
+        centroids = face_centroids(xyz, offsets)
+        newell = newell_vectors(xyz, edges, corner_face, offsets, centroids)
+        areas[f0:f1] = 0.5 * row_norms(newell)
+        anchors = xyz[:, offsets[:-1]].T if uniform_degree(offsets) == 3 else centroids
+        volume += signed_volume(anchors, newell, origin)
+    return FaceMeasures(shortest, areas, perimeters, volume)
+
+
+def _next_in_block(offsets: np.ndarray) -> np.ndarray:
+    nxt = np.arange(1, offsets[-1] + 1, dtype=np.int64)
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    return nxt

@@ -21,6 +21,9 @@ import numpy as np
 
 from facelsys.errors import TopologyError
 
+# Highest vertex valence for which `pinched_vertices` walks fans step by step.
+_MAX_WALK = 64
+
 
 def _pointer_rounds(max_cycle: int) -> int:
     """Pointer-jumping rounds that cover a cycle of `max_cycle` elements."""
@@ -42,6 +45,33 @@ class Topology:
     def face_degree(self) -> np.ndarray:
         """(F,) number of corners of each face."""
         return _frozen(np.diff(self.face_offsets))
+
+    @cached_property
+    def uniform_degree(self) -> int | None:
+        """The common face degree of an all-triangle, all-quad, ... mesh, else None: such
+        meshes step between corners by reshaping, with no next/prev index arrays."""
+        if self.n_faces == 0:
+            return None
+        degree = int(self.face_offsets[1] - self.face_offsets[0])
+        if self.n_corners != degree * self.n_faces or np.any(self.face_degree != degree):
+            return None
+        return degree
+
+    def step_within_faces(self, values: np.ndarray, step: int) -> np.ndarray:
+        """(C,) `values` of the corner `step` places ahead in the same face (1 = next,
+        -1 = previous): a column roll on uniform meshes, a gather otherwise."""
+        if step not in (1, -1):
+            raise ValueError(f"step must be 1 or -1, not {step}")
+        degree = self.uniform_degree
+        if degree is None:
+            return values[self.next_corner if step == 1 else self.prev_corner]
+        shift = step % degree
+        table = values.reshape(-1, degree)
+        out = np.empty_like(values)
+        out_table = out.reshape(-1, degree)
+        out_table[:, : degree - shift] = table[:, shift:]
+        out_table[:, degree - shift :] = table[:, :shift]
+        return out
 
     @cached_property
     def corner_face(self) -> np.ndarray:
@@ -74,9 +104,33 @@ class Topology:
     @cached_property
     def corner_head(self) -> np.ndarray:
         """(C,) the vertex each corner's directed edge points to."""
-        return _frozen(self.corner_vertex[self.next_corner])
+        return _frozen(self.step_within_faces(self.corner_vertex, 1))
 
     # -- edges ---------------------------------------------------------------------------
+    @cached_property
+    def _oriented_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """For a mesh whose every edge is used once in each direction (any valid closed
+        oriented mesh): the corners running up (tail < head) and down, both ordered by edge
+        key, and the keys; None otherwise (the general search in `_edge_sort` then applies).
+
+        Sorting the two directions apart pairs the edges with half-size sorts and no search:
+        position k of both lists is edge k, and the lists agree key for key exactly when the
+        edges pair up."""
+        if self.n_corners == 0 or self.n_corners % 2:
+            return None
+        tail, head = self.corner_vertex, self.corner_head
+        up = np.flatnonzero(tail < head)
+        if 2 * len(up) != self.n_corners:
+            return None
+        down = np.flatnonzero(tail > head)
+        if len(down) != len(up):
+            return None
+        up_order, keys = sort_edge_keys(tail[up], head[up], self.n_vertices)
+        down_order, down_keys = sort_edge_keys(head[down], tail[down], self.n_vertices)
+        if not np.array_equal(keys, down_keys) or np.any(keys[1:] == keys[:-1]):
+            return None
+        return _frozen(up[up_order]), _frozen(down[down_order]), _frozen(keys)
+
     @cached_property
     def _edge_sort(self) -> tuple[np.ndarray, np.ndarray]:
         """Corners sorted by undirected edge key, and where each key's run starts."""
@@ -92,72 +146,78 @@ class Topology:
         return sorted_corner, is_start
 
     @cached_property
-    def _all_edges_paired(self) -> bool:
-        """True when every undirected edge is used by exactly two corners (the usual case:
-        then sorted positions 2k and 2k+1 are edge k, and no search is needed)."""
-        _, is_start = self._edge_sort
-        return (
-            self.n_corners % 2 == 0
-            and bool(np.all(is_start[0::2]))
-            and not bool(np.any(is_start[1::2]))
-        )
-
-    @cached_property
     def _edge_starts(self) -> np.ndarray:
-        if self._all_edges_paired:
-            return np.arange(0, self.n_corners, 2, dtype=np.int64)
+        """Sorted-order position where each edge's run of corners starts (general meshes)."""
         return np.flatnonzero(self._edge_sort[1])
 
     @cached_property
     def edge_of_corner(self) -> np.ndarray:
         """(C,) undirected edge id of each corner's edge."""
-        sorted_corner, is_start = self._edge_sort
         edge_of_corner = np.empty(self.n_corners, dtype=np.int64)
-        if self._all_edges_paired:
-            edge_of_corner[sorted_corner] = np.arange(self.n_corners, dtype=np.int64) >> 1
+        pairs = self._oriented_pairs
+        if pairs is not None:
+            up, down, _ = pairs
+            edge_ids = np.arange(len(up), dtype=np.int64)
+            edge_of_corner[up] = edge_ids
+            edge_of_corner[down] = edge_ids
         else:
+            sorted_corner, is_start = self._edge_sort
             edge_of_corner[sorted_corner] = np.cumsum(is_start) - 1
         return _frozen(edge_of_corner)
 
     @cached_property
     def edge_use_count(self) -> np.ndarray:
         """(E,) how many corners use each undirected edge (2 on a closed manifold)."""
-        if self._all_edges_paired:
+        if self._oriented_pairs is not None:
             return _frozen(np.full(self.n_corners // 2, 2, dtype=np.int64))
         return _frozen(np.diff(np.append(self._edge_starts, self.n_corners)))
 
     @property
     def n_edges(self) -> int:
+        if self._oriented_pairs is not None:
+            return self.n_corners // 2
         return len(self._edge_starts)
 
     @cached_property
     def edge_corner(self) -> np.ndarray:
-        """(E,) one corner of each edge (the first in sorted order)."""
+        """(E,) one corner of each edge: the smaller corner id of its corners."""
+        pairs = self._oriented_pairs
+        if pairs is not None:
+            return _frozen(np.minimum(pairs[0], pairs[1]))
         return _frozen(self._edge_sort[0][self._edge_starts])
 
     @cached_property
     def edge_vertices(self) -> np.ndarray:
-        """(E, 2) vertex ids (low, high) of each undirected edge."""
-        c = self.edge_corner
-        a, b = self.corner_vertex[c], self.corner_head[c]
-        return _frozen(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
+        """(E, 2) vertex ids (low, high) of each undirected edge, edges in key order."""
+        pairs = self._oriented_pairs
+        out = np.empty((self.n_edges, 2), dtype=np.int64)
+        if pairs is not None:
+            np.divmod(pairs[2], max(self.n_vertices, 1), out=(out[:, 0], out[:, 1]))
+        else:
+            c = self.edge_corner
+            a, b = self.corner_vertex[c], self.corner_head[c]
+            np.minimum(a, b, out=out[:, 0])
+            np.maximum(a, b, out=out[:, 1])
+        return _frozen(out)
 
     @cached_property
     def opposite_corner(self) -> np.ndarray:
         """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
         exactly two corners running in opposite directions."""
+        opposite = np.full(self.n_corners, -1, dtype=np.int64)
+        pairs = self._oriented_pairs
+        if pairs is not None:
+            up, down, _ = pairs
+            opposite[up] = down
+            opposite[down] = up
+            return _frozen(opposite)
         sorted_corner, _ = self._edge_sort
-        if self._all_edges_paired:
-            first, second = sorted_corner[0::2], sorted_corner[1::2]
-        else:
-            pair_start = self._edge_starts[self.edge_use_count == 2]
-            first, second = sorted_corner[pair_start], sorted_corner[pair_start + 1]
+        pair_start = self._edge_starts[self.edge_use_count == 2]
+        first, second = sorted_corner[pair_start], sorted_corner[pair_start + 1]
         reversed_pair = (self.corner_vertex[first] == self.corner_head[second]) & (
             self.corner_vertex[first] != self.corner_vertex[second]
         )
-        if not reversed_pair.all():
-            first, second = first[reversed_pair], second[reversed_pair]
-        opposite = np.full(self.n_corners, -1, dtype=np.int64)
+        first, second = first[reversed_pair], second[reversed_pair]
         opposite[first] = second
         opposite[second] = first
         return _frozen(opposite)
@@ -165,6 +225,8 @@ class Topology:
     @cached_property
     def is_closed_manifold_edges(self) -> bool:
         """True when every edge is shared by exactly two faces with opposite directions."""
+        if self._oriented_pairs is not None:
+            return True
         return bool(self.n_corners) and bool(np.all(self.opposite_corner >= 0))
 
     # -- vertices ------------------------------------------------------------------------
@@ -177,7 +239,7 @@ class Topology:
     def swing(self) -> np.ndarray:
         """(C,) next corner counter-clockwise around the same vertex; needs closed edges."""
         self._require_closed_edges("swing")
-        return _frozen(self.opposite_corner[self.prev_corner])
+        return _frozen(self.step_within_faces(self.opposite_corner, -1))
 
     @cached_property
     def fan_root(self) -> np.ndarray:
@@ -194,6 +256,34 @@ class Topology:
         """(V,) number of separate corner fans at each vertex (1 on a manifold vertex)."""
         roots = np.flatnonzero(self.fan_root == np.arange(self.n_corners))
         return _frozen(np.bincount(self.corner_vertex[roots], minlength=self.n_vertices))
+
+    @cached_property
+    def pinched_vertices(self) -> np.ndarray:
+        """Vertices whose corners form more than one fan ("bowtie" vertices); needs closed
+        edges.
+
+        Walks the swing cycle from one corner of every vertex at once, a pass per step over the
+        vertices still walking, so each corner is visited once (pointer jumping visits every
+        corner log2(valence) times, twice): a vertex is pinched when its walk comes back before
+        it has seen all its corners. Very high valences fall back to pointer jumping."""
+        valence = self.vertex_valence
+        if valence.max(initial=0) > _MAX_WALK:
+            return _frozen(np.flatnonzero(self.vertex_fan_count > 1))
+        swing = self.swing
+        any_corner = np.empty(self.n_vertices, dtype=np.int64)
+        any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=np.int64)
+        walking = np.flatnonzero(valence > 0)
+        start = any_corner[walking]
+        current = swing[start]
+        unseen = valence[walking] - 1
+        pinched = []
+        while len(walking):
+            back = current == start
+            pinched.append(walking[back & (unseen > 0)])
+            going = ~back & (unseen > 0)
+            walking, start, unseen = walking[going], start[going], unseen[going] - 1
+            current = swing[current[going]]
+        return _frozen(np.sort(np.concatenate(pinched)))
 
     @cached_property
     def _vertex_orbits(self) -> tuple[np.ndarray, np.ndarray]:

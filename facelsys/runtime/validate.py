@@ -26,11 +26,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
-from facelsys.runtime.geometry import uniform_degree
+from facelsys.runtime.geometry import measure_faces
 from facelsys.runtime.mesh import PolyMesh
 
 EXAMPLES_SHOWN = 8
@@ -154,13 +154,14 @@ def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
     """Faces that visit some vertex twice, adjacent or not."""
     topo = mesh.topology
     cv = mesh.corner_vertex
-    degree = uniform_degree(mesh.face_offsets)
+    degree = topo.uniform_degree
     if degree is not None:
         # Compare columns of the (F, d) corner table: corner i with corner i + k.
         table = cv.reshape(-1, degree)
         hit = np.zeros(mesh.n_faces, dtype=bool)
-        for k in range(1, degree // 2 + 1):
-            hit |= (table == np.roll(table, -k, axis=1)).any(axis=1)
+        for i in range(degree):
+            for k in range(1, degree // 2 + 1):
+                hit |= table[:, i] == table[:, (i + k) % degree]
         return np.flatnonzero(hit)
     hit = np.zeros(mesh.n_faces, dtype=bool)
     hit[topo.corner_face[cv == topo.corner_head]] = True
@@ -191,6 +192,13 @@ def _duplicate_faces(mesh: PolyMesh, faces: np.ndarray) -> list[tuple[int, int]]
     return pairs
 
 
+def _row_offsets(rows: np.ndarray, n_rows: int) -> np.ndarray:
+    """(n_rows + 1,) CSR offsets of sorted row ids."""
+    offsets = np.zeros(n_rows + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n_rows), out=offsets[1:])
+    return offsets
+
+
 def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     """Connected components of faces linked through shared edges, as (count, label per face).
 
@@ -199,11 +207,16 @@ def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     so pieces touching at a pinched vertex or a crowded edge still count apart."""
     topo = mesh.topology
     if manifold:
-        edges = topo.edge_vertices
-        graph = coo_matrix(
-            (np.ones(len(edges), np.int8), (edges[:, 0], edges[:, 1])),
+        edges = topo.edge_vertices  # in key order, so sorted by low vertex: CSR rows as they are
+        index_type = np.int32 if mesh.n_vertices < 2**31 else np.int64
+        graph = csr_matrix(
+            (
+                np.ones(len(edges), np.int8),
+                edges[:, 1].astype(index_type),
+                _row_offsets(edges[:, 0], mesh.n_vertices).astype(index_type),
+            ),
             shape=(mesh.n_vertices, mesh.n_vertices),
-        ).tocsr()
+        )
         count, vertex_labels = connected_components(graph, directed=False)
         face_labels = vertex_labels[mesh.corner_vertex[mesh.face_offsets[:-1]]]
         if count > 1:  # unused vertices form pieces of their own: renumber the used ones
@@ -371,7 +384,7 @@ def validate(
 
     edges_ok = topo.is_closed_manifold_edges
     if edges_ok and len(repeated) == 0:
-        pinched = np.flatnonzero(topo.vertex_fan_count > 1)
+        pinched = topo.pinched_vertices
         checks.append(
             Check("vertex_manifold", True, "one fan of faces around every vertex")
             if len(pinched) == 0
@@ -437,23 +450,29 @@ def validate(
     volume: float | None = None
     if finite_ok:
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        lengths = mesh.corner_edge_lengths
-        short = lengths < edge_tolerance * diagonal
-        short_edges = np.unique(topo.edge_of_corner[short]) if short.any() else short[:0]
-        checks.append(
-            Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
-            if len(short_edges) == 0
-            else Check(
-                "short_edge",
-                False,
-                f"{len(short_edges)} edges shorter than {edge_tolerance:g} x the bounding-box "
-                f"diagonal: {_edge_text(topo.edge_vertices[short_edges])}",
-                faces=np.unique(topo.corner_face[short]),
-                edges=topo.edge_vertices[short_edges],
-            )
+        measures = measure_faces(
+            mesh.vertices, mesh.face_offsets, mesh.corner_vertex, mesh.bounds.mean(axis=0)
         )
-        perimeter = mesh.face_sizes * topo.face_degree
-        flat = np.flatnonzero(mesh.face_areas <= area_tolerance * perimeter * perimeter)
+        min_length = edge_tolerance * diagonal
+        if not np.any(measures.edge_lengths_min < min_length):
+            checks.append(
+                Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
+            )
+        else:
+            short = mesh.corner_edge_lengths < min_length
+            short_edges = np.unique(topo.edge_of_corner[short])
+            checks.append(
+                Check(
+                    "short_edge",
+                    False,
+                    f"{len(short_edges)} edges shorter than {edge_tolerance:g} x the "
+                    f"bounding-box diagonal: {_edge_text(topo.edge_vertices[short_edges])}",
+                    faces=np.unique(topo.corner_face[short]),
+                    edges=topo.edge_vertices[short_edges],
+                )
+            )
+        perimeter = measures.perimeters
+        flat = np.flatnonzero(measures.areas <= area_tolerance * perimeter * perimeter)
         checks.append(
             Check("zero_area", True, "no face without area")
             if len(flat) == 0
@@ -464,7 +483,7 @@ def validate(
                 faces=flat,
             )
         )
-        volume = mesh.volume
+        volume = measures.volume
         tiny = max(diagonal, 1e-300) ** 3 * 1e-15
         if volume > tiny:
             checks.append(Check("volume", True, f"signed volume {volume:.6g} > 0"))
