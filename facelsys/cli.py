@@ -517,7 +517,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
         raise ValueError(f"watch runs a .flsys rule file, not {args.file.name}")
     if not args.file.is_file():
         raise ValueError(f"{args.file}: no such file")
-    return serve(args)
+    return serve(args, _defines(args.define))
 
 
 def _cmd_ops(args: argparse.Namespace) -> int:
@@ -725,8 +725,13 @@ def keep_freed_memory() -> bool:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
         return False
-    m_trim_threshold, m_mmap_max = -1, -4
-    return bool(libc.mallopt(m_mmap_max, 0)) and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
+    m_trim_threshold, m_mmap_max, m_arena_max = -1, -4, -8
+    # One arena: memory freed by a worker thread is reused by the main thread and vice versa.
+    return (
+        bool(libc.mallopt(m_mmap_max, 0))
+        and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
+        and bool(libc.mallopt(m_arena_max, 1))
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -22,6 +22,7 @@
 
   // ---- the binary mesh payload ---------------------------------------------------------
   const DTYPES = { float32: Float32Array, uint32: Uint32Array, uint8: Uint8Array };
+  const EDGE_LIMIT = 200000; // above this many faces edges only darken the picture (render.py)
 
   function parsePayload(buffer) {
     const magic = new TextDecoder().decode(new Uint8Array(buffer, 0, 4));
@@ -201,6 +202,7 @@
       bySeed = groupBySeed(triSeed, meta.seed_faces || 0);
     }
     const first = !mesh;
+    if (first && config.edges === "auto") $("edges").checked = meta.faces <= EDGE_LIMIT;
     mesh = { meta, arrays, labels, buffers, vao, bySeed, count };
     setPalette(meta.labels);
     if (first || meta.extent > 2 * camera.extent || meta.extent < camera.extent / 2) frame(meta.extent);
@@ -455,7 +457,7 @@
       body: JSON.stringify({ label, faces }),
     });
     const answer = await reply.json();
-    if (!answer.ok) showError(answer.error);
+    if (!answer.ok) $("hint").textContent = `not painted: ${answer.error}`;
     poll();
   }
 
@@ -520,7 +522,7 @@
     if (hit) paintSeed(hit.seed);
   }
 
-  $("edges").checked = Boolean(config.edges);
+  $("edges").checked = config.edges === true; // "auto": decided by the first mesh's size
   for (const id of ["edges", "lighting"]) $(id).addEventListener("change", requestDraw);
   window.addEventListener("resize", requestDraw);
   $("title").textContent = config.title;
@@ -555,7 +557,7 @@
         if (reply.ok) {
           setMesh(parsePayload(await reply.arrayBuffer()));
           shown = { version: state.version, which };
-          viewer.version = state.version;
+          Object.assign(viewer, shown);
         }
       }
       if (state.building) $("status").textContent = "running…";
