@@ -7,31 +7,47 @@ programs get exact face, edge and vertex counts; stochastic alternatives give th
 count and a bound (every alternative taken at once, which no run can exceed). Guards that read
 geometry or neighbours, and schemes whose counts are not known yet, make the prediction
 inexact: it says so and why.
+
+Global schemes are counted from a census (`facelsys.runtime.census`): faces by degree and,
+where a scheme's faces depend on them, vertices by valence, which every scheme transforms in
+closed form and a rules pass keeps when every face gains the same number of edges per corner.
+Faces at old vertices and edges take the label of a face around them, which a census does not
+follow when labels differ. Where the census cannot be exact, a deterministic program is
+counted on its real connectivity instead: the kernels run on the seed step by step while the
+next step's exactly known size stays within `SIMULATE_FACES` (and the face budget), then the
+census takes over from the real mesh.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import defaultdict
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
 from facelsys.compiler import ir
+from facelsys.errors import FacelsysError
+from facelsys.runtime import census
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import get_operator
 from facelsys.runtime.paint import LABEL_ARGS
-from facelsys.runtime.remesh import COUNTS
 
 Group = tuple[int, tuple[float, ...], int]  # label, label args, degree
+
+# Largest mesh the prediction builds to count on real connectivity (faces after a step).
+SIMULATE_FACES = 200_000
 
 
 @dataclass
 class Counts:
-    """Faces per group, with vertex and face totals."""
+    """Faces per group, with vertex totals and, when known, vertices by valence."""
 
     groups: dict[Group, float] = field(default_factory=lambda: defaultdict(float))
     vertices: float = 0.0
+    valence: dict[int, float] | None = None
 
     @property
     def faces(self) -> float:
@@ -55,6 +71,7 @@ class Prediction:
     notes: tuple[str, ...]
     after_finally: bool = False  # the last row counts the output, after `finally`
     expected_known: bool = True  # False: a guard could not be decided; only max faces holds
+    topology_until: int = 0  # generations up to this one were counted on the real mesh
 
     def to_dict(self) -> dict:
         return {
@@ -62,6 +79,7 @@ class Prediction:
             "notes": list(self.notes),
             "last_row_after_finally": self.after_finally,
             "expected_known": self.expected_known,
+            "topology_until": self.topology_until,
             "generations": [row.__dict__ for row in self.rows],
         }
 
@@ -79,6 +97,10 @@ class Prediction:
             )
         if self.after_finally:
             lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
+        if self.topology_until:
+            lines.append(
+                f"(generations up to {self.topology_until} counted on the seed's connectivity)"
+            )
         lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
         return "\n".join(lines)
 
@@ -92,6 +114,7 @@ class _Predictor:
         self.program = program
         self.notes: list[str] = []
         self.guessed = False
+        self.needs_topology = False  # the census could not follow a scheme exactly
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -128,46 +151,91 @@ class _Predictor:
 
     def rules_pass(self, counts: Counts, generation: int, bound: bool) -> Counts:
         out = Counts(vertices=counts.vertices)
+        gains: set[int | None] = set()
+        made: dict[int, float] = defaultdict(float)  # valences of the new vertices
         for (label, args, degree), count in counts.groups.items():
             env = {"args": args, "gen": float(generation), "degree": float(degree)}
             rule = self.choose(label, env)
             if rule is None:
                 out.groups[(label, args, degree)] += count
+                gains.add(0)
                 continue
             for alternative in rule.alternatives:
                 share = 1.0 if bound else alternative.weight / 100.0
                 self.apply(alternative.apply, (label, args, degree), count * share, env, out)
+            valences = _patch_valences(rule.alternatives, degree) if count else (0, ())
+            gains.add(valences[0])
+            for k in valences[1]:
+                made[k] += count
+        if counts.valence is not None and len(gains) == 1 and None not in gains:
+            # Every old corner gains the same number of edges: old valence k -> k (1 + gain).
+            gain = gains.pop() or 0
+            out.valence = defaultdict(float, made)
+            for k, c in counts.valence.items():
+                out.valence[k * (1 + gain)] += c
+            out.valence = dict(out.valence)
         return out
 
-    def scheme(self, counts: Counts, step: ir.Scheme, euler: int) -> Counts:
-        """A global scheme, `times` times: per-face counts from its table, roles labelled."""
-        faces_of, vertices_of = COUNTS[step.name]
+    def scheme(self, counts: Counts, step: ir.Scheme, where: str) -> Counts:
+        """One application of a global scheme: its census, the roles labelled."""
         outputs = dict(step.outputs)
         constants = {name: e.value for name, e in step.args if isinstance(e, ir.Const)}
-        for _ in range(step.times):
-            faces = counts.faces
-            edges = counts.vertices + faces - euler
-            out = Counts(
-                vertices=0.0 if vertices_of is None else vertices_of(counts.vertices, edges, faces)
+        faces: dict[int, float] = defaultdict(float)
+        for (_, _, n), count in counts.groups.items():
+            faces[n] += count
+        valence = counts.valence
+        if valence is None and census.made(step.name, constants, faces, None, 1.0) is None:
+            self.note(
+                f"scheme '{step.name}' ({where}) makes faces at old vertices, whose valences the "
+                "rules before it leave unknown; they are estimated from the mean valence "
+                "(face totals stay exact for this step)"
             )
-            for (label, args, n), count in counts.groups.items():
-                made_of = faces_of(n, constants)
-                if vertices_of is None:  # kis on some faces: one apex per face it rewrites
-                    out.vertices += count * ("child" in made_of)
-                for role, by_degree in made_of.items():
-                    for degree, made in by_degree.items():
-                        indices = range(n) if made == n else (0,) * made
-                        for i in indices:
-                            env = {"args": args, "i": float(i), "n": float(n)}
-                            choices = self.labels_of(
-                                outputs.get(role), (label, args, n), degree, i, env
-                            )
-                            for group, share in choices:
-                                out.groups[group] += count * share
-            if vertices_of is None:
-                out.vertices += counts.vertices
-            counts = out
-        return counts
+            self.needs_topology = True
+            valence = _mean_valence(sum(n * c for n, c in faces.items()), counts.vertices)
+        made = census.made(step.name, constants, dict(faces), valence, counts.vertices)
+        assert made is not None
+        if not made.exact_degrees:
+            self.note(
+                f"scheme '{step.name}' ({where}): which faces gain corners depends on where the "
+                "selected vertices are; face degrees after it are estimates (counts exact)"
+            )
+            self.needs_topology = True
+        out = Counts(vertices=made.vertices, valence=made.valence)
+        for (label, args, n), count in counts.groups.items():
+            for role, degree, per, i in made.per_face.get(n, ()):
+                env = {"args": args, "i": float(i), "n": float(n)}
+                for group, share in self.labels_of(
+                    outputs.get(role), (label, args, n), degree, i, env
+                ):
+                    out.groups[group] += count * per * share
+        around = self.faces_around(counts)
+        labels = {(label, args) for (label, args, _), _ in around}
+        degrees = {n for (_, _, n), _ in around}
+        for role, degree, number, i in made.shared:
+            output = outputs.get(role)
+            reads = _reads_parent(output)
+            if ("label" in reads and len(labels) > 1) or ("n" in reads and len(degrees) > 1):
+                self.note(
+                    f"scheme '{step.name}' ({where}): its '{role}' faces take the label of a face "
+                    "around them, and the labels there differ; per-label counts are estimates "
+                    "from the label shares (face counts exact)"
+                )
+                self.needs_topology = True
+                parents = around
+            else:  # every face around gives the same: one stands for all
+                parents = around[:1] and [(around[0][0], 1.0)]
+            for parent, part in parents:
+                env = {"args": parent[1], "i": float(i), "n": float(parent[2])}
+                for group, share in self.labels_of(output, parent, degree, i, env):
+                    out.groups[group] += number * part * share
+        return out
+
+    @staticmethod
+    def faces_around(counts: Counts) -> list[tuple[Group, float]]:
+        """Parents of faces made at old vertices and edges: the groups, each weighted by its
+        share of the corners (exact when what the output reads is the same for all)."""
+        total = sum(count * group[2] for group, count in counts.groups.items()) or 1.0
+        return [(g, c * g[2] / total) for g, c in counts.groups.items() if c]
 
     def choose(self, label: int, env: dict) -> ir.Rule | None:
         for rule in self.program.rules_for(label):
@@ -232,6 +300,76 @@ class _Predictor:
         return (out.label, tuple(values), degree)
 
 
+def _mean_valence(corners: float, vertices: float) -> dict[int, float]:
+    """Valences k and k + 1 with the right mean (corners / vertices) and number."""
+    mean = corners / vertices if vertices else 0.0
+    low = math.floor(mean)
+    high = (mean - low) * vertices
+    return {low: vertices - high, low + 1: high}
+
+
+def _reads_parent(output) -> set[str]:
+    """What a scheme role's output reads of the face it is made beside: "label" (it keeps
+    the parent's label, or reads its label arguments) and "n" (the parent's degree)."""
+    if output is None:
+        return {"label"}
+    reads: set[str] = set()
+    labels = output.labels if isinstance(output, ir.Modulus) else (output,)
+    stack = [e for lab in labels for e in lab.args]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, ir.LabelArg):
+            reads.add("label")
+        elif isinstance(e, ir.Query) and e.name == "n":
+            reads.add("n")
+        elif isinstance(e, ir.Unary):
+            stack.append(e.operand)
+        elif isinstance(e, ir.Binary):
+            stack += [e.left, e.right]
+        elif isinstance(e, ir.Func):
+            stack += list(e.args)
+    return reads
+
+
+@lru_cache(maxsize=512)
+def _recipe_valences(operator: str, constants: tuple, n: int) -> tuple[int | None, tuple[int, ...]]:
+    """(edges each corner of an n-gon gains, valences of the vertices the operator makes on
+    it), read off one application to an n-gon prism's cap; gain None if corners differ."""
+    from facelsys.runtime.ops import apply_operator
+    from facelsys.runtime.seeds import prism
+
+    if n < 3:
+        return None, ()
+    cap = prism(n)
+    try:
+        out = apply_operator(cap, operator, [1], **dict(constants)).mesh
+    except (FacelsysError, ValueError):
+        return None, ()
+    before, after = cap.topology.vertex_valence, out.topology.vertex_valence
+    corners = cap.corner_vertex[cap.face_offsets[1] : cap.face_offsets[2]]
+    gains = set((after[corners] - before[corners]).tolist())
+    made = tuple(sorted(after[cap.n_vertices :].tolist()))
+    return (gains.pop() if len(gains) == 1 else None), made
+
+
+def _patch_valences(alternatives, n: int) -> tuple[int | None, tuple[int, ...]]:
+    """Corner gain and new-vertex valences of a rule on an n-gon; gain None when they are
+    not the same for every face it rewrites (alternatives that differ, nested operators)."""
+    results = set()
+    for alternative in alternatives:
+        apply = alternative.apply
+        if any(isinstance(out, ir.Apply) for _, out in apply.outputs):
+            return None, ()
+        spec = get_operator(apply.operator)
+        constants = tuple(
+            (name, e.value)
+            for name, e in apply.args
+            if isinstance(e, ir.Const) and not spec.param(name).per_face
+        )
+        results.add(_recipe_valences(apply.operator, constants, n))
+    return results.pop() if len(results) == 1 else (None, ())
+
+
 _ARITHMETIC = {
     "+": lambda a, b: a + b,
     "-": lambda a, b: a - b,
@@ -257,65 +395,152 @@ def _binary(op: str, a: float, b: float) -> float:
 
 
 def initial_counts(mesh: PolyMesh) -> Counts:
-    """Groups of the painted seed."""
+    """Groups of the painted seed, and its vertices by valence."""
     counts = Counts(vertices=float(mesh.n_vertices))
     args = mesh.face_attrs.get(LABEL_ARGS, np.zeros((mesh.n_faces, 0)))
     keys = np.column_stack([mesh.face_label, mesh.face_degree, args]) if mesh.n_faces else []
     rows, tally = np.unique(np.asarray(keys, dtype=np.float64), axis=0, return_counts=True)
     for row, count in zip(rows, tally, strict=True):
         counts.groups[(int(row[0]), tuple(float(v) for v in row[2:]), int(row[1]))] += count
+    if mesh.topology.is_closed_manifold_edges:
+        valence, number = np.unique(mesh.topology.vertex_valence, return_counts=True)
+        counts.valence = {int(k): float(c) for k, c in zip(valence, number, strict=True)}
     return counts
 
 
-def predict(program: ir.Program, seed: PolyMesh, generations: int | None = None) -> Prediction:
-    """Predicted counts for generations 0..N of `program` started from the painted `seed`."""
+def predict(
+    program: ir.Program,
+    seed: PolyMesh,
+    generations: int | None = None,
+    max_faces: float | None = None,
+) -> Prediction:
+    """Predicted counts for generations 0..N of `program` started from the painted `seed`.
+
+    The census alone first; when it cannot follow a scheme exactly and the program is
+    deterministic, again counting on the real connectivity while it stays small: never a
+    step past `SIMULATE_FACES` faces or `max_faces`, so a budget check allocates no more."""
+    prediction, needs_topology = _predict(program, seed, generations, None)
+    if prediction.exact or not needs_topology or not _deterministic(program):
+        return prediction
+    cap = SIMULATE_FACES if max_faces is None else min(SIMULATE_FACES, max_faces)
+    return _predict(program, seed, generations, cap)[0]
+
+
+def _deterministic(program: ir.Program) -> bool:
+    """No stochastic alternatives and no random guards: one run stands for every run."""
+
+    def random(e) -> bool:
+        if isinstance(e, ir.Rand):
+            return True
+        children = {
+            ir.Unary: lambda: (e.operand,),
+            ir.Binary: lambda: (e.left, e.right),
+            ir.Func: lambda: e.args,
+        }.get(type(e), tuple)()
+        return any(random(c) for c in children)
+
+    return all(
+        len(rule.alternatives) == 1 and (rule.guard is None or not random(rule.guard))
+        for rule in program.rules
+    )
+
+
+class _Topology:
+    """The program run for real on the seed, step by step, while the next step's exactly
+    known size stays within `cap` faces."""
+
+    def __init__(self, program: ir.Program, seed: PolyMesh, cap: float):
+        from facelsys.runtime.interpreter import GENERATION, RULE, Interpreter
+
+        self.interpreter = Interpreter(program)
+        attrs = {
+            **seed.face_attrs,
+            RULE: np.full(seed.n_faces, -1, dtype=np.int32),
+            GENERATION: np.zeros(seed.n_faces, dtype=np.int32),
+        }
+        self.mesh: PolyMesh | None = seed.replace(face_attrs=attrs)
+        self.cap = cap
+        self.sizer = _Predictor(program)  # its notes are not the prediction's
+
+    def step(self, step, generation: int, euler: int) -> Counts | None:
+        """The counts after `step` on the real mesh, or None (and no mesh from now on) when
+        the step would pass the cap or cannot run."""
+        mesh = self.mesh
+        assert mesh is not None
+        now = initial_counts(mesh)
+        if isinstance(step, ir.RulesPass):
+            size = self.sizer.rules_pass(now, generation, bound=True).faces
+        else:
+            size = self.sizer.scheme(now, step, "").faces
+        try:
+            if size > self.cap:
+                raise OverflowError
+            if isinstance(step, ir.RulesPass):
+                self.mesh = self.interpreter.rules_pass(mesh, generation)
+            else:
+                self.mesh = self.interpreter.scheme(mesh, step, generation)
+        except (OverflowError, FacelsysError):
+            self.mesh = None
+            return None
+        return initial_counts(self.mesh)
+
+
+def _predict(
+    program: ir.Program, seed: PolyMesh, generations: int | None, cap: float | None
+) -> tuple[Prediction, bool]:
     generations = program.generations if generations is None else generations
     predictor = _Predictor(program)
+    topology = _Topology(program, seed, cap) if cap is not None else None
     euler = seed.n_vertices - seed.n_edges + seed.n_faces
     expected = initial_counts(seed)
     bound = initial_counts(seed)
     names = [label.name for label in program.labels]
     rows = [_row(0, expected, bound, euler, names, seed)]
-    stopped = False
-    for generation in range(1, generations + 1):
-        for step in program.steps_of(generation):
-            if isinstance(step, ir.RulesPass):
+    topology_until = 0
+
+    def run(step, generation: int, where: str) -> None:
+        """Counts through one step (schemes once per `times`)."""
+        nonlocal expected, bound
+        repeats = 1 if isinstance(step, ir.RulesPass) else step.times
+        for _ in range(repeats):
+            one = step if isinstance(step, ir.RulesPass) else dataclasses.replace(step, times=1)
+            if topology is not None and topology.mesh is not None:
+                counts = topology.step(one, generation, euler)
+                if counts is not None:
+                    expected = bound = counts
+                    continue  # else the census carries on from the last real mesh's counts
+            if isinstance(one, ir.RulesPass):
                 expected = predictor.rules_pass(expected, generation, bound=False)
                 bound = predictor.rules_pass(bound, generation, bound=True)
-            elif step.name in COUNTS and COUNTS[step.name][0] is not None:
-                expected = predictor.scheme(expected, step, euler)
-                bound = predictor.scheme(bound, step, euler)
-            else:
-                predictor.note(
-                    f"scheme '{step.name}' makes faces whose degrees the table does not track "
-                    f"(generation {generation}); the table stops there"
-                )
-                stopped = True
-                break
-        if stopped:
-            break
+                continue
+            expected = predictor.scheme(expected, one, where)
+            bound = predictor.scheme(bound, one, where)
+
+    for generation in range(1, generations + 1):
+        for step in program.steps_of(generation):
+            run(step, generation, f"generation {generation}")
+        if topology is not None and topology.mesh is not None:
+            topology_until = generation
         rows.append(_row(generation, expected, bound, euler, names, seed))
-    after_finally = False
-    if not stopped and program.final:
+    after_finally = bool(program.final)
+    if program.final:
         for step in program.final:
-            if step.name not in COUNTS or COUNTS[step.name][0] is None:
-                predictor.note(f"scheme '{step.name}' has no face counts yet (finally)")
-                break
-            expected = predictor.scheme(expected, step, euler)
-            bound = predictor.scheme(bound, step, euler)
-        else:
-            last = rows[-1].generation
-            rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
-            after_finally = True
+            run(step, program.generations + 1, "finally")
+        last = rows[-1].generation
+        rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
+        if topology_until and (topology is None or topology.mesh is None):
+            topology_until = min(topology_until, last - 1)  # finally ran on the census
     if any(len(rule.alternatives) > 1 for rule in program.rules):
         predictor.note("stochastic alternatives: faces are expected counts, max faces a bound")
-    return Prediction(
+    prediction = Prediction(
         tuple(rows),
         not predictor.notes,
         tuple(predictor.notes),
         after_finally,
         expected_known=not predictor.guessed,
+        topology_until=topology_until,
     )
+    return prediction, predictor.needs_topology
 
 
 def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> GenerationCounts:

@@ -1,0 +1,183 @@
+"""Face-count prediction through every global scheme: the census against the kernels, and
+predicted counts against real runs of random programs mixing extrusions and schemes."""
+
+from __future__ import annotations
+
+from collections import Counter, defaultdict
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from facelsys.compiler import compile_source
+from facelsys.runtime.census import made
+from facelsys.runtime.interpreter import Interpreter, check_budget
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.paint import painted_seed, seed_mesh
+from facelsys.runtime.predict import _predict, predict
+from facelsys.runtime.remesh import KERNELS
+from facelsys.runtime.schemes import SCHEMES
+from facelsys.testing import operated_meshes
+
+SELECTIVE = ("kis", "truncate", "loft", "dual_kis", "dual_truncate")
+
+
+def _hist(values) -> dict[int, float]:
+    return {int(k): float(c) for k, c in Counter(values.tolist()).items()}
+
+
+@settings(max_examples=12, deadline=None)
+@given(operated_meshes(max_steps=2, max_faces=300), st.sampled_from([3, 4, 5]))
+def test_census_says_what_every_kernel_makes(mesh: PolyMesh, degree: int) -> None:
+    faces = _hist(mesh.face_degree)
+    valence = _hist(mesh.topology.vertex_valence)
+    for name, kernel in KERNELS.items():
+        for args in [{}, {"degree": degree}] if name in SELECTIVE else [{}]:
+            result = kernel(mesh, **args)
+            out = result.mesh
+            census = made(name, args, faces, valence, mesh.n_vertices)
+            assert census is not None
+            expected: dict[tuple[str, int], float] = defaultdict(float)
+            for n, items in census.per_face.items():
+                for role, size, count, _ in items:
+                    expected[(role, size)] += count * faces[n]
+            for role, size, count, _ in census.shared:
+                expected[(role, size)] += count
+            roles = [result.roles[r] for r in result.role.tolist()]
+            got = Counter(zip(roles, out.face_degree.tolist(), strict=True))
+            assert sum(expected.values()) == out.n_faces, (name, args)
+            if census.exact_degrees:
+                assert {k: v for k, v in expected.items() if v} == dict(got), (name, args)
+            assert census.vertices == out.n_vertices, (name, args)
+            if census.valence is not None:
+                assert {k: v for k, v in census.valence.items() if v} == _hist(
+                    out.topology.vertex_valence
+                ), (name, args)
+
+
+def _program(text: str):
+    program = compile_source(text).program
+    return program, painted_seed(program, seed_mesh(program, None), program.random_seed)
+
+
+def _run(program, mesh: PolyMesh) -> list[PolyMesh]:
+    interpreter = Interpreter(program)
+    mesh = interpreter.start()
+    meshes = [mesh]
+    out = interpreter.run(mesh, program.generations, progress=lambda g, n, m: meshes.append(m))
+    meshes[-1] = interpreter.finish(out)
+    return meshes
+
+
+def _per_label(mesh: PolyMesh) -> dict[str, float]:
+    names = mesh.labels.names
+    return {names[k]: float(c) for k, c in Counter(mesh.face_label.tolist()).items()}
+
+
+def _assert_matches(prediction, meshes: list[PolyMesh]) -> None:
+    assert [row.faces for row in prediction.rows] == [m.n_faces for m in meshes]
+    assert prediction.rows[-1].vertices == meshes[-1].n_vertices
+    for row, mesh in zip(prediction.rows, meshes, strict=True):
+        assert {k: v for k, v in row.per_label.items() if v} == _per_label(mesh)
+
+
+LABELS = ("A", "B", "C")
+OPERATORS = ("extrude", "inset", "stellate", "octahedral", "keep")
+SCHEME_NAMES = sorted(name for name in SCHEMES if name != "loop_style")  # smooth needs tris
+
+
+@st.composite
+def programs(draw) -> str:
+    seed = draw(st.sampled_from(["cube", "tetrahedron", "prism(5)", "pyramid(4)", "octahedron"]))
+    lines = [f"seed {seed}", f"generations {draw(st.integers(1, 2))}"]
+    lines += [f"label {name}" for name in LABELS] + ["paint A", "paint B where face == 0"]
+    for label in draw(st.lists(st.sampled_from(LABELS), min_size=1, max_size=2, unique=True)):
+        operator = draw(st.sampled_from(OPERATORS))
+        roles = {"extrude": ("top", "sides"), "inset": ("top", "sides"), "stellate": ("sides",),
+                 "octahedral": ("top", "sides", "corners"), "keep": ()}[operator]  # fmt: skip
+        outputs = ", ".join(
+            f"{role}: {draw(st.sampled_from((*LABELS, '[A, C]', '[B, C] start 1')))}"
+            for role in roles
+            if draw(st.booleans())
+        )
+        lines.append(f"rule {label} -> {operator}" + (f" {{ {outputs} }}" if outputs else ""))
+
+    def scheme() -> str:
+        name = draw(st.sampled_from(SCHEME_NAMES))
+        spec = SCHEMES[name]
+        args = ""
+        if any(p.name == "degree" for p in spec.params) and draw(st.booleans()):
+            args = f"(degree: {draw(st.sampled_from([3, 4, 5]))})"
+        roles = [r.name for r in spec.roles if draw(st.booleans())]
+        mapping = ", ".join(f"{role}: {draw(st.sampled_from(LABELS))}" for role in roles)
+        return name + args + (f" {{ {mapping} }}" if mapping else "")
+
+    where = draw(st.sampled_from(["each", "at", "finally", "each+finally"]))
+    if where.startswith("each"):
+        order = draw(st.booleans())
+        lines.append(f"each {{ {'rules ' if order else ''}{scheme()}{'' if order else ' rules'} }}")
+    if where == "at":
+        lines.append(f"at 1 {{ rules {scheme()} }}")
+    if where.endswith("finally"):
+        lines.append(f"finally {{ {scheme()} }}")
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(programs())
+def test_prediction_equals_the_run_for_random_programs(text: str) -> None:
+    program, mesh = _program(text)
+    meshes = _run(program, mesh)
+    prediction = predict(program, mesh)
+    assert prediction.exact, (text, prediction.notes)
+    _assert_matches(prediction, meshes)
+    census, _ = _predict(program, mesh, None, None)
+    if census.exact:  # the census alone, where it claims to be exact, is
+        _assert_matches(census, meshes)
+
+
+@pytest.mark.parametrize(
+    "steps",
+    [
+        "finally { dual ambo truncate(degree: 3) }",
+        "each { rules corner_cutting { edge: C, vertex: C } }",
+        "each { truncate { vertex: C } rules } finally { bevel { vertex: B, edge: C } }",
+        "at 2 { dual_kis(degree: 4) } finally { honeycomb { vertex: C } }",
+        "each { rules snub { vertex: C, edge: C } }",
+    ],
+)
+def test_the_census_alone_is_exact_where_the_labels_are_known(steps: str) -> None:
+    text = (
+        "seed cube\ngenerations 2\nlabel A\nlabel B\nlabel C\npaint A\n"
+        "rule A -> extrude { top: A, sides: A }\nrule C -> inset { top: C, sides: C }\n"
+        + steps
+        + "\n"
+    )
+    program, mesh = _program(text)
+    census, needs_topology = _predict(program, mesh, None, None)
+    assert census.exact and not needs_topology, census.notes
+    assert census.topology_until == 0
+    _assert_matches(census, _run(program, mesh))
+
+
+def test_mixed_labels_are_counted_on_the_topology_within_the_budget() -> None:
+    text = (
+        "seed cube\ngenerations 3\nlabel A\nlabel B\npaint A\npaint B where face == 0\n"
+        "rule B -> extrude { top: B, sides: A }\neach { rules dual ambo }\n"
+    )
+    program, mesh = _program(text)
+    census, needs_topology = _predict(program, mesh, None, None)
+    assert needs_topology and not census.exact
+    actual = _run(program, mesh)
+    assert census.rows[1].faces == actual[1].n_faces  # valences estimated, totals exact
+    prediction = predict(program, mesh)
+    assert prediction.exact and prediction.topology_until == 3
+    _assert_matches(prediction, actual)
+    # A budget at generation 1's size: the real mesh stops before generation 2, the census
+    # goes on from generation 1's real counts.
+    budget = int(prediction.rows[1].faces)
+    small = predict(program, mesh, max_faces=budget)
+    assert small.topology_until == 1
+    assert [row.faces for row in small.rows[:3]] == [m.n_faces for m in actual[:3]]
+    message = check_budget(program, mesh, 3, budget)
+    assert message is not None and "generation 2" in message
