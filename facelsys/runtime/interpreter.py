@@ -380,7 +380,7 @@ def check_budget(
     program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
 ) -> str | None:
     """A message when the prediction says the run would exceed `max_faces`, else None."""
-    prediction = predict(program, seed, generations)
+    prediction = predict(program, seed, generations, max_faces=max_faces)
     for row in prediction.rows:
         if row.faces_max > max_faces:
             growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]
