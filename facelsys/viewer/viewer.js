@@ -427,7 +427,7 @@
     }
     $("hint").textContent = paint.choice
       ? `painting ${paint.choice.erase ? "erase" : paint.choice.name}: click or drag over faces ` +
-        "(their seed faces are painted); shift-drag or right-drag turns the view"
+        "(their seed faces are painted); shift-drag turns the view, right-drag pans"
       : canPaint
         ? "pick a label to paint seed faces with it"
         : "";
