@@ -167,14 +167,15 @@ class Session:
         except CompileError as error:
             text = render_all(error.errors, error.sources)
             files = {Path(name) for name in error.sources if not name.startswith("<")}
-            self._publish_error(f"{text}\n{len(error.errors)} error(s)", files)
+            count = len(error.errors)
+            self._publish_error(f"{text}\n{count} error{'s' if count != 1 else ''}", files)
             return
         except Exception as error:  # the page shows any failure; the server keeps running
             self._publish_error(f"{type(error).__name__}: {error}")
             return
-        program, compiled_files, start, mesh = outcome
+        program, compiled_files, start, mesh, generations = outcome
         result_payload = mesh_payload(
-            mesh, {"summary": f"{program.generations} generations", "seed_faces": start.n_faces}
+            mesh, {"summary": f"generation {generations}", "seed_faces": start.n_faces}
         )
         seed_payload = mesh_payload(start, {"summary": "seed", "seed_faces": start.n_faces})
         with self.lock:
@@ -221,7 +222,7 @@ class Session:
         report = validate(mesh)
         if not report.ok:
             raise ValueError(f"the result is not a valid mesh\n{report}")
-        return program, files, start, mesh
+        return program, files, start, mesh, generations
 
     def _publish_error(self, text: str, files: set[Path] | None = None) -> None:
         with self.lock:

@@ -225,12 +225,13 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
     assert counts["Roof"] == sum(label == "Roof" for label in painted.values())
 
 
-def test_watch_command_stops_cleanly_on_ctrl_c(tmp_path: Path) -> None:
-    program = tmp_path / "cube.flsys"
+def test_watch_command_rewrites_a_png_and_stops_cleanly_on_ctrl_c(tmp_path: Path) -> None:
+    program, picture = tmp_path / "cube.flsys", tmp_path / "cube.png"
     _save(tmp_path / "colours.flsys", COLOURS)
     _save(program, PROGRAM)
+    command = ["watch", str(program), "--port", "0", "--png", str(picture), "-q"]
     process = subprocess.Popen(
-        [sys.executable, "-m", "facelsys.cli", "watch", str(program), "--port", "0", "-q"],
+        [sys.executable, "-m", "facelsys.cli", *command],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -239,6 +240,7 @@ def test_watch_command_stops_cleanly_on_ctrl_c(tmp_path: Path) -> None:
         line = process.stdout.readline()
         client = Client(re.search(r"http://\S+/", line).group(0))
         assert client.settled()["version"] == 1
+        _wait(picture.exists, "the PNG")
     finally:
         process.send_signal(signal.SIGINT)
         assert process.wait(timeout=20) == 0
