@@ -104,6 +104,9 @@ def test_corner_topology_laws(mesh: PolyMesh) -> None:
     assert topo.n_edges * 2 == mesh.n_corners
     # Swing stays at the vertex; orbits list each vertex's corners once, in swing order.
     assert np.array_equal(cv[topo.swing], cv)
+    assert topo.pinched_vertices.tolist() == []
+    low, high = topo.edge_vertex_columns(np.int32)
+    assert np.array_equal(np.stack([low, high], axis=1), topo.edge_vertices)
     offsets, ordered = topo.vertex_corner_offsets, topo.vertex_corners
     assert np.array_equal(np.sort(ordered), c)
     assert np.array_equal(np.diff(offsets), topo.vertex_valence)

@@ -21,6 +21,9 @@ import numpy as np
 
 from facelsys.errors import TopologyError
 
+# Elements per block where a whole-array temporary is not worth its memory.
+_BLOCK = 1 << 20
+
 # Highest vertex valence for which `pinched_vertices` walks fans step by step.
 _MAX_WALK = 64
 
@@ -125,6 +128,7 @@ class Topology:
         down = np.flatnonzero(tail > head)
         if len(down) != len(up):
             return None
+        # One after the other: at ~30 bytes a corner, two sorts at once would double the peak.
         up_order, keys = sort_edge_keys(tail[up], head[up], self.n_vertices)
         down_order, down_keys = sort_edge_keys(head[down], tail[down], self.n_vertices)
         if not np.array_equal(keys, down_keys) or np.any(keys[1:] == keys[:-1]):
@@ -200,6 +204,21 @@ class Topology:
             np.maximum(a, b, out=out[:, 1])
         return _frozen(out)
 
+    def edge_vertex_columns(self, dtype: type = np.int64) -> tuple[np.ndarray, np.ndarray]:
+        """The two columns of `edge_vertices` as arrays of `dtype`, without building the
+        (E, 2) int64 array when the edges came from oriented pairing (graphs want int32)."""
+        pairs = self._oriented_pairs
+        if pairs is None or "edge_vertices" in self.__dict__:
+            ev = self.edge_vertices
+            return ev[:, 0].astype(dtype), ev[:, 1].astype(dtype)
+        keys = pairs[2]
+        low, high = np.empty(len(keys), dtype), np.empty(len(keys), dtype)
+        v = max(self.n_vertices, 1)
+        for start in range(0, len(keys), _BLOCK):
+            block = slice(start, start + _BLOCK)
+            low[block], high[block] = np.divmod(keys[block], v)
+        return low, high
+
     @cached_property
     def opposite_corner(self) -> np.ndarray:
         """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
@@ -269,12 +288,14 @@ class Topology:
         valence = self.vertex_valence
         if valence.max(initial=0) > _MAX_WALK:
             return _frozen(np.flatnonzero(self.vertex_fan_count > 1))
-        swing = self.swing
+        self._require_closed_edges("pinched_vertices")
+        swing = self.__dict__.get("swing")
+        swing_of = swing.__getitem__ if swing is not None else self._swing_of
         any_corner = np.empty(self.n_vertices, dtype=np.int64)
         any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=np.int64)
         walking = np.flatnonzero(valence > 0)
         start = any_corner[walking]
-        current = swing[start]
+        current = swing_of(start)
         unseen = valence[walking] - 1
         pinched = []
         while len(walking):
@@ -282,8 +303,17 @@ class Topology:
             pinched.append(walking[back & (unseen > 0)])
             going = ~back & (unseen > 0)
             walking, start, unseen = walking[going], start[going], unseen[going] - 1
-            current = swing[current[going]]
+            current = swing_of(current[going])
         return _frozen(np.sort(np.concatenate(pinched)))
+
+    def _swing_of(self, corners: np.ndarray) -> np.ndarray:
+        """`swing[corners]` without the (C,) swing array: a few corners at a time."""
+        degree = self.uniform_degree
+        if degree is None:
+            return self.opposite_corner[self.prev_corner[corners]]
+        prev = corners - 1
+        prev[corners % degree == 0] += degree
+        return self.opposite_corner[prev]
 
     @cached_property
     def _vertex_orbits(self) -> tuple[np.ndarray, np.ndarray]:
@@ -354,7 +384,9 @@ def sort_edge_keys(
     corner_mask = np.uint64((1 << corner_bits) - 1)
     spare = low_bits + high_bits + corner_bits - max_bits
     if spare <= 0:
-        packed = (low * v + high).view(np.uint64)
+        packed = low * v
+        packed += high
+        packed = packed.view(np.uint64)
         packed <<= np.uint64(corner_bits)
         packed |= np.arange(n, dtype=np.uint64)
         packed.sort()
@@ -367,16 +399,24 @@ def sort_edge_keys(
     shift = low_bits - spare
     bucket = (low >> shift).astype(np.uint16)
     order = np.argsort(bucket, kind="stable")  # radix sort on 16-bit keys
-    reduced = (low & ((1 << shift) - 1)) * v + high
-    packed = reduced[order].view(np.uint64)
+    bounds = np.searchsorted(bucket[order], np.arange((1 << spare) + 1))
+    del bucket
+    packed = low[order]
+    packed &= (1 << shift) - 1
+    packed *= v
+    packed += high[order]
+    packed = packed.view(np.uint64)
     packed <<= np.uint64(corner_bits)
     packed |= order.view(np.uint64)
-    bounds = np.searchsorted(bucket[order], np.arange((1 << spare) + 1))
     for start, stop in itertools.pairwise(bounds):  # over buckets, not faces
         if stop - start > 1:
             packed[start:stop].sort()
-    sorted_corner = (packed & corner_mask).view(np.int64)
-    return sorted_corner, low[sorted_corner] * v + high[sorted_corner]
+    sorted_corner = np.bitwise_and(packed, corner_mask, out=order.view(np.uint64)).view(np.int64)
+    packed >>= np.uint64(corner_bits)
+    keys = packed.view(np.int64)
+    for bucket_id, (start, stop) in enumerate(itertools.pairwise(bounds)):
+        keys[start:stop] += (bucket_id << shift) * v  # the bits the bucket stood for
+    return sorted_corner, keys
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

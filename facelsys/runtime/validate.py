@@ -22,8 +22,10 @@ A check that depends on an earlier failed one is reported as not run, never as p
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -34,6 +36,7 @@ from facelsys.runtime.geometry import measure_faces
 from facelsys.runtime.mesh import PolyMesh
 
 EXAMPLES_SHOWN = 8
+T = TypeVar("T")
 
 # The checks about connectivity alone: an operator or scheme keeps all of these by construction,
 # whatever its parameters (the geometric ones can fail for degenerate settings).
@@ -207,16 +210,15 @@ def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     so pieces touching at a pinched vertex or a crowded edge still count apart."""
     topo = mesh.topology
     if manifold:
-        edges = topo.edge_vertices  # in key order, so sorted by low vertex: CSR rows as they are
         index_type = np.int32 if mesh.n_vertices < 2**31 else np.int64
+        # Edges come in key order, so sorted by their low vertex: CSR rows as they are.
+        low, high = topo.edge_vertex_columns(index_type)
+        row_offsets = _row_offsets(low, mesh.n_vertices).astype(index_type)
         graph = csr_matrix(
-            (
-                np.ones(len(edges), np.int8),
-                edges[:, 1].astype(index_type),
-                _row_offsets(edges[:, 0], mesh.n_vertices).astype(index_type),
-            ),
+            (np.ones(len(low), np.int8), high, row_offsets),
             shape=(mesh.n_vertices, mesh.n_vertices),
         )
+        del low, high
         count, vertex_labels = connected_components(graph, directed=False)
         face_labels = vertex_labels[mesh.corner_vertex[mesh.face_offsets[:-1]]]
         if count > 1:  # unused vertices form pieces of their own: renumber the used ones
@@ -318,6 +320,15 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
     return checks
 
 
+def _in_background(function: Callable[..., T], *args: Any) -> Future[T]:
+    """Start `function(*args)` on a thread of its own; the future holds its result."""
+    pool = ThreadPoolExecutor(max_workers=1)
+    try:
+        return pool.submit(function, *args)
+    finally:
+        pool.shutdown(wait=False)
+
+
 def validate(
     mesh: PolyMesh, *, edge_tolerance: float = 1e-9, area_tolerance: float = 1e-12
 ) -> ValidationReport:
@@ -335,6 +346,14 @@ def validate(
     finite_rows = np.isfinite(mesh.vertices).all(axis=1)
     bad_vertices = np.flatnonzero(used & ~finite_rows)
     finite_ok = len(bad_vertices) == 0
+    if finite_ok:  # the geometry runs beside the topology checks (numpy releases the GIL)
+        geometry = _in_background(
+            measure_faces,
+            mesh.vertices,
+            mesh.face_offsets,
+            mesh.corner_vertex,
+            mesh.bounds.mean(axis=0),
+        )
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -450,9 +469,7 @@ def validate(
     volume: float | None = None
     if finite_ok:
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        measures = measure_faces(
-            mesh.vertices, mesh.face_offsets, mesh.corner_vertex, mesh.bounds.mean(axis=0)
-        )
+        measures = geometry.result()
         min_length = edge_tolerance * diagonal
         if not np.any(measures.edge_lengths_min < min_length):
             checks.append(
