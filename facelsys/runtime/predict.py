@@ -99,7 +99,7 @@ class Prediction:
             lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
         if self.topology_until:
             lines.append(
-                f"(generations up to {self.topology_until} counted on the seed's connectivity)"
+                f"(generations up to {self.topology_until} counted on the real mesh)"
             )
         lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
         return "\n".join(lines)

@@ -155,6 +155,8 @@ def _dual_schemes() -> dict[str, SchemeSpec]:
     for name, layout in VERTEX_LAYOUT.items():
         kinds = dict.fromkeys(_SWAPPED[kind] for kind, _ in layout(1, 1, 1, 1))
         spec = SCHEMES[name]
+        if any(p.name == "degree" for p in spec.params):  # old vertices left uncut or unkissed
+            kinds.setdefault(_SWAPPED["vertex"])
         out[f"dual_{name}"] = SchemeSpec(
             f"dual_{name}",
             f"the dual of {name} (d {name} d)",
