@@ -69,7 +69,8 @@ KERNELS.update({f"dual_{name}": dual_of(name, KERNELS[name]) for name in VERTEX_
 
 # What each scheme makes of one n-gon with the step's constant arguments ({role: {degree:
 # count}}), and the new vertex count from the old (V, E, F), or None when that depends on which
-# faces the arguments select: face-count prediction reads these; the tests check the kernels.
+# faces the arguments select; the tests check the kernels against these (face-count
+# prediction reads the fuller census of facelsys.runtime.census).
 COUNTS = {
     "loop_style": (lambda n, args: {"face": {n: 1}, "corner": {3: n}}, lambda v, e, f: v + e),
     "catmull_clark": (lambda n, args: {"child": {4: n}}, lambda v, e, f: v + e + f),
@@ -107,8 +108,8 @@ COUNTS = {
 }
 COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
 COUNTS.update({f"dual_{name}": (None, None) for name in VERTEX_LAYOUT})
-# None: the scheme makes faces at old vertices or edges, whose degrees (valences) or labels the
-# face-count table does not track per face; prediction stops there and says so.
+# None: the scheme makes faces at old vertices or edges, whose degrees are valences, not a
+# function of one face's degree.
 
 __all__ = [
     "ALIASES",
