@@ -83,7 +83,7 @@ def _assert_matches(prediction, meshes: list[PolyMesh]) -> None:
 
 LABELS = ("A", "B", "C")
 OPERATORS = ("extrude", "inset", "stellate", "octahedral", "keep")
-SCHEME_NAMES = sorted(name for name in SCHEMES if name != "loop_style")  # smooth needs tris
+SCHEME_NAMES = sorted(SCHEMES)
 
 
 @st.composite
@@ -119,11 +119,11 @@ def programs(draw) -> str:
     if where == "at":
         lines.append(f"at 1 {{ rules {scheme()} }}")
     if where.endswith("finally"):
-        lines.append(f"finally {{ {scheme()} }}")
+        lines.append(f"finally {{ {scheme()}{draw(st.sampled_from(['', ' times 2']))} }}")
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(programs())
 def test_prediction_equals_the_run_for_random_programs(text: str) -> None:
     program, mesh = _program(text)

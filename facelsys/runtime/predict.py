@@ -98,9 +98,7 @@ class Prediction:
         if self.after_finally:
             lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
         if self.topology_until:
-            lines.append(
-                f"(generations up to {self.topology_until} counted on the real mesh)"
-            )
+            lines.append(f"(generations up to {self.topology_until} counted on the real mesh)")
         lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
         return "\n".join(lines)
 
@@ -176,7 +174,7 @@ class _Predictor:
             out.valence = dict(out.valence)
         return out
 
-    def scheme(self, counts: Counts, step: ir.Scheme, where: str) -> Counts:
+    def scheme(self, counts: Counts, step: ir.Scheme) -> Counts:
         """One application of a global scheme: its census, the roles labelled."""
         outputs = dict(step.outputs)
         constants = {name: e.value for name, e in step.args if isinstance(e, ir.Const)}
@@ -186,7 +184,7 @@ class _Predictor:
         valence = counts.valence
         if valence is None and census.made(step.name, constants, faces, None, 1.0) is None:
             self.note(
-                f"scheme '{step.name}' ({where}) makes faces at old vertices, whose valences the "
+                f"scheme '{step.name}' makes faces at old vertices, whose valences the "
                 "rules before it leave unknown; they are estimated from the mean valence "
                 "(face totals stay exact for this step)"
             )
@@ -196,7 +194,7 @@ class _Predictor:
         assert made is not None
         if not made.exact_degrees:
             self.note(
-                f"scheme '{step.name}' ({where}): which faces gain corners depends on where the "
+                f"scheme '{step.name}': which faces gain corners depends on where the "
                 "selected vertices are; face degrees after it are estimates (counts exact)"
             )
             self.needs_topology = True
@@ -216,7 +214,7 @@ class _Predictor:
             reads = _reads_parent(output)
             if ("label" in reads and len(labels) > 1) or ("n" in reads and len(degrees) > 1):
                 self.note(
-                    f"scheme '{step.name}' ({where}): its '{role}' faces take the label of a face "
+                    f"scheme '{step.name}': its '{role}' faces take the label of a face "
                     "around them, and the labels there differ; per-label counts are estimates "
                     "from the label shares (face counts exact)"
                 )
@@ -471,7 +469,7 @@ class _Topology:
         if isinstance(step, ir.RulesPass):
             size = self.sizer.rules_pass(now, generation, bound=True).faces
         else:
-            size = self.sizer.scheme(now, step, "").faces
+            size = self.sizer.scheme(now, step).faces
         try:
             if size > self.cap:
                 raise OverflowError
@@ -498,7 +496,7 @@ def _predict(
     rows = [_row(0, expected, bound, euler, names, seed)]
     topology_until = 0
 
-    def run(step, generation: int, where: str) -> None:
+    def run(step, generation: int) -> None:
         """Counts through one step (schemes once per `times`)."""
         nonlocal expected, bound
         repeats = 1 if isinstance(step, ir.RulesPass) else step.times
@@ -513,19 +511,19 @@ def _predict(
                 expected = predictor.rules_pass(expected, generation, bound=False)
                 bound = predictor.rules_pass(bound, generation, bound=True)
                 continue
-            expected = predictor.scheme(expected, one, where)
-            bound = predictor.scheme(bound, one, where)
+            expected = predictor.scheme(expected, one)
+            bound = predictor.scheme(bound, one)
 
     for generation in range(1, generations + 1):
         for step in program.steps_of(generation):
-            run(step, generation, f"generation {generation}")
+            run(step, generation)
         if topology is not None and topology.mesh is not None:
             topology_until = generation
         rows.append(_row(generation, expected, bound, euler, names, seed))
     after_finally = bool(program.final)
     if program.final:
         for step in program.final:
-            run(step, program.generations + 1, "finally")
+            run(step, program.generations + 1)
         last = rows[-1].generation
         rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
         if topology_until and (topology is None or topology.mesh is None):
