@@ -48,11 +48,14 @@ label Side #2850e0
 
 
 def _save(path: Path, text: str) -> None:
-    """Write as an editor would, the modification time surely later than before."""
+    """Save as many editors do (a new file renamed over the old one) in one step the watcher
+    sees, its modification time surely later than before."""
     before = path.stat().st_mtime_ns if path.exists() else 0
-    path.write_text(text)
+    fresh = path.with_name(path.name + ".new")
+    fresh.write_text(text)
     stamp = max(time.time_ns(), before + 10_000_000)
-    os.utime(path, ns=(stamp, stamp))
+    os.utime(fresh, ns=(stamp, stamp))
+    fresh.replace(path)
 
 
 def _wait(condition: Callable[[], Any], what: str, timeout: float = 20.0) -> Any:
@@ -202,7 +205,7 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
         state = client.settled()
         faces = painted_faces(program.read_text())
         assert {first["seed"], second["seed"]} <= set(faces) and set(faces.values()) == {"Roof"}
-        wait_for_viewer(page, f"v.version === {state['version']}")
+        wait_for_viewer(page, f"v.version >= {state['version']}")
 
         # on the result, a click paints the seed face the clicked face grew from
         page.uncheck("#show-seed")
