@@ -98,26 +98,41 @@ def _vertex_sums(mesh: PolyMesh, per_corner: np.ndarray) -> np.ndarray:
 def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
     """Vertex insertion: a point per edge and per face, n quads per n-gon. With `smooth`, the
     Catmull-Clark masks: face point the centroid, edge point (a + b + f_l + f_r) / 4, vertex
-    ((k - 2) v + (sum of neighbours + sum of face points) / k) / k."""
+    ((k - 2) v + (sum of neighbours + sum of face points) / k) / k.
+
+    Positions are computed one coordinate at a time on contiguous rows (the corner positions
+    the centroids already needed), written straight into the output array."""
     _require_closed(mesh, "catmull_clark")
     topo = mesh.topology
-    cv, edge, prev, face, index = _corner_arrays(mesh)
     v, e = mesh.n_vertices, topo.n_edges
-    face_points = mesh.face_centroids
+    face = topo.corner_face
+    vertices = np.empty((v + e + mesh.n_faces, 3))
+    vertices[v + e :] = mesh.face_centroids
+    xyz = mesh.corner_positions  # (3, C), cached by the centroids
+    c = topo.edge_corner
+    o = topo.opposite_corner[c]  # c runs from one end of its edge, o from the other
     if smooth:
-        c = topo.edge_corner
-        o = topo.opposite_corner[c]
-        ends = mesh.vertices[cv[c]] + mesh.vertices[cv[o]]
-        edge_points = 0.25 * (ends + face_points[face[c]] + face_points[face[o]])
-        k = topo.vertex_valence.astype(np.float64)[:, None]
-        # Neighbours and face points summed per corner first: one pass of bincounts, not two.
-        both = _vertex_sums(mesh, mesh.vertices[topo.corner_head] + face_points[face])
-        moved = ((k - 2.0) * mesh.vertices + both / k) / k
-        vertices = np.concatenate([moved, edge_points, face_points])
+        left, right = face[c], face[o]
+        valence = topo.vertex_valence.astype(np.float64)
+        for k in range(3):
+            centroid = np.ascontiguousarray(mesh.face_centroids[:, k])
+            ends = xyz[k][c] + xyz[k][o]
+            vertices[v : v + e, k] = 0.25 * (ends + centroid[left] + centroid[right])
+            # Per corner, its edge's far end plus its face point, summed around each vertex.
+            around = topo.step_within_faces(xyz[k], 1) + centroid[face]
+            total = np.bincount(mesh.corner_vertex, around, minlength=v)
+            vertices[:v, k] = ((valence - 2.0) * mesh.vertices[:, k] + total / valence) / valence
     else:
-        vertices = np.concatenate([mesh.vertices, _midpoints(mesh), face_points])
-    quads = np.stack([cv, v + edge, v + e + face, v + edge[prev]], axis=1).reshape(-1)
-    child = ("child", np.full(mesh.n_corners, 4), quads, face, index)
+        vertices[:v] = mesh.vertices
+        for k in range(3):
+            vertices[v : v + e, k] = 0.5 * (xyz[k][c] + xyz[k][o])
+    quads = np.empty((mesh.n_corners, 4), dtype=np.int64)
+    quads[:, 0] = mesh.corner_vertex
+    edge_point = topo.edge_of_corner + v
+    quads[:, 1] = edge_point
+    np.add(face, v + e, out=quads[:, 2])
+    quads[:, 3] = topo.step_within_faces(edge_point, -1)
+    child = ("child", 4, quads.reshape(-1), face, topo.corner_index)
     return assemble(mesh, vertices, [child], _key("catmull_clark"))
 
 
