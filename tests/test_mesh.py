@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from facelsys.errors import MeshStructureError, TopologyError
 from facelsys.runtime import seeds
@@ -275,18 +276,26 @@ def test_pinched_vertices_by_walking_agree_with_pointer_jumping(
 
 
 @settings(max_examples=40, deadline=None)
-@given(closed_meshes())
-def test_measures_in_blocks_equal_the_whole_mesh_properties(mesh: PolyMesh) -> None:
-    from facelsys.runtime.geometry import measure_faces
+@given(closed_meshes(), st.sampled_from([1, 7, 1 << 18]))
+def test_measures_in_blocks_equal_whole_mesh_arrays(mesh: PolyMesh, block: int) -> None:
+    """Blocking is invisible: every face gets the values of the whole-mesh formulas, bit for
+    bit, whatever the block size (a block of quads in a mixed mesh must not take the
+    quad shortcut)."""
+    from facelsys.runtime import geometry
 
-    centre = mesh.bounds.mean(axis=0)
-    measures = measure_faces(
-        mesh.vertices, mesh.face_offsets, mesh.corner_vertex, centre, block_corners=7
+    measures = geometry.measure_faces(
+        mesh.vertices, mesh.face_offsets, mesh.corner_vertex, block_corners=block
     )
-    lengths = mesh.corner_edge_lengths
-    assert np.allclose(
-        measures.edge_lengths_min, np.minimum.reduceat(lengths, mesh.face_offsets[:-1])
+    offsets = mesh.face_offsets
+    degree = geometry.uniform_degree(offsets)
+    xyz = geometry.corner_positions(mesh.vertices, mesh.corner_vertex)
+    edges = geometry.edge_vectors(xyz, mesh.topology.next_corner)
+    lengths = geometry.edge_lengths(edges)
+    centroids = geometry.face_centroids(xyz, offsets, degree)
+    newell = geometry.newell_vectors(
+        xyz, edges, mesh.topology.corner_face, offsets, centroids, degree
     )
-    assert np.allclose(measures.perimeters, mesh.face_sizes * mesh.face_degree)
-    assert np.allclose(measures.areas, mesh.face_areas)
-    assert math.isclose(measures.volume, mesh.volume, rel_tol=1e-9)
+    assert np.array_equal(measures.centroids, centroids)
+    assert np.array_equal(measures.newell, newell)
+    assert np.array_equal(measures.perimeters, geometry.face_sums(lengths, offsets, degree))
+    assert np.array_equal(measures.shortest_edges, np.minimum.reduceat(lengths, offsets[:-1]))

@@ -30,11 +30,13 @@ def uniform_degree(face_offsets: np.ndarray) -> int | None:
     return degree
 
 
-def face_sums(values: np.ndarray, face_offsets: np.ndarray) -> np.ndarray:
-    """(F,) per-face sums of per-corner `values` (C,)."""
+def face_sums(values: np.ndarray, face_offsets: np.ndarray, degree: int | None = -1) -> np.ndarray:
+    """(F,) per-face sums of per-corner `values` (C,). `degree` is the faces' common degree
+    or None when they differ; -1 finds out."""
     if len(face_offsets) <= 1:
         return np.zeros(0, dtype=values.dtype)
-    degree = uniform_degree(face_offsets)
+    if degree == -1:
+        degree = uniform_degree(face_offsets)
     if degree is not None and degree <= 8:
         # Strided adds beat both reduceat and reshape-sum for small uniform degrees.
         total = values[0::degree].copy()
@@ -61,12 +63,14 @@ def edge_vectors(corner_xyz: np.ndarray, next_corner: np.ndarray) -> np.ndarray:
     return out
 
 
-def face_centroids(corner_xyz: np.ndarray, face_offsets: np.ndarray) -> np.ndarray:
-    """(F, 3) mean of each face's corner positions."""
-    degree = np.diff(face_offsets)
-    out = np.empty((len(degree), 3))
+def face_centroids(
+    corner_xyz: np.ndarray, face_offsets: np.ndarray, degree: int | None
+) -> np.ndarray:
+    """(F, 3) mean of each face's corner positions (`degree` as in `face_sums`)."""
+    count = np.diff(face_offsets)
+    out = np.empty((len(count), 3))
     for k in range(3):
-        out[:, k] = face_sums(corner_xyz[k], face_offsets) / degree
+        out[:, k] = face_sums(corner_xyz[k], face_offsets, degree) / count
     return out
 
 
@@ -76,15 +80,16 @@ def newell_vectors(
     corner_face: np.ndarray,
     face_offsets: np.ndarray,
     centroids: np.ndarray,
+    degree: int | None,
 ) -> np.ndarray:
     """(F, 3) Newell vector of each face: twice its vector area, exact for planar faces and the
     area of the centroid fan for non-planar ones.
 
     With r_i the corner relative to the centroid and d_i its edge, r_i x r_{i+1} = r_i x d_i.
     A triangle's Newell vector is d_0 x d_1 and a quad's the cross product of its diagonals
-    (d_0 + d_1) x (d_1 + d_2): all-triangle and all-quad meshes take those shortcuts.
+    (d_0 + d_1) x (d_1 + d_2): all-triangle and all-quad meshes (`degree` 3 or 4; as in
+    `face_sums`) take those shortcuts.
     """
-    degree = uniform_degree(face_offsets)
     if degree in (3, 4):
         e = edge_xyz.reshape(3, -1, degree)
         a, b = (
@@ -110,7 +115,7 @@ def newell_vectors(
     out = np.empty((len(face_offsets) - 1, 3))
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
-        out[:, k] = face_sums(rel[a] * edge_xyz[b] - rel[b] * edge_xyz[a], face_offsets)
+        out[:, k] = face_sums(rel[a] * edge_xyz[b] - rel[b] * edge_xyz[a], face_offsets, degree)
     return out
 
 
@@ -142,33 +147,35 @@ def signed_volume(centroids: np.ndarray, newell: np.ndarray, origin: np.ndarray)
 
 @dataclass(frozen=True)
 class FaceMeasures:
-    """What the validator needs of the geometry, without keeping per-corner arrays."""
+    """Per-face geometry computed without keeping per-corner arrays."""
 
-    edge_lengths_min: np.ndarray  # (F,) shortest edge of each face
-    areas: np.ndarray  # (F,) area (of the centroid fan for non-planar faces)
+    centroids: np.ndarray  # (F, 3) mean of the corner positions
+    newell: np.ndarray  # (F, 3) Newell vectors (twice the vector area)
     perimeters: np.ndarray  # (F,) sum of edge lengths
-    volume: float  # signed enclosed volume about `origin`
+    shortest_edges: np.ndarray  # (F,) length of each face's shortest edge
 
 
 def measure_faces(
     vertices: np.ndarray,
     face_offsets: np.ndarray,
     corner_vertex: np.ndarray,
-    origin: np.ndarray,
     block_corners: int = MEASURE_BLOCK_CORNERS,
 ) -> FaceMeasures:
-    """Edge lengths, areas and volume of every face, computed block by block of faces.
+    """Centroids, Newell vectors and edge lengths of every face, block by block of faces.
 
-    The whole-mesh arrays (corner positions, edge vectors: 48 bytes a corner each) would be
-    allocated, touched once and dropped; in blocks they stay small and are reused, which on
-    millions of faces saves more time than the arithmetic takes. Each block is its own small
-    CSR mesh, measured by the same functions as `PolyMesh`'s cached properties."""
+    The whole-mesh per-corner arrays (positions and edge vectors: 48 bytes a corner each)
+    would be allocated, touched once and dropped; in blocks they stay small and are reused,
+    which on millions of faces saves more time than the arithmetic takes. Each block is its
+    own small CSR mesh measured by the functions above, so every face gets the same values,
+    bit for bit, as from whole-mesh arrays."""
     n_faces = len(face_offsets) - 1
-    shortest = np.empty(n_faces)
-    areas = np.empty(n_faces)
+    centroids = np.empty((n_faces, 3))
+    newell = np.empty((n_faces, 3))
     perimeters = np.empty(n_faces)
-    volume = 0.0
+    shortest = np.empty(n_faces)
     columns = np.ascontiguousarray(vertices.T)  # take() copies a strided source per call
+    # Blocks take the shortcuts of the whole mesh's degree, so values never depend on blocking.
+    degree = uniform_degree(face_offsets)
     cuts = np.searchsorted(face_offsets, np.arange(block_corners, face_offsets[-1], block_corners))
     bounds = np.unique(np.concatenate([[0], cuts, [n_faces]]))
     for f0, f1 in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
@@ -180,14 +187,13 @@ def measure_faces(
         edges = edge_vectors(xyz, _next_in_block(offsets))
         lengths = edge_lengths(edges)
         shortest[f0:f1] = np.minimum.reduceat(lengths, offsets[:-1])
-        perimeters[f0:f1] = face_sums(lengths, offsets)
+        perimeters[f0:f1] = face_sums(lengths, offsets, degree)
+        centroids[f0:f1] = face_centroids(xyz, offsets, degree)
         corner_face = np.repeat(np.arange(f1 - f0), np.diff(offsets))
-        centroids = face_centroids(xyz, offsets)
-        newell = newell_vectors(xyz, edges, corner_face, offsets, centroids)
-        areas[f0:f1] = 0.5 * row_norms(newell)
-        anchors = xyz[:, offsets[:-1]].T if uniform_degree(offsets) == 3 else centroids
-        volume += signed_volume(anchors, newell, origin)
-    return FaceMeasures(shortest, areas, perimeters, volume)
+        newell[f0:f1] = newell_vectors(
+            xyz, edges, corner_face, offsets, centroids[f0:f1], degree
+        )
+    return FaceMeasures(centroids, newell, perimeters, shortest)
 
 
 def _next_in_block(offsets: np.ndarray) -> np.ndarray:

@@ -238,22 +238,20 @@ class PolyMesh:
         return _readonly(geometry.edge_vectors(self.corner_positions, self.topology.next_corner))
 
     @cached_property
+    def face_measures(self) -> geometry.FaceMeasures:
+        """Centroids, Newell vectors, perimeters, shortest edges: computed in blocks, so no
+        per-corner array is kept for them."""
+        return geometry.measure_faces(self.vertices, self.face_offsets, self.corner_vertex)
+
+    @cached_property
     def face_centroids(self) -> np.ndarray:
         """(F, 3) mean of the corner positions."""
-        return _readonly(geometry.face_centroids(self.corner_positions, self.face_offsets))
+        return _readonly(self.face_measures.centroids)
 
     @cached_property
     def face_newell(self) -> np.ndarray:
         """(F, 3) Newell vectors (twice the vector area)."""
-        return _readonly(
-            geometry.newell_vectors(
-                self.corner_positions,
-                self.corner_edge_vectors,
-                self.topology.corner_face,
-                self.face_offsets,
-                self.face_centroids,
-            )
-        )
+        return _readonly(self.face_measures.newell)
 
     @cached_property
     def face_normals(self) -> np.ndarray:
@@ -273,8 +271,7 @@ class PolyMesh:
     @cached_property
     def face_sizes(self) -> np.ndarray:
         """(F,) mean edge length: the `size` that rule expressions scale by."""
-        perimeter = geometry.face_sums(self.corner_edge_lengths, self.face_offsets)
-        return _readonly(perimeter / self.face_degree)
+        return _readonly(self.face_measures.perimeters / self.face_degree)
 
     @cached_property
     def bounds(self) -> np.ndarray:
@@ -295,7 +292,7 @@ class PolyMesh:
         centre = self.bounds.mean(axis=0)
         if geometry.uniform_degree(self.face_offsets) == 3:
             # Planar faces: any corner is as good as the centroid, and corner 0 is at hand.
-            first = self.corner_positions[:, 0::3].T
+            first = self.vertices[self.corner_vertex[0::3]]
             return geometry.signed_volume(first, self.face_newell, centre)
         return geometry.signed_volume(self.face_centroids, self.face_newell, centre)
 

@@ -32,7 +32,6 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
-from facelsys.runtime.geometry import measure_faces
 from facelsys.runtime.mesh import PolyMesh
 
 EXAMPLES_SHOWN = 8
@@ -347,13 +346,7 @@ def validate(
     bad_vertices = np.flatnonzero(used & ~finite_rows)
     finite_ok = len(bad_vertices) == 0
     if finite_ok:  # the geometry runs beside the topology checks (numpy releases the GIL)
-        geometry = _in_background(
-            measure_faces,
-            mesh.vertices,
-            mesh.face_offsets,
-            mesh.corner_vertex,
-            mesh.bounds.mean(axis=0),
-        )
+        geometry = _in_background(lambda: mesh.face_measures)
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -471,7 +464,7 @@ def validate(
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
         measures = geometry.result()
         min_length = edge_tolerance * diagonal
-        if not np.any(measures.edge_lengths_min < min_length):
+        if not np.any(measures.shortest_edges < min_length):
             checks.append(
                 Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
             )
@@ -489,7 +482,7 @@ def validate(
                 )
             )
         perimeter = measures.perimeters
-        flat = np.flatnonzero(measures.areas <= area_tolerance * perimeter * perimeter)
+        flat = np.flatnonzero(mesh.face_areas <= area_tolerance * perimeter * perimeter)
         checks.append(
             Check("zero_area", True, "no face without area")
             if len(flat) == 0
@@ -500,7 +493,7 @@ def validate(
                 faces=flat,
             )
         )
-        volume = measures.volume
+        volume = mesh.volume
         tiny = max(diagonal, 1e-300) ** 3 * 1e-15
         if volume > tiny:
             checks.append(Check("volume", True, f"signed volume {volume:.6g} > 0"))
