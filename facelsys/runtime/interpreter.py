@@ -273,17 +273,16 @@ class Interpreter:
         made = mesh.face_attrs[GENERATION].copy()
         nested: list[_Pending] = []
         for g, p in enumerate(pending):
-            in_group = result.group == g
-            rule[in_group] = p.rule
-            made[in_group] = generation
+            for block in result.group_blocks(g):
+                rule[block.start : block.stop] = p.rule
+                made[block.start : block.stop] = generation
             outputs = dict(p.apply.outputs)
             for role in result.recipes[g].roles:
                 output = outputs.get(role)
                 if output is None:
                     continue  # the role keeps its parent's label and arguments
-                faces = np.flatnonzero(result.role_mask(g, role))
-                parents = result.parent[faces]
-                position = np.searchsorted(p.faces, parents)
+                faces, position = result.role_faces(g, role)
+                parents = p.faces[position]
                 role_index = result.index[faces].astype(np.int64)
                 parent_degree = before.face_degree[parents]
                 if isinstance(output, ir.Apply):

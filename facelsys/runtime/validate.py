@@ -345,8 +345,6 @@ def validate(
     finite_rows = np.isfinite(mesh.vertices).all(axis=1)
     bad_vertices = np.flatnonzero(used & ~finite_rows)
     finite_ok = len(bad_vertices) == 0
-    if finite_ok:  # the geometry runs beside the topology checks (numpy releases the GIL)
-        geometry = _in_background(lambda: mesh.face_measures)
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -393,6 +391,10 @@ def validate(
     )
 
     checks.extend(_edge_checks(mesh))
+    if finite_ok:
+        # The geometry runs beside the fan and component checks (numpy releases the GIL);
+        # not beside the edge sort, the memory peak, which it would raise.
+        geometry = _in_background(lambda: mesh.face_measures)
 
     edges_ok = topo.is_closed_manifold_edges
     if edges_ok and len(repeated) == 0:

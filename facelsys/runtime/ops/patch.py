@@ -157,12 +157,45 @@ class RewriteResult:
     template: np.ndarray
     index: np.ndarray
     recipes: tuple[Recipe, ...]
+    blocks: tuple[FaceBlock, ...] = ()
 
     def role_mask(self, group: int, role: str) -> np.ndarray:
         """(F_out,) True for faces of role `role` made by rewrite group `group`."""
         recipe = self.recipes[group]
         codes = [k for k, t in enumerate(recipe.faces) if t.role == role]
         return (self.group == group) & np.isin(self.template, codes)
+
+    def group_blocks(self, group: int, role: str | None = None) -> list[FaceBlock]:
+        """The output blocks `group` made (of one `role`, if given), in face order."""
+        recipe = self.recipes[group]
+        return [
+            b
+            for b in self.blocks
+            if b.group == group and (role is None or recipe.faces[b.template].role == role)
+        ]
+
+    def role_faces(self, group: int, role: str) -> tuple[np.ndarray, np.ndarray]:
+        """Faces of `role` made by `group`, ascending (as `flatnonzero(role_mask(...))`), and
+        each one's position in the group's selection: read off the blocks, no scan."""
+        blocks = self.group_blocks(group, role)
+        if not blocks:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty
+        faces = np.concatenate([np.arange(b.start, b.stop, dtype=np.int64) for b in blocks])
+        positions = np.concatenate([b.position for b in blocks])
+        return faces, positions
+
+
+@dataclass(frozen=True)
+class FaceBlock:
+    """A contiguous run `start:stop` of output faces made by one template of one group; face
+    `start + k` belongs to the selected face at `position[k]` of the group's selection."""
+
+    group: int
+    template: int
+    start: int
+    stop: int
+    position: np.ndarray
 
 
 def lineage_of(mesh: PolyMesh) -> np.ndarray:
@@ -236,6 +269,7 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
     out_lineage = np.empty(n_faces, dtype=np.uint64)
 
     f, c = len(kept_faces), len(kept_corners)
+    blocks: list[FaceBlock] = []
     out_degree[:f] = topo.face_degree[kept_faces]
     corner_vertex[:c] = kept_corners
     out_parent[:f] = kept_faces
@@ -276,6 +310,15 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
                 c += sel.n_corners
             out_group[block] = g
             out_template[block] = t
+            blocks.append(
+                FaceBlock(
+                    g,
+                    t,
+                    block.start,
+                    block.stop,
+                    sel.owner if template.per_corner else np.arange(len(sel), dtype=np.int64),
+                )
+            )
             f = block.stop
 
     out_offsets = np.zeros(n_faces + 1, dtype=np.int64)
@@ -297,4 +340,5 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
         out_template,
         out_index,
         tuple(rw.recipe for rw in groups),
+        tuple(blocks),
     )
