@@ -1,6 +1,6 @@
 """End to end: compile, paint, run a deterministic program to ~5M faces, validate.
 
-Run: python benchmarks/bench_run.py [--faces-goal 5000000] [--default-memory]
+Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory]
 Prints per-generation times, the end-to-end output faces per second (goal: >= 2M/s including
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
 it keeps freed memory in the process unless --default-memory (see facelsys/cli.py).
@@ -41,6 +41,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--ring", type=int, default=80, help="torus ring (80 -> ~5M faces)")
     parser.add_argument("--default-memory", action="store_true")
+    parser.add_argument(
+        "--passes",
+        type=int,
+        default=1,
+        help="run N times in one process: pass 2 on reuses pass 1's memory, so it shows the "
+        "compute alone, without page faults on fresh memory",
+    )
     args = parser.parse_args()
     if not args.default_memory:
         keep_freed_memory()
@@ -48,32 +55,40 @@ def main() -> None:
         path = Path(folder) / "bench.flsys"
         path.write_text(PROGRAM.format(ring=args.ring))
         baseline = max_rss_mb()
-        t0 = time.perf_counter()
-        program = compile_file(path).program
-        interpreter = Interpreter(program)
-        mesh = interpreter.start()
-        t1 = time.perf_counter()
-        print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
-        last = t1
-        for generation in range(1, program.generations + 1):
-            mesh = interpreter.run(mesh, generation, first=generation)
-            now = time.perf_counter()
-            print(f"generation {generation}: {mesh.n_faces:>11,} faces  {now - last:.3f} s")
-            last = now
-        report = validate(mesh)
-        t2 = time.perf_counter()
-        print(f"validate:     {t2 - last:.3f} s ({'valid' if report.ok else 'INVALID'})")
-        total = t2 - t0
-        peak = max_rss_mb() - baseline
-        print(
-            f"end to end:   {total:.3f} s for {mesh.n_faces:,} faces = "
-            f"{mesh.n_faces / total / 1e6:.2f}M output faces/s (goal >= 2M/s)"
-        )
+        for run in range(1, args.passes + 1):
+            if args.passes > 1:
+                print(f"pass {run}" + (" (memory of pass 1 reused)" if run > 1 else ""))
+            faces, total = one_pass(path)
+            if run == 1:
+                peak = max_rss_mb() - baseline
+            print(
+                f"end to end:   {total:.3f} s for {faces:,} faces = "
+                f"{faces / total / 1e6:.2f}M output faces/s (goal >= 2M/s)"
+            )
         print(
             f"peak memory:  {peak:,.0f} MB over the baseline = "
-            f"{peak * 1e6 / mesh.n_faces:,.0f} bytes per output face"
+            f"{peak * 1e6 / faces:,.0f} bytes per output face"
         )
 
+
+def one_pass(path: Path) -> tuple[int, float]:
+    """Compile, run and validate once; print the phases; return (faces, seconds)."""
+    t0 = time.perf_counter()
+    program = compile_file(path).program
+    interpreter = Interpreter(program)
+    mesh = interpreter.start()
+    t1 = time.perf_counter()
+    print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
+    last = t1
+    for generation in range(1, program.generations + 1):
+        mesh = interpreter.run(mesh, generation, first=generation)
+        now = time.perf_counter()
+        print(f"generation {generation}: {mesh.n_faces:>11,} faces  {now - last:.3f} s")
+        last = now
+    report = validate(mesh)
+    t2 = time.perf_counter()
+    print(f"validate:     {t2 - last:.3f} s ({'valid' if report.ok else 'INVALID'})")
+    return mesh.n_faces, t2 - t0
 
 if __name__ == "__main__":
     main()

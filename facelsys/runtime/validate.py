@@ -342,8 +342,10 @@ def validate(
 
     used = topo.vertex_valence > 0
     n_used = int(used.sum())
-    finite_rows = np.isfinite(mesh.vertices).all(axis=1)
-    bad_vertices = np.flatnonzero(used & ~finite_rows)
+    if np.isfinite(mesh.vertices).all():  # one flat pass; rows only when something is off
+        bad_vertices = np.zeros(0, dtype=np.int64)
+    else:
+        bad_vertices = np.flatnonzero(used & ~np.isfinite(mesh.vertices).all(axis=1))
     finite_ok = len(bad_vertices) == 0
     checks.append(
         Check("finite", True, "all coordinates finite")
