@@ -1,0 +1,493 @@
+"""Self-intersection detection: which faces of a mesh cross, touch or lie flat on each other.
+
+Topology guarantees a closed manifold, not an embedded one: a negative extrusion can poke
+through the shape, two caps can land flat on each other. This module finds every such pair,
+vectorized over whole arrays (no Python loop over faces or pairs; loops run over grid levels
+and memory chunks only).
+
+Broad phase — a hierarchical uniform grid written in numpy (no extra dependency, permissive):
+every triangle goes to the level whose cell size is at least its bounding-box extent, so it
+covers at most 2 x 2 x 2 cells there; each level's cells are joined, by sort and
+`searchsorted`, with the cells of every triangle of that level or a finer one. A pair is kept in
+exactly one cell (the one holding the lowest corner of the two boxes' overlap), so no
+de-duplication sort is needed. Fractal meshes mix face sizes over many octaves; one grid per
+octave keeps cells from filling up with tiny triangles or large ones spanning thousands of cells
+(why a single grid or a k-d tree over centroids with one radius does not fit). Measured against
+scipy's cKDTree and an rtree prototype, see the README's benchmark table.
+
+Narrow phase — Möller's interval test ("A fast triangle-triangle intersection test", 1997) with
+Guigue–Devillers style handling of coplanar pairs (separating axes in the common plane), every
+comparison with a tolerance `tol` in model units (1e-10 of the bounding-box diagonal by
+default, below the validator's shortest allowed edge). Contact within `tol` counts: a cap
+landing exactly on another face is a finding (flat contact), as is a vertex touching a face.
+
+Faces that share mesh vertices are neighbours, not collisions; only what goes beyond the shared
+element counts:
+- sharing an edge: only a fold-over (coplanar, the two on the same side of the edge);
+- sharing one vertex: the planes cut each triangle in a segment from that vertex; they intersect
+  iff the two segments overlap by more than `tol` (in a common plane: iff no line through the
+  vertex separates them).
+Triangles without area (no plane) are left out: the validator's `zero_area` check names them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from facelsys.runtime.mesh import PolyMesh
+
+RELATIVE_TOLERANCE = 1e-10  # of the bounding-box diagonal
+LEVEL_RATIO = 4.0  # cell sizes of consecutive grid levels
+CELL_FACTOR = 0.5  # cell size over the largest box extent of its level (measured best)
+FINEST_CELL = 2.0**-36  # of the diagonal: smaller triangles share the finest level
+PAIR_CHUNK = 1 << 21  # candidate pairs held in memory at once
+
+
+@dataclass(frozen=True)
+class Intersections:
+    """Intersecting face pairs of a mesh (`pairs` (K, 2), a < b, sorted; a == b for a face
+    whose own triangles overlap) and the triangle pairs behind them."""
+
+    pairs: np.ndarray
+    triangle_pairs: np.ndarray
+    tolerance: float
+
+    @property
+    def faces(self) -> np.ndarray:
+        """Sorted ids of every face in some intersecting pair."""
+        return np.unique(self.pairs)
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+
+def self_intersections(
+    mesh: PolyMesh, query: np.ndarray | None = None, tol: float | None = None
+) -> Intersections:
+    """Face pairs of `mesh` that intersect (polygons triangulated internally).
+
+    `query` (F,) bool restricts the answer to pairs with at least one face in it (what the
+    clamped extrusion asks about its new faces); `tol` defaults to 1e-10 of the diagonal.
+    """
+    from facelsys.io.triangulate import triangulate  # io depends on runtime, not back
+
+    triangles, tri_face = triangulate(mesh)
+    if tol is None:
+        tol = default_tolerance(mesh.vertices)
+    tri_query = None if query is None else np.asarray(query, dtype=bool)[tri_face]
+    hits = triangle_intersections(mesh.vertices, triangles, tri_query, tol)
+    faces = np.sort(tri_face[hits], axis=1) if len(hits) else np.zeros((0, 2), np.int64)
+    if len(faces):
+        key = faces[:, 0] * np.int64(mesh.n_faces) + faces[:, 1]
+        order = np.argsort(key)
+        keep = np.ones(len(order), dtype=bool)
+        keep[1:] = key[order][1:] != key[order][:-1]
+        faces = faces[order[keep]]
+    return Intersections(faces, hits, tol)
+
+
+def default_tolerance(vertices: np.ndarray) -> float:
+    """1e-10 of the bounding-box diagonal (a floor of the smallest normal double)."""
+    if len(vertices) == 0:
+        return 0.0
+    diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    return max(RELATIVE_TOLERANCE * diagonal, 1e-300)
+
+
+def triangle_intersections(
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    query: np.ndarray | None = None,
+    tol: float = 0.0,
+) -> np.ndarray:
+    """(K, 2) index pairs (i < j) of triangles (T, 3) that intersect beyond shared vertices."""
+    frame = _Frame.of(vertices, np.asarray(triangles, dtype=np.int64))
+    boxes = np.concatenate([frame.lo - tol, frame.hi + tol], axis=1)
+    found = []
+    for first, second in candidate_pairs(boxes, frame.solid, query):
+        hit = _narrow(frame, first, second, tol)
+        if np.any(hit):
+            found.append(np.stack([first[hit], second[hit]], axis=1))
+    if not found:
+        return np.zeros((0, 2), dtype=np.int64)
+    return np.sort(np.concatenate(found), axis=1)
+
+
+# -- broad phase ---------------------------------------------------------------------------
+
+
+def candidate_pairs(boxes: np.ndarray, active: np.ndarray, query: np.ndarray | None = None):
+    """Yield chunks (first, second) of overlapping pairs among the active `boxes` (B, 6)
+    (lo xyz, hi xyz), each pair once; with `query` (B,) bool, only pairs touching it."""
+    ids = np.flatnonzero(active)
+    if len(ids) < 2:
+        return
+    extent = np.max(boxes[:, 3:] - boxes[:, :3], axis=1)
+    top = float(extent[ids].max()) or 1.0
+    diagonal = float(np.linalg.norm(boxes[ids, 3:].max(axis=0) - boxes[ids, :3].min(axis=0)))
+    finest = max(0, int(math.log(top / max(diagonal * FINEST_CELL, 1e-300), LEVEL_RATIO)))
+    # Level l holds extents in (top / R^(l+1), top / R^l]: at most 3 cells per axis there.
+    ratio = np.maximum(top / np.maximum(extent, 1e-300), 1.0)
+    level = np.minimum(np.floor(np.log(ratio) / math.log(LEVEL_RATIO)), finest).astype(np.int64)
+    origin = boxes[ids, :3].min(axis=0)
+    in_query = np.ones(len(boxes), dtype=bool) if query is None else np.asarray(query, bool)
+    for m in np.unique(level[ids]).tolist():
+        size = CELL_FACTOR * top / LEVEL_RATIO**m
+        here, finer = ids[level[ids] == m], ids[level[ids] > m]
+        mine, others = here[in_query[here]], here[~in_query[here]]
+        # Within the level: query boxes among themselves and against the others; finer
+        # boxes against this level's boxes when one of the two is a query box.
+        passes = [(mine, None), (mine, others), (finer[in_query[finer]], here)]
+        passes.append((finer[~in_query[finer]], mine))
+        for probe, stored in passes:
+            if len(probe) and (stored is None or len(stored)):
+                yield from _join(boxes, probe, stored, origin, size)
+
+
+def _step_table(most: int) -> np.ndarray:
+    """(most^3, most^3, 4): for a box spanning (sx, sy, sz) cells (code ((sz-1) most + sy-1)
+    most + sx-1), its k-th cell's offset from the first and that cell's first-along flags."""
+    table = np.zeros((most**3, most**3, 4), dtype=np.int64)
+    for code in range(most**3):
+        sx, sy = code % most + 1, (code // most) % most + 1
+        sz = code // (most * most) + 1
+        k = np.arange(sx * sy * sz)
+        step = np.stack([k % sx, (k // sx) % sy, k // (sx * sy)], axis=1)
+        table[code, : len(k), :3] = step
+        table[code, : len(k), 3] = ((step == 0) * np.array([1, 2, 4])).sum(axis=1)
+    return table
+
+
+MOST_CELLS = 4  # per axis: extent <= 2 cells spans 3, one more for rounding
+STEPS = _step_table(MOST_CELLS)
+
+
+def _cells(boxes: np.ndarray, ids: np.ndarray, origin: np.ndarray, size: float):
+    """Every (box, cell) pair of the grid of cell `size`: box ids (N,), cells (N, 3), and
+    flags (N,) with bit k set where the cell is the box's first along axis k."""
+    first = np.floor((boxes[ids, :3] - origin) / size).astype(np.int64)
+    span = np.floor((boxes[ids, 3:] - origin) / size).astype(np.int64) - first
+    np.clip(span, 0, MOST_CELLS - 1, out=span)  # a box of its level spans at most 3
+    count = (span[:, 0] + 1) * (span[:, 1] + 1) * (span[:, 2] + 1)
+    code = (span[:, 2] * MOST_CELLS + span[:, 1]) * MOST_CELLS + span[:, 0]
+    owner = np.repeat(np.arange(len(ids)), count)
+    k = np.arange(len(owner), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    step = STEPS[np.repeat(code, count), k]
+    return ids[owner], first[owner] + step[:, :3], step[:, 3].astype(np.int8)
+
+
+def _join(boxes, probe, stored, origin, size):
+    """Overlapping box pairs (probe, stored), or among `probe` when `stored` is None, each
+    found in the one grid cell that holds the lowest corner of the two boxes' overlap: the
+    cell that is, along every axis, the first of one of the two boxes."""
+    p_box, p_cell, p_flag = _cells(boxes, probe, origin, size)
+    if stored is None:
+        s_box, s_cell, s_flag = p_box, p_cell, p_flag
+    else:
+        s_box, s_cell, s_flag = _cells(boxes, stored, origin, size)
+    low = np.minimum(s_cell.min(axis=0), p_cell.min(axis=0))
+    dims = np.maximum(s_cell.max(axis=0), p_cell.max(axis=0)) - low + 1
+    hashed = math.prod(int(d) for d in dims) >= 2**62  # too many cells to number: hash them
+
+    def keys(cells: np.ndarray) -> np.ndarray:
+        if hashed:
+            return (cells[:, 0] * 73856093) ^ (cells[:, 1] * 19349663) ^ (cells[:, 2] * 83492791)
+        rel = cells - low
+        return (rel[:, 2] * dims[1] + rel[:, 1]) * dims[0] + rel[:, 0]
+
+    s_key = keys(s_cell)
+    order = np.argsort(s_key)
+    s_key, s_box, s_cell, s_flag = s_key[order], s_box[order], s_cell[order], s_flag[order]
+    if stored is None:  # each unordered pair of a cell once: entry r with the ones after it
+        p_box, p_cell, p_flag = s_box, s_cell, s_flag
+        begin = np.arange(1, len(s_key) + 1)
+        count = np.searchsorted(s_key, s_key, side="right") - begin
+    else:
+        p_key = keys(p_cell)
+        begin = np.searchsorted(s_key, p_key, side="left")
+        count = np.searchsorted(s_key, p_key, side="right") - begin
+    keep = np.flatnonzero(count)
+    if len(keep) == 0:
+        return
+    p_box, p_cell, p_flag = p_box[keep], p_cell[keep], p_flag[keep]
+    begin, count = begin[keep], count[keep]
+    # Box sides in entry order, one contiguous array each: the gathers below then walk
+    # memory almost in sequence.
+    p_sides, s_sides = _sides32(boxes[p_box]), _sides32(boxes[s_box])
+    total = np.cumsum(count)
+    cuts = np.searchsorted(total, np.arange(0, int(total[-1]), PAIR_CHUNK), side="right")
+    edges = np.unique(np.append(cuts, len(total)))
+    for a, b in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
+        n = count[a:b]
+        owner = np.repeat(np.arange(a, b), n)
+        at = np.arange(len(owner)) + np.repeat(begin[a:b] - (np.cumsum(n) - n), n)
+        sel = np.flatnonzero((np.take(p_flag, owner) | np.take(s_flag, at)) == 7)
+        owner, at = owner[sel], at[sel]
+        if hashed:
+            same = np.flatnonzero(np.all(p_cell[owner] == s_cell[at], axis=1))
+            owner, at = owner[same], at[same]
+        for k in range(3):
+            lo1, hi1 = np.take(p_sides[k], owner), np.take(p_sides[k + 3], owner)
+            lo2, hi2 = np.take(s_sides[k], at), np.take(s_sides[k + 3], at)
+            ok = np.flatnonzero((lo1 <= hi2) & (lo2 <= hi1))
+            owner, at = owner[ok], at[ok]
+        if len(owner):
+            yield np.take(p_box, owner), np.take(s_box, at)
+
+
+def _sides32(boxes: np.ndarray) -> np.ndarray:
+    """(6, N) float32 box sides rounded outward: half the memory traffic, never a lost pair."""
+    sides = boxes.T.astype(np.float32)
+    sides[:3] = np.nextafter(sides[:3], np.float32(-np.inf))
+    sides[3:] = np.nextafter(sides[3:], np.float32(np.inf))
+    return sides
+
+
+# -- narrow phase --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """Per triangle: corners (T, 9) as x0 y0 z0 x1 ..., unit normal (T, 3) and its offset
+    (T,), inward unit in-plane normals of edges k = (k, k+1) (T, 9) and their offsets (T, 3)."""
+
+    ids: np.ndarray
+    corners: np.ndarray
+    normal: np.ndarray
+    offset: np.ndarray
+    edge_normal: np.ndarray
+    edge_offset: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    solid: np.ndarray
+    star: np.ndarray  # (V,) True where the vertex's triangles project to a flat disk
+
+    @staticmethod
+    def of(vertices: np.ndarray, triangles: np.ndarray) -> _Frame:
+        p = vertices[triangles]  # (T, 3, 3)
+        edges = np.roll(p, -1, axis=1) - p  # edge k: p_{k+1} - p_k
+        raw = _cross3(edges[:, 0], -edges[:, 2])
+        length = np.sqrt(_dot3(raw, raw))
+        longest = np.sqrt(np.max(_dot3(edges, edges), axis=1))
+        solid = length > 1e-14 * longest**2
+        normal = raw / np.where(solid, length, 1.0)[:, None]
+        inward = _cross3(normal[:, None, :], edges)
+        inward /= np.maximum(np.sqrt(_dot3(inward, inward)), 1e-300)[:, :, None]
+        return _Frame(
+            triangles,
+            p.reshape(-1, 9),
+            normal,
+            _dot3(normal, p[:, 0]),
+            inward.reshape(-1, 9),
+            _dot3(inward, p),
+            p.min(axis=1),
+            p.max(axis=1),
+            solid,
+            _flat_stars(len(vertices), triangles, p, raw, normal, solid),
+        )
+
+
+def _flat_stars(n_vertices: int, triangles, p, raw, normal, solid) -> np.ndarray:
+    """(V,) True where the vertex's triangles, seen along their mean normal, each face it
+    (normal within 84 degrees) and wind once around the vertex (corner angles positive,
+    adding up to one turn). Then two of them meet only at the vertex or a shared edge: their
+    projections lie in disjoint sectors and each projects one to one. That settles most
+    neighbour pairs without a narrow-phase test."""
+    vertex = triangles.reshape(-1)
+    sums = np.zeros((n_vertices, 3))
+    for k in range(3):
+        sums[:, k] = np.bincount(vertex, np.repeat(raw[:, k], 3), minlength=n_vertices)
+    axis = sums / np.maximum(np.sqrt(_dot3(sums, sums)), 1e-300)[:, None]
+    at = np.take(axis, triangles, axis=0)  # (T, 3, 3): each corner's vertex axis
+    facing = np.einsum("tkx,tx->tk", at, normal) > 0.1
+    out_edge = np.roll(p, -1, axis=1) - p  # corner k to k+1
+    in_edge = np.roll(p, 1, axis=1) - p  # corner k to k-1
+
+    def flat(e: np.ndarray) -> np.ndarray:
+        return e - _dot3(e, at)[:, :, None] * at
+
+    u, w = flat(out_edge), flat(in_edge)
+    angle = np.arctan2(_dot3(_cross3(u, w), at), _dot3(u, w))
+    good = (facing & (angle > 0) & solid[:, None]).reshape(-1)
+    bad = np.bincount(vertex, ~good, minlength=n_vertices) > 0
+    turn = np.bincount(vertex, angle.reshape(-1), minlength=n_vertices)
+    return ~bad & (np.abs(turn - 2.0 * np.pi) < 1e-9)
+
+
+def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _rows_dot(points: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """(P, k) dot products of points (P, k, 3) with one vector (P, 3) per row."""
+    return np.einsum("pjx,px->pj", points, vectors)
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _narrow(frame: _Frame, first: np.ndarray, second: np.ndarray, tol: float) -> np.ndarray:
+    """(P,) True where triangle first[k] and second[k] intersect beyond shared vertices."""
+    a_ids, b_ids = np.take(frame.ids, first, axis=0), np.take(frame.ids, second, axis=0)
+    equal = a_ids[:, :, None] == b_ids[:, None, :]  # (P, 3, 3): a corner i is b corner j
+    flags = equal.reshape(-1, 9).view(np.uint8)
+    shared = flags[:, 0].astype(np.int8)
+    for k in range(1, 9):
+        shared += flags[:, k]
+    # Neighbours at a flat-star vertex cannot meet beyond what they share.
+    star = np.take(frame.star, a_ids)
+    settled = np.zeros(len(first), dtype=bool)
+    for i in range(3):
+        settled |= (flags[:, 3 * i] | flags[:, 3 * i + 1] | flags[:, 3 * i + 2]).view(bool) & (
+            star[:, i]
+        )
+    shared[settled & (shared < 3)] = -1
+    out = shared == 3  # the same triangle twice
+    edge = np.flatnonzero(shared == 2)
+    if len(edge):
+        out[edge] = _fold_over(frame, first[edge], second[edge], equal[edge], tol)
+    rest = np.flatnonzero((shared == 0) | (shared == 1))
+    if len(rest):
+        out[rest] = _crossing(frame, first[rest], second[rest], equal[rest], shared[rest], tol)
+    return out
+
+
+def _fold_over(frame: _Frame, first, second, equal, tol) -> np.ndarray:
+    """Edge-sharing pairs: do they lie in one plane on the same side of the shared edge?"""
+    a = frame.corners[first].reshape(-1, 3, 3)
+    b = frame.corners[second].reshape(-1, 3, 3)
+    rows = np.arange(len(first))
+    a_own = np.argmin(equal.any(axis=2), axis=1)  # a's corner not shared
+    b_own = np.argmin(equal.any(axis=1), axis=1)
+    a_far, b_far = a[rows, a_own], b[rows, b_own]
+    coplanar = (np.abs(_dot3(frame.normal[first], b_far) - frame.offset[first]) <= tol) & (
+        np.abs(_dot3(frame.normal[second], a_far) - frame.offset[second]) <= tol
+    )
+    # The shared edge: a's corners after its own one.
+    p = a[rows, (a_own + 1) % 3]
+    q = a[rows, (a_own + 2) % 3]
+    e = q - p
+    side = _dot3(_cross3(e, a_far - p), _cross3(e, b_far - p))
+    return coplanar & (side > 0)
+
+
+def _crossing(frame: _Frame, first, second, equal, shared, tol) -> np.ndarray:
+    """Pairs sharing at most one vertex: Möller's plane and interval tests, and separating
+    edge lines for coplanar pairs."""
+    total = len(first)
+    b = np.take(frame.corners, second, axis=0).reshape(-1, 3, 3)
+    d2 = _rows_dot(b, np.take(frame.normal, first, axis=0)) - frame.offset[first][:, None]
+    d2[np.abs(d2) <= tol] = 0.0  # b's corners to a's plane
+    keep = np.flatnonzero(_straddles(d2, shared))
+    first, second, b, d2, equal, shared = (x[keep] for x in (first, second, b, d2, equal, shared))
+    a = np.take(frame.corners, first, axis=0).reshape(-1, 3, 3)
+    d1 = _rows_dot(a, np.take(frame.normal, second, axis=0)) - frame.offset[second][:, None]
+    d1[np.abs(d1) <= tol] = 0.0
+    split = _straddles(d1, shared)
+    out = np.zeros(len(split), dtype=bool)
+    coplanar = split & _all3(d1 == 0) & _all3(d2 == 0)
+    g = np.flatnonzero(split & ~coplanar)
+    if len(g):
+        direction = _cross3(frame.normal[first[g]], frame.normal[second[g]])
+        direction /= np.sqrt(_dot3(direction, direction))[:, None]
+        lo1, hi1 = _interval(_rows_dot(a[g], direction), d1[g])
+        lo2, hi2 = _interval(_rows_dot(b[g], direction), d2[g])
+        overlap = np.minimum(hi1, hi2) - np.maximum(lo1, lo2)
+        # A shared vertex lies in both segments: they must overlap beyond it.
+        out[g] = np.where(shared[g] == 1, overlap > tol, overlap >= -tol)
+    f = np.flatnonzero(coplanar)
+    if len(f):
+        out[f] = _coplanar(frame, first[f], second[f], a[f], b[f], equal[f], shared[f], tol)
+    answer = np.zeros(total, dtype=bool)
+    answer[keep] = out
+    return answer
+
+
+def _line_distances(frame: _Frame, own: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(P, 3, 3) in-plane distance of points[:, j] inside own's edge line k (negative:
+    outside)."""
+    m = np.take(frame.edge_normal, own, axis=0).reshape(-1, 3, 3)
+    return np.matmul(m, points.transpose(0, 2, 1)) - frame.edge_offset[own][:, :, None]
+
+
+def _coplanar(frame: _Frame, first, second, a, b, equal, shared, tol) -> np.ndarray:
+    """Coplanar pairs: they meet unless an edge line of one has the other wholly outside (for
+    a shared vertex: outside, or on the line beyond the vertex's opposite ray)."""
+    da = _line_distances(frame, first, b)  # b's corners against a's edges
+    db = _line_distances(frame, second, a)
+    free = shared == 0
+    out = np.zeros(len(first), dtype=bool)
+    if np.any(free):
+        outside_a, outside_b = _all3(da[free] < -tol), _all3(db[free] < -tol)
+        out[free] = ~(_any3(outside_a) | _any3(outside_b))
+    t = np.flatnonzero(~free)
+    if len(t):
+        ia = np.argmax(equal[t].any(axis=2), axis=1)  # a's shared corner
+        ib = np.argmax(equal[t].any(axis=1), axis=1)
+        separated = _cone_separated(da[t], a[t], b[t], ia, ib, tol) | _cone_separated(
+            db[t], b[t], a[t], ib, ia, tol
+        )
+        out[t] = ~separated
+    return out
+
+
+def _cone_separated(dist, own, other, own_apex, other_apex, tol) -> np.ndarray:
+    """Does a line along one of own's two edges at the shared vertex separate the triangles?
+    Two convex cones with a common apex meet only there iff one such line does."""
+    rows = np.arange(len(own))
+    k = np.arange(3)[None, :]
+    starts, ends = k == own_apex[:, None], (k + 1) % 3 == own_apex[:, None]
+    clear = dist < -tol
+    near = ~clear & (np.abs(dist) <= tol)
+    if np.any(near):
+        # On the line: clear only on the ray pointing away from own's edge.
+        edge = (np.roll(own, -1, axis=1) - own) * np.where(starts, 1.0, -1.0)[:, :, None]
+        rel = other - own[rows, own_apex][:, None, :]
+        along = np.matmul(edge, rel.transpose(0, 2, 1))
+        clear |= near & (along < 0)
+    clear[rows, :, other_apex] = True
+    return np.any(np.all(clear, axis=2) & (starts | ends), axis=1)
+
+
+def _all3(mask: np.ndarray) -> np.ndarray:
+    """Over the last axis (of length 3), as column operations (axis reductions over 3 are
+    several times slower)."""
+    return mask[..., 0] & mask[..., 1] & mask[..., 2]
+
+
+def _any3(mask: np.ndarray) -> np.ndarray:
+    return mask[..., 0] | mask[..., 1] | mask[..., 2]
+
+
+def _straddles(dist: np.ndarray, shared: np.ndarray) -> np.ndarray:
+    """(P,) False where a triangle's corners lie on one side of the other's plane, touching it
+    at most at the shared vertex (the common case: rejected before any other work)."""
+    d0, d1, d2 = dist[:, 0], dist[:, 1], dist[:, 2]
+    one_side = ((d0 >= 0) & (d1 >= 0) & (d2 >= 0)) | ((d0 <= 0) & (d1 <= 0) & (d2 <= 0))
+    zeros = (d0 == 0).view(np.int8) + (d1 == 0).view(np.int8) + (d2 == 0).view(np.int8)
+    return ~(one_side & (zeros <= shared))
+
+
+def _interval(proj: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where a triangle meets the other's plane, as an interval along the planes' common line:
+    `proj` (P, 3) its corners along the line, `dist` (P, 3) their distances to the plane."""
+    values = np.where(dist == 0, proj, np.nan)
+    parts = [values]
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        di, dj = dist[:, i], dist[:, j]
+        cross = di * dj < 0
+        t = np.divide(di, di - dj, out=np.zeros_like(di), where=cross)
+        parts.append(np.where(cross, proj[:, i] + (proj[:, j] - proj[:, i]) * t, np.nan)[:, None])
+    stacked = np.concatenate(parts, axis=1)
+    return np.nanmin(stacked, axis=1), np.nanmax(stacked, axis=1)
