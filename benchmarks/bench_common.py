@@ -12,7 +12,7 @@ from typing import Any
 def keep_memory() -> bool:
     """Keep freed memory mapped in the process, as the CLI does (no munmap, no trim), so a
     benchmark times compute, not page faults on fresh memory. False off glibc."""
-    from facelsys.cli import keep_freed_memory
+    from facelsys.memory import keep_freed_memory
 
     return keep_freed_memory()
 

@@ -3,7 +3,8 @@
 Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory]
 Prints per-generation times, the end-to-end output faces per second (goal: >= 2M/s including
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
-it keeps freed memory in the process unless --default-memory (see facelsys/cli.py).
+it keeps freed memory in the process and reserves the heap for the predicted peak unless
+--default-memory (see facelsys/memory.py; FACELSYS_NO_RESERVE=1 turns the reservation off).
 """
 
 from __future__ import annotations
@@ -14,9 +15,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from facelsys.cli import keep_freed_memory
 from facelsys.compiler import compile_file
-from facelsys.runtime.interpreter import Interpreter
+from facelsys.memory import keep_freed_memory, reserve_for_faces
+from facelsys.runtime.interpreter import (
+    DEFAULT_MAX_FACES,
+    Interpreter,
+    budget_error,
+    largest_generation,
+)
+from facelsys.runtime.predict import predict
 from facelsys.runtime.validate import validate
 
 PROGRAM = """
@@ -73,13 +80,24 @@ def main() -> None:
 
 def one_pass(path: Path) -> tuple[int, float]:
     """Compile, run and validate once; print the phases; return (faces, seconds)."""
+    cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
     program = compile_file(path).program
     interpreter = Interpreter(program)
     mesh = interpreter.start()
     t1 = time.perf_counter()
     print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
-    last = t1
+    # As `facelsys run` does: predict, check the budget, reserve the heap for the peak.
+    prediction = predict(program, mesh, program.generations, max_faces=DEFAULT_MAX_FACES)
+    if budget_error(prediction, DEFAULT_MAX_FACES):
+        raise SystemExit(budget_error(prediction, DEFAULT_MAX_FACES))
+    t_predicted = time.perf_counter()
+    reserved = reserve_for_faces(largest_generation(prediction))
+    last = time.perf_counter()
+    print(
+        f"predict + budget: {t_predicted - t1:.3f} s; heap reserved: {reserved / 2**20:,.0f} MiB "
+        f"in {last - t_predicted:.3f} s"
+    )
     for generation in range(1, program.generations + 1):
         mesh = interpreter.run(mesh, generation, first=generation)
         now = time.perf_counter()
@@ -88,6 +106,12 @@ def one_pass(path: Path) -> tuple[int, float]:
     report = validate(mesh)
     t2 = time.perf_counter()
     print(f"validate:     {t2 - last:.3f} s ({'valid' if report.ok else 'INVALID'})")
+    cpu = resource.getrusage(resource.RUSAGE_SELF)
+    print(
+        f"cpu:          user {cpu.ru_utime - cpu0.ru_utime:.3f} s, "
+        f"sys {cpu.ru_stime - cpu0.ru_stime:.3f} s (sys: mostly page faults), "
+        f"{cpu.ru_minflt - cpu0.ru_minflt:,} minor faults"
+    )
     return mesh.n_faces, t2 - t0
 
 if __name__ == "__main__":

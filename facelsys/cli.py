@@ -7,7 +7,6 @@ or usage (unreadable file, unknown seed, bad flag).
 from __future__ import annotations
 
 import argparse
-import ctypes
 import difflib
 import json
 import re
@@ -19,18 +18,20 @@ from typing import Any
 
 import numpy as np
 
-from facelsys.compiler import Compiled, compile_file
+from facelsys.compiler import Compiled, compile_file, ir
 from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
+from facelsys.memory import keep_freed_memory, reserve_for_faces
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     RULE,
     Interpreter,
-    check_budget,
+    budget_error,
     explain,
+    largest_generation,
 )
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.mesh import PolyMesh
@@ -308,6 +309,20 @@ class _ProgressLine:
         )
 
 
+def _check_budget_and_reserve(
+    program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
+) -> int | None:
+    """Exit code 2 with a message when the prediction is over `max_faces`; otherwise reserve
+    the heap the run will need (see facelsys.memory) and return None."""
+    prediction = predict(program, seed, generations, max_faces=max_faces)
+    error = budget_error(prediction, max_faces)
+    if error:
+        print(f"facelsys: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    reserve_for_faces(largest_generation(prediction))
+    return None
+
+
 def _run_program(args: argparse.Namespace) -> tuple[Any, PolyMesh] | int:
     """Compile args.file, check the face budget, run it (validating each generation with
     --debug) and its finally steps: (program, mesh), or an exit code."""
@@ -318,10 +333,9 @@ def _run_program(args: argparse.Namespace) -> tuple[Any, PolyMesh] | int:
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed)
     mesh = interpreter.start(Path(args.file).parent)
-    budget_error = check_budget(program, mesh, generations, args.max_faces)
-    if budget_error:
-        print(f"facelsys: error: {budget_error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    refused = _check_budget_and_reserve(program, mesh, generations, args.max_faces)
+    if refused is not None:
+        return refused
 
     def check_generation(generation: int, current: PolyMesh) -> None:
         report = validate(current)
@@ -400,10 +414,9 @@ def _cmd_family(args: argparse.Namespace) -> int:
         raise ValueError(f"--gens {args.gens}: need 0 <= first <= last")
     interpreter = Interpreter(program, args.seed)
     mesh = interpreter.start(Path(args.file).parent)
-    budget_error = check_budget(program, mesh, last, args.max_faces)
-    if budget_error:
-        print(f"facelsys: error: {budget_error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    refused = _check_budget_and_reserve(program, mesh, last, args.max_faces)
+    if refused is not None:
+        return refused
     args.output.mkdir(parents=True, exist_ok=True)
     rows = []
     started = time.perf_counter()
@@ -712,26 +725,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(run=_cmd_stats)
     return parser
-
-
-def keep_freed_memory() -> bool:
-    """Ask glibc to keep freed memory in this process (no munmap, no trim).
-
-    Mesh kernels allocate and free arrays of hundreds of MB per step; on virtual machines that
-    hand freed pages back to the host, touching fresh pages again cost more than the compute
-    (measured: 1M-triangle validation 1.9 s by default, 0.6 s with memory kept). A command-line
-    process is short-lived, so holding on to its peak is the right trade. False off glibc."""
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return False
-    m_trim_threshold, m_mmap_max, m_arena_max = -1, -4, -8
-    # One arena: memory freed by a worker thread is reused by the main thread and vice versa.
-    return (
-        bool(libc.mallopt(m_mmap_max, 0))
-        and bool(libc.mallopt(m_trim_threshold, 2**31 - 1))
-        and bool(libc.mallopt(m_arena_max, 1))
-    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

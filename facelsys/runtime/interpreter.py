@@ -32,7 +32,7 @@ from facelsys.runtime.ops import get_operator
 from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
 from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
-from facelsys.runtime.predict import predict
+from facelsys.runtime.predict import Prediction, predict
 from facelsys.runtime.remesh import KERNELS
 
 RULE, GENERATION = "rule", "generation"
@@ -379,7 +379,20 @@ def check_budget(
     program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
 ) -> str | None:
     """A message when the prediction says the run would exceed `max_faces`, else None."""
-    prediction = predict(program, seed, generations, max_faces=max_faces)
+    return budget_error(predict(program, seed, generations, max_faces=max_faces), max_faces)
+
+
+def largest_generation(prediction: Prediction) -> float:
+    """The faces of the run's largest generation: expected, or the bound where the
+    expectation is unknown (what the run's memory is sized by)."""
+    return max(
+        (row.faces if prediction.expected_known else row.faces_max for row in prediction.rows),
+        default=0.0,
+    )
+
+
+def budget_error(prediction: Prediction, max_faces: int) -> str | None:
+    """A message when `prediction` has a generation over `max_faces`, else None."""
     for row in prediction.rows:
         if row.faces_max > max_faces:
             growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]

@@ -1,0 +1,99 @@
+"""Process memory policy for command-line runs: keep freed memory, and reserve the predicted
+peak up front.
+
+Mesh kernels allocate and free arrays of hundreds of MB per step. On virtual machines that hand
+freed pages back to the host, the first touch of a page costs more than the arithmetic on it:
+measured on this project's 2-core VM, 1-2.5 s per GB faulted lazily, against 0.25 s per GB
+populated in one `madvise(MADV_POPULATE_WRITE)` call. So a command-line run (short-lived, its
+peak known from the face-count prediction) keeps what it frees and populates its heap once.
+Library callers are left alone: both are process-wide settings.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import mmap
+import os
+
+_M_TRIM_THRESHOLD, _M_MMAP_MAX, _M_ARENA_MAX = -1, -4, -8
+_MADV_HUGEPAGE, _MADV_POPULATE_WRITE = 14, 23  # populate: Linux 5.14
+
+# Peak heap growth per output face of a run, measured at 5M faces (bench_run.py): 343-359 B.
+PEAK_BYTES_PER_FACE = 360
+# Never reserve more than this share of the memory the system says is available.
+MAX_SHARE_OF_AVAILABLE = 0.5
+
+_kept = False  # keep_freed_memory() is in effect: a reservation outlives its free()
+
+
+def _libc() -> ctypes.CDLL | None:
+    try:
+        return ctypes.CDLL("libc.so.6", use_errno=True)
+    except OSError:
+        return None
+
+
+def keep_freed_memory() -> bool:
+    """Ask glibc to keep freed memory in this process: no mmap for big blocks (they would be
+    unmapped on free), no trimming of the heap, one arena (memory a worker thread frees is
+    reused by the main thread). False off glibc."""
+    global _kept
+    libc = _libc()
+    if libc is None:
+        return False
+    _kept = (
+        bool(libc.mallopt(_M_MMAP_MAX, 0))
+        and bool(libc.mallopt(_M_TRIM_THRESHOLD, -1))  # -1: never trim
+        and bool(libc.mallopt(_M_ARENA_MAX, 1))
+    )
+    return _kept
+
+
+def available_bytes() -> int | None:
+    """MemAvailable from /proc/meminfo, or None where there is none."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def reserve_heap(n_bytes: int) -> int:
+    """Grow the heap by about `n_bytes`, populate it in one system call and hand it back to
+    malloc (kept, after `keep_freed_memory`), so later arrays land on resident pages. Capped
+    at half the available memory. Returns the bytes populated (0 where not possible)."""
+    libc = _libc()
+    available = available_bytes()
+    if not _kept or libc is None or available is None:
+        return 0
+    n_bytes = int(min(n_bytes, MAX_SHARE_OF_AVAILABLE * available))
+    page = mmap.PAGESIZE
+    if n_bytes < 64 * page:
+        return 0
+    libc.malloc.restype = ctypes.c_void_p
+    libc.malloc.argtypes = [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    libc.madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    block = libc.malloc(n_bytes)
+    if not block:
+        return 0
+    try:
+        start = -(-block // page) * page
+        length = (block + n_bytes - start) // page * page
+        libc.madvise(start, length, _MADV_HUGEPAGE)  # 2 MB pages where the kernel allows
+        if libc.madvise(start, length, _MADV_POPULATE_WRITE) != 0:
+            return 0  # an older kernel: pages fault in lazily, as without the reservation
+        return length
+    finally:
+        libc.free(block)
+
+
+def reserve_for_faces(faces: float) -> int:
+    """`reserve_heap` for a run predicted to end with `faces` faces; honours
+    FACELSYS_NO_RESERVE=1 (for measuring without it)."""
+    if os.environ.get("FACELSYS_NO_RESERVE") == "1":
+        return 0
+    return reserve_heap(int(faces * PEAK_BYTES_PER_FACE))
