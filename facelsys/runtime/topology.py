@@ -311,6 +311,9 @@ class Topology:
         degree = self.uniform_degree
         if degree is None:
             return self.opposite_corner[self.prev_corner[corners]]
+        if degree & (degree - 1) == 0:  # triangles are not, quads are: bit masks, no modulo
+            low = degree - 1
+            return self.opposite_corner[(corners & ~low) | ((corners - 1) & low)]
         prev = corners - 1
         prev[corners % degree == 0] += degree
         return self.opposite_corner[prev]
