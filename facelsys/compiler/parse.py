@@ -7,17 +7,23 @@ syntax error the parser skips ahead and goes on, so several errors are reported 
 
 from __future__ import annotations
 
+import hashlib
+import os
 import re
+import sys
 from functools import cache
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
+import lark
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 from lark.lexer import PatternStr
 
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import CompileError, FlsysSyntaxError, Span
+from facelsys.io.atomic import atomic_write
 
 MAX_SYNTAX_ERRORS = 10
 
@@ -41,13 +47,45 @@ def grammar_text() -> str:
 
 @cache
 def parser() -> Lark:
-    return Lark(
+    """The LALR parser. Building its tables takes 0.2 s, more than most programs take to
+    compile, so the built parser is kept in the user's cache folder under a name that hashes
+    the grammar and the versions; a missing, stale or damaged file is simply rebuilt."""
+    path = _cache_path()
+    if path is not None and path.exists():
+        try:
+            with path.open("rb") as cached:
+                return Lark.load(cached)
+        except Exception:  # a damaged or foreign file: build afresh and replace it
+            pass
+    built = Lark(
         grammar_text(),
         parser="lalr",
         strict=True,
         propagate_positions=True,
         maybe_placeholders=False,
     )
+    if path is not None:
+        try:
+            with atomic_write(path) as out:
+                built.save(out)
+        except OSError:
+            pass  # a read-only cache folder costs the 0.2 s, nothing else
+    return built
+
+
+def _cache_path() -> Path | None:
+    """`$XDG_CACHE_HOME/facelsys/parser-<hash>.lark` (~/.cache by default); None when
+    FACELSYS_NO_CACHE=1 or the folder cannot be made."""
+    if os.environ.get("FACELSYS_NO_CACHE") == "1":
+        return None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "facelsys"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    key = f"{grammar_text()}{lark.__version__}{sys.version_info[:2]}".encode()
+    return folder / f"parser-{hashlib.sha256(key).hexdigest()[:16]}.lark"
 
 
 def _describe(terminal: str) -> str:
