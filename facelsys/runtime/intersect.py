@@ -133,6 +133,7 @@ def candidate_pairs(boxes: np.ndarray, active: np.ndarray, query: np.ndarray | N
     ratio = np.maximum(top / np.maximum(extent, 1e-300), 1.0)
     level = np.minimum(np.floor(np.log(ratio) / math.log(LEVEL_RATIO)), finest).astype(np.int64)
     origin = boxes[ids, :3].min(axis=0)
+    prepared = _Boxes.of(boxes, ids)
     in_query = np.ones(len(boxes), dtype=bool) if query is None else np.asarray(query, bool)
     for m in np.unique(level[ids]).tolist():
         size = CELL_FACTOR * top / LEVEL_RATIO**m
@@ -144,7 +145,7 @@ def candidate_pairs(boxes: np.ndarray, active: np.ndarray, query: np.ndarray | N
         passes.append((finer[~in_query[finer]], mine))
         for probe, stored in passes:
             if len(probe) and (stored is None or len(stored)):
-                yield from _join(boxes, probe, stored, origin, size)
+                yield from _join(prepared, probe, stored, origin, size)
 
 
 def _step_table(most: int) -> np.ndarray:
@@ -165,11 +166,11 @@ MOST_CELLS = 4  # per axis: extent <= 2 cells spans 3, one more for rounding
 STEPS = _step_table(MOST_CELLS)
 
 
-def _cells(boxes: np.ndarray, ids: np.ndarray, origin: np.ndarray, size: float):
+def _cells(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, origin: np.ndarray, size: float):
     """Every (box, cell) pair of the grid of cell `size`: box ids (N,), cells (N, 3), and
     flags (N,) with bit k set where the cell is the box's first along axis k."""
-    first = np.floor((boxes[ids, :3] - origin) / size).astype(np.int64)
-    span = np.floor((boxes[ids, 3:] - origin) / size).astype(np.int64) - first
+    first = np.floor((lo[ids] - origin) / size).astype(np.int64)
+    span = np.floor((hi[ids] - origin) / size).astype(np.int64) - first
     np.clip(span, 0, MOST_CELLS - 1, out=span)  # a box of its level spans at most 3
     count = (span[:, 0] + 1) * (span[:, 1] + 1) * (span[:, 2] + 1)
     code = (span[:, 2] * MOST_CELLS + span[:, 1]) * MOST_CELLS + span[:, 0]
@@ -179,45 +180,74 @@ def _cells(boxes: np.ndarray, ids: np.ndarray, origin: np.ndarray, size: float):
     return ids[owner], first[owner] + step[:, :3], step[:, 3].astype(np.int8)
 
 
-def _join(boxes, probe, stored, origin, size):
+SWEEP = np.array([1.0, 1.3, 1.7])  # a direction no mesh plane is likely to be normal to
+
+
+@dataclass(frozen=True)
+class _Boxes:
+    """The boxes (B, 6) as the grid joins read them: lo, hi (B, 3), sides (6, B) one
+    contiguous row each, the top corner of the active ones, and along `SWEEP` each box's
+    start rank and how many starts lie at or before its end (its reach)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    sides: np.ndarray
+    top: np.ndarray
+    rank: np.ndarray
+    reach: np.ndarray
+
+    @staticmethod
+    def of(boxes: np.ndarray, active: np.ndarray) -> _Boxes:
+        start = boxes[:, :3] @ SWEEP
+        order = np.argsort(start)
+        rank = np.empty(len(start), dtype=np.int64)
+        rank[order] = np.arange(len(start))
+        reach = np.searchsorted(start[order], boxes[:, 3:] @ SWEEP, side="right")
+        sides = np.ascontiguousarray(boxes.T)
+        return _Boxes(sides[:3].T, sides[3:].T, sides, boxes[active, 3:].max(axis=0), rank, reach)
+
+
+def _join(boxes: _Boxes, probe, stored, origin, size):
     """Overlapping box pairs (probe, stored), or among `probe` when `stored` is None, each
     found in the one grid cell that holds the lowest corner of the two boxes' overlap: the
-    cell that is, along every axis, the first of one of the two boxes."""
-    p_box, p_cell, p_flag = _cells(boxes, probe, origin, size)
+    cell that is, along every axis, the first of one of the two boxes.
+
+    Within a cell, entries are sorted by the rank of their box's start along `SWEEP`, so a
+    probe box pairs only with the run of entries starting before it ends (sort and sweep).
+    """
+    p_box, p_cell, p_flag = _cells(boxes.lo, boxes.hi, probe, origin, size)
     if stored is None:
         s_box, s_cell, s_flag = p_box, p_cell, p_flag
     else:
-        s_box, s_cell, s_flag = _cells(boxes, stored, origin, size)
-    low = np.minimum(s_cell.min(axis=0), p_cell.min(axis=0))
-    dims = np.maximum(s_cell.max(axis=0), p_cell.max(axis=0)) - low + 1
-    hashed = math.prod(int(d) for d in dims) >= 2**62  # too many cells to number: hash them
+        s_box, s_cell, s_flag = _cells(boxes.lo, boxes.hi, stored, origin, size)
+    dims = np.floor((boxes.top - origin) / size).astype(np.int64) + 1
+    hashed = math.prod(int(d) for d in dims) * (len(boxes.rank) + 1) >= 2**62
 
     def keys(cells: np.ndarray) -> np.ndarray:
-        if hashed:
+        if hashed:  # too many cells to number with the sweep rank: hash them, no sweep
             return (cells[:, 0] * 73856093) ^ (cells[:, 1] * 19349663) ^ (cells[:, 2] * 83492791)
-        rel = cells - low
-        return (rel[:, 2] * dims[1] + rel[:, 1]) * dims[0] + rel[:, 0]
+        return (cells[:, 2] * dims[1] + cells[:, 1]) * dims[0] + cells[:, 0]
 
-    s_key = keys(s_cell)
-    order = np.argsort(s_key)
-    s_key, s_box, s_cell, s_flag = s_key[order], s_box[order], s_cell[order], s_flag[order]
-    if stored is None:  # each unordered pair of a cell once: entry r with the ones after it
-        p_box, p_cell, p_flag = s_box, s_cell, s_flag
-        begin = np.arange(1, len(s_key) + 1)
-        count = np.searchsorted(s_key, s_key, side="right") - begin
+    s_key, p_key = keys(s_cell), keys(p_cell)
+    if hashed:
+        s_comp, p_first, p_last = s_key, p_key, p_key + 1
+    else:  # composite key: the cell, then the rank of the box's start along the sweep
+        scale = len(boxes.rank) + 1
+        s_comp = s_key * scale + boxes.rank[s_box]
+        p_first, p_last = p_key * scale, p_key * scale + boxes.reach[p_box]
+    order = np.argsort(s_comp)
+    s_comp, s_box, s_flag = s_comp[order], s_box[order], s_flag[order]
+    if hashed:
+        s_cell = s_cell[order]
+    if stored is None:  # each unordered pair once: an entry with the ones sorted after it
+        p_box, p_cell, p_flag, p_last = s_box, s_cell, s_flag, p_last[order]
+        begin = np.arange(1, len(order) + 1)
     else:
-        p_key = keys(p_cell)
-        begin = np.searchsorted(s_key, p_key, side="left")
-        count = np.searchsorted(s_key, p_key, side="right") - begin
-    keep = np.flatnonzero(count)
-    if len(keep) == 0:
-        return
-    p_box, p_cell, p_flag = p_box[keep], p_cell[keep], p_flag[keep]
-    begin, count = begin[keep], count[keep]
-    # Box sides in entry order, one contiguous array each: the gathers below then walk
-    # memory almost in sequence.
-    p_sides, s_sides = _sides32(boxes[p_box]), _sides32(boxes[s_box])
+        begin = np.searchsorted(s_comp, p_first, side="left")
+    count = np.maximum(np.searchsorted(s_comp, p_last, side="left") - begin, 0)
     total = np.cumsum(count)
+    if len(total) == 0 or total[-1] == 0:
+        return
     cuts = np.searchsorted(total, np.arange(0, int(total[-1]), PAIR_CHUNK), side="right")
     edges = np.unique(np.append(cuts, len(total)))
     for a, b in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
@@ -229,21 +259,16 @@ def _join(boxes, probe, stored, origin, size):
         if hashed:
             same = np.flatnonzero(np.all(p_cell[owner] == s_cell[at], axis=1))
             owner, at = owner[same], at[same]
+        first, second = np.take(p_box, owner), np.take(s_box, at)
         for k in range(3):
-            lo1, hi1 = np.take(p_sides[k], owner), np.take(p_sides[k + 3], owner)
-            lo2, hi2 = np.take(s_sides[k], at), np.take(s_sides[k + 3], at)
-            ok = np.flatnonzero((lo1 <= hi2) & (lo2 <= hi1))
-            owner, at = owner[ok], at[ok]
-        if len(owner):
-            yield np.take(p_box, owner), np.take(s_box, at)
-
-
-def _sides32(boxes: np.ndarray) -> np.ndarray:
-    """(6, N) float32 box sides rounded outward: half the memory traffic, never a lost pair."""
-    sides = boxes.T.astype(np.float32)
-    sides[:3] = np.nextafter(sides[:3], np.float32(-np.inf))
-    sides[3:] = np.nextafter(sides[3:], np.float32(np.inf))
-    return sides
+            lo, hi = boxes.sides[k], boxes.sides[k + 3]
+            ok = np.flatnonzero(
+                (np.take(lo, first) <= np.take(hi, second))
+                & (np.take(lo, second) <= np.take(hi, first))
+            )
+            first, second = first[ok], second[ok]
+        if len(first):
+            yield first, second
 
 
 # -- narrow phase --------------------------------------------------------------------------
