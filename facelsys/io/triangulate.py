@@ -23,7 +23,15 @@ import manifold3d
 import numpy as np
 
 from facelsys.io._common import ranges
-from facelsys.runtime.geometry import face_sums
+from facelsys.runtime.geometry import (
+    block_next,
+    block_positions,
+    block_prev,
+    edge_vectors,
+    face_blocks,
+    face_sums,
+    uniform_degree,
+)
 from facelsys.runtime.mesh import PolyMesh
 
 # A corner turning by less than this (radians) counts as straight: a fan through it could
@@ -56,21 +64,33 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _fan_safe(mesh: PolyMesh) -> np.ndarray:
-    """(F,) True where the face, projected onto its Newell plane, is strictly convex."""
-    topo = mesh.topology
-    ox, oy, oz = mesh.corner_edge_vectors  # (3, C): one coordinate per contiguous row
-    ix, iy, iz = (np.take(row, topo.prev_corner) for row in (ox, oy, oz))
-    nx, ny, nz = (np.take(mesh.face_normals[:, k], topo.corner_face) for k in range(3))
-    # Turn from the incoming to the outgoing edge about the normal, both projected onto the
-    # face plane: sine from the cross product's normal part, cosine from the in-plane dot.
-    sine = nx * (iy * oz - iz * oy) + ny * (iz * ox - ix * oz) + nz * (ix * oy - iy * ox)
-    cosine = (ix * ox + iy * oy + iz * oz) - (ix * nx + iy * ny + iz * nz) * (
-        ox * nx + oy * ny + oz * nz
-    )
-    turn = np.arctan2(sine, cosine)
-    all_left = face_sums((turn < STRAIGHT_TURN).astype(np.int64), mesh.face_offsets) == 0
-    one_revolution = face_sums(turn, mesh.face_offsets) < 3.0 * np.pi
-    return all_left & one_revolution
+    """(F,) True where the face, projected onto its Newell plane, is strictly convex.
+
+    Block by block of faces: the dozen per-corner temporaries stay cache-sized instead of
+    taking 100 bytes a corner of fresh memory."""
+    safe = np.empty(mesh.n_faces, dtype=bool)
+    columns = np.ascontiguousarray(mesh.vertices.T)
+    normals = mesh.face_normals
+    degree = uniform_degree(mesh.face_offsets)
+    for f0, f1, offsets in face_blocks(mesh.face_offsets):
+        corners = mesh.corner_vertex[mesh.face_offsets[f0] : mesh.face_offsets[f1]]
+        ox, oy, oz = edge_vectors(block_positions(columns, corners), block_next(offsets))
+        prev = block_prev(offsets)
+        ix, iy, iz = ox[prev], oy[prev], oz[prev]
+        counts = np.diff(offsets)
+        nx, ny, nz = (np.repeat(normals[f0:f1, k], counts) for k in range(3))
+        # Turn from the incoming to the outgoing edge about the normal, both projected onto
+        # the face plane: sine from the cross product's normal part, cosine from the in-plane
+        # dot.
+        sine = nx * (iy * oz - iz * oy) + ny * (iz * ox - ix * oz) + nz * (ix * oy - iy * ox)
+        cosine = (ix * ox + iy * oy + iz * oz) - (ix * nx + iy * ny + iz * nz) * (
+            ox * nx + oy * ny + oz * nz
+        )
+        turn = np.arctan2(sine, cosine)
+        all_left = face_sums((turn < STRAIGHT_TURN).astype(np.int64), offsets, degree) == 0
+        one_revolution = face_sums(turn, offsets, degree) < 3.0 * np.pi
+        safe[f0:f1] = all_left & one_revolution
+    return safe
 
 
 def _triangulate_projected(mesh: PolyMesh, faces: np.ndarray) -> np.ndarray:

@@ -10,6 +10,8 @@ is exactly that).
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,15 +178,9 @@ def measure_faces(
     columns = np.ascontiguousarray(vertices.T)  # take() copies a strided source per call
     # Blocks take the shortcuts of the whole mesh's degree, so values never depend on blocking.
     degree = uniform_degree(face_offsets)
-    cuts = np.searchsorted(face_offsets, np.arange(block_corners, face_offsets[-1], block_corners))
-    bounds = np.unique(np.concatenate([[0], cuts, [n_faces]]))
-    for f0, f1 in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
-        offsets = face_offsets[f0 : f1 + 1] - face_offsets[f0]
-        corners = corner_vertex[face_offsets[f0] : face_offsets[f1]]
-        xyz = np.empty((3, len(corners)))
-        for k in range(3):
-            np.take(columns[k], corners, out=xyz[k], mode="clip")
-        edges = edge_vectors(xyz, _next_in_block(offsets))
+    for f0, f1, offsets in face_blocks(face_offsets, block_corners):
+        xyz = block_positions(columns, corner_vertex[face_offsets[f0] : face_offsets[f1]])
+        edges = edge_vectors(xyz, block_next(offsets))
         lengths = edge_lengths(edges)
         shortest[f0:f1] = np.minimum.reduceat(lengths, offsets[:-1])
         perimeters[f0:f1] = face_sums(lengths, offsets, degree)
@@ -196,7 +192,35 @@ def measure_faces(
     return FaceMeasures(centroids, newell, perimeters, shortest)
 
 
-def _next_in_block(offsets: np.ndarray) -> np.ndarray:
+def face_blocks(
+    face_offsets: np.ndarray, block_corners: int = MEASURE_BLOCK_CORNERS
+) -> Iterator[tuple[int, int, np.ndarray]]:
+    """Consecutive face ranges (f0, f1) of about `block_corners` corners each, with their
+    CSR offsets rebased to 0: per-corner work on millions of faces in cache-sized pieces."""
+    n_faces = len(face_offsets) - 1
+    cuts = np.searchsorted(face_offsets, np.arange(block_corners, face_offsets[-1], block_corners))
+    bounds = np.unique(np.concatenate([[0], cuts, [n_faces]]))
+    for f0, f1 in itertools.pairwise(bounds.tolist()):
+        yield f0, f1, face_offsets[f0 : f1 + 1] - face_offsets[f0]
+
+
+def block_positions(columns: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(3, c) positions of `corners` from vertex coordinates stored as (3, V) rows."""
+    xyz = np.empty((3, len(corners)))
+    for k in range(3):
+        np.take(columns[k], corners, out=xyz[k], mode="clip")
+    return xyz
+
+
+def block_next(offsets: np.ndarray) -> np.ndarray:
+    """Next corner within each face of a block with CSR `offsets`."""
     nxt = np.arange(1, offsets[-1] + 1, dtype=np.int64)
     nxt[offsets[1:] - 1] = offsets[:-1]
     return nxt
+
+
+def block_prev(offsets: np.ndarray) -> np.ndarray:
+    """Previous corner within each face of a block with CSR `offsets`."""
+    prv = np.arange(-1, offsets[-1] - 1, dtype=np.int64)
+    prv[offsets[:-1]] = offsets[1:] - 1
+    return prv
