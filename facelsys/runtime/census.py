@@ -9,7 +9,9 @@ from k) or `edge` (`count` per old edge, index 0..count-1). The parent face of a
 face, corner or side is known; one made at a vertex, vcorner or edge takes the label of one
 of the faces around it, so its label is known only when the program maps the role to a label
 that does not read its parent, or when every face carries the same label. `dual_X` is d X d,
-read off X's parts on the dual census. The tests check every part against the kernels.
+read off X's parts on the dual census. A scheme's vertex parts are listed in the order its
+kernel lays its vertices out: the `dual_X` kernels read their faces' roles from them
+(`remesh.compose.vertex_layout`). The tests check every part against the kernels.
 """
 
 from __future__ import annotations
@@ -225,8 +227,13 @@ def made(
     they are not known."""
     base = ALIASES.get(name, name)
     # dual_X is d X d, also where X's dual has a kernel of its own (dual_pentagonal): the
-    # registry's dual_X kernels are the compositions; only the Conway alias (snub) is not.
-    if name not in ALIASES and base.startswith("dual_") and base[5:] in SHAPES:
+    # registry's dual_X kernels are the compositions (dual_expand, dual_snub: of the alias's
+    # target); only the Conway alias snub itself is not.
+    if (
+        name not in ALIASES
+        and base.startswith("dual_")
+        and ALIASES.get(base[5:], base[5:]) in SHAPES
+    ):
         if valence is None:
             return None
         # X on the dual: faces <-> vertices

@@ -147,21 +147,24 @@ SCHEMES: dict[str, SchemeSpec] = {
 
 
 def _dual_schemes() -> dict[str, SchemeSpec]:
-    """`dual_X` for every scheme X with a known vertex layout: d X d, X's parameters."""
-    from facelsys.runtime.remesh.compose import _SWAPPED, VERTEX_LAYOUT
+    """`dual_X` = d X d for every scheme X but `dual` (see `DUALIZABLE`), with X's parameters;
+    its roles say what of the original mesh each of X's vertices on the dual was made at."""
+    from facelsys.runtime.census import ALIASES
+    from facelsys.runtime.remesh.compose import DUALIZABLE, dual_roles
 
     roles = {"face": FACE, "edge": EDGE, "vertex": VERTEX, "corner": CORNER}
     out = {}
-    for name, layout in VERTEX_LAYOUT.items():
-        kinds = dict.fromkeys(_SWAPPED[kind] for kind, _ in layout(1, 1, 1, 1))
-        spec = SCHEMES[name]
-        if any(p.name == "degree" for p in spec.params):  # old vertices left uncut or unkissed
-            kinds.setdefault(_SWAPPED["vertex"])
+    for name, spec in SCHEMES.items():
+        if name not in DUALIZABLE:
+            continue
+        selective = any(p.name == "degree" for p in spec.params)
+        target = ALIASES.get(name)
+        same = f" (= dual_{target})" if target in DUALIZABLE else f" (d {name} d)"
         out[f"dual_{name}"] = SchemeSpec(
             f"dual_{name}",
-            f"the dual of {name} (d {name} d)",
+            f"the dual of {name}{same}",
             spec.params,
-            tuple(roles[k] for k in kinds),
+            tuple(roles[k] for k in dual_roles(name, selective)),
             f"d{spec.conway}d" if spec.conway else None,
         )
     return out

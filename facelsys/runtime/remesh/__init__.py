@@ -6,7 +6,7 @@ Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNE
 names that have a kernel to it.
 """
 
-from facelsys.runtime.remesh.compose import VERTEX_LAYOUT, bevel, dual_of, loft, meta
+from facelsys.runtime.remesh.compose import DUALIZABLE, bevel, dual_of, loft, meta
 from facelsys.runtime.remesh.conway import (
     ambo,
     corner_cutting,
@@ -65,7 +65,7 @@ ALIASES = {
     "quinto": "pentagon_preserving",
 }
 KERNELS.update({alias: KERNELS[name] for alias, name in ALIASES.items()})
-KERNELS.update({f"dual_{name}": dual_of(name, KERNELS[name]) for name in VERTEX_LAYOUT})
+KERNELS.update({f"dual_{name}": dual_of(name, KERNELS[name]) for name in DUALIZABLE})
 
 # What each scheme makes of one n-gon with the step's constant arguments ({role: {degree:
 # count}}), and the new vertex count from the old (V, E, F), or None when that depends on which
@@ -107,7 +107,7 @@ COUNTS = {
     "whirl": (lambda n, args: {"face": {n: 1}, "child": {6: n}}, lambda v, e, f: v + 4 * e),
 }
 COUNTS.update({alias: COUNTS[name] for alias, name in ALIASES.items()})
-COUNTS.update({f"dual_{name}": (None, None) for name in VERTEX_LAYOUT})
+COUNTS.update({f"dual_{name}": (None, None) for name in DUALIZABLE})
 # None: the scheme makes faces at old vertices or edges, whose degrees are valences, not a
 # function of one face's degree.
 

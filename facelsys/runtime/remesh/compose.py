@@ -1,13 +1,17 @@
 """Schemes made of other schemes (Conway's recipes: bevel = truncate ambo, meta = kis join),
-and loft, which is the inset operator on every face. Roles of the result follow the first
-scheme's faces unless the second scheme's role says where they came from."""
+loft, which is the inset operator on every face, and `dual X` = d X d for every scheme X.
+Roles of a composition follow the first scheme's faces unless the second scheme's role says
+where they came from; the faces of d X d are X's vertices, so their roles say what each of
+those vertices was made at (the census's vertex parts, listed in the kernel's order)."""
 
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable
 
 import numpy as np
 
+from facelsys.runtime import census
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.remesh.conway import ambo, join, kis, truncate
 from facelsys.runtime.remesh.result import SchemeResult, assemble
@@ -67,43 +71,55 @@ def loft(mesh: PolyMesh, scale: float = 0.5, degree: float = 0.0) -> SchemeResul
     return SchemeResult(out, result.parent, role, ("face", "edge"), result.index)
 
 
-# Where each scheme puts its new vertices, in order, as (kind, count) from the input's counts
-# (V, E, F, C = corners): `dual_X` reads it to give the dual's faces their roles.
-VERTEX_LAYOUT = {
-    "loop_style": lambda v, e, f, c: (("vertex", v), ("edge", e)),
-    "catmull_clark": lambda v, e, f, c: (("vertex", v), ("edge", e), ("face", f)),
-    "checkerboard": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("corner", c)),
-    "corner_cutting": lambda v, e, f, c: (("corner", c),),
-    "ambo": lambda v, e, f, c: (("edge", e),),
-    "kis": lambda v, e, f, c: (("vertex", v), ("face", f)),
-    "sqrt3": lambda v, e, f, c: (("vertex", v), ("face", f)),
-    "pentagonal": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("face", f)),
-    "hexagonal": lambda v, e, f, c: (("vertex", v), ("corner", c)),
-    "pentagon_preserving": lambda v, e, f, c: (("vertex", v), ("edge", e), ("corner", c)),
-    "truncate": lambda v, e, f, c: (("edge", 2 * e),),
-    "join": lambda v, e, f, c: (("vertex", v), ("face", f)),
-    "propeller": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e)),
-    "whirl": lambda v, e, f, c: (("vertex", v), ("edge", 2 * e), ("corner", c)),
-}
-
-
 def vertex_layout(name: str, mesh: PolyMesh, args: dict[str, float]) -> tuple[tuple[str, int], ...]:
-    """`VERTEX_LAYOUT[name]` for `mesh`, with the degree-selective forms (kis and truncate with
-    `degree`), whose counts depend on which faces or vertices have that degree."""
+    """Where scheme `name` puts its new vertices on `mesh`, in order, as (kind, count) runs:
+    the census's vertex parts, which list them in the kernel's order (so the roles `dual_X`
+    gives and the roles prediction counts are one table). The degree-selective forms (kis,
+    truncate, loft with `degree`) depend on which faces or vertices have that degree."""
+    base = census.ALIASES.get(name, name)
     degree = args.get("degree", 0.0)
-    if degree and name == "kis":
+    if degree and base == "kis":
         return (("vertex", mesh.n_vertices), ("face", int(np.sum(mesh.face_degree == degree))))
-    if degree and name == "truncate":
+    if degree and base == "truncate":
         cut = int(np.sum(mesh.topology.vertex_valence == degree))
         return (("vertex", mesh.n_vertices - cut), ("edge", int(degree) * cut))
-    return VERTEX_LAYOUT[name](mesh.n_vertices, mesh.n_edges, mesh.n_faces, mesh.n_corners)
+    if degree and base == "loft":  # the inset ring: one point per corner of the chosen faces
+        chosen = mesh.face_degree[mesh.face_degree == degree]
+        return (("vertex", mesh.n_vertices), ("corner", int(chosen.sum())))
+    per = {
+        "vertex": mesh.n_vertices,
+        "face": mesh.n_faces,
+        "edge": mesh.n_edges,
+        "corner": mesh.n_corners,
+        "vcorner": mesh.n_corners,
+    }
+    return tuple((part.role, part.count * per[part.at]) for part in census.SHAPES[base][1])
 
+
+# Every scheme but `dual` (d d d is d) has a dual; `dual_pentagonal`'s is reached through its
+# Conway name, as `dual_snub` (d s d, gyro's topology).
+DUALIZABLE = tuple(
+    name
+    for name in (*census.SHAPES, *census.ALIASES)
+    if name != "dual" and not name.startswith("dual_")
+)
 
 # In the dual, the input's vertices are the mesh's faces and the other way round.
 _SWAPPED = {"vertex": "face", "face": "vertex", "edge": "edge", "corner": "corner"}
 
 
-def dual_of(name: str, kernel):
+def dual_roles(name: str, selective: bool) -> tuple[str, ...]:
+    """The roles of `dual_{name}`'s faces, in order: what each vertex kind of `name` is in the
+    original mesh. `selective`: the scheme has a `degree` form, which may keep old vertices
+    that the full form moves (truncate's uncut ones)."""
+    parts = census.SHAPES[census.ALIASES.get(name, name)][1]
+    kinds = dict.fromkeys(_SWAPPED[part.role] for part in parts)
+    if selective:
+        kinds.setdefault(_SWAPPED["vertex"])
+    return tuple(kinds)
+
+
+def dual_of(name: str, kernel: Callable[..., SchemeResult]) -> Callable[..., SchemeResult]:
     """The scheme `dual X` = d X d: one face per vertex that X makes on the dual mesh; its
     role says what of the original that vertex came from (a face's copy, an edge's, ...)."""
 
@@ -122,7 +138,8 @@ def dual_of(name: str, kernel):
         composed = SchemeResult(
             inner.mesh, outer.parent[inner.parent], inner.role, inner.roles, inner.index
         )
-        return _dual_of(mesh, composed, kinds, f"dual_{name}".encode())
+        key = f"dual_{census.ALIASES.get(name, name)}"  # an alias's dual is its target's
+        return _dual_of(mesh, composed, kinds, key.encode())
 
     dual_scheme.__name__ = f"dual_{name}"
     dual_scheme.__doc__ = f"The dual of {name} (d {name} d)."
