@@ -58,10 +58,15 @@ def _format_of(path: Path, format: str | None, known: dict[str, object], action:
     return name
 
 
-def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None) -> None:
-    """Write `mesh` to `path` in `format` (default: from the extension)."""
+def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None, units: str = "mm") -> None:
+    """Write `mesh` to `path` in `format` (default: from the extension). `units` is what one
+    model unit is; of the formats only 3MF records it."""
     path = Path(path)
-    _WRITERS[_format_of(path, format, _WRITERS, "write")](mesh, path)
+    name = _format_of(path, format, _WRITERS, "write")
+    if name == "3mf":
+        save_3mf(mesh, path, units)
+    else:
+        _WRITERS[name](mesh, path)
 
 
 def load_mesh(path: PathLike, validate: bool = True, format: str | None = None) -> PolyMesh:

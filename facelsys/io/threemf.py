@@ -10,7 +10,8 @@ own serialisation then takes about 1 s. The binding's `_handle` and `_wrapper.li
 to it, but they are exactly what each binding method passes to these calls.
 
 Coordinates are float32 (the 3MF data model), printed with enough decimals to keep every
-float32 digit relative to the mesh's extent. The unit is lib3mf's default, millimetre.
+float32 digit relative to the mesh's extent. The model unit is millimetre unless `units` says
+what one model unit is (the CLI's `--units`), so a slicer shows the size the report measured.
 """
 
 from __future__ import annotations
@@ -32,13 +33,23 @@ _FLOAT32_DIGITS = 9
 _MAX_DECIMALS = 16  # lib3mf's limit
 
 
-def save_3mf(mesh: PolyMesh, path: PathLike) -> None:
-    """Write the triangulated `mesh` as a 3MF with a base material per label."""
+UNITS = {
+    "mm": lib3mf.ModelUnit.MilliMeter,
+    "cm": lib3mf.ModelUnit.CentiMeter,
+    "m": lib3mf.ModelUnit.Meter,
+    "in": lib3mf.ModelUnit.Inch,
+}
+
+
+def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
+    """Write the triangulated `mesh` as a 3MF with a base material per label, one model unit
+    being `units` (mm, cm, m or in)."""
     tris, tri_face = triangulate(mesh)
     if len(tris) == 0:
         raise format_error(path, "a 3MF needs at least one triangle")
     wrapper = lib3mf.get_wrapper()
     model = wrapper.CreateModel()
+    model.SetUnit(UNITS[units])
     materials = model.AddBaseMaterialGroup()
     property_ids = np.array(
         [
