@@ -25,6 +25,7 @@ from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
 from facelsys.memory import keep_freed_memory, reserve_for_faces
+from facelsys.printable import add_printability_options, report_printability
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     RULE,
@@ -98,11 +99,15 @@ def _cmd_seeds(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     mesh = load_mesh(args.file, validate=False)
     report = validate(mesh)
+    printable, refused = report_printability(mesh, args) if report.ok else (None, False)
     if args.json:
-        print(json.dumps({"file": str(args.file), **report.to_dict()}, indent=2))
+        extra = {"printability": printable.to_dict()} if printable else {}
+        print(json.dumps({"file": str(args.file), **report.to_dict(), **extra}, indent=2))
     else:
         print(f"{args.file}: {report}")
-    return EXIT_OK if report.ok else EXIT_INVALID
+        if printable and printable.ok:
+            print(f"{args.file}: {printable.lines()[0]}")
+    return EXIT_OK if report.ok and not refused else EXIT_INVALID
 
 
 def mesh_stats(mesh: PolyMesh) -> dict[str, Any]:
@@ -129,9 +134,12 @@ def mesh_stats(mesh: PolyMesh) -> dict[str, Any]:
 def _cmd_stats(args: argparse.Namespace) -> int:
     mesh = load_mesh(args.file, validate=False)
     stats = mesh_stats(mesh)
+    printable, refused = report_printability(mesh, args) if stats["valid"] else (None, False)
+    if printable:
+        stats["printability"] = printable.to_dict()
     if args.json:
         print(json.dumps({"file": str(args.file), **stats}, indent=2))
-        return EXIT_OK
+        return EXIT_INVALID if refused else EXIT_OK
     lo, hi = stats["bounding_box"]["min"], stats["bounding_box"]["max"]
     lines = [
         f"file        {args.file}",
@@ -147,8 +155,10 @@ def _cmd_stats(args: argparse.Namespace) -> int:
         "volume      " + (f"{stats['volume']:.6g}" if stats["volume"] is not None else "-"),
         "area        " + (f"{stats['area']:.6g}" if stats["area"] is not None else "-"),
     ]
+    if printable:
+        lines.append("printable   " + ("yes" if printable.ok else "no (see the warnings)"))
     print("\n".join(lines))
-    return EXIT_OK
+    return EXIT_INVALID if refused else EXIT_OK
 
 
 def _parse_assignment(text: str, what: str) -> tuple[str, str]:
@@ -372,10 +382,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_INVALID
-    save_mesh(mesh, args.output)
+    printable, refused = report_printability(mesh, args, [r.source for r in program.rules])
+    if refused:
+        print("facelsys: error: not printable (--strict); nothing written", file=sys.stderr)
+        return EXIT_INVALID
+    save_mesh(mesh, args.output, units=args.units)
     if args.json:
         summary = {"file": str(args.file), "ok": True, "output": str(args.output)}
-        print(json.dumps({**summary, **mesh_stats(mesh)}, indent=2))
+        extra = {"printability": printable.to_dict()}
+        print(json.dumps({**summary, **mesh_stats(mesh), **extra}, indent=2))
     elif not args.quiet:
         print(
             f"wrote {args.output}: {mesh.n_faces:,} faces, {mesh.n_vertices:,} vertices, "
@@ -588,10 +603,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "validate",
         help="check that a mesh file is a closed, oriented, connected 2-manifold",
-        description="Exit 0 when valid, 1 when invalid, 2 when the file cannot be read.",
+        description="Exit 0 when valid, 1 when invalid (or, with --strict, not printable), "
+        "2 when the file cannot be read.",
     )
     p.add_argument("file", type=Path)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    add_printability_options(p)
     p.set_defaults(run=_cmd_validate)
 
     p = sub.add_parser(
@@ -633,6 +650,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-n", "--generations", type=int, help="override the file's generations")
     p.add_argument("--debug", action="store_true", help="validate every generation")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
+    add_printability_options(p)
     p.set_defaults(run=_cmd_run)
 
     p = sub.add_parser(
@@ -723,6 +741,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("stats", help="print V, E, F, genus, labels, bounding box, volume")
     p.add_argument("file", type=Path)
     p.add_argument("--json", action="store_true", help="print as JSON")
+    add_printability_options(p)
     p.set_defaults(run=_cmd_stats)
     return parser
 

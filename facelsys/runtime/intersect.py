@@ -119,9 +119,15 @@ def triangle_intersections(
 # -- broad phase ---------------------------------------------------------------------------
 
 
-def candidate_pairs(boxes: np.ndarray, active: np.ndarray, query: np.ndarray | None = None):
+def candidate_pairs(
+    boxes: np.ndarray,
+    active: np.ndarray,
+    query: np.ndarray | None = None,
+    among_query: bool = True,
+):
     """Yield chunks (first, second) of overlapping pairs among the active `boxes` (B, 6)
-    (lo xyz, hi xyz), each pair once; with `query` (B,) bool, only pairs touching it."""
+    (lo xyz, hi xyz), each pair once; with `query` (B,) bool, only pairs touching it, and
+    without `among_query` only pairs of a query box and another box."""
     ids = np.flatnonzero(active)
     if len(ids) < 2:
         return
@@ -141,8 +147,11 @@ def candidate_pairs(boxes: np.ndarray, active: np.ndarray, query: np.ndarray | N
         mine, others = here[in_query[here]], here[~in_query[here]]
         # Within the level: query boxes among themselves and against the others; finer
         # boxes against this level's boxes when one of the two is a query box.
-        passes = [(mine, None), (mine, others), (finer[in_query[finer]], here)]
-        passes.append((finer[~in_query[finer]], mine))
+        passes = [(mine, others), (finer[~in_query[finer]], mine)]
+        if among_query:
+            passes += [(mine, None), (finer[in_query[finer]], here)]
+        else:
+            passes.append((finer[in_query[finer]], others))
         for probe, stored in passes:
             if len(probe) and (stored is None or len(stored)):
                 yield from _join(prepared, probe, stored, origin, size)

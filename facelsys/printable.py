@@ -1,0 +1,47 @@
+"""The printability report on the command line: the shared flags of `run`, `validate` and
+`stats`, and how findings reach the user (warnings on stderr, or errors with `--strict`).
+
+Kept out of cli.py so the command line stays a thin list of commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printability
+
+
+def add_printability_options(p: argparse.ArgumentParser) -> None:
+    """--min-feature, --units and --strict."""
+    p.add_argument(
+        "--min-feature",
+        type=float,
+        metavar="X",
+        help="smallest edge and wall the printer can make, in model units (checks them)",
+    )
+    p.add_argument(
+        "--units",
+        default="mm",
+        choices=sorted(UNITS_MM),
+        help="what one model unit is (default mm; 3MF files record it)",
+    )
+    p.add_argument(
+        "--strict", action="store_true", help="any printability finding is an error (exit 1)"
+    )
+
+
+def report_printability(
+    mesh: PolyMesh, args: argparse.Namespace, rule_sources: Sequence[str] | None = None
+) -> tuple[PrintabilityReport, bool]:
+    """The report for a valid mesh, its findings printed on stderr as warnings (or errors
+    with --strict); True when --strict refuses the mesh."""
+    if args.min_feature is not None and not args.min_feature > 0:
+        raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
+    report = printability(mesh, args.min_feature, args.units, rule_sources)
+    kind = "error" if args.strict else "warning"
+    for line in [] if report.ok else report.lines():
+        print(f"facelsys: {kind}: not printable: {line}", file=sys.stderr)
+    return report, bool(args.strict and not report.ok)
