@@ -124,14 +124,15 @@ _SAFE = {
 def operator_params(
     draw: st.DrawFn, operator: str, mesh: PolyMesh, faces: np.ndarray
 ) -> dict[str, object]:
-    """Random valid parameters for `operator` on `faces` of `mesh` (some left at defaults);
-    length-like ones are per-face arrays proportional to each face's size."""
+    """Random valid parameters for `operator` on `faces` of `mesh` (some left at defaults,
+    switches such as `clamp` always); length-like ones are per-face arrays proportional to
+    each face's size."""
     from facelsys.runtime.ops import get_operator
 
     spec = get_operator(operator)
     params: dict[str, object] = {}
     for param in spec.params:
-        if not draw(st.booleans()):
+        if param.kind == "bool" or not draw(st.booleans()):
             continue
         safe = _SAFE[param.name]
         if safe == "length":

@@ -134,12 +134,14 @@ class Recipe:
 @dataclass(frozen=True)
 class Rewrite:
     """One group of a rewrite pass: `recipe` applied to the faces of `selection`, with new
-    vertex positions `ring_positions` (rings, Cs, 3) and `apex_positions` (apexes, S, 3)."""
+    vertex positions `ring_positions` (rings, Cs, 3) and `apex_positions` (apexes, S, 3);
+    `clamp` (S,) marks faces whose height the pass shortens until clear (see clamp.py)."""
 
     recipe: Recipe
     selection: Selection
     ring_positions: np.ndarray
     apex_positions: np.ndarray
+    clamp: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -240,6 +242,10 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
     template of its recipe one contiguous block of faces in parent order. Every block is
     written with contiguous array copies; new vertices likewise (ring by ring, then apexes).
     """
+    from facelsys.runtime.ops.clamp import clamp_groups, clamped  # clamp.py builds on this
+
+    if clamped(groups):
+        return clamp_groups(mesh, groups, rewrite)
     topo = mesh.topology
     selected = np.zeros(mesh.n_faces, dtype=bool)
     for rw in groups:

@@ -8,6 +8,7 @@ README's operator table are printed from it. A face-local operator is a `Recipe`
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -52,6 +53,8 @@ class ParamSpec:
     kind: str = "number"  # or "bool" (true / false, stored as 1.0 / 0.0)
 
     def range_text(self) -> str:
+        if self.kind == "bool":
+            return "true or false"
         if math.isinf(self.low) and math.isinf(self.high):
             return "any value"
         lo = "(" if self.low_open else "["
@@ -191,7 +194,8 @@ class OperatorSpec:
         recipe = self.recipe_for({k: v for k, v in given.items() if not self.param(k).per_face})
         values = self.resolve(selection, given)
         rings, apexes = self.place(selection, values)
-        return Rewrite(recipe, selection, rings, apexes)
+        clamp = values["clamp"] > 0.5 if "clamp" in values else None
+        return Rewrite(recipe, selection, rings, apexes, clamp)
 
 
 def _face_indices(mesh: PolyMesh, faces: Any) -> np.ndarray:
@@ -222,9 +226,21 @@ def _did_you_mean(name: str, choices: Sequence[str]) -> str:
 OPERATORS: dict[str, OperatorSpec] = {}
 
 
+CLAMP = ParamSpec(
+    "clamp",
+    "shorten the height until the new faces clear the rest of the mesh (see README)",
+    0.0,
+    "false",
+    kind="bool",
+)
+
+
 def register(spec: OperatorSpec) -> OperatorSpec:
+    """Add `spec`; every extrusion-family operator with parameters also takes `clamp`."""
     if spec.name in OPERATORS:
         raise ValueError(f"operator {spec.name} registered twice")
+    if spec.family == "extrusion" and spec.params:
+        spec = dataclasses.replace(spec, params=(*spec.params, CLAMP))
     OPERATORS[spec.name] = spec
     return spec
 
