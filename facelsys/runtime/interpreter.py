@@ -75,6 +75,14 @@ class Interpreter:
         self.rules_by_label: dict[int, list[int]] = {}
         for k, rule in enumerate(program.rules):
             self.rules_by_label.setdefault(rule.label, []).append(k)
+        # What a rule's random draws are keyed by: its label's name and its place among that
+        # label's rules. Not its file or line, so moving or renaming the file, comments, blank
+        # lines, param values and rules of other labels leave the draws alone.
+        self.rule_keys = {
+            k: zlib.crc32(f"{program.labels[label].name}/{place}".encode())
+            for label, rules in self.rules_by_label.items()
+            for place, k in enumerate(rules)
+        }
         # With trace on, every rewrite pass is kept, so `explain` can walk a face's ancestry.
         self.passes: list[TracedPass] | None = [] if trace else None
 
@@ -194,9 +202,7 @@ class Interpreter:
             choice = zeros
         else:
             # One reproducible draw per face picks the alternative by cumulative weight.
-            draw = uniform(
-                self.seed, lineage[faces], generation, zlib.crc32(rule.source.encode()), k
-            )
+            draw = uniform(self.seed, lineage[faces], generation, self.rule_keys[k])
             edges = np.cumsum([a.weight for a in rule.alternatives]) / 100.0
             choice = np.minimum(np.searchsorted(edges, draw, side="right"), len(edges) - 1)
         out = []
