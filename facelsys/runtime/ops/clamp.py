@@ -8,15 +8,18 @@ fraction t of the face's own, t in {1, 1/2, 1/4, ...}.
 
 The check is the self-intersection detector on the rewritten mesh, asked only about the new
 faces of clamped parents (their pairs with every other face, including each other's and other
-groups' new faces, and their own patch's faces among themselves). Every face whose new faces
-take part in a finding has its fraction halved, and the pass is rebuilt and checked again, all
-faces at once, until nothing is found.
+groups' new faces, and their own patch's faces among themselves), plus one more that crossing
+alone misses: at each of the parent's edges, the new face there must not swing past the face
+across the edge (a dent whose wall leaves outside a neighbour leaning over the dented face turns
+the surface inside out without touching anything). Every face with a finding has its fraction
+halved, and the pass is rebuilt and checked again, all faces at once, until nothing is found.
 
 Guarantee: on return, the detector finds no intersection or contact (within its tolerance,
 1e-10 of the bounding-box diagonal) between a new face of a clamped parent and any other face
-of the result. Heights are only ever shortened, never lengthened or flipped; a clamped face's
-new faces stand at least half as far off its plane as the tallest height that was checked and
-found colliding (the halving is the safety margin). A face whose new faces still collide at
+of the result, and no edge of a clamped parent has its new interior angle outside (0, 2 pi)
+(followed continuously from the old one). Heights are only ever shortened, never lengthened or flipped; a clamped face's
+new faces stand at least half as far off its plane as the shortest height that was checked
+and found colliding (the halving is the safety margin). A face whose new faces still collide at
 1/4096 of its height — its new faces meet the mesh however short they are: a neighbour folding
 over it, or a cap scale or twist that collides in the face's own plane — stops the pass with
 an `OperatorError` naming it, rather than leaving a collision in place.
@@ -40,6 +43,7 @@ from facelsys.runtime.ops.patch import Rewrite, RewriteResult
 
 ROUNDS = 12  # halvings before giving up: 1/4096 of the height
 SHRINK = 0.5
+FLIP_MARGIN = 1e-6  # radians: a new interior angle this close to 0 or 2 pi is a fold
 
 
 class ClampError(FacelsysError, ValueError):
@@ -67,22 +71,87 @@ def clamp_groups(mesh: PolyMesh, groups: Sequence[Rewrite], rewrite) -> RewriteR
             _shortened(rw, off, t) for rw, off, t in zip(groups, offsets, fractions, strict=True)
         ]
         result = rewrite(mesh, planned)
-        made_by = _clamped_parent_positions(result, groups)  # (F_out,) position or -1
-        hits = self_intersections(result.mesh, made_by[1] >= 0)
-        faces = hits.faces
-        culprits = faces[made_by[1][faces] >= 0]
-        if len(culprits) == 0:
+        group, position = _clamped_parent_positions(result, groups)
+        hits = self_intersections(result.mesh, position >= 0).faces
+        hits = hits[position[hits] >= 0]
+        flipped = _flipped_rims(mesh, result, groups, position)
+        if len(hits) == 0 and not any(len(f) for f in flipped):
             return result
+        stuck = []
         for g in range(len(groups)):
-            mine = culprits[made_by[0][culprits] == g]
-            fractions[g][np.unique(made_by[1][mine])] *= SHRINK
-    stuck = np.unique(result.parent[culprits])
+            culprits = np.union1d(position[hits[group[hits] == g]], flipped[g]).astype(np.int64)
+            fractions[g][culprits] *= SHRINK
+            stuck.append(groups[g].selection.faces[culprits])
+    stuck_faces = np.unique(np.concatenate(stuck))
     raise ClampError(
-        f"clamp: {len(stuck)} faces (e.g. face {stuck[0]}) collide at every height down to "
-        f"1/{2**ROUNDS} of theirs (a neighbour folds over them, or their scale or twist alone "
-        "collides); give them a smaller scale or leave clamp off",
-        stuck,
+        f"clamp: {len(stuck_faces)} faces (e.g. face {stuck_faces[0]}) collide or turn "
+        f"inside out at every height down to 1/{2**ROUNDS} of theirs (a neighbour folds over "
+        "them, or their scale or twist alone collides); give them a smaller scale or leave "
+        "clamp off",
+        stuck_faces,
     )
+
+
+def _flipped_rims(
+    mesh: PolyMesh, result: RewriteResult, groups: Sequence[Rewrite], position: np.ndarray
+) -> list[np.ndarray]:
+    """Per group, positions of clamped faces whose new faces turn the surface inside out at
+    one of the parent's edges without crossing anything: the new face on the edge swings past
+    the face across it (a dent's wall outside a neighbour that leans over the dented face).
+
+    About the edge, angles are measured from the parent's own half-plane towards the inside:
+    the face across the edge sits at the old interior angle; the new face on the edge at the
+    angle its wall leaves at. The new interior angle, their difference, must stay in
+    (0, 2 pi) — with the across face's angle followed continuously from the old one.
+    """
+    new, topo = result.mesh, result.mesh.topology
+    patch_faces = np.flatnonzero(position >= 0)
+    degree = topo.face_degree[patch_faces]
+    corners = np.repeat(new.face_offsets[patch_faces] - np.cumsum(degree) + degree, degree)
+    corners += np.arange(len(corners))
+    n_vertices = np.int64(new.n_vertices)
+    keys = new.corner_vertex[corners] * n_vertices + topo.corner_head[corners]
+    order = np.argsort(keys)
+    keys, corners = keys[order], corners[order]
+    out = []
+    for rw in groups:
+        sel = rw.selection
+        if rw.clamp is None or len(keys) == 0:
+            out.append(np.zeros(0, dtype=np.int64))
+            continue
+        rim = np.flatnonzero(rw.clamp[sel.owner])
+        old = sel.corner[rim]
+        tail, head = mesh.corner_vertex[old], mesh.topology.corner_head[old]
+        at = np.minimum(np.searchsorted(keys, tail * n_vertices + head), len(keys) - 1)
+        found = keys[at] == tail * n_vertices + head
+        rim, old, at = rim[found], old[found], at[found]
+        b_corner = corners[at]
+        c_corner = topo.opposite_corner[b_corner]
+        axis = (
+            mesh.vertices[mesh.topology.corner_head[old]] - mesh.vertices[mesh.corner_vertex[old]]
+        )
+        axis /= np.linalg.norm(axis, axis=1)[:, None]
+        n_p = sel.normal[sel.owner[rim]]
+        inward = np.cross(n_p, axis)
+
+        across_old = mesh.face_normals[
+            mesh.topology.corner_face[mesh.topology.opposite_corner[old]]
+        ]
+        before = np.mod(_angle(across_old, -axis, n_p, inward), 2 * np.pi)
+        wall = _angle(new.face_normals[topo.corner_face[b_corner]], axis, n_p, inward)
+        across = _angle(new.face_normals[topo.corner_face[c_corner]], -axis, n_p, inward)
+        across = before + (np.mod(across - before + np.pi, 2 * np.pi) - np.pi)
+        interior = across - wall
+        bad = (interior <= FLIP_MARGIN) | (interior >= 2 * np.pi - FLIP_MARGIN)
+        out.append(np.unique(sel.owner[rim[bad]]))
+    return out
+
+
+def _angle(normal: np.ndarray, along: np.ndarray, n_p: np.ndarray, inward: np.ndarray):
+    """Angle about the edge of a face with `normal` that runs `along` it: of its direction
+    away from the edge, from the parent's inward direction towards the parent's inside."""
+    d = np.cross(normal, along)
+    return np.arctan2(-np.einsum("ix,ix->i", d, n_p), np.einsum("ix,ix->i", d, inward))
 
 
 def _normal_offsets(rw: Rewrite) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,102 @@
+"""`clamp: true`: random extrusion sequences, inward ones included, never make a mesh
+intersect itself — by the detector and by the independent all-pairs reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
+from printability_defects import _face_towards
+from reference_intersections import reference_pairs
+
+from facelsys.io.triangulate import triangulate
+from facelsys.runtime import seeds
+from facelsys.runtime.intersect import default_tolerance, self_intersections
+from facelsys.runtime.ops import apply_operator
+from facelsys.runtime.ops.clamp import ClampError
+from facelsys.runtime.validate import validate
+
+MAX_FACES = 150
+OPERATORS = ["extrude", "stellate", "octahedral", "dome", "cuboctahedral"]
+SEEDS = ["cube", "tetrahedron", "octahedron", "prism"]
+
+
+class ClampedExtrusions(RuleBasedStateMachine):
+    @initialize(name=st.sampled_from(SEEDS))
+    def start(self, name: str) -> None:
+        self.mesh = seeds.make_seed(name)
+        self.history: list[str] = [name]
+
+    @precondition(lambda self: self.mesh.n_faces >= MAX_FACES)
+    @rule(name=st.sampled_from(SEEDS))
+    def start_over(self, name: str) -> None:
+        self.start(name)
+
+    @precondition(lambda self: self.mesh.n_faces < MAX_FACES)
+    @rule(data=st.data())
+    def extrude_clamped(self, data: st.DataObject) -> None:
+        mesh = self.mesh
+        op = data.draw(st.sampled_from(OPERATORS), label="operator")
+        faces = data.draw(
+            st.lists(st.integers(0, mesh.n_faces - 1), min_size=1, max_size=12, unique=True),
+            label="faces",
+        )
+        faces = np.sort(np.array(faces))
+        depth = data.draw(st.floats(-3.0, 1.5).filter(lambda h: abs(h) > 0.05), label="height")
+        params: dict[str, object] = {"height": depth * mesh.face_sizes[faces], "clamp": True}
+        if op == "extrude":
+            params["scale"] = data.draw(st.floats(0.3, 1.0), label="scale")
+        self.history.append(f"{op}({faces.tolist()}, height {depth:.3g} * size)")
+        try:
+            self.mesh = apply_operator(mesh, op, faces, **params).mesh
+        except ClampError as error:  # refused: no clear height for some face
+            assert len(error.faces) and set(error.faces.tolist()) <= set(faces.tolist())
+
+    @invariant()
+    def never_self_intersects(self) -> None:
+        assert len(self_intersections(self.mesh)) == 0, self.history
+        triangles, _ = triangulate(self.mesh)
+        tol = default_tolerance(self.mesh.vertices)
+        assert reference_pairs(self.mesh.vertices, triangles, tol) == set(), self.history
+
+    @invariant()
+    def stays_a_valid_solid(self) -> None:
+        report = validate(self.mesh)
+        assert report.ok, f"{self.history}: {report}"
+
+
+ClampedExtrusions.TestCase.settings = settings(
+    max_examples=40, stateful_step_count=6, deadline=None
+)
+TestClampedExtrusions = ClampedExtrusions.TestCase
+
+
+@pytest.mark.parametrize("depth", [-1.0, -1.5, -4.0])
+def test_a_dent_deeper_than_the_cube_stops_inside(depth):
+    """A unit cube's inset top pushed in: at 1 deep its cap would lie on the bottom face, so
+    the clamped dent ends between the bottom (exclusive) and halfway down."""
+    cube = seeds.cube()
+    inset = apply_operator(cube, "inset", [_face_towards(cube, (0, 0, 1))])
+    cap = np.flatnonzero(inset.role_mask(0, "top"))
+    result = apply_operator(inset.mesh, "extrude", cap, height=depth, clamp=True)
+    new_cap = result.mesh.face(int(np.flatnonzero(result.role_mask(0, "top"))[0]))
+    floor = result.mesh.vertices[new_cap, 2]
+    assert len(self_intersections(result.mesh)) == 0
+    assert np.all(floor == floor[0]) and -0.5 < floor[0] <= 0.0
+
+
+def test_clear_faces_keep_their_height():
+    cube = seeds.cube()
+    plain = apply_operator(cube, "extrude", None, height=-0.2, scale=0.5).mesh
+    clamped = apply_operator(cube, "extrude", None, height=-0.2, scale=0.5, clamp=True).mesh
+    assert np.array_equal(plain.vertices, clamped.vertices)
+
+
+def test_a_face_no_height_can_clear_is_named():
+    """Every face of a cube pushed in with scale 1: each side wall lies on the neighbouring
+    face whatever the depth."""
+    with pytest.raises(ClampError) as caught:
+        apply_operator(seeds.cube(), "extrude", None, height=-0.3, clamp=True)
+    assert sorted(caught.value.faces.tolist()) == list(range(6))
