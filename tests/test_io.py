@@ -265,6 +265,27 @@ def test_3mf_has_a_named_material_per_label(tmp_path: Path) -> None:
     assert np.array_equal(np.float32(coords), mesh.vertices[:, 0].astype(np.float32))
 
 
+def test_3mf_is_byte_identical_for_the_same_mesh_and_reads_back(tmp_path: Path) -> None:
+    pytest.importorskip("lxml", reason="trimesh reads 3MF only with lxml installed")
+    mesh = torus_grid()
+    save_mesh(mesh, tmp_path / "a.3mf")
+    save_mesh(mesh, tmp_path / "b.3mf")
+    assert (tmp_path / "a.3mf").read_bytes() == (tmp_path / "b.3mf").read_bytes()
+    with zipfile.ZipFile(tmp_path / "a.3mf") as package:
+        model = package.read("3D/3dmodel.model").decode()
+    ids = {part.split('"')[1] for part in model.split("p:UUID=")[1:]}
+    assert len(ids) == 3  # object, build and item keep distinct UUIDs
+    # A different mesh gets different UUIDs (they come from the content, not a constant).
+    save_mesh(unit_cube(), tmp_path / "c.3mf")
+    with zipfile.ZipFile(tmp_path / "c.3mf") as package:
+        assert not ids & {
+            p.split('"')[1] for p in package.read("3D/3dmodel.model").decode().split("p:UUID=")[1:]
+        }
+    back = load_mesh(tmp_path / "a.3mf")  # validated on the way in
+    assert back.n_faces == 2 * mesh.n_faces
+    assert trimesh.load(tmp_path / "a.3mf", force="mesh").is_watertight
+
+
 def test_stl_normals_point_outward(tmp_path: Path) -> None:
     mesh = hex_prism()
     save_mesh(mesh, tmp_path / "m.stl")

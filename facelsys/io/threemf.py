@@ -12,12 +12,20 @@ to it, but they are exactly what each binding method passes to these calls.
 Coordinates are float32 (the 3MF data model), printed with enough decimals to keep every
 float32 digit relative to the mesh's extent. The model unit is millimetre unless `units` says
 what one model unit is (the CLI's `--units`), so a slicer shows the size the report measured.
+
+Same mesh, same bytes: lib3mf gives the object, the build and its item fresh random
+`p:UUID`s (the production extension wants them), so they are set here from a SHA-256 of what
+is written (positions, triangles, their materials, label names and colours, unit). lib3mf's
+zip entries already carry a fixed 1980 timestamp and no other varying field, so the package
+needs no post-processing.
 """
 
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import math
+import uuid
 from typing import IO
 
 import lib3mf
@@ -87,12 +95,27 @@ def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
         ),
     )
     part.SetObjectLevelProperty(group, int(property_ids[mesh.face_label[tri_face[0]]]))
-    model.AddBuildItem(part, wrapper.GetIdentityTransform())
+    item = model.AddBuildItem(part, wrapper.GetIdentityTransform())
+    object_id, build_id, item_id = _content_uuids(mesh, units, positions, triangles, properties)
+    part.SetUUID(object_id)
+    model.SetBuildUUID(build_id)
+    item.SetUUID(item_id)
 
     writer = model.QueryWriter("3mf")
     writer.SetDecimalPrecision(_decimals(positions))
     with atomic_write(path, "wb") as out:
         _write_through_callbacks(writer, out)
+
+
+def _content_uuids(mesh: PolyMesh, units: str, *arrays: np.ndarray) -> list[str]:
+    """UUIDs for the object, the build and its item that depend only on the written content
+    (name-based UUIDs, RFC 4122 version 5, in a namespace hashed from it), so writing the
+    same mesh twice gives the same file."""
+    digest = hashlib.sha256(repr((units, mesh.labels.names, mesh.labels.colors)).encode())
+    for array in arrays:
+        digest.update(memoryview(np.ascontiguousarray(array)).cast("B"))
+    namespace = uuid.UUID(bytes=digest.digest()[:16])
+    return [str(uuid.uuid5(namespace, part)) for part in ("object", "build", "item")]
 
 
 def _decimals(positions: np.ndarray) -> int:
