@@ -23,7 +23,7 @@ from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
-from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
+from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
 from facelsys.memory import keep_freed_memory, reserve_for_faces
 from facelsys.printable import add_printability_options, report_printability
 from facelsys.runtime.interpreter import (
@@ -45,6 +45,7 @@ from facelsys.runtime.seeds import SEEDS, make_seed
 from facelsys.runtime.validate import validate
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 
 
 class InvalidResult(Exception):
@@ -318,6 +319,12 @@ class _ProgressLine:
             flush=True,
         )
 
+    def phase(self, what: str) -> None:
+        """After the generations of a long run: say what the wait is for now."""
+        if self.shown and not self.quiet:
+            elapsed = time.perf_counter() - self.start
+            print(f"{what} ({elapsed:.1f} s so far)", file=sys.stderr, flush=True)
+
 
 def _check_budget_and_reserve(
     program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
@@ -333,7 +340,9 @@ def _check_budget_and_reserve(
     return None
 
 
-def _run_program(args: argparse.Namespace) -> tuple[Any, PolyMesh] | int:
+def _run_program(
+    args: argparse.Namespace, progress: _ProgressLine | None = None
+) -> tuple[Any, PolyMesh] | int:
     """Compile args.file, check the face budget, run it (validating each generation with
     --debug) and its finally steps: (program, mesh), or an exit code."""
     compiled = _compile(args)
@@ -358,7 +367,10 @@ def _run_program(args: argparse.Namespace) -> tuple[Any, PolyMesh] | int:
     debug = getattr(args, "debug", False)
     try:
         mesh = interpreter.run(
-            mesh, generations, _ProgressLine(args.quiet), check_generation if debug else None
+            mesh,
+            generations,
+            progress or _ProgressLine(args.quiet),
+            check_generation if debug else None,
         )
         return program, interpreter.finish(mesh)
     except InvalidResult as error:
@@ -367,10 +379,13 @@ def _run_program(args: argparse.Namespace) -> tuple[Any, PolyMesh] | int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    outcome = _run_program(args)
+    check_writable(args.output)  # before the run, not after minutes of it
+    progress = _ProgressLine(args.quiet)
+    outcome = _run_program(args, progress)
     if isinstance(outcome, int):
         return outcome
     program, mesh = outcome
+    progress.phase(f"validating {mesh.n_faces:,} faces")
     report = validate(mesh)
     if not report.ok:
         if args.json:
@@ -386,6 +401,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if refused:
         print("facelsys: error: not printable (--strict); nothing written", file=sys.stderr)
         return EXIT_INVALID
+    progress.phase(f"writing {args.output}")
     save_mesh(mesh, args.output, units=args.units)
     if args.json:
         summary = {"file": str(args.file), "ok": True, "output": str(args.output)}
@@ -409,6 +425,17 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
     print("\n".join(explain(interpreter, mesh, args.face)))
     return EXIT_OK
+
+
+def _generation_count(text: str) -> int:
+    """argparse type of -n: a whole number, 0 or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} generations: need 0 or more")
+    return value
 
 
 def _generation_range(text: str) -> tuple[int, int]:
@@ -647,7 +674,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _program_options(p, budget=True)
     p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
-    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument(
+        "-n", "--generations", type=_generation_count, help="override the file's generations"
+    )
     p.add_argument("--debug", action="store_true", help="validate every generation")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     add_printability_options(p)
@@ -672,7 +701,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _program_options(p)
     p.add_argument("--face", type=int, required=True, help="face index in the final mesh")
-    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument(
+        "-n", "--generations", type=_generation_count, help="override the file's generations"
+    )
     p.set_defaults(run=_cmd_explain)
 
     p = sub.add_parser(
@@ -683,7 +714,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _program_options(p, budget=True)
     p.add_argument("-o", "--output", required=True, type=Path, help="output PNG")
-    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument(
+        "-n", "--generations", type=_generation_count, help="override the file's generations"
+    )
     p.add_argument("--size", default="1024x768", help="WIDTHxHEIGHT (default 1024x768)")
     p.add_argument(
         "--view", default="iso", choices=["iso", "front", "back", "side", "top", "bottom"]
@@ -708,7 +741,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _program_options(p, budget=True)
     p.add_argument("-o", "--output", required=True, type=Path, help="output HTML page")
-    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument(
+        "-n", "--generations", type=_generation_count, help="override the file's generations"
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=_cmd_view)
 
@@ -720,7 +755,9 @@ def build_parser() -> argparse.ArgumentParser:
         "faces into the file's paint lines. Ctrl-C stops.",
     )
     _program_options(p, budget=True)
-    p.add_argument("-n", "--generations", type=int, help="override the file's generations")
+    p.add_argument(
+        "-n", "--generations", type=_generation_count, help="override the file's generations"
+    )
     p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (0: any free)")
     p.add_argument("--png", type=Path, help="also rewrite this PNG after every good run")
     p.add_argument("-q", "--quiet", action="store_true", help="no line per run")
@@ -755,7 +792,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stderr.close()
         return EXIT_OK
-    except (FacelsysError, ValueError, OSError) as error:
+    except KeyboardInterrupt:
+        print("\nfacelsys: interrupted; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as error:  # "name: No such file or directory", not "[Errno 2] ..."
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"facelsys: error: {where}{error.strerror or error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (FacelsysError, ValueError) as error:
         print(f"facelsys: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -58,6 +58,16 @@ def _format_of(path: Path, format: str | None, known: dict[str, object], action:
     return name
 
 
+def check_writable(path: PathLike, format: str | None = None) -> None:
+    """Raise before any work when `path` could not be written: an unknown format, or a
+    folder that does not exist."""
+    path = Path(path)
+    _format_of(path, format, _WRITERS, "write")
+    folder = path.parent
+    if not folder.is_dir():
+        raise format_error(path, f"the folder {str(folder)!r} does not exist")
+
+
 def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None, units: str = "mm") -> None:
     """Write `mesh` to `path` in `format` (default: from the extension). `units` is what one
     model unit is; of the formats only 3MF records it."""
@@ -76,4 +86,4 @@ def load_mesh(path: PathLike, validate: bool = True, format: str | None = None) 
     return _READERS[_format_of(path, format, _READERS, "read")](path, validate)
 
 
-__all__ = ["FORMATS", "atomic_write", "load_mesh", "save_mesh", "triangulate"]
+__all__ = ["FORMATS", "atomic_write", "check_writable", "load_mesh", "save_mesh", "triangulate"]

@@ -403,6 +403,14 @@ def budget_error(prediction: Prediction, max_faces: int) -> str | None:
         if row.faces_max > max_faces:
             growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]
             biggest = ", ".join(f"{name} ({count:,.0f})" for name, count in growth)
+            if row.faces_max > row.faces and prediction.expected_known:
+                # Random choices or undecided guards: the bound takes the largest branch.
+                return (
+                    f"generation {row.generation} could have up to {row.faces_max:,.0f} faces "
+                    f"(expected about {row.faces:,.0f}; the bound takes the largest alternative "
+                    f"of every random choice and guard), over the budget of {max_faces:,} "
+                    f"(--max-faces raises it); the largest labels, expected: {biggest}"
+                )
             return (
                 f"generation {row.generation} would have up to {row.faces_max:,.0f} faces, over "
                 f"the budget of {max_faces:,} (--max-faces); the largest labels: {biggest}"

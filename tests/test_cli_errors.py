@@ -1,0 +1,75 @@
+"""Bad input found before any work, in plain words; an interrupted run writes nothing."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from facelsys import cli
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+
+
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    code = cli.main(argv)
+    return code, capsys.readouterr().err
+
+
+def test_negative_generations_are_bad_usage(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["run", str(EXAMPLES / "spiky-cube.flsys"), "-n", "-2", "-o", "x.ply"])
+    assert exit_info.value.code == 2
+    assert "need 0 or more" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("output", "fragment"),
+    [("out.xyz", "cannot write format 'xyz'"), ("missing/out.ply", "does not exist")],
+)
+def test_an_unwritable_output_is_refused_before_the_run(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    output: str,
+    fragment: str,
+) -> None:
+    ran: list[bool] = []
+    monkeypatch.setattr(cli, "_run_program", lambda *a: ran.append(True) or 2)
+    code, err = _run(
+        ["run", str(EXAMPLES / "spiky-cube.flsys"), "-o", str(tmp_path / output)], capsys
+    )
+    assert code == 2 and fragment in err
+    assert not ran
+
+
+def test_a_missing_file_reads_as_words_not_errno(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, err = _run(["validate", str(tmp_path / "nothere.ply")], capsys)
+    assert code == 2
+    assert "No such file or directory" in err and "Errno" not in err
+
+
+def test_an_interrupted_run_exits_130_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def interrupted(*args: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "validate", interrupted)
+    out = tmp_path / "out.ply"
+    code, err = _run(["run", str(EXAMPLES / "spiky-cube.flsys"), "-o", str(out)], capsys)
+    assert code == 130 and "interrupted; nothing written" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_stochastic_budget_refusal_says_the_bound_is_a_bound(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, err = _run(
+        ["run", str(EXAMPLES / "rubble.flsys"), "-n", "8", "--max-faces", "50000", "-o", "x.ply"],
+        capsys,
+    )
+    assert code == 2
+    assert "expected about" in err and "largest alternative" in err
