@@ -575,6 +575,19 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     return serve(args, _defines(args.define))
 
 
+def _cmd_fuzz(args: argparse.Namespace) -> int:
+    from facelsys.fuzz import fuzz
+
+    result = fuzz(args.file, args.examples, args.max_faces, args.min_feature, args.units)
+    if result.case is None:
+        print(f"no failure in {result.examples} examples")
+        return EXIT_OK
+    print(f"failure: {result.problem}")
+    print("minimal failing case:")
+    print(f"  {result.command(args.file, args.min_feature, args.units)}")
+    return EXIT_INVALID
+
+
 def _cmd_ops(args: argparse.Namespace) -> int:
     if args.markdown:
         print(operators_markdown(), end="")
@@ -770,6 +783,20 @@ def build_parser() -> argparse.ArgumentParser:
     _program_options(p, seed=False)
     p.add_argument("--ir", action="store_true", help="print the IR (the default output)")
     p.set_defaults(run=_cmd_compile)
+
+    p = sub.add_parser(
+        "fuzz",
+        help="search a rule file's params, seeds and generations for an unprintable result",
+        description="Exit 0 when no failure is found, 1 with the minimal failing case as a "
+        "ready-to-run command line, 2 when the file does not compile.",
+    )
+    p.add_argument("file", type=Path, help="the .flsys rule file")
+    p.add_argument("--examples", type=int, default=100, help="cases to try (default 100)")
+    p.add_argument(
+        "--max-faces", type=int, default=200_000, help="face budget per case (default 200,000)"
+    )
+    add_printability_options(p, strict=False)
+    p.set_defaults(run=_cmd_fuzz)
 
     p = sub.add_parser("ops", help="list the operators: parameters, defaults, ranges, roles")
     p.add_argument("--markdown", action="store_true", help="as the README's Markdown table")

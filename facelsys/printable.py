@@ -14,8 +14,8 @@ from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printability
 
 
-def add_printability_options(p: argparse.ArgumentParser) -> None:
-    """--min-feature, --units and --strict."""
+def add_printability_options(p: argparse.ArgumentParser, strict: bool = True) -> None:
+    """--min-feature, --units and (with `strict`) --strict."""
     p.add_argument(
         "--min-feature",
         type=float,
@@ -28,9 +28,10 @@ def add_printability_options(p: argparse.ArgumentParser) -> None:
         choices=sorted(UNITS_MM),
         help="what one model unit is (default mm; 3MF files record it)",
     )
-    p.add_argument(
-        "--strict", action="store_true", help="any printability finding is an error (exit 1)"
-    )
+    if strict:
+        p.add_argument(
+            "--strict", action="store_true", help="any printability finding is an error (exit 1)"
+        )
 
 
 def report_printability(

@@ -17,12 +17,13 @@ halved, and the pass is rebuilt and checked again, all faces at once, until noth
 Guarantee: on return, the detector finds no intersection or contact (within its tolerance,
 1e-10 of the bounding-box diagonal) between a new face of a clamped parent and any other face
 of the result, and no edge of a clamped parent has its new interior angle outside (0, 2 pi)
-(followed continuously from the old one). Heights are only ever shortened, never lengthened or flipped; a clamped face's
-new faces stand at least half as far off its plane as the shortest height that was checked
-and found colliding (the halving is the safety margin). A face whose new faces still collide at
-1/4096 of its height — its new faces meet the mesh however short they are: a neighbour folding
-over it, or a cap scale or twist that collides in the face's own plane — stops the pass with
-an `OperatorError` naming it, rather than leaving a collision in place.
+(followed continuously from the old one). Heights are only ever shortened, never lengthened
+or flipped; a clamped face's new faces stand at least half as far off its plane as the
+shortest height that was checked and found colliding (the halving is the safety margin). A
+face whose new faces still collide or turn inside out at 1/4096 of its height — however short
+they are: a neighbour folding over it, or a cap scale or twist that collides in the face's own
+plane — stops the pass with a `ClampError` naming it, rather than leaving a collision in
+place.
 
 Not promised: anything about faces that are not clamped (intersections among them, or the
 input's own, are neither fixed nor reported here — the printability report does that), wall

@@ -1,0 +1,136 @@
+"""`facelsys fuzz`: property-based testing of a user's own rule file.
+
+Hypothesis draws the file's declared `param` values (within their ranges), the random seed
+and the generation count (from 1 up to the most the face budget allows by the prediction, at
+most MAX_GENERATIONS), runs the program, and calls the result a failure when it is not a valid
+mesh, not printable (any finding of the printability report) or the run stops with an error
+(e.g. a clamped extrusion that cannot clear). Hypothesis then shrinks the failure to a minimal
+case — fewest generations, simplest values — printed as a `facelsys run` command that fails the
+same way (`--strict`). The search is derandomized: the same file and flags give the same case.
+"""
+
+from __future__ import annotations
+
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+from hypothesis import HealthCheck, Phase, assume, given, settings
+from hypothesis import strategies as st
+
+from facelsys.compiler import compile_file
+from facelsys.errors import FacelsysError
+from facelsys.runtime.interpreter import Interpreter, budget_error
+from facelsys.runtime.predict import predict
+from facelsys.runtime.printability import printability
+from facelsys.runtime.validate import validate
+
+MAX_GENERATIONS = 12
+DEFAULT_MAX_FACES = 200_000
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the file: param values, random seed, generations."""
+
+    defines: tuple[tuple[str, float], ...]
+    seed: int
+    generations: int
+
+
+@dataclass(frozen=True)
+class FuzzResult:
+    """The minimal failing case and what was wrong with it (None: no failure found)."""
+
+    examples: int
+    case: Case | None = None
+    problem: str = ""
+
+    def command(self, path: Path, min_feature: float | None, units: str) -> str:
+        """A ready-to-run `facelsys run` line that fails as the case did."""
+        assert self.case is not None
+        words = ["facelsys", "run", str(path), "-n", str(self.case.generations)]
+        words += ["--seed", str(self.case.seed)]
+        for name, value in self.case.defines:
+            words += ["-D", f"{name}={value!r}"]
+        if min_feature is not None:
+            words += ["--min-feature", repr(min_feature)]
+        if units != "mm":
+            words += ["--units", units]
+        words += ["--strict", "-o", "fuzz-case.ply"]
+        return shlex.join(words)
+
+
+class _Failure(Exception):
+    def __init__(self, case: Case, problem: str) -> None:
+        super().__init__(problem)
+        self.case, self.problem = case, problem
+
+
+def fuzz(
+    path: str | Path,
+    examples: int = 100,
+    max_faces: int = DEFAULT_MAX_FACES,
+    min_feature: float | None = None,
+    units: str = "mm",
+) -> FuzzResult:
+    """Search `examples` cases of the rule file at `path` for a failure (see module)."""
+    path = Path(path)
+    program = compile_file(path).program
+    seed_mesh = Interpreter(program).start(path.parent)
+    prediction = predict(program, seed_mesh, MAX_GENERATIONS, max_faces=max_faces)
+    most = 1  # the last generation before the first one over the budget
+    for row in prediction.rows:
+        if row.faces_max > max_faces:
+            break
+        most = max(most, row.generation)
+    ranged = [p for p in program.params if p.low is not None and p.high is not None]
+    cases = st.builds(
+        Case,
+        st.tuples(*[st.tuples(st.just(p.name), _values(p.low, p.high)) for p in ranged]),
+        st.integers(0, 2**31 - 1),
+        st.integers(1, min(most, MAX_GENERATIONS)),
+    )
+
+    @settings(
+        max_examples=examples,
+        database=None,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=list(HealthCheck),
+        phases=[Phase.explicit, Phase.generate, Phase.shrink],
+    )
+    @given(cases)
+    def probe(case: Case) -> None:
+        problem = _problem(path, case, max_faces, min_feature, units)
+        assume(problem != "over budget")
+        if problem:
+            raise _Failure(case, problem)
+
+    try:
+        probe()
+    except _Failure as found:
+        return FuzzResult(examples, found.case, found.problem)
+    return FuzzResult(examples)
+
+
+def _values(low: float, high: float):
+    return st.floats(low, high, allow_nan=False, allow_infinity=False)
+
+
+def _problem(path: Path, case: Case, max_faces: int, min_feature: float | None, units: str) -> str:
+    """What is wrong with the case's result ('' when nothing; 'over budget' when skipped)."""
+    try:
+        program = compile_file(path, dict(case.defines)).program
+        interpreter = Interpreter(program, case.seed)
+        mesh = interpreter.start(path.parent)
+        if budget_error(predict(program, mesh, case.generations, max_faces=max_faces), max_faces):
+            return "over budget"
+        mesh = interpreter.finish(interpreter.run(mesh, case.generations))
+    except (FacelsysError, ValueError) as error:
+        return f"the run stops: {error}"
+    report = validate(mesh)
+    if not report.ok:
+        return f"not a valid mesh: {report.summary()}"
+    printable = printability(mesh, min_feature, units, [r.source for r in program.rules])
+    return "" if printable.ok else f"not printable: {printable.lines()[0]}"
