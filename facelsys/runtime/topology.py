@@ -15,6 +15,7 @@ Every array is computed once, by sorting or gathering, never by a Python loop ov
 from __future__ import annotations
 
 import itertools
+from concurrent.futures import ThreadPoolExecutor
 from functools import cached_property
 
 import numpy as np
@@ -128,9 +129,10 @@ class Topology:
         down = np.flatnonzero(tail > head)
         if len(down) != len(up):
             return None
-        # One after the other: at ~30 bytes a corner, two sorts at once would double the peak.
-        up_order, keys = sort_edge_keys(tail[up], head[up], self.n_vertices)
-        down_order, down_keys = sort_edge_keys(head[down], tail[down], self.n_vertices)
+        with ThreadPoolExecutor(max_workers=1) as pool:  # numpy sorts release the GIL
+            down_sorted = pool.submit(sort_edge_keys, head[down], tail[down], self.n_vertices)
+            up_order, keys = sort_edge_keys(tail[up], head[up], self.n_vertices)
+            down_order, down_keys = down_sorted.result()
         if not np.array_equal(keys, down_keys) or np.any(keys[1:] == keys[:-1]):
             return None
         return _frozen(up[up_order]), _frozen(down[down_order]), _frozen(keys)
