@@ -28,6 +28,10 @@ EDGE_LIMIT = 200_000  # above this many faces edges would only darken the pictur
 BACKGROUND = "white"
 
 
+# Sheet panels zoom out to this share of the fitted size, leaving room for their captions.
+CAPTION_ZOOM = 0.78
+
+
 def _pyvista():
     import pyvista
     import vtk
@@ -119,5 +123,6 @@ def contact_sheet(
     for k, (caption, mesh) in enumerate(meshes):
         plotter.subplot(k // columns, k % columns)
         _add(plotter, mesh, view, None)
+        plotter.camera.zoom(CAPTION_ZOOM)  # a margin, so the caption never covers the model
         plotter.add_text(caption, position="lower_edge", font_size=10, color="black")
     _save(plotter, Path(path))
