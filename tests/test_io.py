@@ -420,6 +420,24 @@ def test_obj_writes_a_material_per_label(tmp_path: Path) -> None:
     assert len(quads) == 6 and all(len(q.split()) == 5 for q in quads)  # n-gons kept
 
 
+def test_obj_keeps_face_order_and_labels(tmp_path: Path) -> None:
+    """Face K of the file is face K of the mesh (what `explain --face K` numbers), with a
+    `usemtl` line only where the label changes."""
+    mesh = torus_grid(ring=6, sides=5, labels=3)  # labels interleaved, runs of one and more
+    mesh = mesh.replace(face_label=np.r_[mesh.face_label[:-4], [1, 1, 1, 1]].astype(np.int32))
+    save_mesh(mesh, tmp_path / "m.obj")
+    lines = (tmp_path / "m.obj").read_text().splitlines()
+    switches = [line for line in lines if line.startswith("usemtl")]
+    label = mesh.face_label
+    assert len(switches) == 1 + int(np.count_nonzero(label[1:] != label[:-1]))
+    back = load_mesh(tmp_path / "m.obj")
+    assert back.faces() == mesh.faces()
+    assert [back.labels.names[k] for k in back.face_label] == [
+        mesh.labels.names[k] for k in mesh.face_label
+    ]
+    np.testing.assert_array_equal(back.vertices, mesh.vertices)
+
+
 def test_obj_reader_handles_indices_groups_and_unused_vertices(tmp_path: Path) -> None:
     text = """# a cube: relative indices, texture/normal indices, g names, stray vertices
 v 9 9 9
@@ -626,7 +644,7 @@ def test_failing_writer_leaves_nothing_behind(
         (tmp_path / "m.obj").write_bytes(b"old obj")
     before = sorted(os.listdir(tmp_path))
     monkeypatch.setattr(facelsys.io.ply, "_pack_faces", fail)  # after the header is written
-    monkeypatch.setattr(facelsys.io.obj, "row_text", fail)  # after MTL and vertices
+    monkeypatch.setattr(facelsys.io.obj, "_faces_text", fail)  # after MTL and vertices
     for fmt in ("ply", "obj"):
         with pytest.raises(RuntimeError, match="disk on fire"):
             save_mesh(unit_cube(), tmp_path / f"m.{fmt}")

@@ -2,7 +2,9 @@
 
 Layout: a JSON chunk and a BIN chunk, each padded to 4 bytes. The BIN chunk holds one float32
 POSITION array shared by every primitive (so the surface stays one connected vertex set) and,
-after it, each label's uint32 triangle indices. Each label is a material named after it whose
+after it, each label's uint32 triangle indices (glTF has one material per primitive, so the
+triangles are grouped by label and their order is not the mesh's face order: `explain --face
+K` numbers are read from a PLY, OBJ or OFF). Each label is a material named after it whose
 `baseColorFactor` is the label colour decoded from sRGB to linear, as glTF requires of factors;
 metallic 0 and roughness 0.8 read as matte paint. No normals are stored: glTF viewers must then
 shade flat, which is what a faceted polyhedron wants. facelsys is Z-up and glTF Y-up: positions

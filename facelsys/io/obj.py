@@ -1,10 +1,10 @@
 """Wavefront OBJ + MTL: polygon faces kept as n-gons, labels as materials.
 
 Writing: one material per label, named after it, with `Kd` its sRGB colour scaled to 0..1;
-faces sorted by label (stable) so each label is one `usemtl` block, which is what Blender and
-slicers turn into material slots; coordinates written as shortest round-trip decimals, so
-reading back gives the same bits. The OBJ and its MTL are committed together (nested atomic
-writes: a failure leaves neither).
+faces in the mesh's own order (so face K of the file is face K of the run, the number
+`facelsys explain --face K` takes), a `usemtl` line wherever the label changes; coordinates
+written as shortest round-trip decimals, so reading back gives the same bits. The OBJ and its
+MTL are committed together (nested atomic writes: a failure leaves neither).
 
 Reading: `v`, `f` (with `v/vt/vn`, `v//vn` and negative, relative indices), `usemtl`, `g`,
 `o`, `mtllib`. Labels come from `usemtl` names when there are any, else `g` names, else `o`
@@ -26,8 +26,6 @@ from facelsys.io._common import (
     format_error,
     gc_paused,
     parse_tokens,
-    ranges,
-    row_text,
 )
 from facelsys.io.atomic import atomic_write
 from facelsys.runtime.labels import LabelTable, default_color, sanitize_label_name
@@ -38,26 +36,32 @@ _NAME_KEYS = ("usemtl", "g", "o")  # label sources, in order of preference
 
 
 def save_obj(mesh: PolyMesh, path: PathLike) -> None:
-    """Write `path` and the MTL beside it (same stem, `.mtl`)."""
+    """Write `path` and the MTL beside it (same stem, `.mtl`), faces in the mesh's order."""
     path = Path(path)
     mtl_path = path.with_suffix(".mtl")
-    order = np.argsort(mesh.face_label, kind="stable")
-    degree = mesh.face_degree[order]
-    corners = mesh.corner_vertex[ranges(mesh.face_offsets[order], degree)] + 1
-    label = mesh.face_label[order]
-    bounds = np.searchsorted(label, np.arange(len(mesh.labels) + 1))
-    corner_bounds = np.concatenate([[0], np.cumsum(degree)])[bounds]
-
     with atomic_write(mtl_path, "w") as mtl, atomic_write(path, "w") as obj:
         mtl.write(_mtl_text(mesh.labels))
         obj.write(f"# facelsys polygon mesh\nmtllib {mtl_path.name}\n")
         obj.write(("v %r %r %r\n" * mesh.n_vertices) % tuple(float_text(mesh.vertices)))
-        for k, name in enumerate(mesh.labels.names):
-            if bounds[k] == bounds[k + 1]:
-                continue
-            obj.write(f"usemtl {name}\n")
-            group = corners[corner_bounds[k] : corner_bounds[k + 1]].tolist()
-            obj.write(row_text(degree[bounds[k] : bounds[k + 1]], group, _face_template))
+        obj.write(_faces_text(mesh))
+
+
+def _faces_text(mesh: PolyMesh) -> str:
+    """The `f` lines in face order, with a `usemtl` line wherever the label changes: the
+    per-face templates are laid out by numpy, the label switches prefixed only at the faces
+    that start a run, and all filled by one `%` call."""
+    if mesh.n_faces == 0:
+        return ""
+    degree = mesh.face_degree
+    kinds = np.unique(degree)
+    by_degree = np.full(int(kinds.max()) + 1, "", dtype=object)
+    by_degree[kinds] = [_face_template(int(d)) for d in kinds]
+    templates = by_degree[degree]
+    label = mesh.face_label
+    starts = np.flatnonzero(np.r_[True, label[1:] != label[:-1]])
+    switch = np.array([f"usemtl {name}\n".replace("%", "%%") for name in mesh.labels.names])
+    templates[starts] = switch.astype(object)[label[starts]] + templates[starts]
+    return "".join(templates.tolist()) % tuple((mesh.corner_vertex + 1).tolist())
 
 
 def _face_template(degree: int) -> str:
