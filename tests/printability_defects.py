@@ -71,6 +71,60 @@ def cube_on_cube() -> Defect:
     return Defect(mesh, _pairs(plus_x, [f for f in range(6, 12) if f != far]))
 
 
+@dataclass(frozen=True)
+class Unprintable:
+    """A valid mesh with exactly these printability findings ({check: faces}), checked with
+    `min_feature`."""
+
+    mesh: PolyMesh
+    findings: dict[str, set[int]]
+    min_feature: float | None = None
+
+
+def thin_slab() -> Unprintable:
+    """A box 1 x 1 x 0.05: its top and bottom are 0.05 apart (a thin wall), its sides 1
+    apart but only 0.05 high (short edges)."""
+    cube = seeds.cube()
+    mesh = cube.replace(vertices=cube.vertices * np.array([1.0, 1.0, 0.05]))
+    top, bottom = _face_towards(mesh, (0, 0, 1)), _face_towards(mesh, (0, 0, -1))
+    sides = set(range(6)) - {top, bottom}
+    return Unprintable(mesh, {"thin_wall": {top, bottom}, "short_edge": sides}, 0.1)
+
+
+def tiny_step_far_out() -> Unprintable:
+    """A cube 10,000 units from the origin with a 1e-5 high extrusion on top: float32 keeps
+    about 1e-3 there, so the step's four side walls lose their vertical edges."""
+    cube = seeds.cube()
+    moved = cube.replace(vertices=cube.vertices + 1e4)
+    result = apply_operator(moved, "extrude", [_face_towards(moved, (0, 0, 1))], height=1e-5)
+    sides = np.flatnonzero(result.role_mask(0, "sides"))
+    return Unprintable(result.mesh, {"float32": set(sides.tolist())})
+
+
+def twisted_tower() -> Unprintable:
+    """A cube's top extruded with a 40 degree twist: the side quads are bent."""
+    cube = seeds.cube()
+    top = _face_towards(cube, (0, 0, 1))
+    result = apply_operator(cube, "extrude", [top], height=1.0, scale=0.7, twist=40.0)
+    sides = np.flatnonzero(result.role_mask(0, "sides"))
+    return Unprintable(result.mesh, {"non_planar": set(sides.tolist())})
+
+
+def short_step() -> Unprintable:
+    """A cube's top extruded by 0.01: the four side walls have edges shorter than 0.05."""
+    cube = seeds.cube()
+    result = apply_operator(cube, "extrude", [_face_towards(cube, (0, 0, 1))], height=0.01)
+    sides = np.flatnonzero(result.role_mask(0, "sides"))
+    return Unprintable(result.mesh, {"short_edge": set(sides.tolist())}, min_feature=0.05)
+
+
+UNPRINTABLE = {
+    "thin_slab": thin_slab,
+    "tiny_step_far_out": tiny_step_far_out,
+    "twisted_tower": twisted_tower,
+    "short_step": short_step,
+}
+
 DEFECTS = {
     "poke_through": poke_through,
     "flat_contact": flat_contact,

@@ -1,0 +1,174 @@
+"""The printability report and its command line: exact findings on the defect set, none on
+clean controls, `--strict` exit codes, provenance in messages, units, `fuzz`, and random
+clamped programs whose outputs are checked."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from printability_defects import DEFECTS, UNPRINTABLE, clean_controls
+from reference_intersections import reference_pairs
+
+from facelsys.cli import main
+from facelsys.compiler import compile_file
+from facelsys.errors import FacelsysError
+from facelsys.io import save_mesh
+from facelsys.io.triangulate import triangulate
+from facelsys.runtime.interpreter import Interpreter
+from facelsys.runtime.intersect import default_tolerance, self_intersections
+from facelsys.runtime.printability import printability
+from facelsys.runtime.validate import validate
+
+DENT = """seed cube
+generations 2
+label Body #c0c0c0
+label Dent #e03c28
+label Floor #404040
+paint Body
+param d = 0.3 in 0.1 .. {high}
+rule Body when normal.z > 0.9 -> inset(scale: 0.5) {{ top: Dent, sides: Floor }}
+rule Dent -> extrude(height: -d) {{ top: Floor, sides: Floor }}
+"""
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("name", sorted(UNPRINTABLE))
+def test_each_defect_gives_exactly_its_findings(name):
+    case = UNPRINTABLE[name]()
+    assert validate(case.mesh).ok
+    report = printability(case.mesh, case.min_feature)
+    assert {f.check: set(f.faces.tolist()) for f in report.findings} == case.findings
+
+
+@pytest.mark.parametrize("name", sorted(set(clean_controls()) - {"twisted_towers"}))
+def test_clean_controls_are_printable(name):
+    mesh = clean_controls()[name]
+    report = printability(mesh)
+    findings = {f.check for f in report.findings}
+    # Catmull-Clark smoothing bends quads; every other control is flat-faced.
+    assert findings == ({"non_planar"} if name == "catmull_clark" else set())
+
+
+@pytest.mark.parametrize("name", ["poke_through", "flat_contact"])  # valid 2-manifolds
+def test_validate_strict_fails_on_the_defects(tmp_path: Path, capsys, name):
+    path = tmp_path / f"{name}.ply"
+    save_mesh(DEFECTS[name]().mesh, path)
+    code, _, err = run(capsys, "validate", str(path))
+    assert code == 0 and "warning: not printable" in err and "intersect or touch" in err
+    code, _, err = run(capsys, "validate", str(path), "--strict")
+    assert code == 1 and "error: not printable" in err
+
+
+def test_validate_strict_passes_clean_meshes_and_reports_json(tmp_path: Path, capsys):
+    path = tmp_path / "spikes.ply"
+    save_mesh(clean_controls()["spikes"], path)
+    code, out, err = run(capsys, "validate", str(path), "--strict")
+    assert code == 0 and err == "" and "printable" in out
+    code, out, _ = run(capsys, "validate", str(path), "--json", "--min-feature", "0.01")
+    report = json.loads(out)["printability"]
+    assert report["printable"] is True and report["min_feature"] == 0.01
+
+
+def test_thin_walls_and_units_on_stats(tmp_path: Path, capsys):
+    path = tmp_path / "slab.ply"
+    save_mesh(UNPRINTABLE["thin_slab"]().mesh, path)
+    code, out, err = run(capsys, "stats", str(path), "--min-feature", "0.1", "--units", "cm")
+    assert code == 0 and "printable   no" in out
+    assert "walls thinner than 0.1 cm (1 mm)" in err and "thinnest 0.05 cm (0.5 mm)" in err
+    code, out, _ = run(capsys, "stats", str(path), "--json", "--min-feature", "0.1", "--strict")
+    checks = [f["check"] for f in json.loads(out)["printability"]["findings"]]
+    assert code == 1 and sorted(checks) == ["short_edge", "thin_wall"]
+
+
+def test_run_names_the_rule_and_generation_and_strict_writes_nothing(tmp_path: Path, capsys):
+    rules = tmp_path / "dent.flsys"
+    rules.write_text(DENT.format(high=2))
+    out_file = tmp_path / "dent.ply"
+    code, _, err = run(capsys, "run", str(rules), "-D", "d=1.5", "-o", str(out_file), "-q")
+    assert code == 0 and out_file.exists()
+    assert "4 pairs of faces intersect" in err and "dent.flsys:9 (generation 2)" in err
+    strict = tmp_path / "strict.ply"
+    code, _, err = run(capsys, "run", str(rules), "-D", "d=1.5", "-o", str(strict), "--strict")
+    assert code == 1 and "nothing written" in err and not strict.exists()
+    code, out, _ = run(capsys, "run", str(rules), "-o", str(strict), "--json")
+    assert code == 0 and json.loads(out)["printability"]["printable"] is True
+
+
+def test_3mf_records_the_unit(tmp_path: Path, capsys):
+    rules = tmp_path / "dent.flsys"
+    rules.write_text(DENT.format(high=2))
+    for units, name in (("mm", "millimeter"), ("in", "inch")):
+        target = tmp_path / f"dent-{units}.3mf"
+        assert run(capsys, "run", str(rules), "-o", str(target), "--units", units, "-q")[0] == 0
+        model = zipfile.ZipFile(target).read("3D/3dmodel.model").decode()
+        assert f'unit="{name}"' in model
+
+
+def test_fuzz_finds_the_breaking_depth_and_its_command_fails(tmp_path: Path, capsys):
+    rules = tmp_path / "deep.flsys"
+    rules.write_text(DENT.format(high=2))
+    code, out, _ = run(capsys, "fuzz", str(rules), "--examples", "30")
+    assert code == 1 and "intersect or touch" in out
+    command = out.strip().splitlines()[-1].split()
+    assert command[:3] == ["facelsys", "run", str(rules)]
+    d = float(command[command.index("-D") + 1].split("=")[1])
+    assert 1.0 <= d <= 2.0 and command[command.index("-n") + 1] == "2"
+    target = tmp_path / "fuzz-case.ply"
+    argv = [*command[1:-1], str(target)]
+    assert run(capsys, *argv)[0] == 1 and not target.exists()
+
+
+def test_fuzz_passes_a_safe_range(tmp_path: Path, capsys):
+    rules = tmp_path / "shallow.flsys"
+    rules.write_text(DENT.format(high=0.8))
+    code, out, _ = run(capsys, "fuzz", str(rules), "--examples", "15")
+    assert code == 0 and out.strip() == "no failure in 15 examples"
+
+
+@st.composite
+def clamped_programs(draw) -> str:
+    """A small rule file: a seed, one or two rules of random extrusions (inward ones
+    included), every one clamped."""
+    seed = draw(st.sampled_from(["cube", "tetrahedron", "prism(5)", "octahedron"]))
+    lines = [f"seed {seed}", "label A #c0c0c0", "label B #e03c28", "paint A"]
+    for label, other in (("A", "B"), ("B", "A"))[: draw(st.integers(1, 2))]:
+        op = draw(st.sampled_from(["extrude", "stellate", "octahedral"]))
+        height = draw(st.floats(-2.5, 1.0).filter(lambda h: abs(h) > 0.05))
+        extra = f", scale: {draw(st.floats(0.3, 0.9)):.3f}" if op == "extrude" else ""
+        lines.append(
+            f"rule {label} -> {op}(height: {height:.3f} * size{extra}, clamp: true) "
+            f"{{ sides: {other} }}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=25, deadline=None)
+@given(clamped_programs(), st.integers(1, 2))
+def test_random_clamped_programs_stay_valid_and_embedded(tmp_path_factory, text, generations):
+    path = tmp_path_factory.mktemp("programs") / "random.flsys"
+    path.write_text(text)
+    program = compile_file(path).program
+    interpreter = Interpreter(program)
+    try:
+        mesh = interpreter.run(interpreter.start(path.parent), generations)
+    except FacelsysError as error:  # a clamped face with no clear height is named, not kept
+        assert "clamp:" in str(error)
+        return
+    assert validate(mesh).ok
+    assert len(self_intersections(mesh)) == 0
+    if mesh.n_faces <= 400:
+        triangles, _ = triangulate(mesh)
+        tol = default_tolerance(mesh.vertices)
+        assert reference_pairs(mesh.vertices, triangles, tol) == set()
+    assert np.isfinite(mesh.vertices).all()
