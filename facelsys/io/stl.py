@@ -16,18 +16,22 @@ from facelsys.runtime.mesh import PolyMesh
 _RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
 # Readers sniff "solid" at the start to detect ascii STL; a binary header must not begin so.
 _HEADER = b"facelsys binary STL".ljust(80, b" ")
+BLOCK_TRIANGLES = 1 << 18
 
 
 def save_stl(mesh: PolyMesh, path: PathLike) -> None:
-    """Write the triangulated `mesh` as binary STL."""
+    """Write the triangulated `mesh` as binary STL, a block of triangles at a time (the
+    float64 corners and cross products of all triangles at once would take ~300 bytes a
+    triangle)."""
     tris, _ = triangulate(mesh)
-    corners = mesh.vertices[tris]
-    records = np.zeros(len(tris), dtype=_RECORD)
-    records["normal"] = unit_normals(
-        np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    )
-    records["corners"] = corners
     with atomic_write(path, "wb") as out:
         out.write(_HEADER)
         out.write(np.uint32(len(tris)).astype("<u4").tobytes())
-        out.write(records.tobytes())
+        for start in range(0, len(tris), BLOCK_TRIANGLES):
+            corners = mesh.vertices[tris[start : start + BLOCK_TRIANGLES]]
+            records = np.zeros(len(corners), dtype=_RECORD)
+            records["normal"] = unit_normals(
+                np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+            )
+            records["corners"] = corners
+            out.write(memoryview(records).cast("B"))

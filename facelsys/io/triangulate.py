@@ -48,12 +48,21 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
     n_tris = np.maximum(topo.face_degree - 2, 0)
     tri_offsets = np.zeros(mesh.n_faces + 1, dtype=np.int64)
     np.cumsum(n_tris, out=tri_offsets[1:])
-    tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), n_tris)
+    degree = topo.uniform_degree
 
     # Fan for every face first: triangle j of face f is corners (0, j + 1, j + 2).
-    first = mesh.face_offsets[tri_face]
-    step = np.arange(len(tri_face), dtype=np.int64) - tri_offsets[tri_face]
-    tri_corners = np.stack([first, first + step + 1, first + step + 2], axis=1)
+    if degree is not None and degree >= 3:  # all alike: by broadcasting, face by face
+        j = np.arange(degree - 2, dtype=np.int64)
+        fan = np.stack([np.zeros_like(j), j + 1, j + 2], axis=1)  # (degree - 2, 3)
+        tri_corners = (mesh.face_offsets[:-1, None, None] + fan).reshape(-1, 3)
+        tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), degree - 2)
+    else:
+        tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), n_tris)
+        first = mesh.face_offsets[tri_face]
+        step = np.arange(len(tri_face), dtype=np.int64) - tri_offsets[tri_face]
+        tri_corners = np.stack([first, first + step + 1, first + step + 2], axis=1)
+    if degree == 3:
+        return mesh.corner_vertex[tri_corners], tri_face  # triangles are their own fan
 
     robust = np.flatnonzero(~_fan_safe(mesh) & (n_tris > 1) & (mesh.face_areas > 0))
     if len(robust):
