@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from facelsys.compiler.diagnostics import Span
+from facelsys.compiler.diagnostics import FlsysWarning, Span
 
 # -- expressions ------------------------------------------------------------------------
 
@@ -240,7 +240,9 @@ Statement = (
 
 @dataclass(frozen=True)
 class Module:
-    """One parsed file."""
+    """One parsed file, and the warnings only its text shows (comments are gone from the
+    tree)."""
 
     file: str
     statements: tuple[Statement, ...] = field(default_factory=tuple)
+    warnings: tuple[FlsysWarning, ...] = ()

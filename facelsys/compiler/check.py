@@ -110,6 +110,8 @@ class Checker:
     # -- entry -------------------------------------------------------------------------
     def check(self, modules: Sequence[ast.Module]) -> Symbols:
         statements = [s for m in modules for s in m.statements]
+        for module in modules:
+            self.symbols.warnings.extend(module.warnings)
         # Declarations first, so rules may use labels declared below them.
         for statement in statements:
             if isinstance(statement, ast.LabelDecl):
@@ -283,8 +285,9 @@ class Checker:
                     s.label_span,
                 )
         scope = Scope(formals=s.params)
-        if s.guard is not None:
-            self._expect(s.guard, BOOL, scope, "a rule guard")
+        checked = s.guard is not None and self._expect(s.guard, BOOL, scope, "a rule guard")
+        if checked and s.guard is not None and "gen" not in s.params:
+            self._gen_never_holds(s.guard)
         weights = [a.weight for a in s.alternatives]
         if len(s.alternatives) > 1 or weights[0] is not None:
             if any(w is None for w in weights):
@@ -304,6 +307,36 @@ class Checker:
                     )
         for alternative in s.alternatives:
             self._action(alternative.action, scope)
+
+    def _gen_never_holds(self, e: ast.Expr) -> None:
+        """Warn at each comparison of `gen` with a constant that no generation satisfies:
+        rules run in generations 1, 2, ..., so `gen == 0` or `gen < 1` silently never apply."""
+        if isinstance(e, ast.Unary):
+            self._gen_never_holds(e.operand)
+        if not isinstance(e, ast.Binary):
+            return
+        if e.op not in COMPARISONS:
+            self._gen_never_holds(e.left)
+            self._gen_never_holds(e.right)
+            return
+        if _is_gen(e.left):
+            op, other, text = e.op, e.right, "gen {} {:g}"
+        elif _is_gen(e.right):
+            op, other, text = _MIRRORED[e.op], e.left, "{1:g} {0} gen"
+        else:
+            return
+        try:
+            value = fold(other, self.symbols.params)
+        except FoldError:
+            return
+        if value is None:
+            return
+        if (op == "==" and value < 1) or (op == "<" and value <= 1) or (op == "<=" and value < 1):
+            self.warn(
+                f"{text.format(e.op, value)} never holds: gen is 1 in the first generation",
+                e.span,
+                "gen counts the generations from 1 (the first generation's rules see gen == 1)",
+            )
 
     def _action(self, a: ast.Action, scope: Scope) -> None:
         spec = OPERATORS.get(a.operator)
@@ -711,6 +744,13 @@ class Checker:
                         f"see {earlier.span}",
                     )
                     break
+
+
+def _is_gen(e: ast.Expr) -> bool:
+    return isinstance(e, ast.Name) and e.id == "gen"
+
+
+_MIRRORED = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}
 
 
 class FoldError(ValueError):

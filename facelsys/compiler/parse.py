@@ -7,6 +7,7 @@ syntax error the parser skips ahead and goes on, so several errors are reported 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import re
@@ -22,7 +23,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from lark.lexer import PatternStr
 
 from facelsys.compiler import ast
-from facelsys.compiler.diagnostics import CompileError, FlsysSyntaxError, Span
+from facelsys.compiler.diagnostics import CompileError, FlsysSyntaxError, FlsysWarning, Span
 from facelsys.io.atomic import atomic_write
 
 MAX_SYNTAX_ERRORS = 10
@@ -192,7 +193,37 @@ def parse(text: str, file: str = "<string>") -> ast.Module:
         tree = parser().parse(source)
     except UnexpectedInput:
         raise CompileError(_errors_by_statement(source, file), {file: text}) from None
-    return _Builder(file).transform(tree)
+    module = _Builder(file).transform(tree)
+    return dataclasses.replace(module, warnings=tuple(_colour_comments(module, text)))
+
+
+# Right after a label's name, '#' then letters and digits up to the next space: a colour meant
+# (#gg0000, #red) that the lexer took for a comment, since COLOR takes hex digits only.
+_COLOUR_ATTEMPT = re.compile(r"[ \t]*(#[0-9A-Za-z]{3,8})(?=\s|$)")
+
+
+def _colour_comments(module: ast.Module, text: str) -> list[FlsysWarning]:
+    """A warning for each label declared without a colour but followed by a comment that
+    looks like one: the label would silently get a palette colour."""
+    lines = text.split("\n")
+    warnings = []
+    for s in module.statements:
+        if not isinstance(s, ast.LabelDecl) or s.color is not None:
+            continue
+        line = lines[s.span.end_line - 1]
+        match = _COLOUR_ATTEMPT.match(line, s.span.end_column - 1)
+        if match is None:
+            continue
+        column = match.start(1) + 1
+        warnings.append(
+            FlsysWarning(
+                f"'{match[1]}' after label '{s.name}' is read as a comment, not a colour",
+                Span(module.file, s.span.end_line, column, s.span.end_line, match.end(1) + 1),
+                "a colour is '#' and six hex digits 0-9 a-f, e.g. #cc0000; a comment after "
+                "a label starts with '# ' (a space)",
+            )
+        )
+    return warnings
 
 
 def _errors_by_statement(text: str, file: str) -> list[FlsysSyntaxError]:

@@ -185,6 +185,53 @@ def test_no_warning_for_the_default_label_or_guarded_rules() -> None:
     assert warnings_of(text) == []
 
 
+@pytest.mark.parametrize("comment", ["#gg0000", "#red", "#ff00zz", "#12g"])
+def test_warning_comment_that_looks_like_a_colour(comment: str) -> None:
+    text = f"seed cube\nlabel A(k)  {comment} # the roof\nrule A(k) -> keep\n"
+    [warning] = warnings_of(text)
+    assert warning.message == f"'{comment}' after label 'A' is read as a comment, not a colour"
+    assert warning.span == Span("<string>", 2, 13, 2, 13 + len(comment))
+    assert "#cc0000" in (warning.hint or "") and "'# '" in (warning.hint or "")
+    rendered = render(warning, {"<string>": text})
+    assert "\n" + " " * 16 + "^" * len(comment) + "\n" in rendered
+
+
+@pytest.mark.parametrize(
+    "line", ["label A # a comment", "label A #cc0000 #gg0000", "label A #comment_here"]
+)
+def test_no_colour_warning_for_ordinary_comments_or_a_colour(line: str) -> None:
+    assert warnings_of(f"seed cube\n{line}\nrule A -> keep\n") == []
+
+
+@pytest.mark.parametrize(
+    ("guard", "shown", "column"),
+    [
+        ("gen == 0", "gen == 0", 13),
+        ("gen < 1", "gen < 1", 13),
+        ("gen <= z", "gen <= 0", 13),
+        ("1 > gen", "1 > gen", 13),
+        ("size > 1 and gen == -2", "gen == -2", 26),
+    ],
+)
+def test_warning_guard_on_gen_that_never_holds(guard: str, shown: str, column: int) -> None:
+    text = f"seed cube\nparam z = 0\nlabel A\nrule A when {guard} -> inset {{ top: A }}\n"
+    [warning] = warnings_of(text)
+    assert warning.message == f"{shown} never holds: gen is 1 in the first generation"
+    assert (warning.span.line, warning.span.column) == (4, column)
+    assert "gen == 1" in (warning.hint or "")
+
+
+@pytest.mark.parametrize("guard", ["gen == 1", "gen < 2", "gen <= 1", "gen > 0", "gen != 0"])
+def test_no_gen_warning_for_guards_that_can_hold(guard: str) -> None:
+    text = f"seed cube\nlabel A\nrule A when {guard} -> inset {{ top: A }}\n"
+    assert warnings_of(text) == []
+
+
+def test_gen_guard_warning_ignores_a_label_parameter_named_gen() -> None:
+    text = "seed cube\nlabel A(gen)\npaint A(0)\nrule A(gen) when gen == 0 -> inset { top: A(1) }\n"
+    assert warnings_of(text) == []
+
+
 def test_cli_check_prints_warnings(tmp_path: Path, capsys) -> None:
     from facelsys.cli import main
 
