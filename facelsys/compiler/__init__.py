@@ -30,21 +30,27 @@ class Compiled:
 
 
 def compile_file(
-    path: str | Path, defines: dict[str, float] | None = None, text: str | None = None
+    path: str | Path,
+    defines: dict[str, float] | None = None,
+    text: str | None = None,
+    read_seed_mesh: bool = True,
 ) -> Compiled:
     """Compile a rule file (or `text` under the name `path`); raise `CompileError` with every
-    error found."""
+    error found. With `read_seed_mesh` a `seed mesh` file is read too (it is checked, and its
+    labels matched with the rules)."""
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(limit, DEEPEST_EXPRESSION))  # the passes recurse over the tree
     try:
-        return _compile(Path(path), defines, text)
+        return _compile(Path(path), defines, text, read_seed_mesh)
     finally:
         sys.setrecursionlimit(limit)
 
 
-def _compile(path: Path, defines: dict[str, float] | None, text: str | None) -> Compiled:
+def _compile(
+    path: Path, defines: dict[str, float] | None, text: str | None, read_seed_mesh: bool
+) -> Compiled:
     modules, sources = load_modules(path, text)
-    symbols = Checker(defines).check(modules)
+    symbols = Checker(defines, read_seed_mesh).check(modules)
     if symbols.errors:
         errors = sorted(
             symbols.errors,
@@ -56,8 +62,9 @@ def _compile(path: Path, defines: dict[str, float] | None, text: str | None) -> 
 
 
 def compile_source(text: str, defines: dict[str, float] | None = None) -> Compiled:
-    """Compile program text (imports resolve relative to the current folder)."""
-    return compile_file("<string>", defines, text)
+    """Compile program text on its own (imports resolve relative to the current folder; a
+    `seed mesh` file is not read: the text has no folder of its own to find it in)."""
+    return compile_file("<string>", defines, text, read_seed_mesh=False)
 
 
 __all__ = ["CompileError", "Compiled", "compile_file", "compile_source"]

@@ -8,15 +8,18 @@ range-checked. The result, `Symbols`, is what lowering needs; warnings ride alon
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import math
 import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import (
     FlsysError,
+    FlsysImportError,
     FlsysNameError,
     FlsysTypeError,
     FlsysValueError,
@@ -24,6 +27,8 @@ from facelsys.compiler.diagnostics import (
     Span,
     did_you_mean,
 )
+from facelsys.errors import MeshFormatError, MeshValidityError
+from facelsys.io import FORMATS, load_mesh
 from facelsys.runtime.labels import parse_hex_color
 from facelsys.runtime.ops import OPERATORS
 from facelsys.runtime.ops.registry import ParamSpec
@@ -96,9 +101,13 @@ CONSTANT = Scope(per_face=False, neighbours=False, generation=False)
 class Checker:
     """Walks the modules (imports first, the main file last) and fills `Symbols`."""
 
-    def __init__(self, defines: dict[str, float] | None = None) -> None:
+    def __init__(
+        self, defines: dict[str, float] | None = None, read_seed_mesh: bool = True
+    ) -> None:
         self.symbols = Symbols()
         self.defines = dict(defines or {})
+        self.read_seed_mesh = read_seed_mesh
+        self.seed_labels: dict[str, int] | None = None  # faces per label of a seed mesh file
 
     # -- reporting ---------------------------------------------------------------------
     def error(self, kind: type[FlsysError], message: str, span: Span, hint: str | None = None):
@@ -238,6 +247,8 @@ class Checker:
             return
         self.symbols.seed = s
         if isinstance(s, ast.SeedMesh):
+            if self.read_seed_mesh:
+                self._seed_mesh(s)
             return
         if s.name not in SEEDS:
             self.error(
@@ -263,6 +274,33 @@ class Checker:
             if problem:
                 self.error(FlsysValueError, problem, s.span)
             self.symbols.seed_args = args
+
+    def _seed_mesh(self, s: ast.SeedMesh) -> None:
+        """Read the seed mesh (relative to the rule file's folder) now, so a missing, malformed
+        or open file is an error at its line, and its labels can be matched with the rules."""
+        folder = Path(s.span.file).parent
+        path = folder / s.path
+        try:
+            mesh = load_mesh(path)
+        except OSError as error:
+            nearby = [
+                p.name for p in _listing(path.parent) if p.suffix.lstrip(".").lower() in FORMATS
+            ]
+            hint = did_you_mean(Path(s.path).name, nearby) or (
+                f"the path is relative to the rule file's folder ({folder})"
+            )
+            reason = error.strerror or str(error)
+            self.error(FlsysImportError, f"cannot read seed mesh {path}: {reason}", s.span, hint)
+        except (MeshFormatError, MeshValidityError) as error:
+            what, _, details = str(error).partition("\n")
+            self.error(
+                FlsysValueError,
+                f"seed mesh {what}",
+                s.span,
+                details.strip() or None,
+            )
+        else:
+            self.seed_labels = mesh.label_counts()
 
     # -- rules -------------------------------------------------------------------------
     def _rule(self, s: ast.Rule) -> None:
@@ -307,6 +345,37 @@ class Checker:
                     )
         for alternative in s.alternatives:
             self._action(alternative.action, scope)
+
+    def _seed_labels_without_rules(self, statements: Sequence[ast.Statement]) -> set[str]:
+        """The labels of rules that find no face, when the seed mesh's faces carry labels no
+        rule rewrites: most likely the file and the program spell a label differently. Warns
+        with both sets and the nearest seed label for each; returns the rules' labels."""
+        if self.seed_labels is None or not isinstance(self.symbols.seed, ast.SeedMesh):
+            return set()
+        labels = self.symbols.labels
+        ruled = [s.label for s in statements if isinstance(s, ast.Rule) and s.label in labels]
+        idle = [
+            name
+            for name in dict.fromkeys(ruled)
+            if name not in self.seed_labels
+            and not labels[name].painted
+            and not labels[name].produced
+        ]
+        unruled = [name for name in self.seed_labels if name not in ruled]
+        if not idle or not unruled:
+            return set()
+        # The likeliest intended name is one the program does not even declare.
+        candidates = [name for name in unruled if name not in labels] or unruled
+        guesses = [f"rule {_nearest(name, candidates)} for rule {name}" for name in idle]
+        seed = self.symbols.seed
+        self.warn(
+            f"seed mesh {seed.path}: its faces carry {', '.join(unruled)} (no rule), none "
+            f"carries {', '.join(idle)} (a rule, but no paint line or rule makes it): the "
+            "rules find no face",
+            seed.span,
+            f"did you mean {', '.join(guesses)}? (or paint the faces: paint {idle[0]} where ...)",
+        )
+        return set(idle)
 
     def _gen_never_holds(self, e: ast.Expr) -> None:
         """Warn at each comparison of `gen` with a constant that no generation satisfies:
@@ -703,9 +772,13 @@ class Checker:
         remeshed = any(
             isinstance(s, ast.Step) and s.when != "finally" and s.items for s in statements
         )
+        stranded = self._seed_labels_without_rules(statements)
         for info in self.symbols.labels.values():
             if from_file and not info.painted and not info.produced:
-                continue
+                if self.seed_labels is None or info.name in self.seed_labels:
+                    continue
+                if info.name in stranded:
+                    continue  # named in the seed mesh warning
             if not info.painted and not info.produced and (painted_any or info.index > 0):
                 self.warn(f"label '{info.name}' is never painted or produced", info.span)
             elif not info.has_rule and info.produced and not remeshed:
@@ -744,6 +817,19 @@ class Checker:
                         f"see {earlier.span}",
                     )
                     break
+
+
+def _nearest(name: str, choices: list[str]) -> str:
+    """The choice most like `name`, however unlike (case ignored)."""
+    lowered = {choice.lower(): choice for choice in choices}
+    return lowered[difflib.get_close_matches(name.lower(), list(lowered), n=1, cutoff=0.0)[0]]
+
+
+def _listing(folder: Path) -> list[Path]:
+    try:
+        return sorted(folder.iterdir())
+    except OSError:
+        return []
 
 
 def _is_gen(e: ast.Expr) -> bool:

@@ -232,6 +232,93 @@ def test_gen_guard_warning_ignores_a_label_parameter_named_gen() -> None:
     assert warnings_of(text) == []
 
 
+def painted_cube_obj(folder: Path, names: list[str]) -> Path:
+    """A cube OBJ whose faces carry `names` in turn (as `usemtl` materials)."""
+    import numpy as np
+
+    from facelsys import make_seed
+    from facelsys.io import save_mesh
+    from facelsys.runtime.labels import LabelTable
+
+    cube = make_seed("cube")
+    face_label = (np.arange(cube.n_faces) % len(names)).astype(np.int32)
+    save_mesh(
+        cube.replace(face_label=face_label, labels=LabelTable.from_names(names)),
+        folder / "plots.obj",
+    )
+    return folder / "plots.obj"
+
+
+def test_warning_seed_mesh_labels_and_rules_do_not_meet(tmp_path: Path, capsys) -> None:
+    from facelsys.cli import main
+
+    painted_cube_obj(tmp_path, ["Ground", "Lawn"])
+    path = tmp_path / "p.flsys"
+    text = 'seed mesh "plots.obj"\nlabel Plot\nlabel Roof\nrule Plot -> extrude { top: Roof }\n'
+    path.write_text(text)
+    warnings = list(compile_file(path).warnings)
+    [mismatch] = [w for w in warnings if w.message.startswith("seed mesh")]
+    assert mismatch.message == (
+        "seed mesh plots.obj: its faces carry Ground, Lawn (no rule), none carries Plot "
+        "(a rule, but no paint line or rule makes it): the rules find no face"
+    )
+    assert mismatch.span == Span(str(path), 1, 1, 1, 22)
+    assert mismatch.hint is not None and mismatch.hint.startswith(
+        "did you mean rule Lawn for rule Plot?"
+    )
+    assert not any("Plot' is never painted" in w.message for w in warnings)  # said once
+    # run says it too, on stderr, and still runs
+    assert main(["run", str(path), "-o", str(tmp_path / "out.ply")]) == 0
+    assert "seed mesh plots.obj: its faces carry Ground, Lawn" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "lines",
+    [
+        "rule Lawn -> extrude { top: Roof }",  # the rule meets the file's label
+        "paint Plot where face == 0\nrule Plot -> extrude { top: Roof }",  # painted on
+        "rule Plot -> extrude { top: Roof }\nrule Ground -> relabel { face: Plot }",  # made
+    ],
+)
+def test_no_seed_mesh_warning_when_the_rules_find_faces(tmp_path: Path, lines: str) -> None:
+    painted_cube_obj(tmp_path, ["Ground", "Lawn"])
+    path = tmp_path / "p.flsys"
+    path.write_text(
+        f'seed mesh "plots.obj"\nlabel Plot\nlabel Lawn\nlabel Ground\nlabel Roof\n{lines}\n'
+    )
+    assert not [w for w in compile_file(path).warnings if w.message.startswith("seed mesh")]
+
+
+def test_label_not_in_the_seed_mesh_is_never_painted(tmp_path: Path) -> None:
+    painted_cube_obj(tmp_path, ["Lawn"])
+    path = tmp_path / "p.flsys"
+    path.write_text('seed mesh "plots.obj"\nlabel Lawn\nlabel Ghost\nrule Lawn -> keep\n')
+    [warning] = compile_file(path).warnings
+    assert warning.message == "label 'Ghost' is never painted or produced"
+    assert warning.span.line == 3
+
+
+def test_compiling_text_does_not_read_the_seed_mesh() -> None:
+    compiled = compile_source('seed mesh "no/such/file.obj"\nlabel A\nrule A -> keep\n')
+    assert compiled.program.seed.path == "no/such/file.obj"
+
+
+def test_cli_check_locates_a_missing_seed_mesh(tmp_path: Path, capsys) -> None:
+    from facelsys.cli import main
+
+    painted_cube_obj(tmp_path, ["Lawn"])
+    path = tmp_path / "m.flsys"
+    path.write_text('label A\nseed mesh "plot.obj"\n')
+    for command in (["check"], ["run", "-o", str(tmp_path / "x.ply")]):
+        assert main([*command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert f"{path}:2:1: error: cannot read seed mesh {tmp_path / 'plot.obj'}" in err
+        assert '    seed mesh "plot.obj"\n    ' + "^" * 17 in err
+        assert "hint: did you mean 'plots.obj'?" in err
+        assert "Errno" not in err
+    assert not (tmp_path / "x.ply").exists()
+
+
 def test_cli_check_prints_warnings(tmp_path: Path, capsys) -> None:
     from facelsys.cli import main
 
