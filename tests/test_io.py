@@ -582,6 +582,17 @@ def test_truncated_binary_ply(tmp_path: Path, cut: int) -> None:
         load_mesh(tmp_path / "m.ply")
 
 
+@pytest.mark.parametrize("text", ["garbage\n", "", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"])
+def test_obj_without_faces_is_unreadable(tmp_path: Path, capsys, text: str) -> None:
+    from facelsys.cli import main
+
+    (tmp_path / "bad.obj").write_text(text)
+    with pytest.raises(MeshFormatError, match="no faces"):
+        load_mesh(tmp_path / "bad.obj", validate=False)
+    assert main(["validate", str(tmp_path / "bad.obj")]) == 2  # unreadable, not "invalid"
+    assert "bad.obj: no faces" in capsys.readouterr().err
+
+
 def test_unknown_formats(tmp_path: Path) -> None:
     with pytest.raises(MeshFormatError, match="cannot write format 'xyz'"):
         save_mesh(unit_cube(), tmp_path / "m.xyz")

@@ -116,6 +116,8 @@ def _parse(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, 
             mtllibs.extend(parts[1:])
 
     vertices = _parse_vertices(path, vertex_rows, vertex_lines)
+    if not face_rows:  # also what any non-OBJ text reads as: unreadable, not an empty mesh
+        raise format_error(path, "no faces: an OBJ mesh needs 'f' lines")
     degree, corners = _parse_faces(path, face_rows, face_lines, face_seen, len(vertices))
     column = next((i for i, k in enumerate(_NAME_KEYS) if names[k]), 0)
     key = _NAME_KEYS[column]
