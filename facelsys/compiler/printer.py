@@ -3,6 +3,8 @@ compiling it gives the same IR (params appear folded into the rules that use the
 
 from __future__ import annotations
 
+import math
+
 from facelsys.compiler import ir
 
 
@@ -101,7 +103,16 @@ def _label(out: ir.LabelOut, labels) -> str:
 
 
 def _number(value: float) -> str:
-    return repr(float(value))
+    """Shortest text that reads back as the same float: whole numbers without '.0' (a
+    `degree: 4` is a count), others (and -0.0, and magnitudes from 2^53 on) as `repr`."""
+    value = float(value)
+    negative_zero = value == 0 and math.copysign(1.0, value) < 0
+    if value.is_integer() and abs(value) < _EXACT_INTEGERS and not negative_zero:
+        return str(int(value))
+    return repr(value)
+
+
+_EXACT_INTEGERS = 2.0**53  # every whole float below this is an integer Python prints short
 
 
 def _expr(e: ir.Expr, labels) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from flsys_programs import valid_programs
 from hypothesis import HealthCheck, example, given, settings
 
@@ -111,3 +112,17 @@ def test_generated_names_avoid_reserved_words() -> None:
 
     assert not RESERVED & {*LABEL_NAMES, *FORMAL_NAMES, *PARAM_NAMES}
     assert not set(FORMAL_NAMES) & set(PARAM_NAMES)  # formals never shadow params (a bug)
+
+
+@pytest.mark.parametrize(
+    ("value", "printed"),
+    [(4.0, "4"), (0.0, "0"), (100.0, "100"), (0.5, "0.5"), (1e-05, "1e-05"), (1e20, "1e+20")],
+)
+def test_whole_numbers_print_without_a_decimal_point(value: float, printed: str) -> None:
+    text = f"seed cube\nlabel A\nrule A -> extrude(height: {value!r}) {{ top: A }}\n"
+    text += "each { rules kis(degree: 4) }\n"
+    program = compile_source(text).program
+    source = to_source(program)
+    assert f"extrude(height: {printed})" in source
+    assert "kis(degree: 4)" in source
+    assert compile_source(source).program == program
