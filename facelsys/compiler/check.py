@@ -310,8 +310,8 @@ class Checker:
             if s.params and len(s.params) != info.arity:
                 self.error(
                     FlsysTypeError,
-                    f"label '{s.label}' has {info.arity} parameters, the rule names "
-                    f"{len(s.params)}",
+                    f"label '{s.label}' has {info.arity} parameter"
+                    f"{'s' if info.arity != 1 else ''}, the rule names {len(s.params)}",
                     s.label_span,
                 )
             elif info.arity and not s.params:
