@@ -405,7 +405,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     save_mesh(mesh, args.output, units=args.units)
     if args.json:
         summary = {"file": str(args.file), "ok": True, "output": str(args.output)}
-        extra = {"printability": printable.to_dict()}
+        extra = {"printability": printable.to_dict()} if printable else {}
         print(json.dumps({**summary, **mesh_stats(mesh), **extra}, indent=2))
     elif not args.quiet:
         print(

@@ -15,7 +15,7 @@ from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printabi
 
 
 def add_printability_options(p: argparse.ArgumentParser, strict: bool = True) -> None:
-    """--min-feature, --units and (with `strict`) --strict."""
+    """--min-feature, --units and (with `strict`) --strict and --no-printability."""
     p.add_argument(
         "--min-feature",
         type=float,
@@ -28,17 +28,24 @@ def add_printability_options(p: argparse.ArgumentParser, strict: bool = True) ->
         choices=sorted(UNITS_MM),
         help="what one model unit is (default mm; 3MF files record it)",
     )
-    if strict:
+    if strict:  # commands that report (fuzz always checks, and always strictly)
         p.add_argument(
             "--strict", action="store_true", help="any printability finding is an error (exit 1)"
+        )
+        p.add_argument(
+            "--no-printability",
+            action="store_true",
+            help="skip the printability report (about 3 s per million triangles)",
         )
 
 
 def report_printability(
     mesh: PolyMesh, args: argparse.Namespace, rule_sources: Sequence[str] | None = None
-) -> tuple[PrintabilityReport, bool]:
-    """The report for a valid mesh, its findings printed on stderr as warnings (or errors
-    with --strict); True when --strict refuses the mesh."""
+) -> tuple[PrintabilityReport | None, bool]:
+    """The report for a valid mesh (None with --no-printability), its findings printed on
+    stderr as warnings (or errors with --strict); True when --strict refuses the mesh."""
+    if args.no_printability:
+        return None, False
     if args.min_feature is not None and not args.min_feature > 0:
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     report = printability(mesh, args.min_feature, args.units, rule_sources)
