@@ -438,6 +438,18 @@ def test_obj_keeps_face_order_and_labels(tmp_path: Path) -> None:
     np.testing.assert_array_equal(back.vertices, mesh.vertices)
 
 
+def test_obj_faces_written_in_blocks_read_the_same(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Blocks of faces (bounding memory on big meshes) change nothing in the file, also when a
+    label run crosses a block boundary."""
+    mesh = torus_grid(ring=6, sides=5, labels=2)
+    save_mesh(mesh, tmp_path / "whole.obj")
+    monkeypatch.setattr(facelsys.io.obj, "_BLOCK", 7)
+    save_mesh(mesh, tmp_path / "blocks.obj")
+    assert (tmp_path / "blocks.obj").read_bytes() == (tmp_path / "whole.obj").read_bytes()
+
+
 def test_obj_reader_handles_indices_groups_and_unused_vertices(tmp_path: Path) -> None:
     text = """# a cube: relative indices, texture/normal indices, g names, stray vertices
 v 9 9 9
@@ -655,7 +667,7 @@ def test_failing_writer_leaves_nothing_behind(
         (tmp_path / "m.obj").write_bytes(b"old obj")
     before = sorted(os.listdir(tmp_path))
     monkeypatch.setattr(facelsys.io.ply, "_pack_faces", fail)  # after the header is written
-    monkeypatch.setattr(facelsys.io.obj, "_faces_text", fail)  # after MTL and vertices
+    monkeypatch.setattr(facelsys.io.obj, "_face_lines", fail)  # after MTL and vertices
     for fmt in ("ply", "obj"):
         with pytest.raises(RuntimeError, match="disk on fire"):
             save_mesh(unit_cube(), tmp_path / f"m.{fmt}")

@@ -14,6 +14,7 @@ defines with a `Kd` become labels even when no face uses them, so a label table 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -43,15 +44,18 @@ def save_obj(mesh: PolyMesh, path: PathLike) -> None:
         mtl.write(_mtl_text(mesh.labels))
         obj.write(f"# facelsys polygon mesh\nmtllib {mtl_path.name}\n")
         obj.write(("v %r %r %r\n" * mesh.n_vertices) % tuple(float_text(mesh.vertices)))
-        obj.write(_faces_text(mesh))
+        obj.writelines(_face_lines(mesh))
 
 
-def _faces_text(mesh: PolyMesh) -> str:
-    """The `f` lines in face order, with a `usemtl` line wherever the label changes: the
-    per-face templates are laid out by numpy, the label switches prefixed only at the faces
-    that start a run, and all filled by one `%` call."""
+_BLOCK = 1 << 18  # faces formatted per `%` call: bounds the temporary int tuples' memory
+
+
+def _face_lines(mesh: PolyMesh) -> Iterator[str]:
+    """The `f` lines in face order, with a `usemtl` line wherever the label changes, in blocks
+    of faces: the per-face templates are laid out by numpy, the label switches prefixed only
+    to the faces that start a run, and each block filled by one `%` call."""
     if mesh.n_faces == 0:
-        return ""
+        return
     degree = mesh.face_degree
     kinds = np.unique(degree)
     by_degree = np.full(int(kinds.max()) + 1, "", dtype=object)
@@ -61,7 +65,11 @@ def _faces_text(mesh: PolyMesh) -> str:
     starts = np.flatnonzero(np.r_[True, label[1:] != label[:-1]])
     switch = np.array([f"usemtl {name}\n".replace("%", "%%") for name in mesh.labels.names])
     templates[starts] = switch.astype(object)[label[starts]] + templates[starts]
-    return "".join(templates.tolist()) % tuple((mesh.corner_vertex + 1).tolist())
+    corners, offsets = mesh.corner_vertex + 1, mesh.face_offsets
+    for first in range(0, mesh.n_faces, _BLOCK):
+        last = min(first + _BLOCK, mesh.n_faces)
+        fields = corners[offsets[first] : offsets[last]].tolist()
+        yield "".join(templates[first:last].tolist()) % tuple(fields)
 
 
 def _face_template(degree: int) -> str:
