@@ -444,10 +444,15 @@ def test_obj_faces_written_in_blocks_read_the_same(
     """Blocks of faces (bounding memory on big meshes) change nothing in the file, also when a
     label run crosses a block boundary."""
     mesh = torus_grid(ring=6, sides=5, labels=2)
-    save_mesh(mesh, tmp_path / "whole.obj")
+    (tmp_path / "whole").mkdir()
+    (tmp_path / "blocks").mkdir()
+    save_mesh(mesh, tmp_path / "whole" / "m.obj")
     monkeypatch.setattr(facelsys.io.obj, "_BLOCK", 7)
-    save_mesh(mesh, tmp_path / "blocks.obj")
-    assert (tmp_path / "blocks.obj").read_bytes() == (tmp_path / "whole.obj").read_bytes()
+    save_mesh(mesh, tmp_path / "blocks" / "m.obj")
+    whole = (tmp_path / "whole" / "m.obj").read_bytes()
+    assert (tmp_path / "blocks" / "m.obj").read_bytes() == whole
+    label = mesh.face_label
+    assert whole.count(b"usemtl") == 1 + np.count_nonzero(label[1:] != label[:-1]) > 30 // 7
 
 
 def test_obj_reader_handles_indices_groups_and_unused_vertices(tmp_path: Path) -> None:
