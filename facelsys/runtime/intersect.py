@@ -301,53 +301,68 @@ class _Frame:
 
     @staticmethod
     def of(vertices: np.ndarray, triangles: np.ndarray) -> _Frame:
-        p = vertices[triangles]  # (T, 3, 3)
-        edges = np.roll(p, -1, axis=1) - p  # edge k: p_{k+1} - p_k
-        raw = _cross3(edges[:, 0], -edges[:, 2])
-        length = np.sqrt(_dot3(raw, raw))
-        longest = np.sqrt(np.max(_dot3(edges, edges), axis=1))
+        # One contiguous array per corner and coordinate: strided (T, 3, 3) arithmetic is
+        # several times slower.
+        coords = np.ascontiguousarray(vertices.T)
+        ids = np.ascontiguousarray(triangles.T)
+        p = [[np.take(coords[a], ids[k]) for a in range(3)] for k in range(3)]
+        edges = [[p[(k + 1) % 3][a] - p[k][a] for a in range(3)] for k in range(3)]
+        raw = _vcross(edges[0], [-x for x in edges[2]])
+        length = np.sqrt(_vdot(raw, raw))
+        squared = [_vdot(e, e) for e in edges]
+        longest = np.sqrt(np.maximum(np.maximum(squared[0], squared[1]), squared[2]))
         solid = length > 1e-14 * longest**2
-        normal = raw / np.where(solid, length, 1.0)[:, None]
-        inward = _cross3(normal[:, None, :], edges)
-        inward /= np.maximum(np.sqrt(_dot3(inward, inward)), 1e-300)[:, :, None]
+        scale = 1.0 / np.where(solid, length, 1.0)
+        normal = [x * scale for x in raw]
+        inward = []
+        for k in range(3):
+            n_k = _vcross(normal, edges[k])
+            size = 1.0 / np.maximum(np.sqrt(_vdot(n_k, n_k)), 1e-300)
+            inward.append([x * size for x in n_k])
         return _Frame(
             triangles,
-            p.reshape(-1, 9),
-            normal,
-            _dot3(normal, p[:, 0]),
-            inward.reshape(-1, 9),
-            _dot3(inward, p),
-            p.min(axis=1),
-            p.max(axis=1),
+            np.stack([x for corner in p for x in corner], axis=1),
+            np.stack(normal, axis=1),
+            _vdot(normal, p[0]),
+            np.stack([x for n_k in inward for x in n_k], axis=1),
+            np.stack([_vdot(inward[k], p[k]) for k in range(3)], axis=1),
+            np.stack([np.minimum(np.minimum(p[0][a], p[1][a]), p[2][a]) for a in range(3)], 1),
+            np.stack([np.maximum(np.maximum(p[0][a], p[1][a]), p[2][a]) for a in range(3)], 1),
             solid,
-            _flat_stars(len(vertices), triangles, p, raw, normal, solid),
+            _flat_stars(len(vertices), ids, edges, raw, normal, solid),
         )
 
 
-def _flat_stars(n_vertices: int, triangles, p, raw, normal, solid) -> np.ndarray:
+def _vdot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _vcross(a: list[np.ndarray], b: list[np.ndarray]) -> list[np.ndarray]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _flat_stars(n_vertices: int, ids, edges, raw, normal, solid) -> np.ndarray:
     """(V,) True where the vertex's triangles, seen along their mean normal, each face it
     (normal within 84 degrees) and wind once around the vertex (corner angles positive,
     adding up to one turn). Then two of them meet only at the vertex or a shared edge: their
     projections lie in disjoint sectors and each projects one to one. That settles most
-    neighbour pairs without a narrow-phase test."""
-    vertex = triangles.reshape(-1)
-    sums = np.zeros((n_vertices, 3))
+    neighbour pairs without a narrow-phase test. Per corner k: `ids[k]`, edges k (out) and
+    k - 1 (in) as lists of coordinate arrays."""
+    vertex = ids.reshape(-1)  # corner-major: every triangle's corner 0, then corner 1, ...
+    sums = [np.bincount(vertex, np.tile(x, 3), minlength=n_vertices) for x in raw]
+    size = 1.0 / np.maximum(np.sqrt(_vdot(sums, sums)), 1e-300)
+    axis = [x * size for x in sums]
+    good, angles = [], []
     for k in range(3):
-        sums[:, k] = np.bincount(vertex, np.repeat(raw[:, k], 3), minlength=n_vertices)
-    axis = sums / np.maximum(np.sqrt(_dot3(sums, sums)), 1e-300)[:, None]
-    at = np.take(axis, triangles, axis=0)  # (T, 3, 3): each corner's vertex axis
-    facing = np.einsum("tkx,tx->tk", at, normal) > 0.1
-    out_edge = np.roll(p, -1, axis=1) - p  # corner k to k+1
-    in_edge = np.roll(p, 1, axis=1) - p  # corner k to k-1
-
-    def flat(e: np.ndarray) -> np.ndarray:
-        return e - _dot3(e, at)[:, :, None] * at
-
-    u, w = flat(out_edge), flat(in_edge)
-    angle = np.arctan2(_dot3(_cross3(u, w), at), _dot3(u, w))
-    good = (facing & (angle > 0) & solid[:, None]).reshape(-1)
-    bad = np.bincount(vertex, ~good, minlength=n_vertices) > 0
-    turn = np.bincount(vertex, angle.reshape(-1), minlength=n_vertices)
+        at = [np.take(x, ids[k]) for x in axis]
+        out_edge, in_edge = edges[k], [-x for x in edges[(k + 2) % 3]]
+        u = [x - _vdot(out_edge, at) * y for x, y in zip(out_edge, at, strict=True)]
+        w = [x - _vdot(in_edge, at) * y for x, y in zip(in_edge, at, strict=True)]
+        angle = np.arctan2(_vdot(_vcross(u, w), at), _vdot(u, w))
+        good.append((_vdot(at, normal) > 0.1) & (angle > 0) & solid)
+        angles.append(angle)
+    bad = np.bincount(vertex, ~np.concatenate(good), minlength=n_vertices) > 0
+    turn = np.bincount(vertex, np.concatenate(angles), minlength=n_vertices)
     return ~bad & (np.abs(turn - 2.0 * np.pi) < 1e-9)
 
 
