@@ -113,7 +113,7 @@ def _content_uuids(mesh: PolyMesh, units: str, *arrays: np.ndarray) -> list[str]
     same mesh twice gives the same file."""
     digest = hashlib.sha256(repr((units, mesh.labels.names, mesh.labels.colors)).encode())
     for array in arrays:
-        digest.update(memoryview(np.ascontiguousarray(array)).cast("B"))
+        digest.update(np.ascontiguousarray(array).data)
     namespace = uuid.UUID(bytes=digest.digest()[:16])
     return [str(uuid.uuid5(namespace, part)) for part in ("object", "build", "item")]
 
