@@ -208,7 +208,8 @@ def _cmd_apply(args: argparse.Namespace) -> int:
         return EXIT_INVALID
     save_mesh(out, args.output)
     if not args.quiet:
-        print(f"wrote {args.output}: {out.n_faces} faces ({out.label_counts()})")
+        per_label = ", ".join(f"{name} {count:,}" for name, count in out.label_counts().items())
+        print(f"wrote {args.output}: {out.n_faces:,} faces ({per_label})")
     return EXIT_OK
 
 
@@ -372,7 +373,7 @@ def _run_program(
             progress or _ProgressLine(args.quiet),
             check_generation if debug else None,
         )
-        return program, interpreter.finish(mesh)
+        return program, interpreter.finish(mesh, generations)
     except InvalidResult as error:
         print(f"facelsys: error: {error}; nothing written", file=sys.stderr)
         return EXIT_INVALID
@@ -410,7 +411,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     elif not args.quiet:
         print(
             f"wrote {args.output}: {mesh.n_faces:,} faces, {mesh.n_vertices:,} vertices, "
-            f"genus {report.genus} ({len(mesh.label_counts())} labels)"
+            f"genus {report.genus} ({_plural(len(mesh.label_counts()), 'label')})"
         )
     return EXIT_OK
 
@@ -425,6 +426,11 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
     print("\n".join(explain(interpreter, mesh, args.face)))
     return EXIT_OK
+
+
+def _plural(count: int, one: str, many: str | None = None) -> str:
+    """'1 label', '3 labels'."""
+    return f"{count:,} {one if count == 1 else many or one + 's'}"
 
 
 def _generation_count(text: str) -> int:
@@ -468,7 +474,9 @@ def _cmd_family(args: argparse.Namespace) -> int:
             mesh = interpreter.run(mesh, generation, first=generation)
         if generation < first:
             continue
-        report = validate(mesh)
+        # Each member is what `run -n generation` writes: with the finally steps applied.
+        member = interpreter.finish(mesh, generation) if program.final else mesh
+        report = validate(member)
         if not report.ok:
             for row in rows:  # a failed family leaves nothing half-written behind
                 (args.output / row["file"]).unlink(missing_ok=True)
@@ -479,8 +487,8 @@ def _cmd_family(args: argparse.Namespace) -> int:
             )
             return EXIT_INVALID
         target = args.output / f"gen-{generation:02d}.{args.format}"
-        save_mesh(mesh, target)
-        lo, hi = mesh.bounds
+        save_mesh(member, target)
+        lo, hi = member.bounds
         rows.append(
             {
                 "generation": generation,
@@ -488,7 +496,7 @@ def _cmd_family(args: argparse.Namespace) -> int:
                 "vertices": report.n_vertices,
                 "edges": report.n_edges,
                 "faces": report.n_faces,
-                "faces_per_label": mesh.label_counts(),
+                "faces_per_label": member.label_counts(),
                 "bounding_box": {"min": lo.tolist(), "max": hi.tolist()},
                 "volume": report.volume,
                 "seconds": round(time.perf_counter() - started, 4),
@@ -512,7 +520,7 @@ def _cmd_family(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
     elif not args.quiet:
-        print(f"wrote {len(rows)} meshes and family.json to {args.output}")
+        print(f"wrote {_plural(len(rows), 'mesh', 'meshes')} and family.json to {args.output}")
     return EXIT_OK
 
 

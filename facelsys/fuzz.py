@@ -126,7 +126,7 @@ def _problem(path: Path, case: Case, max_faces: int, min_feature: float | None, 
         mesh = interpreter.start(path.parent)
         if budget_error(predict(program, mesh, case.generations, max_faces=max_faces), max_faces):
             return "over budget"
-        mesh = interpreter.finish(interpreter.run(mesh, case.generations))
+        mesh = interpreter.finish(interpreter.run(mesh, case.generations), case.generations)
     except (FacelsysError, ValueError) as error:
         return f"the run stops: {error}"
     report = validate(mesh)

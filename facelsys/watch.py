@@ -218,7 +218,7 @@ class Session:
         budget_error = check_budget(program, start, generations, self.max_faces)
         if budget_error:
             raise ValueError(budget_error)
-        mesh = interpreter.finish(interpreter.run(start, generations))
+        mesh = interpreter.finish(interpreter.run(start, generations), generations)
         report = validate(mesh)
         if not report.ok:
             raise ValueError(f"the result is not a valid mesh\n{report}")

@@ -36,3 +36,27 @@ def test_moving_renaming_and_commenting_a_file_keeps_its_random_design(tmp_path:
 
 def test_the_seed_still_changes_the_design() -> None:
     assert not _same(facelsys.generate(RUBBLE), facelsys.generate(RUBBLE, seed=7))
+
+
+def test_finally_sees_the_generations_run_and_family_members_equal_runs(tmp_path: Path) -> None:
+    """`finally` steps see gen = N + 1 for the N generations asked for (-n too), and a
+    family's generation N is the mesh `run -n N` writes."""
+    from facelsys import cli
+    from facelsys.io import load_mesh
+
+    rules = tmp_path / "marked.flsys"
+    rules.write_text(
+        "seed cube\ngenerations 3\nlabel A\nlabel Made(g)\npaint A\n"
+        "rule A -> extrude(height: 0.2 * size, scale: 0.6) { top: A, sides: A }\n"
+        "finally { kis { child: Made(gen) } }\n"  # every face records the gen it saw
+    )
+    for n in (1, 2, 4):
+        marks = facelsys.generate(rules, generations=n).face_attrs["label_args"][:, 0]
+        assert set(marks.tolist()) == {n + 1.0}
+    two = facelsys.generate(rules, generations=2)
+    family = tmp_path / "family"
+    assert cli.main(["family", str(rules), "--gens", "1..2", "-o", str(family), "-q"]) == 0
+    run_two = tmp_path / "two.ply"
+    assert cli.main(["run", str(rules), "-n", "2", "-o", str(run_two), "-q"]) == 0
+    assert (family / "gen-02.ply").read_bytes() == run_two.read_bytes()
+    assert _same(load_mesh(run_two), two)

@@ -116,10 +116,12 @@ class Interpreter:
                 progress(generation, generations, mesh)
         return mesh
 
-    def finish(self, mesh: PolyMesh) -> PolyMesh:
-        """The `finally` steps, after the last generation."""
+    def finish(self, mesh: PolyMesh, generations: int | None = None) -> PolyMesh:
+        """The `finally` steps, after the last of `generations` (default: the file's), so
+        they see `gen` = generations + 1 also when a run asks for another count."""
+        last = self.program.generations if generations is None else generations
         for step in self.program.final:
-            mesh = self.scheme(mesh, step, self.program.generations + 1)
+            mesh = self.scheme(mesh, step, last + 1)
         return mesh
 
     def scheme(self, mesh: PolyMesh, step: ir.Scheme, generation: int) -> PolyMesh:
@@ -377,8 +379,8 @@ def generate(
     program = compile_file(path, params).program
     interpreter = Interpreter(program, seed)
     mesh = interpreter.start(Path(path).parent)
-    mesh = interpreter.run(mesh, program.generations if generations is None else generations)
-    return interpreter.finish(mesh)
+    generations = program.generations if generations is None else generations
+    return interpreter.finish(interpreter.run(mesh, generations), generations)
 
 
 def check_budget(

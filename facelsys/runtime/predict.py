@@ -523,7 +523,7 @@ def _predict(
     after_finally = bool(program.final)
     if program.final:
         for step in program.final:
-            run(step, program.generations + 1)
+            run(step, generations + 1)
         last = rows[-1].generation
         rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
         if topology_until and (topology is None or topology.mesh is None):
