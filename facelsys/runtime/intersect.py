@@ -6,14 +6,16 @@ vectorized over whole arrays (no Python loop over faces or pairs; loops run over
 and memory chunks only).
 
 Broad phase — a hierarchical uniform grid written in numpy (no extra dependency, permissive):
-every triangle goes to the level whose cell size is at least its bounding-box extent, so it
-covers at most 2 x 2 x 2 cells there; each level's cells are joined, by sort and
-`searchsorted`, with the cells of every triangle of that level or a finer one. A pair is kept in
+levels a factor 4 apart in cell size; every triangle goes to the level whose largest box
+extent it does not exceed, where cells are half that extent, so it covers at most 3 x 3 x 3
+cells; each level's cells are joined, by sort and `searchsorted`, with the cells of every
+triangle of that level or a finer one, and within a cell only boxes whose starts along a
+generic direction come before the probe's end are paired (sort and sweep). A pair is kept in
 exactly one cell (the one holding the lowest corner of the two boxes' overlap), so no
-de-duplication sort is needed. Fractal meshes mix face sizes over many octaves; one grid per
-octave keeps cells from filling up with tiny triangles or large ones spanning thousands of cells
-(why a single grid or a k-d tree over centroids with one radius does not fit). Measured against
-scipy's cKDTree and an rtree prototype, see the README's benchmark table.
+de-duplication sort is needed. Fractal meshes mix face sizes over many octaves; a level per
+factor 4 keeps cells from filling up with tiny triangles or large ones spanning thousands of
+cells — why a single grid, or a k-d tree over centroids with one radius, does not fit (the
+README has the measurements).
 
 Narrow phase — Möller's interval test ("A fast triangle-triangle intersection test", 1997) with
 Guigue–Devillers style handling of coplanar pairs (separating axes in the common plane), every
