@@ -136,6 +136,11 @@ class ValidationReport:
         }
 
 
+def _many(count: int, one: str, many: str | None = None) -> str:
+    """'1 edge', '2 edges'."""
+    return f"{count} {one if count == 1 else many or one + 's'}"
+
+
 def _first(values: np.ndarray) -> str:
     shown = ", ".join(str(v) for v in values[:EXAMPLES_SHOWN].tolist())
     more = len(values) - EXAMPLES_SHOWN
@@ -259,7 +264,7 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
         else Check(
             "closed",
             False,
-            f"{len(open_edges)} boundary edges (belong to one face): "
+            f"{_many(len(open_edges), 'boundary edge')} (belonging to one face): "
             f"{_edge_text(edge_vertices[open_edges])}",
             faces=open_faces,
             edges=edge_vertices[open_edges],
@@ -281,7 +286,7 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
             Check(
                 "edge_manifold",
                 False,
-                f"{len(crowded)} edges shared by more than two faces: "
+                f"{_many(len(crowded), 'edge')} shared by more than two faces: "
                 f"{_edge_text(edge_vertices[crowded])}{note}",
                 faces=crowded_faces,
                 edges=edge_vertices[crowded],
@@ -304,7 +309,7 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
             Check(
                 "oriented",
                 False,
-                f"{len(misoriented)} edges run the same way in both faces: "
+                f"{_many(len(misoriented), 'edge')} running the same way in both faces: "
                 f"{_edge_text(edge_vertices[misoriented])}; "
                 + (
                     f"faces flipped against most neighbours: {_first(flipped)}"
@@ -353,7 +358,7 @@ def validate(
         else Check(
             "finite",
             False,
-            f"{len(bad_vertices)} vertices with NaN or infinite coordinates: "
+            f"{_many(len(bad_vertices), 'vertex', 'vertices')} with NaN or infinite coordinates: "
             f"{_first(bad_vertices)}",
             vertices=bad_vertices,
         )
@@ -364,7 +369,10 @@ def validate(
         Check("face_degree", True, "every face has >= 3 corners")
         if len(small) == 0
         else Check(
-            "face_degree", False, f"{len(small)} faces with < 3 corners: {_first(small)}", small
+            "face_degree",
+            False,
+            f"{_many(len(small), 'face')} with < 3 corners: {_first(small)}",
+            small,
         )
     )
 
@@ -375,7 +383,7 @@ def validate(
         else Check(
             "repeated_vertex",
             False,
-            f"{len(repeated)} faces visit a vertex twice: {_first(repeated)}",
+            f"{_many(len(repeated), 'face')} visiting a vertex twice: {_first(repeated)}",
             repeated,
         )
     )
@@ -387,7 +395,7 @@ def validate(
         else Check(
             "unused_vertex",
             False,
-            f"{len(unused)} vertices used by no face: {_first(unused)}",
+            f"{_many(len(unused), 'vertex', 'vertices')} used by no face: {_first(unused)}",
             vertices=unused,
         )
     )
@@ -407,7 +415,8 @@ def validate(
             else Check(
                 "vertex_manifold",
                 False,
-                f"{len(pinched)} vertices where separate fans of faces touch: {_first(pinched)}",
+                f"{_many(len(pinched), 'vertex', 'vertices')} where separate fans of faces touch: "
+                f"{_first(pinched)}",
                 vertices=pinched,
             )
         )
@@ -479,7 +488,7 @@ def validate(
                 Check(
                     "short_edge",
                     False,
-                    f"{len(short_edges)} edges shorter than {edge_tolerance:g} x the "
+                    f"{_many(len(short_edges), 'edge')} shorter than {edge_tolerance:g} x the "
                     f"bounding-box diagonal: {_edge_text(topo.edge_vertices[short_edges])}",
                     faces=np.unique(topo.corner_face[short]),
                     edges=topo.edge_vertices[short_edges],
@@ -493,7 +502,7 @@ def validate(
             else Check(
                 "zero_area",
                 False,
-                f"{len(flat)} faces with (nearly) zero area: {_first(flat)}",
+                f"{_many(len(flat), 'face')} with (nearly) zero area: {_first(flat)}",
                 faces=flat,
             )
         )
