@@ -14,6 +14,7 @@ from facelsys.io.triangulate import triangulate
 from facelsys.runtime import seeds
 from facelsys.runtime.intersect import (
     default_tolerance,
+    exact_self_intersections,
     self_intersections,
     triangle_intersections,
 )
@@ -125,3 +126,14 @@ def test_agrees_with_the_reference_on_triangle_soups(seed, count, share):
         if set(triangles[i]) == set(triangles[j])
     }
     assert mine - duplicates == reference_pairs(vertices, triangles, tol) - duplicates
+
+
+@settings(max_examples=20, deadline=None)
+@given(extruded_meshes())
+def test_finds_every_exact_intersection_when_cgal_is_installed(mesh):
+    """libigl's CGAL module (GPL, not a dependency) in exact arithmetic, where importable:
+    every pair it finds is found. facelsys may find more — contact within its tolerance that
+    exact arithmetic separates by rounding (symmetric extrusions touching along an edge)."""
+    pytest.importorskip("igl.copyleft.cgal")
+    exact = {(int(a), int(b)) for a, b in exact_self_intersections(mesh).pairs}
+    assert exact <= found(mesh)

@@ -91,6 +91,28 @@ def self_intersections(
     return Intersections(faces, hits, tol)
 
 
+def exact_self_intersections(mesh: PolyMesh) -> Intersections:
+    """The same question answered in exact arithmetic by libigl's CGAL module
+    (`igl.copyleft.cgal.remesh_self_intersections`, detect only), when it is installed: a
+    second opinion, slower and GPL, so not a dependency (`pip install libigl`). Exact means no
+    tolerance: contact closer than 1e-10 of the diagonal but not exact is not reported."""
+    try:
+        from igl.copyleft import cgal
+    except ImportError as error:
+        raise ImportError(
+            "the exact check needs libigl with its CGAL module: pip install libigl"
+        ) from error
+    from facelsys.io.triangulate import triangulate
+
+    triangles, tri_face = triangulate(mesh)
+    found = cgal.remesh_self_intersections(
+        np.ascontiguousarray(mesh.vertices), triangles, detect_only=True
+    )[2]
+    hits = np.sort(np.asarray(found, dtype=np.int64).reshape(-1, 2), axis=1)
+    faces = np.unique(np.sort(tri_face[hits], axis=1), axis=0) if len(hits) else hits
+    return Intersections(faces, hits, 0.0)
+
+
 def default_tolerance(vertices: np.ndarray) -> float:
     """1e-10 of the bounding-box diagonal (a floor of the smallest normal double)."""
     if len(vertices) == 0:
