@@ -186,11 +186,17 @@ def _provenance(mesh: PolyMesh, faces: np.ndarray, rule_sources: Sequence[str] |
         return ""
     rules = mesh.face_attrs[RULE][faces]
     generations = mesh.face_attrs.get(GENERATION)
+    made = generations[faces] if generations is not None else np.zeros(len(faces), np.int32)
     parts = []
     for rule in np.unique(rules).tolist():
-        name = "the seed" if rule < 0 else _rule_name(rule, rule_sources)
-        if generations is not None and rule >= 0:
-            gens = np.unique(generations[faces[rules == rule]]).tolist()
+        mine = rules == rule
+        if rule < 0 and np.all(made[mine] == 0):
+            parts.append("the seed")
+            continue
+        # Rule -1 after generation 0: a global scheme (remeshing) made the face.
+        name = "a global scheme" if rule < 0 else _rule_name(rule, rule_sources)
+        if generations is not None:
+            gens = np.unique(made[mine]).tolist()
             name += f" (generation{'s' if len(gens) > 1 else ''} {_ranges(gens)})"
         parts.append(name)
     return "; made by " + ", ".join(parts[:6]) + (", ..." if len(parts) > 6 else "")
