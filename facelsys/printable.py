@@ -10,8 +10,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+import numpy as np
+
+from facelsys.memory import available_bytes
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printability
+
+# Peak memory of the report per triangle, measured: about 850 B (1.8M triangles, 1.55 GB).
+BYTES_PER_TRIANGLE = 1000
 
 
 def add_printability_options(p: argparse.ArgumentParser, strict: bool = True) -> None:
@@ -46,6 +52,17 @@ def report_printability(
     stderr as warnings (or errors with --strict); True when --strict refuses the mesh."""
     if args.no_printability:
         return None, False
+    triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
+    available = available_bytes()
+    if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
+        kind = "error" if args.strict else "warning"
+        print(
+            f"facelsys: {kind}: printability report skipped: {triangles:,} triangles need "
+            f"about {triangles * BYTES_PER_TRIANGLE / 2**30:.1f} GiB, more than this machine "
+            "has free (--no-printability silences this)",
+            file=sys.stderr,
+        )
+        return None, bool(args.strict)
     if args.min_feature is not None and not args.min_feature > 0:
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     report = printability(mesh, args.min_feature, args.units, rule_sources)

@@ -172,3 +172,15 @@ def test_random_clamped_programs_stay_valid_and_embedded(tmp_path_factory, text,
         tol = default_tolerance(mesh.vertices)
         assert reference_pairs(mesh.vertices, triangles, tol) == set()
     assert np.isfinite(mesh.vertices).all()
+
+
+def test_a_report_too_big_for_memory_is_skipped_and_said(tmp_path: Path, capsys, monkeypatch):
+    import facelsys.printable
+
+    path = tmp_path / "cube.ply"
+    save_mesh(clean_controls()["cube"], path)
+    monkeypatch.setattr(facelsys.printable, "BYTES_PER_TRIANGLE", 2**60)
+    code, _, err = run(capsys, "validate", str(path))
+    assert code == 0 and "warning: printability report skipped" in err
+    code, _, err = run(capsys, "validate", str(path), "--strict")
+    assert code == 1 and "error: printability report skipped" in err
