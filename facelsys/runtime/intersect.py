@@ -268,6 +268,8 @@ def _join(boxes: _Boxes, probe, stored, origin, size):
         scale = len(boxes.rank) + 1
         s_comp = s_key * scale + boxes.rank[s_box]
         p_first, p_last = p_key * scale, p_key * scale + boxes.reach[p_box]
+        s_cell = p_cell = None  # numbered exactly: the keys say it all (and memory peaks here)
+    del s_key, p_key
     order = np.argsort(s_comp)
     s_comp, s_box, s_flag = s_comp[order], s_box[order], s_flag[order]
     if hashed:
@@ -278,6 +280,7 @@ def _join(boxes: _Boxes, probe, stored, origin, size):
     else:
         begin = np.searchsorted(s_comp, p_first, side="left")
     count = np.maximum(np.searchsorted(s_comp, p_last, side="left") - begin, 0)
+    del s_comp, p_first, p_last, order
     total = np.cumsum(count)
     if len(total) == 0 or total[-1] == 0:
         return
