@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from facelsys.compiler import compile_file
-from facelsys.memory import keep_freed_memory, reserve_for_faces
+from facelsys.memory import PEAK_BYTES_PER_FACE, keep_freed_memory, reserve_for_faces
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     Interpreter,
@@ -91,12 +91,12 @@ def one_pass(path: Path) -> tuple[int, float]:
     prediction = predict(program, mesh, program.generations, max_faces=DEFAULT_MAX_FACES)
     if budget_error(prediction, DEFAULT_MAX_FACES):
         raise SystemExit(budget_error(prediction, DEFAULT_MAX_FACES))
-    t_predicted = time.perf_counter()
-    reserved = reserve_for_faces(largest_generation(prediction))
+    faces = largest_generation(prediction)
+    reserve_for_faces(faces)  # populates the heap on a thread while the generations run
     last = time.perf_counter()
     print(
-        f"predict + budget: {t_predicted - t1:.3f} s; heap reserved: {reserved / 2**20:,.0f} MiB "
-        f"in {last - t_predicted:.3f} s"
+        f"predict + budget: {last - t1:.3f} s; heap reservation of "
+        f"{faces * PEAK_BYTES_PER_FACE / 2**20:,.0f} MiB started"
     )
     for generation in range(1, program.generations + 1):
         mesh = interpreter.run(mesh, generation, first=generation)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import ctypes
 import mmap
 import os
+import threading
 
 _M_TRIM_THRESHOLD, _M_MMAP_MAX, _M_ARENA_MAX = -1, -4, -8
 _MADV_HUGEPAGE, _MADV_POPULATE_WRITE = 14, 23  # populate: Linux 5.14
@@ -91,9 +92,15 @@ def reserve_heap(n_bytes: int) -> int:
         libc.free(block)
 
 
-def reserve_for_faces(faces: float) -> int:
-    """`reserve_heap` for a run predicted to end with `faces` faces; honours
-    FACELSYS_NO_RESERVE=1 (for measuring without it)."""
+def reserve_for_faces(faces: float) -> threading.Thread | None:
+    """`reserve_heap` for a run predicted to end with `faces` faces, on a thread of its own:
+    the kernel populates pages while the first generations compute (measured at 5M faces:
+    3.7-3.9 s end to end, against 4.3-4.9 s reserving first and 4.9-7.0 s without). Returns
+    the thread (None when FACELSYS_NO_RESERVE=1, for measuring without it)."""
     if os.environ.get("FACELSYS_NO_RESERVE") == "1":
-        return 0
-    return reserve_heap(int(faces * PEAK_BYTES_PER_FACE))
+        return None
+    worker = threading.Thread(
+        target=reserve_heap, args=(int(faces * PEAK_BYTES_PER_FACE),), daemon=True
+    )
+    worker.start()
+    return worker

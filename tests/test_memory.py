@@ -64,10 +64,24 @@ def test_no_reservation_without_kept_memory_or_when_turned_off() -> None:
     result = _run(
         RESIDENT
         + "\n    memory.keep_freed_memory()"
-        + "\n    print(json.dumps({'r': memory.reserve_for_faces(1e6)}))\n",
+        + "\n    print(json.dumps({'r': memory.reserve_for_faces(1e6) is None}))\n",
         env={"FACELSYS_NO_RESERVE": "1"},
     )
-    assert result["r"] == 0
+    assert result["r"] is True
+
+
+def test_reservation_for_faces_runs_beside_the_caller() -> None:
+    result = _run(
+        RESIDENT
+        + """
+    memory.keep_freed_memory()
+    before = resident()
+    worker = memory.reserve_for_faces((128 << 20) / memory.PEAK_BYTES_PER_FACE)
+    worker.join()
+    print(json.dumps({"grew": resident() - before, "daemon": worker.daemon}))
+    """
+    )
+    assert result["grew"] >= 120 << 20 and result["daemon"]
 
 
 def test_reservation_is_capped_by_available_memory() -> None:
