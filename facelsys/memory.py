@@ -18,6 +18,7 @@ import threading
 
 _M_TRIM_THRESHOLD, _M_MMAP_MAX, _M_ARENA_MAX = -1, -4, -8
 _MADV_HUGEPAGE, _MADV_POPULATE_WRITE = 14, 23  # populate: Linux 5.14
+_POPULATE_PIECE = 64 << 20
 
 # Peak heap growth per output face of a run, measured at 5M faces (bench_run.py): 369-374 B.
 PEAK_BYTES_PER_FACE = 380
@@ -63,44 +64,62 @@ def available_bytes() -> int | None:
 
 
 def reserve_heap(n_bytes: int) -> int:
-    """Grow the heap by about `n_bytes`, populate it in one system call and hand it back to
-    malloc (kept, after `keep_freed_memory`), so later arrays land on resident pages. Capped
-    at half the available memory. Returns the bytes populated (0 where not possible)."""
-    libc = _libc()
-    available = available_bytes()
-    if not _kept or libc is None or available is None:
-        return 0
-    n_bytes = int(min(n_bytes, MAX_SHARE_OF_AVAILABLE * available))
-    page = mmap.PAGESIZE
-    if n_bytes < 64 * page:
-        return 0
-    libc.malloc.restype = ctypes.c_void_p
-    libc.malloc.argtypes = [ctypes.c_size_t]
-    libc.free.argtypes = [ctypes.c_void_p]
-    libc.madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
-    block = libc.malloc(n_bytes)
-    if not block:
-        return 0
-    try:
-        start = -(-block // page) * page
-        length = (block + n_bytes - start) // page * page
-        libc.madvise(start, length, _MADV_HUGEPAGE)  # 2 MB pages where the kernel allows
-        if libc.madvise(start, length, _MADV_POPULATE_WRITE) != 0:
-            return 0  # an older kernel: pages fault in lazily, as without the reservation
-        return length
-    finally:
-        libc.free(block)
+    """Grow the heap by about `n_bytes`, hand it straight back to malloc (kept, after
+    `keep_freed_memory`) and populate it, so later arrays land on resident pages. Capped at
+    half the available memory. Returns the bytes populated (0 where not possible)."""
+    extent = _grow_heap(n_bytes)
+    return 0 if extent is None else _populate(*extent)
 
 
 def reserve_for_faces(faces: float) -> threading.Thread | None:
-    """`reserve_heap` for a run predicted to end with `faces` faces, on a thread of its own:
-    the kernel populates pages while the first generations compute (measured at 5M faces:
-    3.7-3.9 s end to end, against 4.3-4.9 s reserving first and 4.9-7.0 s without). Returns
-    the thread (None when FACELSYS_NO_RESERVE=1, for measuring without it)."""
+    """`reserve_heap` for a run predicted to end with `faces` faces, populating on a thread
+    of its own while the caller computes. The heap is grown and freed first, so the caller's
+    arrays come from the reserved range without growing the heap themselves (which would wait
+    for the populating thread's address-space lock). Returns the thread (None when nothing
+    is reserved, or FACELSYS_NO_RESERVE=1, for measuring without it)."""
     if os.environ.get("FACELSYS_NO_RESERVE") == "1":
         return None
-    worker = threading.Thread(
-        target=reserve_heap, args=(int(faces * PEAK_BYTES_PER_FACE),), daemon=True
-    )
+    extent = _grow_heap(int(faces * PEAK_BYTES_PER_FACE))
+    if extent is None:
+        return None
+    worker = threading.Thread(target=_populate, args=extent, daemon=True)
     worker.start()
     return worker
+
+
+def _grow_heap(n_bytes: int) -> tuple[int, int] | None:
+    """Allocate and free `n_bytes` (capped): the heap keeps the range; its (start, length)
+    in whole pages, or None."""
+    libc = _libc()
+    available = available_bytes()
+    if not _kept or libc is None or available is None:
+        return None
+    n_bytes = int(min(n_bytes, MAX_SHARE_OF_AVAILABLE * available))
+    page = mmap.PAGESIZE
+    if n_bytes < 64 * page:
+        return None
+    libc.malloc.restype = ctypes.c_void_p
+    libc.malloc.argtypes = [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    block = libc.malloc(n_bytes)
+    if not block:
+        return None
+    libc.free(block)  # kept: trimming is off, big blocks come from the heap
+    start = -(-block // page) * page
+    return start, (block + n_bytes - start) // page * page
+
+
+def _populate(start: int, length: int) -> int:
+    """Fault in [start, start + length) for writing without touching its contents (so it is
+    safe on memory already in use), 2 MB pages where the kernel allows."""
+    libc = _libc()
+    if libc is None:
+        return 0
+    libc.madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    libc.madvise(start, length, _MADV_HUGEPAGE)
+    # In pieces, so nothing that needs the address-space lock waits long behind it.
+    for piece in range(start, start + length, _POPULATE_PIECE):
+        size = min(_POPULATE_PIECE, start + length - piece)
+        if libc.madvise(piece, size, _MADV_POPULATE_WRITE) != 0:
+            return piece - start  # an older kernel: the rest faults in lazily
+    return length
