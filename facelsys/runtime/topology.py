@@ -283,10 +283,11 @@ class Topology:
         """Vertices whose corners form more than one fan ("bowtie" vertices); needs closed
         edges.
 
-        Walks the swing cycle from one corner of every vertex at once, a pass per step over the
-        vertices still walking, so each corner is visited once (pointer jumping visits every
-        corner log2(valence) times, twice): a vertex is pinched when its walk comes back before
-        it has seen all its corners. Very high valences fall back to pointer jumping."""
+        Walks the swing cycle from one corner of every vertex at once, vertices of one
+        valence k together for k - 1 steps (no compaction between steps), so each corner is
+        visited once (pointer jumping visits every corner log2(valence) times, twice): a vertex
+        is pinched when its walk comes back before it has seen all its corners. Very high
+        valences fall back to pointer jumping."""
         valence = self.vertex_valence
         if valence.max(initial=0) > _MAX_WALK:
             return _frozen(np.flatnonzero(self.vertex_fan_count > 1))
@@ -295,18 +296,24 @@ class Topology:
         swing_of = swing.__getitem__ if swing is not None else self._swing_of
         any_corner = np.empty(self.n_vertices, dtype=np.int64)
         any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=np.int64)
-        walking = np.flatnonzero(valence > 0)
-        start = any_corner[walking]
-        current = swing_of(start)
-        unseen = valence[walking] - 1
+        by_valence = np.argsort(valence.astype(np.uint8), kind="stable")  # a radix sort
+        sorted_valence = valence[by_valence]
+        bounds = np.flatnonzero(np.diff(sorted_valence)) + 1
         pinched = []
-        while len(walking):
-            back = current == start
-            pinched.append(walking[back & (unseen > 0)])
-            going = ~back & (unseen > 0)
-            walking, start, unseen = walking[going], start[going], unseen[going] - 1
-            current = swing_of(current[going])
-        return _frozen(np.sort(np.concatenate(pinched)))
+        for first, stop in itertools.pairwise([0, *bounds.tolist(), len(valence)]):
+            k = int(sorted_valence[first])
+            if k < 2:
+                continue  # unused vertices; one corner is one fan
+            vertices = by_valence[first:stop]
+            start = any_corner[vertices]
+            current = swing_of(start)
+            early = np.zeros(len(vertices), dtype=bool)
+            for _ in range(k - 2):
+                early |= current == start
+                current = swing_of(current)
+            early |= current == start
+            pinched.append(vertices[early])
+        return _frozen(np.sort(np.concatenate(pinched)) if pinched else np.zeros(0, np.int64))
 
     def _swing_of(self, corners: np.ndarray) -> np.ndarray:
         """`swing[corners]` without the (C,) swing array: a few corners at a time."""
