@@ -656,7 +656,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("file", type=Path)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    add_printability_options(p)
+    add_printability_options(p, always=True)
     p.set_defaults(run=_cmd_validate)
 
     p = sub.add_parser(

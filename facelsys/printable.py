@@ -18,10 +18,17 @@ from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printabi
 
 # Peak memory of the report per triangle, measured: about 850 B (1.8M triangles, 1.55 GB).
 BYTES_PER_TRIANGLE = 1000
+# Above this many triangles `run` and `stats` skip the report unless asked (--printability or
+# --strict): at ~3 s per million triangles, and minutes where millions of faces touch, it
+# would dwarf the run itself. `validate` always checks.
+AUTO_TRIANGLES = 2_000_000
 
 
-def add_printability_options(p: argparse.ArgumentParser, strict: bool = True) -> None:
-    """--min-feature, --units and (with `strict`) --strict and --no-printability."""
+def add_printability_options(
+    p: argparse.ArgumentParser, strict: bool = True, always: bool = False
+) -> None:
+    """--min-feature, --units and (with `strict`) --strict and --no-printability; unless the
+    command `always` checks, also --printability (check above AUTO_TRIANGLES too)."""
     p.add_argument(
         "--min-feature",
         type=float,
@@ -38,11 +45,18 @@ def add_printability_options(p: argparse.ArgumentParser, strict: bool = True) ->
         p.add_argument(
             "--strict", action="store_true", help="any printability finding is an error (exit 1)"
         )
-        p.add_argument(
+        which = p.add_mutually_exclusive_group()
+        which.add_argument(
             "--no-printability",
             action="store_true",
             help="skip the printability report (about 3 s per million triangles)",
         )
+        if not always:
+            which.add_argument(
+                "--printability",
+                action="store_true",
+                help=f"report also above {AUTO_TRIANGLES:,} triangles (--strict does too)",
+            )
 
 
 def report_printability(
@@ -53,6 +67,15 @@ def report_printability(
     if args.no_printability:
         return None, False
     triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
+    asked = args.strict or getattr(args, "printability", True)  # validate has no such flag
+    if triangles > AUTO_TRIANGLES and not asked:
+        print(
+            f"facelsys: note: printability not checked: {triangles:,} triangles, over "
+            f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more); --printability "
+            "or --strict checks",
+            file=sys.stderr,
+        )
+        return None, False
     available = available_bytes()
     if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
         kind = "error" if args.strict else "warning"

@@ -184,3 +184,24 @@ def test_a_report_too_big_for_memory_is_skipped_and_said(tmp_path: Path, capsys,
     assert code == 0 and "warning: printability report skipped" in err
     code, _, err = run(capsys, "validate", str(path), "--strict")
     assert code == 1 and "error: printability report skipped" in err
+
+
+def test_run_and_stats_check_big_meshes_only_when_asked(tmp_path: Path, capsys, monkeypatch):
+    """Over AUTO_TRIANGLES, `run` and `stats` say they skipped the report; --printability
+    and --strict check anyway; `validate` always checks."""
+    import facelsys.printable
+
+    monkeypatch.setattr(facelsys.printable, "AUTO_TRIANGLES", 10)
+    rules = tmp_path / "dent.flsys"
+    rules.write_text(DENT.format(high=2))
+    out_file = tmp_path / "dent.ply"
+    code, _, err = run(capsys, "run", str(rules), "-D", "d=1.5", "-o", str(out_file), "-q")
+    assert code == 0 and "printability not checked" in err and "intersect" not in err
+    code, _, err = run(
+        capsys, "run", str(rules), "-D", "d=1.5", "-o", str(out_file), "--printability"
+    )
+    assert code == 0 and "4 pairs of faces intersect" in err
+    code, _, err = run(capsys, "stats", str(out_file))
+    assert code == 0 and "printability not checked" in err
+    code, _, err = run(capsys, "validate", str(out_file))
+    assert code == 0 and "4 pairs of faces intersect" in err
