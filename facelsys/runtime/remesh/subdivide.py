@@ -19,6 +19,7 @@ import zlib
 import numpy as np
 
 from facelsys.errors import TopologyError
+from facelsys.runtime import geometry
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.remesh.result import SchemeResult, assemble
 
@@ -107,15 +108,23 @@ def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
     v, e = mesh.n_vertices, topo.n_edges
     face = topo.corner_face
     vertices = np.empty((v + e + mesh.n_faces, 3))
-    vertices[v + e :] = mesh.face_centroids
-    xyz = mesh.corner_positions  # (3, C), cached by the centroids
+    xyz = mesh.corner_positions  # (3, C)
+    # Face points: the centroids, per coordinate from the corner rows (the same values as
+    # PolyMesh.face_centroids, without its other per-face measures).
+    count = topo.face_degree
+    centroids = [
+        geometry.face_sums(xyz[k], mesh.face_offsets, topo.uniform_degree) / count
+        for k in range(3)
+    ]
+    for k in range(3):
+        vertices[v + e :, k] = centroids[k]
     c = topo.edge_corner
     o = topo.opposite_corner[c]  # c runs from one end of its edge, o from the other
     if smooth:
         left, right = face[c], face[o]
         valence = topo.vertex_valence.astype(np.float64)
         for k in range(3):
-            centroid = np.ascontiguousarray(mesh.face_centroids[:, k])
+            centroid = centroids[k]
             ends = xyz[k][c] + xyz[k][o]
             vertices[v : v + e, k] = 0.25 * (ends + centroid[left] + centroid[right])
             # Per corner, its edge's far end plus its face point, summed around each vertex.
