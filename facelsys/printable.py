@@ -18,6 +18,9 @@ from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printabi
 
 # Peak memory of the report per triangle, measured: about 850 B (1.8M triangles, 1.55 GB).
 BYTES_PER_TRIANGLE = 1000
+# Findings that are facts about the shape rather than defects: notes unless --strict.
+ADVISORY_CHECKS = ("non_planar",)
+
 # Above this many triangles `run` and `stats` skip the report unless asked (--printability or
 # --strict): at ~3 s per million triangles, and minutes where millions of faces touch, it
 # would dwarf the run itself. `validate` always checks.
@@ -89,7 +92,14 @@ def report_printability(
     if args.min_feature is not None and not args.min_feature > 0:
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     report = printability(mesh, args.min_feature, args.units, rule_sources)
-    kind = "error" if args.strict else "warning"
-    for line in [] if report.ok else report.lines():
-        print(f"facelsys: {kind}: not printable: {line}", file=sys.stderr)
+    for finding in report.findings:
+        # Bent faces print (as one of their triangulations); a smooth result always has
+        # them, so outside --strict they are a note, not a warning.
+        if args.strict:
+            kind, what = "error", "not printable: "
+        elif finding.check in ADVISORY_CHECKS:
+            kind, what = "note", ""
+        else:
+            kind, what = "warning", "not printable: "
+        print(f"facelsys: {kind}: {what}{finding.message}", file=sys.stderr)
     return report, bool(args.strict and not report.ok)

@@ -205,3 +205,16 @@ def test_run_and_stats_check_big_meshes_only_when_asked(tmp_path: Path, capsys, 
     assert code == 0 and "printability not checked" in err
     code, _, err = run(capsys, "validate", str(out_file))
     assert code == 0 and "4 pairs of faces intersect" in err
+
+
+def test_bent_faces_are_a_note_unless_strict(tmp_path: Path, capsys):
+    """Non-planar faces print (as a triangulation) and every smoothed result has them: a
+    note, exit 0; --strict makes them an error like any finding."""
+    from printability_defects import twisted_tower
+
+    path = tmp_path / "twisted.ply"
+    save_mesh(twisted_tower().mesh, path)
+    code, _, err = run(capsys, "validate", str(path))
+    assert code == 0 and "note: " in err and "not planar" in err and "warning" not in err
+    code, _, err = run(capsys, "validate", str(path), "--strict")
+    assert code == 1 and "error: not printable: " in err and "not planar" in err
