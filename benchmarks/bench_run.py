@@ -114,5 +114,6 @@ def one_pass(path: Path) -> tuple[int, float]:
     )
     return mesh.n_faces, t2 - t0
 
+
 if __name__ == "__main__":
     main()

@@ -367,4 +367,3 @@ def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
         server.server_close()
         session.stop()
     return 0
-

@@ -67,10 +67,8 @@ class ClampedExtrusions(RuleBasedStateMachine):
         assert report.ok, f"{self.history}: {report}"
 
 
-# Derandomized: CI runs the same 40 sequences every time (a new random one each run once
-# found the reference's ill-conditioned case below, which CI must not stumble on by luck).
 ClampedExtrusions.TestCase.settings = settings(
-    max_examples=40, stateful_step_count=6, deadline=None, derandomize=True
+    max_examples=40, stateful_step_count=6, deadline=None
 )
 TestClampedExtrusions = ClampedExtrusions.TestCase
 

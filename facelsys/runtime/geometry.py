@@ -186,9 +186,7 @@ def measure_faces(
         perimeters[f0:f1] = face_sums(lengths, offsets, degree)
         centroids[f0:f1] = face_centroids(xyz, offsets, degree)
         corner_face = np.repeat(np.arange(f1 - f0), np.diff(offsets))
-        newell[f0:f1] = newell_vectors(
-            xyz, edges, corner_face, offsets, centroids[f0:f1], degree
-        )
+        newell[f0:f1] = newell_vectors(xyz, edges, corner_face, offsets, centroids[f0:f1], degree)
     return FaceMeasures(centroids, newell, perimeters, shortest)
 
 

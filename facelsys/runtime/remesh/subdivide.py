@@ -113,8 +113,7 @@ def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
     # PolyMesh.face_centroids, without its other per-face measures).
     count = topo.face_degree
     centroids = [
-        geometry.face_sums(xyz[k], mesh.face_offsets, topo.uniform_degree) / count
-        for k in range(3)
+        geometry.face_sums(xyz[k], mesh.face_offsets, topo.uniform_degree) / count for k in range(3)
     ]
     for k in range(3):
         vertices[v + e :, k] = centroids[k]
