@@ -46,6 +46,9 @@ from facelsys.runtime.validate import validate
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
+# The default face budget of commands that show the mesh in a browser page (view, watch): past a few
+# million faces the page itself (base64 arrays, WebGL buffers) is what stalls.
+PAGE_MAX_FACES = 2_000_000
 
 
 class InvalidResult(Exception):
@@ -604,8 +607,11 @@ def _cmd_ops(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _program_options(p: argparse.ArgumentParser, seed: bool = True, budget: bool = False) -> None:
-    """The options every command that compiles a rule file shares."""
+def _program_options(
+    p: argparse.ArgumentParser, seed: bool = True, budget: bool | int = False
+) -> None:
+    """The options every command that compiles a rule file shares; `budget` adds
+    --max-faces (True: the default budget; a number: that default)."""
     p.add_argument("file", type=Path, help="the .flsys rule file")
     p.add_argument(
         "-D",
@@ -619,11 +625,12 @@ def _program_options(p: argparse.ArgumentParser, seed: bool = True, budget: bool
     if seed:
         p.add_argument("--seed", type=int, help="override the file's random seed")
     if budget:
+        limit = DEFAULT_MAX_FACES if budget is True else budget
         p.add_argument(
             "--max-faces",
             type=int,
-            default=DEFAULT_MAX_FACES,
-            help=f"refuse runs predicted to exceed this (default {DEFAULT_MAX_FACES:,})",
+            default=limit,
+            help=f"refuse runs predicted to exceed this (default {limit:,})",
         )
 
 
@@ -760,7 +767,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="A WebGL viewer page that works offline: label colours, orbit controls "
         "(drag turns, wheel zooms, right-drag pans), a legend with face counts, edges.",
     )
-    _program_options(p, budget=True)
+    _program_options(p, budget=PAGE_MAX_FACES)
     p.add_argument("-o", "--output", required=True, type=Path, help="output HTML page")
     p.add_argument(
         "-n", "--generations", type=_generation_count, help="override the file's generations"
@@ -775,7 +782,7 @@ def build_parser() -> argparse.ArgumentParser:
         "page shows the new mesh or the errors, has sliders for the params and paints seed "
         "faces into the file's paint lines. Ctrl-C stops.",
     )
-    _program_options(p, budget=True)
+    _program_options(p, budget=PAGE_MAX_FACES)
     p.add_argument(
         "-n", "--generations", type=_generation_count, help="override the file's generations"
     )

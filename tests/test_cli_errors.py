@@ -73,3 +73,13 @@ def test_a_stochastic_budget_refusal_says_the_bound_is_a_bound(
     )
     assert code == 2
     assert "expected about" in err and "largest alternative" in err
+
+
+def test_browser_pages_default_to_a_budget_a_page_can_show() -> None:
+    parser = cli.build_parser()
+    for command in ("view", "watch"):
+        args = parser.parse_args(
+            [command, "x.flsys"] + (["-o", "x.html"] if command == "view" else [])
+        )
+        assert args.max_faces == cli.PAGE_MAX_FACES < cli.DEFAULT_MAX_FACES
+    assert parser.parse_args(["run", "x.flsys", "-o", "x.ply"]).max_faces == cli.DEFAULT_MAX_FACES
