@@ -225,13 +225,14 @@ class Topology:
     def opposite_corner(self) -> np.ndarray:
         """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
         exactly two corners running in opposite directions."""
-        opposite = np.full(self.n_corners, -1, dtype=np.int64)
         pairs = self._oriented_pairs
-        if pairs is not None:
+        if pairs is not None:  # every corner has one: no -1 to fill in first
             up, down, _ = pairs
+            opposite = np.empty(self.n_corners, dtype=np.int64)
             opposite[up] = down
             opposite[down] = up
             return _frozen(opposite)
+        opposite = np.full(self.n_corners, -1, dtype=np.int64)
         sorted_corner, _ = self._edge_sort
         pair_start = self._edge_starts[self.edge_use_count == 2]
         first, second = sorted_corner[pair_start], sorted_corner[pair_start + 1]
