@@ -2,11 +2,12 @@
 peak up front.
 
 Mesh kernels allocate and free arrays of hundreds of MB per step. On virtual machines that hand
-freed pages back to the host, the first touch of a page costs more than the arithmetic on it:
-measured on this project's 2-core VM, 1-2.5 s per GB faulted lazily, against 0.25 s per GB
-populated in one `madvise(MADV_POPULATE_WRITE)` call. So a command-line run (short-lived, its
-peak known from the face-count prediction) keeps what it frees and populates its heap once.
-Library callers are left alone: both are process-wide settings.
+freed pages back to the host, the first touch of a page can cost more than the arithmetic on
+it: measured on this project's 2-core VM, 0.3-2.5 s per GB faulted in lazily, against 0.25-1.3 s
+per GB populated by `madvise(MADV_POPULATE_WRITE)`, which a thread can do while the run
+computes. So a command-line run (short-lived, its peak known from the face-count prediction)
+keeps what it frees and populates its heap on a thread as it starts. Library callers are left
+alone: both are process-wide settings.
 """
 
 from __future__ import annotations
