@@ -538,18 +538,23 @@ def _size(text: str) -> tuple[int, int]:
     return size
 
 
+def _result_or_mesh_file(args: argparse.Namespace) -> PolyMesh | int:
+    """What `render` and `view` show: a `.flsys` file's result (or an exit code when the
+    run fails), or any mesh file facelsys reads."""
+    if args.file.suffix == ".flsys":
+        outcome = _run_program(args)
+        return outcome if isinstance(outcome, int) else outcome[1]
+    return load_mesh(args.file)
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from facelsys.render import render
 
     if args.output.suffix.lower() != ".png":
         raise ValueError(f"render writes PNG: name the output *.png, not {args.output.name}")
-    if args.file.suffix == ".flsys":
-        outcome = _run_program(args)
-        if isinstance(outcome, int):
-            return outcome
-        mesh = outcome[1]
-    else:
-        mesh = load_mesh(args.file)
+    mesh = _result_or_mesh_file(args)
+    if isinstance(mesh, int):
+        return mesh
     render(
         mesh, args.output, _size(args.size), args.view, None if args.edges is None else args.edges
     )
@@ -563,13 +568,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     if args.output.suffix.lower() not in (".html", ".htm"):
         raise ValueError(f"view writes HTML: name the output *.html, not {args.output.name}")
-    if args.file.suffix == ".flsys":
-        outcome = _run_program(args)
-        if isinstance(outcome, int):
-            return outcome
-        mesh = outcome[1]
-    else:
-        mesh = load_mesh(args.file)
+    mesh = _result_or_mesh_file(args)
+    if isinstance(mesh, int):
+        return mesh
     size = write_view(mesh, args.output, args.file.name)
     if not args.quiet:
         print(f"wrote {args.output}: {mesh.n_faces:,} faces, {size / 1e6:.1f} MB")

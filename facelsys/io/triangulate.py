@@ -24,15 +24,14 @@ import numpy as np
 
 from facelsys.io._common import ranges
 from facelsys.runtime.geometry import (
-    block_next,
     block_positions,
-    block_prev,
     edge_vectors,
     face_blocks,
     face_sums,
     uniform_degree,
 )
 from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.topology import next_in_faces, prev_in_faces
 
 # A corner turning by less than this (radians) counts as straight: a fan through it could
 # produce a zero-area triangle.
@@ -83,8 +82,8 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
     degree = uniform_degree(mesh.face_offsets)
     for f0, f1, offsets in face_blocks(mesh.face_offsets):
         corners = mesh.corner_vertex[mesh.face_offsets[f0] : mesh.face_offsets[f1]]
-        ox, oy, oz = edge_vectors(block_positions(columns, corners), block_next(offsets))
-        prev = block_prev(offsets)
+        ox, oy, oz = edge_vectors(block_positions(columns, corners), next_in_faces(offsets))
+        prev = prev_in_faces(offsets)
         ix, iy, iz = ox[prev], oy[prev], oz[prev]
         counts = np.diff(offsets)
         nx, ny, nz = (np.repeat(normals[f0:f1, k], counts) for k in range(3))

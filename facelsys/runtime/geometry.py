@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from facelsys.runtime.topology import next_in_faces
+
 # Corners per block in `measure_faces`: per-block temporaries stay in cache-sized arrays.
 MEASURE_BLOCK_CORNERS = 1 << 18
 
@@ -180,7 +182,7 @@ def measure_faces(
     degree = uniform_degree(face_offsets)
     for f0, f1, offsets in face_blocks(face_offsets, block_corners):
         xyz = block_positions(columns, corner_vertex[face_offsets[f0] : face_offsets[f1]])
-        edges = edge_vectors(xyz, block_next(offsets))
+        edges = edge_vectors(xyz, next_in_faces(offsets))
         lengths = edge_lengths(edges)
         shortest[f0:f1] = np.minimum.reduceat(lengths, offsets[:-1])
         perimeters[f0:f1] = face_sums(lengths, offsets, degree)
@@ -208,17 +210,3 @@ def block_positions(columns: np.ndarray, corners: np.ndarray) -> np.ndarray:
     for k in range(3):
         np.take(columns[k], corners, out=xyz[k], mode="clip")
     return xyz
-
-
-def block_next(offsets: np.ndarray) -> np.ndarray:
-    """Next corner within each face of a block with CSR `offsets`."""
-    nxt = np.arange(1, offsets[-1] + 1, dtype=np.int64)
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    return nxt
-
-
-def block_prev(offsets: np.ndarray) -> np.ndarray:
-    """Previous corner within each face of a block with CSR `offsets`."""
-    prv = np.arange(-1, offsets[-1] - 1, dtype=np.int64)
-    prv[offsets[:-1]] = offsets[1:] - 1
-    return prv

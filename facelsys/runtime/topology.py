@@ -94,16 +94,12 @@ class Topology:
     @cached_property
     def next_corner(self) -> np.ndarray:
         """(C,) the following corner of the same face (counter-clockwise)."""
-        nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
-        nxt[self.face_offsets[1:] - 1] = self.face_offsets[:-1]
-        return _frozen(nxt)
+        return _frozen(next_in_faces(self.face_offsets))
 
     @cached_property
     def prev_corner(self) -> np.ndarray:
         """(C,) the preceding corner of the same face."""
-        prv = np.arange(-1, self.n_corners - 1, dtype=np.int64)
-        prv[self.face_offsets[:-1]] = self.face_offsets[1:] - 1
-        return _frozen(prv)
+        return _frozen(prev_in_faces(self.face_offsets))
 
     @cached_property
     def corner_head(self) -> np.ndarray:
@@ -377,6 +373,21 @@ class Topology:
             raise TopologyError(
                 f"{what} needs every edge shared by exactly two consistently oriented faces"
             )
+
+
+def next_in_faces(face_offsets: np.ndarray) -> np.ndarray:
+    """(C,) the next corner of each corner's face, for CSR `face_offsets` (a whole mesh's or a
+    block's, rebased to 0)."""
+    nxt = np.arange(1, face_offsets[-1] + 1, dtype=np.int64)
+    nxt[face_offsets[1:] - 1] = face_offsets[:-1]
+    return nxt
+
+
+def prev_in_faces(face_offsets: np.ndarray) -> np.ndarray:
+    """(C,) the previous corner of each corner's face, for CSR `face_offsets`."""
+    prv = np.arange(-1, face_offsets[-1] - 1, dtype=np.int64)
+    prv[face_offsets[:-1]] = face_offsets[1:] - 1
+    return prv
 
 
 def sort_edge_keys(
