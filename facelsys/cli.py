@@ -43,6 +43,7 @@ from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
 from facelsys.runtime.seeds import SEEDS, make_seed
 from facelsys.runtime.validate import validate
+from facelsys.wording import plural
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
@@ -414,7 +415,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     elif not args.quiet:
         print(
             f"wrote {args.output}: {mesh.n_faces:,} faces, {mesh.n_vertices:,} vertices, "
-            f"genus {report.genus} ({_plural(len(mesh.label_counts()), 'label')})"
+            f"genus {report.genus} ({plural(len(mesh.label_counts()), 'label')})"
         )
     return EXIT_OK
 
@@ -429,11 +430,6 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
     print("\n".join(explain(interpreter, mesh, args.face)))
     return EXIT_OK
-
-
-def _plural(count: int, one: str, many: str | None = None) -> str:
-    """'1 label', '3 labels'."""
-    return f"{count:,} {one if count == 1 else many or one + 's'}"
 
 
 def _generation_count(text: str) -> int:
@@ -523,7 +519,7 @@ def _cmd_family(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
     elif not args.quiet:
-        print(f"wrote {_plural(len(rows), 'mesh', 'meshes')} and family.json to {args.output}")
+        print(f"wrote {plural(len(rows), 'mesh', 'meshes')} and family.json to {args.output}")
     return EXIT_OK
 
 

@@ -83,3 +83,11 @@ def test_browser_pages_default_to_a_budget_a_page_can_show() -> None:
         )
         assert args.max_faces == cli.PAGE_MAX_FACES < cli.DEFAULT_MAX_FACES
     assert parser.parse_args(["run", "x.flsys", "-o", "x.ply"]).max_faces == cli.DEFAULT_MAX_FACES
+
+
+def test_counts_read_as_words() -> None:
+    from facelsys.wording import plural
+
+    assert plural(1, "label") == "1 label"
+    assert plural(25_656, "pair") == "25,656 pairs"
+    assert plural(2, "vertex", "vertices") == "2 vertices"

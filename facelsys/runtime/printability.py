@@ -25,6 +25,7 @@ from facelsys.runtime.intersect import (
     self_intersections,
 )
 from facelsys.runtime.mesh import PolyMesh
+from facelsys.wording import plural
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 NON_PLANAR = 1e-3  # corner distance from the face's plane, relative to its mean edge length
@@ -118,8 +119,8 @@ def printability(
             findings.append(
                 Finding(
                     "short_edge",
-                    f"{len(np.unique(mesh.topology.edge_of_corner[short]))} edges shorter "
-                    f"than {_length(min_feature, units)} "
+                    f"{plural(len(np.unique(mesh.topology.edge_of_corner[short])), 'edge')} "
+                    f"shorter than {_length(min_feature, units)} "
                     f"(shortest {_length(min_edge, units)}, in face {faces[0]}"
                     f"{_provenance(mesh, faces, rule_sources)})",
                     faces,
@@ -133,7 +134,8 @@ def printability(
             findings.append(
                 Finding(
                     "thin_wall",
-                    f"{len(thin)} faces on walls thinner than {_length(min_feature, units)} "
+                    f"{plural(len(thin), 'face')} on walls thinner than "
+                    f"{_length(min_feature, units)} "
                     f"(thinnest {_length(thickness, units)} behind face {worst}"
                     f"{_provenance(mesh, thin, rule_sources)})",
                     thin,

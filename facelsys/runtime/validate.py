@@ -33,6 +33,7 @@ from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
 from facelsys.runtime.mesh import PolyMesh
+from facelsys.wording import plural
 
 EXAMPLES_SHOWN = 8
 T = TypeVar("T")
@@ -134,11 +135,6 @@ class ValidationReport:
             "volume": self.volume,
             "checks": [check.to_dict() for check in self.checks],
         }
-
-
-def _many(count: int, one: str, many: str | None = None) -> str:
-    """'1 edge', '2 edges'."""
-    return f"{count} {one if count == 1 else many or one + 's'}"
 
 
 def _first(values: np.ndarray) -> str:
@@ -264,7 +260,7 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
         else Check(
             "closed",
             False,
-            f"{_many(len(open_edges), 'boundary edge')} (belonging to one face): "
+            f"{plural(len(open_edges), 'boundary edge')} (belonging to one face): "
             f"{_edge_text(edge_vertices[open_edges])}",
             faces=open_faces,
             edges=edge_vertices[open_edges],
@@ -286,7 +282,7 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
             Check(
                 "edge_manifold",
                 False,
-                f"{_many(len(crowded), 'edge')} shared by more than two faces: "
+                f"{plural(len(crowded), 'edge')} shared by more than two faces: "
                 f"{_edge_text(edge_vertices[crowded])}{note}",
                 faces=crowded_faces,
                 edges=edge_vertices[crowded],
@@ -309,7 +305,7 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
             Check(
                 "oriented",
                 False,
-                f"{_many(len(misoriented), 'edge')} running the same way in both faces: "
+                f"{plural(len(misoriented), 'edge')} running the same way in both faces: "
                 f"{_edge_text(edge_vertices[misoriented])}; "
                 + (
                     f"faces flipped against most neighbours: {_first(flipped)}"
@@ -358,7 +354,7 @@ def validate(
         else Check(
             "finite",
             False,
-            f"{_many(len(bad_vertices), 'vertex', 'vertices')} with NaN or infinite coordinates: "
+            f"{plural(len(bad_vertices), 'vertex', 'vertices')} with NaN or infinite coordinates: "
             f"{_first(bad_vertices)}",
             vertices=bad_vertices,
         )
@@ -371,7 +367,7 @@ def validate(
         else Check(
             "face_degree",
             False,
-            f"{_many(len(small), 'face')} with < 3 corners: {_first(small)}",
+            f"{plural(len(small), 'face')} with < 3 corners: {_first(small)}",
             small,
         )
     )
@@ -383,7 +379,7 @@ def validate(
         else Check(
             "repeated_vertex",
             False,
-            f"{_many(len(repeated), 'face')} visiting a vertex twice: {_first(repeated)}",
+            f"{plural(len(repeated), 'face')} visiting a vertex twice: {_first(repeated)}",
             repeated,
         )
     )
@@ -395,7 +391,7 @@ def validate(
         else Check(
             "unused_vertex",
             False,
-            f"{_many(len(unused), 'vertex', 'vertices')} used by no face: {_first(unused)}",
+            f"{plural(len(unused), 'vertex', 'vertices')} used by no face: {_first(unused)}",
             vertices=unused,
         )
     )
@@ -415,7 +411,7 @@ def validate(
             else Check(
                 "vertex_manifold",
                 False,
-                f"{_many(len(pinched), 'vertex', 'vertices')} where separate fans of faces touch: "
+                f"{plural(len(pinched), 'vertex', 'vertices')} where separate fans of faces touch: "
                 f"{_first(pinched)}",
                 vertices=pinched,
             )
@@ -488,7 +484,7 @@ def validate(
                 Check(
                     "short_edge",
                     False,
-                    f"{_many(len(short_edges), 'edge')} shorter than {edge_tolerance:g} x the "
+                    f"{plural(len(short_edges), 'edge')} shorter than {edge_tolerance:g} x the "
                     f"bounding-box diagonal: {_edge_text(topo.edge_vertices[short_edges])}",
                     faces=np.unique(topo.corner_face[short]),
                     edges=topo.edge_vertices[short_edges],
@@ -502,7 +498,7 @@ def validate(
             else Check(
                 "zero_area",
                 False,
-                f"{_many(len(flat), 'face')} with (nearly) zero area: {_first(flat)}",
+                f"{plural(len(flat), 'face')} with (nearly) zero area: {_first(flat)}",
                 faces=flat,
             )
         )
