@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import gc
+import resource
 import statistics
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -69,3 +71,16 @@ def peak_new_memory(setup: Callable[[], Any], fn: Callable[[Any], Any]) -> int:
         tracemalloc.stop()
     del arg, result
     return int(peak)
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, Sample]:
+    """`fn()` once after a collection: its result and its wall, CPU and fault figures."""
+    gc.collect()
+    r0 = resource.getrusage(resource.RUSAGE_SELF)
+    t0 = time.perf_counter()
+    result = fn()
+    t1 = time.perf_counter()
+    r1 = resource.getrusage(resource.RUSAGE_SELF)
+    return result, Sample(
+        t1 - t0, r1.ru_utime - r0.ru_utime, r1.ru_stime - r0.ru_stime, r1.ru_minflt - r0.ru_minflt
+    )

@@ -27,10 +27,7 @@ facelsys is faster) and how many triangles each flags. Nothing is asserted.
 from __future__ import annotations
 
 import argparse
-import gc
-import resource
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -41,7 +38,7 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bench_common import Sample, Timing, keep_memory
+from bench_common import Timing, keep_memory, timed
 
 from facelsys.io.triangulate import triangulate
 from facelsys.runtime import seeds
@@ -75,18 +72,6 @@ def cases(quick: bool) -> dict[str, Callable[[], tuple[np.ndarray, np.ndarray]]]
         out["torus-1M"] = torus
         out["box-poke-1.8M"] = lambda: box_dent(-1.5, 8)
     return out
-
-
-def _timed(fn: Callable[[], object]) -> tuple[object, Sample]:
-    gc.collect()
-    r0 = resource.getrusage(resource.RUSAGE_SELF)
-    t0 = time.perf_counter()
-    result = fn()
-    t1 = time.perf_counter()
-    r1 = resource.getrusage(resource.RUSAGE_SELF)
-    return result, Sample(
-        t1 - t0, r1.ru_utime - r0.ru_utime, r1.ru_stime - r0.ru_stime, r1.ru_minflt - r0.ru_minflt
-    )
 
 
 def tools(vertices: np.ndarray, triangles: np.ndarray, peers: bool) -> dict[str, Callable]:
@@ -138,12 +123,12 @@ def main(argv: list[str] | None = None) -> int:
         calls = tools(vertices, triangles, not args.no_peers)
         timings = {tool: Timing() for tool in calls}
         for tool, call in calls.items():  # warm-up
-            timings[tool].result, sample = _timed(call)
+            timings[tool].result, sample = timed(call)
             timings[tool].warmup = sample.wall
         for r in range(args.repeat):
             names = list(calls)
             for tool in names[r % len(names) :] + names[: r % len(names)]:
-                timings[tool].result, sample = _timed(calls[tool])
+                timings[tool].result, sample = timed(calls[tool])
                 timings[tool].samples.append(sample)
         base = timings["facelsys"].median()
         for tool, timing in timings.items():

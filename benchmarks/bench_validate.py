@@ -52,7 +52,7 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bench_common import keep_memory
+from bench_common import Sample, keep_memory, timed
 
 from facelsys.runtime import seeds
 from facelsys.runtime.mesh import PolyMesh
@@ -233,26 +233,6 @@ def _dist_version(name: str) -> str:
 # -- timing ---------------------------------------------------------------------------
 
 
-@dataclass
-class Sample:
-    wall: float
-    user: float
-    sys: float
-    minflt: int
-
-
-def _timed(fn: Callable[[], Any]) -> tuple[Any, Sample]:
-    gc.collect()
-    r0 = resource.getrusage(resource.RUSAGE_SELF)
-    t0 = time.perf_counter()
-    result = fn()
-    t1 = time.perf_counter()
-    r1 = resource.getrusage(resource.RUSAGE_SELF)
-    return result, Sample(
-        t1 - t0, r1.ru_utime - r0.ru_utime, r1.ru_stime - r0.ru_stime, r1.ru_minflt - r0.ru_minflt
-    )
-
-
 def _median(samples: list[Sample], attr: str) -> float:
     return float(statistics.median(getattr(s, attr) for s in samples))
 
@@ -263,12 +243,12 @@ def time_tools(
     names = list(tools)
     verdicts: dict[str, bool] = {}
     for name in names:  # warm-up, one run each
-        verdicts[name], _ = _timed(lambda name=name: tools[name](case))
+        verdicts[name], _ = timed(lambda name=name: tools[name](case))
     samples: dict[str, list[Sample]] = {name: [] for name in names}
     for r in range(repeat):
         k = r % len(names)
         for name in names[k:] + names[:k]:  # rotate the order each repeat
-            ok, sample = _timed(lambda name=name: tools[name](case))
+            ok, sample = timed(lambda name=name: tools[name](case))
             verdicts[name] = verdicts[name] and ok
             samples[name].append(sample)
     return {

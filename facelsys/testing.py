@@ -43,6 +43,23 @@ def polycube(occupancy: np.ndarray) -> PolyMesh:
     return PolyMesh.from_faces(grid, faces.reshape(-1, 4))
 
 
+# Six colours far apart, so a picture's pixels tell which label they show.
+PAINTED_CUBE_COLORS = (
+    (230, 40, 40),
+    (40, 200, 60),
+    (40, 80, 230),
+    (240, 200, 20),
+    (160, 60, 200),
+    (20, 200, 200),
+)
+
+
+def painted_cube() -> PolyMesh:
+    """The unit cube with each face its own label, in PAINTED_CUBE_COLORS (for pictures)."""
+    table = LabelTable.from_names([f"L{k}" for k in range(6)], list(PAINTED_CUBE_COLORS))
+    return seeds.cube().replace(face_label=np.arange(6, dtype=np.int32), labels=table)
+
+
 def genus_two() -> PolyMesh:
     """A 5 x 3 x 1 slab of cubes with two square holes through it: a genus-2 surface."""
     occupancy = np.ones((5, 3, 1), dtype=bool)

@@ -11,21 +11,9 @@ from PIL import Image
 from facelsys.cli import main
 from facelsys.render import contact_sheet, render
 from facelsys.runtime import seeds
-from facelsys.runtime.labels import LabelTable
+from facelsys.testing import PAINTED_CUBE_COLORS, painted_cube
 
-COLORS = [
-    (230, 40, 40),
-    (40, 200, 60),
-    (40, 80, 230),
-    (240, 200, 20),
-    (160, 60, 200),
-    (20, 200, 200),
-]
-
-
-def _painted_cube():
-    table = LabelTable.from_names([f"L{k}" for k in range(6)], COLORS)
-    return seeds.cube().replace(face_label=np.arange(6, dtype=np.int32), labels=table)
+COLORS = list(PAINTED_CUBE_COLORS)
 
 
 def _colours(path: Path) -> set[tuple[int, int, int]]:
@@ -36,7 +24,7 @@ def _colours(path: Path) -> set[tuple[int, int, int]]:
 @pytest.mark.parametrize("view", ["iso", "top", "front"])
 def test_render_size_and_label_colours(tmp_path: Path, view: str) -> None:
     target = tmp_path / "cube.png"
-    render(_painted_cube(), target, size=(320, 240), view=view, edges=False, lighting=False)
+    render(painted_cube(), target, size=(320, 240), view=view, edges=False, lighting=False)
     image = Image.open(target)
     assert image.size == (320, 240)
     seen = _colours(target)

@@ -13,22 +13,10 @@ from browser import canvas_pixels, chromium, colour_share, wait_for_viewer
 from facelsys.cli import main
 from facelsys.io import save_mesh
 from facelsys.runtime import seeds
-from facelsys.runtime.labels import LabelTable
+from facelsys.testing import PAINTED_CUBE_COLORS, painted_cube
 from facelsys.viewer import mesh_payload
 
-COLOURS = [
-    (230, 40, 40),
-    (40, 200, 60),
-    (40, 80, 230),
-    (240, 200, 20),
-    (160, 60, 200),
-    (20, 200, 200),
-]
-
-
-def _painted_cube():
-    table = LabelTable.from_names([f"L{k}" for k in range(6)], COLOURS)
-    return seeds.cube().replace(face_label=np.arange(6, dtype=np.int32), labels=table)
+COLOURS = list(PAINTED_CUBE_COLORS)
 
 
 def _read_payload(blob: bytes) -> tuple[dict, dict[str, np.ndarray]]:
@@ -56,7 +44,7 @@ def test_payload_is_typed_arrays_with_polygon_edges() -> None:
 
 def test_view_page_shows_label_colours_from_every_side(tmp_path: Path) -> None:
     mesh_file, page_file = tmp_path / "cube.ply", tmp_path / "cube.html"
-    save_mesh(_painted_cube(), mesh_file)
+    save_mesh(painted_cube(), mesh_file)
     assert main(["view", str(mesh_file), "-o", str(page_file), "-q"]) == 0
     text = page_file.read_text()
     assert "http://" not in text and "https://" not in text  # nothing to fetch: works offline
@@ -107,7 +95,7 @@ def test_view_of_a_rule_file_lit_with_edges(tmp_path: Path) -> None:
 
 def test_view_refuses_other_outputs(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     mesh_file = tmp_path / "cube.ply"
-    save_mesh(_painted_cube(), mesh_file)
+    save_mesh(painted_cube(), mesh_file)
     assert main(["view", str(mesh_file), "-o", str(tmp_path / "cube.png")]) == 2
     assert "HTML" in capsys.readouterr().err
     assert not (tmp_path / "cube.png").exists()

@@ -6,6 +6,7 @@ Names, parameters and roles are registered in `facelsys.runtime.schemes`; `KERNE
 names that have a kernel to it.
 """
 
+from facelsys.runtime.census import ALIASES
 from facelsys.runtime.remesh.compose import DUALIZABLE, bevel, dual_of, loft, meta
 from facelsys.runtime.remesh.conway import (
     ambo,
@@ -36,7 +37,6 @@ KERNELS = {
     "dual": dual,
     "kis": kis,
     "ambo": ambo,
-    "simplest": ambo,
     "corner_cutting": corner_cutting,
     "sqrt3": sqrt3,
     "honeycomb": honeycomb,
@@ -53,17 +53,7 @@ KERNELS = {
     "propeller": propeller,
     "whirl": whirl,
 }
-# Conway's names for the same kernels.
-ALIASES = {
-    "expand": "corner_cutting",
-    "ortho": "catmull_clark",
-    "needle": "sqrt3",
-    "zip": "honeycomb",
-    "chamfer": "hexagonal",
-    "gyro": "pentagonal",
-    "snub": "dual_pentagonal",
-    "quinto": "pentagon_preserving",
-}
+# Conway's names (and `simplest`) for the same kernels: one table, in the census.
 KERNELS.update({alias: KERNELS[name] for alias, name in ALIASES.items()})
 KERNELS.update({f"dual_{name}": dual_of(name, KERNELS[name]) for name in DUALIZABLE})
 
@@ -86,7 +76,6 @@ COUNTS = {
         None,
     ),
     "ambo": (None, lambda v, e, f: e),
-    "simplest": (None, lambda v, e, f: e),
     "corner_cutting": (None, lambda v, e, f: 2 * e),
     "sqrt3": (None, lambda v, e, f: v + f),
     "honeycomb": (None, lambda v, e, f: 2 * e),
