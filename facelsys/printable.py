@@ -54,7 +54,9 @@ def add_printability_options(
             action="store_true",
             help="skip the printability report (about 3 s per million triangles)",
         )
-        if not always:
+        if always:
+            p.set_defaults(printability=True)
+        else:
             which.add_argument(
                 "--printability",
                 action="store_true",
@@ -70,8 +72,7 @@ def report_printability(
     if args.no_printability:
         return None, False
     triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
-    asked = args.strict or getattr(args, "printability", True)  # validate has no such flag
-    if triangles > AUTO_TRIANGLES and not asked:
+    if triangles > AUTO_TRIANGLES and not (args.strict or args.printability):
         print(
             f"facelsys: note: printability not checked: {triangles:,} triangles, over "
             f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more); --printability "
