@@ -16,22 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facelsys.runtime.topology import next_in_faces
+from facelsys.runtime.topology import next_in_faces, uniform_degree
 
 # Corners per block in `measure_faces`: per-block temporaries stay in cache-sized arrays.
 MEASURE_BLOCK_CORNERS = 1 << 18
-
-
-def uniform_degree(face_offsets: np.ndarray) -> int | None:
-    """The common degree when every face has the same number of corners (all-triangle and
-    all-quad meshes are the usual case), else None: such meshes reshape instead of gather."""
-    n_faces = len(face_offsets) - 1
-    if n_faces == 0:
-        return None
-    degree = int(face_offsets[1] - face_offsets[0])
-    if face_offsets[-1] != degree * n_faces or np.any(np.diff(face_offsets) != degree):
-        return None
-    return degree
 
 
 def face_sums(values: np.ndarray, face_offsets: np.ndarray, degree: int | None = -1) -> np.ndarray:

@@ -54,12 +54,7 @@ class Topology:
     def uniform_degree(self) -> int | None:
         """The common face degree of an all-triangle, all-quad, ... mesh, else None: such
         meshes step between corners by reshaping, with no next/prev index arrays."""
-        if self.n_faces == 0:
-            return None
-        degree = int(self.face_offsets[1] - self.face_offsets[0])
-        if self.n_corners != degree * self.n_faces or np.any(self.face_degree != degree):
-            return None
-        return degree
+        return uniform_degree(self.face_offsets)
 
     def step_within_faces(self, values: np.ndarray, step: int) -> np.ndarray:
         """(C,) `values` of the corner `step` places ahead in the same face (1 = next,
@@ -373,6 +368,18 @@ class Topology:
             raise TopologyError(
                 f"{what} needs every edge shared by exactly two consistently oriented faces"
             )
+
+
+def uniform_degree(face_offsets: np.ndarray) -> int | None:
+    """The common degree when every face has the same number of corners (all-triangle and
+    all-quad meshes are the usual case), else None: such meshes reshape instead of gather."""
+    n_faces = len(face_offsets) - 1
+    if n_faces == 0:
+        return None
+    degree = int(face_offsets[1] - face_offsets[0])
+    if face_offsets[-1] != degree * n_faces or np.any(np.diff(face_offsets) != degree):
+        return None
+    return degree
 
 
 def next_in_faces(face_offsets: np.ndarray) -> np.ndarray:
