@@ -218,3 +218,15 @@ def test_bent_faces_are_a_note_unless_strict(tmp_path: Path, capsys):
     assert code == 0 and "note: " in err and "not planar" in err and "warning" not in err
     code, _, err = run(capsys, "validate", str(path), "--strict")
     assert code == 1 and "error: not printable: " in err and "not planar" in err
+
+
+def test_the_carved_ball_example_needs_its_clamp(tmp_path: Path, capsys):
+    """examples/carved-ball.flsys: with clamp: true the deep dents pass --strict; the same
+    file without it is not even a valid solid."""
+    example = Path(__file__).parents[1] / "examples" / "carved-ball.flsys"
+    code, _, err = run(capsys, "run", str(example), "-o", str(tmp_path / "ball.ply"), "--strict")
+    assert code == 0, err
+    unclamped = tmp_path / "unclamped.flsys"
+    unclamped.write_text(example.read_text().replace(", clamp: true", ""))
+    code, _, err = run(capsys, "run", str(unclamped), "-o", str(tmp_path / "bad.ply"))
+    assert code == 1 and not (tmp_path / "bad.ply").exists()
