@@ -299,3 +299,28 @@ def test_measures_in_blocks_equal_whole_mesh_arrays(mesh: PolyMesh, block: int) 
     assert np.array_equal(measures.newell, newell)
     assert np.array_equal(measures.perimeters, geometry.face_sums(lengths, offsets, degree))
     assert np.array_equal(measures.shortest_edges, np.minimum.reduceat(lengths, offsets[:-1]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(closed_meshes(), st.sampled_from([1, 7, 1 << 15]))
+def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> None:
+    """The validator's reductions in blocks equal the reductions of the per-face values:
+    shortest edge and flattest face exactly, the volume within rounding of the sum order."""
+    from facelsys.runtime import geometry
+
+    origin = mesh.bounds.mean(axis=0)
+    solid = geometry.measure_solid(
+        mesh.vertices, mesh.face_offsets, mesh.corner_vertex, origin, block_corners=block
+    )
+    measures = mesh.face_measures
+    assert solid.shortest_edge == measures.shortest_edges.min()
+    flatness = geometry.flatness(measures.newell, measures.perimeters)
+    assert solid.flattest_face == flatness.min()
+    points = (
+        mesh.vertices[mesh.corner_vertex[0::3]]
+        if geometry.uniform_degree(mesh.face_offsets) == 3
+        else measures.centroids
+    )
+    whole = geometry.signed_volume(points, measures.newell, origin)
+    scale = np.abs(np.einsum("ij,ij->i", points - origin, measures.newell)).sum() / 6.0
+    assert abs(solid.volume - whole) <= 1e-12 * scale

@@ -10,6 +10,7 @@ is exactly that).
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -18,8 +19,9 @@ import numpy as np
 
 from facelsys.runtime.topology import next_in_faces, uniform_degree
 
-# Corners per block in `measure_faces`: per-block temporaries stay in cache-sized arrays.
-MEASURE_BLOCK_CORNERS = 1 << 18
+# Corners per block in `measure_faces` and `measure_solid`: a (3, block) array of doubles
+# (768 KB) stays in L2, which measured 1.3-1.6x faster on 5M quads than 2^18 corners.
+MEASURE_BLOCK_CORNERS = 1 << 15
 
 
 def face_sums(values: np.ndarray, face_offsets: np.ndarray, degree: int | None = -1) -> np.ndarray:
@@ -69,13 +71,14 @@ def face_centroids(
 def newell_vectors(
     corner_xyz: np.ndarray,
     edge_xyz: np.ndarray,
-    corner_face: np.ndarray,
+    corner_face: np.ndarray | None,
     face_offsets: np.ndarray,
-    centroids: np.ndarray,
+    centroids: np.ndarray | None,
     degree: int | None,
 ) -> np.ndarray:
     """(F, 3) Newell vector of each face: twice its vector area, exact for planar faces and the
-    area of the centroid fan for non-planar ones.
+    area of the centroid fan for non-planar ones (`corner_face` and `centroids` are not used,
+    and may be None, for degree 3 and 4).
 
     With r_i the corner relative to the centroid and d_i its edge, r_i x r_{i+1} = r_i x d_i.
     A triangle's Newell vector is d_0 x d_1 and a quad's the cross product of its diagonals
@@ -126,6 +129,14 @@ def unit_normals(newell: np.ndarray) -> np.ndarray:
     return unit
 
 
+def flatness(newell: np.ndarray, perimeters: np.ndarray) -> np.ndarray:
+    """(F,) area / perimeter^2 of each face: scale-free, 1/16 for a square, 0 for a face
+    without area (or without perimeter)."""
+    area = 0.5 * row_norms(newell)
+    squared = perimeters * perimeters
+    return np.divide(area, squared, out=np.zeros_like(area), where=squared > 0)
+
+
 def edge_lengths(edge_xyz: np.ndarray) -> np.ndarray:
     """(C,) length of each corner's outgoing edge from (3, C) edge vectors."""
     x, y, z = edge_xyz
@@ -147,6 +158,16 @@ class FaceMeasures:
     shortest_edges: np.ndarray  # (F,) length of each face's shortest edge
 
 
+@dataclass(frozen=True)
+class SolidMeasures:
+    """Whole-mesh geometry a validator needs, with no per-face array: each number is a
+    reduction over faces."""
+
+    volume: float  # signed volume of the centroid fans; positive when normals point outward
+    shortest_edge: float  # the shortest edge length in the mesh
+    flattest_face: float  # the smallest area / perimeter^2 of any face (0 for no perimeter)
+
+
 def measure_faces(
     vertices: np.ndarray,
     face_offsets: np.ndarray,
@@ -165,19 +186,96 @@ def measure_faces(
     newell = np.empty((n_faces, 3))
     perimeters = np.empty(n_faces)
     shortest = np.empty(n_faces)
+    for f0, f1, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
+        shortest[f0:f1] = block.shortest_edges()
+        perimeters[f0:f1] = block.perimeters()
+        centroids[f0:f1] = block.centroids()
+        newell[f0:f1] = block.newell()
+    return FaceMeasures(centroids, newell, perimeters, shortest)
+
+
+def measure_solid(
+    vertices: np.ndarray,
+    face_offsets: np.ndarray,
+    corner_vertex: np.ndarray,
+    origin: np.ndarray,
+    block_corners: int = MEASURE_BLOCK_CORNERS,
+) -> SolidMeasures:
+    """Signed volume (about `origin`; the bounding-box centre keeps it precise), shortest
+    edge and flattest face, block by block: per face the same values as `measure_faces`,
+    reduced in the block, so nothing of face size is written.
+
+    The volume sums the blocks' partial sums in block order, so it is reproducible bit for
+    bit, and within rounding of `signed_volume` over the whole arrays."""
+    volume, shortest, flattest = 0.0, np.inf, np.inf
+    triangles = uniform_degree(face_offsets) == 3
+    for _, _, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
+        newell = block.newell()
+        # Planar triangles: any corner is as good as the centroid, and corner 0 is at hand.
+        points = block.xyz[:, 0::3].T if triangles else block.centroids()
+        volume += signed_volume(points, newell, origin)
+        shortest = min(shortest, float(block.lengths.min(initial=np.inf)))
+        ratios = flatness(newell, block.perimeters())
+        flattest = min(flattest, float(ratios.min(initial=np.inf)))
+    return SolidMeasures(volume, shortest, flattest)
+
+
+class _Block:
+    """The corners of consecutive faces as a small CSR mesh, measured lazily part by part
+    with the whole-mesh formulas (the whole mesh's `degree` picks the same shortcuts)."""
+
+    def __init__(self, xyz: np.ndarray, offsets: np.ndarray, degree: int | None):
+        self.xyz = xyz
+        self.offsets = offsets
+        self.degree = degree
+        self.edges = _block_edge_vectors(xyz, offsets, degree)
+        self.lengths = edge_lengths(self.edges)
+        self._centroids: np.ndarray | None = None
+
+    def shortest_edges(self) -> np.ndarray:
+        if self.degree is not None and self.degree <= 8:  # strided, like `face_sums`
+            d = self.degree
+            return functools.reduce(np.minimum, [self.lengths[k::d] for k in range(d)])
+        return np.minimum.reduceat(self.lengths, self.offsets[:-1])
+
+    def perimeters(self) -> np.ndarray:
+        return face_sums(self.lengths, self.offsets, self.degree)
+
+    def centroids(self) -> np.ndarray:
+        if self._centroids is None:
+            self._centroids = face_centroids(self.xyz, self.offsets, self.degree)
+        return self._centroids
+
+    def newell(self) -> np.ndarray:
+        if self.degree in (3, 4):  # from the edges alone: no centroid, no corner faces
+            return newell_vectors(self.xyz, self.edges, None, self.offsets, None, self.degree)
+        corner_face = np.repeat(np.arange(len(self.offsets) - 1), np.diff(self.offsets))
+        return newell_vectors(
+            self.xyz, self.edges, corner_face, self.offsets, self.centroids(), self.degree
+        )
+
+
+def _measured_blocks(
+    vertices: np.ndarray, face_offsets: np.ndarray, corner_vertex: np.ndarray, block_corners: int
+) -> Iterator[tuple[int, int, _Block]]:
     columns = np.ascontiguousarray(vertices.T)  # take() copies a strided source per call
     # Blocks take the shortcuts of the whole mesh's degree, so values never depend on blocking.
     degree = uniform_degree(face_offsets)
     for f0, f1, offsets in face_blocks(face_offsets, block_corners):
         xyz = block_positions(columns, corner_vertex[face_offsets[f0] : face_offsets[f1]])
-        edges = edge_vectors(xyz, next_in_faces(offsets))
-        lengths = edge_lengths(edges)
-        shortest[f0:f1] = np.minimum.reduceat(lengths, offsets[:-1])
-        perimeters[f0:f1] = face_sums(lengths, offsets, degree)
-        centroids[f0:f1] = face_centroids(xyz, offsets, degree)
-        corner_face = np.repeat(np.arange(f1 - f0), np.diff(offsets))
-        newell[f0:f1] = newell_vectors(xyz, edges, corner_face, offsets, centroids[f0:f1], degree)
-    return FaceMeasures(centroids, newell, perimeters, shortest)
+        yield f0, f1, _Block(xyz, offsets, degree)
+
+
+def _block_edge_vectors(xyz: np.ndarray, offsets: np.ndarray, degree: int | None) -> np.ndarray:
+    """`edge_vectors` of a block: for a uniform degree, the differences of neighbouring
+    corners with each face's last corner mended (the same values, without a next-corner
+    index array or a gather); a gather otherwise."""
+    if degree is None:
+        return edge_vectors(xyz, next_in_faces(offsets))
+    out = np.empty_like(xyz)
+    np.subtract(xyz[:, 1:], xyz[:, :-1], out=out[:, :-1])
+    np.subtract(xyz[:, 0::degree], xyz[:, degree - 1 :: degree], out=out[:, degree - 1 :: degree])
+    return out
 
 
 def face_blocks(

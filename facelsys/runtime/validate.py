@@ -32,6 +32,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
+from facelsys.runtime.geometry import flatness
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.wording import plural
 
@@ -348,6 +349,11 @@ def validate(
     else:
         bad_vertices = np.flatnonzero(used & ~np.isfinite(mesh.vertices).all(axis=1))
     finite_ok = len(bad_vertices) == 0
+    if finite_ok:
+        # The geometry runs beside all the connectivity checks (numpy releases the GIL); it
+        # writes nothing of face size, so it adds little to the edge sort's memory peak.
+        diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+        geometry = _in_background(lambda: mesh.solid_measures)
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -397,13 +403,11 @@ def validate(
     )
 
     checks.extend(_edge_checks(mesh))
-    if finite_ok:
-        # The geometry runs beside the fan and component checks (numpy releases the GIL);
-        # not beside the edge sort, the memory peak, which it would raise.
-        geometry = _in_background(lambda: mesh.face_measures)
-
     edges_ok = topo.is_closed_manifold_edges
     if edges_ok and len(repeated) == 0:
+        # The components of the vertex graph, right on a manifold, are found beside the fan
+        # walk that decides whether it is one.
+        manifold_components = _in_background(_component_labels, mesh, True)
         pinched = topo.pinched_vertices
         checks.append(
             Check("vertex_manifold", True, "one fan of faces around every vertex")
@@ -421,7 +425,12 @@ def validate(
         checks.append(_skipped("vertex_manifold", "needs closed, manifold, oriented edges"))
         vertex_ok = False
 
-    n_components, face_component = _component_labels(mesh, edges_ok and vertex_ok)
+    if vertex_ok:
+        n_components, face_component = manifold_components.result()
+    else:
+        if edges_ok and len(repeated) == 0:
+            manifold_components.result()  # wrong for a pinched mesh; let it end first
+        n_components, face_component = _component_labels(mesh, False)
     if n_components == 1:
         checks.append(Check("connected", True, "one connected surface"))
     else:
@@ -470,10 +479,9 @@ def validate(
 
     volume: float | None = None
     if finite_ok:
-        diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        measures = geometry.result()
+        solid = geometry.result()
         min_length = edge_tolerance * diagonal
-        if not np.any(measures.shortest_edges < min_length):
+        if not solid.shortest_edge < min_length:
             checks.append(
                 Check("short_edge", True, f"no edge shorter than {edge_tolerance:g} x diagonal")
             )
@@ -490,19 +498,20 @@ def validate(
                     edges=topo.edge_vertices[short_edges],
                 )
             )
-        perimeter = measures.perimeters
-        flat = np.flatnonzero(mesh.face_areas <= area_tolerance * perimeter * perimeter)
-        checks.append(
-            Check("zero_area", True, "no face without area")
-            if len(flat) == 0
-            else Check(
-                "zero_area",
-                False,
-                f"{plural(len(flat), 'face')} with (nearly) zero area: {_first(flat)}",
-                faces=flat,
+        if solid.flattest_face > area_tolerance:
+            checks.append(Check("zero_area", True, "no face without area"))
+        else:
+            ratios = flatness(mesh.face_newell, mesh.face_measures.perimeters)
+            flat = np.flatnonzero(ratios <= area_tolerance)
+            checks.append(
+                Check(
+                    "zero_area",
+                    False,
+                    f"{plural(len(flat), 'face')} with (nearly) zero area: {_first(flat)}",
+                    faces=flat,
+                )
             )
-        )
-        volume = mesh.volume
+        volume = solid.volume
         tiny = max(diagonal, 1e-300) ** 3 * 1e-15
         if volume > tiny:
             checks.append(Check("volume", True, f"signed volume {volume:.6g} > 0"))
