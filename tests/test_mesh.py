@@ -258,7 +258,7 @@ def test_broken_edges_fall_back_to_the_general_search(defect: str) -> None:
     assert np.any(topo.opposite_corner < 0)
 
 
-@pytest.mark.parametrize("walk_limit", [64, 2])
+@pytest.mark.parametrize("walk_limit", [4096, 2])
 def test_pinched_vertices_by_walking_agree_with_pointer_jumping(
     walk_limit: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:

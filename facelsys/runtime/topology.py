@@ -25,8 +25,9 @@ from facelsys.errors import TopologyError
 # Elements per block where a whole-array temporary is not worth its memory.
 _BLOCK = 1 << 20
 
-# Highest vertex valence for which `pinched_vertices` walks fans step by step.
-_MAX_WALK = 64
+# Most walking steps (the sum of the distinct vertex valences) for which `pinched_vertices`
+# walks fans step by step: each step is a few whole-array calls on the vertices of one valence.
+_MAX_WALK = 4096
 
 
 def _pointer_rounds(max_cycle: int) -> int:
@@ -273,30 +274,35 @@ class Topology:
     @cached_property
     def pinched_vertices(self) -> np.ndarray:
         """Vertices whose corners form more than one fan ("bowtie" vertices); needs closed
-        edges.
+        edges and faces that visit no vertex twice (the validator checks both first).
 
         Walks the swing cycle from one corner of every vertex at once, vertices of one
         valence k together for k - 1 steps (no compaction between steps), so each corner is
         visited once (pointer jumping visits every corner log2(valence) times, twice): a vertex
-        is pinched when its walk comes back before it has seen all its corners. Very high
-        valences fall back to pointer jumping."""
+        is pinched when its walk comes back before it has seen all its corners. Meshes with
+        many distinct high valences fall back to pointer jumping.
+
+        A fan of one corner c would have swing(c) = c: the face of c would visit the vertex
+        after c again before c, a repeated vertex. So fans have two corners or more, and
+        vertices of valence 2 and 3 are not walked."""
         valence = self.vertex_valence
-        if valence.max(initial=0) > _MAX_WALK:
+        vertices_of_valence = np.bincount(valence)
+        valences = np.flatnonzero(vertices_of_valence)
+        if int(valences.sum()) > _MAX_WALK:
             return _frozen(np.flatnonzero(self.vertex_fan_count > 1))
         self._require_closed_edges("pinched_vertices")
         swing = self.__dict__.get("swing")
         swing_of = swing.__getitem__ if swing is not None else self._swing_of
         any_corner = np.empty(self.n_vertices, dtype=np.int64)
         any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=np.int64)
-        by_valence = np.argsort(valence.astype(np.uint8), kind="stable")  # a radix sort
-        sorted_valence = valence[by_valence]
-        bounds = np.flatnonzero(np.diff(sorted_valence)) + 1
+        key_type = np.uint8 if len(vertices_of_valence) <= 256 else np.uint16
+        by_valence = np.argsort(valence.astype(key_type), kind="stable")  # a radix sort
+        group_end = np.cumsum(vertices_of_valence)
         pinched = []
-        for first, stop in itertools.pairwise([0, *bounds.tolist(), len(valence)]):
-            k = int(sorted_valence[first])
-            if k < 2:
-                continue  # unused vertices; one corner is one fan
-            vertices = by_valence[first:stop]
+        for k in valences.tolist():
+            if k < 4:
+                continue  # a fan has >= 2 corners: below 4 corners there is only one fan
+            vertices = by_valence[group_end[k] - vertices_of_valence[k] : group_end[k]]
             start = any_corner[vertices]
             current = swing_of(start)
             early = np.zeros(len(vertices), dtype=bool)
