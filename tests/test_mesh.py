@@ -324,3 +324,21 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
     whole = geometry.signed_volume(points, measures.newell, origin)
     scale = np.abs(np.einsum("ij,ij->i", points - origin, measures.newell)).sum() / 6.0
     assert abs(solid.volume - whole) <= 1e-12 * scale
+
+
+def test_replacing_labels_checks_them_and_shares_the_topology() -> None:
+    """A relabelled mesh keeps the geometry arrays and derived topology of the original (no
+    copy, no re-check), but its new labels and attributes are checked like a new mesh's."""
+    cube = seeds.cube()
+    topology = cube.topology
+    relabelled = cube.replace(face_label=np.zeros(6, dtype=np.int32))
+    assert relabelled.topology is topology
+    assert relabelled.corner_vertex is cube.corner_vertex
+    with pytest.raises(MeshStructureError, match="face_label must have shape"):
+        cube.replace(face_label=np.zeros(5, dtype=np.int32))
+    with pytest.raises(MeshStructureError, match="must have 6 rows"):
+        cube.replace(face_attrs={"rule": np.zeros(4, dtype=np.int32)})
+    moved = cube.replace(vertices=cube.vertices + 1.0)
+    assert "topology" not in moved.__dict__
+    with pytest.raises(MeshStructureError, match="outside"):
+        cube.replace(corner_vertex=cube.corner_vertex + 100)

@@ -27,7 +27,7 @@ from facelsys.errors import FacelsysError
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.hashing import uniform
 from facelsys.runtime.labelling import modulus_labels, random_phase
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.mesh import PolyMesh, frozen
 from facelsys.runtime.ops import get_operator
 from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
 from facelsys.runtime.ops.selection import Selection
@@ -160,11 +160,11 @@ class Interpreter:
                 )
             attrs = {
                 **out.face_attrs,
-                LABEL_ARGS: label_args,
-                RULE: np.full(out.n_faces, -1, dtype=np.int32),  # made by a scheme, not a rule
-                GENERATION: np.full(out.n_faces, generation, dtype=np.int32),
+                LABEL_ARGS: frozen(label_args),
+                RULE: frozen(np.full(out.n_faces, -1, dtype=np.int32)),  # a scheme's, no rule's
+                GENERATION: frozen(np.full(out.n_faces, generation, dtype=np.int32)),
             }
-            mesh = out.replace(face_label=labels, face_attrs=attrs)
+            mesh = out.replace(face_label=frozen(labels), face_attrs=attrs)
         return mesh
 
     # -- one generation ----------------------------------------------------------------
@@ -313,8 +313,9 @@ class Interpreter:
                 )
                 parent_lineage = before.face_attrs[LINEAGE][parents]
                 self._assign(output, faces, ctx, labels, args, parent_lineage, role, generation)
-        attrs = {**mesh.face_attrs, LABEL_ARGS: args, RULE: rule, GENERATION: made}
-        return mesh.replace(face_label=labels, face_attrs=attrs), nested
+        attrs = {**mesh.face_attrs, LABEL_ARGS: frozen(args), RULE: frozen(rule)}
+        attrs[GENERATION] = frozen(made)
+        return mesh.replace(face_label=frozen(labels), face_attrs=attrs), nested
 
     def _assign(self, output, faces, ctx, labels, args, parent_lineage, role, generation) -> None:
         """Write the labels (and label arguments) an output gives `faces` into the arrays."""

@@ -61,6 +61,39 @@ def _as_index_array(name: str, values: Any, ndim: int = 1) -> np.ndarray:
     return array.astype(np.int64, copy=False)
 
 
+def _checked_structure(
+    vertices: Any, face_offsets: Any, corner_vertex: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The vertex, offset and corner arrays as float64 / int64, or a MeshStructureError
+    saying what is wrong with them."""
+    verts = np.asarray(vertices)
+    if verts.ndim != 2 or verts.shape[1] != 3:
+        raise MeshStructureError(f"vertices must have shape (V, 3), got {verts.shape}")
+    if not (np.issubdtype(verts.dtype, np.floating) or np.issubdtype(verts.dtype, np.integer)):
+        raise MeshStructureError(f"vertices must be numbers, got dtype {verts.dtype}")
+    verts = verts.astype(np.float64, copy=False)
+
+    offsets = _as_index_array("face_offsets", face_offsets)
+    corners = _as_index_array("corner_vertex", corner_vertex)
+    if len(offsets) < 1 or offsets[0] != 0:
+        raise MeshStructureError("face_offsets must start at 0 (length F+1)")
+    if offsets[-1] != len(corners):
+        raise MeshStructureError(
+            f"face_offsets ends at {offsets[-1]} but there are {len(corners)} corners"
+        )
+    degree = np.diff(offsets)
+    if np.any(degree < 1):
+        bad = np.flatnonzero(degree < 1)
+        raise MeshStructureError(f"faces {bad[:8].tolist()} have no corners")
+    if len(corners) and (corners.min() < 0 or corners.max() >= len(verts)):
+        bad = np.flatnonzero((corners < 0) | (corners >= len(verts)))
+        raise MeshStructureError(
+            f"corner_vertex holds indices outside 0..{len(verts) - 1} "
+            f"(corners {bad[:8].tolist()}, values {corners[bad[:8]].tolist()})"
+        )
+    return verts, offsets, corners
+
+
 class PolyMesh:
     """A polygon mesh with labelled faces. Construct directly from CSR arrays, or with
     `PolyMesh.from_faces` from a list of vertex-index lists."""
@@ -84,33 +117,17 @@ class PolyMesh:
         labels: LabelTable | None = None,
         face_attrs: Mapping[str, Any] | None = None,
     ) -> None:
-        verts = np.asarray(vertices)
-        if verts.ndim != 2 or verts.shape[1] != 3:
-            raise MeshStructureError(f"vertices must have shape (V, 3), got {verts.shape}")
-        if not (np.issubdtype(verts.dtype, np.floating) or np.issubdtype(verts.dtype, np.integer)):
-            raise MeshStructureError(f"vertices must be numbers, got dtype {verts.dtype}")
-        verts = verts.astype(np.float64, copy=False)
+        verts, offsets, corners = _checked_structure(vertices, face_offsets, corner_vertex)
+        self.vertices = _owned(verts)
+        self.face_offsets = _owned(offsets)
+        self.corner_vertex = _owned(corners)
+        self._set_labels(face_label, labels, face_attrs)
 
-        offsets = _as_index_array("face_offsets", face_offsets)
-        corners = _as_index_array("corner_vertex", corner_vertex)
-        if len(offsets) < 1 or offsets[0] != 0:
-            raise MeshStructureError("face_offsets must start at 0 (length F+1)")
-        if offsets[-1] != len(corners):
-            raise MeshStructureError(
-                f"face_offsets ends at {offsets[-1]} but there are {len(corners)} corners"
-            )
-        degree = np.diff(offsets)
-        if np.any(degree < 1):
-            bad = np.flatnonzero(degree < 1)
-            raise MeshStructureError(f"faces {bad[:8].tolist()} have no corners")
-        n_faces = len(offsets) - 1
-        if len(corners) and (corners.min() < 0 or corners.max() >= len(verts)):
-            bad = np.flatnonzero((corners < 0) | (corners >= len(verts)))
-            raise MeshStructureError(
-                f"corner_vertex holds indices outside 0..{len(verts) - 1} "
-                f"(corners {bad[:8].tolist()}, values {corners[bad[:8]].tolist()})"
-            )
-
+    def _set_labels(
+        self, face_label: Any, labels: LabelTable | None, face_attrs: Mapping[str, Any] | None
+    ) -> None:
+        """Check and set the per-face labels, label table and attributes."""
+        n_faces = len(self.face_offsets) - 1
         if face_label is None:
             label_array = np.zeros(n_faces, dtype=np.int32)
         else:
@@ -140,9 +157,6 @@ class PolyMesh:
                 )
             attrs[name] = _owned(array)
 
-        self.vertices = _owned(verts)
-        self.face_offsets = _owned(offsets)
-        self.corner_vertex = _owned(corners)
         self.face_label = _owned(label_array)
         self.labels = labels
         self.face_attrs: Mapping[str, np.ndarray] = MappingProxyType(attrs)
@@ -191,7 +205,18 @@ class PolyMesh:
         if unknown:
             raise TypeError(f"unknown PolyMesh fields {sorted(unknown)}")
         fields.update(changes)
-        return PolyMesh(**fields)
+        if changes.keys() & {"vertices", "face_offsets", "corner_vertex"}:
+            return PolyMesh(**fields)
+        # Same geometry and connectivity: only the labels and attributes are checked anew,
+        # and the derived topology (which depends on nothing else) is shared.
+        mesh = object.__new__(PolyMesh)
+        mesh.vertices = self.vertices
+        mesh.face_offsets = self.face_offsets
+        mesh.corner_vertex = self.corner_vertex
+        mesh._set_labels(fields["face_label"], fields["labels"], fields["face_attrs"])
+        if "topology" in self.__dict__:
+            mesh.__dict__["topology"] = self.topology
+        return mesh
 
     # -- sizes ---------------------------------------------------------------------------
     @property
