@@ -21,8 +21,9 @@ _M_TRIM_THRESHOLD, _M_MMAP_MAX, _M_ARENA_MAX = -1, -4, -8
 _MADV_HUGEPAGE, _MADV_POPULATE_WRITE = 14, 23  # populate: Linux 5.14
 _POPULATE_PIECE = 64 << 20
 
-# Peak heap growth per output face of a run, measured at 5M faces (bench_run.py): 369-374 B.
-PEAK_BYTES_PER_FACE = 380
+# Peak heap growth per output face of a run, measured at 5M faces with the reservation off
+# (FACELSYS_NO_RESERVE=1 python benchmarks/bench_run.py): 306-307 B.
+PEAK_BYTES_PER_FACE = 320
 # Never reserve more than this share of the memory the system says is available.
 MAX_SHARE_OF_AVAILABLE = 0.5
 

@@ -211,8 +211,9 @@ def test_label_names_must_be_identifiers() -> None:
         LabelTable.from_names(["two words"])
 
 
+@pytest.mark.parametrize("index_type", [np.int64, np.int32])
 @pytest.mark.parametrize("max_bits", [64, 30, 24])
-def test_edge_key_sort_paths_agree(max_bits: int) -> None:
+def test_edge_key_sort_paths_agree(max_bits: int, index_type: type) -> None:
     from facelsys.runtime.topology import sort_edge_keys
 
     rng = np.random.default_rng(max_bits)
@@ -220,7 +221,10 @@ def test_edge_key_sort_paths_agree(max_bits: int) -> None:
     a = rng.integers(0, n_vertices, 5000)
     b = rng.integers(0, n_vertices, 5000)
     low, high = np.minimum(a, b), np.maximum(a, b)
-    corners, keys = sort_edge_keys(low, high, n_vertices, max_bits=max_bits)
+    corners, keys = sort_edge_keys(
+        low.astype(index_type), high.astype(index_type), n_vertices, max_bits=max_bits
+    )
+    assert keys.dtype == np.int64
     expected = low * n_vertices + high
     assert np.array_equal(np.sort(corners), np.arange(5000))
     assert np.array_equal(keys, expected[corners])

@@ -255,6 +255,8 @@ class Interpreter:
             raise ProgramRunError(
                 f"rule at {self.program.rules[p.rule].source}: {error}"
             ) from error
+        finally:
+            selection.drop_geometry()
 
     def _context(self, mesh: PolyMesh, p: _Pending, generation: int) -> FaceContext:
         return FaceContext(

@@ -114,7 +114,10 @@ class Topology:
         edges pair up."""
         if self.n_corners == 0 or self.n_corners % 2:
             return None
-        tail, head = self.corner_vertex, self.corner_head
+        # Vertex ids in int32 where they fit: half the memory and bandwidth of every gather.
+        index_type = np.int32 if self.n_vertices < 2**31 else np.int64
+        tail = self.corner_vertex.astype(index_type, copy=False)
+        head = self.step_within_faces(tail, 1)
         up = np.flatnonzero(tail < head)
         if 2 * len(up) != self.n_corners:
             return None
@@ -438,7 +441,7 @@ def sort_edge_keys(
     order = np.argsort(bucket, kind="stable")  # radix sort on 16-bit keys
     bounds = np.searchsorted(bucket[order], np.arange((1 << spare) + 1))
     del bucket
-    packed = low[order]
+    packed = low[order].astype(np.int64, copy=False)
     packed &= (1 << shift) - 1
     packed *= v
     packed += high[order]

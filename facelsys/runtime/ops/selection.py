@@ -134,6 +134,12 @@ class Selection:
         d = np.linalg.norm(self.radial, axis=1)
         return np.add.reduceat(d, self.corner_start) / self.degree
 
+    def drop_geometry(self) -> None:
+        """Forget the cached frames once an operator has placed its patch: a rewrite needs
+        only the corner arrays, and every group's frames at once would top the memory peak."""
+        for name in ("points", "midpoints", "centroid", "normal", "size", "radial", "radius"):
+            self.__dict__.pop(name, None)
+
     def per_corner(self, values: np.ndarray) -> np.ndarray:
         """Per-face values (S, ...) repeated for each selected corner (Cs, ...)."""
         return np.take(values, self.owner, axis=0)
