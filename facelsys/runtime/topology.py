@@ -124,9 +124,12 @@ class Topology:
         down = np.flatnonzero(tail > head)
         if len(down) != len(up):
             return None
+        up_ends, down_ends = (tail[up], head[up]), (head[down], tail[down])
+        del tail, head  # before the sorts' temporaries: this is the validator's memory peak
         with ThreadPoolExecutor(max_workers=1) as pool:  # numpy sorts release the GIL
-            down_sorted = pool.submit(sort_edge_keys, head[down], tail[down], self.n_vertices)
-            up_order, keys = sort_edge_keys(tail[up], head[up], self.n_vertices)
+            down_sorted = pool.submit(sort_edge_keys, *down_ends, self.n_vertices)
+            up_order, keys = sort_edge_keys(*up_ends, self.n_vertices)
+            del up_ends
             down_order, down_keys = down_sorted.result()
         if not np.array_equal(keys, down_keys) or np.any(keys[1:] == keys[:-1]):
             return None
