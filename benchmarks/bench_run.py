@@ -5,6 +5,13 @@ Prints per-generation times, the end-to-end output faces per second (goal: >= 2M
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
 it keeps freed memory in the process and reserves the heap for the predicted peak unless
 --default-memory (see facelsys/memory.py; FACELSYS_NO_RESERVE=1 turns the reservation off).
+
+Pass 1 is what `facelsys run` does in a new process; pass 2 repeats it on the memory pass 1
+left, so it is the compute alone. They differ by the first touch of fresh memory, pass 1's
+sys time. On bare metal that is ~0.2 s/GB. This VM's kernel hands freed memory back to the
+host (free page reporting, `page_reporting_order=11` on its command line), and touching it
+again measured 0.6-1 s/GB for the first ~2 GB a process takes and ~4 s/GB beyond, unless the
+memory was freed only seconds before: a run right after another one is warm.
 """
 
 from __future__ import annotations
@@ -51,9 +58,9 @@ def main() -> None:
     parser.add_argument(
         "--passes",
         type=int,
-        default=1,
-        help="run N times in one process: pass 2 on reuses pass 1's memory, so it shows the "
-        "compute alone, without page faults on fresh memory",
+        default=2,
+        help="run N times in one process (default 2): pass 2 on reuses pass 1's memory, so "
+        "it shows the compute alone, without the first touch of fresh memory",
     )
     args = parser.parse_args()
     if not args.default_memory:
@@ -62,10 +69,12 @@ def main() -> None:
         path = Path(folder) / "bench.flsys"
         path.write_text(PROGRAM.format(ring=args.ring))
         baseline = max_rss_mb()
+        results = []
         for run in range(1, args.passes + 1):
             if args.passes > 1:
                 print(f"pass {run}" + (" (memory of pass 1 reused)" if run > 1 else ""))
-            faces, total = one_pass(path)
+            faces, total, sys_seconds = one_pass(path)
+            results.append((total, sys_seconds))
             if run == 1:
                 peak = max_rss_mb() - baseline
             print(
@@ -76,10 +85,18 @@ def main() -> None:
             f"peak memory:  {peak:,.0f} MB over the baseline = "
             f"{peak * 1e6 / faces:,.0f} bytes per output face"
         )
+        if len(results) > 1:
+            (first, first_sys), best = results[0], min(total for total, _ in results[1:])
+            print(
+                f"summary:      a new process {faces / first / 1e6:.2f}M faces/s "
+                f"({first_sys:.1f} s of it sys: first touch of fresh memory); "
+                f"memory reused {faces / best / 1e6:.2f}M faces/s (the compute alone)"
+            )
 
 
-def one_pass(path: Path) -> tuple[int, float]:
-    """Compile, run and validate once; print the phases; return (faces, seconds)."""
+def one_pass(path: Path) -> tuple[int, float, float]:
+    """Compile, run and validate once; print the phases; return (faces, seconds, sys
+    seconds)."""
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
     program = compile_file(path).program
@@ -112,7 +129,7 @@ def one_pass(path: Path) -> tuple[int, float]:
         f"sys {cpu.ru_stime - cpu0.ru_stime:.3f} s (sys: mostly page faults), "
         f"{cpu.ru_minflt - cpu0.ru_minflt:,} minor faults"
     )
-    return mesh.n_faces, t2 - t0
+    return mesh.n_faces, t2 - t0, cpu.ru_stime - cpu0.ru_stime
 
 
 if __name__ == "__main__":

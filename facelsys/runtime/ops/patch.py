@@ -253,7 +253,12 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
             raise ValueError("rewrite groups must select disjoint faces")
         selected[rw.selection.faces] = True
     kept_faces = np.flatnonzero(~selected)
-    kept_corners = mesh.corner_vertex[~selected[topo.corner_face]]
+    # Per face, not per corner: no corner-to-face array (and none at all when all change).
+    kept_corners = (
+        mesh.corner_vertex[np.repeat(~selected, topo.face_degree)]
+        if len(kept_faces)
+        else mesh.corner_vertex[:0]
+    )
 
     # Sizes first, so every block is written straight into its slice of the output.
     n_faces, n_corners, n_vertices = len(kept_faces), len(kept_corners), mesh.n_vertices
