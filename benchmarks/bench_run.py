@@ -3,15 +3,12 @@
 Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory]
 Prints per-generation times, the end-to-end output faces per second (goal: >= 2M/s including
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
-it keeps freed memory in the process and reserves the heap for the predicted peak unless
---default-memory (see facelsys/memory.py; FACELSYS_NO_RESERVE=1 turns the reservation off).
+it keeps freed memory in the process, in 4 KB pages, unless --default-memory (see
+facelsys/memory.py for why, with the figures).
 
 Pass 1 is what `facelsys run` does in a new process; pass 2 repeats it on the memory pass 1
-left, so it is the compute alone. They differ by the first touch of fresh memory, pass 1's
-sys time. On bare metal that is ~0.2 s/GB. This VM's kernel hands freed memory back to the
-host (free page reporting, `page_reporting_order=11` on its command line), and touching it
-again measured 0.6-1 s/GB for the first ~2 GB a process takes and ~4 s/GB beyond, unless the
-memory was freed only seconds before: a run right after another one is warm.
+left, so it is the compute alone. They differ by the first touch of fresh memory: pass 1's sys
+time, mostly page faults.
 """
 
 from __future__ import annotations
@@ -23,14 +20,12 @@ import time
 from pathlib import Path
 
 from facelsys.compiler import compile_file
-from facelsys.memory import PEAK_BYTES_PER_FACE, keep_freed_memory, reserve_for_faces
+from facelsys.memory import run_memory_policy
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     Interpreter,
-    budget_error,
-    largest_generation,
+    check_budget,
 )
-from facelsys.runtime.predict import predict
 from facelsys.runtime.validate import validate
 
 PROGRAM = """
@@ -64,7 +59,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     if not args.default_memory:
-        keep_freed_memory()
+        run_memory_policy()
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "bench.flsys"
         path.write_text(PROGRAM.format(ring=args.ring))
@@ -104,17 +99,12 @@ def one_pass(path: Path) -> tuple[int, float, float]:
     mesh = interpreter.start()
     t1 = time.perf_counter()
     print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
-    # As `facelsys run` does: predict, check the budget, reserve the heap for the peak.
-    prediction = predict(program, mesh, program.generations, max_faces=DEFAULT_MAX_FACES)
-    if budget_error(prediction, DEFAULT_MAX_FACES):
-        raise SystemExit(budget_error(prediction, DEFAULT_MAX_FACES))
-    faces = largest_generation(prediction)
-    reserve_for_faces(faces)  # populates the heap on a thread while the generations run
+    # As `facelsys run` does: predict the face counts and check them against the budget.
+    refused = check_budget(program, mesh, program.generations, DEFAULT_MAX_FACES)
+    if refused:
+        raise SystemExit(refused)
     last = time.perf_counter()
-    print(
-        f"predict + budget: {last - t1:.3f} s; heap reservation of "
-        f"{faces * PEAK_BYTES_PER_FACE / 2**20:,.0f} MiB started"
-    )
+    print(f"predict + budget: {last - t1:.3f} s")
     for generation in range(1, program.generations + 1):
         mesh = interpreter.run(mesh, generation, first=generation)
         now = time.perf_counter()

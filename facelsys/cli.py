@@ -24,15 +24,14 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
-from facelsys.memory import keep_freed_memory, reserve_for_faces
+from facelsys.memory import run_memory_policy
 from facelsys.printable import add_printability_options, report_printability
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     RULE,
     Interpreter,
-    budget_error,
+    check_budget,
     explain,
-    largest_generation,
 )
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.mesh import PolyMesh
@@ -331,17 +330,14 @@ class _ProgressLine:
             print(f"{what} ({elapsed:.1f} s so far)", file=sys.stderr, flush=True)
 
 
-def _check_budget_and_reserve(
+def _check_budget(
     program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
 ) -> int | None:
-    """Exit code 2 with a message when the prediction is over `max_faces`; otherwise reserve
-    the heap the run will need (see facelsys.memory) and return None."""
-    prediction = predict(program, seed, generations, max_faces=max_faces)
-    error = budget_error(prediction, max_faces)
+    """Exit code 2 with a message when the prediction is over `max_faces`, else None."""
+    error = check_budget(program, seed, generations, max_faces)
     if error:
         print(f"facelsys: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    reserve_for_faces(largest_generation(prediction))
     return None
 
 
@@ -357,7 +353,7 @@ def _run_program(
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed)
     mesh = interpreter.start(Path(args.file).parent)
-    refused = _check_budget_and_reserve(program, mesh, generations, args.max_faces)
+    refused = _check_budget(program, mesh, generations, args.max_faces)
     if refused is not None:
         return refused
 
@@ -461,7 +457,7 @@ def _cmd_family(args: argparse.Namespace) -> int:
         raise ValueError(f"--gens {args.gens}: need 0 <= first <= last")
     interpreter = Interpreter(program, args.seed)
     mesh = interpreter.start(Path(args.file).parent)
-    refused = _check_budget_and_reserve(program, mesh, last, args.max_faces)
+    refused = _check_budget(program, mesh, last, args.max_faces)
     if refused is not None:
         return refused
     args.output.mkdir(parents=True, exist_ok=True)
@@ -823,7 +819,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    keep_freed_memory()
+    run_memory_policy()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -393,15 +393,6 @@ def check_budget(
     return budget_error(predict(program, seed, generations, max_faces=max_faces), max_faces)
 
 
-def largest_generation(prediction: Prediction) -> float:
-    """The faces of the run's largest generation: expected, or the bound where the
-    expectation is unknown (what the run's memory is sized by)."""
-    return max(
-        (row.faces if prediction.expected_known else row.faces_max for row in prediction.rows),
-        default=0.0,
-    )
-
-
 def budget_error(prediction: Prediction, max_faces: int) -> str | None:
     """A message when `prediction` has a generation over `max_faces`, else None."""
     for row in prediction.rows:
