@@ -346,3 +346,13 @@ def test_replacing_labels_checks_them_and_shares_the_topology() -> None:
     assert "topology" not in moved.__dict__
     with pytest.raises(MeshStructureError, match="outside"):
         cube.replace(corner_vertex=cube.corner_vertex + 100)
+
+
+@pytest.mark.parametrize("index_bits", [13, 40])  # a 32-bit and a 64-bit packed word
+def test_bucket_order_is_the_stable_argsort(index_bits: int) -> None:
+    from facelsys.runtime.topology import _bucket_order
+
+    bucket = np.random.default_rng(index_bits).integers(0, 1 << 6, 5000)
+    order, bounds = _bucket_order(bucket, 6, index_bits)
+    assert np.array_equal(order, np.argsort(bucket, kind="stable"))
+    assert np.array_equal(bounds, np.searchsorted(np.sort(bucket), np.arange(65)))

@@ -440,10 +440,7 @@ def sort_edge_keys(
         order = np.argsort(low * v + high)
         return order, (low * v + high)[order]
     shift = low_bits - spare
-    bucket = (low >> shift).astype(np.uint16)
-    order = np.argsort(bucket, kind="stable")  # radix sort on 16-bit keys
-    bounds = np.searchsorted(bucket[order], np.arange((1 << spare) + 1))
-    del bucket
+    order, bounds = _bucket_order(low >> shift, spare, corner_bits)
     packed = low[order].astype(np.int64, copy=False)
     packed &= (1 << shift) - 1
     packed *= v
@@ -460,6 +457,23 @@ def sort_edge_keys(
     for bucket_id, (start, stop) in enumerate(itertools.pairwise(bounds)):
         keys[start:stop] += (bucket_id << shift) * v  # the bits the bucket stood for
     return sorted_corner, keys
+
+
+def _bucket_order(
+    bucket: np.ndarray, bucket_bits: int, index_bits: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The stable order of `bucket` values (< 2**bucket_bits) and where each bucket starts
+    in it (2**bucket_bits + 1 bounds): bucket and index packed into one unsigned word and
+    sorted by SIMD `np.sort`, about twice as fast as numpy's 16-bit radix argsort."""
+    word = np.uint32 if bucket_bits + index_bits <= 32 else np.uint64
+    packed = bucket.astype(word)
+    packed <<= word(index_bits)
+    packed |= np.arange(len(bucket), dtype=word)
+    packed.sort()
+    starts = np.arange((1 << bucket_bits) + 1, dtype=word) << word(index_bits)
+    bounds = np.searchsorted(packed, starts)
+    packed &= word((1 << index_bits) - 1)
+    return packed.astype(np.int64), bounds
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
