@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,9 @@ from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import Prediction, predict
 from facelsys.runtime.remesh import KERNELS
+
+# Faces from which a generation plans its rule applications on two threads.
+PARALLEL_PLAN_FACES = 100_000
 
 RULE, GENERATION = "rule", "generation"
 # Sized so a run fits in memory here (24 GiB): about 1 KB of peak memory per output face.
@@ -232,7 +236,7 @@ class Interpreter:
             ]
             if not pending:
                 break
-            groups = [self._plan(mesh, p, generation) for p in pending]
+            groups = self._plan_all(mesh, pending, generation)
             result = rewrite(mesh, groups)
             before = mesh
             mesh, next_pending = self._label(mesh, result, pending, generation)
@@ -240,6 +244,16 @@ class Interpreter:
                 self.passes.append(TracedPass(generation, before, result, tuple(pending)))
             pending = next_pending
         return mesh
+
+    def _plan_all(self, mesh: PolyMesh, pending: list[_Pending], generation: int) -> list[Rewrite]:
+        """Every pending application's rewrite plan, in order. On big meshes two threads
+        plan at once (numpy releases the GIL; plans read the mesh and write nothing
+        shared), after the per-face geometry they all read is computed once."""
+        if len(pending) < 2 or mesh.n_faces < PARALLEL_PLAN_FACES:
+            return [self._plan(mesh, p, generation) for p in pending]
+        mesh.face_normals, mesh.face_sizes, mesh.face_centroids  # noqa: B018 (computed once)
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            return list(pool.map(lambda p: self._plan(mesh, p, generation), pending))
 
     def _plan(self, mesh: PolyMesh, p: _Pending, generation: int) -> Rewrite:
         spec = get_operator(p.apply.operator)
