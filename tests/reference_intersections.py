@@ -16,7 +16,30 @@ def reference_pairs(vertices: np.ndarray, triangles: np.ndarray, eps: float) -> 
     t = len(triangles)
     i, j = np.triu_indices(t, 1)
     hit = _one_way(vertices, triangles, i, j, eps) | _one_way(vertices, triangles, j, i, eps)
-    return {(int(a), int(b)) for a, b in zip(i[hit], j[hit], strict=True)}
+    return {
+        (int(a), int(b))
+        for a, b in zip(i[hit], j[hit], strict=True)
+        if not _apart_but_one_vertex(vertices, triangles[a], triangles[b], eps)
+    }
+
+
+def _apart_but_one_vertex(vertices, a, b, eps) -> bool:
+    """Triangles sharing one vertex where one's two other corners lie more than eps on one
+    side of the other's plane: a triangle is the hull of its corners, so it meets that plane
+    only at the shared vertex and the pair cannot touch elsewhere. Decided before the edge
+    tests' intersection points, which are ill-conditioned for an edge near the other plane."""
+    shared = set(a.tolist()) & set(b.tolist())
+    if len(shared) != 1:
+        return False
+    for own, other in ((a, b), (b, a)):
+        p, q, r = vertices[other]
+        normal = np.cross(q - p, r - p)
+        normal /= np.linalg.norm(normal)
+        rest = [k for k in own.tolist() if k not in shared]
+        distance = (vertices[rest] - p) @ normal
+        if np.all(distance > eps) or np.all(distance < -eps):
+            return True
+    return False
 
 
 def _one_way(v, tris, i, j, eps) -> np.ndarray:

@@ -145,3 +145,39 @@ def test_a_near_parallel_edge_at_a_shared_vertex_is_no_intersection():
     others = [int(k) for k in a if k != shared]
     signs = {side(b, k) > 0 for k in others}
     assert len(signs) == 1 and all(side(b, k) != 0 for k in others)
+
+
+def test_an_edge_nearly_in_the_plane_of_a_triangle_at_a_shared_vertex_is_no_intersection():
+    """Found by the stateful test: two triangles meet at one vertex, a corner of one lies
+    2e-19 off the other's plane, and the reference's edge tests flagged them. The first
+    triangle's other corners lie 5e-6 on one side of the second's plane (exact rational
+    arithmetic), so they touch only at the shared vertex: the detector's answer is right."""
+    from fractions import Fraction
+
+    mesh = seeds.make_seed("octahedron")
+    steps = [
+        ("dome", [0, 1, 2], -1.917816497435526, None),
+        ("extrude", [0, 11], -2.0086189061945774, 0.3857954115147467),
+    ]
+    for op, faces, depth, scale in steps:
+        chosen = np.array(faces)
+        params: dict[str, object] = {"height": depth * mesh.face_sizes[chosen], "clamp": True}
+        if scale is not None:
+            params["scale"] = scale
+        mesh = apply_operator(mesh, op, chosen, **params).mesh
+    assert len(self_intersections(mesh)) == 0
+    triangles, _ = triangulate(mesh)
+    a, b = triangles[113], triangles[117]
+    (shared,) = set(a.tolist()) & set(b.tolist())
+    exact = {int(k): [Fraction(float(x)) for x in mesh.vertices[k]] for k in (*a, *b)}
+    p, q, r = (exact[int(k)] for k in b)
+    u, w = [x - y for x, y in zip(q, p, strict=True)], [x - y for x, y in zip(r, p, strict=True)]
+    normal = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]]
+    sides = [
+        sum(n * (x - y) for n, x, y in zip(normal, exact[int(k)], p, strict=True))
+        for k in a
+        if k != shared
+    ]
+    assert all(side > 0 for side in sides) or all(side < 0 for side in sides)
+    tol = default_tolerance(mesh.vertices)
+    assert reference_pairs(mesh.vertices, triangles, tol) == set()
