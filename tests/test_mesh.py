@@ -302,7 +302,6 @@ def test_measures_in_blocks_equal_whole_mesh_arrays(mesh: PolyMesh, block: int) 
     assert np.array_equal(measures.centroids, centroids)
     assert np.array_equal(measures.newell, newell)
     assert np.array_equal(measures.perimeters, geometry.face_sums(lengths, offsets, degree))
-    assert np.array_equal(measures.shortest_edges, np.minimum.reduceat(lengths, offsets[:-1]))
 
 
 @settings(max_examples=40, deadline=None)
@@ -317,7 +316,7 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
         mesh.vertices, mesh.face_offsets, mesh.corner_vertex, origin, block_corners=block
     )
     measures = mesh.face_measures
-    assert solid.shortest_edge == measures.shortest_edges.min()
+    assert solid.shortest_edge == mesh.corner_edge_lengths.min()
     flatness = geometry.flatness(measures.newell, measures.perimeters)
     assert solid.flattest_face == flatness.min()
     points = (

@@ -10,7 +10,6 @@ is exactly that).
 
 from __future__ import annotations
 
-import functools
 import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -155,7 +154,6 @@ class FaceMeasures:
     centroids: np.ndarray  # (F, 3) mean of the corner positions
     newell: np.ndarray  # (F, 3) Newell vectors (twice the vector area)
     perimeters: np.ndarray  # (F,) sum of edge lengths
-    shortest_edges: np.ndarray  # (F,) length of each face's shortest edge
 
 
 @dataclass(frozen=True)
@@ -174,7 +172,7 @@ def measure_faces(
     corner_vertex: np.ndarray,
     block_corners: int = MEASURE_BLOCK_CORNERS,
 ) -> FaceMeasures:
-    """Centroids, Newell vectors and edge lengths of every face, block by block of faces.
+    """Centroids, Newell vectors and perimeters of every face, block by block of faces.
 
     The whole-mesh per-corner arrays (positions and edge vectors: 48 bytes a corner each)
     would be allocated, touched once and dropped; in blocks they stay small and are reused,
@@ -185,13 +183,11 @@ def measure_faces(
     centroids = np.empty((n_faces, 3))
     newell = np.empty((n_faces, 3))
     perimeters = np.empty(n_faces)
-    shortest = np.empty(n_faces)
     for f0, f1, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
-        shortest[f0:f1] = block.shortest_edges()
         perimeters[f0:f1] = block.perimeters()
         centroids[f0:f1] = block.centroids()
         newell[f0:f1] = block.newell()
-    return FaceMeasures(centroids, newell, perimeters, shortest)
+    return FaceMeasures(centroids, newell, perimeters)
 
 
 def measure_solid(
@@ -231,12 +227,6 @@ class _Block:
         self.edges = _block_edge_vectors(xyz, offsets, degree)
         self.lengths = edge_lengths(self.edges)
         self._centroids: np.ndarray | None = None
-
-    def shortest_edges(self) -> np.ndarray:
-        if self.degree is not None and self.degree <= 8:  # strided, like `face_sums`
-            d = self.degree
-            return functools.reduce(np.minimum, [self.lengths[k::d] for k in range(d)])
-        return np.minimum.reduceat(self.lengths, self.offsets[:-1])
 
     def perimeters(self) -> np.ndarray:
         return face_sums(self.lengths, self.offsets, self.degree)

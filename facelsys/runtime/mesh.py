@@ -264,8 +264,8 @@ class PolyMesh:
 
     @cached_property
     def face_measures(self) -> geometry.FaceMeasures:
-        """Centroids, Newell vectors, perimeters, shortest edges: computed in blocks, so no
-        per-corner array is kept for them."""
+        """Centroids, Newell vectors, perimeters: computed in blocks, so no per-corner array
+        is kept for them."""
         return geometry.measure_faces(self.vertices, self.face_offsets, self.corner_vertex)
 
     @cached_property
