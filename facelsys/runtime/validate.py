@@ -349,11 +349,15 @@ def validate(
     else:
         bad_vertices = np.flatnonzero(used & ~np.isfinite(mesh.vertices).all(axis=1))
     finite_ok = len(bad_vertices) == 0
+    # One worker beside the edge pairing and the fan walk (numpy releases the GIL): the
+    # repeated-vertex check, then the geometry, which writes nothing of face size, so it
+    # adds little to the edge sort's memory peak.
+    worker = ThreadPoolExecutor(max_workers=1)
+    repeated_vertex = worker.submit(_faces_with_repeated_vertex, mesh)
     if finite_ok:
-        # The geometry runs beside all the connectivity checks (numpy releases the GIL); it
-        # writes nothing of face size, so it adds little to the edge sort's memory peak.
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        geometry = _in_background(lambda: mesh.solid_measures)
+        geometry = worker.submit(lambda: mesh.solid_measures)
+    worker.shutdown(wait=False)
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -378,7 +382,8 @@ def validate(
         )
     )
 
-    repeated = _faces_with_repeated_vertex(mesh)
+    edge_checks = _edge_checks(mesh)  # the edge pairing, while the worker checks faces
+    repeated = repeated_vertex.result()
     checks.append(
         Check("repeated_vertex", True, "no face visits a vertex twice")
         if len(repeated) == 0
@@ -402,7 +407,7 @@ def validate(
         )
     )
 
-    checks.extend(_edge_checks(mesh))
+    checks.extend(edge_checks)
     edges_ok = topo.is_closed_manifold_edges
     if edges_ok and len(repeated) == 0:
         # The components of the vertex graph, right on a manifold, are found beside the fan
