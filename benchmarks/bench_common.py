@@ -12,8 +12,10 @@ from typing import Any
 
 
 def keep_memory() -> bool:
-    """Keep freed memory mapped in the process, as the CLI does (no munmap, no trim), so a
-    benchmark times compute, not page faults on fresh memory. False off glibc."""
+    """Keep freed memory mapped in the process (no munmap, no trim), so a benchmark times
+    compute, not page faults on fresh memory. False off glibc. (The CLI also turns numpy's
+    huge pages off, see facelsys/memory.py; these peer benchmarks leave them on, so their
+    figures stay comparable with earlier runs.)"""
     from facelsys.memory import keep_freed_memory
 
     return keep_freed_memory()

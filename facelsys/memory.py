@@ -41,19 +41,12 @@ def keep_freed_memory() -> bool:
     )
 
 
-def avoid_huge_pages() -> bool:
+def avoid_huge_pages() -> None:
     """Stop numpy from asking for transparent huge pages (`madvise(MADV_HUGEPAGE)`) on its
-    big arrays, as `NUMPY_MADVISE_HUGEPAGE=0` would at import. False where numpy has no such
-    switch."""
-    try:
-        from numpy._core.multiarray import _set_madvise_hugepage
-    except ImportError:  # numpy 1.x
-        try:
-            from numpy.core.multiarray import _set_madvise_hugepage
-        except ImportError:
-            return False
+    big arrays, as `NUMPY_MADVISE_HUGEPAGE=0` would at import."""
+    from numpy._core.multiarray import _set_madvise_hugepage
+
     _set_madvise_hugepage(False)
-    return True
 
 
 def available_bytes() -> int | None:

@@ -15,8 +15,14 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="gl
 
 
 def _run(code: str) -> dict:
+    import os
+
     out = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, check=True
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "NUMPY_MADVISE_HUGEPAGE": "1"},  # numpy's default, whatever is set
     )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -67,4 +73,4 @@ def test_policy_turns_numpy_huge_pages_off() -> None:
     print(json.dumps({"before": before, "after": _get_madvise_hugepage()}))
     """
     )
-    assert result["after"] is False
+    assert result["before"] is True and result["after"] is False

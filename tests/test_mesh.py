@@ -347,7 +347,8 @@ def test_replacing_labels_checks_them_and_shares_the_topology() -> None:
         cube.replace(corner_vertex=cube.corner_vertex + 100)
 
 
-@pytest.mark.parametrize("index_bits", [13, 40])  # a 32-bit and a 64-bit packed word
+# A 32-bit word, one whose top bucket's end needs bit 32 (so a 64-bit word), a 64-bit word.
+@pytest.mark.parametrize("index_bits", [13, 26, 40])
 def test_bucket_order_is_the_stable_argsort(index_bits: int) -> None:
     from facelsys.runtime.topology import _bucket_order
 

@@ -196,3 +196,41 @@ def test_operated_meshes_keep_their_topology(mesh: PolyMesh) -> None:
     report = validate(mesh)
     for name in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected", "euler"):
         assert report.check(name).ok, str(report)
+
+
+def test_a_two_gon_leaves_the_fan_walk_not_run() -> None:
+    """A 2-gon is a one-corner fan, which the fan walk assumes away: with a 2-gon in the
+    mesh the vertex check is not run (never passed), and the pieces are counted apart."""
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    mesh = PolyMesh.from_faces(vertices, [[0, 1], [0, 2, 3], [0, 3, 2]])
+    report = validate(mesh)
+    assert report.check("face_degree").ok is False
+    assert report.check("vertex_manifold").ok is None
+    assert report.check("connected").ok is False and report.components == 2
+    assert report.check("euler").ok is None
+
+
+def test_faces_too_big_to_measure_count_as_without_area() -> None:
+    """A cube 1e200 wide: its areas overflow to NaN ratios, which must fail zero_area (a
+    minimum that skipped NaN would pass it)."""
+    cube = seeds.cube()
+    with np.errstate(over="ignore", invalid="ignore"):
+        report = validate(cube.replace(vertices=cube.vertices * 1e200))
+    assert report.check("zero_area").ok is False
+    assert sorted(report.check("zero_area").faces.tolist()) == list(range(6))
+
+
+def test_no_worker_outlives_validate(monkeypatch: pytest.MonkeyPatch) -> None:
+    """When a check raises, the validator's worker threads are waited for, not left running."""
+    import threading
+
+    from facelsys.runtime import validate as validate_module
+
+    def broken(mesh):
+        raise RuntimeError("a bug in a check")
+
+    monkeypatch.setattr(validate_module, "_edge_checks", broken)
+    before = {t.ident for t in threading.enumerate()}
+    with pytest.raises(RuntimeError, match="a bug in a check"):
+        validate(seeds.make_seed("torus", 40, 30))
+    assert {t.ident for t in threading.enumerate() if t.is_alive()} <= before

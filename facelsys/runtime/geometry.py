@@ -130,10 +130,13 @@ def unit_normals(newell: np.ndarray) -> np.ndarray:
 
 def flatness(newell: np.ndarray, perimeters: np.ndarray) -> np.ndarray:
     """(F,) area / perimeter^2 of each face: scale-free, 1/16 for a square, 0 for a face
-    without area (or without perimeter)."""
+    without area or perimeter, and 0 where the ratio overflows to NaN (coordinates near
+    1e154 and beyond): such a face cannot be shown to have an area."""
     area = 0.5 * row_norms(newell)
     squared = perimeters * perimeters
-    return np.divide(area, squared, out=np.zeros_like(area), where=squared > 0)
+    ratio = np.divide(area, squared, out=np.zeros_like(area), where=squared > 0)
+    ratio[np.isnan(ratio)] = 0.0
+    return ratio
 
 
 def edge_lengths(edge_xyz: np.ndarray) -> np.ndarray:

@@ -280,7 +280,8 @@ class Topology:
     @cached_property
     def pinched_vertices(self) -> np.ndarray:
         """Vertices whose corners form more than one fan ("bowtie" vertices); needs closed
-        edges and faces that visit no vertex twice (the validator checks both first).
+        edges and faces of 3 or more corners that visit no vertex twice (the validator checks
+        all three first).
 
         Walks the swing cycle from one corner of every vertex at once, vertices of one
         valence k together for k - 1 steps (no compaction between steps), so each corner is
@@ -288,9 +289,9 @@ class Topology:
         is pinched when its walk comes back before it has seen all its corners. Meshes with
         many distinct high valences fall back to pointer jumping.
 
-        A fan of one corner c would have swing(c) = c: the face of c would visit the vertex
-        after c again before c, a repeated vertex. So fans have two corners or more, and
-        vertices of valence 2 and 3 are not walked."""
+        A fan of one corner c would have swing(c) = c: the corners before and after c in its
+        face would sit at one vertex, so the face would be a 2-gon or visit that vertex twice.
+        So fans have two corners or more, and vertices of valence 2 and 3 are not walked."""
         valence = self.vertex_valence
         vertices_of_valence = np.bincount(valence)
         valences = np.flatnonzero(vertices_of_valence)
@@ -416,7 +417,7 @@ def sort_edge_keys(
 
     The corner id is packed under the key so a plain SIMD `np.sort` does the work (an argsort
     is 6-9x slower). When key and id need more than `max_bits`, corners are first bucketed by
-    the top bits of `low` with a 16-bit radix sort, which frees those bits, and each bucket is
+    the top bits of `low` (see `_bucket_order`), which frees those bits, and each bucket is
     sorted the same way.
     """
     n = len(low)
@@ -465,7 +466,8 @@ def _bucket_order(
     """The stable order of `bucket` values (< 2**bucket_bits) and where each bucket starts
     in it (2**bucket_bits + 1 bounds): bucket and index packed into one unsigned word and
     sorted by SIMD `np.sort`, about twice as fast as numpy's 16-bit radix argsort."""
-    word = np.uint32 if bucket_bits + index_bits <= 32 else np.uint64
+    # Strictly below 32 bits: the bound after the last bucket, 2**(bucket + index bits), must fit.
+    word = np.uint32 if bucket_bits + index_bits < 32 else np.uint64
     packed = bucket.astype(word)
     packed <<= word(index_bits)
     packed |= np.arange(len(bucket), dtype=word)

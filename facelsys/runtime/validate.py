@@ -22,10 +22,9 @@ A check that depends on an earlier failed one is reported as not run, never as p
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -37,7 +36,6 @@ from facelsys.runtime.mesh import PolyMesh
 from facelsys.wording import plural
 
 EXAMPLES_SHOWN = 8
-T = TypeVar("T")
 
 # The checks about connectivity alone: an operator or scheme keeps all of these by construction,
 # whatever its parameters (the geometric ones can fail for degenerate settings).
@@ -321,19 +319,22 @@ def _edge_checks(mesh: PolyMesh) -> list[Check]:
     return checks
 
 
-def _in_background(function: Callable[..., T], *args: Any) -> Future[T]:
-    """Start `function(*args)` on a thread of its own; the future holds its result."""
-    pool = ThreadPoolExecutor(max_workers=1)
-    try:
-        return pool.submit(function, *args)
-    finally:
-        pool.shutdown(wait=False)
-
-
 def validate(
     mesh: PolyMesh, *, edge_tolerance: float = 1e-9, area_tolerance: float = 1e-12
 ) -> ValidationReport:
     """Run every check on `mesh` and return the report (never raises on a bad mesh)."""
+    # Two workers beside the main thread's edge pairing and fan walk (numpy releases the
+    # GIL): the repeated-vertex check, the geometry, the components. None outlives the call.
+    workers = ThreadPoolExecutor(max_workers=2)
+    try:
+        return _validate(mesh, workers, edge_tolerance, area_tolerance)
+    finally:
+        workers.shutdown(wait=True, cancel_futures=True)
+
+
+def _validate(
+    mesh: PolyMesh, workers: ThreadPoolExecutor, edge_tolerance: float, area_tolerance: float
+) -> ValidationReport:
     topo = mesh.topology
     checks: list[Check] = []
     n_faces = mesh.n_faces
@@ -349,15 +350,10 @@ def validate(
     else:
         bad_vertices = np.flatnonzero(used & ~np.isfinite(mesh.vertices).all(axis=1))
     finite_ok = len(bad_vertices) == 0
-    # One worker beside the edge pairing and the fan walk (numpy releases the GIL): the
-    # repeated-vertex check, then the geometry, which writes nothing of face size, so it
-    # adds little to the edge sort's memory peak.
-    worker = ThreadPoolExecutor(max_workers=1)
-    repeated_vertex = worker.submit(_faces_with_repeated_vertex, mesh)
-    if finite_ok:
+    repeated_vertex = workers.submit(_faces_with_repeated_vertex, mesh)
+    if finite_ok:  # the geometry writes nothing of face size: little on top of the edge sort
         diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        geometry = worker.submit(lambda: mesh.solid_measures)
-    worker.shutdown(wait=False)
+        geometry = workers.submit(lambda: mesh.solid_measures)
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -409,10 +405,11 @@ def validate(
 
     checks.extend(edge_checks)
     edges_ok = topo.is_closed_manifold_edges
-    if edges_ok and len(repeated) == 0:
+    fans_walkable = edges_ok and len(repeated) == 0 and len(small) == 0
+    if fans_walkable:
         # The components of the vertex graph, right on a manifold, are found beside the fan
         # walk that decides whether it is one.
-        manifold_components = _in_background(_component_labels, mesh, True)
+        manifold_components = workers.submit(_component_labels, mesh, True)
         pinched = topo.pinched_vertices
         checks.append(
             Check("vertex_manifold", True, "one fan of faces around every vertex")
@@ -427,13 +424,18 @@ def validate(
         )
         vertex_ok = len(pinched) == 0
     else:
-        checks.append(_skipped("vertex_manifold", "needs closed, manifold, oriented edges"))
+        checks.append(
+            _skipped(
+                "vertex_manifold",
+                "needs closed, manifold, oriented edges and faces of 3 or more distinct corners",
+            )
+        )
         vertex_ok = False
 
     if vertex_ok:
         n_components, face_component = manifold_components.result()
     else:
-        if edges_ok and len(repeated) == 0:
+        if fans_walkable:
             manifold_components.result()  # wrong for a pinched mesh; let it end first
         n_components, face_component = _component_labels(mesh, False)
     if n_components == 1:

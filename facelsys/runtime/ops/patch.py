@@ -334,12 +334,11 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
 
     out_offsets = np.zeros(n_faces + 1, dtype=np.int64)
     np.cumsum(out_degree, out=out_offsets[1:])
-    attrs = {
-        name: frozen(values[out_parent])
+    attrs = {  # the lineage is made anew above, not gathered from the parents
+        name: frozen(out_lineage) if name == LINEAGE else frozen(values[out_parent])
         for name, values in mesh.face_attrs.items()
-        if name != LINEAGE  # made anew above
     }
-    attrs[LINEAGE] = frozen(out_lineage)
+    attrs.setdefault(LINEAGE, frozen(out_lineage))
     new_mesh = PolyMesh(
         frozen(vertices),
         frozen(out_offsets),
