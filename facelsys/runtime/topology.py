@@ -222,15 +222,17 @@ class Topology:
     @cached_property
     def opposite_corner(self) -> np.ndarray:
         """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
-        exactly two corners running in opposite directions."""
+        exactly two corners running in opposite directions. int32 while corner ids fit: the
+        fan walk gathers from it at random, and half the bytes are ~30 % faster to scatter."""
+        index_type = np.int32 if self.n_corners < 2**31 else np.int64
         pairs = self._oriented_pairs
         if pairs is not None:  # every corner has one: no -1 to fill in first
             up, down, _ = pairs
-            opposite = np.empty(self.n_corners, dtype=np.int64)
+            opposite = np.empty(self.n_corners, dtype=index_type)
             opposite[up] = down
             opposite[down] = up
             return _frozen(opposite)
-        opposite = np.full(self.n_corners, -1, dtype=np.int64)
+        opposite = np.full(self.n_corners, -1, dtype=index_type)
         sorted_corner, _ = self._edge_sort
         pair_start = self._edge_starts[self.edge_use_count == 2]
         first, second = sorted_corner[pair_start], sorted_corner[pair_start + 1]

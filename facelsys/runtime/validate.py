@@ -352,8 +352,7 @@ def _validate(
     finite_ok = len(bad_vertices) == 0
     repeated_vertex = workers.submit(_faces_with_repeated_vertex, mesh)
     if finite_ok:  # the geometry writes nothing of face size: little on top of the edge sort
-        diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        geometry = workers.submit(lambda: mesh.solid_measures)
+        geometry = workers.submit(lambda: mesh.solid_measures)  # and the bounds it centres on
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -487,6 +486,7 @@ def _validate(
     volume: float | None = None
     if finite_ok:
         solid = geometry.result()
+        diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
         min_length = edge_tolerance * diagonal
         if not solid.shortest_edge < min_length:
             checks.append(
