@@ -102,74 +102,26 @@ def test_a_face_no_height_can_clear_is_named():
     assert sorted(caught.value.faces.tolist()) == list(range(6))
 
 
-def test_a_near_parallel_edge_at_a_shared_vertex_is_no_intersection():
-    """Found by the stateful test: the reference flagged triangles that only meet at a shared
-    vertex, because one's edge runs 1e-4 rad outside the other in its plane and the
-    reference's segment-plane intersection point is then ill-conditioned. Exact rational
-    arithmetic settles it: the detector's answer (nothing) is right."""
-    from fractions import Fraction
-
-    mesh = seeds.make_seed("prism")
-    steps = [
-        ("extrude", list(range(8)), -1.9375, 0.9609375),
-        ("stellate", [1], 1.0, None),
-        ("extrude", [0], -1.75, 0.3),
-    ]
+def _clamped_steps(seed: str, steps) -> tuple:
+    """The mesh after clamped (operator, faces, depth in sizes, scale) steps, triangulated."""
+    mesh = seeds.make_seed(seed)
     for op, faces, depth, scale in steps:
         chosen = np.array(faces)
         params: dict[str, object] = {"height": depth * mesh.face_sizes[chosen], "clamp": True}
         if scale is not None:
             params["scale"] = scale
         mesh = apply_operator(mesh, op, chosen, **params).mesh
-    assert len(self_intersections(mesh)) == 0
     triangles, _ = triangulate(mesh)
-    a, b = triangles[94], triangles[100]
-    (shared,) = set(a.tolist()) & set(b.tolist())
-    exact = {int(k): [Fraction(float(x)) for x in mesh.vertices[k]] for k in (*a, *b)}
-
-    def sub(p, q):
-        return [x - y for x, y in zip(p, q, strict=True)]
-
-    def cross(p, q):
-        return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
-
-    def dot(p, q):
-        return sum(x * y for x, y in zip(p, q, strict=True))
-
-    def side(tri, k):  # exact signed volume of k against tri's plane
-        p, q, r = (exact[int(v)] for v in tri)
-        return dot(cross(sub(q, p), sub(r, p)), sub(exact[int(k)], p))
-
-    # a's other corners lie strictly on one side of b's plane, so a meets b's plane only at
-    # the shared vertex, and so does b's triangle meet a: no contact beyond it.
-    others = [int(k) for k in a if k != shared]
-    signs = {side(b, k) > 0 for k in others}
-    assert len(signs) == 1 and all(side(b, k) != 0 for k in others)
+    return mesh, triangles
 
 
-def test_an_edge_nearly_in_the_plane_of_a_triangle_at_a_shared_vertex_is_no_intersection():
-    """Found by the stateful test: two triangles meet at one vertex, a corner of one lies
-    2e-19 off the other's plane, and the reference's edge tests flagged them. The first
-    triangle's other corners lie 5e-6 on one side of the second's plane (exact rational
-    arithmetic), so they touch only at the shared vertex: the detector's answer is right."""
+def _apart_but_the_shared_vertex(vertices: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Exactly (rational arithmetic): triangles a and b share one vertex, and a's other
+    corners lie strictly on one side of b's plane, so they meet only at that vertex."""
     from fractions import Fraction
 
-    mesh = seeds.make_seed("octahedron")
-    steps = [
-        ("dome", [0, 1, 2], -1.917816497435526, None),
-        ("extrude", [0, 11], -2.0086189061945774, 0.3857954115147467),
-    ]
-    for op, faces, depth, scale in steps:
-        chosen = np.array(faces)
-        params: dict[str, object] = {"height": depth * mesh.face_sizes[chosen], "clamp": True}
-        if scale is not None:
-            params["scale"] = scale
-        mesh = apply_operator(mesh, op, chosen, **params).mesh
-    assert len(self_intersections(mesh)) == 0
-    triangles, _ = triangulate(mesh)
-    a, b = triangles[113], triangles[117]
     (shared,) = set(a.tolist()) & set(b.tolist())
-    exact = {int(k): [Fraction(float(x)) for x in mesh.vertices[k]] for k in (*a, *b)}
+    exact = {int(k): [Fraction(float(x)) for x in vertices[k]] for k in (*a, *b)}
     p, q, r = (exact[int(k)] for k in b)
     u, w = [x - y for x, y in zip(q, p, strict=True)], [x - y for x, y in zip(r, p, strict=True)]
     normal = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]]
@@ -178,6 +130,35 @@ def test_an_edge_nearly_in_the_plane_of_a_triangle_at_a_shared_vertex_is_no_inte
         for k in a
         if k != shared
     ]
-    assert all(side > 0 for side in sides) or all(side < 0 for side in sides)
+    return all(side > 0 for side in sides) or all(side < 0 for side in sides)
+
+
+def test_a_near_parallel_edge_at_a_shared_vertex_is_no_intersection():
+    """Found by the stateful test: the reference flagged triangles that only meet at a shared
+    vertex, because one's edge runs 1e-4 rad outside the other in its plane and the
+    reference's segment-plane intersection point is then ill-conditioned. Exact rational
+    arithmetic settles it: the detector's answer (nothing) is right."""
+    steps = [
+        ("extrude", list(range(8)), -1.9375, 0.9609375),
+        ("stellate", [1], 1.0, None),
+        ("extrude", [0], -1.75, 0.3),
+    ]
+    mesh, triangles = _clamped_steps("prism", steps)
+    assert len(self_intersections(mesh)) == 0
+    assert _apart_but_the_shared_vertex(mesh.vertices, triangles[94], triangles[100])
+
+
+def test_an_edge_nearly_in_the_plane_of_a_triangle_at_a_shared_vertex_is_no_intersection():
+    """Found by the stateful test: two triangles meet at one vertex, a corner of one lies
+    2e-19 off the other's plane, and the reference's edge tests flagged them. The first
+    triangle's other corners lie 5e-6 on one side of the second's plane (exact rational
+    arithmetic), so they touch only at the shared vertex: the detector's answer is right."""
+    steps = [
+        ("dome", [0, 1, 2], -1.917816497435526, None),
+        ("extrude", [0, 11], -2.0086189061945774, 0.3857954115147467),
+    ]
+    mesh, triangles = _clamped_steps("octahedron", steps)
+    assert len(self_intersections(mesh)) == 0
+    assert _apart_but_the_shared_vertex(mesh.vertices, triangles[113], triangles[117])
     tol = default_tolerance(mesh.vertices)
     assert reference_pairs(mesh.vertices, triangles, tol) == set()
