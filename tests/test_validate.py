@@ -210,12 +210,13 @@ def test_a_two_gon_leaves_the_fan_walk_not_run() -> None:
     assert report.check("euler").ok is None
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered", "ignore:invalid value encountered")
 def test_faces_too_big_to_measure_count_as_without_area() -> None:
     """A cube 1e200 wide: its areas overflow to NaN ratios, which must fail zero_area (a
-    minimum that skipped NaN would pass it)."""
+    minimum that skipped NaN would pass it). (The overflow warnings come from the geometry
+    worker thread, which np.errstate in this one would not reach.)"""
     cube = seeds.cube()
-    with np.errstate(over="ignore", invalid="ignore"):
-        report = validate(cube.replace(vertices=cube.vertices * 1e200))
+    report = validate(cube.replace(vertices=cube.vertices * 1e200))
     assert report.check("zero_area").ok is False
     assert sorted(report.check("zero_area").faces.tolist()) == list(range(6))
 
