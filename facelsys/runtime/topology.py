@@ -302,8 +302,9 @@ class Topology:
         self._require_closed_edges("pinched_vertices")
         swing = self.__dict__.get("swing")
         swing_of = swing.__getitem__ if swing is not None else self._swing_of
-        any_corner = np.empty(self.n_vertices, dtype=np.int64)
-        any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=np.int64)
+        corner_type = np.int32 if self.n_corners < 2**31 else np.int64
+        any_corner = np.empty(self.n_vertices, dtype=corner_type)
+        any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=corner_type)
         key_type = np.uint8 if len(vertices_of_valence) <= 256 else np.uint16
         by_valence = np.argsort(valence.astype(key_type), kind="stable")  # a radix sort
         group_end = np.cumsum(vertices_of_valence)

@@ -194,9 +194,9 @@ def _duplicate_faces(mesh: PolyMesh, faces: np.ndarray) -> list[tuple[int, int]]
     return pairs
 
 
-def _row_offsets(rows: np.ndarray, n_rows: int) -> np.ndarray:
-    """(n_rows + 1,) CSR offsets of sorted row ids."""
-    offsets = np.zeros(n_rows + 1, dtype=np.int64)
+def _row_offsets(rows: np.ndarray, n_rows: int, dtype: type = np.int64) -> np.ndarray:
+    """(n_rows + 1,) CSR offsets of sorted row ids, of `dtype` (wide enough for len(rows))."""
+    offsets = np.zeros(n_rows + 1, dtype=dtype)
     np.cumsum(np.bincount(rows, minlength=n_rows), out=offsets[1:])
     return offsets
 
@@ -212,12 +212,13 @@ def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
         index_type = np.int32 if mesh.n_vertices < 2**31 else np.int64
         # Edges come in key order, so sorted by their low vertex: CSR rows as they are.
         low, high = topo.edge_vertex_columns(index_type)
-        row_offsets = _row_offsets(low, mesh.n_vertices).astype(index_type)
+        row_offsets = _row_offsets(low, mesh.n_vertices, index_type)
+        del low  # before scipy's copies: this runs at the validator's memory peak
         graph = csr_matrix(
-            (np.ones(len(low), np.int8), high, row_offsets),
+            (np.ones(len(high), np.int8), high, row_offsets),
             shape=(mesh.n_vertices, mesh.n_vertices),
         )
-        del low, high
+        del high
         count, vertex_labels = connected_components(graph, directed=False)
         face_labels = vertex_labels[mesh.corner_vertex[mesh.face_offsets[:-1]]]
         if count > 1:  # unused vertices form pieces of their own: renumber the used ones
@@ -365,7 +366,10 @@ def _validate(
         )
     )
 
-    small = np.flatnonzero(topo.face_degree < 3)
+    if (topo.uniform_degree or 0) >= 3:  # all triangles, all quads, ...: no degree array
+        small = np.zeros(0, dtype=np.int64)
+    else:
+        small = np.flatnonzero(topo.face_degree < 3)
     checks.append(
         Check("face_degree", True, "every face has >= 3 corners")
         if len(small) == 0
