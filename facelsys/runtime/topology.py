@@ -115,8 +115,7 @@ class Topology:
         if self.n_corners == 0 or self.n_corners % 2:
             return None
         # Vertex ids in int32 where they fit: half the memory and bandwidth of every gather.
-        index_type = np.int32 if self.n_vertices < 2**31 else np.int64
-        tail = self.corner_vertex.astype(index_type, copy=False)
+        tail = self.corner_vertex.astype(index_type(self.n_vertices), copy=False)
         head = self.step_within_faces(tail, 1)
         up = np.flatnonzero(tail < head)
         if 2 * len(up) != self.n_corners:
@@ -224,15 +223,15 @@ class Topology:
         """(C,) the corner of the reverse directed edge, -1 where the edge is not shared by
         exactly two corners running in opposite directions. int32 while corner ids fit: the
         fan walk gathers from it at random, and half the bytes are ~30 % faster to scatter."""
-        index_type = np.int32 if self.n_corners < 2**31 else np.int64
+        corner_type = index_type(self.n_corners)
         pairs = self._oriented_pairs
         if pairs is not None:  # every corner has one: no -1 to fill in first
             up, down, _ = pairs
-            opposite = np.empty(self.n_corners, dtype=index_type)
+            opposite = np.empty(self.n_corners, dtype=corner_type)
             opposite[up] = down
             opposite[down] = up
             return _frozen(opposite)
-        opposite = np.full(self.n_corners, -1, dtype=index_type)
+        opposite = np.full(self.n_corners, -1, dtype=corner_type)
         sorted_corner, _ = self._edge_sort
         pair_start = self._edge_starts[self.edge_use_count == 2]
         first, second = sorted_corner[pair_start], sorted_corner[pair_start + 1]
@@ -302,7 +301,7 @@ class Topology:
         self._require_closed_edges("pinched_vertices")
         swing = self.__dict__.get("swing")
         swing_of = swing.__getitem__ if swing is not None else self._swing_of
-        corner_type = np.int32 if self.n_corners < 2**31 else np.int64
+        corner_type = index_type(self.n_corners)
         any_corner = np.empty(self.n_vertices, dtype=corner_type)
         any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=corner_type)
         key_type = np.uint8 if len(vertices_of_valence) <= 256 else np.uint16
@@ -384,6 +383,12 @@ class Topology:
             raise TopologyError(
                 f"{what} needs every edge shared by exactly two consistently oriented faces"
             )
+
+
+def index_type(count: int) -> type:
+    """int32 for ids below `count` where they fit (half the memory and bandwidth of int64
+    in gathers and scatters), else int64."""
+    return np.int32 if count < 2**31 else np.int64
 
 
 def uniform_degree(face_offsets: np.ndarray) -> int | None:

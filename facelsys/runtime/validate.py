@@ -33,6 +33,7 @@ from scipy.sparse.csgraph import connected_components
 from facelsys.errors import MeshValidityError
 from facelsys.runtime.geometry import flatness
 from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.topology import index_type
 from facelsys.wording import plural
 
 EXAMPLES_SHOWN = 8
@@ -209,10 +210,10 @@ def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     so pieces touching at a pinched vertex or a crowded edge still count apart."""
     topo = mesh.topology
     if manifold:
-        index_type = np.int32 if mesh.n_vertices < 2**31 else np.int64
+        vertex_type = index_type(mesh.n_vertices)
         # Edges come in key order, so sorted by their low vertex: CSR rows as they are.
-        low, high = topo.edge_vertex_columns(index_type)
-        row_offsets = _row_offsets(low, mesh.n_vertices, index_type)
+        low, high = topo.edge_vertex_columns(vertex_type)
+        row_offsets = _row_offsets(low, mesh.n_vertices, vertex_type)
         del low  # before scipy's copies: this runs at the validator's memory peak
         graph = csr_matrix(
             (np.ones(len(high), np.int8), high, row_offsets),
