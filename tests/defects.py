@@ -99,6 +99,15 @@ def repeated_vertex_mesh() -> PolyMesh:
     return PolyMesh.from_faces(v, faces)
 
 
+def loop_edges_cube() -> PolyMesh:
+    """Two faces with a corner repeated in place: each makes an edge from a vertex to itself,
+    its own reverse, so the two loops pair up no edge however they are counted."""
+    v, faces = _cube_faces()
+    faces[0] = [faces[0][0], *faces[0]]
+    faces[1] = [faces[1][0], *faces[1]]
+    return PolyMesh.from_faces(v, faces)
+
+
 def unused_vertex_cube() -> PolyMesh:
     v, faces = _cube_faces()
     return PolyMesh.from_faces(np.concatenate([v, [(9.0, 9.0, 9.0)]]), faces)

@@ -106,8 +106,9 @@ def test_corner_topology_laws(mesh: PolyMesh) -> None:
     # Swing stays at the vertex; orbits list each vertex's corners once, in swing order.
     assert np.array_equal(cv[topo.swing], cv)
     assert topo.pinched_vertices.tolist() == []
-    low, high = topo.edge_vertex_columns(np.int32)
-    assert np.array_equal(np.stack([low, high], axis=1), topo.edge_vertices)
+    offsets, neighbours = topo.vertex_graph
+    tails = np.repeat(np.arange(mesh.n_vertices), np.diff(offsets))
+    assert np.array_equal(np.unique(np.stack([tails, neighbours], 1), axis=0), np.unique(np.concatenate([ev, ev[:, ::-1]]), axis=0))
     offsets, ordered = topo.vertex_corner_offsets, topo.vertex_corners
     assert np.array_equal(np.sort(ordered), c)
     assert np.array_equal(np.diff(offsets), topo.vertex_valence)
@@ -236,7 +237,7 @@ def _general_topology(mesh: PolyMesh):
     from facelsys.runtime.topology import Topology
 
     topo = Topology(mesh.face_offsets, mesh.corner_vertex, mesh.n_vertices)
-    topo.__dict__["_oriented_pairs"] = None
+    topo.__dict__["_adjacency"] = None
     return topo
 
 
@@ -244,20 +245,27 @@ def _general_topology(mesh: PolyMesh):
 @given(closed_meshes())
 def test_oriented_pairing_agrees_with_the_general_edge_search(mesh: PolyMesh) -> None:
     fast, general = mesh.topology, _general_topology(mesh)
-    assert fast._oriented_pairs is not None
+    assert fast._adjacency is not None
     assert fast.n_edges == general.n_edges
     for name in ("edge_of_corner", "edge_corner", "edge_vertices", "opposite_corner", "swing"):
         assert np.array_equal(getattr(fast, name), getattr(general, name)), name
 
 
 @pytest.mark.parametrize(
-    "defect", ["open_cube", "flipped_face_cube", "cubes_sharing_edge", "duplicated_face_cube"]
+    "defect",
+    [
+        "open_cube",
+        "flipped_face_cube",
+        "cubes_sharing_edge",
+        "duplicated_face_cube",
+        "loop_edges_cube",
+    ],
 )
 def test_broken_edges_fall_back_to_the_general_search(defect: str) -> None:
     import defects
 
     topo = getattr(defects, defect)().topology
-    assert topo._oriented_pairs is None
+    assert topo._adjacency is None
     assert not topo.is_closed_manifold_edges
     assert np.any(topo.opposite_corner < 0)
 

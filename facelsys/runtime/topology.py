@@ -15,15 +15,13 @@ Every array is computed once, by sorting or gathering, never by a Python loop ov
 from __future__ import annotations
 
 import itertools
-from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from scipy.sparse import csr_array
 
 from facelsys.errors import TopologyError
-
-# Elements per block where a whole-array temporary is not worth its memory.
-_BLOCK = 1 << 20
 
 # Most walking steps (the sum of the distinct vertex valences) for which `pinched_vertices`
 # walks fans step by step: each step is a few whole-array calls on the vertices of one valence.
@@ -33,6 +31,35 @@ _MAX_WALK = 4096
 def _pointer_rounds(max_cycle: int) -> int:
     """Pointer-jumping rounds that cover a cycle of `max_cycle` elements."""
     return max(1, int(max_cycle - 1).bit_length())
+
+
+@dataclass(frozen=True)
+class VertexAdjacency:
+    """The directed edges of a closed oriented mesh grouped by tail vertex (CSR, heads
+    ascending within a row): entry k runs from its row's vertex to `heads[k]` in corner
+    `corner[k]` and back in corner `reverse_corner[k]`. Every edge is listed from both ends,
+    so `offsets` and `heads` are also the vertex graph."""
+
+    offsets: np.ndarray
+    heads: np.ndarray
+    corner: np.ndarray
+    reverse_corner: np.ndarray
+
+    @cached_property
+    def tails(self) -> np.ndarray:
+        """The row (tail vertex) of each entry."""
+        n_vertices = len(self.offsets) - 1
+        return np.repeat(np.arange(n_vertices, dtype=self.heads.dtype), np.diff(self.offsets))
+
+    @cached_property
+    def upper(self) -> np.ndarray:
+        """The entries running up (tail < head): each undirected edge once, in key order."""
+        return self.tails < self.heads
+
+    @cached_property
+    def edge_corners(self) -> tuple[np.ndarray, np.ndarray]:
+        """The corners running up and down each undirected edge, edges in key order."""
+        return self.corner[self.upper], self.reverse_corner[self.upper]
 
 
 class Topology:
@@ -104,35 +131,42 @@ class Topology:
 
     # -- edges ---------------------------------------------------------------------------
     @cached_property
-    def _oriented_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """For a mesh whose every edge is used once in each direction (any valid closed
-        oriented mesh): the corners running up (tail < head) and down, both ordered by edge
-        key, and the keys; None otherwise (the general search in `_edge_sort` then applies).
+    def _adjacency(self) -> VertexAdjacency | None:
+        """The vertex adjacency of a mesh whose every directed edge is used once and reversed
+        once (any valid closed oriented mesh), or None otherwise (the general search in
+        `_edge_sort` then applies).
 
-        Sorting the two directions apart pairs the edges with half-size sorts and no search:
-        position k of both lists is edge k, and the lists agree key for key exactly when the
-        edges pair up."""
+        Directed edges go into a sparse matrix, row tail and column head, valued by corner:
+        scipy converts it to CSR by a counting sort (linear, where sorting the edge keys is
+        C log C and took two threads), sorting only within rows of a few entries. The edges
+        pair up exactly when no entry was merged as a duplicate, no edge is a loop and the
+        matrix equals its transpose in pattern; the transpose, at the same position, holds
+        the reverse corner of every entry."""
         if self.n_corners == 0 or self.n_corners % 2:
             return None
-        # Vertex ids in int32 where they fit: half the memory and bandwidth of every gather.
+        # Ids in int32 where they fit: half the memory and bandwidth of every pass.
         tail = self.corner_vertex.astype(index_type(self.n_vertices), copy=False)
         head = self.step_within_faces(tail, 1)
-        up = np.flatnonzero(tail < head)
-        if 2 * len(up) != self.n_corners:
+        if np.any(tail == head):
             return None
-        down = np.flatnonzero(tail > head)
-        if len(down) != len(up):
+        shape = (self.n_vertices, self.n_vertices)
+        corners = np.arange(self.n_corners, dtype=index_type(self.n_corners))
+        out_edges = csr_array((corners, (tail, head)), shape=shape)  # duplicates are summed
+        del tail, head, corners
+        if out_edges.nnz != self.n_corners:
             return None
-        up_ends, down_ends = (tail[up], head[up]), (head[down], tail[down])
-        del tail, head  # before the sorts' temporaries: this is the validator's memory peak
-        with ThreadPoolExecutor(max_workers=1) as pool:  # numpy sorts release the GIL
-            down_sorted = pool.submit(sort_edge_keys, *down_ends, self.n_vertices)
-            up_order, keys = sort_edge_keys(*up_ends, self.n_vertices)
-            del up_ends
-            down_order, down_keys = down_sorted.result()
-        if not np.array_equal(keys, down_keys) or np.any(keys[1:] == keys[:-1]):
+        in_edges = out_edges.T.tocsr()  # sorted rows, as the CSC conversion writes them
+        if not (
+            np.array_equal(out_edges.indptr, in_edges.indptr)
+            and np.array_equal(out_edges.indices, in_edges.indices)
+        ):
             return None
-        return _frozen(up[up_order]), _frozen(down[down_order]), _frozen(keys)
+        return VertexAdjacency(
+            _frozen(out_edges.indptr),
+            _frozen(out_edges.indices),
+            _frozen(out_edges.data),
+            _frozen(in_edges.data),
+        )
 
     @cached_property
     def _edge_sort(self) -> tuple[np.ndarray, np.ndarray]:
@@ -157,9 +191,9 @@ class Topology:
     def edge_of_corner(self) -> np.ndarray:
         """(C,) undirected edge id of each corner's edge."""
         edge_of_corner = np.empty(self.n_corners, dtype=np.int64)
-        pairs = self._oriented_pairs
-        if pairs is not None:
-            up, down, _ = pairs
+        adjacency = self._adjacency
+        if adjacency is not None:
+            up, down = adjacency.edge_corners
             edge_ids = np.arange(len(up), dtype=np.int64)
             edge_of_corner[up] = edge_ids
             edge_of_corner[down] = edge_ids
@@ -171,31 +205,33 @@ class Topology:
     @cached_property
     def edge_use_count(self) -> np.ndarray:
         """(E,) how many corners use each undirected edge (2 on a closed manifold)."""
-        if self._oriented_pairs is not None:
+        if self._adjacency is not None:
             return _frozen(np.full(self.n_corners // 2, 2, dtype=np.int64))
         return _frozen(np.diff(np.append(self._edge_starts, self.n_corners)))
 
     @property
     def n_edges(self) -> int:
-        if self._oriented_pairs is not None:
+        if self._adjacency is not None:
             return self.n_corners // 2
         return len(self._edge_starts)
 
     @cached_property
     def edge_corner(self) -> np.ndarray:
         """(E,) one corner of each edge: the smaller corner id of its corners."""
-        pairs = self._oriented_pairs
-        if pairs is not None:
-            return _frozen(np.minimum(pairs[0], pairs[1]))
+        adjacency = self._adjacency
+        if adjacency is not None:
+            return _frozen(np.minimum(*adjacency.edge_corners).astype(np.int64))
         return _frozen(self._edge_sort[0][self._edge_starts])
 
     @cached_property
     def edge_vertices(self) -> np.ndarray:
         """(E, 2) vertex ids (low, high) of each undirected edge, edges in key order."""
-        pairs = self._oriented_pairs
+        adjacency = self._adjacency
         out = np.empty((self.n_edges, 2), dtype=np.int64)
-        if pairs is not None:
-            np.divmod(pairs[2], max(self.n_vertices, 1), out=(out[:, 0], out[:, 1]))
+        if adjacency is not None:
+            upper = adjacency.upper
+            out[:, 0] = adjacency.tails[upper]
+            out[:, 1] = adjacency.heads[upper]
         else:
             c = self.edge_corner
             a, b = self.corner_vertex[c], self.corner_head[c]
@@ -203,20 +239,13 @@ class Topology:
             np.maximum(a, b, out=out[:, 1])
         return _frozen(out)
 
-    def edge_vertex_columns(self, dtype: type = np.int64) -> tuple[np.ndarray, np.ndarray]:
-        """The two columns of `edge_vertices` as arrays of `dtype`, without building the
-        (E, 2) int64 array when the edges came from oriented pairing (graphs want int32)."""
-        pairs = self._oriented_pairs
-        if pairs is None or "edge_vertices" in self.__dict__:
-            ev = self.edge_vertices
-            return ev[:, 0].astype(dtype), ev[:, 1].astype(dtype)
-        keys = pairs[2]
-        low, high = np.empty(len(keys), dtype), np.empty(len(keys), dtype)
-        v = max(self.n_vertices, 1)
-        for start in range(0, len(keys), _BLOCK):
-            block = slice(start, start + _BLOCK)
-            low[block], high[block] = np.divmod(keys[block], v)
-        return low, high
+    @property
+    def vertex_graph(self) -> tuple[np.ndarray, np.ndarray]:
+        """CSR (offsets, neighbours) of the vertex graph, each edge listed from both ends;
+        needs closed edges."""
+        self._require_closed_edges("vertex_graph")
+        adjacency = self._adjacency
+        return adjacency.offsets, adjacency.heads
 
     @cached_property
     def opposite_corner(self) -> np.ndarray:
@@ -224,12 +253,10 @@ class Topology:
         exactly two corners running in opposite directions. int32 while corner ids fit: the
         fan walk gathers from it at random, and half the bytes are ~30 % faster to scatter."""
         corner_type = index_type(self.n_corners)
-        pairs = self._oriented_pairs
-        if pairs is not None:  # every corner has one: no -1 to fill in first
-            up, down, _ = pairs
+        adjacency = self._adjacency
+        if adjacency is not None:  # every corner has one: no -1 to fill in first
             opposite = np.empty(self.n_corners, dtype=corner_type)
-            opposite[up] = down
-            opposite[down] = up
+            opposite[adjacency.corner] = adjacency.reverse_corner
             return _frozen(opposite)
         opposite = np.full(self.n_corners, -1, dtype=corner_type)
         sorted_corner, _ = self._edge_sort
@@ -246,14 +273,19 @@ class Topology:
     @cached_property
     def is_closed_manifold_edges(self) -> bool:
         """True when every edge is shared by exactly two faces with opposite directions."""
-        if self._oriented_pairs is not None:
+        if self._adjacency is not None:
             return True
         return bool(self.n_corners) and bool(np.all(self.opposite_corner >= 0))
 
     # -- vertices ------------------------------------------------------------------------
     @cached_property
     def vertex_valence(self) -> np.ndarray:
-        """(V,) corners (= faces, = edges on a closed manifold) at each vertex."""
+        """(V,) corners (= faces, = edges on a closed manifold) at each vertex: the row
+        lengths of the vertex adjacency where it is built (each corner owns one edge out of
+        its vertex), else a count."""
+        adjacency = self.__dict__.get("_adjacency")
+        if adjacency is not None:
+            return _frozen(np.diff(adjacency.offsets).astype(np.int64))
         return _frozen(np.bincount(self.corner_vertex, minlength=self.n_vertices))
 
     @cached_property

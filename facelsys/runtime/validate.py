@@ -27,13 +27,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
+from scipy.sparse import csr_array, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from facelsys.errors import MeshValidityError
 from facelsys.runtime.geometry import flatness
 from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.topology import index_type
 from facelsys.wording import plural
 
 EXAMPLES_SHOWN = 8
@@ -162,8 +161,9 @@ def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
         # Compare columns of the (F, d) corner table: corner i with corner i + k.
         table = cv.reshape(-1, degree)
         hit = np.zeros(mesh.n_faces, dtype=bool)
-        for i in range(degree):
-            for k in range(1, degree // 2 + 1):
+        for k in range(1, degree // 2 + 1):
+            # Corners k apart, each pair once: k = d/2 pairs i with i + d/2 from both ends.
+            for i in range(degree // 2 if 2 * k == degree else degree):
                 hit |= table[:, i] == table[:, (i + k) % degree]
         return np.flatnonzero(hit)
     hit = np.zeros(mesh.n_faces, dtype=bool)
@@ -195,13 +195,6 @@ def _duplicate_faces(mesh: PolyMesh, faces: np.ndarray) -> list[tuple[int, int]]
     return pairs
 
 
-def _row_offsets(rows: np.ndarray, n_rows: int, dtype: type = np.int64) -> np.ndarray:
-    """(n_rows + 1,) CSR offsets of sorted row ids, of `dtype` (wide enough for len(rows))."""
-    offsets = np.zeros(n_rows + 1, dtype=dtype)
-    np.cumsum(np.bincount(rows, minlength=n_rows), out=offsets[1:])
-    return offsets
-
-
 def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     """Connected components of faces linked through shared edges, as (count, label per face).
 
@@ -210,17 +203,14 @@ def _component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     so pieces touching at a pinched vertex or a crowded edge still count apart."""
     topo = mesh.topology
     if manifold:
-        vertex_type = index_type(mesh.n_vertices)
-        # Edges come in key order, so sorted by their low vertex: CSR rows as they are.
-        low, high = topo.edge_vertex_columns(vertex_type)
-        row_offsets = _row_offsets(low, mesh.n_vertices, vertex_type)
-        del low  # before scipy's copies: this runs at the validator's memory peak
-        graph = csr_matrix(
-            (np.ones(len(high), np.int8), high, row_offsets),
-            shape=(mesh.n_vertices, mesh.n_vertices),
-        )
-        del high
-        count, vertex_labels = connected_components(graph, directed=False)
+        offsets, neighbours = topo.vertex_graph
+        # The edge weights do not matter: one broadcast 1.0 stands for all of them, where scipy
+        # would copy any other array to float64 (C x 8 bytes at the validator's memory peak).
+        weights = np.broadcast_to(np.float64(1.0), neighbours.shape)
+        graph = csr_array((weights, neighbours, offsets), shape=(mesh.n_vertices,) * 2, copy=False)
+        # The graph lists each edge from both ends, so its strong components are its connected
+        # ones, found without the transpose that scipy builds for an undirected search.
+        count, vertex_labels = connected_components(graph, directed=True, connection="strong")
         face_labels = vertex_labels[mesh.corner_vertex[mesh.face_offsets[:-1]]]
         if count > 1:  # unused vertices form pieces of their own: renumber the used ones
             _, face_labels = np.unique(face_labels, return_inverse=True)
@@ -345,16 +335,15 @@ def _validate(
         empty = Check("faces", False, "the mesh has no faces")
         return ValidationReport((empty,), mesh.n_vertices, 0, 0, mesh.n_vertices, 0, None, None)
 
-    used = topo.vertex_valence > 0
-    n_used = int(used.sum())
     if np.isfinite(mesh.vertices).all():  # one flat pass; rows only when something is off
         bad_vertices = np.zeros(0, dtype=np.int64)
     else:
+        used = topo.vertex_valence > 0
         bad_vertices = np.flatnonzero(used & ~np.isfinite(mesh.vertices).all(axis=1))
     finite_ok = len(bad_vertices) == 0
     repeated_vertex = workers.submit(_faces_with_repeated_vertex, mesh)
-    if finite_ok:  # the geometry writes nothing of face size: little on top of the edge sort
-        geometry = workers.submit(lambda: mesh.solid_measures)  # and the bounds it centres on
+    if finite_ok:  # the geometry writes nothing of face size: little on top of the pairing
+        geometry = workers.submit(lambda: mesh.solid_measures)
     checks.append(
         Check("finite", True, "all coordinates finite")
         if finite_ok
@@ -383,6 +372,10 @@ def _validate(
     )
 
     edge_checks = _edge_checks(mesh)  # the edge pairing, while the worker checks faces
+    used = topo.vertex_valence > 0  # after the pairing, whose vertex adjacency counts them
+    n_used = int(used.sum())
+    if finite_ok:
+        bounds = workers.submit(lambda: mesh.bounds)  # of the used vertices
     repeated = repeated_vertex.result()
     checks.append(
         Check("repeated_vertex", True, "no face visits a vertex twice")
@@ -491,7 +484,8 @@ def _validate(
     volume: float | None = None
     if finite_ok:
         solid = geometry.result()
-        diagonal = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+        low, high = bounds.result()
+        diagonal = float(np.linalg.norm(high - low))
         min_length = edge_tolerance * diagonal
         if not solid.shortest_edge < min_length:
             checks.append(
