@@ -62,16 +62,19 @@ def test_finally_sees_the_generations_run_and_family_members_equal_runs(tmp_path
     assert _same(load_mesh(run_two), two)
 
 
-def test_planning_on_two_threads_gives_the_same_mesh(monkeypatch) -> None:
-    """Big generations plan their rule applications on two threads; every example comes out
-    bit for bit as when each plan runs in turn."""
+def test_planning_and_writing_on_two_threads_give_the_same_mesh(monkeypatch) -> None:
+    """Big generations plan their rule applications, and write the rewritten faces, on two
+    threads; every example comes out bit for bit as when each task runs in turn."""
     from facelsys.runtime import interpreter
+    from facelsys.runtime.ops import patch
 
     examples = sorted((Path(__file__).parent.parent / "examples").glob("*.flsys"))
     for example in [e for e in examples if e.stem in {"rubble", "city-block", "spiky-cube"}]:
         monkeypatch.setattr(interpreter, "PARALLEL_PLAN_FACES", 10**12)
+        monkeypatch.setattr(patch, "PARALLEL_REWRITE_FACES", 10**12)
         serial = facelsys.generate(example)
         monkeypatch.setattr(interpreter, "PARALLEL_PLAN_FACES", 0)
+        monkeypatch.setattr(patch, "PARALLEL_REWRITE_FACES", 0)
         threaded = facelsys.generate(example)
         assert _same(serial, threaded), example.name
         for name, values in serial.face_attrs.items():

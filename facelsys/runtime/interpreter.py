@@ -238,6 +238,7 @@ class Interpreter:
                 break
             groups = self._plan_all(mesh, pending, generation)
             result = rewrite(mesh, groups)
+            del groups  # the plans' vertex positions and frames: before labelling adds arrays
             before = mesh
             mesh, next_pending = self._label(mesh, result, pending, generation)
             if self.passes is not None:

@@ -22,9 +22,10 @@ one contiguous copy, and gathers over a block stay local.
 from __future__ import annotations
 
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,9 @@ from facelsys.runtime.mesh import PolyMesh, frozen
 from facelsys.runtime.ops.selection import Selection
 
 LINEAGE = "lineage"
+
+# Output faces from which a rewrite pass writes its blocks on two threads.
+PARALLEL_REWRITE_FACES = 100_000
 
 
 @dataclass(frozen=True)
@@ -269,90 +273,129 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
             n_corners += sel.n_corners * (len(template.corners) if template.per_corner else 1)
         n_vertices += rw.recipe.rings * sel.n_corners + rw.recipe.apexes * len(sel)
 
-    out_degree = np.empty(n_faces, dtype=np.int64)
-    corner_vertex = np.empty(n_corners, dtype=np.int64)
-    out_parent = np.empty(n_faces, dtype=np.int64)
-    out_group = np.full(n_faces, -1, dtype=np.int16)
-    out_template = np.full(n_faces, -1, dtype=np.int16)
-    out_index = np.zeros(n_faces, dtype=np.int32)
-    vertices = np.empty((n_vertices, 3))
+    # Face degrees go where the offsets will be, summed in place once all are written.
+    out_offsets = np.zeros(n_faces + 1, dtype=np.int64)
+    out = _Outputs(
+        out_offsets[1:],
+        np.empty(n_corners, dtype=np.int64),
+        np.empty(n_faces, dtype=np.int64),
+        np.full(n_faces, -1, dtype=np.int16),
+        np.full(n_faces, -1, dtype=np.int16),
+        np.zeros(n_faces, dtype=np.int32),
+        np.empty(n_faces, dtype=np.uint64),
+        np.empty((n_vertices, 3)),
+    )
     lineage = lineage_of(mesh)
-    out_lineage = np.empty(n_faces, dtype=np.uint64)
 
     f, c = len(kept_faces), len(kept_corners)
+    out.degree[:f] = topo.face_degree[kept_faces]
+    out.corner_vertex[:c] = kept_corners
+    out.parent[:f] = kept_faces
+    out.lineage[:f] = lineage[kept_faces]
+    out.vertices[: mesh.n_vertices] = mesh.vertices
+    # Every group's vertices and every template's faces have slices of their own, fixed
+    # here, so they are written as independent tasks: on two threads for a big pass.
+    tasks: list[Callable[[], None]] = []
     blocks: list[FaceBlock] = []
-    out_degree[:f] = topo.face_degree[kept_faces]
-    corner_vertex[:c] = kept_corners
-    out_parent[:f] = kept_faces
-    out_lineage[:f] = lineage[kept_faces]
-    vertices[: mesh.n_vertices] = mesh.vertices
     v = mesh.n_vertices
     for g, rw in enumerate(groups):
         sel, recipe = rw.selection, rw.recipe
         layout = _GroupLayout(mesh, rw, v)
-        vertices[v : v + recipe.rings * sel.n_corners] = rw.ring_positions.reshape(-1, 3)
-        v += recipe.rings * sel.n_corners
-        vertices[v : v + recipe.apexes * len(sel)] = rw.apex_positions.reshape(-1, 3)
-        v += recipe.apexes * len(sel)
-        corner_parent = sel.faces[sel.owner]
-        corner_lineage = lineage[corner_parent]
+        tasks.append(partial(_write_vertices, out.vertices, v, rw))
+        v += layout.count
         for t, template in enumerate(recipe.faces):
-            code = np.uint64(recipe.key * 4096 + t)
-            if template.per_corner:
-                degree = len(template.corners)
-                block = slice(f, f + sel.n_corners)
-                ids = corner_vertex[c : c + sel.n_corners * degree].reshape(-1, degree)
-                for j, ref in enumerate(template.corners):
-                    ids[:, j] = layout.vertex_ids(ref)
-                out_degree[block] = degree
-                out_parent[block] = corner_parent
-                out_index[block] = sel.index
-                out_lineage[block] = child_lineage(corner_lineage, code, sel.index)
-                c += sel.n_corners * degree
-            else:
-                # One n-gon per parent; its corner i follows the parent's corner i.
-                block = slice(f, f + len(sel))
-                corner_vertex[c : c + sel.n_corners] = layout.vertex_ids(
-                    Ref(template.ring_face or 0)
-                )
-                out_degree[block] = sel.degree
-                out_parent[block] = sel.faces
-                out_lineage[block] = child_lineage(lineage[sel.faces], code, 0)
-                c += sel.n_corners
-            out_group[block] = g
-            out_template[block] = t
-            blocks.append(
-                FaceBlock(
-                    g,
-                    t,
-                    block.start,
-                    block.stop,
-                    sel.owner if template.per_corner else np.arange(len(sel), dtype=np.int64),
-                )
+            n = sel.n_corners if template.per_corner else len(sel)
+            corners = sel.n_corners * len(template.corners) if template.per_corner else sel.n_corners
+            faces = slice(f, f + n)
+            tasks.append(
+                partial(_write_template, out, layout, lineage, g, t, faces, slice(c, c + corners))
             )
-            f = block.stop
+            position = sel.owner if template.per_corner else np.arange(len(sel), dtype=np.int64)
+            blocks.append(FaceBlock(g, t, f, f + n, position))
+            f, c = f + n, c + corners
+    if n_faces >= PARALLEL_REWRITE_FACES and len(tasks) > 1:
+        with ThreadPoolExecutor(max_workers=2) as pool:  # numpy releases the GIL
+            for task in [pool.submit(task) for task in tasks]:
+                task.result()
+    else:
+        for task in tasks:
+            task()
+    np.cumsum(out_offsets, out=out_offsets)
 
-    out_offsets = np.zeros(n_faces + 1, dtype=np.int64)
-    np.cumsum(out_degree, out=out_offsets[1:])
     attrs = {  # the lineage is made anew above, not gathered from the parents
-        name: frozen(out_lineage) if name == LINEAGE else frozen(values[out_parent])
+        name: frozen(out.lineage) if name == LINEAGE else frozen(values[out.parent])
         for name, values in mesh.face_attrs.items()
     }
-    attrs.setdefault(LINEAGE, frozen(out_lineage))
+    attrs.setdefault(LINEAGE, frozen(out.lineage))
     new_mesh = PolyMesh(
-        frozen(vertices),
+        frozen(out.vertices),
         frozen(out_offsets),
-        frozen(corner_vertex),
-        frozen(mesh.face_label[out_parent]),
+        frozen(out.corner_vertex),
+        frozen(mesh.face_label[out.parent]),
         mesh.labels,
         attrs,
     )
     return RewriteResult(
         new_mesh,
-        out_parent,
-        out_group,
-        out_template,
-        out_index,
+        out.parent,
+        out.group,
+        out.template,
+        out.index,
         tuple(rw.recipe for rw in groups),
         tuple(blocks),
     )
+
+
+@dataclass(frozen=True)
+class _Outputs:
+    """The arrays a rewrite pass writes, each task into slices of its own."""
+
+    degree: np.ndarray  # (F,) written where the offsets go, summed in place at the end
+    corner_vertex: np.ndarray
+    parent: np.ndarray
+    group: np.ndarray
+    template: np.ndarray
+    index: np.ndarray
+    lineage: np.ndarray
+    vertices: np.ndarray
+
+
+def _write_vertices(vertices: np.ndarray, first: int, rw: Rewrite) -> None:
+    """A group's new vertices: ring by ring, then its apexes."""
+    n_ring = rw.recipe.rings * rw.selection.n_corners
+    vertices[first : first + n_ring] = rw.ring_positions.reshape(-1, 3)
+    n_apex = rw.recipe.apexes * len(rw.selection)
+    vertices[first + n_ring : first + n_ring + n_apex] = rw.apex_positions.reshape(-1, 3)
+
+
+def _write_template(
+    out: _Outputs,
+    layout: _GroupLayout,
+    lineage: np.ndarray,
+    group: int,
+    t: int,
+    faces: slice,
+    corners: slice,
+) -> None:
+    """The faces template `t` of a group makes: one per selected corner, or one n-gon per
+    selected face whose corner i follows the parent's corner i."""
+    sel, recipe = layout.selection, layout.recipe
+    template = recipe.faces[t]
+    code = np.uint64(recipe.key * 4096 + t)
+    if template.per_corner:
+        degree = len(template.corners)
+        ids = out.corner_vertex[corners].reshape(-1, degree)
+        for j, ref in enumerate(template.corners):
+            ids[:, j] = layout.vertex_ids(ref)
+        corner_parent = sel.faces[sel.owner]
+        out.degree[faces] = degree
+        out.parent[faces] = corner_parent
+        out.index[faces] = sel.index
+        out.lineage[faces] = child_lineage(lineage[corner_parent], code, sel.index)
+    else:
+        out.corner_vertex[corners] = layout.vertex_ids(Ref(template.ring_face or 0))
+        out.degree[faces] = sel.degree
+        out.parent[faces] = sel.faces
+        out.lineage[faces] = child_lineage(lineage[sel.faces], code, 0)
+    out.group[faces] = group
+    out.template[faces] = t
