@@ -287,6 +287,45 @@ def test_pinched_vertices_by_walking_agree_with_pointer_jumping(
         assert mesh.topology.pinched_vertices.tolist() == []
 
 
+def _bouquet(fans: list[int]) -> PolyMesh:
+    """Closed pieces that share only vertex 0, one fan of `k` corners there each: a pillow
+    of two triangles (2), a tetrahedron (3) or an octahedron (4)."""
+    faces: list[list[int]] = []
+    n = 1
+    for k in fans:
+        ring = list(range(n, n + k))
+        n += k
+        if k == 2:
+            faces += [[0, ring[0], ring[1]], [0, ring[1], ring[0]]]
+        elif k == 3:
+            a, b, c = ring
+            faces += [[0, a, b], [0, b, c], [0, c, a], [a, c, b]]
+        else:
+            bottom, n = n, n + 1
+            for i in range(4):
+                e, f = ring[i], ring[(i + 1) % 4]
+                faces += [[0, e, f], [bottom, f, e]]
+    vertices = np.random.default_rng(len(fans)).normal(size=(n, 3))
+    return PolyMesh.from_faces(vertices, faces)
+
+
+@pytest.mark.parametrize("walk_limit", [4096, 2])
+@pytest.mark.parametrize("fans", [[3], [4], [2, 2], [2, 3], [3, 3], [2, 2, 2], [2, 4], [4, 4]])
+def test_pinched_vertices_of_every_fan_split(
+    fans: list[int], walk_limit: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A vertex is pinched however its corners split into fans, the smallest fan (2
+    corners) included: the walk stops two steps short of the valence."""
+    from facelsys.runtime import topology
+
+    monkeypatch.setattr(topology, "_MAX_WALK", walk_limit)
+    topo = _bouquet(fans).topology
+    assert topo.is_closed_manifold_edges
+    assert topo.vertex_valence[0] == sum(fans)
+    assert topo.pinched_vertices.tolist() == ([0] if len(fans) > 1 else [])
+    assert topo.vertex_fan_count[0] == len(fans)
+
+
 @settings(max_examples=40, deadline=None)
 @given(closed_meshes(), st.sampled_from([1, 7, 1 << 18]))
 def test_measures_in_blocks_equal_whole_mesh_arrays(mesh: PolyMesh, block: int) -> None:
@@ -316,7 +355,8 @@ def test_measures_in_blocks_equal_whole_mesh_arrays(mesh: PolyMesh, block: int) 
 @given(closed_meshes(), st.sampled_from([1, 7, 1 << 15]))
 def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> None:
     """The validator's reductions in blocks equal the reductions of the per-face values:
-    shortest edge and flattest face exactly, the volume within rounding of the sum order."""
+    shortest edge, flattest face and bounds exactly, the volume within rounding of the sum
+    order."""
     from facelsys.runtime import geometry
 
     origin = mesh.bounds.mean(axis=0)
@@ -324,6 +364,7 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
         mesh.vertices, mesh.face_offsets, mesh.corner_vertex, origin, block_corners=block
     )
     measures = mesh.face_measures
+    assert np.array_equal(solid.bounds, mesh.bounds)
     assert solid.shortest_edge == mesh.corner_edge_lengths.min()
     flatness = geometry.flatness(measures.newell, measures.perimeters)
     assert solid.flattest_face == flatness.min()
@@ -335,6 +376,14 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
     whole = geometry.signed_volume(points, measures.newell, origin)
     scale = np.abs(np.einsum("ij,ij->i", points - origin, measures.newell)).sum() / 6.0
     assert abs(solid.volume - whole) <= 1e-12 * scale
+
+
+def test_solid_bounds_leave_unused_vertices_out() -> None:
+    import defects
+
+    mesh = defects.unused_vertex_cube()  # a stray vertex at (9, 9, 9)
+    assert np.array_equal(mesh.solid_measures.bounds, mesh.bounds)
+    assert mesh.bounds.max() < 9.0
 
 
 def test_replacing_labels_checks_them_and_shares_the_topology() -> None:

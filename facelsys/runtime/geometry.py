@@ -167,6 +167,7 @@ class SolidMeasures:
     volume: float  # signed volume of the centroid fans; positive when normals point outward
     shortest_edge: float  # the shortest edge length in the mesh
     flattest_face: float  # the smallest area / perimeter^2 of any face (0 for no perimeter)
+    bounds: np.ndarray  # (2, 3) min and max corner position: the used vertices' bounding box
 
 
 def measure_faces(
@@ -200,15 +201,18 @@ def measure_solid(
     origin: np.ndarray,
     block_corners: int = MEASURE_BLOCK_CORNERS,
 ) -> SolidMeasures:
-    """Signed volume (about `origin`; the bounding-box centre keeps it precise), shortest
-    edge and flattest face, block by block: per face the same values as `measure_faces`,
+    """Signed volume (about `origin`; a point on the mesh keeps it precise), shortest
+    edge, flattest face and bounding box, block by block: per face the same values as `measure_faces`,
     reduced in the block, so nothing of face size is written.
 
     The volume sums the blocks' partial sums in block order, so it is reproducible bit for
     bit, and within rounding of `signed_volume` over the whole arrays."""
     volume, shortest, flattest = 0.0, np.inf, np.inf
+    low, high = np.full(3, np.inf), np.full(3, -np.inf)
     triangles = uniform_degree(face_offsets) == 3
     for _, _, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
+        np.minimum(low, block.xyz.min(axis=1), out=low)
+        np.maximum(high, block.xyz.max(axis=1), out=high)
         newell = block.newell()
         # Planar triangles: any corner is as good as the centroid, and corner 0 is at hand.
         points = block.xyz[:, 0::3].T if triangles else block.centroids()
@@ -216,7 +220,8 @@ def measure_solid(
         shortest = min(shortest, float(block.lengths.min(initial=np.inf)))
         ratios = flatness(newell, block.perimeters())
         flattest = min(flattest, float(ratios.min(initial=np.inf)))
-    return SolidMeasures(volume, shortest, flattest)
+    bounds = np.array([low, high]) if len(corner_vertex) else np.zeros((2, 3))
+    return SolidMeasures(volume, shortest, flattest, bounds)
 
 
 class _Block:

@@ -374,8 +374,6 @@ def _validate(
     edge_checks = _edge_checks(mesh)  # the edge pairing, while the worker checks faces
     used = topo.vertex_valence > 0  # after the pairing, whose vertex adjacency counts them
     n_used = int(used.sum())
-    if finite_ok:
-        bounds = workers.submit(lambda: mesh.bounds)  # of the used vertices
     repeated = repeated_vertex.result()
     checks.append(
         Check("repeated_vertex", True, "no face visits a vertex twice")
@@ -484,7 +482,7 @@ def _validate(
     volume: float | None = None
     if finite_ok:
         solid = geometry.result()
-        low, high = bounds.result()
+        low, high = solid.bounds
         diagonal = float(np.linalg.norm(high - low))
         min_length = edge_tolerance * diagonal
         if not solid.shortest_edge < min_length:
