@@ -145,6 +145,22 @@ def test_ply_keeps_unused_labels_and_reads_in_trimesh(tmp_path: Path) -> None:
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mesh=closed_meshes(), block=st.sampled_from([1, 3, 1 << 18]))
+def test_ply_face_records_by_degree_run_equal_the_scatter(
+    tmp_path_factory, mesh: PolyMesh, block: int
+) -> None:
+    """Face records written run by run of one degree, block by block, are the bytes the
+    general scatter packs."""
+    folder = tmp_path_factory.mktemp("ply")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(facelsys.io.ply, "_BLOCK_FACES", block)
+        save_mesh(mesh, folder / "runs.ply")
+        patch.setattr(facelsys.io.ply, "_MAX_DEGREE_RUNS", -1)
+        save_mesh(mesh, folder / "scatter.ply")
+    assert (folder / "runs.ply").read_bytes() == (folder / "scatter.ply").read_bytes()
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mesh=closed_meshes(), fmt=st.sampled_from(POLYGON_FORMATS))
 def test_random_closed_meshes_round_trip(tmp_path_factory, mesh: PolyMesh, fmt: str) -> None:
     path = tmp_path_factory.mktemp("rt") / f"m.{fmt}"
@@ -671,7 +687,7 @@ def test_failing_writer_leaves_nothing_behind(
         (tmp_path / "m.ply").write_bytes(b"old ply")
         (tmp_path / "m.obj").write_bytes(b"old obj")
     before = sorted(os.listdir(tmp_path))
-    monkeypatch.setattr(facelsys.io.ply, "_pack_faces", fail)  # after the header is written
+    monkeypatch.setattr(facelsys.io.ply, "_face_records", fail)  # after the header is written
     monkeypatch.setattr(facelsys.io.obj, "_face_lines", fail)  # after MTL and vertices
     for fmt in ("ply", "obj"):
         with pytest.raises(RuntimeError, match="disk on fire"):

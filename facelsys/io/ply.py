@@ -15,8 +15,10 @@ step per record) and numpy gathers the values. Face labels come from a `label` p
 
 from __future__ import annotations
 
+import itertools
 import re
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +46,10 @@ _TYPES = {
 }  # fmt: skip
 _ENDIAN = {"binary_little_endian": "<", "binary_big_endian": ">", "ascii": "="}
 _MAX_LABELS = 1 << 16  # label ids index a table; ids past this are not labels
+# Faces per structured block when writing (a few MB), and the most runs of one degree
+# written block by block; a mesh whose degree changes more often is packed by one scatter.
+_BLOCK_FACES = 1 << 18
+_MAX_DEGREE_RUNS = 4096
 _LABEL_COMMENT = re.compile(r"label\s+(\d+)\s+(\S+)\s+(#[0-9a-fA-F]{6})\s*$")
 
 
@@ -75,17 +81,45 @@ def save_ply(mesh: PolyMesh, path: PathLike) -> None:
         "end_header",
     ]
     color = mesh.labels.color_array()[mesh.face_label]
-    tail = np.concatenate([color, mesh.face_label.astype("<i4")[:, None].view(np.uint8)], axis=1)
-    count_bytes = degree.astype("<u1" if count_type == "uchar" else "<i4")[:, None].view(np.uint8)
+    count_dtype = "<u1" if count_type == "uchar" else "<i4"
     with atomic_write(path, "wb") as out:
         out.write(("\n".join(header) + "\n").encode("utf-8"))
-        out.write(np.ascontiguousarray(mesh.vertices, dtype="<f8").tobytes())
-        out.write(_pack_faces(count_bytes, mesh.corner_vertex.astype("<i4"), degree, tail))
+        out.write(np.ascontiguousarray(mesh.vertices, dtype="<f8"))
+        for records in _face_records(mesh, count_dtype, color):
+            out.write(records)
+
+
+def _face_records(mesh: PolyMesh, count_dtype: str, color: np.ndarray) -> Iterator[np.ndarray]:
+    """The face records `count | corner ints | red green blue | label`, as bytes in face
+    order: a block of faces of one degree at a time, as one structured array (a few
+    contiguous copies); meshes whose degree changes at very many faces use one scatter."""
+    degree = mesh.face_degree
+    cuts = np.flatnonzero(degree[1:] != degree[:-1]) + 1
+    if len(cuts) > _MAX_DEGREE_RUNS:
+        tail = np.concatenate([color, mesh.face_label.astype("<i4")[:, None].view(np.uint8)], 1)
+        count_bytes = degree.astype(count_dtype)[:, None].view(np.uint8)
+        yield _pack_faces(count_bytes, mesh.corner_vertex.astype("<i4"), degree, tail)
+        return
+    offsets, corner_vertex = mesh.face_offsets, mesh.corner_vertex
+    runs = [0, *cuts.tolist(), mesh.n_faces] if mesh.n_faces else []
+    for run_start, run_stop in itertools.pairwise(runs):
+        d = int(degree[run_start])
+        record = np.dtype(
+            [("count", count_dtype), ("corners", "<i4", (d,)), ("rgb", "u1", (3,)), ("label", "<i4")]
+        )
+        for f0 in range(run_start, run_stop, _BLOCK_FACES):
+            f1 = min(f0 + _BLOCK_FACES, run_stop)
+            block = np.empty(f1 - f0, dtype=record)
+            block["count"] = d
+            block["corners"] = corner_vertex[offsets[f0] : offsets[f1]].reshape(-1, d)
+            block["rgb"] = color[f0:f1]
+            block["label"] = mesh.face_label[f0:f1]
+            yield block.view(np.uint8)
 
 
 def _pack_faces(
     head: np.ndarray, corners: np.ndarray, degree: np.ndarray, tail: np.ndarray
-) -> bytes:
+) -> np.ndarray:
     """Face records `head bytes | corner ints | tail bytes`, laid out with one scatter each."""
     n_faces = len(degree)
     head_size, tail_size = head.shape[1], tail.shape[1]
@@ -97,7 +131,7 @@ def _pack_faces(
     corner_start = np.repeat(start + head_size, degree) + 4 * ranges(np.zeros_like(degree), degree)
     out[corner_start[:, None] + np.arange(4)] = corners.view(np.uint8).reshape(-1, 4)
     out[(start + record - tail_size)[:, None] + np.arange(tail_size)] = tail
-    return out.tobytes()
+    return out
 
 
 # -- reading ------------------------------------------------------------------------------
