@@ -9,7 +9,8 @@ Vocabulary (as in the corner-table and half-edge literature):
 - `swing[c] = opposite_corner[prev_corner[c]]` is the next corner counter-clockwise around the
   same vertex (seen from outside); its cycles are the vertex fans ("orbits").
 
-Every array is computed once, by sorting or gathering, never by a Python loop over elements.
+Every array is computed once, by sorting, counting or gathering, never by a Python loop over
+elements.
 """
 
 from __future__ import annotations
@@ -134,7 +135,7 @@ class Topology:
     def _adjacency(self) -> VertexAdjacency | None:
         """The vertex adjacency of a mesh whose every directed edge is used once and reversed
         once (any valid closed oriented mesh), or None otherwise (the general search in
-        `_edge_sort` then applies).
+        `_edge_sort` then applies): so it is built exactly when `is_closed_manifold_edges`.
 
         Directed edges go into a sparse matrix, row tail and column head, valued by corner:
         scipy converts it to CSR by a counting sort (linear, where sorting the edge keys is
