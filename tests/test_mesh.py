@@ -106,9 +106,10 @@ def test_corner_topology_laws(mesh: PolyMesh) -> None:
     # Swing stays at the vertex; orbits list each vertex's corners once, in swing order.
     assert np.array_equal(cv[topo.swing], cv)
     assert topo.pinched_vertices.tolist() == []
-    offsets, neighbours = topo.vertex_graph
+    offsets, neighbours = topo.vertex_graph  # every edge from both ends
     tails = np.repeat(np.arange(mesh.n_vertices), np.diff(offsets))
-    assert np.array_equal(np.unique(np.stack([tails, neighbours], 1), axis=0), np.unique(np.concatenate([ev, ev[:, ::-1]]), axis=0))
+    both_ways = np.unique(np.concatenate([ev, ev[:, ::-1]]), axis=0)
+    assert np.array_equal(np.unique(np.stack([tails, neighbours], 1), axis=0), both_ways)
     offsets, ordered = topo.vertex_corner_offsets, topo.vertex_corners
     assert np.array_equal(np.sort(ordered), c)
     assert np.array_equal(np.diff(offsets), topo.vertex_valence)
@@ -247,7 +248,8 @@ def test_oriented_pairing_agrees_with_the_general_edge_search(mesh: PolyMesh) ->
     fast, general = mesh.topology, _general_topology(mesh)
     assert fast._adjacency is not None
     assert fast.n_edges == general.n_edges
-    for name in ("edge_of_corner", "edge_corner", "edge_vertices", "opposite_corner", "swing"):
+    names = ("edge_of_corner", "edge_corner", "edge_vertices", "opposite_corner", "swing")
+    for name in (*names, "pinched_vertices"):
         assert np.array_equal(getattr(fast, name), getattr(general, name)), name
 
 
@@ -314,8 +316,8 @@ def _bouquet(fans: list[int]) -> PolyMesh:
 def test_pinched_vertices_of_every_fan_split(
     fans: list[int], walk_limit: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A vertex is pinched however its corners split into fans, the smallest fan (2
-    corners) included: the walk stops two steps short of the valence."""
+    """A vertex is pinched however its corners split into fans, the smallest fan of a
+    valid mesh (2 corners) included."""
     from facelsys.runtime import topology
 
     monkeypatch.setattr(topology, "_MAX_WALK", walk_limit)
@@ -324,6 +326,16 @@ def test_pinched_vertices_of_every_fan_split(
     assert topo.vertex_valence[0] == sum(fans)
     assert topo.pinched_vertices.tolist() == ([0] if len(fans) > 1 else [])
     assert topo.vertex_fan_count[0] == len(fans)
+
+
+def test_a_one_corner_fan_at_a_walked_vertex_is_a_pinch() -> None:
+    """A 2-gon's corner is a fan of its own: outside the validator's contract for the walk,
+    yet found, whichever corner the walk starts from."""
+    octahedron = seeds.make_seed("octahedron")
+    vertices = np.concatenate([octahedron.vertices, [(2.0, 0.0, 0.0)]])
+    mesh = PolyMesh.from_faces(vertices, [*octahedron.faces(), [0, 6]])
+    assert mesh.topology.is_closed_manifold_edges
+    assert mesh.topology.pinched_vertices.tolist() == [0]
 
 
 @settings(max_examples=40, deadline=None)

@@ -48,11 +48,14 @@ def test_open_mesh_names_its_boundary_edges() -> None:
     # The removed +z face had vertices 1, 5, 7, 3: its four edges are the boundary.
     assert {tuple(e) for e in check.edges.tolist()} == {(1, 5), (5, 7), (3, 7), (1, 3)}
     assert report.check("vertex_manifold").ok is None  # not run, not passed
+    # An open surface encloses no volume: its signed sum depends on the origin.
+    assert report.check("volume").ok is None and report.volume is None
 
 
 def test_one_flipped_face_is_pinpointed() -> None:
     report = validate(defects.flipped_face_cube(face=2))
     assert failed(report) == {"oriented"}
+    assert report.check("volume").ok is None
     assert report.check("oriented").faces.tolist() == [2]
     assert len(report.check("oriented").edges) == 4
 

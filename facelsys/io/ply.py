@@ -104,9 +104,8 @@ def _face_records(mesh: PolyMesh, count_dtype: str, color: np.ndarray) -> Iterat
     runs = [0, *cuts.tolist(), mesh.n_faces] if mesh.n_faces else []
     for run_start, run_stop in itertools.pairwise(runs):
         d = int(degree[run_start])
-        record = np.dtype(
-            [("count", count_dtype), ("corners", "<i4", (d,)), ("rgb", "u1", (3,)), ("label", "<i4")]
-        )
+        fields = [("count", count_dtype), ("corners", "<i4", (d,)), ("rgb", "u1", (3,))]
+        record = np.dtype([*fields, ("label", "<i4")])
         for f0 in range(run_start, run_stop, _BLOCK_FACES):
             f1 = min(f0 + _BLOCK_FACES, run_stop)
             block = np.empty(f1 - f0, dtype=record)

@@ -161,7 +161,7 @@ class FaceMeasures:
 
 @dataclass(frozen=True)
 class SolidMeasures:
-    """Whole-mesh geometry a validator needs, with no per-face array: each number is a
+    """Whole-mesh geometry a validator needs, with no per-face array: each field is a
     reduction over faces."""
 
     volume: float  # signed volume of the centroid fans; positive when normals point outward
@@ -201,9 +201,9 @@ def measure_solid(
     origin: np.ndarray,
     block_corners: int = MEASURE_BLOCK_CORNERS,
 ) -> SolidMeasures:
-    """Signed volume (about `origin`; a point on the mesh keeps it precise), shortest
-    edge, flattest face and bounding box, block by block: per face the same values as `measure_faces`,
-    reduced in the block, so nothing of face size is written.
+    """Signed volume (about `origin`; a point on the mesh keeps it precise), shortest edge,
+    flattest face and bounding box, block by block: per face the same values as
+    `measure_faces`, reduced in the block, so nothing of face size is written.
 
     The volume sums the blocks' partial sums in block order, so it is reproducible bit for
     bit, and within rounding of `signed_volume` over the whole arrays."""

@@ -271,14 +271,11 @@ class PolyMesh:
     @cached_property
     def solid_measures(self) -> geometry.SolidMeasures:
         """Volume, shortest edge and flattest face, reduced block by block: no per-face array
-        is written (what a validator needs of the geometry). The volume is taken about the
-        first corner: any origin gives the same volume, and one on the mesh keeps the
-        coordinates it multiplies within the mesh's size, without the vertex counts that
-        its bounding box would wait for."""
-        if self.n_corners == 0:
-            origin = np.zeros(3)
-        else:
-            origin = self.vertices[self.corner_vertex[0]]
+        is written (what a validator needs of the geometry), and the used vertices' bounds.
+        The volume is taken about the first corner: on a closed surface any origin gives the
+        same volume, and one on the mesh keeps the coordinates it multiplies within the
+        mesh's size, without the vertex counts that its bounding box would wait for."""
+        origin = self.vertices[self.corner_vertex[0]] if self.n_corners else np.zeros(3)
         return geometry.measure_solid(self.vertices, self.face_offsets, self.corner_vertex, origin)
 
     @cached_property

@@ -34,7 +34,7 @@ def _pointer_rounds(max_cycle: int) -> int:
     return max(1, int(max_cycle - 1).bit_length())
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VertexAdjacency:
     """The directed edges of a closed oriented mesh grouped by tail vertex (CSR, heads
     ascending within a row): entry k runs from its row's vertex to `heads[k]` in corner
@@ -244,8 +244,11 @@ class Topology:
     def vertex_graph(self) -> tuple[np.ndarray, np.ndarray]:
         """CSR (offsets, neighbours) of the vertex graph, each edge listed from both ends;
         needs closed edges."""
-        self._require_closed_edges("vertex_graph")
         adjacency = self._adjacency
+        if adjacency is None:
+            raise TopologyError(
+                "vertex_graph needs every edge shared by exactly two consistently oriented faces"
+            )
         return adjacency.offsets, adjacency.heads
 
     @cached_property
@@ -318,9 +321,9 @@ class Topology:
         all three first).
 
         Walks the swing cycle from one corner of every vertex at once, vertices of one
-        valence k together for k - 2 steps (no compaction between steps), so each corner is
-        visited at most once (pointer jumping visits every corner log2(valence) times, twice):
-        a vertex is pinched when its walk comes back before it has seen all its corners.
+        valence k together for k - 1 steps (no compaction between steps), so each corner is
+        visited once (pointer jumping visits every corner log2(valence) times, twice): a vertex
+        is pinched when its walk comes back before it has seen all its corners.
         Meshes with many distinct high valences fall back to pointer jumping.
 
         A fan of one corner c would have swing(c) = c: the corners before and after c in its
@@ -334,7 +337,13 @@ class Topology:
         self._require_closed_edges("pinched_vertices")
         swing = self.__dict__.get("swing")
         swing_of = swing.__getitem__ if swing is not None else self._swing_of
-        adjacency = self._adjacency  # built: closed edges are exactly those it pairs
+        adjacency = self._adjacency
+        if adjacency is None:  # the general edge search paired them: any corner of each vertex
+            corner_type = index_type(self.n_corners)
+            any_corner = np.empty(self.n_vertices, dtype=corner_type)
+            any_corner[self.corner_vertex] = np.arange(self.n_corners, dtype=corner_type)
+        else:  # the first entry of each vertex's row
+            any_corner = adjacency.corner[np.minimum(adjacency.offsets[:-1], self.n_corners - 1)]
         key_type = np.uint8 if len(vertices_of_valence) <= 256 else np.uint16
         by_valence = np.argsort(valence.astype(key_type), kind="stable")  # a radix sort
         group_end = np.cumsum(vertices_of_valence)
@@ -343,14 +352,13 @@ class Topology:
             if k < 4:
                 continue  # a fan has >= 2 corners: below 4 corners there is only one fan
             vertices = by_valence[group_end[k] - vertices_of_valence[k] : group_end[k]]
-            start = adjacency.corner[adjacency.offsets[vertices]]  # a corner at each vertex
-            # The walk is back early if it returns within k - 2 steps: then at least two
-            # corners are left for another fan. After one step it cannot be back yet.
+            start = any_corner[vertices]
             current = swing_of(start)
             early = np.zeros(len(vertices), dtype=bool)
-            for _ in range(k - 3):
-                current = swing_of(current)
+            for _ in range(k - 2):
                 early |= current == start
+                current = swing_of(current)
+            early |= current == start
             pinched.append(vertices[early])
         return _frozen(np.sort(np.concatenate(pinched)) if pinched else np.zeros(0, np.int64))
 

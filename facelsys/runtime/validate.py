@@ -515,13 +515,15 @@ def _validate(
                     faces=flat,
                 )
             )
-        volume = solid.volume
         tiny = max(diagonal, 1e-300) ** 3 * 1e-15
-        if volume > tiny:
-            checks.append(Check("volume", True, f"signed volume {volume:.6g} > 0"))
+        if not edges_ok:  # an open or crossed surface encloses nothing: its sum is arbitrary
+            checks.append(_skipped("volume", "needs closed, manifold, oriented edges"))
         else:
+            volume = solid.volume
             checks.append(
-                Check(
+                Check("volume", True, f"signed volume {volume:.6g} > 0")
+                if volume > tiny
+                else Check(
                     "volume",
                     False,
                     f"signed volume {volume:.6g} is not positive"

@@ -305,7 +305,7 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
         v += layout.count
         for t, template in enumerate(recipe.faces):
             n = sel.n_corners if template.per_corner else len(sel)
-            corners = sel.n_corners * len(template.corners) if template.per_corner else sel.n_corners
+            corners = sel.n_corners * (len(template.corners) if template.per_corner else 1)
             faces = slice(f, f + n)
             tasks.append(
                 partial(_write_template, out, layout, lineage, g, t, faces, slice(c, c + corners))
