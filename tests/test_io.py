@@ -20,9 +20,11 @@ from hypothesis import strategies as st
 
 import facelsys.io.obj
 import facelsys.io.ply
+import facelsys.io.stl
 from facelsys.errors import MeshFormatError, MeshValidityError
 from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh, triangulate
-from facelsys.io.triangulate import _fan_safe
+from facelsys.io.triangulate import STRAIGHT_TURN, _fan_safe, _triangulate_projected
+from facelsys.runtime.geometry import unit_normals
 from facelsys.runtime.labels import LabelTable
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.testing import closed_meshes
@@ -723,3 +725,151 @@ def test_open_triangle_file_is_rejected(tmp_path: Path) -> None:
     save_mesh(open_cube(), tmp_path / "open.stl")
     with pytest.raises(MeshValidityError, match="closed"):
         load_mesh(tmp_path / "open.stl")
+
+
+# -- vectorized triangle writers against plain references ---------------------------------
+@st.composite
+def bent_meshes(draw: st.DrawFn) -> PolyMesh:
+    """`closed_meshes()` (one degree or mixed: triangles, quads, pentagons, n-gon caps)
+    with every vertex moved by noise: none, slight (non-planar faces) or large (concave and
+    folded faces); some faces collapsed to a point (no area); sometimes with the L prism
+    beside it (concave caps)."""
+    mesh = draw(closed_meshes())
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    v = mesh.vertices.copy()
+    extent = float(np.ptp(v, axis=0).max())
+    v += draw(st.sampled_from([0.0, 1e-3, 0.1, 0.4])) * extent * rng.normal(size=v.shape)
+    for f in rng.choice(mesh.n_faces, draw(st.integers(0, 2)), replace=False):
+        v[mesh.face(f)] = v[mesh.face(f)[0]]
+    faces = mesh.faces()
+    if draw(st.booleans()):
+        l_faces = l_prism().faces()
+        faces += [[i + len(v) for i in f] for f in l_faces]
+        v = np.vstack([v, l_prism().vertices * extent])
+    labels = rng.integers(0, len(mesh.labels), len(faces))
+    return PolyMesh.from_faces(v, faces, labels, mesh.labels)
+
+
+def reference_fan_safe(mesh: PolyMesh) -> np.ndarray:
+    """`_fan_safe` face by face from `mesh.face_normals` and `mesh.face_areas`, with the
+    same formula for the turns."""
+    safe = []
+    for f in range(mesh.n_faces):
+        p = mesh.vertices[mesh.face(f)].T
+        ox, oy, oz = out = np.roll(p, -1, axis=1) - p
+        ix, iy, iz = np.roll(out, 1, axis=1)
+        nx, ny, nz = mesh.face_normals[f]
+        sine = nx * (iy * oz - iz * oy) + ny * (iz * ox - ix * oz) + nz * (ix * oy - iy * ox)
+        cosine = (ix * ox + iy * oy + iz * oz) - (ix * nx + iy * ny + iz * nz) * (
+            ox * nx + oy * ny + oz * nz
+        )
+        turn = np.arctan2(sine, cosine)
+        total = 0.0
+        for t in turn:
+            total += t
+        convex = not np.any(turn < STRAIGHT_TURN) and total < 3.0 * np.pi
+        safe.append(convex or not mesh.face_areas[f] > 0)
+    return np.array(safe, dtype=bool)
+
+
+def reference_triangulation(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+    """Face by face: the fan (0, j + 1, j + 2) where `reference_fan_safe`, else the
+    projected triangulation."""
+    safe = reference_fan_safe(mesh)
+    projected = [f for f in range(mesh.n_faces) if not safe[f] and mesh.face_degree[f] > 3]
+    local = iter(_triangulate_projected(mesh, np.array(projected)).tolist() if projected else [])
+    corners, tri_face = [], []
+    for f in range(mesh.n_faces):
+        first, k = int(mesh.face_offsets[f]), int(mesh.face_degree[f])
+        fan = [[first, first + j + 1, first + j + 2] for j in range(k - 2)]
+        corners += [next(local) for _ in fan] if f in projected else fan
+        tri_face += [f] * (k - 2)
+    corners = np.array(corners, dtype=np.int64).reshape(-1, 3)
+    return mesh.corner_vertex[corners], np.array(tri_face, dtype=np.int64)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mesh=bent_meshes())
+def test_triangulation_equals_the_face_by_face_reference(mesh: PolyMesh) -> None:
+    """Blocks, column shifts and the blocks' own normals give the same faces fanned and
+    the same triangles, in the same order, as the plain per-face computation."""
+    assert np.array_equal(_fan_safe(mesh), reference_fan_safe(mesh))
+    tris, tri_face = triangulate(mesh)
+    expected, expected_face = reference_triangulation(mesh)
+    assert tris.dtype == np.int64
+    assert np.array_equal(tris, expected)
+    assert np.array_equal(tri_face, expected_face)
+
+
+def test_fan_safe_in_many_blocks_of_one_degree() -> None:
+    """A quad mesh spanning several blocks, some faces concave (one corner pulled inward)
+    and some collapsed: the block boundaries change nothing."""
+    mesh = torus_grid(160, 120)
+    v = mesh.vertices.copy()
+    dents = mesh.corner_vertex[::4][::37]
+    v[dents] = 0.5 * v[dents] + 0.5 * v[mesh.corner_vertex[2::4][::37]]
+    v[mesh.corner_vertex[1::4][::501]] = v[mesh.corner_vertex[::4][::501]]
+    mesh = mesh.replace(vertices=v)
+    safe = _fan_safe(mesh)
+    assert not safe.all()
+    assert np.array_equal(safe, reference_fan_safe(mesh))
+    expected, _ = reference_triangulation(mesh)
+    assert np.array_equal(triangulate(mesh)[0], expected)
+
+
+def reference_stl(mesh: PolyMesh) -> bytes:
+    """Binary STL from a (T, 3, 3) gather, `np.cross` and `unit_normals`."""
+    tris, _ = triangulate(mesh)
+    corners = mesh.vertices[tris]
+    records = np.zeros(len(tris), dtype=facelsys.io.stl._RECORD)
+    records["normal"] = unit_normals(
+        np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    )
+    records["corners"] = corners
+    return facelsys.io.stl._HEADER + struct.pack("<I", len(tris)) + records.tobytes()
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mesh=bent_meshes())
+def test_stl_equals_the_plain_reference(tmp_path_factory, mesh: PolyMesh) -> None:
+    path = tmp_path_factory.mktemp("stl") / "m.stl"
+    save_mesh(mesh, path)
+    assert path.read_bytes() == reference_stl(mesh)
+
+
+def test_stl_in_many_blocks_and_with_degenerate_triangles(tmp_path: Path) -> None:
+    mesh = torus_grid(160, 120)
+    v = mesh.vertices.copy()
+    v[mesh.corner_vertex[1::4][::7]] = v[mesh.corner_vertex[::4][::7]]  # zero normals
+    mesh = mesh.replace(vertices=v)
+    save_mesh(mesh, tmp_path / "m.stl")
+    assert (tmp_path / "m.stl").read_bytes() == reference_stl(mesh)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mesh=bent_meshes())
+def test_glb_buffer_equals_the_plain_reference(tmp_path_factory, mesh: PolyMesh) -> None:
+    """Positions turned Y-up with -0.0 cleared, then the triangles stably sorted by label,
+    and an index accessor per used label over its slice."""
+    path = tmp_path_factory.mktemp("glb") / "m.glb"
+    save_mesh(mesh, path)
+    data = path.read_bytes()
+    (json_length,) = struct.unpack_from("<I", data, 12)
+    document = json.loads(data[20 : 20 + json_length])
+    body = data[20 + json_length + 8 :]
+    v = mesh.vertices
+    positions = np.ascontiguousarray(
+        np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1) + 0.0, dtype="<f4"
+    )
+    tris, tri_face = triangulate(mesh)
+    tri_label = mesh.face_label[tri_face]
+    order = np.argsort(tri_label, kind="stable")
+    indices = np.ascontiguousarray(tris[order], dtype="<u4")
+    assert body == positions.tobytes() + indices.tobytes()
+    bounds = np.searchsorted(tri_label[order], np.arange(len(mesh.labels) + 1))
+    used = np.flatnonzero(np.diff(bounds))
+    assert [(a["byteOffset"], a["count"]) for a in document["accessors"][1:]] == [
+        (int(bounds[k]) * 12, int(bounds[k + 1] - bounds[k]) * 3) for k in used
+    ]
+    assert document["accessors"][0]["min"] == positions.min(axis=0).tolist()
+    assert document["accessors"][0]["max"] == positions.max(axis=0).tolist()

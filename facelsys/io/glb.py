@@ -19,10 +19,11 @@ import struct
 
 import numpy as np
 
-from facelsys.io._common import PathLike, format_error, srgb_to_linear
+from facelsys.io._common import PathLike, format_error, ranges, srgb_to_linear
 from facelsys.io.atomic import atomic_write
 from facelsys.io.triangulate import triangulate
 from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.topology import uniform_degree
 
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _UNSIGNED_INT = 5126, 5125
@@ -32,17 +33,24 @@ ROUGHNESS = 0.8
 
 def save_glb(mesh: PolyMesh, path: PathLike) -> None:
     """Write the triangulated `mesh` as GLB with one material per label."""
-    tris, tri_face = triangulate(mesh)
+    tris, _ = triangulate(mesh)
     if len(tris) == 0:
         raise format_error(path, "a GLB needs at least one triangle")
-    v = mesh.vertices
-    positions = np.ascontiguousarray(
-        np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1) + 0.0, dtype="<f4"
-    )
-    tri_label = mesh.face_label[tri_face]
-    order = np.argsort(tri_label, kind="stable")
-    indices = np.ascontiguousarray(tris[order], dtype="<u4")
-    bounds = np.searchsorted(tri_label[order], np.arange(len(mesh.labels) + 1))
+    positions = _y_up_positions(mesh.vertices)
+    # Triangles grouped by label, in face order within a label: the faces are sorted (half
+    # as many keys as triangles, and 16-bit keys take numpy's radix sort) and each face
+    # brings its consecutive triangles; on a mesh of one degree, as one row of a table.
+    n_tris = np.maximum(mesh.face_degree - 2, 0)
+    keys = mesh.face_label.astype(np.uint16) if len(mesh.labels) <= 1 << 16 else mesh.face_label
+    face_order = np.argsort(keys, kind="stable")
+    corners = tris.astype("<u4")  # cast first: the gather then moves 4-byte ids
+    if uniform_degree(mesh.face_offsets) is not None:
+        indices = np.take(corners.reshape(mesh.n_faces, -1), face_order, axis=0).reshape(-1, 3)
+    else:
+        order = ranges((np.cumsum(n_tris) - n_tris)[face_order], n_tris[face_order])
+        indices = np.take(corners, order, axis=0)
+    per_label = np.bincount(mesh.face_label, weights=n_tris, minlength=len(mesh.labels))
+    bounds = np.concatenate([[0], np.cumsum(per_label.astype(np.int64))])
 
     index_base = positions.nbytes  # a multiple of 4: the indices start aligned
     accessors = [
@@ -51,8 +59,8 @@ def save_glb(mesh: PolyMesh, path: PathLike) -> None:
             "componentType": _FLOAT,
             "count": len(positions),
             "type": "VEC3",
-            "min": positions.min(axis=0).tolist(),
-            "max": positions.max(axis=0).tolist(),
+            "min": [float(positions[:, k].min()) for k in range(3)],
+            "max": [float(positions[:, k].max()) for k in range(3)],
         }
     ]
     primitives = []
@@ -115,5 +123,16 @@ def save_glb(mesh: PolyMesh, path: PathLike) -> None:
         out.write(struct.pack("<I4s", len(text), b"JSON"))
         out.write(text)
         out.write(struct.pack("<I4s", body, b"BIN\x00"))
-        out.write(positions.tobytes())
-        out.write(indices.tobytes())
+        out.write(positions)
+        out.write(indices)
+
+
+def _y_up_positions(vertices: np.ndarray) -> np.ndarray:
+    """(V, 3) float32 positions (x, z, -y), column by column from the float64 coordinates,
+    where +0.0 turns each -0.0 into 0.0 before the float32 rounding (a float64 below the
+    float32 range still rounds to -0.0, as it always has)."""
+    positions = np.empty((len(vertices), 3), dtype="<f4")
+    np.add(vertices[:, 0], 0.0, out=positions[:, 0], casting="same_kind")
+    np.add(vertices[:, 2], 0.0, out=positions[:, 1], casting="same_kind")
+    np.subtract(0.0, vertices[:, 1], out=positions[:, 2], casting="same_kind")
+    return positions

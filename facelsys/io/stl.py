@@ -1,6 +1,6 @@
 """Binary STL: float32 triangles with unit normals; geometry only (no labels).
 
-The whole body is one structured numpy array (50-byte records), written in one call.
+The body is written a block of structured numpy records (50 bytes each) at a time.
 """
 
 from __future__ import annotations
@@ -10,28 +10,47 @@ import numpy as np
 from facelsys.io._common import PathLike
 from facelsys.io.atomic import atomic_write
 from facelsys.io.triangulate import triangulate
-from facelsys.runtime.geometry import unit_normals
 from facelsys.runtime.mesh import PolyMesh
 
 _RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
 # Readers sniff "solid" at the start to detect ascii STL; a binary header must not begin so.
 _HEADER = b"facelsys binary STL".ljust(80, b" ")
-BLOCK_TRIANGLES = 1 << 18
+# Triangles per block: its dozen (block,) float64 temporaries stay in L2.
+BLOCK_TRIANGLES = 1 << 14
 
 
 def save_stl(mesh: PolyMesh, path: PathLike) -> None:
-    """Write the triangulated `mesh` as binary STL, a block of triangles at a time (the
-    float64 corners and cross products of all triangles at once would take ~300 bytes a
-    triangle)."""
+    """Write the triangulated `mesh` as binary STL, a block of triangles at a time.
+
+    Coordinates are gathered one contiguous row per axis (from a (3, V) copy of the
+    vertices) and the normal is the cross product of two edges written out on those rows:
+    a (T, 3, 3) fancy gather and `np.cross` on its strided columns took twice as long. The
+    arithmetic is `np.cross` and `unit_normals`' own, operation for operation, so the
+    float32 normals come out the same to the last bit."""
     tris, _ = triangulate(mesh)
+    columns = np.ascontiguousarray(mesh.vertices.T)
+    records = np.empty(min(len(tris), BLOCK_TRIANGLES), dtype=_RECORD)
+    records["attribute"] = 0
     with atomic_write(path, "wb") as out:
-        out.write(_HEADER)
-        out.write(np.uint32(len(tris)).astype("<u4").tobytes())
+        out.write(_HEADER + np.uint32(len(tris)).astype("<u4").tobytes())
         for start in range(0, len(tris), BLOCK_TRIANGLES):
-            corners = mesh.vertices[tris[start : start + BLOCK_TRIANGLES]]
-            records = np.zeros(len(corners), dtype=_RECORD)
-            records["normal"] = unit_normals(
-                np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-            )
-            records["corners"] = corners
-            out.write(memoryview(records).cast("B"))
+            block = tris[start : start + BLOCK_TRIANGLES]
+            chunk = records[: len(block)]
+            # p[j][k]: coordinate k of corner j of each triangle.
+            p = [[columns[k].take(block[:, j]) for k in range(3)] for j in range(3)]
+            for j in range(3):
+                for k in range(3):
+                    chunk["corners"][:, j, k] = p[j][k]
+            a = [p[1][k] - p[0][k] for k in range(3)]
+            b = [p[2][k] - p[0][k] for k in range(3)]
+            cross = [
+                a[(k + 1) % 3] * b[(k + 2) % 3] - a[(k + 2) % 3] * b[(k + 1) % 3] for k in range(3)
+            ]
+            length = np.sqrt(cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2])
+            empty = length == 0
+            with np.errstate(invalid="ignore", divide="ignore"):
+                for k in range(3):
+                    unit = cross[k] / length
+                    unit[empty] = 0.0
+                    chunk["normal"][:, k] = unit
+            out.write(memoryview(chunk).cast("B"))

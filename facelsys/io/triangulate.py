@@ -27,8 +27,12 @@ from facelsys.runtime.geometry import (
     block_positions,
     edge_vectors,
     face_blocks,
+    face_centroids,
     face_sums,
+    newell_vectors,
+    row_norms,
     uniform_degree,
+    unit_normals,
 )
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.topology import next_in_faces, prev_in_faces
@@ -43,50 +47,77 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
 
     Faces of degree below 3 yield no triangle (the validator rejects such meshes).
     """
-    topo = mesh.topology
-    n_tris = np.maximum(topo.face_degree - 2, 0)
+    n_tris = np.maximum(mesh.face_degree - 2, 0)
     tri_offsets = np.zeros(mesh.n_faces + 1, dtype=np.int64)
     np.cumsum(n_tris, out=tri_offsets[1:])
-    degree = topo.uniform_degree
+    degree = uniform_degree(mesh.face_offsets)
 
     # Fan for every face first: triangle j of face f is corners (0, j + 1, j + 2).
-    if degree is not None and degree >= 3:  # all alike: by broadcasting, face by face
-        j = np.arange(degree - 2, dtype=np.int64)
-        fan = np.stack([np.zeros_like(j), j + 1, j + 2], axis=1)  # (degree - 2, 3)
-        tri_corners = (mesh.face_offsets[:-1, None, None] + fan).reshape(-1, 3)
+    if degree is not None and degree >= 3:  # all alike: column copies of the (F, degree) table
+        table = mesh.corner_vertex.reshape(-1, degree)
+        fans = np.empty((mesh.n_faces, degree - 2, 3), dtype=mesh.corner_vertex.dtype)
+        fans[:, :, 0] = table[:, :1]
+        fans[:, :, 1] = table[:, 1:-1]
+        fans[:, :, 2] = table[:, 2:]
+        tris = fans.reshape(-1, 3)
         tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), degree - 2)
+        if degree == 3:
+            return tris, tri_face  # triangles are their own fan
     else:
         tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), n_tris)
         first = mesh.face_offsets[tri_face]
         step = np.arange(len(tri_face), dtype=np.int64) - tri_offsets[tri_face]
-        tri_corners = np.stack([first, first + step + 1, first + step + 2], axis=1)
-    if degree == 3:
-        return mesh.corner_vertex[tri_corners], tri_face  # triangles are their own fan
+        tris = mesh.corner_vertex[np.stack([first, first + step + 1, first + step + 2], axis=1)]
 
-    robust = np.flatnonzero(~_fan_safe(mesh) & (n_tris > 1) & (mesh.face_areas > 0))
+    robust = np.flatnonzero(~_fan_safe(mesh) & (n_tris > 1))
     if len(robust):
-        tri_corners[ranges(tri_offsets[robust], n_tris[robust])] = _triangulate_projected(
-            mesh, robust
-        )
-    return mesh.corner_vertex[tri_corners], tri_face
+        tris[ranges(tri_offsets[robust], n_tris[robust])] = mesh.corner_vertex[
+            _triangulate_projected(mesh, robust)
+        ]
+    return tris, tri_face
 
 
 def _fan_safe(mesh: PolyMesh) -> np.ndarray:
-    """(F,) True where the face, projected onto its Newell plane, is strictly convex.
+    """(F,) True where the fan is the triangulation: the face, projected onto its Newell
+    plane, is strictly convex, or it has no area (no plane to project to).
 
     Block by block of faces: the dozen per-corner temporaries stay cache-sized instead of
-    taking 100 bytes a corner of fresh memory."""
+    taking 100 bytes a corner of fresh memory. The normals are the blocks' own (the same
+    values as `mesh.face_normals`, which a whole-mesh pass would cost as much again). On a
+    mesh of one degree, corners are laid out (3, degree, faces): a face's next or previous
+    corner is a row shift and its normal broadcasts along the rows (no index arrays,
+    gathers or repeats; a (faces, degree) table broadcasting over its short rows measured
+    1.5x slower)."""
     safe = np.empty(mesh.n_faces, dtype=bool)
     columns = np.ascontiguousarray(mesh.vertices.T)
-    normals = mesh.face_normals
     degree = uniform_degree(mesh.face_offsets)
     for f0, f1, offsets in face_blocks(mesh.face_offsets):
-        corners = mesh.corner_vertex[mesh.face_offsets[f0] : mesh.face_offsets[f1]]
-        ox, oy, oz = edge_vectors(block_positions(columns, corners), next_in_faces(offsets))
-        prev = prev_in_faces(offsets)
-        ix, iy, iz = ox[prev], oy[prev], oz[prev]
-        counts = np.diff(offsets)
-        nx, ny, nz = (np.repeat(normals[f0:f1, k], counts) for k in range(3))
+        xyz = block_positions(
+            columns, mesh.corner_vertex[mesh.face_offsets[f0] : mesh.face_offsets[f1]]
+        )
+        if degree is None:
+            out = edge_vectors(xyz, next_in_faces(offsets))
+            into = out[:, prev_in_faces(offsets)]
+            counts = np.diff(offsets)
+            centroids = face_centroids(xyz, offsets, degree)
+            corner_face = np.repeat(np.arange(f1 - f0), counts)
+            newell = newell_vectors(xyz, out, corner_face, offsets, centroids, degree)
+            normals = unit_normals(newell)
+            nx, ny, nz = (np.repeat(normals[:, k], counts) for k in range(3))
+        else:  # tables (3, degree, faces): each corner slot a contiguous row
+            edges = np.empty_like(xyz)
+            np.subtract(xyz[:, 1:], xyz[:, :-1], out=edges[:, :-1])
+            last = slice(degree - 1, None, degree)
+            np.subtract(xyz[:, 0::degree], xyz[:, last], out=edges[:, last])
+            centroids = None if degree in (3, 4) else face_centroids(xyz, offsets, degree)
+            newell = newell_vectors(xyz, edges, None, offsets, centroids, degree)
+            out = edges.reshape(3, -1, degree).transpose(0, 2, 1).copy()
+            into = np.empty_like(out)
+            into[:, 1:] = out[:, :-1]
+            into[:, 0] = out[:, -1]
+            nx, ny, nz = np.ascontiguousarray(unit_normals(newell).T)
+        ox, oy, oz = out
+        ix, iy, iz = into
         # Turn from the incoming to the outgoing edge about the normal, both projected onto
         # the face plane: sine from the cross product's normal part, cosine from the in-plane
         # dot.
@@ -95,9 +126,12 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
             ox * nx + oy * ny + oz * nz
         )
         turn = np.arctan2(sine, cosine)
+        if degree is not None:  # back to corners in face order
+            turn = turn.T.reshape(-1)
         all_left = face_sums((turn < STRAIGHT_TURN).astype(np.int64), offsets, degree) == 0
         one_revolution = face_sums(turn, offsets, degree) < 3.0 * np.pi
-        safe[f0:f1] = all_left & one_revolution
+        flat = ~(0.5 * row_norms(newell) > 0)  # as `mesh.face_areas`: NaN counts as no area
+        safe[f0:f1] = (all_left & one_revolution) | flat
     return safe
 
 
