@@ -229,6 +229,13 @@ def _defines(items: list[str]) -> dict[str, float]:
 
 def _compile(args: argparse.Namespace) -> Compiled | int:
     """Compile args.file, printing diagnostics; an exit code when it fails."""
+    if Path(args.file).suffix.lower().lstrip(".") in FORMATS:
+        print(
+            f"facelsys: error: {args.file} is a mesh; this command takes the .flsys rule file "
+            "(`facelsys stats`, `validate` and `view` take meshes)",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
     try:
         compiled = compile_file(args.file, _defines(args.define))
     except CompileError as error:
@@ -424,6 +431,7 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed, trace=True)
     mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
+    mesh = interpreter.finish(mesh, generations)  # face K of the written file, as `run` writes it
     print("\n".join(explain(interpreter, mesh, args.face)))
     return EXIT_OK
 

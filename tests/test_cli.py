@@ -233,6 +233,22 @@ def test_explain_walks_back_to_the_seed(capsys) -> None:
     assert code == 2 and "not in the mesh" in err
 
 
+def test_explain_walks_back_through_schemes_and_finally_steps(capsys, tmp_path: Path) -> None:
+    """Scheme steps are links of the chain too, and face K is face K of what `run` writes,
+    the `finally` steps included."""
+    menger = EXAMPLES / "menger.flsys"
+    out = tmp_path / "menger.ply"
+    assert run(capsys, "run", str(menger), "-o", str(out), "-q")[0] == 0
+    last = load_mesh(out).n_faces - 1
+    code, text, _ = run(capsys, "explain", str(menger), "--face", str(last))
+    assert code == 0
+    lines = text.splitlines()
+    assert "in the finally steps by the scheme catmull_clark at" in lines[1]
+    assert sum("by the scheme checkerboard at" in line for line in lines) == 2
+    seed = int(lines[-1].rsplit(" ", 1)[1])
+    assert 0 <= seed < 6  # a cube's face, where the scheme steps were skipped before
+
+
 def test_invalid_result_names_rule_and_generation(tmp_path: Path, capsys) -> None:
     program = tmp_path / "flat.flsys"
     program.write_text(

@@ -91,3 +91,15 @@ def test_counts_read_as_words() -> None:
     assert plural(1, "label") == "1 label"
     assert plural(25_656, "pair") == "25,656 pairs"
     assert plural(2, "vertex", "vertices") == "2 vertices"
+
+
+def test_a_mesh_where_a_rule_file_goes_and_back_get_a_hint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mesh = tmp_path / "cube.ply"
+    assert cli.main(["seed", "cube", "-o", str(mesh)]) == 0
+    capsys.readouterr()
+    code, err = _run(["explain", str(mesh), "--face", "1"], capsys)
+    assert code == 2 and "is a mesh" in err and ".flsys rule file" in err
+    code, err = _run(["stats", str(EXAMPLES / "spiky-cube.flsys")], capsys)
+    assert code == 2 and "a rule file: `facelsys run`" in err

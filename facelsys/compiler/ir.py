@@ -134,6 +134,7 @@ class Scheme:
     args: tuple[tuple[str, Expr], ...]
     outputs: tuple[tuple[str, Output], ...]
     times: int
+    source: str = field(default="", compare=False)  # file:line, for provenance
 
 
 @dataclass(frozen=True)
@@ -176,18 +177,15 @@ class Program:
     final: tuple[Scheme, ...]
 
     def steps_of(self, generation: int) -> tuple[RulesPass | Scheme, ...]:
-        """What runs in generation `generation` (1-based): the `each` steps (the face rules
-        first unless `rules` places them), then that generation's `at` steps."""
-        each = (
-            self.each
-            if any(isinstance(s, RulesPass) for s in self.each)
-            else (
-                RulesPass(),
-                *self.each,
-            )
-        )
+        """What runs in generation `generation` (1-based): the `each` steps, then that
+        generation's `at` steps, with one face-rule pass: where `rules` places it (in the
+        `at` steps for that generation, else in `each`), else first."""
         extra = next((items for g, items in self.at if g == generation), ())
-        return (*each, *extra)
+        if any(isinstance(s, RulesPass) for s in extra):
+            return (*(s for s in self.each if not isinstance(s, RulesPass)), *extra)
+        if any(isinstance(s, RulesPass) for s in self.each):
+            return (*self.each, *extra)
+        return (RulesPass(), *self.each, *extra)
 
     def rules_for(self, label: int) -> tuple[Rule, ...]:
         return tuple(rule for rule in self.rules if rule.label == label)

@@ -101,7 +101,8 @@ class Lowering:
             return ir.RulesPass()
         args = tuple((arg.name, self.expr(arg.value, ())) for arg in item.args)
         outputs = tuple((out.role, self.output(out.target, ())) for out in item.outputs)
-        return ir.Scheme(item.name, args, outputs, int(item.times))
+        source = f"{item.span.file}:{item.span.line}"
+        return ir.Scheme(item.name, args, outputs, int(item.times), source)
 
     def expr(self, e: ast.Expr, formals: tuple[str, ...]) -> ir.Expr:
         constant = fold(e, self.symbols.params) if not _mentions(e, formals) else None

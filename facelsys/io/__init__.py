@@ -54,7 +54,15 @@ def _format_of(path: Path, format: str | None, known: dict[str, object], action:
     name = (format or path.suffix.lstrip(".")).lower()
     if name not in known:
         choices = ", ".join(sorted(known))
-        raise format_error(path, f"cannot {action} format {name or '(none)'!r}; use {choices}")
+        hint = (
+            " (a rule file: `facelsys run` grows it into a mesh, `facelsys check --predict` "
+            "counts its faces)"
+            if name == "flsys"
+            else ""
+        )
+        raise format_error(
+            path, f"cannot {action} format {name or '(none)'!r}; use {choices}{hint}"
+        )
     return name
 
 

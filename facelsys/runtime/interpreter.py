@@ -35,6 +35,7 @@ from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import Prediction, predict
 from facelsys.runtime.remesh import KERNELS
+from facelsys.runtime.remesh.result import SchemeResult
 
 # Faces from which a generation plans its rule applications on two threads.
 PARALLEL_PLAN_FACES = 100_000
@@ -71,6 +72,18 @@ class TracedPass:
     pending: tuple[_Pending, ...]
 
 
+@dataclass(frozen=True)
+class TracedScheme:
+    """One application of a global scheme in a traced run: the mesh before, the result, the
+    step; `final` for the `finally` steps."""
+
+    generation: int
+    before: PolyMesh
+    result: SchemeResult
+    step: ir.Scheme
+    final: bool
+
+
 class Interpreter:
     def __init__(self, program: ir.Program, seed: int | None = None, trace: bool = False) -> None:
         self.program = program
@@ -87,8 +100,9 @@ class Interpreter:
             for label, rules in self.rules_by_label.items()
             for place, k in enumerate(rules)
         }
-        # With trace on, every rewrite pass is kept, so `explain` can walk a face's ancestry.
-        self.passes: list[TracedPass] | None = [] if trace else None
+        # With trace on, every rewrite pass and scheme step is kept, so `explain` can walk a
+        # face's ancestry.
+        self.passes: list[TracedPass | TracedScheme] | None = [] if trace else None
 
     def start(self, base: Path | None = None) -> PolyMesh:
         mesh = painted_seed(self.program, seed_mesh(self.program, base), self.seed)
@@ -125,10 +139,12 @@ class Interpreter:
         they see `gen` = generations + 1 also when a run asks for another count."""
         last = self.program.generations if generations is None else generations
         for step in self.program.final:
-            mesh = self.scheme(mesh, step, last + 1)
+            mesh = self.scheme(mesh, step, last + 1, final=True)
         return mesh
 
-    def scheme(self, mesh: PolyMesh, step: ir.Scheme, generation: int) -> PolyMesh:
+    def scheme(
+        self, mesh: PolyMesh, step: ir.Scheme, generation: int, final: bool = False
+    ) -> PolyMesh:
         """A global scheme, `times` times, its roles labelled as the step says."""
         kernel = KERNELS.get(step.name)
         if kernel is None:
@@ -168,6 +184,8 @@ class Interpreter:
                 RULE: frozen(np.full(out.n_faces, -1, dtype=np.int32)),  # a scheme's, no rule's
                 GENERATION: frozen(np.full(out.n_faces, generation, dtype=np.int32)),
             }
+            if self.passes is not None:
+                self.passes.append(TracedScheme(generation, mesh, result, step, final))
             mesh = out.replace(face_label=frozen(labels), face_attrs=attrs)
         return mesh
 
@@ -450,6 +468,17 @@ def explain(interpreter: Interpreter, mesh: PolyMesh, face: int) -> list[str]:
     lines = [describe(mesh, face)]
     current = face
     for step in reversed(interpreter.passes):
+        if isinstance(step, TracedScheme):
+            scheme = step.result
+            parent = int(scheme.parent[current])
+            when = "in the finally steps" if step.final else f"in generation {step.generation}"
+            role = scheme.roles[int(scheme.role[current])]
+            lines.append(
+                f"  <- made {when} by the scheme {step.step.name} at {step.step.source} "
+                f"(role {role} i={int(scheme.index[current])}) from {describe(step.before, parent)}"
+            )
+            current = parent
+            continue
         result = step.result
         group = int(result.group[current])
         parent = int(result.parent[current])

@@ -369,6 +369,19 @@ def test_lower_rule_formals_shadow_params() -> None:
     assert first_arg(program, 1) == ir.Binary("*", ir.Const(5.0), ir.Query("size"))
 
 
+def test_one_face_rule_pass_a_generation_where_rules_places_it() -> None:
+    """`rules` in an `at N` block places generation N's face rules (it does not add a second
+    pass); elsewhere `each` places them, or they run first."""
+    base = "seed cube\nlabel A\npaint A\nrule A -> extrude { top: A }\n"
+    placed = compile_source(base + "each { smooth rules }\nat 2 { dual rules simplest }\n")
+    program = placed.program
+    names = [[getattr(s, "name", "rules") for s in program.steps_of(g)] for g in (1, 2)]
+    assert names == [["smooth", "rules"], ["smooth", "dual", "rules", "simplest"]]
+    first = compile_source(base + "at 1 { rules }\n").program
+    assert [type(s).__name__ for s in first.steps_of(1)] == ["RulesPass"]
+    assert [type(s).__name__ for s in first.steps_of(2)] == ["RulesPass"]
+
+
 def test_lower_resolves_names_and_queries() -> None:
     text = (
         "seed cube\nlabel A\nlabel B(k)\nparam s = 0.25\n"
@@ -412,10 +425,11 @@ def test_lower_resolves_names_and_queries() -> None:
     assert [a.weight for a in program.rules[1].alternatives] == [25.0, 75.0]
     assert program.rules[1].params == ("k",)
     assert program.rules[0].source == "<string>:6"
-    # at-steps merge per generation and sort; each holds no RulesPass, so rules run first
+    # at-steps merge per generation and sort; each holds no RulesPass, so rules run first,
+    # except in generation 1, where `at 1 { rules }` places them after the each steps
     assert [g for g, _ in program.at] == [1, 3]
     assert [s.name for s in program.at[1][1]] == ["smooth", "dual"]
-    assert [type(s).__name__ for s in program.steps_of(1)] == ["RulesPass", "Scheme", "RulesPass"]
+    assert [type(s).__name__ for s in program.steps_of(1)] == ["Scheme", "RulesPass"]
     assert program.steps_of(2) == (ir.RulesPass(), ir.Scheme("catmull_clark", (), (), 1))
     assert program.final == (ir.Scheme("sqrt3", (("smooth", ir.Const(1.0, True)),), (), 2),)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 from flsys_programs import valid_programs
@@ -62,9 +63,14 @@ def roundtrip(text: str) -> ir.Program:
     return program
 
 
-def without_sources(data: dict) -> dict:
-    """The JSON IR without rule provenance (file:line differs between source and print)."""
-    return {**data, "rules": [{k: v for k, v in r.items() if k != "source"} for r in data["rules"]]}
+def without_sources(data: Any) -> Any:
+    """The JSON IR without the provenance of rules and scheme steps (file:line differs
+    between source and print)."""
+    if isinstance(data, dict):
+        return {k: without_sources(v) for k, v in data.items() if k != "source"}
+    if isinstance(data, list):
+        return [without_sources(v) for v in data]
+    return data
 
 
 @ROUNDTRIP
