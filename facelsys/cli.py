@@ -11,6 +11,7 @@ import difflib
 import json
 import re
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -309,32 +310,73 @@ def _blame(program, mesh: PolyMesh, report) -> str:
     return f" (faces made by the rules at {', '.join(sources)})" if sources else ""
 
 
+# Seconds a run goes before it shows progress.
+PROGRESS_AFTER = 1.0
+
+
 class _ProgressLine:
-    """A progress line on stderr (generation, faces so far, time) once a run passes 1 s."""
+    """A progress line on stderr once a run passes 1 s: the generations (faces so far, time)
+    and what the wait is for after them (validating, writing). A timer says what is running
+    at 1 s when nothing has been shown by then. A context manager: leaving stops the timer."""
 
     def __init__(self, quiet: bool) -> None:
         self.quiet = quiet
         self.start = time.perf_counter()
         self.shown = False
+        self.current = "running"
+        self.open_line = False  # a carriage-return line is on the terminal, unfinished
+        self.lock = threading.Lock()
+        self.timer: threading.Timer | None = None
+        if not quiet:
+            self.timer = threading.Timer(PROGRESS_AFTER, self._late)
+            self.timer.daemon = True
+            self.timer.start()
+
+    def __enter__(self) -> _ProgressLine:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+        with self.lock:
+            if self.open_line:
+                print(file=sys.stderr, flush=True)
+                self.open_line = False
+
+    def _late(self) -> None:
+        with self.lock:
+            if not self.shown:
+                self._show(f"{self.current} ({time.perf_counter() - self.start:.1f} s so far)")
+
+    def _show(self, text: str, final: bool = True) -> None:
+        """Print `text` (under the lock): over the open line on a terminal unless final."""
+        self.shown = True
+        keep_open = not final and sys.stderr.isatty()
+        print(f"\r{text}", end="" if keep_open else "\n", file=sys.stderr, flush=True)
+        self.open_line = keep_open
 
     def __call__(self, generation: int, total: int, mesh: PolyMesh) -> None:
         elapsed = time.perf_counter() - self.start
-        if self.quiet or (elapsed < 1.0 and not self.shown):
-            return
-        self.shown = True
-        end = "\n" if generation == total or not sys.stderr.isatty() else ""
-        print(
-            f"\rgeneration {generation}/{total}: {mesh.n_faces:,} faces, {elapsed:.1f} s",
-            end=end,
-            file=sys.stderr,
-            flush=True,
-        )
+        with self.lock:
+            self.current = f"generation {generation + 1}/{total}, from {mesh.n_faces:,} faces"
+            if self.quiet or (elapsed < PROGRESS_AFTER and not self.shown):
+                return
+            self._show(
+                f"generation {generation}/{total}: {mesh.n_faces:,} faces, {elapsed:.1f} s",
+                final=generation == total,
+            )
 
     def phase(self, what: str) -> None:
-        """After the generations of a long run: say what the wait is for now."""
-        if self.shown and not self.quiet:
-            elapsed = time.perf_counter() - self.start
-            print(f"{what} ({elapsed:.1f} s so far)", file=sys.stderr, flush=True)
+        """After the generations: say what the wait is for now (at once past 1 s, else
+        when the timer fires)."""
+        elapsed = time.perf_counter() - self.start
+        with self.lock:
+            self.current = what
+            if self.quiet or (elapsed < PROGRESS_AFTER and not self.shown):
+                return
+            if self.open_line:
+                print(file=sys.stderr)
+            self._show(f"{what} ({elapsed:.1f} s so far)")
 
 
 def _check_budget(
@@ -353,6 +395,9 @@ def _run_program(
 ) -> tuple[Any, PolyMesh] | int:
     """Compile args.file, check the face budget, run it (validating each generation with
     --debug) and its finally steps: (program, mesh), or an exit code."""
+    if progress is None:
+        with _ProgressLine(args.quiet) as own:
+            return _run_program(args, own)
     compiled = _compile(args)
     if isinstance(compiled, int):
         return compiled
@@ -377,7 +422,7 @@ def _run_program(
         mesh = interpreter.run(
             mesh,
             generations,
-            progress or _ProgressLine(args.quiet),
+            progress,
             check_generation if debug else None,
         )
         return program, interpreter.finish(mesh, generations)
@@ -388,7 +433,11 @@ def _run_program(
 
 def _cmd_run(args: argparse.Namespace) -> int:
     check_writable(args.output)  # before the run, not after minutes of it
-    progress = _ProgressLine(args.quiet)
+    with _ProgressLine(args.quiet) as progress:
+        return _run_and_write(args, progress)
+
+
+def _run_and_write(args: argparse.Namespace, progress: _ProgressLine) -> int:
     outcome = _run_program(args, progress)
     if isinstance(outcome, int):
         return outcome
@@ -405,7 +454,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_INVALID
-    printable, refused = report_printability(mesh, args, [r.source for r in program.rules])
+    sources = [r.source for r in program.rules]
+    printable, refused = report_printability(mesh, args, sources, progress.phase)
     if refused:
         print("facelsys: error: not printable (--strict); nothing written", file=sys.stderr)
         return EXIT_INVALID
@@ -456,6 +506,11 @@ def _generation_range(text: str) -> tuple[int, int]:
 
 
 def _cmd_family(args: argparse.Namespace) -> int:
+    with _ProgressLine(args.quiet) as progress:
+        return _family(args, progress)
+
+
+def _family(args: argparse.Namespace, progress: _ProgressLine) -> int:
     compiled = _compile(args)
     if isinstance(compiled, int):
         return compiled
@@ -471,7 +526,6 @@ def _cmd_family(args: argparse.Namespace) -> int:
     args.output.mkdir(parents=True, exist_ok=True)
     rows = []
     started = time.perf_counter()
-    progress = _ProgressLine(args.quiet)
     for generation in range(0, last + 1):
         if generation:
             mesh = interpreter.run(mesh, generation, first=generation)

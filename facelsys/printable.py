@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -65,10 +65,14 @@ def add_printability_options(
 
 
 def report_printability(
-    mesh: PolyMesh, args: argparse.Namespace, rule_sources: Sequence[str] | None = None
+    mesh: PolyMesh,
+    args: argparse.Namespace,
+    rule_sources: Sequence[str] | None = None,
+    phase: Callable[[str], None] | None = None,
 ) -> tuple[PrintabilityReport | None, bool]:
     """The report for a valid mesh (None with --no-printability), its findings printed on
-    stderr as warnings (or errors with --strict); True when --strict refuses the mesh."""
+    stderr as warnings (or errors with --strict); True when --strict refuses the mesh.
+    `phase` hears when the check starts (a progress line)."""
     if args.no_printability:
         return None, False
     triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
@@ -92,6 +96,8 @@ def report_printability(
         return None, bool(args.strict)
     if args.min_feature is not None and not args.min_feature > 0:
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
+    if phase is not None:
+        phase(f"checking printability of {triangles:,} triangles")
     report = printability(mesh, args.min_feature, args.units, rule_sources)
     for finding in report.findings:
         # Bent faces print (as one of their triangulations); a smooth result always has

@@ -103,3 +103,28 @@ def test_a_mesh_where_a_rule_file_goes_and_back_get_a_hint(
     assert code == 2 and "is a mesh" in err and ".flsys rule file" in err
     code, err = _run(["stats", str(EXAMPLES / "spiky-cube.flsys")], capsys)
     assert code == 2 and "a rule file: `facelsys run`" in err
+
+
+def test_progress_says_what_runs_once_a_run_passes_the_delay(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Nothing for a quick run; past the delay, the timer names what is running even when
+    no generation has ended, and phases print at once; leaving stops the timer."""
+    import time
+
+    monkeypatch.setattr(cli, "PROGRESS_AFTER", 0.05)
+    with cli._ProgressLine(quiet=False) as progress:
+        progress.phase("validating 8 faces")
+    time.sleep(0.1)
+    assert capsys.readouterr().err == ""  # done before the delay: silent, timer stopped
+    with cli._ProgressLine(quiet=False) as progress:
+        progress.phase("validating 8 faces")
+        time.sleep(0.1)
+        late = capsys.readouterr().err
+        assert "validating 8 faces (" in late and " s so far)" in late
+        progress.phase("writing out.ply")
+        assert "writing out.ply" in capsys.readouterr().err
+    with cli._ProgressLine(quiet=True) as progress:
+        time.sleep(0.1)
+        progress.phase("writing out.ply")
+    assert capsys.readouterr().err == ""
