@@ -663,11 +663,14 @@ def _cmd_ops(args: argparse.Namespace) -> int:
 
 
 def _program_options(
-    p: argparse.ArgumentParser, seed: bool = True, budget: bool | int = False
+    p: argparse.ArgumentParser,
+    seed: bool = True,
+    budget: bool | int = False,
+    file_help: str = "the .flsys rule file",
 ) -> None:
     """The options every command that compiles a rule file shares; `budget` adds
     --max-faces (True: the default budget; a number: that default)."""
-    p.add_argument("file", type=Path, help="the .flsys rule file")
+    p.add_argument("file", type=Path, help=file_help)
     p.add_argument(
         "-D",
         "--define",
@@ -707,7 +710,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(run=_cmd_seed)
 
-    p = sub.add_parser("seeds", help="list the seed shapes and their parameters")
+    p = sub.add_parser(
+        "seeds",
+        help="list the seed shapes and their parameters",
+        description="The shapes a rule file's `seed` line (and `facelsys seed`) can name.",
+    )
     p.set_defaults(run=_cmd_seeds)
 
     p = sub.add_parser(
@@ -768,11 +775,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "family",
         help="one mesh per generation of a rule file, plus family.json with their numbers",
+        description="Writes DIR/gen-00.ply ... (each what `run -n K` writes, finally steps "
+        "included) and DIR/family.json: per generation V, E, F, faces per label, bounding box, "
+        "volume and seconds.",
     )
     _program_options(p, budget=True)
-    p.add_argument("--gens", default="0..3", help="generations A..B (default 0..3)")
+    p.add_argument("--gens", default="0..3", help="generations A..B, A >= 0 (default 0..3)")
     p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
-    p.add_argument("--format", default="ply", choices=sorted(FORMATS), help="mesh format")
+    p.add_argument(
+        "--format", default="ply", choices=sorted(FORMATS), help="mesh format (default ply)"
+    )
     p.add_argument("--sheet", type=Path, help="also a PNG contact sheet, a panel per generation")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     p.set_defaults(run=_cmd_family)
@@ -795,7 +807,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Offscreen rendering (no GPU or display needed). FILE is a .flsys rule "
         "file (run first) or a mesh file facelsys reads: " + ", ".join(FORMATS) + ".",
     )
-    _program_options(p, budget=True)
+    _program_options(p, budget=True, file_help="a .flsys rule file or a mesh file")
     p.add_argument("-o", "--output", required=True, type=Path, help="output PNG")
     p.add_argument(
         "-n", "--generations", type=_generation_count, help="override the file's generations"
@@ -822,7 +834,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="A WebGL viewer page that works offline: label colours, orbit controls "
         "(drag turns, wheel zooms, right-drag pans), a legend with face counts, edges.",
     )
-    _program_options(p, budget=PAGE_MAX_FACES)
+    _program_options(p, budget=PAGE_MAX_FACES, file_help="a .flsys rule file or a mesh file")
     p.add_argument("-o", "--output", required=True, type=Path, help="output HTML page")
     p.add_argument(
         "-n", "--generations", type=_generation_count, help="override the file's generations"
@@ -849,6 +861,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "compile",
         help="print a rule file's operation IR (as canonical source, or --json)",
+        description="The checked, lowered program: parameters folded, names resolved; the "
+        "canonical source compiles back to the same IR.",
     )
     _program_options(p, seed=False)
     p.add_argument("--ir", action="store_true", help="print the IR (the default output)")
@@ -868,12 +882,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_printability_options(p, strict=False)
     p.set_defaults(run=_cmd_fuzz)
 
-    p = sub.add_parser("ops", help="list the operators: parameters, defaults, ranges, roles")
+    p = sub.add_parser(
+        "ops",
+        help="list the operators: parameters, defaults, ranges, roles",
+        description="The registry: face operators (rule targets) and global schemes.",
+    )
     p.add_argument("--markdown", action="store_true", help="as the README's Markdown table")
     p.set_defaults(run=_cmd_ops)
 
-    p = sub.add_parser("stats", help="print V, E, F, genus, labels, bounding box, volume")
-    p.add_argument("file", type=Path)
+    p = sub.add_parser(
+        "stats",
+        help="print V, E, F, genus, labels, bounding box, volume",
+        description="Numbers of a mesh file (validity, faces per label and degree, bounds, "
+        "volume, area) and its printability report. Formats: " + ", ".join(FORMATS) + ".",
+    )
+    p.add_argument("file", type=Path, help="a mesh file")
     p.add_argument("--json", action="store_true", help="print as JSON")
     add_printability_options(p)
     p.set_defaults(run=_cmd_stats)
