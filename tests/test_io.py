@@ -743,8 +743,7 @@ def bent_meshes(draw: st.DrawFn) -> PolyMesh:
         v[mesh.face(f)] = v[mesh.face(f)[0]]
     faces = mesh.faces()
     if draw(st.booleans()):
-        l_faces = l_prism().faces()
-        faces += [[i + len(v) for i in f] for f in l_faces]
+        faces += [[i + len(v) for i in f] for f in l_prism().faces()]
         v = np.vstack([v, l_prism().vertices * extent])
     labels = rng.integers(0, len(mesh.labels), len(faces))
     return PolyMesh.from_faces(v, faces, labels, mesh.labels)
@@ -778,11 +777,12 @@ def reference_triangulation(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
     safe = reference_fan_safe(mesh)
     projected = [f for f in range(mesh.n_faces) if not safe[f] and mesh.face_degree[f] > 3]
     local = iter(_triangulate_projected(mesh, np.array(projected)).tolist() if projected else [])
+    is_projected = set(projected)
     corners, tri_face = [], []
     for f in range(mesh.n_faces):
         first, k = int(mesh.face_offsets[f]), int(mesh.face_degree[f])
         fan = [[first, first + j + 1, first + j + 2] for j in range(k - 2)]
-        corners += [next(local) for _ in fan] if f in projected else fan
+        corners += [next(local) for _ in fan] if f in is_projected else fan
         tri_face += [f] * (k - 2)
     corners = np.array(corners, dtype=np.int64).reshape(-1, 3)
     return mesh.corner_vertex[corners], np.array(tri_face, dtype=np.int64)
