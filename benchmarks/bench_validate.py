@@ -55,6 +55,7 @@ except ImportError:
 from bench_common import Sample, keep_memory, timed
 
 from facelsys.runtime import seeds
+from facelsys.runtime import validate as validate_module
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.validate import validate
 
@@ -273,45 +274,29 @@ def time_tools(
 PHASES: list[tuple[str, str, Callable[[PolyMesh], Any]]] = [
     ("construct", "PolyMesh(...) argument checks", lambda m: m),
     (
-        "corners",
-        "face_degree, corner_face, next/prev_corner, corner_head",
-        lambda m: (
-            m.topology.face_degree,
-            m.topology.corner_face,
-            m.topology.next_corner,
-            m.topology.prev_corner,
-            m.topology.corner_head,
-        ),
+        "faces",
+        "repeated vertex in a face",
+        lambda m: validate_module._faces_with_repeated_vertex(m),
     ),
-    ("edge sort", "n_edges (packed key sort, run starts)", lambda m: m.topology.n_edges),
+    (
+        "edge pairing",
+        "n_edges (directed edges to CSR by counting, transpose)",
+        lambda m: m.topology.n_edges,
+    ),
     ("opposite", "opposite_corner", lambda m: m.topology.opposite_corner),
-    ("fans", "vertex_valence, swing", lambda m: (m.topology.vertex_valence, m.topology.swing)),
-    ("fans", "fan_root (pointer jumping)", lambda m: m.topology.fan_root),
-    ("fans", "vertex_fan_count", lambda m: m.topology.vertex_fan_count),
-    ("components", "face_neighbours", lambda m: m.topology.face_neighbours),
-    ("components", "_component_labels (scipy csgraph)", lambda m: _components(m)),
-    ("geometry", "vertex_used, bounds", lambda m: (m.vertex_used, m.bounds)),
-    ("geometry", "corner_positions", lambda m: m.corner_positions),
-    ("geometry", "corner_edge_vectors", lambda m: m.corner_edge_vectors),
-    ("geometry", "corner_edge_lengths", lambda m: m.corner_edge_lengths),
-    ("geometry", "face_centroids", lambda m: m.face_centroids),
-    ("geometry", "face_newell", lambda m: m.face_newell),
-    ("geometry", "face_areas, face_sizes", lambda m: (m.face_areas, m.face_sizes)),
-    ("geometry", "volume", lambda m: m.volume),
+    ("fans", "vertex_valence (adjacency row lengths)", lambda m: m.topology.vertex_valence),
+    ("fans", "pinched_vertices (fan walk)", lambda m: m.topology.pinched_vertices),
+    ("components", "_component_labels (scipy csgraph, vertex graph)", lambda m: _components(m)),
+    ("geometry", "solid_measures (volume, edges, flatness, bounds)", lambda m: m.solid_measures),
     ("checks", "validate() on the cached mesh (recomputes components)", lambda m: validate(m)),
 ]
 REPEATED_IN_CHECKS = "components"  # not cached: validate() computes it again
 
 
 def _components(mesh: PolyMesh) -> Any:
-    from facelsys.runtime import validate as validate_module
-
-    fn = getattr(validate_module, "_component_labels", None)
-    if fn is None:
-        return None
     topo = mesh.topology
-    manifold = topo.is_closed_manifold_edges and bool((topo.vertex_fan_count <= 1).all())
-    return fn(mesh, manifold)
+    manifold = topo.is_closed_manifold_edges and len(topo.pinched_vertices) == 0
+    return validate_module._component_labels(mesh, manifold)
 
 
 def time_phases(case: Case, repeat: int) -> dict[str, Any]:
