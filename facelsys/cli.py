@@ -198,6 +198,8 @@ def _cmd_apply(args: argparse.Namespace) -> int:
         for name in names.split(","):
             table = table.with_label(name.strip())
         ids = tuple(table.id(name.strip()) for name in names.split(","))
+        if start not in ("", "random") and not start.isdigit():
+            raise ValueError(f"--role {item}: the start after @ is a whole number or random")
         mapping[role] = RoleLabels(ids, None if start == "random" else int(start or 0))
     mesh = mesh.replace(labels=table)
     result = apply_operator(mesh, args.operator, faces, **params)

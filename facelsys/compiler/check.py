@@ -138,8 +138,12 @@ class Checker:
         """Every -D must name a declared param (its value was taken at the declaration)."""
         for name in self.defines:
             if name not in self.symbols.params:
-                hint = did_you_mean(name, self.symbols.params)
-                span = Span(modules[-1].file if modules else "<command line>", 1, 1, 1, 1)
+                declared = ", ".join(sorted(self.symbols.params))
+                hint = did_you_mean(name, self.symbols.params) or (
+                    f"its params: {declared}" if declared else "it declares no params"
+                )
+                # The mistake is on the command line, not at any line of the file.
+                span = Span("<command line>", 1, 1, 1, 1)
                 self.error(
                     FlsysNameError, f"-D {name}: the program has no param '{name}'", span, hint
                 )

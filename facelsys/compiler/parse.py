@@ -23,7 +23,13 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from lark.lexer import PatternStr
 
 from facelsys.compiler import ast
-from facelsys.compiler.diagnostics import CompileError, FlsysSyntaxError, FlsysWarning, Span
+from facelsys.compiler.diagnostics import (
+    CompileError,
+    FlsysSyntaxError,
+    FlsysWarning,
+    Span,
+    did_you_mean,
+)
 from facelsys.io.atomic import atomic_write
 
 MAX_SYNTAX_ERRORS = 10
@@ -152,6 +158,11 @@ def _syntax_error(error: UnexpectedInput, file: str, text: str = "") -> FlsysSyn
         except Exception:  # lark computes this by simulation; fall back to the LALR state
             expected = set(error.expected)
         hint = f"expected {_expected_text(expected)}"
+        # A misspelt keyword ('finaly', 'sed'): name the keyword it was meant to be.
+        keywords = {w.strip("'") for w in map(_describe, expected) if w.startswith("'")}
+        meant = did_you_mean(str(token.value), keywords & STATEMENT_KEYWORDS)
+        if token.type != "$END" and meant:
+            hint = f"{meant} ({hint})"
     elif isinstance(error, UnexpectedCharacters):
         message = f"unexpected character {error.char!r}"
         width = 1

@@ -187,6 +187,10 @@ def test_define_of_an_unknown_param_suggests_the_nearest(tmp_path: Path) -> None
     assert type(error) is diagnostics.FlsysNameError
     assert error.message == "-D hh: the program has no param 'hh'"
     assert error.hint == "did you mean 'h'?"
+    with pytest.raises(CompileError) as caught:
+        compile_file(path, defines={"width": 1})
+    assert caught.value.errors[0].hint == "its params: h"
+    assert "<command line>" in str(caught.value) and "    " not in str(caught.value)
 
 
 def test_cli_define_out_of_range_exits_2(tmp_path: Path, capsys) -> None:
