@@ -390,6 +390,22 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
     assert abs(solid.volume - whole) <= 1e-12 * scale
 
 
+def test_quad_volume_shortcut_is_the_centroid_fan_volume() -> None:
+    """All-quad meshes take the volume from corners 0 and 1 (c.N = (p0 + p1).N / 2 for a
+    quad's diagonal-cross-product N), bent quads included."""
+    from facelsys.runtime import geometry
+
+    torus = seeds.make_seed("torus", 12, 8)
+    bent = torus.vertices + np.random.default_rng(5).normal(scale=0.05, size=torus.vertices.shape)
+    for vertices in (torus.vertices, bent):
+        mesh = PolyMesh(vertices, torus.face_offsets, torus.corner_vertex)
+        origin = vertices[mesh.corner_vertex[0]]
+        measures = mesh.face_measures
+        whole = geometry.signed_volume(measures.centroids, measures.newell, origin)
+        solid = geometry.measure_solid(vertices, mesh.face_offsets, mesh.corner_vertex, origin)
+        assert solid.volume == pytest.approx(whole, rel=1e-12)
+
+
 def test_solid_bounds_leave_unused_vertices_out() -> None:
     import defects
 

@@ -209,13 +209,19 @@ def measure_solid(
     bit, and within rounding of `signed_volume` over the whole arrays."""
     volume, shortest, flattest = 0.0, np.inf, np.inf
     low, high = np.full(3, np.inf), np.full(3, -np.inf)
-    triangles = uniform_degree(face_offsets) == 3
+    degree = uniform_degree(face_offsets)
     for _, _, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
         np.minimum(low, block.xyz.min(axis=1), out=low)
         np.maximum(high, block.xyz.max(axis=1), out=high)
         newell = block.newell()
-        # Planar triangles: any corner is as good as the centroid, and corner 0 is at hand.
-        points = block.xyz[:, 0::3].T if triangles else block.centroids()
+        if degree == 3:  # planar: any corner is as good as the centroid, and corner 0 is at hand
+            points = block.xyz[:, 0::3].T
+        elif degree == 4:
+            # A quad's N is the cross product of its diagonals, so p0.N = p2.N, p1.N = p3.N
+            # and the centroid's c.N = (p0 + p1).N / 2, without the centroid's sums.
+            points = (0.5 * (block.xyz[:, 0::4] + block.xyz[:, 1::4])).T
+        else:
+            points = block.centroids()
         volume += signed_volume(points, newell, origin)
         shortest = min(shortest, float(block.lengths.min(initial=np.inf)))
         ratios = flatness(newell, block.perimeters())
