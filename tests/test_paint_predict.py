@@ -108,7 +108,7 @@ def test_prediction_of_stochastic_rules_gives_expectation_and_bound() -> None:
     prediction = predict(program, mesh, generations=1)
     assert not prediction.exact
     assert prediction.rows[1].faces == pytest.approx(6 * (0.5 * 5 + 0.5))
-    assert prediction.rows[1].faces_max == 6 * 5 + 6
+    assert prediction.rows[1].faces_max == 6 * 5  # every face extruded: the most there can be
 
 
 def test_geometry_guards_make_the_prediction_inexact() -> None:

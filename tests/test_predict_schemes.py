@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections import Counter, defaultdict
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from facelsys.compiler import compile_source
@@ -181,3 +181,54 @@ def test_mixed_labels_are_counted_on_the_topology_within_the_budget() -> None:
     assert [row.faces for row in small.rows[:3]] == [m.n_faces for m in actual[:3]]
     message = check_budget(program, mesh, 3, budget)
     assert message is not None and "generation 2" in message
+
+
+@st.composite
+def stochastic_programs(draw) -> str:
+    """Programs whose runs differ by seed: weighted alternatives and random-start moduli,
+    with labels that grow differently."""
+    seed = draw(st.sampled_from(["cube", "tetrahedron", "prism(5)", "octahedron"]))
+    lines = [f"seed {seed}", f"generations {draw(st.integers(1, 3))}"]
+    lines += [f"label {name}" for name in LABELS] + ["paint A"]
+    targets = ("A", "B", "C", "[A, B] start random", "[A, B, C] start random", "[B, C] start 1")
+
+    def action() -> str:
+        operator = draw(st.sampled_from(OPERATORS))
+        roles = {"extrude": ("top", "sides"), "inset": ("top", "sides"), "stellate": ("sides",),
+                 "octahedral": ("top", "sides", "corners"), "keep": ()}[operator]  # fmt: skip
+        outputs = ", ".join(f"{role}: {draw(st.sampled_from(targets))}" for role in roles)
+        return operator + (f" {{ {outputs} }}" if outputs else "")
+
+    for label in draw(st.lists(st.sampled_from(LABELS), min_size=1, max_size=3, unique=True)):
+        weight = draw(st.sampled_from([None, 30, 50, 80]))
+        body = action()
+        if weight is not None:
+            body = f"{weight}%: {body} | {100 - weight}%: {action()}"
+        lines.append(f"rule {label} -> {body}")
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stochastic_programs())
+@example(  # sides split 2:1 or 1:2 by a drawn start, and only A grows: 64-100 faces by seed
+    "seed tetrahedron\ngenerations 3\nlabel A\nlabel B\npaint A\n"
+    "rule A -> extrude(height: 0.3 * size, scale: 0.5) { top: B, sides: [A, B] start random }\n"
+)
+def test_max_faces_bounds_every_seed_of_a_stochastic_program(text: str) -> None:
+    """No run exceeds max faces, whatever its seed (runs differ by seed), and a program whose
+    runs can differ is never called exact."""
+    program, mesh = _program(text)
+    prediction = predict(program, mesh)
+    runs = []
+    for seed in range(8):
+        interpreter = Interpreter(program, seed)
+        mesh = interpreter.start()
+        counts = [mesh.n_faces]
+        for generation in range(1, program.generations + 1):
+            mesh = interpreter.run(mesh, generation, first=generation)
+            counts.append(mesh.n_faces)
+        runs.append(counts)
+        for row, faces in zip(prediction.rows, counts, strict=True):
+            assert faces <= row.faces_max + 1e-9, (seed, row.generation, text)
+    if len({tuple(r) for r in runs}) > 1:
+        assert not prediction.exact

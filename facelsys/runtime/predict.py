@@ -3,8 +3,9 @@
 Faces are tracked as groups (label, label arguments, degree) -> count. A generation sends each
 group through the first rule whose guard holds; the operator's recipe says exactly which faces
 of which degree each role makes, and the role's output says their labels. Deterministic
-programs get exact face, edge and vertex counts; stochastic alternatives give the expected
-count and a bound (every alternative taken at once, which no run can exceed). Guards that read
+programs get exact face, edge and vertex counts; stochastic alternatives and random-start
+moduli give the expected count and a bound that no run can exceed (per group, the most that
+any alternative, or any start of the modulus, makes of it). Guards that read
 geometry or neighbours, and schemes whose counts are not known yet, make the prediction
 inexact: it says so and why.
 
@@ -158,9 +159,24 @@ class _Predictor:
                 out.groups[(label, args, degree)] += count
                 gains.add(0)
                 continue
-            for alternative in rule.alternatives:
-                share = 1.0 if bound else alternative.weight / 100.0
-                self.apply(alternative.apply, (label, args, degree), count * share, env, out)
+            if bound and len(rule.alternatives) > 1:
+                # Each face takes one alternative, so per group the most that any alternative
+                # makes of it bounds every outcome (where a sum would count each face twice).
+                most = Counts()
+                for alternative in rule.alternatives:
+                    made_by = Counts()
+                    self.apply(alternative.apply, (label, args, degree), count, env, made_by, True)
+                    for group, number in made_by.groups.items():
+                        most.groups[group] = max(most.groups[group], number)
+                    most.vertices = max(most.vertices, made_by.vertices)
+                for group, number in most.groups.items():
+                    out.groups[group] += number
+                out.vertices += most.vertices
+            else:
+                for alternative in rule.alternatives:
+                    share = alternative.weight / 100.0
+                    parent = (label, args, degree)
+                    self.apply(alternative.apply, parent, count * share, env, out, bound)
             valences = _patch_valences(rule.alternatives, degree) if count else (0, ())
             gains.add(valences[0])
             for k in valences[1]:
@@ -174,8 +190,9 @@ class _Predictor:
             out.valence = dict(out.valence)
         return out
 
-    def scheme(self, counts: Counts, step: ir.Scheme) -> Counts:
-        """One application of a global scheme: its census, the roles labelled."""
+    def scheme(self, counts: Counts, step: ir.Scheme, bound: bool = False) -> Counts:
+        """One application of a global scheme: its census, the roles labelled (for a bound,
+        every label of a random-start modulus at every place)."""
         outputs = dict(step.outputs)
         constants = {name: e.value for name, e in step.args if isinstance(e, ir.Const)}
         faces: dict[int, float] = defaultdict(float)
@@ -203,7 +220,7 @@ class _Predictor:
             for role, degree, per, i in made.per_face.get(n, ()):
                 env = {"args": args, "i": float(i), "n": float(n)}
                 for group, share in self.labels_of(
-                    outputs.get(role), (label, args, n), degree, i, env
+                    outputs.get(role), (label, args, n), degree, i, env, bound
                 ):
                     out.groups[group] += count * per * share
         around = self.faces_around(counts)
@@ -224,7 +241,7 @@ class _Predictor:
                 parents = around[:1] and [(around[0][0], 1.0)]
             for parent, part in parents:
                 env = {"args": parent[1], "i": float(i), "n": float(parent[2])}
-                for group, share in self.labels_of(output, parent, degree, i, env):
+                for group, share in self.labels_of(output, parent, degree, i, env, bound):
                     out.groups[group] += number * part * share
         return out
 
@@ -248,7 +265,17 @@ class _Predictor:
                 return rule
         return None
 
-    def apply(self, apply: ir.Apply, parent: Group, count: float, env: dict, out: Counts):
+    def apply(
+        self,
+        apply: ir.Apply,
+        parent: Group,
+        count: float,
+        env: dict,
+        out: Counts,
+        bound: bool = False,
+    ) -> None:
+        """Add what `apply` makes of `count` faces of `parent` to `out`: expected counts, or
+        with `bound` the most any run can make."""
         label, args, n = parent
         spec = get_operator(apply.operator)
         constants = {
@@ -263,16 +290,39 @@ class _Predictor:
             degree = len(template.corners) if template.per_corner else n
             indices = range(n) if template.per_corner else (0,)
             output = outputs.get(template.role)
+            if bound and _random_start(output):
+                # The start is drawn per parent face: the most faces any start gives a group
+                # bounds every draw.
+                for group, number in self.most_by_start(output, degree, n, indices, env).items():
+                    out.groups[group] += count * number
+                continue
             for i in indices:
                 role_env = {**env, "i": float(i), "n": float(n)}
                 for group, share in self.labels_of(output, parent, degree, i, role_env):
                     if isinstance(group, ir.Apply):
-                        self.apply(group, (label, args, degree), count * share, role_env, out)
+                        child = (label, args, degree)
+                        self.apply(group, child, count * share, role_env, out, bound)
                     else:
                         out.groups[group] += count * share
 
-    def labels_of(self, output, parent: Group, degree: int, i: int, env: dict):
-        """[(group or nested Apply, share)] for one role face."""
+    def most_by_start(
+        self, output: ir.Modulus, degree: int, n: int, indices: range | tuple, env: dict
+    ) -> dict[Group, float]:
+        """Per group, the most role faces of one parent it gets over the modulus's starts."""
+        m = len(output.labels)
+        most: dict[Group, float] = defaultdict(float)
+        for start in range(m):
+            made: dict[Group, float] = defaultdict(float)
+            for i in indices:
+                role_env = {**env, "i": float(i), "n": float(n)}
+                made[self.label_group(output.labels[(i + start) % m], degree, role_env)] += 1.0
+            for group, number in made.items():
+                most[group] = max(most[group], number)
+        return most
+
+    def labels_of(self, output, parent: Group, degree: int, i: int, env: dict, bound: bool = False):
+        """[(group or nested Apply, share)] for one role face (for a bound, each label of a
+        random-start modulus in full)."""
         label, args, _ = parent
         if output is None:
             return [((label, args, degree), 1.0)]
@@ -283,7 +333,13 @@ class _Predictor:
         m = len(output.labels)
         if output.start is not None:
             return [(self.label_group(output.labels[(i + output.start) % m], degree, env), 1.0)]
-        return [(self.label_group(choice, degree, env), 1.0 / m) for choice in output.labels]
+        if _random_start(output):
+            self.note(
+                "a modulus with a random start: its per-label counts are expected values, "
+                "and max faces takes the most any start gives"
+            )
+        share = 1.0 if bound else 1.0 / m
+        return [(self.label_group(choice, degree, env), share) for choice in output.labels]
 
     def label_group(self, out: ir.LabelOut, degree: int, env: dict) -> Group:
         values = []
@@ -424,8 +480,19 @@ def predict(
     return _predict(program, seed, generations, cap)[0]
 
 
+def _random_start(output: object) -> bool:
+    """A modulus whose start is drawn per parent face, over labels that differ."""
+    return isinstance(output, ir.Modulus) and output.start is None and len(set(output.labels)) > 1
+
+
 def _deterministic(program: ir.Program) -> bool:
-    """No stochastic alternatives and no random guards: one run stands for every run."""
+    """No stochastic alternatives, random guards or random-start moduli: one run stands for
+    every run."""
+
+    def drawn(output: object) -> bool:
+        if isinstance(output, ir.Apply):
+            return any(drawn(o) for _, o in output.outputs)
+        return _random_start(output)
 
     def random(e) -> bool:
         if isinstance(e, ir.Rand):
@@ -437,10 +504,13 @@ def _deterministic(program: ir.Program) -> bool:
         }.get(type(e), tuple)()
         return any(random(c) for c in children)
 
+    steps = [*program.each, *(s for _, items in program.at for s in items), *program.final]
     return all(
-        len(rule.alternatives) == 1 and (rule.guard is None or not random(rule.guard))
+        len(rule.alternatives) == 1
+        and (rule.guard is None or not random(rule.guard))
+        and not any(drawn(a.apply) for a in rule.alternatives)
         for rule in program.rules
-    )
+    ) and not any(drawn(o) for s in steps if isinstance(s, ir.Scheme) for _, o in s.outputs)
 
 
 class _Topology:
@@ -512,7 +582,7 @@ def _predict(
                 bound = predictor.rules_pass(bound, generation, bound=True)
                 continue
             expected = predictor.scheme(expected, one)
-            bound = predictor.scheme(bound, one)
+            bound = predictor.scheme(bound, one, bound=True)
 
     for generation in range(1, generations + 1):
         for step in program.steps_of(generation):
