@@ -448,8 +448,8 @@ def budget_error(prediction: Prediction, max_faces: int) -> str | None:
 
 
 def explain(interpreter: Interpreter, mesh: PolyMesh, face: int) -> list[str]:
-    """Why face `face` of a traced run's final mesh is what it is: the chain of rules back to
-    the seed face it came from, newest first."""
+    """Why face `face` of a traced run's final mesh is what it is: the chain of rules and
+    scheme steps back to the seed face it came from, newest first."""
     if interpreter.passes is None:
         raise ValueError("explain needs an Interpreter(..., trace=True) run")
     if not 0 <= face < mesh.n_faces:
