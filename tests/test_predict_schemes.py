@@ -199,12 +199,17 @@ def stochastic_programs(draw) -> str:
         outputs = ", ".join(f"{role}: {draw(st.sampled_from(targets))}" for role in roles)
         return operator + (f" {{ {outputs} }}" if outputs else "")
 
+    guards = ("", " when degree == 3", " when degree == 4", " when size > 0.3", " when gen == 2")
     for label in draw(st.lists(st.sampled_from(LABELS), min_size=1, max_size=3, unique=True)):
-        weight = draw(st.sampled_from([None, 30, 50, 80]))
-        body = action()
-        if weight is not None:
-            body = f"{weight}%: {body} | {100 - weight}%: {action()}"
-        lines.append(f"rule {label} -> {body}")
+        for guard in draw(st.lists(st.sampled_from(guards), min_size=1, max_size=2, unique=True)):
+            weight = draw(st.sampled_from([None, 30, 50, 80]))
+            body = action()
+            if weight is not None:
+                body = f"{weight}%: {body} | {100 - weight}%: {action()}"
+            lines.append(f"rule {label}{guard} -> {body}")
+    scheme = draw(st.sampled_from(["", "dual", "kis", "catmull_clark", "simplest { vertex: C }"]))
+    if scheme:
+        lines.append(f"each {{ rules {scheme} }}")
     return "\n".join(lines) + "\n"
 
 
@@ -214,9 +219,20 @@ def stochastic_programs(draw) -> str:
     "seed tetrahedron\ngenerations 3\nlabel A\nlabel B\npaint A\n"
     "rule A -> extrude(height: 0.3 * size, scale: 0.5) { top: B, sides: [A, B] start random }\n"
 )
+@example(  # an undecided guard: faces may skip the first rule and take the growing one
+    "seed prism(5)\ngenerations 3\nlabel A\nlabel B\nlabel C\npaint A\n"
+    "rule C when size > 0.3 -> keep\nrule C -> extrude { top: A, sides: A }\n"
+    "each { rules simplest { vertex: C } }\n"
+)
+@example(  # ... and then the valences a scheme reads are open too
+    "seed prism(5)\ngenerations 3\nlabel A\nlabel B\nlabel C\npaint A\n"
+    "rule C when size > 0.3 -> keep\nrule C when degree == 4 -> extrude { top: A, sides: A }\n"
+    "each { rules simplest { vertex: C } }\n"
+)
 def test_max_faces_bounds_every_seed_of_a_stochastic_program(text: str) -> None:
-    """No run exceeds max faces, whatever its seed (runs differ by seed), and a program whose
-    runs can differ is never called exact."""
+    """No run exceeds max faces, whatever its seed (runs differ by seed), unless the
+    prediction says its max is an estimate; a program whose runs can differ is never called
+    exact."""
     program, mesh = _program(text)
     prediction = predict(program, mesh)
     runs = []
@@ -229,6 +245,6 @@ def test_max_faces_bounds_every_seed_of_a_stochastic_program(text: str) -> None:
             counts.append(mesh.n_faces)
         runs.append(counts)
         for row, faces in zip(prediction.rows, counts, strict=True):
-            assert faces <= row.faces_max + 1e-9, (seed, row.generation, text)
+            assert faces <= row.faces_max or not prediction.bounded, (seed, row.generation, text)
     if len({tuple(r) for r in runs}) > 1:
         assert not prediction.exact

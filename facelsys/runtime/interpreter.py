@@ -429,6 +429,12 @@ def check_budget(
 def budget_error(prediction: Prediction, max_faces: int) -> str | None:
     """A message when `prediction` has a generation over `max_faces`, else None."""
     for row in prediction.rows:
+        if not prediction.bounded and row.faces_max > max_faces:
+            return (
+                f"generation {row.generation} could have about {row.faces_max:,.0f} faces (an "
+                "estimate, not a bound: the prediction estimates degrees or labels on the way), "
+                f"over the budget of {max_faces:,} (--max-faces raises it)"
+            )
         if row.faces_max > max_faces:
             growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]
             biggest = ", ".join(f"{name} ({count:,.0f})" for name, count in growth)

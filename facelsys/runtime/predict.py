@@ -73,6 +73,7 @@ class Prediction:
     after_finally: bool = False  # the last row counts the output, after `finally`
     expected_known: bool = True  # False: a guard could not be decided; only max faces holds
     topology_until: int = 0  # generations up to this one were counted on the real mesh
+    bounded: bool = True  # False: max faces rests on estimated degrees or labels, no bound
 
     def to_dict(self) -> dict:
         return {
@@ -81,6 +82,7 @@ class Prediction:
             "last_row_after_finally": self.after_finally,
             "expected_known": self.expected_known,
             "topology_until": self.topology_until,
+            "bounded": self.bounded,
             "generations": [row.__dict__ for row in self.rows],
         }
 
@@ -100,6 +102,8 @@ class Prediction:
             lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
         if self.topology_until:
             lines.append(f"(generations up to {self.topology_until} counted on the real mesh)")
+        if not self.bounded:
+            lines.append("(max faces is an estimate, not a bound: it rests on estimated counts)")
         lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
         return "\n".join(lines)
 
@@ -114,6 +118,7 @@ class _Predictor:
         self.notes: list[str] = []
         self.guessed = False
         self.needs_topology = False  # the census could not follow a scheme exactly
+        self.estimated = False  # ... so degrees or labels are estimates: max faces no bound
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -155,20 +160,27 @@ class _Predictor:
         for (label, args, degree), count in counts.groups.items():
             env = {"args": args, "gen": float(generation), "degree": float(degree)}
             rule = self.choose(label, env)
+            if bound:
+                rules, kept = self.candidates(label, env)
             if rule is None:
                 out.groups[(label, args, degree)] += count
                 gains.add(0)
                 continue
-            if bound and len(rule.alternatives) > 1:
-                # Each face takes one alternative, so per group the most that any alternative
-                # makes of it bounds every outcome (where a sum would count each face twice).
+            if bound and (kept or len(rules) > 1 or len(rule.alternatives) > 1):
+                # Each face takes one alternative of one rule whose guard may hold, or stays,
+                # so per group the most that any of those makes of it bounds every outcome
+                # (where a sum would count each face twice).
                 most = Counts()
-                for alternative in rule.alternatives:
-                    made_by = Counts()
-                    self.apply(alternative.apply, (label, args, degree), count, env, made_by, True)
-                    for group, number in made_by.groups.items():
-                        most.groups[group] = max(most.groups[group], number)
-                    most.vertices = max(most.vertices, made_by.vertices)
+                if kept:
+                    most.groups[(label, args, degree)] = count
+                for candidate in rules:
+                    for alternative in candidate.alternatives:
+                        made_by = Counts()
+                        parent = (label, args, degree)
+                        self.apply(alternative.apply, parent, count, env, made_by, True)
+                        for group, number in made_by.groups.items():
+                            most.groups[group] = max(most.groups[group], number)
+                        most.vertices = max(most.vertices, made_by.vertices)
                 for group, number in most.groups.items():
                     out.groups[group] += number
                 out.vertices += most.vertices
@@ -178,6 +190,11 @@ class _Predictor:
                     parent = (label, args, degree)
                     self.apply(alternative.apply, parent, count * share, env, out, bound)
             valences = _patch_valences(rule.alternatives, degree) if count else (0, ())
+            if bound and count and (kept or len(rules) > 1):
+                # Which rule a face takes is open: so are the valences it leaves.
+                possible = {_patch_valences(r.alternatives, degree) for r in rules}
+                if len(possible | ({(0, ())} if kept else set())) > 1:
+                    valences = (None, ())
             gains.add(valences[0])
             for k in valences[1]:
                 made[k] += count
@@ -205,7 +222,7 @@ class _Predictor:
                 "rules before it leave unknown; they are estimated from the mean valence "
                 "(face totals stay exact for this step)"
             )
-            self.needs_topology = True
+            self.needs_topology = self.estimated = True
             valence = _mean_valence(sum(n * c for n, c in faces.items()), counts.vertices)
         made = census.made(step.name, constants, dict(faces), valence, counts.vertices)
         assert made is not None
@@ -214,7 +231,7 @@ class _Predictor:
                 f"scheme '{step.name}': which faces gain corners depends on where the "
                 "selected vertices are; face degrees after it are estimates (counts exact)"
             )
-            self.needs_topology = True
+            self.needs_topology = self.estimated = True
         out = Counts(vertices=made.vertices, valence=made.valence)
         for (label, args, n), count in counts.groups.items():
             for role, degree, per, i in made.per_face.get(n, ()):
@@ -235,7 +252,7 @@ class _Predictor:
                     "around them, and the labels there differ; per-label counts are estimates "
                     "from the label shares (face counts exact)"
                 )
-                self.needs_topology = True
+                self.needs_topology = self.estimated = True
                 parents = around
             else:  # every face around gives the same: one stands for all
                 parents = around[:1] and [(around[0][0], 1.0)]
@@ -251,6 +268,18 @@ class _Predictor:
         share of the corners (exact when what the output reads is the same for all)."""
         total = sum(count * group[2] for group, count in counts.groups.items()) or 1.0
         return [(g, c * g[2] / total) for g, c in counts.groups.items() if c]
+
+    def candidates(self, label: int, env: dict) -> tuple[list[ir.Rule], bool]:
+        """The rules a face of this group may take (guards that hold or cannot be decided,
+        up to the first that surely holds), and whether it may be left as it is."""
+        rules = []
+        for rule in self.program.rules_for(label):
+            verdict = None if rule.guard is None else self.static(rule.guard, env)
+            if rule.guard is None or verdict:
+                return [*rules, rule], False
+            if verdict is None:
+                rules.append(rule)
+        return rules, True
 
     def choose(self, label: int, env: dict) -> ir.Rule | None:
         for rule in self.program.rules_for(label):
@@ -599,7 +628,10 @@ def _predict(
         if topology_until and (topology is None or topology.mesh is None):
             topology_until = min(topology_until, last - 1)  # finally ran on the census
     if any(len(rule.alternatives) > 1 for rule in program.rules):
-        predictor.note("stochastic alternatives: faces are expected counts, max faces a bound")
+        predictor.note(
+            "stochastic alternatives: faces are expected counts"
+            + ("" if predictor.estimated else ", max faces a bound")
+        )
     prediction = Prediction(
         tuple(rows),
         not predictor.notes,
@@ -607,6 +639,7 @@ def _predict(
         after_finally,
         expected_known=not predictor.guessed,
         topology_until=topology_until,
+        bounded=not predictor.estimated,
     )
     return prediction, predictor.needs_topology
 
@@ -622,6 +655,6 @@ def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> Gen
         faces,
         expected.vertices,
         expected.vertices + faces - euler,
-        bound.faces,
+        math.floor(bound.faces + 1e-6),  # counts are whole: no rounding noise over a budget
         dict(per_label),
     )
