@@ -108,6 +108,7 @@ class Checker:
         self.defines = dict(defines or {})
         self.read_seed_mesh = read_seed_mesh
         self.seed_labels: dict[str, int] | None = None  # faces per label of a seed mesh file
+        self.rules_placed: set[float | None] = set()  # `at` generations (None: `each`)
 
     # -- reporting ---------------------------------------------------------------------
     def error(self, kind: type[FlsysError], message: str, span: Span, hint: str | None = None):
@@ -548,10 +549,20 @@ class Checker:
         if s.when == "at":
             assert s.generation is not None
             self._whole(s.generation, s.span, "at", 1)
+        placed = False
         for item in s.items:
             if isinstance(item, ast.RulesMarker):
                 if s.when == "finally":
                     self.error(FlsysNameError, "'rules' cannot run in finally", item.span)
+                elif placed or s.generation in self.rules_placed:  # blocks of one kind merge
+                    self.error(
+                        FlsysValueError,
+                        "'rules' placed twice for one generation",
+                        item.span,
+                        "the face rules run once a generation: keep one 'rules'",
+                    )
+                placed = True
+                self.rules_placed.add(s.generation)
                 continue
             spec = SCHEMES.get(item.name)
             if spec is None:

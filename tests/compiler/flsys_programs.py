@@ -365,15 +365,18 @@ def valid_programs(
 
     step_scope = replace(constants, per_face=True, generation=True)
     steps: list[tuple[int, list[str]]] = []
+    placed: set[int | None] = set()  # one `rules` for `each` and one per `at` generation
     for _ in range(draw(st.integers(0, 3))):
         when = draw(st.sampled_from(["each", "at", "finally"]))
+        generation = draw(st.integers(1, 6))
+        key = generation if when == "at" else None
         items = []
         for _ in range(draw(st.integers(0, 3))):
-            if when != "finally" and draw(st.integers(0, 3)) == 0:
+            if when != "finally" and key not in placed and draw(st.integers(0, 3)) == 0:
                 items.append("rules")
+                placed.add(key)
             else:
                 items.append(scheme_call(draw, step_scope))
-        generation = draw(st.integers(1, 6))
         step_head = f"at {generation}" if when == "at" else when
         order = {"each": 0, "at": generation, "finally": 100}[when]
         steps.append((order, lines(f"{step_head} {{ {' '.join(items)} }}")))
