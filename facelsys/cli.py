@@ -194,12 +194,12 @@ def _cmd_apply(args: argparse.Namespace) -> int:
     mapping: dict[str, RoleLabels] = {}
     for item in args.role:
         role, value = _parse_assignment(item, "role")
-        names, _, start = value.partition("@")
+        names, sep, start = value.partition("@")
         for name in names.split(","):
             table = table.with_label(name.strip())
         ids = tuple(table.id(name.strip()) for name in names.split(","))
-        if start not in ("", "random") and not start.isdigit():
-            raise ValueError(f"--role {item}: the start after @ is a whole number or random")
+        if sep and start != "random" and not start.isdigit():
+            raise ValueError(f"--role {item}: after @ comes a start, 0 or more, or random")
         mapping[role] = RoleLabels(ids, None if start == "random" else int(start or 0))
     mesh = mesh.replace(labels=table)
     result = apply_operator(mesh, args.operator, faces, **params)
@@ -360,7 +360,11 @@ class _ProgressLine:
     def __call__(self, generation: int, total: int, mesh: PolyMesh) -> None:
         elapsed = time.perf_counter() - self.start
         with self.lock:
-            self.current = f"generation {generation + 1}/{total}, from {mesh.n_faces:,} faces"
+            self.current = (
+                f"generation {generation + 1}/{total}, from {mesh.n_faces:,} faces"
+                if generation < total
+                else f"finishing {mesh.n_faces:,} faces"
+            )
             if self.quiet or (elapsed < PROGRESS_AFTER and not self.shown):
                 return
             self._show(
@@ -484,7 +488,11 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     interpreter = Interpreter(program, args.seed, trace=True)
     mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
     mesh = interpreter.finish(mesh, generations)  # face K of the written file, as `run` writes it
-    print("\n".join(explain(interpreter, mesh, args.face)))
+    chain = explain(interpreter, mesh, args.face)
+    if args.json:
+        print(json.dumps({"file": str(args.file), "face": args.face, "chain": chain}, indent=2))
+    else:
+        print("\n".join(chain))
     return EXIT_OK
 
 
@@ -566,6 +574,7 @@ def _family(args: argparse.Namespace, progress: _ProgressLine) -> int:
     if args.sheet is not None:
         from facelsys.render import contact_sheet
 
+        progress.phase(f"rendering the contact sheet {args.sheet}")
         panels = [
             (
                 f"gen {row['generation']}: {row['faces']:,} faces",

@@ -231,6 +231,8 @@ def test_explain_walks_back_to_the_seed(capsys) -> None:
     assert sum("extrude, role top" in line for line in lines) == 4
     code, _, err = run(capsys, "explain", str(EXAMPLES / "spire.flsys"), "--face", "999")
     assert code == 2 and "not in the mesh" in err
+    code, out, _ = run(capsys, "explain", str(EXAMPLES / "spire.flsys"), "--face", "36", "--json")
+    assert code == 0 and json.loads(out)["chain"] == lines
 
 
 def test_explain_walks_back_through_schemes_and_finally_steps(capsys, tmp_path: Path) -> None:

@@ -287,7 +287,9 @@ class _Predictor:
                 return rule
             verdict = self.static(rule.guard, env)
             if verdict is None:
-                self.note(f"the guard of the rule at {rule.source} reads geometry or neighbours")
+                self.note(
+                    f"the guard of the rule at {rule.source} reads geometry, neighbours or rand()"
+                )
                 self.guessed = True  # counts as if it held: only the bound stays sound
                 return rule
             if verdict:
