@@ -24,18 +24,14 @@ import numpy as np
 
 from facelsys.io._common import ranges
 from facelsys.runtime.geometry import (
-    block_positions,
-    edge_vectors,
-    face_blocks,
-    face_centroids,
     face_sums,
-    newell_vectors,
+    measured_blocks,
     row_norms,
     uniform_degree,
     unit_normals,
 )
 from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.topology import next_in_faces, prev_in_faces
+from facelsys.runtime.topology import prev_in_faces
 
 # A corner turning by less than this (radians) counts as straight: a fan through it could
 # produce a zero-area triangle.
@@ -89,33 +85,21 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
     gathers or repeats; a (faces, degree) table broadcasting over its short rows measured
     1.5x slower)."""
     safe = np.empty(mesh.n_faces, dtype=bool)
-    columns = np.ascontiguousarray(mesh.vertices.T)
-    degree = uniform_degree(mesh.face_offsets)
-    for f0, f1, offsets in face_blocks(mesh.face_offsets):
-        xyz = block_positions(
-            columns, mesh.corner_vertex[mesh.face_offsets[f0] : mesh.face_offsets[f1]]
-        )
+    for f0, f1, block in measured_blocks(mesh.vertices, mesh.face_offsets, mesh.corner_vertex):
+        degree = block.degree
+        newell = block.newell()
+        normals = unit_normals(newell)
         if degree is None:
-            out = edge_vectors(xyz, next_in_faces(offsets))
-            into = out[:, prev_in_faces(offsets)]
-            counts = np.diff(offsets)
-            centroids = face_centroids(xyz, offsets, degree)
-            corner_face = np.repeat(np.arange(f1 - f0), counts)
-            newell = newell_vectors(xyz, out, corner_face, offsets, centroids, degree)
-            normals = unit_normals(newell)
+            out = block.edges
+            into = out[:, prev_in_faces(block.offsets)]
+            counts = np.diff(block.offsets)
             nx, ny, nz = (np.repeat(normals[:, k], counts) for k in range(3))
         else:  # tables (3, degree, faces): each corner slot a contiguous row
-            edges = np.empty_like(xyz)
-            np.subtract(xyz[:, 1:], xyz[:, :-1], out=edges[:, :-1])
-            last = slice(degree - 1, None, degree)
-            np.subtract(xyz[:, 0::degree], xyz[:, last], out=edges[:, last])
-            centroids = None if degree in (3, 4) else face_centroids(xyz, offsets, degree)
-            newell = newell_vectors(xyz, edges, None, offsets, centroids, degree)
-            out = edges.reshape(3, -1, degree).transpose(0, 2, 1).copy()
+            out = block.edges.reshape(3, -1, degree).transpose(0, 2, 1).copy()
             into = np.empty_like(out)
             into[:, 1:] = out[:, :-1]
             into[:, 0] = out[:, -1]
-            nx, ny, nz = np.ascontiguousarray(unit_normals(newell).T)
+            nx, ny, nz = np.ascontiguousarray(normals.T)
         ox, oy, oz = out
         ix, iy, iz = into
         # Turn from the incoming to the outgoing edge about the normal, both projected onto
@@ -128,8 +112,8 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
         turn = np.arctan2(sine, cosine)
         if degree is not None:  # back to corners in face order
             turn = turn.T.reshape(-1)
-        all_left = face_sums((turn < STRAIGHT_TURN).astype(np.int64), offsets, degree) == 0
-        one_revolution = face_sums(turn, offsets, degree) < 3.0 * np.pi
+        all_left = face_sums((turn < STRAIGHT_TURN).astype(np.int64), block.offsets, degree) == 0
+        one_revolution = face_sums(turn, block.offsets, degree) < 3.0 * np.pi
         flat = ~(0.5 * row_norms(newell) > 0)  # as `mesh.face_areas`: NaN counts as no area
         safe[f0:f1] = (all_left & one_revolution) | flat
     return safe

@@ -187,7 +187,7 @@ def measure_faces(
     centroids = np.empty((n_faces, 3))
     newell = np.empty((n_faces, 3))
     perimeters = np.empty(n_faces)
-    for f0, f1, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
+    for f0, f1, block in measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
         perimeters[f0:f1] = block.perimeters()
         centroids[f0:f1] = block.centroids()
         newell[f0:f1] = block.newell()
@@ -209,11 +209,11 @@ def measure_solid(
     bit, and within rounding of `signed_volume` over the whole arrays."""
     volume, shortest, flattest = 0.0, np.inf, np.inf
     low, high = np.full(3, np.inf), np.full(3, -np.inf)
-    degree = uniform_degree(face_offsets)
-    for _, _, block in _measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
+    for _, _, block in measured_blocks(vertices, face_offsets, corner_vertex, block_corners):
         np.minimum(low, block.xyz.min(axis=1), out=low)
         np.maximum(high, block.xyz.max(axis=1), out=high)
         newell = block.newell()
+        degree = block.degree
         if degree == 3:  # planar: any corner is as good as the centroid, and corner 0 is at hand
             points = block.xyz[:, 0::3].T
         elif degree == 4:
@@ -230,17 +230,24 @@ def measure_solid(
     return SolidMeasures(volume, shortest, flattest, bounds)
 
 
-class _Block:
+class MeasuredBlock:
     """The corners of consecutive faces as a small CSR mesh, measured lazily part by part
-    with the whole-mesh formulas (the whole mesh's `degree` picks the same shortcuts)."""
+    with the whole-mesh formulas (the whole mesh's `degree` picks the same shortcuts):
+    (3, c) positions `xyz` and edge vectors `edges`, CSR `offsets` rebased to 0."""
 
     def __init__(self, xyz: np.ndarray, offsets: np.ndarray, degree: int | None):
         self.xyz = xyz
         self.offsets = offsets
         self.degree = degree
         self.edges = _block_edge_vectors(xyz, offsets, degree)
-        self.lengths = edge_lengths(self.edges)
+        self._lengths: np.ndarray | None = None
         self._centroids: np.ndarray | None = None
+
+    @property
+    def lengths(self) -> np.ndarray:
+        if self._lengths is None:
+            self._lengths = edge_lengths(self.edges)
+        return self._lengths
 
     def perimeters(self) -> np.ndarray:
         return face_sums(self.lengths, self.offsets, self.degree)
@@ -259,15 +266,19 @@ class _Block:
         )
 
 
-def _measured_blocks(
-    vertices: np.ndarray, face_offsets: np.ndarray, corner_vertex: np.ndarray, block_corners: int
-) -> Iterator[tuple[int, int, _Block]]:
+def measured_blocks(
+    vertices: np.ndarray,
+    face_offsets: np.ndarray,
+    corner_vertex: np.ndarray,
+    block_corners: int = MEASURE_BLOCK_CORNERS,
+) -> Iterator[tuple[int, int, MeasuredBlock]]:
+    """(f0, f1, block) for consecutive face ranges of about `block_corners` corners."""
     columns = np.ascontiguousarray(vertices.T)  # take() copies a strided source per call
     # Blocks take the shortcuts of the whole mesh's degree, so values never depend on blocking.
     degree = uniform_degree(face_offsets)
     for f0, f1, offsets in face_blocks(face_offsets, block_corners):
         xyz = block_positions(columns, corner_vertex[face_offsets[f0] : face_offsets[f1]])
-        yield f0, f1, _Block(xyz, offsets, degree)
+        yield f0, f1, MeasuredBlock(xyz, offsets, degree)
 
 
 def _block_edge_vectors(xyz: np.ndarray, offsets: np.ndarray, degree: int | None) -> np.ndarray:
