@@ -1,9 +1,15 @@
 """The grammar ships in the wheel: build one, install it in a fresh venv, compile there.
 
 The checkout is installed editable, where `facelsys.grammar` maps to `grammar/` at the top of
-the repository; a wheel must carry `facelsys/grammar/flsys.lark` itself. The venv sees the
-current site-packages (so nothing is downloaded to install lark and numpy), but runs from an
+the repository; a wheel must carry `facelsys/grammar/flsys.lark` itself. The venv runs from an
 empty folder, and the test checks that `facelsys` and its grammar are imported from the venv.
+
+The venv's dependencies (lark, numpy, ...) are the test environment's own: a `.pth` file puts
+this interpreter's site-packages folders on the venv's path, after the venv's own, so nothing is
+downloaded. It is not made with `--system-site-packages`: from inside a test venv that would
+show the *base* interpreter's packages, which a fresh machine does not have (the test passed only
+where someone had installed the dependencies there by hand). The test checks that no module
+comes from outside the venv and the test environment.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import textwrap
 import tomllib
 import zipfile
@@ -83,6 +90,30 @@ def build_wheel(tmp_path: Path, env: dict[str, str]) -> Path:
     pytest.fail("could not build a wheel:\n" + "\n----\n".join(attempts))
 
 
+PURELIB = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+
+
+def environment_folders() -> list[str]:
+    """This interpreter's own site-packages folders (the test venv's, not the base's)."""
+    paths = sysconfig.get_paths()
+    return sorted({paths["purelib"], paths["platlib"]})
+
+
+# In the venv: where every module comes from, as JSON, to check that none is the base's.
+ORIGINS_SNIPPET = textwrap.dedent(
+    """
+    import json, sys
+    import facelsys, lark, manifold3d, numpy, scipy, trimesh
+    from facelsys.compiler import compile_source
+    compile_source("seed cube\\nlabel A\\nrule A -> extrude { top: A }\\n")
+    files = sorted({
+        getattr(m, "__file__", None) or "" for m in list(sys.modules.values())
+    } - {""})
+    print(json.dumps({"files": files, "path": sys.path, "base": sys.base_prefix}))
+    """
+)
+
+
 @dataclass(frozen=True)
 class Installed:
     wheel: Path
@@ -100,13 +131,17 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     wheel = build_wheel(tmp_path, env)
     venv = tmp_path / "venv"
-    result = run(
-        sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", venv,
-        cwd=tmp_path, env=env,
-    )  # fmt: skip
+    result = run(sys.executable, "-m", "venv", "--without-pip", venv, cwd=tmp_path, env=env)
     assert result.returncode == 0, result.stderr
     python = venv / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
-    # pip comes from the shared site-packages but installs into the venv (its sys.prefix);
+    result = run(python, "-c", PURELIB, cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stderr
+    # The test environment's packages, as plain path entries: a .pth line is appended to
+    # sys.path, the .pth files in that folder (the editable install's finder) are not run.
+    (Path(result.stdout.strip()) / "facelsys-test-env.pth").write_text(
+        "".join(f"{folder}\n" for folder in environment_folders())
+    )
+    # pip comes from the test environment but installs into the venv (its sys.prefix);
     # --ignore-installed: never touch the editable install outside the venv
     result = run(
         python, "-m", "pip", "install", "--no-deps", "--no-index", "--ignore-installed",
@@ -189,3 +224,28 @@ def test_installed_wheel_compiles_a_program(installed: Installed) -> None:
     result = run(script, "check", rule_file, cwd=installed.elsewhere, env=installed.env)
     assert result.returncode == 0, result.stderr
     assert "ok (1 rule, 0 warnings)" in result.stdout
+
+
+@pytest.mark.slow
+def test_wheel_venv_sees_no_base_packages(installed: Installed) -> None:
+    """Every module the installed wheel loads comes from the venv, the test environment or the
+    standard library: none from the base interpreter's site-packages, which a fresh machine
+    leaves empty (a venv that saw them passed here and failed there)."""
+    result = run(installed.python, "-c", ORIGINS_SNIPPET, cwd=installed.elsewhere,
+                 env=installed.env)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout.strip().splitlines()[-1])
+    base = Path(data["base"]).resolve()
+    allowed = [installed.venv.resolve(), *(Path(f).resolve() for f in environment_folders())]
+    stdlib = Path(sysconfig.get_paths()["stdlib"]).resolve()
+    base_site = [
+        Path(entry).resolve()
+        for entry in data["path"]
+        if entry and "site-packages" in entry and Path(entry).resolve().is_relative_to(base)
+    ]
+    assert base_site == [], f"the base interpreter's site-packages is on the path: {base_site}"
+    for name in data["files"]:
+        origin = Path(name).resolve()
+        if any(origin.is_relative_to(folder) for folder in allowed):
+            continue
+        assert origin.is_relative_to(stdlib) and "site-packages" not in origin.parts, name
