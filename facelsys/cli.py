@@ -161,7 +161,9 @@ def _cmd_stats(args: argparse.Namespace) -> int:
         "area        " + (f"{stats['area']:.6g}" if stats["area"] is not None else "-"),
     ]
     if printable:
-        lines.append("printable   " + ("yes" if printable.ok else "no (see the warnings)"))
+        notes = len(printable.findings) - len(printable.defects)
+        noted = f" ({plural(notes, 'note')}: see above)" if notes else ""
+        lines.append("printable   " + ("yes" + noted if printable.ok else "no (see the warnings)"))
     print("\n".join(lines))
     return EXIT_INVALID if refused else EXIT_OK
 

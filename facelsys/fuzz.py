@@ -133,4 +133,7 @@ def _problem(path: Path, case: Case, max_faces: int, min_feature: float | None, 
     if not report.ok:
         return f"not a valid mesh: {report.summary()}"
     printable = printability(mesh, min_feature, units, [r.source for r in program.rules])
-    return "" if printable.ok else f"not printable: {printable.lines()[0]}"
+    # fuzz checks strictly: a note (bent faces) is a finding too
+    if printable.flawless:
+        return ""
+    return f"not printable: {printable.findings[0].message}"

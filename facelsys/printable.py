@@ -18,8 +18,6 @@ from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printabi
 
 # Peak memory of the report per triangle, measured: about 850 B (1.8M triangles, 1.55 GB).
 BYTES_PER_TRIANGLE = 1000
-# Findings that are facts about the shape rather than defects: notes unless --strict.
-ADVISORY_CHECKS = ("non_planar",)
 
 # Above this many triangles `run` and `stats` skip the report unless asked (--printability or
 # --strict): at ~3 s per million triangles, and minutes where millions of faces touch, it
@@ -100,13 +98,12 @@ def report_printability(
         phase(f"checking printability of {triangles:,} triangles")
     report = printability(mesh, args.min_feature, args.units, rule_sources)
     for finding in report.findings:
-        # Bent faces print (as one of their triangulations); a smooth result always has
-        # them, so outside --strict they are a note, not a warning.
+        # Advisory findings (bent faces) are notes outside --strict, not warnings.
         if args.strict:
             kind, what = "error", "not printable: "
-        elif finding.check in ADVISORY_CHECKS:
+        elif finding.advisory:
             kind, what = "note", ""
         else:
             kind, what = "warning", "not printable: "
         print(f"facelsys: {kind}: {what}{finding.message}", file=sys.stderr)
-    return report, bool(args.strict and not report.ok)
+    return report, bool(args.strict and not report.flawless)

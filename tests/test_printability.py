@@ -25,6 +25,8 @@ from facelsys.runtime.intersect import default_tolerance, self_intersections
 from facelsys.runtime.printability import printability
 from facelsys.runtime.validate import validate
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
 DENT = """seed cube
 generations 2
 label Body #c0c0c0
@@ -230,3 +232,31 @@ def test_the_carved_ball_example_needs_its_clamp(tmp_path: Path, capsys):
     unclamped.write_text(example.read_text().replace(", clamp: true", ""))
     code, _, err = run(capsys, "run", str(unclamped), "-o", str(tmp_path / "bad.ply"))
     assert code == 1 and not (tmp_path / "bad.ply").exists()
+
+
+def test_a_note_alone_leaves_the_mesh_printable(tmp_path: Path, capsys):
+    """Bent faces (every smoothed result has them) are a note, not a warning: `stats` and
+    `--json` say printable; only --strict refuses them."""
+    path = tmp_path / "smooth.ply"
+    save_mesh(clean_controls()["catmull_clark"], path)
+    code, out, err = run(capsys, "stats", str(path))
+    assert code == 0 and "printable   yes (1 note: see above)" in out
+    assert "note: " in err and "warning" not in err
+    code, out, _ = run(capsys, "stats", str(path), "--json")
+    report = json.loads(out)["printability"]
+    assert report["printable"] is True and report["notes"] == 1
+    assert [f["kind"] for f in report["findings"]] == ["note"]
+    code, out, _ = run(capsys, "validate", str(path))
+    assert code == 0 and "printable: no self-intersection, float32-safe (1 note)" in out
+    code, _, err = run(capsys, "stats", str(path), "--strict")
+    assert code == 1 and "error: not printable" in err
+
+
+def test_menger_example_is_printable_with_its_note(tmp_path: Path, capsys):
+    out_file = tmp_path / "menger.ply"
+    code, out, err = run(
+        capsys, "run", str(EXAMPLES / "menger.flsys"), "-o", str(out_file), "-q", "--json"
+    )
+    report = json.loads(out)["printability"]
+    assert code == 0 and report["printable"] is True and "warning" not in err
+    assert [f["check"] for f in report["findings"]] == ["non_planar"]

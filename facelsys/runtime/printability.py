@@ -31,6 +31,10 @@ UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 NON_PLANAR = 1e-3  # corner distance from the face's plane, relative to its mean edge length
 ZERO_AREA = 1e-12  # area over perimeter squared: the validator's zero-area limit
 RULE, GENERATION = "rule", "generation"
+# Findings that are facts about the shape rather than defects: bent faces print (as one of their
+# triangulations) and every smoothed result has them. They are notes: the mesh is still
+# printable, and only --strict (which refuses any finding) counts them.
+ADVISORY_CHECKS = frozenset({"non_planar"})
 
 
 @dataclass(frozen=True)
@@ -42,9 +46,15 @@ class Finding:
     faces: np.ndarray
     pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
 
+    @property
+    def advisory(self) -> bool:
+        """A note, not a defect (see ADVISORY_CHECKS)."""
+        return self.check in ADVISORY_CHECKS
+
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             "check": self.check,
+            "kind": "note" if self.advisory else "defect",
             "message": self.message,
             "count": len(self.faces),
             "faces": self.faces[:100].tolist(),
@@ -68,11 +78,22 @@ class PrintabilityReport:
 
     @property
     def ok(self) -> bool:
+        """Printable: no finding but notes."""
+        return all(f.advisory for f in self.findings)
+
+    @property
+    def flawless(self) -> bool:
+        """No finding at all, notes included: what --strict asks for."""
         return not self.findings
+
+    @property
+    def defects(self) -> tuple[Finding, ...]:
+        return tuple(f for f in self.findings if not f.advisory)
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "printable": self.ok,
+            "notes": len(self.findings) - len(self.defects),
             "units": self.units,
             "min_feature": self.min_feature,
             "min_edge_length": self.min_edge_length,
@@ -82,11 +103,14 @@ class PrintabilityReport:
         }
 
     def lines(self) -> list[str]:
-        """One line per finding (for warnings), or one saying the mesh is printable."""
+        """One line per defect (for warnings), or one saying the mesh is printable."""
         if self.ok:
             checked = f", features >= {self.min_feature:g} {self.units}" if self.min_feature else ""
-            return [f"printable: no self-intersection, float32-safe, planar faces{checked}"]
-        return [f.message for f in self.findings]
+            planar = ", planar faces" if self.flawless else ""
+            notes = len(self.findings)
+            noted = f" ({plural(notes, 'note')})" if notes else ""
+            return [f"printable: no self-intersection, float32-safe{planar}{checked}{noted}"]
+        return [f.message for f in self.defects]
 
 
 def printability(
