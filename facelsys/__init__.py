@@ -1,39 +1,65 @@
 """facelsys: labelled face-replacement systems that grow closed, oriented 2-manifold meshes.
 
-The public API for scripts and notebooks; the command line (`facelsys.cli`) calls only this.
+The public API for scripts and notebooks. Names are loaded on first use (PEP 562), so
+`import facelsys` and the command line's start (`facelsys --version`, a Ctrl-C during start-up)
+cost no numpy, lark or mesh-library imports until something needs them.
 """
 
-from facelsys.errors import (
-    FacelsysError,
-    MeshFormatError,
-    MeshStructureError,
-    MeshValidityError,
-    TopologyError,
-)
-from facelsys.io import load_mesh, save_mesh
-from facelsys.runtime.interpreter import family, generate
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.seeds import SEEDS, make_seed
-from facelsys.runtime.validate import ValidationReport, require_valid, validate
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "SEEDS",
-    "FacelsysError",
-    "LabelTable",
-    "MeshFormatError",
-    "MeshStructureError",
-    "MeshValidityError",
-    "PolyMesh",
-    "TopologyError",
-    "ValidationReport",
-    "family",
-    "generate",
-    "load_mesh",
-    "make_seed",
-    "require_valid",
-    "save_mesh",
-    "validate",
-]
+# public name -> the module that defines it
+_EXPORTS = {
+    "FacelsysError": "facelsys.errors",
+    "MeshFormatError": "facelsys.errors",
+    "MeshStructureError": "facelsys.errors",
+    "MeshValidityError": "facelsys.errors",
+    "TopologyError": "facelsys.errors",
+    "BudgetError": "facelsys.runtime.interpreter",
+    "DEFAULT_MAX_FACES": "facelsys.runtime.interpreter",
+    "load_mesh": "facelsys.io",
+    "save_mesh": "facelsys.io",
+    "family": "facelsys.runtime.interpreter",
+    "generate": "facelsys.runtime.interpreter",
+    "LabelTable": "facelsys.runtime.labels",
+    "PolyMesh": "facelsys.runtime.mesh",
+    "SEEDS": "facelsys.runtime.seeds",
+    "make_seed": "facelsys.runtime.seeds",
+    "ValidationReport": "facelsys.runtime.validate",
+    "require_valid": "facelsys.runtime.validate",
+    "validate": "facelsys.runtime.validate",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:
+    from facelsys.errors import (
+        FacelsysError,
+        MeshFormatError,
+        MeshStructureError,
+        MeshValidityError,
+        TopologyError,
+    )
+    from facelsys.io import load_mesh, save_mesh
+    from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, BudgetError, family, generate
+    from facelsys.runtime.labels import LabelTable
+    from facelsys.runtime.mesh import PolyMesh
+    from facelsys.runtime.seeds import SEEDS, make_seed
+    from facelsys.runtime.validate import ValidationReport, require_valid, validate
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'facelsys' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from facelsys import __version__
 from facelsys.compiler import Compiled, compile_file, ir
 from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
@@ -39,6 +40,7 @@ from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import apply_operator, get_operator
 from facelsys.runtime.ops.catalog import operators_markdown, operators_text, schemes_text
 from facelsys.runtime.ops.patch import lineage_of
+from facelsys.runtime.ops.registry import ParamSpec
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
 from facelsys.runtime.seeds import SEEDS, make_seed
@@ -181,11 +183,7 @@ def _cmd_apply(args: argparse.Namespace) -> int:
     params = {}
     for item in args.param:
         name, value = _parse_assignment(item, "parameter")
-        operator.param(name)
-        try:
-            params[name] = float(value)
-        except ValueError:
-            raise ValueError(f"parameter {name}: {value!r} is not a number") from None
+        params[name] = _operator_value(operator.param(name), value)
     faces = None
     if args.label is not None:
         if args.label not in mesh.labels.names:
@@ -219,6 +217,20 @@ def _cmd_apply(args: argparse.Namespace) -> int:
         per_label = ", ".join(f"{name} {count:,}" for name, count in out.label_counts().items())
         print(f"wrote {args.output}: {out.n_faces:,} faces ({per_label})")
     return EXIT_OK
+
+
+def _operator_value(spec: ParamSpec, text: str) -> float:
+    """An operator parameter's value as `-p` gives it: true/false for a switch (as rule files
+    write it), else a number."""
+    if spec.kind == "bool":
+        switch = {"true": 1.0, "false": 0.0}.get(text.lower())
+        if switch is None:
+            raise ValueError(f"parameter {spec.name}: {text!r} is not true or false")
+        return switch
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"parameter {spec.name}: {text!r} is not a number") from None
 
 
 def _defines(items: list[str]) -> dict[str, float]:
@@ -710,6 +722,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="facelsys",
         description="Labelled face replacement: grow closed, printable 2-manifold meshes.",
     )
+    parser.add_argument("-V", "--version", action="version", version=f"facelsys {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser(

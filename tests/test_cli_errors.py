@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -128,3 +132,79 @@ def test_progress_says_what_runs_once_a_run_passes_the_delay(
         time.sleep(0.1)
         progress.phase("writing out.ply")
     assert capsys.readouterr().err == ""
+
+
+FACELSYS = [sys.executable, "-c", "import sys; from facelsys.launch import main; sys.exit(main())"]
+
+
+def test_version_is_answered_without_the_heavy_imports() -> None:
+    import facelsys
+
+    probe = (
+        "import sys; sys.argv = ['facelsys', '--version']; from facelsys.launch import main; "
+        "code = main(); print(sorted(m for m in ('numpy', 'lark', 'scipy') if m in sys.modules));"
+        " sys.exit(code)"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == [f"facelsys {facelsys.__version__}", "[]"]
+    # and through argparse, however it is asked
+    result = subprocess.run(
+        [*FACELSYS, "-V"], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.stdout.strip() == f"facelsys {facelsys.__version__}"
+
+
+def test_ctrl_c_during_the_imports_exits_130_without_a_traceback() -> None:
+    """A KeyboardInterrupt raised while the command line imports numpy (where a Ctrl-C in
+    the first second lands) ends in one line and exit 130, not a traceback and -2."""
+    probe = (
+        "import builtins, sys\n"
+        "real = builtins.__import__\n"
+        "def importing(name, *args, **kwargs):\n"
+        "    if name == 'numpy':\n"
+        "        raise KeyboardInterrupt\n"
+        "    return real(name, *args, **kwargs)\n"
+        "builtins.__import__ = importing\n"
+        "sys.argv = ['facelsys', 'seeds']\n"
+        "from facelsys.launch import main\n"
+        "sys.exit(main())\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert result.returncode == 130, result.stderr
+    assert "Traceback" not in result.stderr and "interrupted" in result.stderr
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.3, 0.6])
+def test_a_real_sigint_early_in_a_run_exits_130(tmp_path: Path, delay: float) -> None:
+    process = subprocess.Popen(
+        [*FACELSYS, "run", str(EXAMPLES / "spiky-cube.flsys"), "-n", "7", "-q",
+         "-o", str(tmp_path / "out.ply")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip  (about 3 s of work: the signal lands in the imports or the first generations)
+    time.sleep(delay)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err, err
+    assert not (tmp_path / "out.ply").exists()
+
+
+def test_apply_takes_true_and_false_for_a_switch(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cube = tmp_path / "cube.ply"
+    assert cli.main(["seed", "cube", "-o", str(cube), "-q"]) == 0
+    out = tmp_path / "out.ply"
+    for value in ("true", "false", "True"):
+        code, err = _run(
+            ["apply", "extrude", str(cube), "-o", str(out), "-p", f"clamp={value}", "-q"], capsys
+        )
+        assert code == 0, err
+    code, err = _run(["apply", "extrude", str(cube), "-o", str(out), "-p", "clamp=yes"], capsys)
+    assert code == 2 and "'yes' is not true or false" in err
+    code, err = _run(["apply", "extrude", str(cube), "-o", str(out), "-p", "height=x"], capsys)
+    assert code == 2 and "'x' is not a number" in err

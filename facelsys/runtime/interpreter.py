@@ -374,23 +374,39 @@ class Interpreter:
                 args[faces[chosen], a] = evaluate(expr, ctx)[chosen]
 
 
-def generations_of(
+class BudgetError(FacelsysError, ValueError):
+    """A run the prediction says would exceed its face budget; refused before it starts."""
+
+
+def _prepared(
     path: str | Path,
-    last: int | None = None,
-    params: dict[str, float] | None = None,
-    seed: int | None = None,
-):
-    """Yield (generation, mesh) for generations 0..last of a rule file, one run."""
+    last: int | None,
+    params: dict[str, float] | None,
+    seed: int | None,
+    max_faces: int | None,
+) -> tuple[Interpreter, PolyMesh, int]:
+    """Compile, paint the seed and check the budget: what every API run does first."""
     from facelsys.compiler import compile_file
 
     program = compile_file(path, params).program
     last = program.generations if last is None else last
+    if isinstance(last, bool) or not isinstance(last, int) or last < 0:
+        raise ValueError(f"generations must be a whole number, 0 or more, got {last!r}")
     interpreter = Interpreter(program, seed)
     mesh = interpreter.start(Path(path).parent)
-    yield 0, mesh
-    for generation in range(1, last + 1):
-        mesh = interpreter.run(mesh, generation, first=generation)
-        yield generation, mesh
+    if max_faces is not None:
+        error = check_budget(program, mesh, last, max_faces, knob="max_faces=")
+        if error:
+            raise BudgetError(error)
+    return interpreter, mesh, last
+
+
+def _checked(mesh: PolyMesh, generation: int, validate: bool) -> PolyMesh:
+    if validate:
+        from facelsys.runtime.validate import require_valid
+
+        require_valid(mesh, f"generation {generation}")
+    return mesh
 
 
 def family(
@@ -398,9 +414,24 @@ def family(
     generations: int | None = None,
     params: dict[str, float] | None = None,
     seed: int | None = None,
+    *,
+    max_faces: int | None = DEFAULT_MAX_FACES,
+    validate: bool = True,
 ) -> list[PolyMesh]:
-    """The meshes of generations 0..N of a rule file: the Python API behind `facelsys family`."""
-    return [mesh for _, mesh in generations_of(path, generations, params, seed)]
+    """The meshes of generations 0..N of a rule file, in one run: the Python API behind
+    `facelsys family`, each member what `generate(path, k)` returns (`finally` steps applied).
+
+    Parameters and errors are `generate`'s; the budget applies to generation N.
+    Returns N + 1 meshes, generation 0 (the painted seed) first.
+    """
+    interpreter, mesh, last = _prepared(path, generations, params, seed, max_faces)
+    members = []
+    for generation in range(0, last + 1):
+        if generation:
+            mesh = interpreter.run(mesh, generation, first=generation)
+        member = interpreter.finish(mesh, generation) if interpreter.program.final else mesh
+        members.append(_checked(member, generation, validate))
+    return members
 
 
 def generate(
@@ -408,32 +439,59 @@ def generate(
     generations: int | None = None,
     params: dict[str, float] | None = None,
     seed: int | None = None,
+    *,
+    max_faces: int | None = DEFAULT_MAX_FACES,
+    validate: bool = True,
 ) -> PolyMesh:
-    """Compile and run a rule file: the Python API behind `facelsys run`."""
-    from facelsys.compiler import compile_file
+    """Compile and run a rule file: the Python API behind `facelsys run`, with its checks.
 
-    program = compile_file(path, params).program
-    interpreter = Interpreter(program, seed)
-    mesh = interpreter.start(Path(path).parent)
-    generations = program.generations if generations is None else generations
-    return interpreter.finish(interpreter.run(mesh, generations), generations)
+    Parameters:
+        path: the `.flsys` rule file (its imports and `seed mesh` files are found beside it).
+        generations: how many generations to run (default: the file's `generations`).
+        params: values for the file's `param`s, as `-D name=value` gives them.
+        seed: the random seed (default: the file's `random`).
+        max_faces: refuse, before anything is built, a run the face-count prediction says
+            could exceed this many faces: the command line's default (20M, about 20 GB of
+            peak memory); None turns the budget off.
+        validate: check that the result is a closed, oriented, connected 2-manifold.
+
+    Returns the final mesh (with the `finally` steps applied), its faces labelled, with the
+    provenance attributes `rule`, `generation`, `lineage` and `label_args`.
+
+    Raises:
+        CompileError: the rule file has errors (each located, as `facelsys check` prints).
+        BudgetError: the prediction is over `max_faces`.
+        MeshValidityError: `validate` is on and the result is not a valid mesh.
+        ProgramRunError: a per-face value is unusable at run time (e.g. not finite).
+        OSError: a file cannot be read.
+    All but OSError are `facelsys.FacelsysError`s.
+    """
+    interpreter, mesh, last = _prepared(path, generations, params, seed, max_faces)
+    mesh = interpreter.finish(interpreter.run(mesh, last), last)
+    return _checked(mesh, last, validate)
 
 
 def check_budget(
-    program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
+    program: ir.Program,
+    seed: PolyMesh,
+    generations: int,
+    max_faces: int,
+    knob: str = "--max-faces",
 ) -> str | None:
-    """A message when the prediction says the run would exceed `max_faces`, else None."""
-    return budget_error(predict(program, seed, generations, max_faces=max_faces), max_faces)
+    """A message when the prediction says the run would exceed `max_faces`, else None;
+    `knob` is how the caller raises the budget."""
+    prediction = predict(program, seed, generations, max_faces=max_faces)
+    return budget_error(prediction, max_faces, knob)
 
 
-def budget_error(prediction: Prediction, max_faces: int) -> str | None:
+def budget_error(prediction: Prediction, max_faces: int, knob: str = "--max-faces") -> str | None:
     """A message when `prediction` has a generation over `max_faces`, else None."""
     for row in prediction.rows:
         if not prediction.bounded and row.faces_max > max_faces:
             return (
                 f"generation {row.generation} could have about {row.faces_max:,.0f} faces (an "
                 "estimate, not a bound: the prediction estimates degrees or labels on the way), "
-                f"over the budget of {max_faces:,} (--max-faces raises it)"
+                f"over the budget of {max_faces:,} ({knob} raises it)"
             )
         if row.faces_max > max_faces:
             growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]
@@ -444,11 +502,11 @@ def budget_error(prediction: Prediction, max_faces: int) -> str | None:
                     f"generation {row.generation} could have up to {row.faces_max:,.0f} faces "
                     f"(expected about {row.faces:,.0f}; the bound takes the largest alternative "
                     f"of every random choice and guard), over the budget of {max_faces:,} "
-                    f"(--max-faces raises it); the largest labels, expected: {biggest}"
+                    f"({knob} raises it); the largest labels, expected: {biggest}"
                 )
             return (
                 f"generation {row.generation} would have up to {row.faces_max:,.0f} faces, over "
-                f"the budget of {max_faces:,} (--max-faces); the largest labels: {biggest}"
+                f"the budget of {max_faces:,} ({knob} raises it); the largest labels: {biggest}"
             )
     return None
 

@@ -1,0 +1,89 @@
+"""The Python API has the command line's checks: the face budget before anything is built,
+validation of the result, typed errors (a notebook must not run out of memory where the CLI
+refuses at once)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import facelsys
+from facelsys.cli import main
+from facelsys.runtime import interpreter
+
+SPIKY = Path(__file__).resolve().parents[1] / "examples" / "spiky-cube.flsys"
+
+
+def test_generate_refuses_what_the_cli_refuses(capsys: pytest.CaptureFixture[str]) -> None:
+    assert facelsys.DEFAULT_MAX_FACES == 20_000_000
+    started = []
+    real_run = interpreter.Interpreter.run
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(
+            interpreter.Interpreter, "run", lambda *a, **k: started.append(1) or real_run(*a, **k)
+        )
+        with pytest.raises(facelsys.BudgetError, match="over the budget of 20,000,000") as error:
+            facelsys.generate(SPIKY, generations=12)
+        with pytest.raises(facelsys.BudgetError):
+            facelsys.family(SPIKY, generations=12)
+    assert started == []  # refused before the first generation
+    assert "(max_faces= raises it)" in str(error.value)
+    assert isinstance(error.value, facelsys.FacelsysError)
+    assert main(["run", str(SPIKY), "-n", "12", "-o", "x.ply"]) == 2  # the CLI agrees
+    assert "over the budget of 20,000,000" in capsys.readouterr().err
+
+
+def test_a_budget_of_the_callers_choosing() -> None:
+    with pytest.raises(facelsys.BudgetError, match="budget of 50"):
+        facelsys.generate(SPIKY, generations=2, max_faces=50)
+    assert facelsys.generate(SPIKY, generations=2, max_faces=96).n_faces == 96
+    assert facelsys.generate(SPIKY, generations=2, max_faces=None).n_faces == 96
+
+
+def test_generate_validates_the_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(self, mesh, generations=None):  # a face turned over
+        corners = mesh.corner_vertex.copy()
+        first = slice(int(mesh.face_offsets[0]), int(mesh.face_offsets[1]))
+        corners[first] = corners[first][::-1]
+        return facelsys.PolyMesh(mesh.vertices, mesh.face_offsets, corners, labels=mesh.labels,
+                                 face_label=mesh.face_label)  # fmt: skip
+
+    monkeypatch.setattr(interpreter.Interpreter, "finish", broken)
+    with pytest.raises(facelsys.MeshValidityError, match="generation 2: not a closed"):
+        facelsys.generate(SPIKY, generations=2)
+    assert facelsys.generate(SPIKY, generations=2, validate=False).n_faces == 96
+    real_run = interpreter.Interpreter.run
+    monkeypatch.setattr(
+        interpreter.Interpreter, "run", lambda self, *a, **k: broken(self, real_run(self, *a, **k))
+    )
+    with pytest.raises(facelsys.MeshValidityError, match="generation 1: not a closed"):
+        facelsys.family(SPIKY, generations=1)
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "3"])
+def test_generations_must_be_a_count(bad: object) -> None:
+    with pytest.raises(ValueError, match="generations must be a whole number"):
+        facelsys.generate(SPIKY, generations=bad)  # type: ignore[arg-type]
+
+
+def test_family_members_are_what_generate_returns(tmp_path: Path) -> None:
+    """With `finally` steps too: each member is the run of that many generations."""
+    rules = tmp_path / "smooth.flsys"
+    rules.write_text(
+        "seed cube\nlabel A\nrule A -> extrude(height: 0.3 * size, scale: 0.6) { top: A }\n"
+        "finally { catmull_clark }\n"
+    )
+    members = facelsys.family(rules, generations=2)
+    for k, member in enumerate(members):
+        alone = facelsys.generate(rules, generations=k)
+        assert np.array_equal(member.vertices, alone.vertices)
+        assert np.array_equal(member.corner_vertex, alone.corner_vertex)
+
+
+def test_docstrings_say_parameters_returns_and_errors() -> None:
+    for function in (facelsys.generate, facelsys.family):
+        text = function.__doc__ or ""
+        for word in ("max_faces", "Returns", "BudgetError", "validate"):
+            assert word in text or "generate`'s" in text, (function.__name__, word)
