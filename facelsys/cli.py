@@ -11,7 +11,6 @@ import difflib
 import json
 import re
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,6 +27,7 @@ from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
 from facelsys.memory import run_memory_policy
 from facelsys.printable import add_printability_options, report_printability
+from facelsys.progress import ProgressLine
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     RULE,
@@ -326,79 +326,6 @@ def _blame(program, mesh: PolyMesh, report) -> str:
     return f" (faces made by the rules at {', '.join(sources)})" if sources else ""
 
 
-# Seconds a run goes before it shows progress.
-PROGRESS_AFTER = 1.0
-
-
-class _ProgressLine:
-    """A progress line on stderr once a run passes 1 s: the generations (faces so far, time)
-    and what the wait is for after them (validating, writing). A timer says what is running
-    at 1 s when nothing has been shown by then. A context manager: leaving stops the timer."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
-        self.start = time.perf_counter()
-        self.shown = False
-        self.current = "running"
-        self.open_line = False  # a carriage-return line is on the terminal, unfinished
-        self.lock = threading.Lock()
-        self.timer: threading.Timer | None = None
-        if not quiet:
-            self.timer = threading.Timer(PROGRESS_AFTER, self._late)
-            self.timer.daemon = True
-            self.timer.start()
-
-    def __enter__(self) -> _ProgressLine:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.timer is not None:
-            self.timer.cancel()
-        with self.lock:
-            if self.open_line:
-                print(file=sys.stderr, flush=True)
-                self.open_line = False
-
-    def _late(self) -> None:
-        with self.lock:
-            if not self.shown:
-                self._show(f"{self.current} ({time.perf_counter() - self.start:.1f} s so far)")
-
-    def _show(self, text: str, final: bool = True) -> None:
-        """Print `text` (under the lock): over the open line on a terminal unless final."""
-        self.shown = True
-        keep_open = not final and sys.stderr.isatty()
-        print(f"\r{text}", end="" if keep_open else "\n", file=sys.stderr, flush=True)
-        self.open_line = keep_open
-
-    def __call__(self, generation: int, total: int, mesh: PolyMesh) -> None:
-        elapsed = time.perf_counter() - self.start
-        with self.lock:
-            self.current = (
-                f"generation {generation + 1}/{total}, from {mesh.n_faces:,} faces"
-                if generation < total
-                else f"finishing {mesh.n_faces:,} faces"
-            )
-            if self.quiet or (elapsed < PROGRESS_AFTER and not self.shown):
-                return
-            self._show(
-                f"generation {generation}/{total}: {mesh.n_faces:,} faces, {elapsed:.1f} s",
-                final=generation == total,
-            )
-
-    def phase(self, what: str) -> None:
-        """After the generations: say what the wait is for now (at once past 1 s, else
-        when the timer fires)."""
-        elapsed = time.perf_counter() - self.start
-        with self.lock:
-            self.current = what
-            if self.quiet or (elapsed < PROGRESS_AFTER and not self.shown):
-                return
-            if self.open_line:
-                print(file=sys.stderr)
-            self._show(f"{what} ({elapsed:.1f} s so far)")
-
-
 def _check_budget(
     program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
 ) -> int | None:
@@ -411,12 +338,12 @@ def _check_budget(
 
 
 def _run_program(
-    args: argparse.Namespace, progress: _ProgressLine | None = None
+    args: argparse.Namespace, progress: ProgressLine | None = None
 ) -> tuple[Any, PolyMesh] | int:
     """Compile args.file, check the face budget, run it (validating each generation with
     --debug) and its finally steps: (program, mesh), or an exit code."""
     if progress is None:
-        with _ProgressLine(args.quiet) as own:
+        with ProgressLine(args.quiet) as own:
             return _run_program(args, own)
     compiled = _compile(args)
     if isinstance(compiled, int):
@@ -453,11 +380,11 @@ def _run_program(
 
 def _cmd_run(args: argparse.Namespace) -> int:
     check_writable(args.output)  # before the run, not after minutes of it
-    with _ProgressLine(args.quiet) as progress:
+    with ProgressLine(args.quiet) as progress:
         return _run_and_write(args, progress)
 
 
-def _run_and_write(args: argparse.Namespace, progress: _ProgressLine) -> int:
+def _run_and_write(args: argparse.Namespace, progress: ProgressLine) -> int:
     outcome = _run_program(args, progress)
     if isinstance(outcome, int):
         return outcome
@@ -530,11 +457,11 @@ def _generation_range(text: str) -> tuple[int, int]:
 
 
 def _cmd_family(args: argparse.Namespace) -> int:
-    with _ProgressLine(args.quiet) as progress:
+    with ProgressLine(args.quiet) as progress:
         return _family(args, progress)
 
 
-def _family(args: argparse.Namespace, progress: _ProgressLine) -> int:
+def _family(args: argparse.Namespace, progress: ProgressLine) -> int:
     compiled = _compile(args)
     if isinstance(compiled, int):
         return compiled

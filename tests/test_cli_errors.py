@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from facelsys import cli
+from facelsys import progress as progress_line
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
@@ -112,26 +113,52 @@ def test_a_mesh_where_a_rule_file_goes_and_back_get_a_hint(
 def test_progress_says_what_runs_once_a_run_passes_the_delay(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Nothing for a quick run; past the delay, the timer names what is running even when
-    no generation has ended, and phases print at once; leaving stops the timer."""
-    import time
-
-    monkeypatch.setattr(cli, "PROGRESS_AFTER", 0.05)
-    with cli._ProgressLine(quiet=False) as progress:
+    """Nothing for a quick run; past the delay, the ticker names what is running even when
+    no generation has ended, and phases print at once; leaving stops the ticker."""
+    monkeypatch.setattr(progress_line, "PROGRESS_AFTER", 0.05)
+    with progress_line.ProgressLine(quiet=False) as progress:
         progress.phase("validating 8 faces")
     time.sleep(0.1)
-    assert capsys.readouterr().err == ""  # done before the delay: silent, timer stopped
-    with cli._ProgressLine(quiet=False) as progress:
+    assert capsys.readouterr().err == ""  # done before the delay: silent, ticker stopped
+    with progress_line.ProgressLine(quiet=False) as progress:
         progress.phase("validating 8 faces")
         time.sleep(0.1)
         late = capsys.readouterr().err
         assert "validating 8 faces (" in late and " s so far)" in late
         progress.phase("writing out.ply")
         assert "writing out.ply" in capsys.readouterr().err
-    with cli._ProgressLine(quiet=True) as progress:
+    with progress_line.ProgressLine(quiet=True) as progress:
         time.sleep(0.1)
         progress.phase("writing out.ply")
     assert capsys.readouterr().err == ""
+
+
+def test_progress_keeps_ticking_through_a_long_step(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A long phase (printability of a million triangles: half a minute) never freezes the
+    line: in a log a new line comes every LOG_TICK, on a terminal it is rewritten every TICK,
+    each time with the seconds so far; after the command ends, nothing more."""
+    for name, value in (("PROGRESS_AFTER", 0.02), ("TICK", 0.02), ("LOG_TICK", 0.1)):
+        monkeypatch.setattr(progress_line, name, value)
+    with progress_line.ProgressLine(quiet=False) as progress:
+        time.sleep(0.05)
+        progress.phase("checking printability of 1,119,744 triangles")
+        time.sleep(0.55)
+    log = [line for line in capsys.readouterr().err.splitlines() if "printability" in line]
+    assert len(log) >= 3, log  # about one per LOG_TICK, not one in all
+    seconds = [float(line.rsplit("(", 1)[1].split()[0]) for line in log]
+    assert seconds == sorted(seconds) and seconds[-1] > seconds[0]
+    time.sleep(0.1)
+    assert capsys.readouterr().err == ""  # stopped with the command
+
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    with progress_line.ProgressLine(quiet=False) as progress:
+        progress.phase("checking printability")
+        time.sleep(0.3)
+    screen = capsys.readouterr().err
+    rewrites = screen.count("\rchecking printability (")
+    assert rewrites >= 4 and screen.count("\n") <= 2, screen  # one line, rewritten
 
 
 FACELSYS = [sys.executable, "-c", "import sys; from facelsys.launch import main; sys.exit(main())"]
