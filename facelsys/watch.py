@@ -2,16 +2,22 @@
 
 Three parts, each small: a `Session` that runs the program (in one worker thread, so runs never
 overlap) and keeps the last good result beside the latest error; a poller that compares file
-modification times a few times a second (no file-system notification library needed); and a
-stdlib `ThreadingHTTPServer` on 127.0.0.1 that serves the viewer page and answers it:
+modification times a few times a second (no file-system notification library needed); and an
+HTTP server on 127.0.0.1 (facelsys/watch_server.py: Host, Origin and token checks, bounded
+bodies, timeouts, a bounded pool) that serves the viewer page and answers it:
 
-    GET  /             the viewer page (live mode: it polls /state)
+    GET  /             the viewer page (live mode: it polls /state), carrying the token
     GET  /state        JSON: version of the last good mesh, error text, params, paint labels
     GET  /mesh/result  the last good result as a viewer payload (facelsys/viewer/payload.py)
     GET  /mesh/seed    its painted seed (generation 0), for painting
     POST /params       {"name": value, ...}: param overrides (like -D), re-run at once
     POST /paint        {"label": "Roof" or null, "faces": [seed face, ...]}: rewrite the
                        file's painted block (facelsys/viewer/paint_lines.py), re-run at once
+
+A POST needs the page's token (header X-Facelsys-Token) and Content-Type: application/json.
+A paint rewrites the rule file under a lock (read, edit, write: concurrent paints all land),
+through a symlink to its target, atomically (a temporary file renamed over it), changing no
+byte outside the painted block.
 
 Faces carry the attribute `seed_face` from the start, which every operator and scheme copies
 from parent to child, so a click on any face of the result names the seed face it grew from.
@@ -20,14 +26,19 @@ from parent to child, so a click on any face of the result names the seed face i
 from __future__ import annotations
 
 import argparse
-import json
+import base64
+import errno
+import hashlib
+import math
 import os
+import re
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
@@ -35,13 +46,27 @@ import numpy as np
 
 from facelsys.compiler import compile_file, ir
 from facelsys.compiler.diagnostics import CompileError, render_all
+from facelsys.errors import FacelsysError
 from facelsys.io.atomic import atomic_write
 from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, Interpreter, check_budget
 from facelsys.runtime.validate import validate
 from facelsys.viewer import SEED_FACE, mesh_payload, page
-from facelsys.viewer.paint_lines import with_painted_faces
+from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces
+from facelsys.watch_server import (
+    TOKEN_HEADER,
+    Limits,
+    LoopbackServer,
+    Reply,
+    RequestError,
+    json_reply,
+)
 
 POLL_SECONDS = 0.25
+STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
+
+
+class PortError(FacelsysError):
+    """`facelsys watch --port N` where N cannot be had: in use, privileged, or no port."""
 
 
 @dataclass
@@ -96,6 +121,7 @@ class Session:
         self.published = Published()
         self.files: set[Path] = {self.path}
         self.lock = threading.Lock()
+        self.file_lock = threading.Lock()  # held across a paint's read, edit and write
         self._wake = threading.Event()
         self._stopping = False
         self._worker = threading.Thread(target=self._work, name="facelsys-run", daemon=True)
@@ -109,11 +135,15 @@ class Session:
         self._poller.start()
         self.request_run()
 
-    def stop(self) -> None:
+    def stop(self, timeout: float = STOP_SECONDS) -> bool:
+        """Stop the worker and the poller; False when a run under way outlasted `timeout`
+        (its daemon thread ends with the process)."""
         self._stopping = True
         self._wake.set()
-        self._worker.join(timeout=10)
-        self._poller.join(timeout=2)
+        for thread in (self._worker, self._poller):
+            if thread.ident is not None:
+                thread.join(timeout)
+        return not (self._worker.is_alive() or self._poller.is_alive())
 
     def request_run(self) -> None:
         with self.lock:
@@ -259,89 +289,167 @@ class Session:
             return self.published.result if which == "result" else self.published.seed
 
     def set_params(self, values: dict[str, Any]) -> None:
+        """Override params of the program (name -> finite number), then re-run."""
+        numbers: dict[str, float] = {}
         with self.lock:
             known = {p["name"] for p in self.published.params}
             for name, value in values.items():
-                if name not in known or not isinstance(value, int | float):
-                    raise ValueError(f"param {name!r}: not a param of the program, or no number")
-            self.overrides.update({name: float(v) for name, v in values.items()})
+                if name not in known:
+                    raise ValueError(f"{name!r} is not a param of the program")
+                numbers[name] = _finite(value, f"param {name}")
+            self.overrides.update(numbers)
         self.request_run()
 
     def paint(self, label: str | None, faces: list[Any]) -> None:
         """Paint seed `faces` with `label` (a paint line's label, or None to unpaint) in the
-        rule file, then re-run."""
+        rule file, then re-run.
+
+        The file is read, edited and written under `file_lock`, so paints from many requests
+        all land; a symlink is followed and its target replaced atomically (the link stays);
+        bytes outside the painted block are kept as they were, undecodable ones too."""
         with self.lock:
             texts = {entry["text"] for entry in self.published.paint_labels}
             count, seed_name = self.published.seed_faces, self.published.seed_name
-        if label is not None and label not in texts:
+        if label is not None and (not isinstance(label, str) or label not in texts):
             raise ValueError(f"cannot paint with {label!r}: not a label of the program")
-        if not faces or not all(isinstance(f, int) and 0 <= f < count for f in faces):
+        if not faces or not all(type(f) is int and 0 <= f < count for f in faces):
             raise ValueError(f"faces must be seed face indices in 0..{count - 1}")
-        with open(self.path, encoding="utf-8", newline="") as handle:
-            text = handle.read()
-        with atomic_write(self.path, "w") as handle:
-            handle.write(with_painted_faces(text, faces, label, seed_name))
+        with self.file_lock:
+            target = Path(os.path.realpath(self.path))
+            before = target.read_bytes()
+            text = before.decode("utf-8", "surrogateescape")
+            after = with_painted_faces(text, faces, label, seed_name)
+            written = after.encode("utf-8", "surrogateescape")
+            if written != before:
+                with atomic_write(target, "wb") as handle:
+                    handle.write(written)
+            self._remember_stamps()
         self._say(f"painted {len(faces)} seed face(s) {label or 'back'} in {self.path.name}")
-        self._remember_stamps()
         self.request_run()
 
 
-def make_server(session: Session, port: int = 0) -> ThreadingHTTPServer:
-    """The page's HTTP server on 127.0.0.1:`port` (0: any free port)."""
-    title = f"facelsys watch: {session.path.name}"
-    viewer_page = page(title, {"mode": "live", "edges": "auto"}).encode()
+def _finite(value: Any, what: str) -> float:
+    """`value` as a finite float: a JSON number, not a bool, not too large for a float."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{what}: {type(value).__name__} is not a number")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise ValueError(f"{what}: {str(value)[:40]} is too large")
+    return number
 
-    class Handler(BaseHTTPRequestHandler):
-        def log_message(self, format: str, *args: Any) -> None:  # no line per request
-            pass
 
-        def _send(self, status: int, body: bytes, kind: str) -> None:
-            self.send_response(status)
-            self.send_header("Content-Type", kind)
-            self.send_header("Content-Length", str(len(body)))
-            self.send_header("Cache-Control", "no-store")
-            self.end_headers()
-            self.wfile.write(body)
+def _paint_request(body: Any) -> tuple[str | None, list[int]]:
+    """The /paint body's label and faces, its shape checked."""
+    shape = 'send {"label": "Name" or null, "faces": [seed face index, ...]}'
+    if not isinstance(body, dict) or "faces" not in body or set(body) - {"label", "faces"}:
+        raise RequestError(400, shape)
+    label, faces = body.get("label"), body["faces"]
+    if label is not None and not isinstance(label, str):
+        raise RequestError(400, f"label: {type(label).__name__}, not a string or null; {shape}")
+    if not isinstance(faces, list) or not faces:
+        raise RequestError(400, f"faces: not a list of seed face indices; {shape}")
+    if not all(type(face) is int for face in faces):
+        raise RequestError(400, f"faces: seed face indices are integers; {shape}")
+    return label, list(dict.fromkeys(faces))
 
-        def _json(self, data: Any, status: int = HTTPStatus.OK) -> None:
-            self._send(status, json.dumps(data).encode(), "application/json")
 
-        def do_GET(self) -> None:
-            route = self.path.split("?", 1)[0]
-            if route == "/":
-                self._send(HTTPStatus.OK, viewer_page, "text/html; charset=utf-8")
-            elif route == "/state":
-                self._json(session.state())
-            elif route in ("/mesh/result", "/mesh/seed"):
-                blob = session.payload(route.rsplit("/", 1)[1])
-                if blob is None:
-                    self._json({"error": "no good run yet"}, HTTPStatus.NOT_FOUND)
-                else:
-                    self._send(HTTPStatus.OK, blob, "application/octet-stream")
-            else:
-                self._json({"error": f"no such page {route}"}, HTTPStatus.NOT_FOUND)
+def _params_request(body: Any) -> dict[str, Any]:
+    if not isinstance(body, dict):
+        raise RequestError(400, 'send {"param name": number, ...}')
+    return body
 
-        def do_POST(self) -> None:
-            try:
-                length = int(self.headers.get("Content-Length", 0))
-                body = json.loads(self.rfile.read(length) or b"{}")
-                if not isinstance(body, dict):
-                    raise ValueError("send a JSON object")
-                if self.path == "/params":
-                    session.set_params(body)
-                elif self.path == "/paint":
-                    session.paint(body.get("label"), list(body.get("faces") or []))
-                else:
-                    self._json({"ok": False, "error": "no such action"}, HTTPStatus.NOT_FOUND)
-                    return
-            except (ValueError, OSError) as error:
-                self._json({"ok": False, "error": str(error)}, HTTPStatus.BAD_REQUEST)
-                return
-            self._json({"ok": True})
 
-    server = ThreadingHTTPServer(("127.0.0.1", port), Handler)
-    server.daemon_threads = True
+def _page_headers(html: str) -> dict[str, str]:
+    """The page may run its own inline script (by its hash) and talk to this server only;
+    no other page may frame it."""
+    script = re.search(r"<script>(.*?)</script>", html, re.S)
+    if script is None:
+        raise RuntimeError("the viewer template lost its inline <script>")
+    digest = base64.b64encode(hashlib.sha256(script.group(1).encode()).digest()).decode()
+    policy = (
+        f"default-src 'none'; script-src 'sha256-{digest}'; style-src 'unsafe-inline'; "
+        "connect-src 'self'; img-src 'self' data:; base-uri 'none'; form-action 'none'; "
+        "frame-ancestors 'none'"
+    )
+    return {"Content-Security-Policy": policy, "X-Frame-Options": "DENY"}
+
+
+def make_server(session: Session, port: int = 0, limits: Limits | None = None) -> LoopbackServer:
+    """The page's HTTP server on 127.0.0.1:`port` (0: any free port); not yet serving."""
+
+    def _page() -> Reply:
+        return Reply(HTTPStatus.OK, viewer_page, "text/html; charset=utf-8", page_headers)
+
+    def _mesh(which: str) -> Reply:
+        blob = session.payload(which)
+        if blob is None:
+            return json_reply({"ok": False, "error": "no good run yet"}, HTTPStatus.NOT_FOUND)
+        return Reply(HTTPStatus.OK, blob, "application/octet-stream")
+
+    def _params(body: Any) -> None:
+        try:
+            session.set_params(_params_request(body))
+        except ValueError as error:
+            raise RequestError(HTTPStatus.BAD_REQUEST, str(error)) from None
+
+    def _paint(body: Any) -> None:
+        label, faces = _paint_request(body)
+        try:
+            session.paint(label, faces)
+        except PaintBlockError as error:
+            raise RequestError(HTTPStatus.CONFLICT, str(error)) from None
+        except ValueError as error:
+            raise RequestError(HTTPStatus.BAD_REQUEST, str(error)) from None
+        except OSError as error:
+            raise RequestError(
+                HTTPStatus.INTERNAL_SERVER_ERROR,
+                f"could not rewrite {session.path}: {error.strerror or error}",
+            ) from None
+
+    server = LoopbackServer(
+        port,
+        pages={
+            "/": _page,
+            "/state": lambda: json_reply(session.state()),
+            "/mesh/result": lambda: _mesh("result"),
+            "/mesh/seed": lambda: _mesh("seed"),
+        },
+        actions={"/params": _params, "/paint": _paint},
+        limits=limits,
+        log=session._say if session.log is not None else None,
+    )
+    config = {"mode": "live", "edges": "auto", "token": server.token, "token_header": TOKEN_HEADER}
+    viewer_page = page(f"facelsys watch: {session.path.name}", config).encode()
+    page_headers = _page_headers(viewer_page.decode())
     return server
+
+
+@contextmanager
+def serving(
+    session: Session, port: int = 0, limits: Limits | None = None
+) -> Iterator[LoopbackServer]:
+    """Serve `session` from a background thread for the `with` block (the session started
+    too). However the block ends, everything started is stopped and joined: the accept
+    loop, every worker and open connection, the session's run and poll threads."""
+    server = make_server(session, port, limits)
+    accepting = threading.Thread(
+        target=server.serve_forever, kwargs={"poll_interval": 0.05}, name="facelsys-serve"
+    )
+    try:
+        accepting.start()
+        session.start()
+        yield server
+    finally:
+        try:
+            if accepting.ident is not None:
+                server.shutdown()
+                accepting.join()
+        finally:
+            server.server_close()
+            session.stop()
 
 
 def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
@@ -355,10 +463,9 @@ def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
         args.png,
         None if args.quiet else sys.stderr,
     )
-    server = make_server(session, args.port)
+    server = _bind(session, args.port)
     session.start()
-    host, port = server.server_address[:2]
-    print(f"watching {args.file}: open http://{host}:{port}/ (Ctrl-C stops)", flush=True)
+    print(f"watching {args.file}: open {server.url} (Ctrl-C stops)", flush=True)
     try:
         server.serve_forever(poll_interval=0.2)
     except KeyboardInterrupt:
@@ -367,3 +474,24 @@ def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
         server.server_close()
         session.stop()
     return 0
+
+
+def _bind(session: Session, port: int) -> LoopbackServer:
+    """The server on `port`, or a PortError that says what to do instead."""
+    if not 0 <= port <= 65535:
+        raise PortError(f"--port {port}: a port is 1..65535 (or 0 for any free port)")
+    try:
+        return make_server(session, port)
+    except OSError as error:
+        if error.errno == errno.EADDRINUSE:
+            raise PortError(
+                f"port {port} on 127.0.0.1 is in use (another facelsys watch?); choose "
+                f"another with --port N (e.g. --port {port + 1 if port < 65535 else 8765}) "
+                "or --port 0 for any free port"
+            ) from None
+        if error.errno == errno.EACCES:
+            raise PortError(
+                f"port {port} on 127.0.0.1 needs privileges this user has not; choose one "
+                "above 1023 with --port N, or --port 0 for any free port"
+            ) from None
+        raise

@@ -1,25 +1,36 @@
 """`facelsys watch`: the server on loopback with a real HTTP client, the page's painting in a
-real headless Chromium, and the painted block of a rule file."""
+real headless Chromium, the painted block of a rule file, and servers that never outlive their
+test (tests/watching.py). Hostile requests are in tests/test_watch_hostile.py."""
 
 from __future__ import annotations
 
-import json
-import os
+import contextlib
+import queue
 import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
-import time
-import urllib.error
-import urllib.request
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from browser import chromium, wait_for_viewer
+from browser import chromium
+from watching import (
+    COLOURS,
+    PROGRAM,
+    Client,
+    facelsys_threads,
+    nothing_left,
+    save,
+    wait,
+    watched_cube,
+    watching,
+)
 
 from facelsys.compiler import compile_file
 from facelsys.runtime.paint import painted_seed, seed_mesh
@@ -31,102 +42,17 @@ from facelsys.viewer.paint_lines import (
 )
 from facelsys.watch import Session, make_server
 
-PROGRAM = """\
-# a cube whose Body faces grow, the Roof faces stay
-import "colours.flsys"
-seed cube
-generations 1
-param h = 0.5 in 0.1 .. 2
-paint Body   # every seed face starts as Body
-rule Body -> extrude(height: h * size) { sides: Side }
-"""
-COLOURS = """\
-label Body #c8c8c8
-label Roof #e03c28
-label Side #2850e0
-"""
 
-
-def _save(path: Path, text: str) -> None:
-    """Save as many editors do (a new file renamed over the old one) in one step the watcher
-    sees, its modification time surely later than before."""
-    before = path.stat().st_mtime_ns if path.exists() else 0
-    fresh = path.with_name(path.name + ".new")
-    fresh.write_text(text)
-    stamp = max(time.time_ns(), before + 10_000_000)
-    os.utime(fresh, ns=(stamp, stamp))
-    fresh.replace(path)
-
-
-def _wait(condition: Callable[[], Any], what: str, timeout: float = 20.0) -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
-class Client:
-    """A real HTTP client of the watch server."""
-
-    def __init__(self, url: str) -> None:
-        self.url = url
-
-    def get(self, route: str) -> bytes:
-        with urllib.request.urlopen(self.url + route, timeout=10) as reply:
-            return reply.read()
-
-    def state(self) -> dict[str, Any]:
-        return json.loads(self.get("state"))
-
-    def post(self, route: str, data: Any) -> tuple[int, dict[str, Any]]:
-        request = urllib.request.Request(
-            self.url + route, json.dumps(data).encode(), {"Content-Type": "application/json"}
-        )
-        try:
-            with urllib.request.urlopen(request, timeout=10) as reply:
-                return reply.status, json.loads(reply.read())
-        except urllib.error.HTTPError as error:
-            return error.code, json.loads(error.read())
-
-    def header(self, which: str = "result") -> dict[str, Any]:
-        blob = self.get(f"mesh/{which}")
-        (length,) = np.frombuffer(blob[4:8], "<u4")
-        return json.loads(blob[8 : 8 + int(length)])
-
-    def settled(self) -> dict[str, Any]:
-        """The state once a run newer than the last one seen (good or not) is published."""
-        seen = getattr(self, "runs", 0)
-
-        def ready() -> dict[str, Any] | None:
-            state = self.state()
-            return state if state["runs"] > seen and not state["building"] else None
-
-        state = _wait(ready, f"a run after run {seen}")
-        self.runs = state["runs"]
-        return state
+@pytest.fixture(autouse=True)
+def _nothing_left() -> Iterator[None]:
+    with nothing_left():
+        yield
 
 
 @pytest.fixture
 def watched(tmp_path: Path) -> Iterator[tuple[Path, Client]]:
-    program = tmp_path / "cube.flsys"
-    _save(tmp_path / "colours.flsys", COLOURS)
-    _save(program, PROGRAM)
-    session = Session(program)
-    server = make_server(session, 0)
-    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05})
-    thread.start()
-    session.start()
-    host, port = server.server_address[:2]
-    try:
-        yield program, Client(f"http://{host}:{port}/")
-    finally:
-        server.shutdown()
-        server.server_close()
-        session.stop()
-        thread.join()
+    with watched_cube(tmp_path) as served:
+        yield served
 
 
 def _counts(header: dict[str, Any]) -> dict[str, int]:
@@ -142,22 +68,22 @@ def test_watch_serves_each_saved_version_and_its_errors(watched: tuple[Path, Cli
     assert _counts(client.header()) == {"Body": 6, "Roof": 0, "Side": 24}
     assert client.header("seed")["faces"] == 6
 
-    _save(program, PROGRAM.replace("generations 1", "generations 2"))
+    save(program, PROGRAM.replace("generations 1", "generations 2"))
     state = client.settled()
     assert state["version"] == 2 and client.header()["faces"] == 6 + 24 + 24
 
-    _save(program, PROGRAM.replace("extrude(", "extrud("))  # broken: error, last mesh kept
+    save(program, PROGRAM.replace("extrude(", "extrud("))  # broken: error, last mesh kept
     state = client.settled()
     assert state["version"] == 2
     assert re.search(r"cube\.flsys:7:\d+: error: unknown operator 'extrud'", state["error"])
     assert "^^^" in state["error"] and "did you mean 'extrude'" in state["error"]
     assert client.header()["faces"] == 54
 
-    _save(program, PROGRAM)  # fixed: a mesh again
+    save(program, PROGRAM)  # fixed: a mesh again
     state = client.settled()
     assert state["error"] is None and state["version"] == 3 and client.header()["faces"] == 30
 
-    _save(program.parent / "colours.flsys", COLOURS.replace("#2850e0", "#102030"))  # an import
+    save(program.parent / "colours.flsys", COLOURS.replace("#2850e0", "#102030"))  # an import
     state = client.settled()
     assert {"name": "Side", "color": "#102030", "faces": 24} in client.header()["labels"]
 
@@ -168,6 +94,14 @@ def test_watch_serves_each_saved_version_and_its_errors(watched: tuple[Path, Cli
     assert client.post("params", {"h": 5.0})[0] == 200  # outside the range: a located error
     assert "h" in client.settled()["error"]
     assert client.post("params", {"width": 1})[0] == 400
+
+
+def wait_for_viewer(page: Any, condition: str = "v.ready", timeout: float = 30.0) -> None:
+    """Wait until `condition` (JavaScript over `v`, the page's facelsysViewer) holds. Polled
+    through page.evaluate: the watch page's Content-Security-Policy forbids the eval that
+    playwright's wait_for_function uses in the page."""
+    check = f"(() => {{ const v = window.facelsysViewer; return !!(v && ({condition})); }})()"
+    wait(lambda: page.evaluate(check), f"the viewer: {condition}", timeout)
 
 
 def _two_seed_faces(page: Any) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -201,7 +135,7 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
         page.mouse.down()
         page.mouse.move(*second["at"], steps=8)  # a drag paints every face it passes
         page.mouse.up()
-        _wait(lambda: painted_faces(program.read_text()), "the painted block")
+        wait(lambda: painted_faces(program.read_text()), "the painted block")
         state = client.settled()
         faces = painted_faces(program.read_text())
         assert {first["seed"], second["seed"]} <= set(faces) and set(faces.values()) == {"Roof"}
@@ -214,7 +148,7 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
         assert hit["seed"] != hit["face"]  # the result's faces are numbered anew
         page.click("#legend li[data-label=Side]")
         page.mouse.click(420, 300)
-        _wait(lambda: painted_faces(program.read_text()).get(hit["seed"]) == "Side", "Side")
+        wait(lambda: painted_faces(program.read_text()).get(hit["seed"]) == "Side", "Side")
         client.settled()
 
     text = program.read_text()
@@ -228,26 +162,96 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
     assert counts["Roof"] == sum(label == "Roof" for label in painted.values())
 
 
-def test_watch_command_rewrites_a_png_and_stops_cleanly_on_ctrl_c(tmp_path: Path) -> None:
-    program, picture = tmp_path / "cube.flsys", tmp_path / "cube.png"
-    _save(tmp_path / "colours.flsys", COLOURS)
-    _save(program, PROGRAM)
-    command = ["watch", str(program), "--port", "0", "--png", str(picture), "-q"]
+@contextmanager
+def _watch_command(*arguments: str) -> Iterator[tuple[subprocess.Popen, queue.Queue]]:
+    """`facelsys watch ARGUMENTS` in a child process and its stdout lines (a queue, so a
+    test waits for a line with a timeout); on the way out it is sent Ctrl-C, and killed if it
+    has not stopped in 20 s, whatever the test did."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "facelsys.cli", *command],
+        [sys.executable, "-m", "facelsys.cli", "watch", *arguments],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+    lines: queue.Queue = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(line) for line in process.stdout])
+    reader.start()
     try:
-        line = process.stdout.readline()
-        client = Client(re.search(r"http://\S+/", line).group(0))
-        assert client.settled()["version"] == 1
-        _wait(picture.exists, "the PNG")
+        yield process, lines
     finally:
+        try:
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                process.wait(timeout=20)
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+            reader.join()
+
+
+def test_watch_command_rewrites_a_png_and_stops_cleanly_on_ctrl_c(tmp_path: Path) -> None:
+    program, picture = tmp_path / "cube.flsys", tmp_path / "cube.png"
+    save(tmp_path / "colours.flsys", COLOURS)
+    save(program, PROGRAM)
+    with _watch_command(str(program), "--port", "0", "--png", str(picture), "-q") as (
+        process,
+        lines,
+    ):
+        client = Client(re.search(r"http://\S+/", lines.get(timeout=30)).group(0))
+        assert client.settled()["version"] == 1
+        wait(picture.exists, "the PNG")
         process.send_signal(signal.SIGINT)
         assert process.wait(timeout=20) == 0
     assert process.stderr.read() == ""
+
+
+def test_watch_on_a_port_in_use_names_it_and_suggests_another(tmp_path: Path) -> None:
+    program = tmp_path / "cube.flsys"
+    save(tmp_path / "colours.flsys", COLOURS)
+    save(program, PROGRAM)
+    with socket.create_server(("127.0.0.1", 0)) as taken:
+        port = taken.getsockname()[1]
+        with _watch_command(str(program), "--port", str(port), "-q") as (process, _):
+            assert process.wait(timeout=30) == 2
+            error = process.stderr.read()
+    assert f"port {port} on 127.0.0.1 is in use" in error
+    assert "--port N" in error and "--port 0 for any free port" in error
+    assert "Traceback" not in error and error.count("\n") == 1
+
+
+def test_a_server_is_stopped_and_joined_however_its_test_ends(tmp_path: Path) -> None:
+    """A test that times out (here: a wait that fails) with a client hanging on the server
+    leaves no thread, no connection and no listening port behind."""
+    program = tmp_path / "cube.flsys"
+    save(tmp_path / "colours.flsys", COLOURS)
+    save(program, PROGRAM)
+    before = set(facelsys_threads())
+    hanging = None
+    with (
+        pytest.raises(AssertionError, match="timed out waiting for"),
+        watching(program) as (_, client),
+    ):
+        port = client.port
+        assert set(facelsys_threads()) - before  # the server's threads run
+        hanging = socket.create_connection(("127.0.0.1", port), timeout=10)
+        hanging.sendall(b"GET /state HTTP/1.1\r\nHost: 127.0.0.1")  # and never ends
+        wait(lambda: False, "something that never comes", timeout=0.2)
+    assert set(facelsys_threads()) <= before
+    with hanging, contextlib.suppress(ConnectionResetError):
+        assert hanging.recv(1 << 16) == b""  # the server closed it, unanswered
+    with pytest.raises(ConnectionRefusedError):
+        socket.create_connection(("127.0.0.1", port), timeout=10).close()
+
+
+def test_a_server_left_running_fails_its_test(tmp_path: Path) -> None:
+    """The check every test here is wrapped in finds a server that was not closed."""
+    program = tmp_path / "cube.flsys"
+    save(tmp_path / "colours.flsys", COLOURS)
+    save(program, PROGRAM)
+    with pytest.raises(pytest.fail.Exception, match="threads left running"), nothing_left():
+        server = make_server(Session(program), 0)  # its workers run until server_close
+    server.server_close()
 
 
 BASE = "seed cube\nlabel A #ff0000  # the body\nlabel B #00ff00\npaint A\n"

@@ -9,6 +9,12 @@ Faces are seed (generation 0) face indices, which `where face == K` selects:
     # >>> painted in the browser on seed cube (6 faces); facelsys watch rewrites this block
     paint Roof where face == 3 or face == 7
     # <<< end of painted faces
+
+Lines are what the grammar (grammar/flsys.lark) takes them to be: a comment runs to the next
+LF and nothing else ends it, so a file is split on LF alone and every line keeps its own
+ending (LF, CRLF, or none on a last line). A form feed, a lone CR or U+2028 inside a line is
+part of that line, as it is to the compiler: `str.splitlines` would break there, and a
+commented-out `# off\\rrule ...` would come back as an active rule.
 """
 
 from __future__ import annotations
@@ -19,23 +25,43 @@ from collections.abc import Iterable
 BEGIN = "# >>> painted in the browser"
 END = "# <<< end of painted faces"
 FACES_PER_LINE = 12  # keeps lines readable and `or` chains shallow
+_BLANKS = " \t\f\r"  # the grammar's whitespace within a line (its WS, less LF)
+_S = r"[ \t\f\r]"
 _PAINT = re.compile(
-    r"paint\s+(?P<label>[A-Za-z_]\w*(?:\s*\([^()]*\))?)\s+where\s+"
-    r"(?P<faces>face\s*==\s*\d+(?:\s+or\s+face\s*==\s*\d+)*)\s*"
+    rf"paint{_S}+(?P<label>[A-Za-z_]\w*(?:{_S}*\([^()\n]*\))?){_S}+where{_S}+"
+    rf"(?P<faces>face{_S}*=={_S}*[0-9]+(?:{_S}+or{_S}+face{_S}*=={_S}*[0-9]+)*)"
 )
-_FACE = re.compile(r"face\s*==\s*(\d+)")
+_FACE = re.compile(rf"face{_S}*=={_S}*([0-9]+)")
 
 
 class PaintBlockError(ValueError):
     """The file's painted block cannot be rewritten safely (its end line is missing)."""
 
 
+def split_lines(text: str) -> list[str]:
+    """`text` as its lines, each with its own ending ("\\n", "\\r\\n" or, last, none);
+    `"".join` of them is `text` again."""
+    lines = text.split("\n")
+    last = lines.pop()
+    return [line + "\n" for line in lines] + ([last] if last else [])
+
+
+def _newline(text: str) -> str:
+    """The file's usual line ending: CRLF when most of its lines end so, else LF."""
+    crlf = text.count("\r\n")
+    return "\r\n" if crlf > text.count("\n") - crlf else "\n"
+
+
+def _bare(line: str) -> str:
+    return line.rstrip("\n").strip(_BLANKS)
+
+
 def _block(lines: list[str]) -> tuple[int, int] | None:
     """(first, last) line numbers of the block, inclusive; None when there is none."""
     for first, line in enumerate(lines):
-        if line.lstrip().startswith(BEGIN):
+        if _bare(line).startswith(BEGIN):
             for last in range(first + 1, len(lines)):
-                if lines[last].lstrip().startswith(END):
+                if _bare(lines[last]).startswith(END):
                     return first, last
             raise PaintBlockError(
                 f"line {first + 1} starts the painted block but no line '{END}' ends it; "
@@ -44,20 +70,22 @@ def _block(lines: list[str]) -> tuple[int, int] | None:
     return None
 
 
-def painted_faces(text: str) -> dict[int, str]:
-    """Seed face -> label (as written, e.g. `Spike(0)`) of the block's paint lines."""
-    lines = text.splitlines()
-    span = _block(lines)
+def _faces_of(lines: list[str]) -> dict[int, str]:
     faces: dict[int, str] = {}
-    if span is None:
-        return faces
-    for line in lines[span[0] + 1 : span[1]]:
-        match = _PAINT.fullmatch(line.strip())
+    for line in lines:
+        match = _PAINT.fullmatch(_bare(line))
         if match:
-            label = re.sub(r"\s+", " ", match.group("label"))
+            label = re.sub(_S + "+", " ", match.group("label"))
             for face in _FACE.findall(match.group("faces")):
                 faces[int(face)] = label
     return faces
+
+
+def painted_faces(text: str) -> dict[int, str]:
+    """Seed face -> label (as written, e.g. `Spike(0)`) of the block's paint lines."""
+    lines = split_lines(text)
+    span = _block(lines)
+    return {} if span is None else _faces_of(lines[span[0] + 1 : span[1]])
 
 
 def paint_lines(faces: dict[int, str]) -> list[str]:
@@ -76,36 +104,48 @@ def paint_lines(faces: dict[int, str]) -> list[str]:
 
 def with_painted_faces(text: str, faces: Iterable[int], label: str | None, seed: str) -> str:
     """`text` with seed `faces` painted `label` (None: unpainted, back to the file's own
-    paint lines) in the block; `seed` names the seed in the block's first line."""
-    newline = "\r\n" if "\r\n" in text else "\n"
-    lines = text.splitlines()
+    paint lines) in the block; `seed` names the seed in the block's first line.
+
+    Only the block's lines change: every byte before and after it is kept. A new block goes
+    at the end, after a blank line, in the file's usual line ending (a last line without an
+    ending gets one first); a rewritten block keeps the ending of its first line, and its
+    end line keeps its own (none, when the file ends there)."""
+    lines = split_lines(text)
     span = _block(lines)
-    current = painted_faces(text)
+    current: dict[int, str] = {}
     kept: list[str] = []
     if span is not None:
-        kept = [
-            line
-            for line in lines[span[0] + 1 : span[1]]
-            if line.strip() and not _PAINT.fullmatch(line.strip())
-        ]
+        inside = lines[span[0] + 1 : span[1]]
+        current = _faces_of(inside)
+        kept = [line for line in inside if _bare(line) and not _PAINT.fullmatch(_bare(line))]
     for face in faces:
         current.pop(int(face), None)  # a repainted face moves to its new label's line
         if label is not None:
             current[int(face)] = label
-    body = [*kept, *paint_lines(current)]
-    block = (
-        [
-            f"{BEGIN} on seed {seed}; facelsys watch rewrites this block",
-            *body,
-            END,
+    written = paint_lines(current)
+    if span is None:
+        if not written:
+            return text
+        newline = _newline(text)
+        if lines and not lines[-1].endswith("\n"):
+            lines[-1] += newline
+        if lines and _bare(lines[-1]):
+            lines.append(newline)
+        last_ending = newline
+    else:
+        first, last = lines[span[0]], lines[span[1]]
+        newline = "\r\n" if first.endswith("\r\n") else "\n"
+        last_ending = last[len(last.rstrip("\r\n")) :]
+    block = []
+    if kept or written:
+        block = [
+            f"{BEGIN} on seed {seed}; facelsys watch rewrites this block{newline}",
+            *kept,
+            *(line + newline for line in written),
+            END + last_ending,
         ]
-        if body
-        else []
-    )
-    if span is not None:
-        lines[span[0] : span[1] + 1] = block
-    elif block:
-        if lines and lines[-1].strip():
-            lines.append("")
+    if span is None:
         lines.extend(block)
-    return newline.join(lines) + newline if lines else ""
+    else:
+        lines[span[0] : span[1] + 1] = block
+    return "".join(lines)

@@ -446,17 +446,27 @@
     requestDraw();
   }
 
+  // A change goes to the watch server as JSON with the page's token: the server takes no
+  // POST without both, so no other page (a form, a no-cors fetch) can paint into the file.
+  async function post(route, data) {
+    try {
+      const reply = await fetch(route, {
+        method: "POST",
+        headers: { "Content-Type": "application/json", [config.token_header]: config.token },
+        body: JSON.stringify(data),
+      });
+      return await reply.json();
+    } catch (error) {
+      return { ok: false, error: `the watch server does not answer (${error.message})` };
+    }
+  }
+
   async function sendStroke() {
     if (!paint.stroke.size) return;
     const faces = [...paint.stroke.keys()];
     const label = paint.choice.erase ? null : paintLabels.find((p) => p.name === paint.choice.name).text;
     paint.stroke = new Map();
-    const reply = await fetch("/paint", {
-      method: "POST",
-      headers: { "Content-Type": "application/json" },
-      body: JSON.stringify({ label, faces }),
-    });
-    const answer = await reply.json();
+    const answer = await post("/paint", { label, faces });
     if (!answer.ok) $("hint").textContent = `not painted: ${answer.error}`;
     poll();
   }
@@ -606,11 +616,8 @@
       input.value = p.value;
       input.addEventListener("input", () => (value.textContent = format(Number(input.value))));
       input.addEventListener("change", async () => {
-        await fetch("/params", {
-          method: "POST",
-          headers: { "Content-Type": "application/json" },
-          body: JSON.stringify({ [p.name]: Number(input.value) }),
-        });
+        const answer = await post("/params", { [p.name]: Number(input.value) });
+        if (!answer.ok) $("hint").textContent = `not set: ${answer.error}`;
         poll();
       });
       row.append(label, value, input);
