@@ -10,6 +10,15 @@ between consecutive edges, measured about that normal, must be a left turn clear
 zero, and the turns must add up to one full revolution (ruling out star polygons, whose turns
 are all left but wind twice). That is one numpy pass over all corners.
 
+A fan of a face with many corners is a spray of long slivers from one corner, each with a
+bounding box over much of the face: the self-intersection detector would test every sliver
+against most of the rim's faces (quadratic in the degree: 65 s for a 5000-sided prism). Convex
+faces of more than FAN_DEGREE corners are cut by halving instead: the triangles (c0, c1, c2),
+(c2, c3, c4), ... clip every other corner, and the same again on the corners left, until three
+remain. Level l's triangles span about 2^l edges and there are k / 2^(l+1) of them, so their
+boxes meet O(k log k) rim faces in all. Also k - 2 triangles of the same winding (any
+non-crossing diagonals triangulate a convex polygon), and one index pattern per degree.
+
 Every other face with area - concave, with (nearly) collinear corners where a fan would make
 slivers, or so far from planar that its projection folds over - is projected onto its plane
 and handed to `manifold3d.triangulate`, which returns k - 2 triangles following the input's
@@ -36,6 +45,9 @@ from facelsys.runtime.topology import prev_in_faces
 # A corner turning by less than this (radians) counts as straight: a fan through it could
 # produce a zero-area triangle.
 STRAIGHT_TURN = 1e-6
+# Convex faces with more corners than this are cut by halving, not fanned (see above). Every
+# example's faces have at most 6, so their files are the fan's.
+FAN_DEGREE = 12
 
 
 def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -65,12 +77,39 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
         step = np.arange(len(tri_face), dtype=np.int64) - tri_offsets[tri_face]
         tris = mesh.corner_vertex[np.stack([first, first + step + 1, first + step + 2], axis=1)]
 
-    robust = np.flatnonzero(~_fan_safe(mesh) & (n_tris > 1))
+    safe = _fan_safe(mesh)
+    robust = np.flatnonzero(~safe & (n_tris > 1))
+    many = np.flatnonzero(safe & (mesh.face_degree > FAN_DEGREE))
+    if len(many):
+        _halve(mesh, many, tris, tri_offsets)
     if len(robust):
         tris[ranges(tri_offsets[robust], n_tris[robust])] = mesh.corner_vertex[
             _triangulate_projected(mesh, robust)
         ]
     return tris, tri_face
+
+
+def halving_pattern(degree: int) -> np.ndarray:
+    """(degree - 2, 3) corner positions triangulating a convex polygon by halving: clip every
+    other corner, (0, 1, 2), (2, 3, 4), ..., then the same on the corners left."""
+    left = list(range(degree))
+    triangles = []
+    while len(left) > 3:
+        clipped = (len(left) - 1) // 2  # corners 1, 3, ..., 2 * clipped - 1 of `left`
+        triangles += [(left[2 * j], left[2 * j + 1], left[2 * j + 2]) for j in range(clipped)]
+        left = left[: 2 * clipped + 1 : 2] + left[2 * clipped + 1 :]
+    triangles.append(tuple(left))
+    return np.array(triangles, dtype=np.int64)
+
+
+def _halve(mesh: PolyMesh, faces: np.ndarray, tris: np.ndarray, tri_offsets: np.ndarray) -> None:
+    """Write the halving triangulation of `faces` (convex) into `tris`, degree by degree."""
+    degree = mesh.face_degree[faces]
+    for k in np.unique(degree).tolist():
+        mine = faces[degree == k]
+        corners = mesh.face_offsets[mine][:, None, None] + halving_pattern(k)[None]
+        rows = tri_offsets[mine][:, None] + np.arange(k - 2)[None]
+        tris[rows.reshape(-1)] = mesh.corner_vertex[corners].reshape(-1, 3)
 
 
 def _fan_safe(mesh: PolyMesh) -> np.ndarray:

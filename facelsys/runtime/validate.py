@@ -152,12 +152,18 @@ def _skipped(name: str, reason: str) -> Check:
     return Check(name, None, f"not run: {reason}")
 
 
+# Faces of up to this degree compare corners pairwise (d^2 / 2 column compares, fast for the
+# small faces of real meshes); larger ones sort their corners, which is linear in the degree
+# (a 30,000-sided prism cap took 12 s pairwise).
+PAIRWISE_DEGREE = 16
+
+
 def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
     """Faces that visit some vertex twice, adjacent or not."""
     topo = mesh.topology
     cv = mesh.corner_vertex
     degree = topo.uniform_degree
-    if degree is not None:
+    if degree is not None and degree <= PAIRWISE_DEGREE:
         # Compare columns of the (F, d) corner table: corner i with corner i + k.
         table = cv.reshape(-1, degree)
         hit = np.zeros(mesh.n_faces, dtype=bool)
@@ -168,9 +174,17 @@ def _faces_with_repeated_vertex(mesh: PolyMesh) -> np.ndarray:
         return np.flatnonzero(hit)
     hit = np.zeros(mesh.n_faces, dtype=bool)
     hit[topo.corner_face[cv == topo.corner_head]] = True
-    # Non-adjacent repeats: compare each corner with the one k steps ahead, 2 <= k <= d/2.
     degree_of_corner = topo.face_degree[topo.corner_face]
-    candidates = np.flatnonzero(degree_of_corner >= 4)
+    # Large faces: sort (face, vertex) keys of their corners; a repeat is two equal neighbours.
+    large = np.flatnonzero(degree_of_corner > PAIRWISE_DEGREE)
+    if len(large):
+        keys = topo.corner_face[large].astype(np.int64) * np.int64(max(mesh.n_vertices, 1))
+        keys += cv[large]
+        keys.sort()
+        same = keys[1:] == keys[:-1]
+        hit[keys[1:][same] // max(mesh.n_vertices, 1)] = True
+    # Non-adjacent repeats: compare each corner with the one k steps ahead, 2 <= k <= d/2.
+    candidates = np.flatnonzero((degree_of_corner >= 4) & (degree_of_corner <= PAIRWISE_DEGREE))
     k = 2
     while len(candidates):
         face = topo.corner_face[candidates]
