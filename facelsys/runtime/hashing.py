@@ -50,6 +50,33 @@ def seed_lineage(n_faces: int) -> np.ndarray:
     return hash_parts(np.arange(n_faces, dtype=np.int64), 0x5EED)
 
 
+def geometric_lineage(
+    vertices: np.ndarray, face_offsets: np.ndarray, corner_vertex: np.ndarray
+) -> np.ndarray:
+    """Lineage ids of an imported mesh's faces from what they are, not where they are: a hash
+    of each face's corner positions in cyclic order, read from its smallest-hashed corner. So a
+    seed whose faces (or vertices) another tool renumbered, or whose faces start at another
+    corner, draws the same random numbers face for face."""
+    positions = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0  # -0.0 as 0.0
+    bits = positions.view(np.uint64).reshape(-1, 3)
+    vertex_hash = hash_parts(bits[:, 0], bits[:, 1], bits[:, 2])
+    corner_hash = vertex_hash[corner_vertex]
+    degree = np.diff(face_offsets)
+    face = np.repeat(np.arange(len(degree), dtype=np.int64), degree)
+    index = np.arange(len(corner_vertex), dtype=np.int64) - face_offsets[face]
+    # where each face's smallest corner hash sits: sort by (face, hash), take each face's first
+    order = np.lexsort((corner_hash, face))
+    start = index[order[face_offsets[:-1][degree > 0]]]
+    first = np.zeros(len(degree), dtype=np.int64)
+    first[degree > 0] = start
+    position = (index - first[face]) % np.maximum(degree[face], 1)
+    mixed = hash_parts(corner_hash, position)
+    total = np.zeros(len(degree), dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        np.add.at(total, face, mixed)
+    return hash_parts(total, degree, 0x6E0)
+
+
 def child_lineage(parent: np.ndarray, template: np.ndarray, index: np.ndarray) -> np.ndarray:
     """Lineage ids of faces made from `parent` lineages (already well mixed) by an operator
     template code and role index: one mixing round, as this runs on every new face."""

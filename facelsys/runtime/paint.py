@@ -16,6 +16,7 @@ import numpy as np
 from facelsys.compiler import ir
 from facelsys.io import load_mesh
 from facelsys.runtime.evaluate import FaceContext, evaluate
+from facelsys.runtime.hashing import geometric_lineage
 from facelsys.runtime.labels import LabelTable
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops.patch import LINEAGE, lineage_of
@@ -41,7 +42,10 @@ def seed_mesh(program: ir.Program, base: Path | None = None) -> PolyMesh:
         path = Path(seed.path)
         if base is not None and not path.is_absolute():
             path = base / path
-        return load_mesh(path)
+        mesh = load_mesh(path)
+        # A file's face order is another tool's choice: draws follow the faces' geometry.
+        lineage = geometric_lineage(mesh.vertices, mesh.face_offsets, mesh.corner_vertex)
+        return mesh.replace(face_attrs={**mesh.face_attrs, LINEAGE: lineage})
     return make_seed(seed.name, *seed.args)
 
 
