@@ -20,7 +20,7 @@ _EXPORTS = {
     "MeshValidityError": "facelsys.errors",
     "TopologyError": "facelsys.errors",
     "BudgetError": "facelsys.runtime.interpreter",
-    "DEFAULT_MAX_FACES": "facelsys.runtime.interpreter",
+    "DEFAULT_MAX_FACES": "facelsys.limits",
     "load_mesh": "facelsys.io",
     "save_mesh": "facelsys.io",
     "family": "facelsys.runtime.interpreter",
@@ -34,7 +34,26 @@ _EXPORTS = {
     "validate": "facelsys.runtime.validate",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "DEFAULT_MAX_FACES",
+    "SEEDS",
+    "BudgetError",
+    "FacelsysError",
+    "LabelTable",
+    "MeshFormatError",
+    "MeshStructureError",
+    "MeshValidityError",
+    "PolyMesh",
+    "TopologyError",
+    "ValidationReport",
+    "family",
+    "generate",
+    "load_mesh",
+    "make_seed",
+    "require_valid",
+    "save_mesh",
+    "validate",
+]
 
 if TYPE_CHECKING:
     from facelsys.errors import (
@@ -45,7 +64,8 @@ if TYPE_CHECKING:
         TopologyError,
     )
     from facelsys.io import load_mesh, save_mesh
-    from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, BudgetError, family, generate
+    from facelsys.limits import DEFAULT_MAX_FACES
+    from facelsys.runtime.interpreter import BudgetError, family, generate
     from facelsys.runtime.labels import LabelTable
     from facelsys.runtime.mesh import PolyMesh
     from facelsys.runtime.seeds import SEEDS, make_seed

@@ -25,11 +25,11 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
+from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
 from facelsys.memory import run_memory_policy
 from facelsys.printable import add_printability_options, report_printability
 from facelsys.progress import ProgressLine
 from facelsys.runtime.interpreter import (
-    DEFAULT_MAX_FACES,
     RULE,
     Interpreter,
     check_budget,
@@ -52,6 +52,8 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 # The default face budget of commands that show the mesh in a browser page (view, watch): past a few
 # million faces the page itself (base64 arrays, WebGL buffers) is what stalls.
 PAGE_MAX_FACES = 2_000_000
+# `explain` keeps every generation's mesh of its traced run.
+EXPLAIN_MAX_FACES = 2_000_000
 
 
 class InvalidResult(Exception):
@@ -351,7 +353,7 @@ def _run_program(
     program = compiled.program
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed)
-    mesh = interpreter.start(Path(args.file).parent)
+    mesh = interpreter.start(Path(args.file).parent, args.max_faces)
     refused = _check_budget(program, mesh, generations, args.max_faces)
     if refused is not None:
         return refused
@@ -427,7 +429,11 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     program = compiled.program
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed, trace=True)
-    mesh = interpreter.run(interpreter.start(Path(args.file).parent), generations)
+    start = interpreter.start(Path(args.file).parent, args.max_faces)
+    refused = _check_budget(program, start, generations, args.max_faces)
+    if refused is not None:
+        return refused
+    mesh = interpreter.run(start, generations)
     mesh = interpreter.finish(mesh, generations)  # face K of the written file, as `run` writes it
     chain = explain(interpreter, mesh, args.face)
     if args.json:
@@ -445,6 +451,11 @@ def _generation_count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"{value} generations: need 0 or more")
+    if value > MAX_GENERATIONS:
+        raise argparse.ArgumentTypeError(
+            f"{value} generations: at most {MAX_GENERATIONS:,} (a growing program meets the face "
+            "budget long before)"
+        )
     return value
 
 
@@ -470,7 +481,7 @@ def _family(args: argparse.Namespace, progress: ProgressLine) -> int:
     if not 0 <= first <= last:
         raise ValueError(f"--gens {args.gens}: need 0 <= first <= last")
     interpreter = Interpreter(program, args.seed)
-    mesh = interpreter.start(Path(args.file).parent)
+    mesh = interpreter.start(Path(args.file).parent, args.max_faces)
     refused = _check_budget(program, mesh, last, args.max_faces)
     if refused is not None:
         return refused
@@ -745,9 +756,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "explain",
         help="why is this face this label? the chain of rules back to its seed face",
-        description="Runs the rule file again, traced, and walks face K's ancestry.",
+        description="Runs the rule file again, traced, and walks face K's ancestry (the trace "
+        "keeps every generation's mesh: the face budget is 2M by default).",
     )
-    _program_options(p)
+    _program_options(p, budget=EXPLAIN_MAX_FACES)
     p.add_argument("--face", type=int, required=True, help="face index in the final mesh")
     p.add_argument(
         "-n", "--generations", type=_generation_count, help="override the file's generations"

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from facelsys.compiler import compile_file
 from facelsys.errors import FacelsysError
-from facelsys.runtime.interpreter import Interpreter, budget_error
+from facelsys.runtime.interpreter import BudgetError, Interpreter, budget_error
 from facelsys.runtime.predict import predict
 from facelsys.runtime.printability import printability
 from facelsys.runtime.validate import validate
@@ -123,10 +123,12 @@ def _problem(path: Path, case: Case, max_faces: int, min_feature: float | None, 
     try:
         program = compile_file(path, dict(case.defines)).program
         interpreter = Interpreter(program, case.seed)
-        mesh = interpreter.start(path.parent)
+        mesh = interpreter.start(path.parent, max_faces)
         if budget_error(predict(program, mesh, case.generations, max_faces=max_faces), max_faces):
             return "over budget"
         mesh = interpreter.finish(interpreter.run(mesh, case.generations), case.generations)
+    except BudgetError:  # a seed over the budget
+        return "over budget"
     except (FacelsysError, ValueError) as error:
         return f"the run stops: {error}"
     report = validate(mesh)

@@ -87,3 +87,50 @@ def test_docstrings_say_parameters_returns_and_errors() -> None:
         text = function.__doc__ or ""
         for word in ("max_faces", "Returns", "BudgetError", "validate"):
             assert word in text or "generate`'s" in text, (function.__name__, word)
+
+
+def test_a_seed_over_the_budget_is_refused_before_it_is_built(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`seed torus(100000, 100000)` asked numpy for 74.5 GiB before any budget was checked."""
+    import dataclasses
+
+    from facelsys.runtime import seeds
+
+    built: list[str] = []
+    watched = dataclasses.replace(seeds.SEEDS["torus"], build=lambda *a: built.append("torus"))
+    monkeypatch.setitem(seeds.SEEDS, "torus", watched)
+    rules = tmp_path / "big.flsys"
+    rules.write_text("seed torus(3000, 3000)\nlabel A\nrule A -> extrude { top: A }\n")
+    with pytest.raises(facelsys.BudgetError, match=r"torus\(3000, 3000\) has 9,000,000 faces"):
+        facelsys.generate(rules, max_faces=1000)
+    for command in ("run", "explain", "family"):
+        extra = {"run": ["-o", str(tmp_path / "x.ply")], "explain": ["--face", "0"],
+                 "family": ["-o", str(tmp_path / "fam")]}[command]  # fmt: skip
+        assert main([command, str(rules), "--max-faces", "1000", *extra]) == 2
+        assert "has 9,000,000 faces, over the budget of 1,000" in capsys.readouterr().err
+    assert built == []
+
+
+def test_absurd_seed_sizes_are_compile_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rules = tmp_path / "huge.flsys"
+    for seed in ("prism(1e30)", "torus(100000, 100000)"):
+        rules.write_text(f"seed {seed}\nlabel A\n")
+        assert main(["check", str(rules)]) == 2
+        assert "more than a seed may have (100,000,000)" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="more than a seed may have"):
+        facelsys.make_seed("torus", 100_000, 100_000)
+
+
+def test_explain_has_a_budget(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["explain", str(SPIKY), "-n", "12", "--face", "0"]) == 2
+    assert "over the budget of 2,000,000" in capsys.readouterr().err
+
+
+def test_generation_counts_are_bounded(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", str(SPIKY), "-n", "1000000000", "-o", "x.ply"])
+    assert exit_info.value.code == 2
+    assert "at most 1,000" in capsys.readouterr().err

@@ -20,7 +20,8 @@ label Rock #888888
 label Moss #2a8a2a
 label Crack #aa4422
 paint Rock
-rule Rock -> 50%: extrude(height: 0.3 * size, scale: 0.7) { sides: Moss } | 30%: inset(scale: 0.6) { top: Crack } | 20%: keep
+rule Rock -> 50%: extrude(height: 0.3 * size, scale: 0.7) { sides: Moss }
+           | 30%: inset(scale: 0.6) { top: Crack } | 20%: keep
 rule Moss -> 50%: stellate(height: 0.2 * size) | 50%: keep
 """
 
@@ -42,9 +43,8 @@ def canonical(mesh: PolyMesh) -> list[tuple]:
     """Faces as (label, rounded centroid), sorted: the mesh up to numbering."""
     names = mesh.labels.names
     centres = np.round(mesh.face_centroids, 9)
-    return sorted(
-        (names[int(label)], *map(float, c)) for label, c in zip(mesh.face_label, centres)
-    )
+    labels = [names[int(label)] for label in mesh.face_label]
+    return sorted((label, *map(float, c)) for label, c in zip(labels, centres, strict=True))
 
 
 def test_face_order_is_not_part_of_an_imported_seed(tmp_path: Path) -> None:

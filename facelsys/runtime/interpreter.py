@@ -25,6 +25,7 @@ import numpy as np
 
 from facelsys.compiler import ir
 from facelsys.errors import FacelsysError
+from facelsys.limits import DEFAULT_MAX_FACES
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.hashing import uniform
 from facelsys.runtime.labelling import modulus_labels, random_phase
@@ -36,13 +37,12 @@ from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import Prediction, predict
 from facelsys.runtime.remesh import KERNELS
 from facelsys.runtime.remesh.result import SchemeResult
+from facelsys.runtime.seeds import seed_faces, seed_text
 
 # Faces from which a generation plans its rule applications on two threads.
 PARALLEL_PLAN_FACES = 100_000
 
 RULE, GENERATION = "rule", "generation"
-# Sized so a run fits in memory here (24 GiB): about 1 KB of peak memory per output face.
-DEFAULT_MAX_FACES = 20_000_000
 Progress = Callable[[int, int, PolyMesh], None]
 
 
@@ -104,7 +104,19 @@ class Interpreter:
         # face's ancestry.
         self.passes: list[TracedPass | TracedScheme] | None = [] if trace else None
 
-    def start(self, base: Path | None = None) -> PolyMesh:
+    def start(
+        self, base: Path | None = None, max_faces: int | None = None, knob: str = "--max-faces"
+    ) -> PolyMesh:
+        """The painted seed, with provenance; a seed shape over `max_faces` is refused
+        (BudgetError) before it is built."""
+        seed = self.program.seed
+        if max_faces is not None and isinstance(seed, ir.SeedShape):
+            faces = seed_faces(seed.name, tuple(seed.args))
+            if faces > max_faces:
+                raise BudgetError(
+                    f"the seed {seed_text(seed.name, tuple(seed.args))} has {faces:,.0f} faces, "
+                    f"over the budget of {max_faces:,} ({knob} raises it)"
+                )
         mesh = painted_seed(self.program, seed_mesh(self.program, base), self.seed)
         attrs = {
             **mesh.face_attrs,
@@ -393,7 +405,7 @@ def _prepared(
     if isinstance(last, bool) or not isinstance(last, int) or last < 0:
         raise ValueError(f"generations must be a whole number, 0 or more, got {last!r}")
     interpreter = Interpreter(program, seed)
-    mesh = interpreter.start(Path(path).parent)
+    mesh = interpreter.start(Path(path).parent, max_faces, knob="max_faces=")
     if max_faces is not None:
         error = check_budget(program, mesh, last, max_faces, knob="max_faces=")
         if error:

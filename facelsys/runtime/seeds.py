@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from facelsys.limits import MAX_SEED_FACES
 from facelsys.runtime.mesh import PolyMesh
 
 PHI = (1.0 + math.sqrt(5.0)) / 2.0
@@ -175,27 +176,53 @@ def _check_positive(name: str, param: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class SeedShape:
-    """A named seed constructor with its parameters, for the CLI and the language."""
+    """A named seed constructor with its parameters, for the CLI and the language, and its
+    face count from the parameters alone (checked against budgets before building)."""
 
     name: str
     build: Callable[..., PolyMesh]
     params: tuple[str, ...]
     summary: str
+    faces: Callable[..., float]
 
 
 SEEDS: dict[str, SeedShape] = {
     s.name: s
     for s in (
-        SeedShape("tetrahedron", tetrahedron, (), "regular tetrahedron, 4 triangles"),
-        SeedShape("cube", cube, (), "cube, 6 quads"),
-        SeedShape("octahedron", octahedron, (), "regular octahedron, 8 triangles"),
-        SeedShape("dodecahedron", dodecahedron, (), "regular dodecahedron, 12 pentagons"),
-        SeedShape("icosahedron", icosahedron, (), "regular icosahedron, 20 triangles"),
-        SeedShape("prism", prism, ("n", "height"), "n-gon prism: 2 n-gons + n quads"),
-        SeedShape("antiprism", antiprism, ("n", "height"), "n-gon antiprism: 2 n-gons + 2n tris"),
-        SeedShape("pyramid", pyramid, ("n", "height"), "n-gon pyramid: 1 n-gon + n triangles"),
+        SeedShape("tetrahedron", tetrahedron, (), "regular tetrahedron, 4 triangles", lambda: 4),
+        SeedShape("cube", cube, (), "cube, 6 quads", lambda: 6),
+        SeedShape("octahedron", octahedron, (), "regular octahedron, 8 triangles", lambda: 8),
         SeedShape(
-            "torus", torus, ("ring", "sides", "thickness"), "genus-1 torus of ring*sides quads"
+            "dodecahedron", dodecahedron, (), "regular dodecahedron, 12 pentagons", lambda: 12
+        ),
+        SeedShape("icosahedron", icosahedron, (), "regular icosahedron, 20 triangles", lambda: 20),
+        SeedShape(
+            "prism",
+            prism,
+            ("n", "height"),
+            "n-gon prism: 2 n-gons + n quads",
+            lambda n=6, height=None: n + 2,
+        ),
+        SeedShape(
+            "antiprism",
+            antiprism,
+            ("n", "height"),
+            "n-gon antiprism: 2 n-gons + 2n tris",
+            lambda n=6, height=None: 2 * n + 2,
+        ),
+        SeedShape(
+            "pyramid",
+            pyramid,
+            ("n", "height"),
+            "n-gon pyramid: 1 n-gon + n triangles",
+            lambda n=4, height=None: n + 1,
+        ),
+        SeedShape(
+            "torus",
+            torus,
+            ("ring", "sides", "thickness"),
+            "genus-1 torus of ring*sides quads",
+            lambda ring=24, sides=12, thickness=0.4: ring * sides,
         ),
     )
 }
@@ -213,7 +240,28 @@ def check_seed_args(name: str, args: tuple[float, ...]) -> str | None:
             return f"seed {name}: height must be positive, got {value:g}"
         if param == "thickness" and not 0.0 < value < 1.0:
             return f"seed {name}: thickness must lie in (0, 1), got {value:g}"
+    return _too_big(name, args)
+
+
+def _too_big(name: str, args: tuple[float, ...]) -> str | None:
+    faces = seed_faces(name, args)
+    if faces > MAX_SEED_FACES:
+        return (
+            f"seed {seed_text(name, args)} would have {faces:,.0f} faces, more than a seed "
+            f"may have ({MAX_SEED_FACES:,})"
+        )
     return None
+
+
+def seed_text(name: str, args: tuple[float, ...] = ()) -> str:
+    """`torus(100, 50)`, as a rule file writes it."""
+    return f"{name}({', '.join(f'{a:g}' for a in args)})" if args else name
+
+
+def seed_faces(name: str, args: tuple[float, ...] = ()) -> float:
+    """How many faces seed `name` with `args` has, without building it."""
+    shape = SEEDS[name]
+    return float(shape.faces(*(float(a) for a in args[: len(shape.params)])))
 
 
 def make_seed(name: str, *args: float) -> PolyMesh:
@@ -227,6 +275,9 @@ def make_seed(name: str, *args: float) -> PolyMesh:
             f"seed {name} takes at most {len(shape.params)} parameters "
             f"({', '.join(shape.params) or 'none'}), got {len(args)}"
         )
+    problem = _too_big(name, tuple(float(a) for a in args))
+    if problem:
+        raise ValueError(problem)
     converted = [
         int(a) if p in ("n", "ring", "sides") and float(a).is_integer() else a
         for p, a in zip(shape.params, args, strict=False)
