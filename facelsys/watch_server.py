@@ -181,6 +181,9 @@ class _Handler(BaseHTTPRequestHandler):
     def _write(self, reply: Reply) -> None:
         self._answered = True
         self.connection.settimeout(self.server.limits.send_seconds)
+        # http.server answers a request it could not read as HTTP/0.9 (a body without
+        # status or headers); every answer here is a full one
+        self.request_version = "HTTP/1.0"
         self.send_response(reply.status)
         headers = {
             "Content-Type": reply.kind,

@@ -10,23 +10,25 @@ Faces are seed (generation 0) face indices, which `where face == K` selects:
     paint Roof where face == 3 or face == 7
     # <<< end of painted faces
 
-Lines are what the grammar (grammar/flsys.lark) takes them to be: a comment runs to the next
-LF and nothing else ends it, so a file is split on LF alone and every line keeps its own
-ending (LF, CRLF, or none on a last line). A form feed, a lone CR or U+2028 inside a line is
-part of that line, as it is to the compiler: `str.splitlines` would break there, and a
-commented-out `# off\\rrule ...` would come back as an active rule.
+Lines are what the compiler takes them to be. It reads a file with Python's universal
+newlines, so LF, CRLF and a lone CR end a line, and nothing else does: a form feed, a vertical
+tab or U+2028 inside a line belongs to that line (`str.splitlines` would break there, and a
+commented-out `# off\frule ...` would come back as an active rule). Every line keeps its own
+ending, so a file is rewritten with the line endings it had.
 """
 
 from __future__ import annotations
 
 import re
+from collections import Counter
 from collections.abc import Iterable
 
 BEGIN = "# >>> painted in the browser"
 END = "# <<< end of painted faces"
 FACES_PER_LINE = 12  # keeps lines readable and `or` chains shallow
-_BLANKS = " \t\f\r"  # the grammar's whitespace within a line (its WS, less LF)
-_S = r"[ \t\f\r]"
+_BLANKS = " \t\f"  # the grammar's whitespace within a line (its WS, less line endings)
+_S = r"[ \t\f]"
+_LINE_END = re.compile(r"(?<=\n)|(?<=\r)(?!\n)")  # after LF, or after a CR not before LF
 _PAINT = re.compile(
     rf"paint{_S}+(?P<label>[A-Za-z_]\w*(?:{_S}*\([^()\n]*\))?){_S}+where{_S}+"
     rf"(?P<faces>face{_S}*=={_S}*[0-9]+(?:{_S}+or{_S}+face{_S}*=={_S}*[0-9]+)*)"
@@ -39,21 +41,24 @@ class PaintBlockError(ValueError):
 
 
 def split_lines(text: str) -> list[str]:
-    """`text` as its lines, each with its own ending ("\\n", "\\r\\n" or, last, none);
-    `"".join` of them is `text` again."""
-    lines = text.split("\n")
-    last = lines.pop()
-    return [line + "\n" for line in lines] + ([last] if last else [])
+    """`text` as the compiler's lines, each with its own ending (LF, CRLF, CR or, last,
+    none); `"".join` of them is `text` again."""
+    lines = _LINE_END.split(text)
+    return lines[:-1] if lines and not lines[-1] else lines
 
 
-def _newline(text: str) -> str:
-    """The file's usual line ending: CRLF when most of its lines end so, else LF."""
-    crlf = text.count("\r\n")
-    return "\r\n" if crlf > text.count("\n") - crlf else "\n"
+def _ending(line: str) -> str:
+    return line[len(line.rstrip("\r\n")) :]
+
+
+def _newline(lines: list[str]) -> str:
+    """The file's usual line ending: the one most of its lines have (LF when none has)."""
+    endings = Counter(_ending(line) for line in lines if _ending(line))
+    return max(["\n", "\r\n", "\r"], key=lambda ending: endings[ending])
 
 
 def _bare(line: str) -> str:
-    return line.rstrip("\n").strip(_BLANKS)
+    return line.rstrip("\r\n").strip(_BLANKS)
 
 
 def _block(lines: list[str]) -> tuple[int, int] | None:
@@ -126,16 +131,15 @@ def with_painted_faces(text: str, faces: Iterable[int], label: str | None, seed:
     if span is None:
         if not written:
             return text
-        newline = _newline(text)
-        if lines and not lines[-1].endswith("\n"):
+        newline = _newline(lines)
+        if lines and not _ending(lines[-1]):
             lines[-1] += newline
         if lines and _bare(lines[-1]):
             lines.append(newline)
         last_ending = newline
     else:
-        first, last = lines[span[0]], lines[span[1]]
-        newline = "\r\n" if first.endswith("\r\n") else "\n"
-        last_ending = last[len(last.rstrip("\r\n")) :]
+        newline = _ending(lines[span[0]])
+        last_ending = _ending(lines[span[1]])
     block = []
     if kept or written:
         block = [
