@@ -7,10 +7,13 @@ syntax error the parser skips ahead and goes on, so several errors are reported 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+import json
 import os
 import re
+import stat
 import sys
 from functools import cache
 from importlib import resources
@@ -30,6 +33,8 @@ from facelsys.compiler.diagnostics import (
     Span,
     did_you_mean,
 )
+from facelsys.errors import FacelsysError
+from facelsys.io._files import open_input, read_limited
 from facelsys.io.atomic import atomic_write
 
 MAX_SYNTAX_ERRORS = 10
@@ -52,47 +57,139 @@ def grammar_text() -> str:
     return resources.files("facelsys.grammar").joinpath("flsys.lark").read_text(encoding="utf-8")
 
 
+_PARSER_OPTIONS: dict[str, Any] = {
+    "parser": "lalr",
+    "strict": True,
+    "propagate_positions": True,
+    "maybe_placeholders": False,
+}
+# Options a loaded parser could take from its file that name code or change what it builds:
+# always given here, never read from the cache.
+_LOAD_OPTIONS: dict[str, Any] = {
+    "postlex": None,
+    "transformer": None,
+    "lexer_callbacks": {},
+    "tree_class": None,
+    "_plugins": {},
+    "regex": False,
+    "use_bytes": False,
+    "g_regex_flags": 0,
+    "debug": False,
+    "propagate_positions": True,
+}
+_CACHE_FORMAT = "facelsys parser cache 2"  # JSON data; version 1 was a pickle (never read)
+MAX_CACHE_BYTES = 8 << 20
+
+
 @cache
 def parser() -> Lark:
-    """The LALR parser. Building its tables takes 0.2 s, more than most programs take to
-    compile, so the built parser is kept in the user's cache folder under a name that hashes
-    the grammar and the versions; a missing, stale or damaged file is simply rebuilt."""
+    """The LALR parser. Building its tables takes 0.2-0.4 s, more than most programs take to
+    compile, so the built tables are kept in the user's cache folder as JSON (Lark's own
+    serialisation: plain data, which cannot run code when read) under a name that hashes
+    the grammar and the versions; the file also carries that key, and is used only when it
+    is a regular file (not a symlink) of this user that not everyone can write. A missing,
+    stale, foreign or damaged file is rebuilt."""
     path = _cache_path()
-    if path is not None and path.exists():
-        try:
-            with path.open("rb") as cached:
-                return Lark.load(cached)
-        except Exception:  # a damaged or foreign file: build afresh and replace it
-            pass
-    built = Lark(
-        grammar_text(),
-        parser="lalr",
-        strict=True,
-        propagate_positions=True,
-        maybe_placeholders=False,
-    )
     if path is not None:
-        try:
-            with atomic_write(path) as out:
-                built.save(out)
-        except OSError:
-            pass  # a read-only cache folder costs the 0.2 s, nothing else
+        loaded = _load_cached(path)
+        if loaded is not None:
+            return loaded
+    built = Lark(grammar_text(), **_PARSER_OPTIONS)
+    if path is not None:
+        _save_cached(built, path)
     return built
 
 
+def _cache_key() -> str:
+    text = f"{_CACHE_FORMAT}{grammar_text()}{lark.__version__}{sys.version_info[:2]}"
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def _cache_path() -> Path | None:
-    """`$XDG_CACHE_HOME/facelsys/parser-<hash>.lark` (~/.cache by default); None when
+    """`$XDG_CACHE_HOME/facelsys/parser-<hash>.json` (~/.cache by default); None when
     FACELSYS_NO_CACHE=1 or the folder cannot be made."""
     if os.environ.get("FACELSYS_NO_CACHE") == "1":
         return None
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     folder = Path(base) / "facelsys"
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
     except OSError:
         return None
-    key = f"{grammar_text()}{lark.__version__}{sys.version_info[:2]}".encode()
-    return folder / f"parser-{hashlib.sha256(key).hexdigest()[:16]}.lark"
+    return folder / f"parser-{_cache_key()[:16]}.json"
+
+
+def _load_cached(path: Path) -> Lark | None:
+    """The parser from the cache file, or None when it is missing, not this user's own
+    (owner, no group or other write permission), of another key, or not a parser."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):  # a symlink or special file: not ours
+            return None
+        with open_input(path, "the parser cache", MAX_CACHE_BYTES) as (handle, size):
+            status = os.fstat(handle.fileno())
+            if hasattr(os, "geteuid") and (status.st_uid != os.geteuid() or status.st_mode & 0o022):
+                return None
+            document = json.loads(read_limited(handle, path, size + 1, MAX_CACHE_BYTES))
+        if (
+            not isinstance(document, dict)
+            or document.get("format") != _CACHE_FORMAT
+            or document.get("key") != _cache_key()
+        ):
+            return None
+        return Lark.__new__(Lark)._load(_untag(document["parser"]), **_LOAD_OPTIONS)
+    except Exception:  # missing, damaged or foreign: build afresh and replace it
+        return None
+
+
+def _save_cached(built: Lark, path: Path) -> None:
+    from lark.grammar import Rule
+    from lark.lexer import TerminalDef
+
+    data, memo = built.memo_serialize([TerminalDef, Rule])
+    document = {
+        "format": _CACHE_FORMAT,
+        "key": _cache_key(),
+        "parser": _tag({"data": data, "memo": memo}),
+    }
+    try:
+        # Not through a symlink planted there; readable by all, writable by this user only.
+        with atomic_write(path, "w", follow_symlinks=False, permissions=0o644) as out:
+            json.dump(document, out, separators=(",", ":"))
+    except (OSError, FacelsysError, TypeError, ValueError):
+        return  # a read-only cache folder costs the build time, nothing else
+    for old in path.parent.glob("parser-*.lark"):  # pickles of earlier versions: never read
+        with contextlib.suppress(OSError):
+            old.unlink()
+
+
+# Lark's serialised tables use int dict keys and tuples, which JSON has not: tagged objects.
+_ITEMS, _TUPLE = "\u0000items", "\u0000tuple"
+
+
+def _tag(value: Any) -> Any:
+    if isinstance(value, dict):
+        if all(isinstance(key, str) and not key.startswith("\0") for key in value):
+            return {key: _tag(item) for key, item in value.items()}
+        return {_ITEMS: [[_tag(key), _tag(item)] for key, item in value.items()]}
+    if isinstance(value, tuple):
+        return {_TUPLE: [_tag(item) for item in value]}
+    if isinstance(value, list):
+        return [_tag(item) for item in value]
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    raise TypeError(f"cannot cache a {type(value).__name__}")
+
+
+def _untag(value: Any) -> Any:
+    if isinstance(value, dict):
+        if len(value) == 1 and _ITEMS in value:
+            return {_untag(key): _untag(item) for key, item in value[_ITEMS]}
+        if len(value) == 1 and _TUPLE in value:
+            return tuple(_untag(item) for item in value[_TUPLE])
+        return {key: _untag(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_untag(item) for item in value]
+    return value
 
 
 def _describe(terminal: str) -> str:
