@@ -11,10 +11,11 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
-import operator
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
+from types import ModuleType
 
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import (
@@ -38,20 +39,14 @@ from facelsys.runtime.seeds import SEEDS, check_seed_args
 NUMBER, BOOL = "number", "truth value"
 FACE_QUERIES = {"size", "area", "degree"}
 VECTOR_QUERIES = {"normal", "center"}
-FUNCTIONS: dict[str, tuple[int, int | None, Callable[..., float]]] = {
-    "min": (2, None, min),
-    "max": (2, None, max),
-    "abs": (1, 1, abs),
-    "sqrt": (1, 1, math.sqrt),
-    "sin": (1, 1, math.sin),
-    "cos": (1, 1, math.cos),
-}
-ARITHMETIC: dict[str, Callable[[float, float], float]] = {
-    "+": operator.add,
-    "-": operator.sub,
-    "*": operator.mul,
-    "/": operator.truediv,
-    "^": operator.pow,
+# name: (fewest, most arguments); what they compute is `facelsys.runtime.evaluate`'s
+FUNCTIONS: dict[str, tuple[int, int | None]] = {
+    "min": (2, None),
+    "max": (2, None),
+    "abs": (1, 1),
+    "sqrt": (1, 1),
+    "sin": (1, 1),
+    "cos": (1, 1),
 }
 COMPARISONS = {"<", "<=", ">", ">=", "==", "!="}
 
@@ -734,7 +729,7 @@ class Checker:
                 did_you_mean(e.function, [*FUNCTIONS, "rand", "count"]),
             )
             return None
-        low, high, _ = spec
+        low, high = spec
         if len(e.args) < low or (high is not None and len(e.args) > high):
             count = f"{low}" if low == high else f"at least {low}"
             noun = "argument" if low == high == 1 else "arguments"
@@ -760,7 +755,9 @@ class Checker:
         try:
             return fold(e, params)
         except FoldError as error:
-            self.error(FlsysValueError, f"cannot compute this value: {error}", error.expr.span)
+            self.error(
+                FlsysValueError, f"cannot compute this value: {error}", error.expr.span, error.hint
+            )
             return None
 
     def _whole(self, value: float, span: Span, what: str, low: int) -> int:
@@ -855,71 +852,61 @@ _MIRRORED = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}
 
 
 class FoldError(ValueError):
-    """A constant expression with no finite real value (1/0, sqrt(-1), (-8)^0.5, 10^1000)."""
+    """A constant expression with no finite real value (1/0, sqrt(-1), (-8)^0.5, 10^1000):
+    the message names the operation and its operands, `hint` how to avoid it."""
 
-    def __init__(self, message: str, expr: ast.Expr) -> None:
+    def __init__(self, message: str, expr: ast.Expr, hint: str | None = None) -> None:
         super().__init__(message)
         self.expr = expr
-
-
-def _finite(value: object, e: ast.Expr) -> float:
-    if isinstance(value, complex) or not math.isfinite(value):  # type: ignore[arg-type]
-        raise FoldError("the value is not a finite real number", e)
-    return float(value)  # type: ignore[arg-type]
+        self.hint = hint
 
 
 def fold(e: ast.Expr, params: dict[str, float]) -> float | None:
     """Evaluate a constant expression (numbers, params, arithmetic, functions); None when it
-    involves a per-face value; `FoldError` when it has no finite real value. Every part is
-    evaluated, so an uncomputable part is found even beside a per-face one."""
-    try:
-        return _fold(e, params)
-    except (ZeroDivisionError, OverflowError, ValueError) as error:
-        if isinstance(error, FoldError):
-            raise
-        raise FoldError(str(error), e) from None
-
-
-def _fold(e: ast.Expr, params: dict[str, float]) -> float | None:
+    involves a per-face value; `FoldError` at the innermost part with no finite real value.
+    Every part is evaluated, so an uncomputable part is found even beside a per-face one.
+    What an operation means on one number is `facelsys.runtime.evaluate`'s, the same that
+    runs and predicts per-face values, so all three agree."""
     if isinstance(e, ast.Number):
-        return _finite(e.value, e)
+        return _computed(e, "literal", e.value)
     if isinstance(e, ast.Bool):
         return 1.0 if e.value else 0.0
     if isinstance(e, ast.Name):
         return params.get(e.id)
     if isinstance(e, ast.Unary):
-        inner = _fold(e.operand, params)
-        if inner is None:
-            return None
-        return -inner if e.op == "-" else float(not inner)
+        inner = fold(e.operand, params)
+        return None if inner is None else _computed(e, "unary", e.op, inner)
     if isinstance(e, ast.Binary):
-        left, right = _fold(e.left, params), _fold(e.right, params)
+        left, right = fold(e.left, params), fold(e.right, params)
+        if e.op == "/" and right == 0 and left is None:  # whatever the left side is
+            raise FoldError(
+                "this divides by zero (its divisor is 0 for every face)",
+                e,
+                "keep the divisor away from 0, e.g. x / max(d, 0.001)",
+            )
         if left is None or right is None:
             return None
-        try:
-            if e.op in ARITHMETIC:
-                return _finite(ARITHMETIC[e.op](left, right), e)
-        except (ZeroDivisionError, OverflowError, ValueError) as error:
-            raise FoldError(str(error), e) from None
-        return float(_COMPARE[e.op](left, right))
+        return _computed(e, "binary", e.op, left, right)
     if isinstance(e, ast.Call):
-        values = [_fold(a, params) for a in e.args]
+        values = [fold(a, params) for a in e.args]
         if e.function not in FUNCTIONS or any(v is None for v in values):
             return None
-        try:
-            return _finite(FUNCTIONS[e.function][2](*values), e)
-        except (ValueError, OverflowError) as error:
-            raise FoldError(str(error), e) from None
+        return _computed(e, "function", e.function, values)
     return None
 
 
-_COMPARE: dict[str, Callable[[float, float], bool]] = {
-    "<": operator.lt,
-    "<=": operator.le,
-    ">": operator.gt,
-    ">=": operator.ge,
-    "==": operator.eq,
-    "!=": operator.ne,
-    "and": lambda a, b: bool(a) and bool(b),
-    "or": lambda a, b: bool(a) or bool(b),
-}
+@cache
+def _meaning() -> ModuleType:
+    """`facelsys.runtime.evaluate`, imported on first use: it imports the IR, whose package
+    imports this module."""
+    from facelsys.runtime import evaluate
+
+    return evaluate
+
+
+def _computed(e: ast.Expr, operation: str, *operands: object) -> float:
+    meaning = _meaning()
+    try:
+        return getattr(meaning, operation)(*operands)
+    except meaning.ExpressionError as error:
+        raise FoldError(error.reason, e, error.hint) from None

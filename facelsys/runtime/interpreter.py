@@ -187,8 +187,17 @@ class Interpreter:
                     labels,
                 )
                 parent_lineage = mesh.face_attrs[LINEAGE][result.parent[faces]]
+                where = f"scheme {step.name} at {step.source}"
                 self._assign(
-                    output, faces, role_ctx, labels, label_args, parent_lineage, role, generation
+                    output,
+                    faces,
+                    role_ctx,
+                    labels,
+                    label_args,
+                    parent_lineage,
+                    role,
+                    generation,
+                    where,
                 )
             attrs = {
                 **out.face_attrs,
@@ -223,7 +232,7 @@ class Interpreter:
                     face_labels=labels,
                 )
                 if rule.guard is not None:
-                    holds = evaluate(rule.guard, ctx) != 0
+                    holds = evaluate(rule.guard, ctx, f"rule at {rule.source}: its guard") != 0
                     chosen, remaining = remaining[holds], remaining[~holds]
                 else:
                     chosen, remaining = remaining, remaining[:0]
@@ -292,7 +301,8 @@ class Interpreter:
         ctx = self._context(mesh, p, generation)
         values = {}
         for name, expr in p.apply.args:
-            value = evaluate(expr, ctx)
+            what = f"rule at {self.program.rules[p.rule].source}: {p.apply.operator}'s parameter"
+            value = evaluate(expr, ctx, f"{what} '{name}'")
             values[name] = value[0] if not spec.param(name).per_face else value
         try:
             return spec.plan_selection(selection, values)
@@ -359,17 +369,28 @@ class Interpreter:
                     labels,
                 )
                 parent_lineage = before.face_attrs[LINEAGE][parents]
-                self._assign(output, faces, ctx, labels, args, parent_lineage, role, generation)
+                where = f"rule at {self.program.rules[p.rule].source}"
+                self._assign(
+                    output, faces, ctx, labels, args, parent_lineage, role, generation, where
+                )
         attrs = {**mesh.face_attrs, LABEL_ARGS: frozen(args), RULE: frozen(rule)}
         attrs[GENERATION] = frozen(made)
         return mesh.replace(face_label=frozen(labels), face_attrs=attrs), nested
 
-    def _assign(self, output, faces, ctx, labels, args, parent_lineage, role, generation) -> None:
-        """Write the labels (and label arguments) an output gives `faces` into the arrays."""
+    def _assign(
+        self, output, faces, ctx, labels, args, parent_lineage, role, generation, where
+    ) -> None:
+        """Write the labels (and label arguments) an output gives `faces` into the arrays;
+        `where` names the rule or scheme, for errors."""
+
+        def what(out: ir.LabelOut, k: int) -> str:
+            name = self.program.labels[out.label].name
+            return f"{where}, role '{role}': argument {k + 1} of label {name}"
+
         if isinstance(output, ir.LabelOut):
             labels[faces] = output.label
             for j, expr in enumerate(output.args):
-                args[faces, j] = evaluate(expr, ctx)
+                args[faces, j] = evaluate(expr, ctx, what(output, j))
             return
         m = len(output.labels)
         if output.start is None:
@@ -382,8 +403,8 @@ class Interpreter:
         for j, choice in enumerate(output.labels):
             chosen = pick == j
             labels[faces[chosen]] = choice.label
-            for a, expr in enumerate(choice.args):
-                args[faces[chosen], a] = evaluate(expr, ctx)[chosen]
+            for a, expr in enumerate(choice.args):  # for the faces that take this label
+                args[faces[chosen], a] = evaluate(expr, ctx.subset(chosen), what(choice, a))
 
 
 class BudgetError(FacelsysError, ValueError):

@@ -32,6 +32,7 @@ import numpy as np
 from facelsys.compiler import ir
 from facelsys.errors import FacelsysError
 from facelsys.runtime import census
+from facelsys.runtime.evaluate import ExpressionError, binary, function, literal, unary
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops import get_operator
 from facelsys.runtime.paint import LABEL_ARGS
@@ -109,7 +110,21 @@ class Prediction:
 
 
 def _count(value: float) -> str:
+    if not math.isfinite(value):
+        return "inf" if value > 0 else "?"
     return f"{value:,.0f}" if abs(value - round(value)) < 1e-6 else f"{value:,.1f}"
+
+
+@dataclass(frozen=True)
+class _Site:
+    """Where values are computed, for a located error: what is evaluated ("rule at
+    f.flsys:4"), in which generation (None: not known here), how many faces get there and
+    of which label ("Tier(2)")."""
+
+    text: str
+    generation: int | None
+    faces: float
+    parent: str = ""
 
 
 class _Predictor:
@@ -119,39 +134,72 @@ class _Predictor:
         self.guessed = False
         self.needs_topology = False  # the census could not follow a scheme exactly
         self.estimated = False  # ... so degrees or labels are estimates: max faces no bound
+        self.deterministic = _deterministic(program)
 
     def note(self, text: str) -> None:
         if text not in self.notes:
             self.notes.append(text)
 
+    def name(self, group: Group) -> str:
+        """A group's label as a program writes it: `Tier(2)`."""
+        label, args, _ = group
+        if label >= len(self.program.labels):
+            return f"label {label}"  # one a seed mesh brought
+        known = self.program.labels[label]
+        values = ", ".join(f"{v:g}" for v in args[: known.arity])
+        return f"{known.name}({values})" if known.arity else known.name
+
     def static(self, e: ir.Expr, env: dict) -> float | None:
-        """Value of `e` from label args, gen, i, n and degree alone; None if it needs more."""
+        """Value of `e` from label args, gen, i, n and degree alone; None if it needs more;
+        an `ExpressionError` when a part of it is not a finite real number (every part is
+        evaluated, as the run does)."""
         if isinstance(e, ir.Const):
-            return e.value
+            return literal(e.value)
         if isinstance(e, ir.LabelArg):
             return env["args"][e.index]
         if isinstance(e, ir.Query):
             return env.get(e.name)
         if isinstance(e, ir.Unary):
             v = self.static(e.operand, env)
-            return None if v is None else (-v if e.op == "-" else float(not v))
+            return None if v is None else unary(e.op, v)
         if isinstance(e, ir.Binary):
             a, b = self.static(e.left, env), self.static(e.right, env)
             if a is None or b is None:
                 return None
-            return _binary(e.op, a, b)
+            return binary(e.op, a, b)
         if isinstance(e, ir.Func):
             values = [self.static(a, env) for a in e.args]
             if any(v is None for v in values):
                 return None
-            functions = {"min": min, "max": max, "abs": abs}
-            try:
-                if e.name in functions:
-                    return float(functions[e.name](values) if len(values) > 1 else abs(values[0]))
-                return float(getattr(math, e.name)(values[0]))
-            except ValueError:
-                return math.nan
+            return function(e.name, values)  # type: ignore[arg-type]
         return None  # rand(), neighbours
+
+    def value(
+        self, e: ir.Expr, env: dict, site: _Site, what: str, unknown: str | None = None
+    ) -> float | None:
+        """`static`, where a value that is not a finite real number is the run's error when
+        the faces surely get there (a deterministic program counted exactly so far, and
+        some faces at `site`), else a note and an unknown value (None; `unknown` is the
+        note for a value that needs more than the prediction knows)."""
+        try:
+            value = self.static(e, env)
+        except ExpressionError as error:
+            where = f"{site.text}: {what}"
+            if self.deterministic and not self.notes and site.faces > 0:
+                when = "" if site.generation is None else f" in generation {site.generation}"
+                shown = ", ".join(f"{k} = {env[k]:g}" for k in ("i", "n", "degree") if k in env)
+                faces = f"{site.faces:,.0f} face{'s' if site.faces != 1 else ''}"
+                when += f" for {faces}" + (f" of {site.parent}" if site.parent else "")
+                when += f" ({shown})" if shown else ""
+                raise error.at(where, when) from None
+            self.note(
+                f"{where} may not be a finite real number ({error.reason}): the run stops "
+                "if a face gets there; counted as unknown"
+            )
+            return None
+        if value is None and unknown is not None:
+            self.note(unknown)
+        return value
 
     def rules_pass(self, counts: Counts, generation: int, bound: bool) -> Counts:
         out = Counts(vertices=counts.vertices)
@@ -159,9 +207,9 @@ class _Predictor:
         made: dict[int, float] = defaultdict(float)  # valences of the new vertices
         for (label, args, degree), count in counts.groups.items():
             env = {"args": args, "gen": float(generation), "degree": float(degree)}
-            rule = self.choose(label, env)
+            rule = self.choose(label, env, count)
             if bound:
-                rules, kept = self.candidates(label, env)
+                rules, kept = self.candidates(label, env, count)
             if rule is None:
                 out.groups[(label, args, degree)] += count
                 gains.add(0)
@@ -177,7 +225,8 @@ class _Predictor:
                     for alternative in candidate.alternatives:
                         made_by = Counts()
                         parent = (label, args, degree)
-                        self.apply(alternative.apply, parent, count, env, made_by, True)
+                        site = _Site(f"rule at {candidate.source}", generation, 0.0)  # may not
+                        self.apply(alternative.apply, parent, count, env, made_by, True, site)
                         for group, number in made_by.groups.items():
                             most.groups[group] = max(most.groups[group], number)
                         most.vertices = max(most.vertices, made_by.vertices)
@@ -188,7 +237,10 @@ class _Predictor:
                 for alternative in rule.alternatives:
                     share = alternative.weight / 100.0
                     parent = (label, args, degree)
-                    self.apply(alternative.apply, parent, count * share, env, out, bound)
+                    site = _Site(
+                        f"rule at {rule.source}", generation, count * share, self.name(parent)
+                    )
+                    self.apply(alternative.apply, parent, count * share, env, out, bound, site)
             valences = _patch_valences(rule.alternatives, degree) if count else (0, ())
             if bound and count and (kept or len(rules) > 1):
                 # Which rule a face takes is open: so are the valences it leaves.
@@ -207,10 +259,18 @@ class _Predictor:
             out.valence = dict(out.valence)
         return out
 
-    def scheme(self, counts: Counts, step: ir.Scheme, bound: bool = False) -> Counts:
+    def scheme(
+        self,
+        counts: Counts,
+        step: ir.Scheme,
+        bound: bool = False,
+        generation: int | None = None,
+    ) -> Counts:
         """One application of a global scheme: its census, the roles labelled (for a bound,
         every label of a random-start modulus at every place)."""
         outputs = dict(step.outputs)
+        place = f"scheme {step.name} at {step.source}"
+        gen = {} if generation is None else {"gen": float(generation)}
         constants = {name: e.value for name, e in step.args if isinstance(e, ir.Const)}
         faces: dict[int, float] = defaultdict(float)
         for (_, _, n), count in counts.groups.items():
@@ -235,9 +295,12 @@ class _Predictor:
         out = Counts(vertices=made.vertices, valence=made.valence)
         for (label, args, n), count in counts.groups.items():
             for role, degree, per, i in made.per_face.get(n, ()):
-                env = {"args": args, "i": float(i), "n": float(n)}
+                env = {"args": args, "i": float(i), "n": float(n), "degree": float(degree), **gen}
+                site = _Site(
+                    f"{place}, role '{role}'", generation, count * per, self.name((label, args, n))
+                )
                 for group, share in self.labels_of(
-                    outputs.get(role), (label, args, n), degree, i, env, bound
+                    outputs.get(role), (label, args, n), degree, i, env, bound, site
                 ):
                     out.groups[group] += count * per * share
         around = self.faces_around(counts)
@@ -257,8 +320,17 @@ class _Predictor:
             else:  # every face around gives the same: one stands for all
                 parents = around[:1] and [(around[0][0], 1.0)]
             for parent, part in parents:
-                env = {"args": parent[1], "i": float(i), "n": float(parent[2])}
-                for group, share in self.labels_of(output, parent, degree, i, env, bound):
+                env = {
+                    "args": parent[1],
+                    "i": float(i),
+                    "n": float(parent[2]),
+                    "degree": float(degree),
+                    **gen,
+                }
+                site = _Site(
+                    f"{place}, role '{role}'", generation, number * part, self.name(parent)
+                )
+                for group, share in self.labels_of(output, parent, degree, i, env, bound, site):
                     out.groups[group] += number * part * share
         return out
 
@@ -269,23 +341,23 @@ class _Predictor:
         total = sum(count * group[2] for group, count in counts.groups.items()) or 1.0
         return [(g, c * g[2] / total) for g, c in counts.groups.items() if c]
 
-    def candidates(self, label: int, env: dict) -> tuple[list[ir.Rule], bool]:
+    def candidates(self, label: int, env: dict, count: float = 0.0) -> tuple[list[ir.Rule], bool]:
         """The rules a face of this group may take (guards that hold or cannot be decided,
         up to the first that surely holds), and whether it may be left as it is."""
         rules = []
         for rule in self.program.rules_for(label):
-            verdict = None if rule.guard is None else self.static(rule.guard, env)
+            verdict = None if rule.guard is None else self.guard(rule, env, count)
             if rule.guard is None or verdict:
                 return [*rules, rule], False
             if verdict is None:
                 rules.append(rule)
         return rules, True
 
-    def choose(self, label: int, env: dict) -> ir.Rule | None:
+    def choose(self, label: int, env: dict, count: float = 0.0) -> ir.Rule | None:
         for rule in self.program.rules_for(label):
             if rule.guard is None:
                 return rule
-            verdict = self.static(rule.guard, env)
+            verdict = self.guard(rule, env, count)
             if verdict is None:
                 self.note(
                     f"the guard of the rule at {rule.source} reads geometry, neighbours or rand()"
@@ -296,6 +368,12 @@ class _Predictor:
                 return rule
         return None
 
+    def guard(self, rule: ir.Rule, env: dict, count: float) -> float | None:
+        assert rule.guard is not None
+        parent = self.name((rule.label, env["args"], 0))
+        site = _Site(f"rule at {rule.source}", int(env["gen"]), count, parent)
+        return self.value(rule.guard, env, site, "its guard")
+
     def apply(
         self,
         apply: ir.Apply,
@@ -304,16 +382,21 @@ class _Predictor:
         env: dict,
         out: Counts,
         bound: bool = False,
+        site: _Site | None = None,
     ) -> None:
         """Add what `apply` makes of `count` faces of `parent` to `out`: expected counts, or
-        with `bound` the most any run can make."""
+        with `bound` the most any run can make. `site` names the rule, for errors."""
         label, args, n = parent
+        site = site or _Site("a rule", None, 0.0)
         spec = get_operator(apply.operator)
         constants = {
             name: expr.value
             for name, expr in apply.args
             if isinstance(expr, ir.Const) and not spec.param(name).per_face
         }
+        for name, expr in apply.args:  # a value the run cannot compute stops it here
+            if not isinstance(expr, ir.Const):
+                self.value(expr, env, site, f"{apply.operator}'s parameter '{name}'")
         recipe = spec.recipe_for(constants)
         out.vertices += count * recipe.new_vertices(n)
         outputs = dict(apply.outputs)
@@ -321,23 +404,37 @@ class _Predictor:
             degree = len(template.corners) if template.per_corner else n
             indices = range(n) if template.per_corner else (0,)
             output = outputs.get(template.role)
+            role_site = dataclasses.replace(
+                site, text=f"{site.text}, role '{template.role}'", faces=count
+            )
             if bound and _random_start(output):
                 # The start is drawn per parent face: the most faces any start gives a group
                 # bounds every draw.
-                for group, number in self.most_by_start(output, degree, n, indices, env).items():
+                made = self.most_by_start(output, degree, n, indices, env, role_site)
+                for group, number in made.items():
                     out.groups[group] += count * number
                 continue
             for i in indices:
-                role_env = {**env, "i": float(i), "n": float(n)}
-                for group, share in self.labels_of(output, parent, degree, i, role_env):
+                # A role face's own degree; i and n: its place on the parent, and the parent's.
+                role_env = {**env, "i": float(i), "n": float(n), "degree": float(degree)}
+                for group, share in self.labels_of(
+                    output, parent, degree, i, role_env, site=role_site
+                ):
                     if isinstance(group, ir.Apply):
                         child = (label, args, degree)
-                        self.apply(group, child, count * share, role_env, out, bound)
+                        nested = dataclasses.replace(role_site, faces=count * share)
+                        self.apply(group, child, count * share, role_env, out, bound, nested)
                     else:
                         out.groups[group] += count * share
 
     def most_by_start(
-        self, output: ir.Modulus, degree: int, n: int, indices: range | tuple, env: dict
+        self,
+        output: ir.Modulus,
+        degree: int,
+        n: int,
+        indices: range | tuple,
+        env: dict,
+        site: _Site,
     ) -> dict[Group, float]:
         """Per group, the most role faces of one parent it gets over the modulus's starts."""
         m = len(output.labels)
@@ -345,41 +442,57 @@ class _Predictor:
         for start in range(m):
             made: dict[Group, float] = defaultdict(float)
             for i in indices:
-                role_env = {**env, "i": float(i), "n": float(n)}
-                made[self.label_group(output.labels[(i + start) % m], degree, role_env)] += 1.0
+                role_env = {**env, "i": float(i), "n": float(n), "degree": float(degree)}
+                choice = output.labels[(i + start) % m]
+                made[self.label_group(choice, degree, role_env, site)] += 1.0
             for group, number in made.items():
                 most[group] = max(most[group], number)
         return most
 
-    def labels_of(self, output, parent: Group, degree: int, i: int, env: dict, bound: bool = False):
+    def labels_of(
+        self,
+        output,
+        parent: Group,
+        degree: int,
+        i: int,
+        env: dict,
+        bound: bool = False,
+        site: _Site | None = None,
+    ):
         """[(group or nested Apply, share)] for one role face (for a bound, each label of a
         random-start modulus in full)."""
         label, args, _ = parent
+        site = site or _Site("a role", None, 0.0)
         if output is None:
             return [((label, args, degree), 1.0)]
         if isinstance(output, ir.Apply):
             return [(output, 1.0)]
         if isinstance(output, ir.LabelOut):
-            return [(self.label_group(output, degree, env), 1.0)]
+            return [(self.label_group(output, degree, env, site), 1.0)]
         m = len(output.labels)
         if output.start is not None:
-            return [(self.label_group(output.labels[(i + output.start) % m], degree, env), 1.0)]
+            choice = output.labels[(i + output.start) % m]
+            return [(self.label_group(choice, degree, env, site), 1.0)]
         if _random_start(output):
             self.note(
                 "a modulus with a random start: its per-label counts are expected values, "
                 "and max faces takes the most any start gives"
             )
         share = 1.0 if bound else 1.0 / m
-        return [(self.label_group(choice, degree, env), share) for choice in output.labels]
+        return [(self.label_group(choice, degree, env, site), share) for choice in output.labels]
 
-    def label_group(self, out: ir.LabelOut, degree: int, env: dict) -> Group:
+    def label_group(self, out: ir.LabelOut, degree: int, env: dict, site: _Site) -> Group:
         values = []
-        for e in out.args:
-            v = self.static(e, env)
-            if v is None:
-                self.note("a label argument reads geometry; its value is taken as 0")
-                v = 0.0
-            values.append(v)
+        name = self.program.labels[out.label].name
+        for k, e in enumerate(out.args):
+            v = self.value(
+                e,
+                env,
+                site,
+                f"argument {k + 1} of label {name}",
+                unknown="a label argument reads geometry; its value is taken as 0",
+            )
+            values.append(0.0 if v is None else v)
         arity = max((lab.arity for lab in self.program.labels), default=0)
         values += [0.0] * (arity - len(values))
         return (out.label, tuple(values), degree)
@@ -453,30 +566,6 @@ def _patch_valences(alternatives, n: int) -> tuple[int | None, tuple[int, ...]]:
         )
         results.add(_recipe_valences(apply.operator, constants, n))
     return results.pop() if len(results) == 1 else (None, ())
-
-
-_ARITHMETIC = {
-    "+": lambda a, b: a + b,
-    "-": lambda a, b: a - b,
-    "*": lambda a, b: a * b,
-    "/": lambda a, b: a / b,
-    "^": lambda a, b: a**b,
-    "<": lambda a, b: a < b,
-    "<=": lambda a, b: a <= b,
-    ">": lambda a, b: a > b,
-    ">=": lambda a, b: a >= b,
-    "==": lambda a, b: a == b,
-    "!=": lambda a, b: a != b,
-    "and": lambda a, b: bool(a) and bool(b),
-    "or": lambda a, b: bool(a) or bool(b),
-}
-
-
-def _binary(op: str, a: float, b: float) -> float:
-    try:
-        return float(_ARITHMETIC[op](a, b))
-    except (ZeroDivisionError, OverflowError, ValueError):
-        return math.nan
 
 
 def initial_counts(mesh: PolyMesh) -> Counts:
@@ -570,7 +659,7 @@ class _Topology:
         if isinstance(step, ir.RulesPass):
             size = self.sizer.rules_pass(now, generation, bound=True).faces
         else:
-            size = self.sizer.scheme(now, step).faces
+            size = self.sizer.scheme(now, step, generation=generation).faces
         try:
             if size > self.cap:
                 raise OverflowError
@@ -612,17 +701,26 @@ def _predict(
                 expected = predictor.rules_pass(expected, generation, bound=False)
                 bound = predictor.rules_pass(bound, generation, bound=True)
                 continue
-            expected = predictor.scheme(expected, one)
-            bound = predictor.scheme(bound, one, bound=True)
+            expected = predictor.scheme(expected, one, generation=generation)
+            bound = predictor.scheme(bound, one, bound=True, generation=generation)
 
+    overflow = False
     for generation in range(1, generations + 1):
-        for step in program.steps_of(generation):
-            run(step, generation)
+        with np.errstate(over="ignore", invalid="ignore"):  # counts past 1.8e308: see below
+            for step in program.steps_of(generation):
+                run(step, generation)
         if topology is not None and topology.mesh is not None:
             topology_until = generation
         rows.append(_row(generation, expected, bound, euler, names, seed))
-    after_finally = bool(program.final)
-    if program.final:
+        if not math.isfinite(rows[-1].faces_max):
+            predictor.note(
+                f"generation {generation} has more faces than a number can count (beyond "
+                "1.8e308): the prediction stops there"
+            )
+            overflow = True
+            break
+    after_finally = bool(program.final) and not overflow
+    if after_finally:
         for step in program.final:
             run(step, generations + 1)
         last = rows[-1].generation
@@ -657,6 +755,7 @@ def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> Gen
         faces,
         expected.vertices,
         expected.vertices + faces - euler,
-        math.floor(bound.faces + 1e-6),  # counts are whole: no rounding noise over a budget
+        # Counts are whole: no rounding noise over a budget (and past 1.8e308, infinite).
+        math.floor(bound.faces + 1e-6) if math.isfinite(bound.faces) else bound.faces,
         dict(per_label),
     )

@@ -529,7 +529,8 @@ def _validate(
                     faces=flat,
                 )
             )
-        tiny = max(diagonal, 1e-300) ** 3 * 1e-15
+        side = max(diagonal, 1e-300)
+        tiny = side * side * side * 1e-15  # inf, not OverflowError, past 5e102
         if not edges_ok:  # an open or crossed surface encloses nothing: its sum is arbitrary
             checks.append(_skipped("volume", "needs closed, manifold, oriented edges"))
         else:
