@@ -108,6 +108,32 @@ def test_constant_part_of_a_per_face_expression_is_a_located_error(line: str) ->
     assert [(type(e), e.span.line) for e in caught.value.errors] == [(FlsysValueError, 4)]
 
 
+@pytest.mark.parametrize(
+    ("line", "column", "message"),
+    [
+        ("random 1e30", 1, "random needs a whole number from 0 to 9007199254740992"),
+        ("rule A -> extrude { sides: [A, C(1)] start 1e300 }", 28, "start must be a whole"),
+        ("rule A -> extrude { sides: [A, C(1)] start 99999999999999999999999 }", 28, "start"),
+    ],
+)
+def test_huge_random_seed_or_start_is_a_located_error(line: str, column: int, message: str) -> None:
+    # They ran into an OverflowError traceback (numpy's int64) at the run.
+    with pytest.raises(CompileError) as caught:
+        compile_source(f"seed cube\nlabel A\nlabel C(k)\n{line}\n")
+    (error,) = caught.value.errors
+    assert (error.span.line, error.span.column) == (4, column)
+    assert message in error.message
+
+
+def test_largest_exact_random_seed_and_start_run(tmp_path: Path) -> None:
+    path = tmp_path / "big.flsys"
+    path.write_text(
+        "seed cube\nrandom 9007199254740992\nlabel A\nlabel C(k)\n"
+        "rule A -> extrude { sides: [A, C(1)] start 9007199254740992 }\n"
+    )
+    assert generate(path).n_faces == 30
+
+
 # -- the three meanings agree -----------------------------------------------------------------
 
 EDGE = st.sampled_from(

@@ -48,6 +48,8 @@ FUNCTIONS: dict[str, tuple[int, int | None]] = {
     "sin": (1, 1),
     "cos": (1, 1),
 }
+# The largest whole number every smaller one is exact below (2^53): `random` and `start`.
+EXACT_WHOLE = 2**53
 COMPARISONS = {"<", "<=", ">", ">=", "==", "!="}
 
 
@@ -150,7 +152,7 @@ class Checker:
         elif isinstance(s, ast.Generations):
             self.symbols.generations = self._whole(s.count, s.span, "generations", 0)
         elif isinstance(s, ast.RandomSeed):
-            self.symbols.random_seed = self._whole(s.value, s.span, "random", 0)
+            self.symbols.random_seed = self._whole(s.value, s.span, "random", 0, EXACT_WHOLE)
         elif isinstance(s, ast.Paint):
             info = self._label_ref(s.label, Scope(paint=True, neighbours=False, generation=False))
             if info is not None:
@@ -499,10 +501,15 @@ class Checker:
                 for ref in target.labels:
                     self._produced(ref, role_scope)
                 if isinstance(target.start, float) and (
-                    not math.isfinite(target.start) or target.start != round(target.start)
+                    not math.isfinite(target.start)
+                    or target.start != round(target.start)
+                    or target.start > EXACT_WHOLE
                 ):
                     self.error(
-                        FlsysValueError, "start must be a whole number or random", target.span
+                        FlsysValueError,
+                        "start must be a whole number or random",
+                        target.span,
+                        f"a whole number from 0 to {EXACT_WHOLE} (2^53)",
                     )
             else:
                 self._produced(target, role_scope)
@@ -760,10 +767,18 @@ class Checker:
             )
             return None
 
-    def _whole(self, value: float, span: Span, what: str, low: int) -> int:
+    def _whole(self, value: float, span: Span, what: str, low: int, high: int | None = None) -> int:
         if not math.isfinite(value) or value != round(value) or value < low:
             self.error(
                 FlsysValueError, f"{what} needs a whole number >= {low}, got {value:g}", span
+            )
+            return low
+        if high is not None and value > high:
+            self.error(
+                FlsysValueError,
+                f"{what} needs a whole number from {low} to {high}, got {value:g}",
+                span,
+                "whole numbers are exact up to 2^53",
             )
             return low
         return int(value)
