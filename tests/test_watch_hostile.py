@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import socket
 import threading
 import time
+import urllib.error
 from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -337,13 +339,18 @@ def test_a_malformed_request_is_answered_json(
 
 
 # -- slow clients and many ---------------------------------------------------------------------
-def test_a_slow_client_blocks_no_one_and_is_dropped(watched: tuple[Path, Client]) -> None:
-    _, client = watched
-    with socket.create_connection(("127.0.0.1", client.port), timeout=30) as slow:
+def test_a_slow_client_blocks_no_one_and_is_dropped(tmp_path: Path) -> None:
+    program = tmp_path / "cube.flsys"
+    save(program, "seed cube\nlabel Body\n")
+    with (
+        watching(program, Limits(idle_seconds=3, request_seconds=6)) as (_, client),
+        socket.create_connection(("127.0.0.1", client.port), timeout=30) as slow,
+    ):
         slow.sendall(f"GET /state HTTP/1.1\r\nHost: 127.0.0.1:{client.port}\r\nX-Ha".encode())
-        for _ in range(5):  # answered meanwhile
+        for _ in range(5):  # others are answered meanwhile
             assert client.state()["version"] == 1
-        status, _, body = parse_answer(read_all(slow))  # then the server gives up on it
+        assert not select.select([slow], [], [], 0)[0]  # while the slow one still waits
+        status, _, body = parse_answer(read_all(slow))  # until the server gives up on it
     assert status == 408 and "too slow" in _error_of(body)
 
 
@@ -364,7 +371,8 @@ def test_a_trickling_client_is_dropped_at_the_request_deadline(
             data = read_all(slow)
         except (BrokenPipeError, ConnectionResetError):
             pass
-    assert sent < len(trickle) or data == b"" or parse_answer(data)[0] == 408
+    assert sent < len(trickle)  # cut off long before it was done
+    assert data == b"" or parse_answer(data)[0] == 408
     assert client.state()["version"] == 1
 
 
@@ -375,9 +383,11 @@ def test_past_the_pool_and_its_queue_a_client_is_answered_503(tmp_path: Path) ->
     with watching(program, limits) as (_, client):
 
         def refused() -> bool:
+            """One more connection is answered 503 (one left waiting takes a place in the
+            queue, so the next one is surely refused)."""
             try:
-                return client.raw(b"GET /state HTTP/1.0\r\n\r\n")[0] == 503
-            except (ConnectionResetError, BrokenPipeError):
+                return client.raw(b"GET /state HTTP/1.0\r\n\r\n", timeout=1.0)[0] == 503
+            except (TimeoutError, ConnectionResetError, BrokenPipeError):
                 return False
 
         held = []
@@ -385,11 +395,20 @@ def test_past_the_pool_and_its_queue_a_client_is_answered_503(tmp_path: Path) ->
             for _ in range(4):  # two taken by the workers, two waiting
                 held.append(socket.create_connection(("127.0.0.1", client.port), timeout=30))
                 held[-1].sendall(b"GET /state HTTP/1.1\r\n")
-            wait(refused, "a 503")  # a fifth is refused at once
+            wait(refused, "a 503")  # the next ones are refused at once
         finally:
             for sock in held:
                 sock.close()
-        wait(lambda: client.state()["version"] == 1, "the server to answer again")
+
+        def answers() -> bool:
+            try:
+                return client.state()["version"] == 1
+            except urllib.error.HTTPError as error:
+                if error.code != 503:  # refused while the queue drains: asked again
+                    raise
+                return False
+
+        wait(answers, "the server to answer again")
 
 
 def test_concurrent_paints_all_land(tmp_path: Path) -> None:

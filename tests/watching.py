@@ -103,7 +103,7 @@ class Client:
         return self._token
 
     def get(self, route: str) -> bytes:
-        with urllib.request.urlopen(self.url + route, timeout=10) as reply:
+        with urllib.request.urlopen(self.url + route, timeout=30) as reply:
             return reply.read()
 
     def state(self) -> dict[str, Any]:
@@ -113,7 +113,7 @@ class Client:
         headers = {"Content-Type": "application/json", TOKEN_HEADER: self.token}
         request = urllib.request.Request(self.url + route, json.dumps(data).encode(), headers)
         try:
-            with urllib.request.urlopen(request, timeout=10) as reply:
+            with urllib.request.urlopen(request, timeout=30) as reply:
                 return reply.status, json.loads(reply.read())
         except urllib.error.HTTPError as error:
             return error.code, json.loads(error.read())
