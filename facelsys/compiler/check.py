@@ -106,6 +106,7 @@ class Checker:
         self.read_seed_mesh = read_seed_mesh
         self.seed_labels: dict[str, int] | None = None  # faces per label of a seed mesh file
         self.rules_placed: set[float | None] = set()  # `at` generations (None: `each`)
+        self.unvalued: set[str] = set()  # params declared with a value that has an error
 
     # -- reporting ---------------------------------------------------------------------
     def error(self, kind: type[FlsysError], message: str, span: Span, hint: str | None = None):
@@ -135,7 +136,7 @@ class Checker:
     def _check_defines(self, modules: Sequence[ast.Module]) -> None:
         """Every -D must name a declared param (its value was taken at the declaration)."""
         for name in self.defines:
-            if name not in self.symbols.params:
+            if name not in self.symbols.params and name not in self.unvalued:
                 declared = ", ".join(sorted(self.symbols.params))
                 hint = did_you_mean(name, self.symbols.params) or (
                     f"its params: {declared}" if declared else "it declares no params"
@@ -172,7 +173,8 @@ class Checker:
     # -- declarations ------------------------------------------------------------------
     def _label_decl(self, s: ast.LabelDecl) -> None:
         labels = self.symbols.labels
-        if s.name in labels:
+        twice = s.name in labels
+        if twice:
             first = labels[s.name].span
             self.error(
                 FlsysNameError,
@@ -180,7 +182,6 @@ class Checker:
                 s.span,
                 f"first declared at {first}",
             )
-            return
         color = None
         if s.color is not None:
             try:
@@ -194,10 +195,15 @@ class Checker:
                 )
         if len(set(s.params)) != len(s.params):
             self.error(FlsysNameError, f"label '{s.name}' repeats a parameter name", s.span)
-        labels[s.name] = LabelInfo(len(labels), s.name, len(s.params), color, s.span)
+        if not twice:  # the first declaration stands
+            labels[s.name] = LabelInfo(len(labels), s.name, len(s.params), color, s.span)
 
     def _param_decl(self, s: ast.ParamDecl) -> None:
-        if s.name in self.symbols.params:
+        # The value and range are checked even when the name is wrong: mistakes of their own.
+        value = self._constant(s.value, "a param value")
+        low = self._constant(s.low, "a range bound") if s.low is not None else None
+        high = self._constant(s.high, "a range bound") if s.high is not None else None
+        if s.name in self.symbols.params or s.name in self.unvalued:
             self.error(FlsysNameError, f"param '{s.name}' is declared twice", s.span)
             return
         if s.name in FACE_QUERIES | VECTOR_QUERIES | {"gen", "i", "n", "face"}:
@@ -205,9 +211,6 @@ class Checker:
                 FlsysNameError, f"'{s.name}' is a per-face query and cannot be a param", s.span
             )
             return
-        value = self._constant(s.value, "a param value")
-        low = self._constant(s.low, "a range bound") if s.low is not None else None
-        high = self._constant(s.high, "a range bound") if s.high is not None else None
         if s.name in self.defines:  # -D overrides here, so params derived from it follow
             override = float(self.defines[s.name])
             if not math.isfinite(override):
@@ -222,7 +225,8 @@ class Checker:
                 )
             else:
                 value = override
-        if value is None:
+        if value is None:  # its error is reported; its uses are not errors of their own
+            self.unvalued.add(s.name)
             return
         if low is not None and high is not None:
             if low > high:
@@ -252,6 +256,7 @@ class Checker:
             if self.read_seed_mesh:
                 self._seed_mesh(s)
             return
+        values = [self._constant(a, "a seed argument") for a in s.args]  # in any case
         if s.name not in SEEDS:
             self.error(
                 FlsysNameError,
@@ -269,7 +274,6 @@ class Checker:
                 s.span,
             )
             return
-        values = [self._constant(a, "a seed argument") for a in s.args]
         if all(v is not None for v in values):
             args = tuple(float(v) for v in values)  # type: ignore[arg-type]
             problem = check_seed_args(s.name, args)
@@ -418,27 +422,38 @@ class Checker:
                 else f"operators: {', '.join(OPERATORS)}"
             )
             self.error(FlsysNameError, f"unknown operator '{a.operator}'", a.name_span, hint)
+            # Its parameters and roles are unknown, but not what they are given: a mistake
+            # there is a mistake of its own.
+            self._args(a.operator, a.args, None, scope)
+            self._outputs(a.operator, a.outputs, None, scope)
             return
         self._args(a.operator, a.args, {p.name: p for p in spec.params}, scope)
         self._outputs(a.operator, a.outputs, [r.name for r in spec.roles], scope)
 
     def _args(
-        self, owner: str, args: Sequence[ast.NamedArg], params: dict[str, ParamSpec], scope: Scope
+        self,
+        owner: str,
+        args: Sequence[ast.NamedArg],
+        params: dict[str, ParamSpec] | None,
+        scope: Scope,
     ) -> None:
+        """Check named arguments against `params` (None: the owner is unknown, so only the
+        values are checked)."""
         seen: set[str] = set()
         for arg in args:
-            if arg.name in seen:
+            spec = None if params is None else params.get(arg.name)
+            if params is not None and arg.name in seen:
                 self.error(FlsysNameError, f"{owner}: parameter '{arg.name}' given twice", arg.span)
-                continue
-            seen.add(arg.name)
-            spec = params.get(arg.name)
-            if spec is None:
+            elif params is not None and spec is None:
                 self.error(
                     FlsysNameError,
                     f"{owner} has no parameter '{arg.name}'",
                     arg.span,
                     did_you_mean(arg.name, params) or f"parameters: {', '.join(params) or 'none'}",
                 )
+            seen.add(arg.name)
+            if spec is None:  # no parameter to check it by: the value on its own
+                self._any_value(arg.value, scope)
                 continue
             wanted = BOOL if spec.kind == "bool" else NUMBER
             arg_scope = (
@@ -470,23 +485,24 @@ class Checker:
             )
 
     def _outputs(
-        self, owner: str, outputs: Sequence[ast.Output], roles: list[str], scope: Scope
+        self, owner: str, outputs: Sequence[ast.Output], roles: list[str] | None, scope: Scope
     ) -> None:
+        """Check role outputs against `roles` (None: the owner is unknown, so only what the
+        roles are given is checked). A role given twice or unknown still has its output
+        checked: a misspelt label there is a mistake of its own."""
         seen: set[str] = set()
         role_scope = Scope(formals=scope.formals, roles=True)
         for out in outputs:
-            if out.role in seen:
+            if roles is not None and out.role in seen:
                 self.error(FlsysNameError, f"{owner}: role '{out.role}' given twice", out.span)
-                continue
-            seen.add(out.role)
-            if out.role not in roles:
+            elif roles is not None and out.role not in roles:
                 self.error(
                     FlsysNameError,
                     f"{owner} has no role '{out.role}'",
                     out.span,
                     did_you_mean(out.role, roles) or f"roles: {', '.join(roles) or 'none'}",
                 )
-                continue
+            seen.add(out.role)
             target = out.target
             if isinstance(target, ast.Action):
                 self._action(target, role_scope)
@@ -534,6 +550,8 @@ class Checker:
     def _label_ref(self, ref: ast.LabelRef, scope: Scope) -> LabelInfo | None:
         info = self._label_name(ref.name, ref.span)
         if info is None:
+            for arg in ref.args:  # its arity is unknown, its arguments' mistakes are not
+                self._expect(arg, NUMBER, scope, "a label argument")
             return None
         if len(ref.args) != info.arity:
             self.error(
@@ -574,8 +592,8 @@ class Checker:
                     else f"schemes: {', '.join(SCHEMES)}"
                 )
                 self.error(FlsysNameError, f"unknown scheme '{item.name}'", item.name_span, hint)
-                continue
-            self._args(item.name, item.args, {p.name: p for p in spec.params}, CONSTANT)
+            params = None if spec is None else {p.name: p for p in spec.params}
+            self._args(item.name, item.args, params, CONSTANT)
             for out in item.outputs:
                 if isinstance(out.target, ast.Action):
                     self.error(
@@ -584,10 +602,13 @@ class Checker:
                         out.target.span,
                         "give the faces a label and write a rule for it",
                     )
+                    # What the operator is given is checked still, not the operator.
+                    self._args(out.target.operator, out.target.args, None, Scope())
+                    self._outputs(out.target.operator, out.target.outputs, None, Scope())
             self._outputs(
                 item.name,
                 [o for o in item.outputs if not isinstance(o.target, ast.Action)],
-                [r.name for r in spec.roles],
+                None if spec is None else [r.name for r in spec.roles],
                 Scope(neighbours=False),
             )
             self._whole(item.times, item.span, "times", 1)
@@ -609,6 +630,12 @@ class Checker:
             )
             return None
         return got
+
+    def _any_value(self, e: ast.Expr, scope: Scope) -> None:
+        """Check an expression whose wanted type is not known (the value of an unknown
+        operator's or parameter's argument): its names, functions and constants."""
+        if self._type(e, scope) is not None:
+            self._try_constant(e, scope)
 
     def _type(self, e: ast.Expr, scope: Scope) -> str | None:
         if isinstance(e, ast.Number):
@@ -635,11 +662,11 @@ class Checker:
                 return None
             return NUMBER
         if isinstance(e, ast.AnyNeighbour):
+            known = self._label_name(e.label, e.span)
             if not scope.neighbours:
                 self.error(FlsysTypeError, "neighbour context is not available here", e.span)
                 return None
-            self._label_name(e.label, e.span)
-            return BOOL
+            return BOOL if known else None
         if isinstance(e, ast.Call):
             return self._call_type(e, scope)
         if isinstance(e, ast.Unary):
@@ -670,7 +697,7 @@ class Checker:
                 e.span,
             )
             return None
-        if name in self.symbols.params:
+        if name in self.symbols.params or name in self.unvalued:
             return NUMBER
         available = set(self.symbols.params) | set(scope.formals)
         if scope.per_face:
@@ -702,6 +729,8 @@ class Checker:
         if e.function == "rand":
             if e.args:
                 self.error(FlsysTypeError, "rand() takes no arguments", e.span)
+                for a in e.args:
+                    self._any_value(a, scope)
             if not scope.per_face:
                 self.error(FlsysTypeError, "rand() is per face; a constant is needed here", e.span)
                 return None
@@ -709,6 +738,8 @@ class Checker:
         if e.function == "count":
             if not scope.neighbours:
                 self.error(FlsysTypeError, "neighbour context is not available here", e.span)
+                if len(e.args) == 2 and isinstance(e.args[1], ast.Name):
+                    self._label_name(e.args[1].id, e.args[1].span)
                 return None
             if (
                 len(e.args) != 2
@@ -735,6 +766,8 @@ class Checker:
                 e.span,
                 did_you_mean(e.function, [*FUNCTIONS, "rand", "count"]),
             )
+            for a in e.args:  # a mistake inside is a mistake of its own
+                self._any_value(a, scope)
             return None
         low, high = spec
         if len(e.args) < low or (high is not None and len(e.args) > high):
@@ -743,6 +776,8 @@ class Checker:
             self.error(
                 FlsysTypeError, f"{e.function} takes {count} {noun}, got {len(e.args)}", e.span
             )
+            for a in e.args:
+                self._expect(a, NUMBER, scope, f"an argument of {e.function}")
             return None
         ok = all(self._expect(a, NUMBER, scope, f"an argument of {e.function}") for a in e.args)
         return NUMBER if ok else None
