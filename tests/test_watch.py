@@ -151,6 +151,19 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
         wait(lambda: painted_faces(program.read_text()).get(hit["seed"]) == "Side", "Side")
         client.settled()
 
+        # a slider's change is posted as the page's paints are (token, JSON)
+        page.evaluate(
+            """() => {
+                const input = document.querySelector('#params input[data-name="h"]');
+                input.value = "1.5";
+                input.dispatchEvent(new Event("change"));
+            }"""
+        )
+        # (the range input snaps 1.5 to its nearest step)
+        overrides = wait(lambda: client.state()["overrides"], "the slider's override")
+        assert list(overrides) == ["h"] and abs(overrides["h"] - 1.5) < 0.01
+        client.settled()
+
     text = program.read_text()
     assert text.startswith(PROGRAM) and "on seed cube (6 faces)" in text
     compiled = compile_file(program)
