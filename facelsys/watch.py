@@ -241,7 +241,7 @@ class Session:
             files.add(self.path.parent / program.seed.path)
         generations = program.generations if self.generations is None else self.generations
         interpreter = Interpreter(program, self.seed)
-        start = interpreter.start(self.path.parent)
+        start = interpreter.start(self.path.parent, self.max_faces)
         start = start.replace(
             face_attrs={**start.face_attrs, SEED_FACE: np.arange(start.n_faces, dtype=np.int64)}
         )
