@@ -48,6 +48,18 @@ FINEST_CELL = 2.0**-36  # of the diagonal: smaller triangles share the finest le
 PAIR_CHUNK = 1 << 21  # candidate pairs held in memory at once
 
 
+@dataclass
+class PairBudget:
+    """A cap on the candidate pairs a search enumerates, beyond which it stops early: the
+    grid costs O(T log T), but where thousands of boxes pile up the pairs grow as their
+    square. `left` pairs may still be enumerated; `cut` is set once the search skipped some
+    (or a join it had nothing left for): then the answer holds only the pairs found so far.
+    Probes are enumerated whole: one with more candidates than are left is skipped."""
+
+    left: int
+    cut: bool = False
+
+
 @dataclass(frozen=True)
 class Intersections:
     """Intersecting face pairs of a mesh (`pairs` (K, 2), a < b, sorted; a == b for a face
@@ -67,12 +79,16 @@ class Intersections:
 
 
 def self_intersections(
-    mesh: PolyMesh, query: np.ndarray | None = None, tol: float | None = None
+    mesh: PolyMesh,
+    query: np.ndarray | None = None,
+    tol: float | None = None,
+    budget: PairBudget | None = None,
 ) -> Intersections:
     """Face pairs of `mesh` that intersect (polygons triangulated internally).
 
     `query` (F,) bool restricts the answer to pairs with at least one face in it (what the
-    clamped extrusion asks about its new faces); `tol` defaults to 1e-10 of the diagonal.
+    clamped extrusion asks about its new faces); `tol` defaults to 1e-10 of the diagonal; a
+    `budget` caps the candidate pairs examined (see `PairBudget`).
     """
     from facelsys.io.triangulate import triangulate  # io depends on runtime, not back
 
@@ -80,7 +96,7 @@ def self_intersections(
     if tol is None:
         tol = default_tolerance(mesh.vertices)
     tri_query = None if query is None else np.asarray(query, dtype=bool)[tri_face]
-    hits = triangle_intersections(mesh.vertices, triangles, tri_query, tol)
+    hits = triangle_intersections(mesh.vertices, triangles, tri_query, tol, budget)
     faces = np.sort(tri_face[hits], axis=1) if len(hits) else np.zeros((0, 2), np.int64)
     if len(faces):
         key = faces[:, 0] * np.int64(mesh.n_faces) + faces[:, 1]
@@ -126,12 +142,14 @@ def triangle_intersections(
     triangles: np.ndarray,
     query: np.ndarray | None = None,
     tol: float = 0.0,
+    budget: PairBudget | None = None,
 ) -> np.ndarray:
-    """(K, 2) index pairs (i < j) of triangles (T, 3) that intersect beyond shared vertices."""
+    """(K, 2) index pairs (i < j) of triangles (T, 3) that intersect beyond shared vertices
+    (with a `budget`, those among the candidate pairs it allowed)."""
     frame = _Frame.of(vertices, np.asarray(triangles, dtype=np.int64))
     boxes = np.concatenate([frame.lo - tol, frame.hi + tol], axis=1)
     found = []
-    for first, second in candidate_pairs(boxes, frame.solid, query):
+    for first, second in candidate_pairs(boxes, frame.solid, query, budget=budget):
         hit = _narrow(frame, first, second, tol)
         if np.any(hit):
             found.append(np.stack([first[hit], second[hit]], axis=1))
@@ -148,10 +166,12 @@ def candidate_pairs(
     active: np.ndarray,
     query: np.ndarray | None = None,
     among_query: bool = True,
+    budget: PairBudget | None = None,
 ):
     """Yield chunks (first, second) of overlapping pairs among the active `boxes` (B, 6)
     (lo xyz, hi xyz), each pair once; with `query` (B,) bool, only pairs touching it, and
-    without `among_query` only pairs of a query box and another box."""
+    without `among_query` only pairs of a query box and another box; with a `budget`, no more
+    candidates than it allows (coarser levels first)."""
     ids = np.flatnonzero(active)
     if len(ids) < 2:
         return
@@ -178,7 +198,7 @@ def candidate_pairs(
             passes.append((finer[in_query[finer]], others))
         for probe, stored in passes:
             if len(probe) and (stored is None or len(stored)):
-                yield from _join(prepared, probe, stored, origin, size)
+                yield from _join(prepared, probe, stored, origin, size, budget)
 
 
 def _step_table(most: int) -> np.ndarray:
@@ -240,7 +260,7 @@ class _Boxes:
         return _Boxes(sides[:3].T, sides[3:].T, sides, boxes[active, 3:].max(axis=0), rank, reach)
 
 
-def _join(boxes: _Boxes, probe, stored, origin, size):
+def _join(boxes: _Boxes, probe, stored, origin, size, budget: PairBudget | None = None):
     """Overlapping box pairs (probe, stored), or among `probe` when `stored` is None, each
     found in the one grid cell that holds the lowest corner of the two boxes' overlap: the
     cell that is, along every axis, the first of one of the two boxes.
@@ -248,6 +268,9 @@ def _join(boxes: _Boxes, probe, stored, origin, size):
     Within a cell, entries are sorted by the rank of their box's start along `SWEEP`, so a
     probe box pairs only with the run of entries starting before it ends (sort and sweep).
     """
+    if budget is not None and budget.left <= 0:  # nothing left to spend: skip the join
+        budget.cut = True
+        return
     p_box, p_cell, p_flag = _cells(boxes.lo, boxes.hi, probe, origin, size)
     if stored is None:
         s_box, s_cell, s_flag = p_box, p_cell, p_flag
@@ -282,6 +305,11 @@ def _join(boxes: _Boxes, probe, stored, origin, size):
     count = np.maximum(np.searchsorted(s_comp, p_last, side="left") - begin, 0)
     del s_comp, p_first, p_last, order
     total = np.cumsum(count)
+    if budget is not None and len(total) and total[-1] > budget.left:
+        budget.cut = True
+        total = total[: np.searchsorted(total, budget.left, side="right")]  # whole probes
+    if budget is not None and len(total):
+        budget.left -= int(total[-1])
     if len(total) == 0 or total[-1] == 0:
         return
     cuts = np.searchsorted(total, np.arange(0, int(total[-1]), PAIR_CHUNK), side="right")
