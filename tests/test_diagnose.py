@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from facelsys.cli import main
-from facelsys.compiler import compile_file, compile_source
+from facelsys.compiler import CompileError, compile_file, compile_source
 from facelsys.runtime.diagnose import (
     WINDOWS,
     blame,
@@ -300,5 +300,8 @@ def _expressions(draw, depth=3):
 @settings(max_examples=60, deadline=None)
 @given(_expressions())
 def test_expression_text_compiles_back_to_the_same_expression(source):
-    expr = _height(source)
+    try:
+        expr = _height(source)
+    except CompileError:  # e.g. (-1) ^ 0.5, folded: no real value
+        assume(False)
     assert _height(expression_text(expr)) == expr
