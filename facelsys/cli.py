@@ -29,8 +29,8 @@ from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
 from facelsys.memory import run_memory_policy
 from facelsys.printable import add_printability_options, report_printability
 from facelsys.progress import ProgressLine
+from facelsys.runtime.diagnose import diagnose
 from facelsys.runtime.interpreter import (
-    RULE,
     Interpreter,
     check_budget,
     explain,
@@ -109,6 +109,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     mesh = load_mesh(args.file, validate=False)
     report = validate(mesh)
     printable, refused = report_printability(mesh, args) if report.ok else (None, False)
+    if not report.ok:  # a negative volume of a sound surface: crossing or inside-out?
+        report = diagnose(None, mesh, report).report
     if args.json:
         extra = {"printability": printable.to_dict()} if printable else {}
         print(json.dumps({"file": str(args.file), **report.to_dict(), **extra}, indent=2))
@@ -209,8 +211,16 @@ def _cmd_apply(args: argparse.Namespace) -> int:
     out = result.mesh.replace(face_label=labels)
     report = validate(out)
     if not report.ok:
+        diagnosis = diagnose(None, out, report)
+        clampable = any(spec.name == "clamp" for spec in operator.params)
+        hint = (
+            "; -p clamp=true limits each extrusion to the room it has"
+            if diagnosis.cause == "crossing" and clampable and not params.get("clamp")
+            else ""
+        )
         print(
-            f"facelsys: error: the result is not a valid mesh, nothing written\n{report}",
+            f"facelsys: error: the result is not a valid mesh{diagnosis.suffix}{hint}, nothing "
+            f"written\n{diagnosis.report}",
             file=sys.stderr,
         )
         return EXIT_INVALID
@@ -320,14 +330,6 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _blame(program, mesh: PolyMesh, report) -> str:
-    """' (faces made by the rules at file:line, ...)' for the faces the failed checks name."""
-    faces = np.unique(np.concatenate([check.faces for check in report.failures] or [[]]))
-    made_by = np.unique(mesh.face_attrs[RULE][faces.astype(np.int64)]) if len(faces) else []
-    sources = [program.rules[k].source for k in made_by if k >= 0]
-    return f" (faces made by the rules at {', '.join(sources)})" if sources else ""
-
-
 def _check_budget(
     program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
 ) -> int | None:
@@ -361,9 +363,9 @@ def _run_program(
     def check_generation(generation: int, current: PolyMesh) -> None:
         report = validate(current)
         if not report.ok:
+            diagnosis = diagnose(program, current, report)
             raise InvalidResult(
-                f"generation {generation} is not a valid mesh{_blame(program, current, report)}"
-                f"\n{report}"
+                f"generation {generation} is not a valid mesh{diagnosis.suffix}\n{diagnosis.report}"
             )
 
     debug = getattr(args, "debug", False)
@@ -394,12 +396,15 @@ def _run_and_write(args: argparse.Namespace, progress: ProgressLine) -> int:
     progress.phase(f"validating {mesh.n_faces:,} faces")
     report = validate(mesh)
     if not report.ok:
+        progress.phase("looking for the cause")
+        diagnosis = diagnose(program, mesh, report)
         if args.json:
-            print(json.dumps({"file": str(args.file), "ok": False, **report.to_dict()}, indent=2))
+            found = {**diagnosis.report.to_dict(), "diagnosis": diagnosis.to_dict()}
+            print(json.dumps({"file": str(args.file), "ok": False, **found}, indent=2))
         print(
-            f"facelsys: error: the result is not a valid mesh{_blame(program, mesh, report)}; "
+            f"facelsys: error: the result is not a valid mesh{diagnosis.suffix}; "
             f"nothing written (run with "
-            f"--debug to find the generation)\n{report}",
+            f"--debug to find the generation)\n{diagnosis.report}",
             file=sys.stderr,
         )
         return EXIT_INVALID

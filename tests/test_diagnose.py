@@ -91,7 +91,6 @@ def test_clamp_true_makes_the_run_succeed(tmp_path, capsys):
     assert code == 0 and out.exists()
 
 
-@pytest.mark.xfail(strict=True, reason="wired in cli next")
 def test_run_names_the_crossing_rule_and_suggests_clamp(tmp_path, capsys):
     path = write(tmp_path, PITS)
     out = tmp_path / "x.ply"
@@ -305,3 +304,15 @@ def test_expression_text_compiles_back_to_the_same_expression(source):
     except CompileError:  # e.g. (-1) ^ 0.5, folded: no real value
         assume(False)
     assert _height(expression_text(expr)) == expr
+
+
+def test_apply_names_the_crossing_and_the_switch(tmp_path: Path, capsys) -> None:
+    cube = tmp_path / "cube.ply"
+    assert main(["seed", "cube", "-o", str(cube), "-q"]) == 0
+    out = tmp_path / "pits.ply"
+    argv = ["apply", "extrude", str(cube), "-o", str(out), "-p", "height=-0.6", "-p", "scale=0.6"]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "cross each other" in err and "-p clamp=true" in err and not out.exists()
+    assert main([*argv, "-p", "clamp=true", "-q"]) == 0
+    assert out.exists()
