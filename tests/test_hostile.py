@@ -137,7 +137,7 @@ def test_mutated_rule_files(tmp_path: Path) -> None:
 def _mutations_of(text: str, rng: random.Random):
     from hostile_cases import _mutations
 
-    return _mutations(text, rng, 10)
+    return _mutations(text, rng, 25)
 
 
 @pytest.mark.xfail(strict=True, reason="issue 15 classes 1-3: fixes in progress")
