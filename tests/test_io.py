@@ -539,6 +539,119 @@ def test_ply_big_endian_mixed_degrees(tmp_path: Path) -> None:
     assert np.array_equal(back.vertices, mesh.vertices.astype(np.float32))
 
 
+_PLY_SCALARS = {"char": "b", "uchar": "B", "short": "h", "ushort": "H", "int": "i",
+                "uint": "I", "float": "f", "double": "d"}  # fmt: skip
+
+
+@st.composite
+def ply_layouts(draw: st.DrawFn) -> tuple[bytes, list[list[int]], np.ndarray, list[int]]:
+    """A binary PLY of random layout (byte order, count and index types, scalar properties
+    before and after the index list, a second list), faces of random or runs of degrees;
+    with the faces, vertices and labels it holds."""
+    order = draw(st.sampled_from(["<", ">"]))
+    n_vertices = draw(st.integers(3, 12))
+    n_faces = draw(st.integers(1, 400))
+    runs = draw(st.booleans())
+    degrees = draw(
+        st.lists(st.integers(3, 9), min_size=n_faces, max_size=n_faces)
+        if not runs
+        else st.lists(st.integers(3, 5), min_size=1, max_size=4).map(
+            lambda kinds: [kinds[i * len(kinds) // n_faces] for i in range(n_faces)]
+        )
+    )
+    faces = [
+        draw(st.lists(st.integers(0, n_vertices - 1), min_size=d, max_size=d)) for d in degrees
+    ]
+    faces[0] = list(range(n_vertices))  # every vertex used: none is dropped on reading
+    count = draw(st.sampled_from(["uchar", "ushort", "int", "uint"]))
+    index = draw(st.sampled_from(["int", "uint"]))
+    before = draw(st.lists(st.sampled_from(sorted(_PLY_SCALARS)), max_size=2))
+    after = draw(st.lists(st.sampled_from(sorted(_PLY_SCALARS)), max_size=2))
+    second = draw(st.booleans())
+    labels = [draw(st.integers(0, 3)) for _ in faces]
+    coordinates = st.lists(st.floats(-10, 10, width=32), min_size=3 * n_vertices,
+                           max_size=3 * n_vertices)  # fmt: skip
+    xyz = np.array(draw(coordinates), dtype=np.float32).reshape(-1, 3)
+    header = [
+        "ply",
+        f"format binary_{'little' if order == '<' else 'big'}_endian 1.0",
+        f"element vertex {n_vertices}",
+        "property float x",
+        "property uchar pad",
+        "property float y",
+        "property float z",
+        f"element face {n_faces}",
+        *(f"property {t} b{i}" for i, t in enumerate(before)),
+        f"property list {count} {index} vertex_indices",
+        *(["property list uchar float texcoord"] if second else []),
+        "property int label",
+        *(f"property {t} a{i}" for i, t in enumerate(after)),
+        "end_header",
+    ]
+    body = b"".join(struct.pack(order + "fBff", x, 7, y, z) for x, y, z in xyz.tolist())
+    for k, (face, label) in enumerate(zip(faces, labels, strict=True)):
+        record = [struct.pack(order + _PLY_SCALARS[t], 1) for t in before]
+        record.append(struct.pack(f"{order}{_PLY_SCALARS[count]}{len(face)}{_PLY_SCALARS[index]}",
+                                  len(face), *face))  # fmt: skip
+        if second:
+            record.append(struct.pack(f"{order}B{k % 3}f", k % 3, *([0.5] * (k % 3))))
+        record.append(struct.pack(order + "i", label))
+        record += [struct.pack(order + _PLY_SCALARS[t], 2) for t in after]
+        body += b"".join(record)
+    return ("\n".join(header) + "\n").encode() + body, faces, xyz, labels
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(ply_layouts())
+def test_binary_ply_of_any_layout_reads_as_written(
+    tmp_path_factory, case: tuple[bytes, list[list[int]], np.ndarray, list[int]]
+) -> None:
+    data, faces, xyz, labels = case
+    path = tmp_path_factory.mktemp("ply") / "m.ply"
+    path.write_bytes(data)
+    back = load_mesh(path, validate=False)
+    assert back.faces() == faces
+    assert np.array_equal(back.vertices, xyz.astype(np.float64))
+    assert back.face_label.tolist() == labels
+    path.write_bytes(data[:-1])  # one byte short: truncated, never a wrong mesh
+    with pytest.raises(MeshFormatError, match="truncated"):
+        load_mesh(path, validate=False)
+
+
+def test_binary_ply_records_are_found_without_a_python_step_per_record(tmp_path: Path) -> None:
+    """Mixed-degree faces: the Python calls made while reading grow far slower than the
+    faces (the record walk was a Python step, and a struct call, per record)."""
+    import sys
+
+    rng = np.random.default_rng(5)
+    calls = {}
+    for n_faces in (2_000, 200_000):
+        degree = rng.integers(3, 7, n_faces)
+        offsets = np.zeros(n_faces + 1, dtype=np.int64)
+        np.cumsum(degree, out=offsets[1:])
+        corners = rng.integers(0, 50, int(offsets[-1]))
+        corners[:50] = np.arange(50)
+        mesh = PolyMesh(rng.random((50, 3)), offsets, corners)
+        save_mesh(mesh, tmp_path / "mixed.ply")  # degrees change at every few faces
+        count = [0]
+
+        def profile(frame, event, arg, count=count):
+            if event in ("call", "c_call"):
+                count[0] += 1
+
+        sys.setprofile(profile)
+        try:
+            back = load_mesh(tmp_path / "mixed.ply", validate=False)
+        finally:
+            sys.setprofile(None)
+        assert np.array_equal(back.face_offsets, offsets)
+        assert np.array_equal(back.corner_vertex, corners)
+        calls[n_faces] = count[0]
+    # Whole-array steps per window of 64 KiB, not per record: under one call per 5 records
+    # more (a walk made at least three per record: unpack, two appends).
+    assert calls[200_000] - calls[2_000] < (200_000 - 2_000) / 5, calls
+
+
 def test_ply_ascii_colours_become_labels(tmp_path: Path) -> None:
     mesh = unit_cube()
     colors = [(255, 0, 0), (0, 0, 255), (9, 9, 9), (9, 9, 9), (9, 9, 9), (255, 0, 0)]
@@ -579,7 +692,8 @@ MALFORMED = {
     "short_vertex.obj": ("v 0 0\n", ":1:", "three coordinates"),
     "bad_count.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n", ":6:", "vertex count"),
     "bad_index.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", ":6:", "out of range"),
-    "short.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n", ":4:", "ends before"),
+    "short.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n", ":2:", "ends before"),  # at the counts
+    "short_late.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n\n\n\n\n", ":5:", "ends before"),
     "not_off.off": ("PLY\n", ":1:", "not an OFF"),
     "ascii_bad.ply": (
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -708,8 +822,6 @@ def test_failing_writer_leaves_nothing_behind(
 
 @pytest.mark.parametrize("fmt", ["glb", "stl", "3mf"])
 def test_triangle_formats_read_back(tmp_path: Path, fmt: str) -> None:
-    if fmt == "3mf":
-        pytest.importorskip("lxml", reason="trimesh reads 3MF only with lxml installed")
     mesh = VALID_MESHES["cube"]()
     path = tmp_path / f"cube.{fmt}"
     save_mesh(mesh, path)
@@ -717,8 +829,60 @@ def test_triangle_formats_read_back(tmp_path: Path, fmt: str) -> None:
     assert back.n_faces == int((mesh.face_degree - 2).sum())
     assert back.n_vertices == mesh.n_vertices  # welded back into one surface
     np.testing.assert_allclose(back.bounds, mesh.bounds, atol=1e-6)  # Z-up again for GLB
-    if fmt == "glb":
+    if fmt in ("glb", "3mf"):
         assert set(back.labels.names) == set(mesh.labels.names)
+    if fmt == "3mf":  # base materials, per triangle, with their colours
+        _, tri_face = triangulate(mesh)
+        names = np.array(back.labels.names)[back.face_label]
+        assert names.tolist() == np.array(mesh.labels.names)[mesh.face_label[tri_face]].tolist()
+        assert dict(zip(back.labels.names, back.labels.colors, strict=True)) == dict(
+            zip(mesh.labels.names, mesh.labels.colors, strict=True)
+        )
+
+
+_CORE_3MF = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
+
+
+def test_3mf_components_transforms_and_colour_groups(tmp_path: Path) -> None:
+    """Objects placed by components and build items (transforms composed child first),
+    labels from base materials and from a colour group of the materials extension."""
+    tetra = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
+    triangles = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    vertices = "".join(f'<vertex x="{x}" y="{y}" z="{z}"/>' for x, y, z in tetra)
+    tris = "".join(
+        f'<triangle v1="{a}" v2="{b}" v3="{c}"' + (' pid="5" p1="1"' if k == 3 else "") + "/>"
+        for k, (a, b, c) in enumerate(triangles)
+    )
+    model = f"""<?xml version="1.0" encoding="UTF-8"?>
+<model unit="millimeter" xmlns="{_CORE_3MF}"
+       xmlns:m="http://schemas.microsoft.com/3dmanufacturing/material/2015/02">
+ <resources>
+  <basematerials id="4"><base name="Stone" displaycolor="#808080FF"/></basematerials>
+  <m:colorgroup id="5"><m:color color="#FF0000"/><m:color color="#00FF00FF"/></m:colorgroup>
+  <object id="1" type="model" pid="4" pindex="0"><mesh><vertices>{vertices}</vertices>
+   <triangles>{tris}</triangles></mesh></object>
+  <object id="2" type="model"><components>
+   <component objectid="1" transform="1 0 0 0 1 0 0 0 1 10 0 0"/></components></object>
+ </resources>
+ <build><item objectid="2" transform="2 0 0 0 2 0 0 0 2 0 0 5"/></build>
+</model>"""
+    rels = (
+        '<?xml version="1.0" encoding="UTF-8"?><Relationships xmlns="http://schemas.'
+        'openxmlformats.org/package/2006/relationships"><Relationship Target="/3D/a.model" '
+        'Id="rel0" Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"/>'
+        "</Relationships>"
+    )
+    with zipfile.ZipFile(tmp_path / "t.3mf", "w", zipfile.ZIP_DEFLATED) as package:
+        package.writestr("_rels/.rels", rels)
+        package.writestr("3D/a.model", model)
+    back = load_mesh(tmp_path / "t.3mf")
+    expected = 2 * (np.array(tetra, dtype=float) + np.array([10.0, 0, 0])) + np.array([0, 0, 5.0])
+    got = back.vertices[np.array(back.faces()).reshape(-1)]
+    want = expected[np.array(triangles).reshape(-1)]
+    np.testing.assert_allclose(got, want)
+    assert back.labels.names == ("Stone", "m5_1")
+    assert back.labels.colors == ((128, 128, 128), (0, 255, 0))
+    assert back.face_label.tolist() == [0, 0, 0, 1]
 
 
 def test_open_triangle_file_is_rejected(tmp_path: Path) -> None:

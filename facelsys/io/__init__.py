@@ -2,8 +2,11 @@
 
 `save_mesh` and `load_mesh` pick the format from the file extension (or `format=`). Polygon
 formats (OBJ, PLY, OFF) keep n-gons and read back exactly; STL, GLB and 3MF are triangulated
-on export. Every writer replaces its file atomically; every reader validates by default, so a
-mesh that is open or non-manifold is reported, never silently repaired.
+on export. Every writer replaces its file atomically (`facelsys.io.atomic`); every reader
+opens regular files only, within a size limit, and reads in bounded steps
+(`facelsys.io._files`); malformed files raise `MeshFormatError` with the file and, where there
+is one, the line or byte; every reader validates by default, so a mesh that is open or
+non-manifold is reported, never silently repaired.
 """
 
 from __future__ import annotations
@@ -12,14 +15,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 from facelsys.io._common import PathLike, format_error
-from facelsys.io.atomic import atomic_write
+from facelsys.io.atomic import atomic_files, atomic_write, check_target
 from facelsys.io.glb import save_glb
-from facelsys.io.obj import load_obj, save_obj
+from facelsys.io.obj import check_mtl_target, load_obj, save_obj
 from facelsys.io.off import load_off, save_off
 from facelsys.io.ply import load_ply, save_ply
 from facelsys.io.stl import save_stl
-from facelsys.io.threemf import save_3mf
-from facelsys.io.triangles import load_triangles
+from facelsys.io.threemf import load_3mf, save_3mf
+from facelsys.io.triangles import load_glb, load_stl
 from facelsys.io.triangulate import triangulate
 from facelsys.runtime.mesh import PolyMesh
 
@@ -44,9 +47,9 @@ _READERS: dict[str, Callable[[PathLike, bool], PolyMesh]] = {
     "obj": load_obj,
     "ply": load_ply,
     "off": load_off,
-    "stl": load_triangles,
-    "glb": load_triangles,
-    "3mf": load_triangles,
+    "stl": load_stl,
+    "glb": load_glb,
+    "3mf": load_3mf,
 }
 
 
@@ -67,13 +70,17 @@ def _format_of(path: Path, format: str | None, known: dict[str, object], action:
 
 
 def check_writable(path: PathLike, format: str | None = None) -> None:
-    """Raise before any work when `path` could not be written: an unknown format, or a
-    folder that does not exist."""
+    """Raise before any work when `path` could not be written: an unknown format, a folder
+    that does not exist, a path that is (or links to) something other than a regular file,
+    or, for OBJ, an MTL beside it that facelsys did not write."""
     path = Path(path)
-    _format_of(path, format, _WRITERS, "write")
+    name = _format_of(path, format, _WRITERS, "write")
     folder = path.parent
     if not folder.is_dir():
         raise format_error(path, f"the folder {str(folder)!r} does not exist")
+    check_target(path)
+    if name == "obj":
+        check_target(check_mtl_target(path))
 
 
 def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None, units: str = "mm") -> None:
@@ -94,4 +101,12 @@ def load_mesh(path: PathLike, validate: bool = True, format: str | None = None) 
     return _READERS[_format_of(path, format, _READERS, "read")](path, validate)
 
 
-__all__ = ["FORMATS", "atomic_write", "check_writable", "load_mesh", "save_mesh", "triangulate"]
+__all__ = [
+    "FORMATS",
+    "atomic_files",
+    "atomic_write",
+    "check_writable",
+    "load_mesh",
+    "save_mesh",
+    "triangulate",
+]

@@ -151,7 +151,10 @@ def assemble(
     validate: bool,
 ) -> PolyMesh:
     """The mesh read from `path`, with vertices no face uses dropped (files may carry them;
-    the mesh may not), validated when asked."""
+    the mesh may not), validated when asked. A file with no faces is unreadable, not an
+    empty mesh."""
+    if not len(degree):
+        raise format_error(path, "no faces: the file holds no mesh")
     used = np.zeros(len(vertices), dtype=bool)
     used[corners] = True
     if not used.all():

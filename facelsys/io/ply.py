@@ -6,21 +6,24 @@ viewers such as MeshLab, a face `label` int, and one `comment label <id> <name> 
 line per label so names and colours survive a round trip. Face records are packed by one
 numpy scatter, whatever the mix of degrees.
 
-Reading: ascii and binary (either endianness), any element layout. Elements whose records all
-have one layout (no lists, or lists of one length, as in an all-quad mesh) are decoded as one
-structured array; otherwise a walk over the records finds each record's extent (one Python
-step per record) and numpy gathers the values. Face labels come from a `label` property
-(names from our comment lines), else from face colours (one label per distinct colour).
+Reading: ascii and binary (either endianness), any element layout. Declared counts are checked
+against the file's size before anything is allocated. Elements whose records all have one
+layout (no lists, or lists of one length, as in an all-quad mesh) are decoded as one
+structured array; otherwise the record starts are found with whole-array steps (runs of one
+record size checked at once, pointer doubling elsewhere; no Python step per record) and numpy
+gathers the values. Ascii bodies are read a block of lines at a time; integer properties must
+be whole numbers in their type's range. Face labels come from a `label` property (names from
+our comment lines), else from face colours (one label per distinct colour).
 """
 
 from __future__ import annotations
 
 import itertools
 import re
-import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -34,6 +37,7 @@ from facelsys.io._common import (
     parse_tokens,
     ranges,
 )
+from facelsys.io._files import max_input_bytes, open_input, read_limited, text_blocks
 from facelsys.io.atomic import atomic_write
 from facelsys.runtime.labels import LabelTable, default_color, parse_hex_color
 from facelsys.runtime.mesh import PolyMesh
@@ -134,11 +138,32 @@ def _pack_faces(
 
 
 # -- reading ------------------------------------------------------------------------------
+_HEADER_BYTES = 1 << 20  # the most a header may take
+# Variable-size records: a run of one record size is checked this many records at a time
+# (growing while it holds), else record starts are found by pointer doubling over a window.
+_FIRST_PROBE = 4096
+_MOST_PROBE = 1 << 20  # records
+_PROBE_BYTES = 1 << 22
+_WINDOW_BYTES = 1 << 16
+
+
 @dataclass(frozen=True)
 class _Property:
     name: str
     dtype: np.dtype  # value type, with the file's byte order
     count: np.dtype | None  # list length type; None for a scalar property
+
+    @property
+    def least_bytes(self) -> int:
+        """The fewest bytes a binary value takes (an empty list: its length)."""
+        return self.dtype.itemsize if self.count is None else self.count.itemsize
+
+    @property
+    def most_bytes(self) -> int:
+        """The most bytes a binary value can take."""
+        if self.count is None:
+            return self.dtype.itemsize
+        return self.count.itemsize + int(np.iinfo(self.count).max) * self.dtype.itemsize
 
 
 @dataclass(frozen=True)
@@ -146,6 +171,10 @@ class _Element:
     name: str
     size: int
     properties: tuple[_Property, ...]
+
+    @property
+    def fixed(self) -> bool:
+        return all(p.count is None for p in self.properties)
 
 
 @dataclass
@@ -159,23 +188,34 @@ class _Values:
 def load_ply(path: PathLike, validate: bool = True) -> PolyMesh:
     """Read an ascii or binary PLY polygon mesh."""
     path = Path(path)
-    raw = path.read_bytes()
-    endian, elements, comments, body_start, header_lines = _parse_header(path, raw)
-    if endian == "=":
-        with gc_paused():
-            decoded = _decode_ascii(path, raw, body_start, elements, header_lines)
-    else:
-        decoded = _decode_binary(path, raw, body_start, elements, endian)
+    with open_input(path) as (handle, size):
+        head = handle.read(min(size, _HEADER_BYTES))
+        endian, elements, comments, body_start, header_lines = _parse_header(path, head, size)
+        _check_declared_sizes(path, elements, endian, size - body_start)
+        handle.seek(body_start)
+        if endian == "=":
+            with gc_paused():
+                decoded = _decode_ascii(path, handle, elements, header_lines)
+        else:
+            most = sum(e.size * sum(p.most_bytes for p in e.properties) for e in elements)
+            body = read_limited(handle, path, min(size - body_start, most), max_input_bytes())
+            decoded = _decode_binary(path, body, body_start, elements)
 
     vertex, face = decoded.get("vertex"), decoded.get("face")
     if vertex is None or not all(axis in vertex for axis in "xyz"):
         raise format_error(path, "no vertex element with x, y, z")
+    if any(vertex[axis].lengths is not None for axis in "xyz"):
+        raise format_error(path, "vertex x, y and z must be numbers, not lists")
     vertices = np.stack([vertex[axis].data for axis in "xyz"], axis=1).astype(np.float64)
     index_name = next((n for n in ("vertex_indices", "vertex_index") if face and n in face), None)
     if face is None or index_name is None or face[index_name].lengths is None:
         raise format_error(path, "no face element with a vertex_indices list")
     indices = face[index_name]
+    if indices.data.dtype.kind not in "iu":
+        raise format_error(path, f"{index_name} must be a list of integers")
     degree = indices.lengths.astype(np.int64)
+    if not len(degree):
+        raise format_error(path, "no faces: the face element is empty")
     corners = indices.data.astype(np.int64)
     if np.any(degree < 3):
         raise format_error(path, f"face {int(np.argmax(degree < 3))} has fewer than 3 vertices")
@@ -184,12 +224,16 @@ def load_ply(path: PathLike, validate: bool = True) -> PolyMesh:
     return assemble(path, vertices, degree, corners, face_label, labels, validate)
 
 
-def _parse_header(path: Path, raw: bytes) -> tuple[str, list[_Element], list[str], int, int]:
+def _parse_header(
+    path: Path, head: bytes, size: int
+) -> tuple[str, list[_Element], list[str], int, int]:
     """(byte-order char or "=" for ascii, elements, comments, body offset, header lines)."""
-    match = re.search(rb"end_header[ \t]*\r?\n", raw[: 1 << 20])
-    if not raw.startswith(b"ply") or match is None:
+    match = re.search(rb"end_header[ \t]*\r?\n", head)
+    if not head.startswith(b"ply") or match is None:
+        if head.startswith(b"ply") and size > len(head):
+            raise format_error(path, f"no 'end_header' in the first {_HEADER_BYTES} bytes")
         raise format_error(path, "not a PLY file (no 'ply' ... 'end_header' header)")
-    lines = raw[: match.start()].decode("ascii", errors="replace").splitlines()
+    lines = head[: match.start()].decode("ascii", errors="replace").splitlines()
     endian = None
     comments: list[str] = []
     elements: list[tuple[str, int, list[_Property]]] = []
@@ -220,36 +264,81 @@ def _parse_property(path: Path, parts: list[str], number: int, endian: str) -> _
         return np.dtype(_TYPES[name]).newbyteorder(endian)
 
     if len(parts) == 5 and parts[1] == "list":
-        return _Property(parts[4], dtype(parts[3]), dtype(parts[2]))
+        count = dtype(parts[2])
+        if count.kind not in "iu":
+            raise format_error(
+                path, f"a list's length type must be an integer type, not {parts[2]!r}", number
+            )
+        return _Property(parts[4], dtype(parts[3]), count)
     if len(parts) == 3:
         return _Property(parts[2], dtype(parts[1]), None)
     raise format_error(path, f"bad property line {' '.join(parts)!r}", number)
 
 
-def _decode_binary(
-    path: Path, raw: bytes, offset: int, elements: list[_Element], endian: str
-) -> dict[str, dict[str, _Values]]:
-    buffer = np.frombuffer(raw, dtype=np.uint8)
-    decoded: dict[str, dict[str, _Values]] = {}
+def _check_declared_sizes(path: Path, elements: list[_Element], endian: str, body: int) -> None:
+    """Refuse, before anything is allocated, counts the file cannot hold: every binary value
+    takes at least its size (a list at least its length), every ascii value at least two
+    characters (a digit and a separator)."""
+    least = 0
+    slack = 1 if endian == "=" else 0  # the file's last value needs no separator after it
     for element in elements:
-        try:
-            decoded[element.name], offset = _binary_element(buffer, offset, element, endian)
-        except (ValueError, struct.error, IndexError):
-            raise format_error(path, f"truncated binary data in element {element.name!r}") from None
+        if endian == "=":
+            per_record = 2 * len(element.properties)
+        else:
+            per_record = sum(p.least_bytes for p in element.properties)
+        least += element.size * per_record
+        if least > body + slack:
+            raise format_error(
+                path,
+                f"truncated, or its counts are wrong: element {element.name!r} declares "
+                f"{element.size} records of at least {per_record} bytes, so the elements up to "
+                f"it need at least {least} bytes; the file has {body} after the header",
+            )
+
+
+# -- binary bodies --------------------------------------------------------------------------
+def _decode_binary(
+    path: Path, body: bytes, body_start: int, elements: list[_Element]
+) -> dict[str, dict[str, _Values]]:
+    buffer = np.frombuffer(body, dtype=np.uint8)
+    decoded: dict[str, dict[str, _Values]] = {}
+    offset = 0
+    for element in elements:
+        if element.size == 0 or not element.properties:
+            decoded[element.name] = {
+                p.name: _Values(np.zeros(0, p.dtype), _empty_lengths(p)) for p in element.properties
+            }
+            continue
+        if element.fixed:
+            layout = np.dtype([(f"p{i}", p.dtype) for i, p in enumerate(element.properties)])
+            end = offset + element.size * layout.itemsize
+            if end > len(buffer):
+                raise format_error(
+                    path,
+                    f"truncated binary data in element {element.name!r}: it needs "
+                    f"{end - offset} bytes from byte {body_start + offset}, the file has "
+                    f"{len(buffer) - offset}",
+                )
+            records = np.frombuffer(buffer, layout, element.size, offset)
+            decoded[element.name] = {
+                p.name: _Values(records[f"p{i}"]) for i, p in enumerate(element.properties)
+            }
+            offset = end
+            continue
+        decoded[element.name], offset = _list_element(path, buffer, offset, body_start, element)
     return decoded
 
 
-def _binary_element(
-    buffer: np.ndarray, offset: int, element: _Element, endian: str
+def _list_element(
+    path: Path, buffer: np.ndarray, offset: int, body_start: int, element: _Element
 ) -> tuple[dict[str, _Values], int]:
-    """Decode one element starting at byte `offset`; returns the values and the next offset."""
-    if element.size == 0:
-        return {
-            p.name: _Values(np.zeros(0, p.dtype), _empty_lengths(p)) for p in element.properties
-        }, offset
-    # Guess one layout from the first record; keep it if every record agrees.
+    """An element with list properties: as one structured array when every record has the
+    first record's list lengths (an all-quad mesh), else from the record starts."""
     props = element.properties
-    lengths = _first_record_lengths(buffer, offset, element)
+    first_end = int(_record_ends(buffer, np.array([offset]), props)[0])
+    if first_end < 0:
+        raise _truncated(path, element, 0, body_start + offset)
+    lengths = _list_lengths(buffer, offset, props)
     fields: list[tuple[str, np.dtype] | tuple[str, np.dtype, tuple[int]]] = []
     for i, prop in enumerate(props):
         if prop.count is None:
@@ -269,83 +358,203 @@ def _binary_element(
                 )
                 for i, prop in enumerate(props)
             }, end
-    return _walk_binary(buffer, offset, element, endian)
+    starts = _record_starts(path, buffer, offset, body_start, element)
+    return _gather(buffer, starts, props)
 
 
-def _first_record_lengths(buffer: np.ndarray, offset: int, element: _Element) -> list[int]:
+def _list_lengths(buffer: np.ndarray, offset: int, props: tuple[_Property, ...]) -> list[int]:
+    """Each list's length in the record at `offset` (0 for scalars)."""
     lengths = []
-    for prop in element.properties:
+    for prop in props:
         if prop.count is None:
             lengths.append(0)
             offset += prop.dtype.itemsize
         else:
-            n = int(buffer[offset : offset + prop.count.itemsize].view(prop.count)[0])
+            n = int(_read_at(buffer, np.array([offset]), prop.count)[0])
             lengths.append(n)
             offset += prop.count.itemsize + n * prop.dtype.itemsize
     return lengths
 
 
-def _walk_binary(
-    buffer: np.ndarray, offset: int, element: _Element, endian: str
-) -> tuple[dict[str, _Values], int]:
-    """Records of varying layout: one Python step per record finds where each value sits."""
-    steps = [
-        (p.dtype.itemsize, None if p.count is None else struct.Struct(endian + p.count.char))
-        for p in element.properties
-    ]
-    starts: list[list[int]] = [[] for _ in steps]
-    lengths: list[list[int]] = [[] for _ in steps]
-    for _ in range(element.size):
-        for k, (size, count) in enumerate(steps):
-            if count is None:
-                starts[k].append(offset)
-                offset += size
-            else:
-                (n,) = count.unpack_from(buffer, offset)
-                offset += count.size
-                starts[k].append(offset)
-                lengths[k].append(n)
-                offset += n * size
-    if offset > len(buffer):
-        raise ValueError("truncated")
-    values = {}
-    for k, prop in enumerate(element.properties):
-        start = np.asarray(starts[k], dtype=np.int64)
-        size = prop.dtype.itemsize
+def _read_at(buffer: np.ndarray, positions: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """The `dtype` values starting at byte `positions` of `buffer` (all inside it): one
+    gather per byte alignment present, from a view of the buffer at that alignment."""
+    size = dtype.itemsize
+    if size == 1:
+        return buffer[positions].view(dtype)
+    out = np.empty(len(positions), dtype=dtype)
+    if not len(positions):
+        return out
+    shift = positions % size
+    first = int(shift[0])
+    groups = (
+        [(first, slice(None))] if np.all(shift == first) else [(s, shift == s) for s in range(size)]
+    )
+    for s, chosen in groups:
+        view = buffer[s : s + (len(buffer) - s) // size * size].view(dtype)
+        out[chosen] = view[(positions[chosen] - s) // size]
+    return out
+
+
+def _record_ends(
+    buffer: np.ndarray, starts: np.ndarray, props: tuple[_Property, ...], every: bool = False
+) -> np.ndarray:
+    """Where each record starting at `starts` ends, or -1 where it does not fit in the
+    buffer or has a negative list length: a few whole-array steps per property. With
+    `every`, `starts` are consecutive bytes, and the first list's lengths are read as an
+    overlapping strided view instead of a gather."""
+    limit = len(buffer)
+    end = starts.astype(np.int64, copy=True)
+    bad = np.zeros(len(end), dtype=bool)
+    for prop in props:
         if prop.count is None:
-            positions = start
-            n = None
+            end += prop.dtype.itemsize
+            continue
+        size = prop.count.itemsize
+        bad |= end + size > limit
+        if every and len(end):
+            first, fits = int(end[0]), int(np.count_nonzero(~bad))
+            count = np.zeros(len(end), dtype=np.int64)
+            count[:fits] = np.ndarray((fits,), prop.count, buffer, first, (1,))
+            every = False
         else:
-            n = np.asarray(lengths[k], dtype=np.int64)
-            positions = np.repeat(start, n) + size * ranges(np.zeros_like(n), n)
-        picked = buffer[positions[:, None] + np.arange(size)]
-        values[prop.name] = _Values(picked.view(prop.dtype).reshape(-1), n)
-    return values, offset
+            count = _read_at(buffer, np.where(bad, 0, end), prop.count).astype(np.int64)
+        bad |= count < 0
+        end += size + np.where(bad, 0, count) * prop.dtype.itemsize
+        bad |= end > limit
+    bad |= end > limit
+    end[bad] = -1
+    return end
+
+
+def _record_starts(
+    path: Path, buffer: np.ndarray, offset: int, body_start: int, element: _Element
+) -> np.ndarray:
+    """The byte offset of every record of a variable-size element, with no Python step per
+    record: runs of one record size are checked as whole arrays (probes that grow while they
+    hold); elsewhere the starts in a window are found by pointer doubling."""
+    props = element.properties
+    found: list[np.ndarray] = []
+    need, done, at = element.size, 0, offset
+    probe = _FIRST_PROBE
+    while need:
+        end = int(_record_ends(buffer, np.array([at]), props)[0]) if at >= 0 else -1
+        if end < 0:
+            raise _truncated(path, element, done, body_start + max(at, 0))
+        size = end - at
+        count = min(need, probe, max(1, _PROBE_BYTES // size))
+        guess = at + size * np.arange(count, dtype=np.int64)
+        guess = guess[guess < len(buffer)]
+        same = _record_ends(buffer, guess, props) == guess + size
+        run = len(same) if same.all() else int(np.argmin(same))
+        probe = min(probe * 4, _MOST_PROBE) if run == count else _FIRST_PROBE
+        if run >= _FIRST_PROBE // 16 or run == need:
+            starts = guess[:run]
+            at = int(starts[-1]) + size
+        else:
+            starts = _starts_in_window(buffer, at, need, props)
+            at = int(_record_ends(buffer, starts[-1:], props)[0])
+        found.append(starts)
+        need -= len(starts)
+        done += len(starts)
+    if at < 0:
+        raise _truncated(path, element, done - 1, body_start + int(found[-1][-1]))
+    return np.concatenate(found)
+
+
+def _starts_in_window(
+    buffer: np.ndarray, at: int, need: int, props: tuple[_Property, ...]
+) -> np.ndarray:
+    """Up to `need` record starts from byte `at` within the next `_WINDOW_BYTES`: every byte
+    of the window gets the end of a record starting there (its jump); the jumps are then
+    squared (J, J^2, J^4, ...) while the set reached from `at` doubles, J^(2^k) of each
+    member added at step k. Records are at least a byte, so starts are in byte order."""
+    stop = min(len(buffer), at + _WINDOW_BYTES)
+    width = stop - at
+    ends = _record_ends(buffer, np.arange(at, stop, dtype=np.int64), props, every=True) - at
+    jump = np.where((ends > 0) & (ends < width), ends, width).astype(np.int32)
+    jump = np.append(jump, np.int32(width))  # beyond the window: a fixed point
+    reached = np.zeros(width + 1, dtype=bool)
+    reached[0] = True
+    steps = 1  # `reached` holds J^i(0) for every i < steps
+    while steps < need and jump[0] != width:
+        reached[jump[np.flatnonzero(reached)]] = True
+        jump = jump[jump]
+        steps *= 2
+    return np.flatnonzero(reached[:width])[:need] + at
+
+
+def _gather(
+    buffer: np.ndarray, starts: np.ndarray, props: tuple[_Property, ...]
+) -> tuple[dict[str, _Values], int]:
+    """Every property's values from the record starts, as whole-array gathers; returns the
+    values and the offset after the last record."""
+    at = starts.astype(np.int64, copy=True)
+    values = {}
+    for prop in props:
+        if prop.count is None:
+            values[prop.name] = _Values(_read_at(buffer, at, prop.dtype))
+            at += prop.dtype.itemsize
+            continue
+        n = _read_at(buffer, at, prop.count).astype(np.int64)
+        at += prop.count.itemsize
+        size = prop.dtype.itemsize
+        positions = np.repeat(at, n) + size * ranges(np.zeros_like(n), n)
+        values[prop.name] = _Values(_read_at(buffer, positions, prop.dtype), n)
+        at += n * size
+    return values, int(at[-1]) if len(at) else 0
+
+
+def _truncated(path: Path, element: _Element, record: int, byte: int) -> Exception:
+    return format_error(
+        path,
+        f"truncated binary data in element {element.name!r}: record {record} at byte {byte} "
+        "runs past the end of the file (or has a negative list length)",
+    )
 
 
 def _empty_lengths(prop: _Property) -> np.ndarray | None:
     return None if prop.count is None else np.zeros(0, dtype=np.int64)
 
 
+# -- ascii bodies ---------------------------------------------------------------------------
 def _decode_ascii(
-    path: Path, raw: bytes, offset: int, elements: list[_Element], header_lines: int
+    path: Path, handle: BinaryIO, elements: list[_Element], header_lines: int
 ) -> dict[str, dict[str, _Values]]:
-    """Ascii bodies: one record per (non-blank) line, tokens converted in bulk per element."""
-    text = raw[offset:].decode("ascii", errors="replace")
-    rows = [
-        (number, parts)
-        for number, line in enumerate(text.splitlines(), header_lines + 1)
-        if (parts := line.split())
-    ]
+    """Ascii bodies: one record per (non-blank) line, read a block of lines at a time and
+    converted in bulk per element and block."""
+    blocks = text_blocks(handle, path, "a PLY text body", first_line=header_lines + 1)
+    pending: list[tuple[int, list[str]]] = []
+    last = header_lines
     decoded: dict[str, dict[str, _Values]] = {}
-    row = 0
     for element in elements:
-        block = rows[row : row + element.size]
-        if len(block) < element.size:
-            last = rows[-1][0] if rows else header_lines
-            raise format_error(path, f"element {element.name!r} ends early", last)
-        decoded[element.name] = _ascii_element(path, block, element)
-        row += element.size
+        parts: list[dict[str, _Values]] = []
+        need = element.size if element.properties else 0
+        while need:
+            if not pending:
+                block = next(blocks, None)
+                if block is None:
+                    raise format_error(path, f"element {element.name!r} ends early", last)
+                first, lines = block
+                pending = [(n, p) for n, line in enumerate(lines, first) if (p := line.split())]
+                last = pending[-1][0] if pending else last
+                continue
+            rows, pending = pending[:need], pending[need:]
+            parts.append(_ascii_element(path, rows, element))
+            need -= len(rows)
+        decoded[element.name] = {
+            p.name: _Values(
+                np.concatenate([part[p.name].data for part in parts])
+                if parts
+                else np.zeros(0, p.dtype),
+                None
+                if p.count is None
+                else np.concatenate([part[p.name].lengths for part in parts])
+                if parts
+                else np.zeros(0, np.int64),
+            )
+            for p in element.properties
+        }
     return decoded
 
 
@@ -360,17 +569,22 @@ def _ascii_element(
     position = row_end - widths  # token index of the next property, per row
     values = {}
     for prop in element.properties:
+        _require_tokens(path, element, position < row_end, lines)
         if prop.count is None:
-            take, n = position, None
+            data, n = flat[position], None
             position = position + 1
         else:
-            _require_tokens(path, element, position < row_end, lines)
-            n = flat[position].astype(np.int64)
+            written = flat[position]
+            _require_whole(path, written, prop.count, "a list length", lines)
+            n = written.astype(np.int64)
             _require_tokens(path, element, n >= 0, lines)
-            take = ranges(position + 1, n)
-            position = position + 1 + n
-        _require_tokens(path, element, position <= row_end, lines)
-        values[prop.name] = _Values(flat[take].astype(prop.dtype), n)
+            after = position + 1 + n
+            _require_tokens(path, element, after <= row_end, lines)  # before any allocation
+            data = flat[ranges(position + 1, n)]
+            position = after
+        if prop.dtype.kind in "iu":
+            _require_whole(path, data, prop.dtype, f"{prop.name!r}", lines, n)
+        values[prop.name] = _Values(data.astype(prop.dtype), n)
     return values
 
 
@@ -379,6 +593,31 @@ def _require_tokens(path: Path, element: _Element, ok: np.ndarray, lines: np.nda
     if not ok.all():
         line = int(lines[int(np.argmin(ok))])
         raise format_error(path, f"wrong number of values for {element.name!r}", line)
+
+
+def _require_whole(
+    path: Path,
+    values: np.ndarray,
+    dtype: np.dtype,
+    what: str,
+    lines: np.ndarray,
+    lengths: np.ndarray | None = None,
+) -> None:
+    """Raise at the first value of an integer property (or list length) that is not a whole
+    number in its type's range (ascii text such as `4.5` is not truncated to 4)."""
+    info = np.iinfo(dtype)
+    with np.errstate(invalid="ignore"):
+        bad = (values != np.floor(values)) | (values < info.min) | (values > info.max)
+    if not bad.any():
+        return
+    index = int(np.argmax(bad))
+    row = index if lengths is None else int(np.searchsorted(np.cumsum(lengths), index, "right"))
+    raise format_error(
+        path,
+        f"{what} must be a whole number from {info.min} to {info.max} ({dtype.name}), "
+        f"not {values[index]:g}",
+        int(lines[row]),
+    )
 
 
 def _face_labels(

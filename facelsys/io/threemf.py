@@ -1,4 +1,5 @@
-"""Coloured 3MF through lib3mf: one base material per label, assigned per triangle.
+"""Coloured 3MF: written through lib3mf, one base material per label, assigned per triangle;
+read by facelsys's own streaming reader (`load_3mf`: zipfile + expat, no DTDs, bounded).
 
 Why lib3mf, and why its C entry points: lib3mf is the 3MF consortium's reference
 implementation, so package parts, relationships and namespaces are right without hand-written
@@ -25,15 +26,22 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import math
+import re
 import uuid
-from typing import IO
+import zipfile
+import zlib
+from collections.abc import Iterator
+from typing import IO, Any
+from xml.parsers import expat
 
 import lib3mf
 import numpy as np
 
 from facelsys.io._common import PathLike, format_error
+from facelsys.io._files import max_input_bytes, open_input
 from facelsys.io.atomic import atomic_write
 from facelsys.io.triangulate import triangulate
+from facelsys.runtime.labels import LabelTable, sanitize_label_name
 from facelsys.runtime.mesh import PolyMesh
 
 # float32 carries 24 bits: 9 significant decimal digits always give the same float back.
@@ -150,3 +158,389 @@ def _write_through_callbacks(writer: lib3mf.Writer, out: IO[bytes]) -> None:
     writer.WriteToCallback(write, seek, None)
     if failures:
         raise failures[0]
+
+
+# -- reading --------------------------------------------------------------------------------
+_CORE = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
+_MATERIAL = "http://schemas.microsoft.com/3dmanufacturing/material/2015/02"
+_PRODUCTION = "http://schemas.microsoft.com/3dmanufacturing/production/2015/06"
+_MODEL_RELATION = "http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"
+_RELS = "http://schemas.openxmlformats.org/package/2006/relationships"
+_RELS_BYTES = 1 << 20
+_READ_BYTES = 1 << 20  # unpacked XML fed to the parser at a time
+_FLUSH = 1 << 18  # attribute strings converted to numbers this many at a time
+_MOST_NESTING = 32  # components inside components
+
+
+def load_3mf(path: PathLike, validate: bool = True) -> PolyMesh:
+    """A 3MF's build, triangles welded, with facelsys's own reader (zipfile + expat, no DTDs,
+    the unpacked model at most `FACELSYS_MAX_INPUT_BYTES`): mesh objects, components and
+    build items with their transforms; base materials (and colour groups of the materials
+    extension) become labels, per triangle, with their colours."""
+    limit = max_input_bytes()
+    with open_input(path) as (handle, _size):
+        try:
+            package = zipfile.ZipFile(handle)
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError):
+            raise format_error(path, "not a 3MF file (not a zip package)") from None
+        with package:
+            part = _model_part(path, package)
+            reader = _ModelReader(path, part)
+            try:
+                with package.open(part) as stream:
+                    reader.read(stream, limit)
+            except (zipfile.BadZipFile, RuntimeError, OSError, EOFError, zlib.error) as error:
+                raise format_error(path, f"cannot unpack {part}: {error}") from None
+    return reader.mesh(validate)
+
+
+def _xml_parser(path: PathLike, part: str) -> Any:
+    """An expat parser with namespaces ('uri local' names) that refuses any DTD, so no
+    entity can be declared (no entity expansion, no external entities)."""
+    parser = expat.ParserCreate(namespace_separator=" ")
+
+    def no_dtd(*_args: Any) -> None:
+        raise format_error(
+            path, f"{part} line {parser.CurrentLineNumber}: a DTD; 3MF parts have none"
+        )
+
+    parser.StartDoctypeDeclHandler = no_dtd
+    parser.EntityDeclHandler = no_dtd
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    parser.buffer_text = True
+    return parser
+
+
+def _feed(path: PathLike, part: str, parser: Any, stream: IO[bytes], limit: int) -> None:
+    total = 0
+    try:
+        while chunk := stream.read(_READ_BYTES):
+            total += len(chunk)
+            if total > limit:
+                raise format_error(
+                    path,
+                    f"{part} unpacks to more than {limit} bytes (FACELSYS_MAX_INPUT_BYTES)",
+                )
+            parser.Parse(chunk, False)
+        parser.Parse(b"", True)
+    except expat.ExpatError as error:
+        raise format_error(
+            path,
+            f"{part} line {error.lineno}, column {error.offset}: {expat.ErrorString(error.code)}",
+        ) from None
+
+
+def _model_part(path: PathLike, package: zipfile.ZipFile) -> str:
+    """The name of the package's 3D model part, from `_rels/.rels`."""
+    names = set(package.namelist())
+    target = None
+    if "_rels/.rels" in names:
+        parser = _xml_parser(path, "_rels/.rels")
+        found: list[str] = []
+
+        def start(name: str, attrs: dict[str, str]) -> None:
+            if name == f"{_RELS} Relationship" and attrs.get("Type") == _MODEL_RELATION:
+                found.append(attrs.get("Target", ""))
+
+        parser.StartElementHandler = start
+        with package.open("_rels/.rels") as stream:
+            _feed(path, "_rels/.rels", parser, stream, _RELS_BYTES)
+        target = found[0].lstrip("/") if found else None
+    if target is None and "3D/3dmodel.model" in names:
+        target = "3D/3dmodel.model"
+    if target is None or target not in names:
+        raise format_error(path, "not a 3MF file: no 3D model part in the package")
+    return target
+
+
+class _Object:
+    """One `<object>`: its mesh (coordinates and indices as numbers, a block at a time) or
+    its components."""
+
+    def __init__(self, attrs: dict[str, str], line: int) -> None:
+        self.id = attrs.get("id", "")
+        self.name = attrs.get("name") or f"object{self.id}"
+        self.pid = attrs.get("pid")
+        self.pindex = attrs.get("pindex")
+        self.line = line
+        self.coords: list[np.ndarray] = []
+        self.indices: list[np.ndarray] = []
+        self.pending_coords: list[str] = []
+        self.pending_indices: list[str] = []
+        self.tri_pid: list[str | None] = []
+        self.tri_p1: list[str | None] = []
+        self.components: list[tuple[str, np.ndarray, int]] = []
+        self.is_mesh = False
+        self.points: np.ndarray | None = None
+        self.triangles: np.ndarray | None = None
+
+
+class _ModelReader:
+    """Streams a model part through expat, keeping numbers, not strings."""
+
+    def __init__(self, path: PathLike, part: str) -> None:
+        self.path, self.part = path, part
+        self.parser = _xml_parser(path, part)
+        self.parser.StartElementHandler = self._start
+        self.parser.EndElementHandler = self._end
+        self.groups: dict[str, list[tuple[str, tuple[int, int, int]]]] = {}
+        self.group: str | None = None
+        self.objects: dict[str, _Object] = {}
+        self.current: _Object | None = None
+        self.items: list[tuple[str, np.ndarray, int]] = []
+        self.root_seen = False
+        self.strings: dict[str | None, str | None] = {}
+
+    def read(self, stream: IO[bytes], limit: int) -> None:
+        _feed(self.path, self.part, self.parser, stream, limit)
+        if not self.root_seen:
+            raise format_error(self.path, f"{self.part} has no 3MF <model> element")
+
+    # -- parsing ---------------------------------------------------------------------------
+    def _error(self, message: str) -> Exception:
+        return format_error(
+            self.path, f"{self.part} line {self.parser.CurrentLineNumber}: {message}"
+        )
+
+    def _start(self, name: str, attrs: dict[str, str]) -> None:
+        obj = self.current
+        if name == _VERTEX and obj is not None:
+            try:
+                obj.pending_coords += (attrs["x"], attrs["y"], attrs["z"])
+            except KeyError as missing:
+                raise self._error(f"a vertex without {missing.args[0]}") from None
+            if len(obj.pending_coords) >= _FLUSH:
+                self._flush(obj)
+        elif name == _TRIANGLE and obj is not None:
+            try:
+                obj.pending_indices += (attrs["v1"], attrs["v2"], attrs["v3"])
+            except KeyError as missing:
+                raise self._error(f"a triangle without {missing.args[0]}") from None
+            pid, p1 = attrs.get("pid"), attrs.get("p1")
+            obj.tri_pid.append(self.strings.setdefault(pid, pid))  # one str per distinct value
+            obj.tri_p1.append(self.strings.setdefault(p1, p1))
+            if len(obj.pending_indices) >= _FLUSH:
+                self._flush(obj)
+        elif name == f"{_CORE} model":
+            self.root_seen = True
+        elif name == f"{_CORE} object":
+            self.current = _Object(attrs, self.parser.CurrentLineNumber)
+        elif name == f"{_CORE} mesh" and obj is not None:
+            obj.is_mesh = True
+        elif name == f"{_CORE} component" and obj is not None:
+            self._same_part(attrs)
+            obj.components.append(
+                (attrs.get("objectid", ""), self._transform(attrs), self.parser.CurrentLineNumber)
+            )
+        elif name == f"{_CORE} item":
+            self._same_part(attrs)
+            self.items.append(
+                (attrs.get("objectid", ""), self._transform(attrs), self.parser.CurrentLineNumber)
+            )
+        elif name in (f"{_CORE} basematerials", f"{_MATERIAL} colorgroup"):
+            self.group = attrs.get("id", "")
+            self.groups[self.group] = []
+        elif name == f"{_CORE} base" and self.group is not None:
+            color = self._color(attrs.get("displaycolor", ""))
+            self.groups[self.group].append((attrs.get("name") or "", color))
+        elif name == f"{_MATERIAL} color" and self.group is not None:
+            color = self._color(attrs.get("color", ""))
+            self.groups[self.group].append(("", color))
+
+    def _end(self, name: str) -> None:
+        if name == f"{_CORE} object" and self.current is not None:
+            obj = self.current
+            self._flush(obj)
+            self._finish(obj)
+            if obj.id in self.objects:
+                raise self._error(f"a second object with id {obj.id!r}")
+            self.objects[obj.id] = obj
+            self.current = None
+        elif name in (f"{_CORE} basematerials", f"{_MATERIAL} colorgroup"):
+            self.group = None
+
+    def _same_part(self, attrs: dict[str, str]) -> None:
+        other = attrs.get(f"{_PRODUCTION} path")
+        if other and other.lstrip("/") != self.part:
+            raise self._error(
+                f"refers to another model part ({other}); facelsys reads the objects of "
+                "the root model part only"
+            )
+
+    def _transform(self, attrs: dict[str, str]) -> np.ndarray:
+        text = attrs.get("transform")
+        if text is None:
+            return np.vstack([np.eye(3), np.zeros(3)])
+        try:
+            values = np.array(text.split(), dtype=np.float64)
+        except ValueError:
+            values = np.zeros(0)
+        if values.shape != (12,) or not np.all(np.isfinite(values)):
+            raise self._error("a transform needs 12 finite numbers")
+        return values.reshape(4, 3)
+
+    def _color(self, text: str) -> tuple[int, int, int] | None:
+        if re.fullmatch(r"#[0-9A-Fa-f]{6}([0-9A-Fa-f]{2})?", text):
+            return (int(text[1:3], 16), int(text[3:5], 16), int(text[5:7], 16))
+        return None
+
+    def _flush(self, obj: _Object) -> None:
+        """Pending attribute strings to numbers (an error names the element's number)."""
+        if obj.pending_coords:
+            obj.coords.append(
+                self._numbers(obj.pending_coords, np.float64, obj, "vertex", obj.coords, 3)
+            )
+            obj.pending_coords = []
+        if obj.pending_indices:
+            obj.indices.append(
+                self._numbers(obj.pending_indices, np.int64, obj, "triangle", obj.indices, 3)
+            )
+            obj.pending_indices = []
+
+    def _numbers(
+        self,
+        tokens: list[str],
+        dtype: type[np.generic],
+        obj: _Object,
+        what: str,
+        done: list[np.ndarray],
+        width: int,
+    ) -> np.ndarray:
+        try:
+            return np.array(tokens, dtype=dtype)
+        except (ValueError, OverflowError):
+            pass
+        before = sum(len(block) for block in done) // width
+        for i, token in enumerate(tokens):
+            try:
+                np.array([token], dtype=dtype)
+            except (ValueError, OverflowError):
+                raise format_error(
+                    self.path,
+                    f"{self.part}: object {obj.id}, {what} {before + i // width}: "
+                    f"{token!r} is not a {'number' if dtype is np.float64 else 'vertex index'}",
+                ) from None
+        raise format_error(self.path, f"{self.part}: object {obj.id}: bad {what} values")
+
+    def _finish(self, obj: _Object) -> None:
+        """Check an object's mesh: finite coordinates, indices in range."""
+        if not obj.is_mesh:
+            return
+        points = np.concatenate(obj.coords).reshape(-1, 3) if obj.coords else np.zeros((0, 3))
+        triangles = (
+            np.concatenate(obj.indices).reshape(-1, 3)
+            if obj.indices
+            else np.zeros((0, 3), dtype=np.int64)
+        )
+        bad = np.flatnonzero((triangles < 0).any(1) | (triangles >= len(points)).any(1))
+        if len(bad):
+            k = int(bad[0])
+            index = triangles[k][(triangles[k] < 0) | (triangles[k] >= len(points))][0]
+            raise format_error(
+                self.path,
+                f"{self.part}: object {obj.id}, triangle {k}: vertex index {int(index)} out "
+                f"of range ({len(points)} vertices)",
+            )
+        if not np.all(np.isfinite(points)):
+            k = int(np.argmin(np.isfinite(points).all(1)))
+            raise format_error(
+                self.path, f"{self.part}: object {obj.id}, vertex {k}: not a finite position"
+            )
+        obj.points, obj.triangles = points, triangles
+        obj.coords = obj.indices = []
+
+    # -- the build ---------------------------------------------------------------------------
+    def mesh(self, validate: bool) -> PolyMesh:
+        from facelsys.io.triangles import weld
+
+        if not self.items:
+            raise format_error(self.path, f"{self.part}: the build has no items")
+        points: list[np.ndarray] = []
+        triangles: list[np.ndarray] = []
+        keys: list[np.ndarray] = []
+        names: dict[tuple[str, ...], int] = {}
+        base = 0
+        for object_id, transform, line in self.items:
+            for obj, placed in self._placed(object_id, transform, line, ()):
+                assert obj.points is not None and obj.triangles is not None
+                points.append(obj.points @ placed[:3] + placed[3])
+                triangles.append(obj.triangles + base)
+                keys.append(self._labels(obj, names))
+                base += len(obj.points)
+        label_names, colors = self._table(names)
+        return weld(
+            self.path,
+            np.concatenate(points) if points else np.zeros((0, 3)),
+            np.concatenate(triangles) if triangles else np.zeros((0, 3), dtype=np.int64),
+            np.concatenate(keys) if keys else np.zeros(0, dtype=np.int32),
+            LabelTable.from_names(label_names, colors),
+            validate,
+        )
+
+    def _placed(
+        self, object_id: str, transform: np.ndarray, line: int, chain: tuple[str, ...]
+    ) -> Iterator[tuple[_Object, np.ndarray]]:
+        """The mesh objects under `object_id`, each with its transform to the build."""
+        obj = self.objects.get(object_id)
+        if obj is None:
+            raise format_error(
+                self.path, f"{self.part} line {line}: no object with id {object_id!r}"
+            )
+        if object_id in chain or len(chain) > _MOST_NESTING:
+            raise format_error(
+                self.path,
+                f"{self.part} line {line}: components nest in a loop or too deep "
+                f"({' -> '.join((*chain, object_id))})",
+            )
+        if obj.is_mesh:
+            yield obj, transform
+            return
+        for child, child_transform, child_line in obj.components:
+            # Rows (x y z 1) times 4x3 matrices: the child's transform, then its parent's.
+            rotation = child_transform[:3] @ transform[:3]
+            shift = child_transform[3] @ transform[:3] + transform[3]
+            combined = np.vstack([rotation, shift])
+            yield from self._placed(child, combined, child_line, (*chain, object_id))
+
+    def _labels(self, obj: _Object, names: dict[tuple[str, ...], int]) -> np.ndarray:
+        """Per triangle, a label id from its material (`pid`/`p1`, else the object's)."""
+        assert obj.triangles is not None
+        pid = np.array([p if p is not None else obj.pid or "" for p in obj.tri_pid], dtype=object)
+        p1 = np.array([p if p is not None else obj.pindex or "" for p in obj.tri_p1], dtype=object)
+        if len(pid) != len(obj.triangles):  # pragma: no cover - one entry per triangle
+            raise format_error(self.path, f"{self.part}: object {obj.id}: bad triangle count")
+        pairs = np.char.add(np.char.add(pid.astype(str), "\x1f"), p1.astype(str))
+        unique, inverse = np.unique(pairs, return_inverse=True)
+        ids = np.empty(len(unique), dtype=np.int32)
+        for k, pair in enumerate(unique.tolist()):
+            group, _, index = pair.partition("\x1f")
+            key = self._material_key(obj, group, index)
+            ids[k] = names.setdefault(key, len(names))
+        return ids[inverse].astype(np.int32)
+
+    def _material_key(self, obj: _Object, group: str, index: str) -> tuple[str, ...]:
+        entries = self.groups.get(group)
+        if entries is not None and index.isdigit() and int(index) < len(entries):
+            return ("material", group, index)
+        return ("object", obj.name)
+
+    def _table(
+        self, names: dict[tuple[str, ...], int]
+    ) -> tuple[list[str], list[tuple[int, int, int] | None]]:
+        label_names: list[str] = []
+        colors: list[tuple[int, int, int] | None] = []
+        for key in names:  # in id order
+            if key[0] == "material":
+                name, color = self.groups[key[1]][int(key[2])]
+                name = sanitize_label_name(name or f"m{key[1]}_{key[2]}")
+            else:
+                name, color = sanitize_label_name(key[1]), None
+            if name in label_names:
+                name = f"{name}_{len(label_names)}"
+            label_names.append(name)
+            colors.append(color)
+        return label_names, colors
+
+
+_VERTEX = f"{_CORE} vertex"
+_TRIANGLE = f"{_CORE} triangle"
