@@ -164,6 +164,12 @@ def test_progress_keeps_ticking_through_a_long_step(
 FACELSYS = [sys.executable, "-c", "import sys; from facelsys.launch import main; sys.exit(main())"]
 
 
+def _python(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, *argv], capture_output=True, text=True, timeout=60, check=False
+    )
+
+
 def test_version_is_answered_without_the_heavy_imports() -> None:
     import facelsys
 
@@ -172,15 +178,11 @@ def test_version_is_answered_without_the_heavy_imports() -> None:
         "code = main(); print(sorted(m for m in ('numpy', 'lark', 'scipy') if m in sys.modules));"
         " sys.exit(code)"
     )
-    result = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False
-    )
+    result = _python("-c", probe)
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines() == [f"facelsys {facelsys.__version__}", "[]"]
     # and through argparse, however it is asked
-    result = subprocess.run(
-        [*FACELSYS, "-V"], capture_output=True, text=True, timeout=60, check=False
-    )
+    result = _python(*FACELSYS[1:], "-V")
     assert result.stdout.strip() == f"facelsys {facelsys.__version__}"
 
 
@@ -199,9 +201,7 @@ def test_ctrl_c_during_the_imports_exits_130_without_a_traceback() -> None:
         "from facelsys.launch import main\n"
         "sys.exit(main())\n"
     )
-    result = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False
-    )
+    result = _python("-c", probe)
     assert result.returncode == 130, result.stderr
     assert "Traceback" not in result.stderr and "interrupted" in result.stderr
 
