@@ -671,3 +671,46 @@ def test_the_input_limit_is_the_environment_s(tmp_path: Path) -> None:
     ]
     done = facelsys_capped("stats", str(tmp_path / "m.ply"), env={"FACELSYS_MAX_INPUT_BYTES": "1G"})
     refused(done, "FACELSYS_MAX_INPUT_BYTES must be a positive whole number of bytes")
+
+
+def test_cases_found_by_mutating_files(tmp_path: Path) -> None:
+    """Byte mutations of small files of every format, kept as cases: each is a
+    MeshFormatError (or, for the label, read), never another exception."""
+    good = cube_3mf(tmp_path)
+    data = bytearray(good.read_bytes())
+    with zipfile.ZipFile(good) as package:
+        info = package.getinfo("3D/3dmodel.model")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra)
+    data[start + info.compress_size // 2] ^= 0x20  # inside the deflated model
+    files = {write(tmp_path / "crc.3mf", bytes(data)): "not a readable 3MF (zip) package"}
+    encoding = cube_3mf(tmp_path, lambda xml: xml.replace(b"utf-8", b"uf-8", 1))
+    files[encoding.rename(tmp_path / "encoding.3mf")] = "unknown encoding"
+    positions = np.eye(3, dtype="<f4").tobytes()
+    indices = np.array([0, 1, 7], dtype="<u4").tobytes()
+    document = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+             "min": [0, 0, 0], "max": [1, 1, 1]},
+            {"bufferView": 1, "componentType": 5125, "count": 3, "type": "SCALAR"},
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 12},
+        ],
+        "buffers": [{"byteLength": 48}],
+    }  # fmt: skip
+    files[write(tmp_path / "index.glb", glb_bytes(document, positions + indices))] = (
+        "triangle 0: vertex index 7 out of range (3 vertices)"
+    )
+    save_mesh(cube(), tmp_path / "label.ply")
+    named = (tmp_path / "label.ply").read_bytes().replace(b"label 0 part0", b"label 0 *art", 1)
+    write(tmp_path / "label.ply", named)
+    results = read_capped(*files, tmp_path / "label.ply")
+    for path, words in files.items():
+        format_error_of(results[path.name], path.name, words)
+    assert results["label.ply"]["ok"] and results["label.ply"]["labels"][0] == "_art"

@@ -39,7 +39,12 @@ from facelsys.io._common import (
 )
 from facelsys.io._files import max_input_bytes, open_input, read_limited, text_blocks
 from facelsys.io.atomic import atomic_write
-from facelsys.runtime.labels import LabelTable, default_color, parse_hex_color
+from facelsys.runtime.labels import (
+    LabelTable,
+    default_color,
+    parse_hex_color,
+    sanitize_label_name,
+)
 from facelsys.runtime.mesh import PolyMesh
 
 _TYPES = {
@@ -638,7 +643,7 @@ def _face_labels(
     for comment in comments:
         match = _LABEL_COMMENT.match(comment)
         if match:
-            named[int(match[1])] = (match[2], parse_hex_color(match[3]))
+            named[int(match[1])] = (sanitize_label_name(match[2]), parse_hex_color(match[3]))
     size = max(int(label.max(initial=-1)) + 1, max(named, default=-1) + 1, 1)
     face_color: dict[int, tuple[int, int, int]] = {}
     if colors is not None:

@@ -27,6 +27,7 @@ import ctypes
 import hashlib
 import math
 import re
+import struct
 import uuid
 import zipfile
 import zlib
@@ -37,6 +38,7 @@ from xml.parsers import expat
 import lib3mf
 import numpy as np
 
+from facelsys.errors import MeshFormatError
 from facelsys.io._common import PathLike, format_error
 from facelsys.io._files import max_input_bytes, open_input
 from facelsys.io.atomic import atomic_write
@@ -170,6 +172,19 @@ _RELS_BYTES = 1 << 20
 _READ_BYTES = 1 << 20  # unpacked XML fed to the parser at a time
 _FLUSH = 1 << 18  # attribute strings converted to numbers this many at a time
 _MOST_NESTING = 32  # components inside components
+# What zipfile raises on a damaged package (bad headers, CRC, compression, encryption).
+_ZIP_ERRORS = (
+    zipfile.BadZipFile,
+    zipfile.LargeZipFile,
+    zlib.error,
+    RuntimeError,
+    NotImplementedError,
+    EOFError,
+    OSError,
+    ValueError,
+    KeyError,
+    struct.error,
+)
 
 
 def load_3mf(path: PathLike, validate: bool = True) -> PolyMesh:
@@ -180,17 +195,15 @@ def load_3mf(path: PathLike, validate: bool = True) -> PolyMesh:
     limit = max_input_bytes()
     with open_input(path) as (handle, _size):
         try:
-            package = zipfile.ZipFile(handle)
-        except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError):
-            raise format_error(path, "not a 3MF file (not a zip package)") from None
-        with package:
-            part = _model_part(path, package)
-            reader = _ModelReader(path, part)
-            try:
+            with zipfile.ZipFile(handle) as package:
+                part = _model_part(path, package)
+                reader = _ModelReader(path, part)
                 with package.open(part) as stream:
                     reader.read(stream, limit)
-            except (zipfile.BadZipFile, RuntimeError, OSError, EOFError, zlib.error) as error:
-                raise format_error(path, f"cannot unpack {part}: {error}") from None
+        except MeshFormatError:
+            raise
+        except _ZIP_ERRORS as error:
+            raise format_error(path, f"not a readable 3MF (zip) package: {error}") from None
     return reader.mesh(validate)
 
 
@@ -228,6 +241,8 @@ def _feed(path: PathLike, part: str, parser: Any, stream: IO[bytes], limit: int)
             path,
             f"{part} line {error.lineno}, column {error.offset}: {expat.ErrorString(error.code)}",
         ) from None
+    except (LookupError, ValueError) as error:  # an unknown encoding in the XML declaration
+        raise format_error(path, f"{part}: {error}") from None
 
 
 def _model_part(path: PathLike, package: zipfile.ZipFile) -> str:

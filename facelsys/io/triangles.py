@@ -50,9 +50,18 @@ def weld(
     positions welded into one vertex."""
     if not len(triangles):
         raise format_error(path, "the file holds no triangles")
+    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    outside = (triangles < 0) | (triangles >= len(points))
+    if outside.any():
+        k = int(np.argmax(outside.any(axis=1)))
+        raise format_error(
+            path,
+            f"triangle {k}: vertex index {int(triangles[k][outside[k]][0])} out of range "
+            f"({len(points)} vertices)",
+        )
     key = np.ascontiguousarray(points.astype(np.float32)).view(np.dtype((np.void, 12)))
     _, first, inverse = np.unique(key.reshape(-1), return_index=True, return_inverse=True)
-    corners = inverse.reshape(-1)[np.asarray(triangles, dtype=np.int64).reshape(-1)]
+    corners = inverse.reshape(-1)[triangles.reshape(-1)]
     degree = np.full(len(corners) // 3, 3, dtype=np.int64)
     return assemble(path, points[first], degree, corners, face_label, labels, validate)
 
