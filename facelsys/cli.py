@@ -25,6 +25,7 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
+from facelsys.launch import EXIT_INTERRUPTED, interrupted
 from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
 from facelsys.memory import run_memory_policy
 from facelsys.printable import add_printability_options, report_printability
@@ -48,7 +49,6 @@ from facelsys.runtime.validate import validate
 from facelsys.wording import plural
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 # The default face budget of commands that show the mesh in a browser page (view, watch): past a few
 # million faces the page itself (base64 arrays, WebGL buffers) is what stalls.
 PAGE_MAX_FACES = 2_000_000
@@ -883,7 +883,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.close()
         return EXIT_OK
     except KeyboardInterrupt:
-        print("\nfacelsys: interrupted; nothing written", file=sys.stderr)
+        interrupted()
         return EXIT_INTERRUPTED
     except OSError as error:  # "name: No such file or directory", not "[Errno 2] ..."
         where = f"{error.filename}: " if error.filename else ""

@@ -24,5 +24,11 @@ def main() -> int:
 
         return cli_main(argv)
     except KeyboardInterrupt:
-        print("\nfacelsys: interrupted; nothing written", file=sys.stderr)
+        interrupted()
         return EXIT_INTERRUPTED
+
+
+def interrupted() -> None:
+    """One line; on a terminal first off the line the ^C was echoed on."""
+    step_off = "\n" if sys.stderr.isatty() else ""
+    print(f"{step_off}facelsys: interrupted; nothing written", file=sys.stderr)

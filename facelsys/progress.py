@@ -5,6 +5,9 @@ Silent for a run under PROGRESS_AFTER seconds. Past it a ticker keeps the line a
 step runs, so a long step (a printability check of millions of triangles can take a minute)
 never looks frozen: on a terminal the line is rewritten every TICK seconds; in a log (stderr
 not a terminal) a line is added every LOG_TICK seconds.
+
+On a terminal the line stays at the bottom: while it is shown, whatever else the command
+prints (a warning, the summary) first clears it, and the ticker draws it again below.
 """
 
 from __future__ import annotations
@@ -31,15 +34,22 @@ class ProgressLine:
 
     def __init__(self, quiet: bool) -> None:
         self.quiet = quiet
+        self.stream = sys.stderr  # the line's own stream, never the clearing wrapper
+        self.wrapped: list[tuple[str, object]] = []
         self.start = time.perf_counter()
         self.shown = False
         self.last_line = 0.0  # when a line was last printed
         self.current = "running"
         self.open_line = False  # a carriage-return line is on the terminal, unfinished
-        self.lock = threading.Lock()
+        self.lock = threading.RLock()
         self.stopped = threading.Event()
         self.ticker: threading.Thread | None = None
         if not quiet:
+            for name in ("stdout", "stderr"):
+                stream = getattr(sys, name)
+                if stream.isatty():
+                    self.wrapped.append((name, stream))
+                    setattr(sys, name, _ClearsTheLine(stream, self))
             self.ticker = threading.Thread(target=self._tick, name="progress", daemon=True)
             self.ticker.start()
 
@@ -51,8 +61,17 @@ class ProgressLine:
         if self.ticker is not None:
             self.ticker.join(timeout=1.0)
         with self.lock:
+            self.clear()
+            for name, stream in self.wrapped:
+                setattr(sys, name, stream)
+            self.wrapped = []
+
+    def clear(self) -> None:
+        """Take the open line off the terminal (the ticker draws it again)."""
+        with self.lock:
             if self.open_line:
-                print(file=sys.stderr, flush=True)
+                self.stream.write("\r" + CLEAR_TO_END)
+                self.stream.flush()
                 self.open_line = False
 
     def _tick(self) -> None:
@@ -66,7 +85,7 @@ class ProgressLine:
                 elapsed = now - self.start
                 if elapsed < PROGRESS_AFTER:
                     continue
-                if not self.shown or sys.stderr.isatty() or now - self.last_line >= LOG_TICK:
+                if not self.shown or self.stream.isatty() or now - self.last_line >= LOG_TICK:
                     self._show(f"{self.current} ({elapsed:.1f} s so far)", final=False)
             wait = TICK
 
@@ -74,10 +93,11 @@ class ProgressLine:
         """Print `text` (under the lock): over the open line on a terminal unless final."""
         self.shown = True
         self.last_line = time.perf_counter()
-        tty = sys.stderr.isatty()
+        tty = self.stream.isatty()
         keep_open = not final and tty
         clear = CLEAR_TO_END if tty else ""
-        print(f"\r{text}{clear}", end="" if keep_open else "\n", file=sys.stderr, flush=True)
+        self.stream.write(f"\r{text}{clear}" + ("" if keep_open else "\n"))
+        self.stream.flush()
         self.open_line = keep_open
 
     def __call__(self, generation: int, total: int, mesh: PolyMesh) -> None:
@@ -103,6 +123,21 @@ class ProgressLine:
             self.current = what
             if self.quiet or (elapsed < PROGRESS_AFTER and not self.shown):
                 return
-            if self.open_line:
-                print(file=sys.stderr)
             self._show(f"{what} ({elapsed:.1f} s so far)", final=False)
+
+
+class _ClearsTheLine:
+    """A terminal stream that clears the open progress line before anything is written."""
+
+    def __init__(self, stream: object, progress: ProgressLine) -> None:
+        self._stream = stream
+        self._progress = progress
+
+    def write(self, text: str) -> int:
+        with self._progress.lock:
+            if text:
+                self._progress.clear()
+            return self._stream.write(text)  # type: ignore[attr-defined]
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._stream, name)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import signal
 import subprocess
 import sys
@@ -235,3 +236,27 @@ def test_apply_takes_true_and_false_for_a_switch(
     assert code == 2 and "'yes' is not true or false" in err
     code, err = _run(["apply", "extrude", str(cube), "-o", str(out), "-p", "height=x"], capsys)
     assert code == 2 and "'x' is not a number" in err
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_output_on_a_terminal_never_lands_on_the_progress_line(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A warning or the summary printed while the line is shown clears it first (it was
+    'writing sp9.stl (6.3 s so far)wrote sp9.stl: ...'); the ticker draws it again below."""
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    monkeypatch.setattr(sys, "stdout", terminal)
+    monkeypatch.setattr(progress_line, "PROGRESS_AFTER", 0.0)
+    with progress_line.ProgressLine(quiet=False) as progress:
+        progress.phase("writing sp9.stl")
+        print("facelsys: warning: not printable", file=sys.stderr)
+        print("wrote sp9.stl: 2,618,412 faces")
+    screen = terminal.getvalue()
+    assert "so far)facelsys" not in screen and "so far)wrote" not in screen
+    assert "\r\x1b[Kfacelsys: warning" in screen  # the line cleared, then the warning
+    assert sys.stderr is terminal and sys.stdout is terminal  # given back on leaving

@@ -128,7 +128,7 @@ def printability(
     if len(hits):
         a, b = hits.pairs[0]
         message = (
-            f"{len(hits.pairs)} pairs of faces intersect or touch (e.g. faces {a} and {b}"
+            f"{len(hits.pairs):,} pairs of faces intersect or touch (e.g. faces {a} and {b}"
             f"{_provenance(mesh, hits.faces, rule_sources)})"
         )
         findings.append(Finding("self_intersection", message, hits.faces, hits.pairs))
