@@ -20,6 +20,9 @@ _EXPORTS = {
     "MeshValidityError": "facelsys.errors",
     "TopologyError": "facelsys.errors",
     "BudgetError": "facelsys.runtime.interpreter",
+    "CompileError": "facelsys.compiler.diagnostics",
+    "ExpressionError": "facelsys.runtime.evaluate",
+    "ProgramRunError": "facelsys.runtime.interpreter",
     "DEFAULT_MAX_FACES": "facelsys.limits",
     "load_mesh": "facelsys.io",
     "save_mesh": "facelsys.io",
@@ -38,12 +41,15 @@ __all__ = [
     "DEFAULT_MAX_FACES",
     "SEEDS",
     "BudgetError",
+    "CompileError",
+    "ExpressionError",
     "FacelsysError",
     "LabelTable",
     "MeshFormatError",
     "MeshStructureError",
     "MeshValidityError",
     "PolyMesh",
+    "ProgramRunError",
     "TopologyError",
     "ValidationReport",
     "family",
@@ -56,6 +62,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
+    from facelsys.compiler.diagnostics import CompileError
     from facelsys.errors import (
         FacelsysError,
         MeshFormatError,
@@ -65,7 +72,8 @@ if TYPE_CHECKING:
     )
     from facelsys.io import load_mesh, save_mesh
     from facelsys.limits import DEFAULT_MAX_FACES
-    from facelsys.runtime.interpreter import BudgetError, family, generate
+    from facelsys.runtime.evaluate import ExpressionError
+    from facelsys.runtime.interpreter import BudgetError, ProgramRunError, family, generate
     from facelsys.runtime.labels import LabelTable
     from facelsys.runtime.mesh import PolyMesh
     from facelsys.runtime.seeds import SEEDS, make_seed
