@@ -146,8 +146,8 @@ def _pack_faces(
 _HEADER_BYTES = 1 << 20  # the most a header may take
 # Variable-size records: a run of one record size is checked this many records at a time
 # (growing while it holds), else record starts are found by pointer doubling over a window.
-_FIRST_PROBE = 4096
-_MOST_PROBE = 1 << 20  # records
+_FIRST_PROBE = 64  # records; x8 after each probe that holds
+_MOST_PROBE = 1 << 20
 _PROBE_BYTES = 1 << 22
 _WINDOW_BYTES = 1 << 16
 
@@ -452,8 +452,8 @@ def _record_starts(
         guess = guess[guess < len(buffer)]
         same = _record_ends(buffer, guess, props) == guess + size
         run = len(same) if same.all() else int(np.argmin(same))
-        probe = min(probe * 4, _MOST_PROBE) if run == count else _FIRST_PROBE
-        if run >= _FIRST_PROBE // 16 or run == need:
+        probe = min(probe * 8, _MOST_PROBE) if run == count else _FIRST_PROBE
+        if run >= _FIRST_PROBE // 2 or run == need:
             starts = guess[:run]
             at = int(starts[-1]) + size
         else:
