@@ -27,7 +27,7 @@ from facelsys.errors import MeshFormatError
 PathLike = str | os.PathLike[str]
 
 MAX_INPUT_ENV = "FACELSYS_MAX_INPUT_BYTES"
-DEFAULT_MAX_INPUT_BYTES = 1 << 30  # 1 GiB: ~20M faces of binary PLY, ~8M faces of OBJ
+DEFAULT_MAX_INPUT_BYTES = 1 << 30  # 1 GiB: ~20M faces of binary PLY, ~10M of OBJ or OFF
 MAX_LINE_BYTES = 1 << 24  # 16 MiB: a face of a million corners fits
 BLOCK_BYTES = 1 << 22  # text read 4 MiB at a time, cut at the last line break
 
@@ -98,8 +98,8 @@ def _size_text(count: int) -> str:
 def open_input(
     path: PathLike, what: str = "a mesh file", limit: int | None = None
 ) -> Iterator[tuple[BinaryIO, int]]:
-    """The open file (binary, unbuffered reads are the caller's) and its size, once it is known
-    to be a regular file of at most `limit` bytes (default `max_input_bytes()`)."""
+    """The open file (binary) and its size, once it is known to be a regular file of at most
+    `limit` bytes (default `max_input_bytes()`)."""
     limit = max_input_bytes() if limit is None else limit
     _require_regular(path, _stat(path), what)
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
