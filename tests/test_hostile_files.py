@@ -305,13 +305,13 @@ def main_importing(folder: Path, target: str) -> Path:
 @pytest.mark.parametrize(
     ("make", "words"),
     [
-        (lambda d: "/dev/zero", "cannot import /dev/zero is not a .flsys file"),
-        (lambda d: "/dev/urandom", "is not a .flsys file"),
+        (lambda d: "/dev/zero", "cannot import /dev/zero: not a .flsys file"),
+        (lambda d: "/dev/urandom", "cannot import /dev/urandom: not a .flsys file"),
         (lambda d: (d / "z.flsys").symlink_to("/dev/zero") or "z.flsys", "leads to /dev/zero"),
         (lambda d: (d / "u.flsys").symlink_to("/dev/urandom") or "u.flsys", "leads to /dev/ura"),
         (lambda d: os.mkfifo(d / "p.flsys") or "p.flsys", "a FIFO (named pipe)"),
         (lambda d: (d / "d.flsys").mkdir() or "d.flsys", "a folder"),
-        (lambda d: (d / "a.txt").symlink_to("/dev/zero") or "a.txt", "is not a .flsys file"),
+        (lambda d: (d / "a.txt").symlink_to("/dev/zero") or "a.txt", "a.txt: not a .flsys file"),
     ],
     ids=["zero", "urandom", "link-zero", "link-urandom", "fifo", "folder", "txt-link"],
 )
@@ -357,9 +357,9 @@ def test_an_import_that_is_not_a_rule_file_is_never_echoed(tmp_path: Path) -> No
     write(tmp_path / "binary.flsys", b"label A\n\0" + SECRET.encode())
     write(tmp_path / "latin.flsys", b"label A\n# caf\xe9 " + SECRET.encode())
     cases = {
-        str(tmp_path / "shadow"): "is not a .flsys file",
-        "notes.txt": "is not a .flsys file",
-        "lib.flsys": "which is not a .flsys file",
+        str(tmp_path / "shadow"): "shadow: not a .flsys file",
+        "notes.txt": "cannot import notes.txt: not a .flsys file",
+        "lib.flsys": "cannot import lib.flsys: it leads to",
         "binary.flsys": "binary data (a NUL byte",
         "latin.flsys": "not UTF-8 text",
     }

@@ -57,10 +57,10 @@ def read_rule_file(path: Path) -> str:
 def _not_a_rule_file(written: str, target: Path) -> str | None:
     """Why an import of `written` (found at `target`) is not a rule file by name, or None."""
     if not written.lower().endswith(RULE_SUFFIX):
-        return f"{written} is not a {RULE_SUFFIX} file"
+        return f"not a {RULE_SUFFIX} file"
     real = os.path.realpath(target)
     if not real.lower().endswith(RULE_SUFFIX):
-        return f"{written} leads to {real}, which is not a {RULE_SUFFIX} file"
+        return f"it leads to {real}, which is not a {RULE_SUFFIX} file"
     return None
 
 
@@ -101,7 +101,7 @@ def load_modules(path: Path, text: str | None = None) -> tuple[list[ast.Module],
             if refused:
                 errors.append(
                     FlsysImportError(
-                        f"cannot import {refused}",
+                        f"cannot import {statement.path}: {refused}",
                         statement.span,
                         f"imports name {RULE_SUFFIX} rule files",
                     )
