@@ -169,7 +169,6 @@ def test_deep_nesting_and_huge_numbers(tmp_path: Path) -> None:
     assert_no_problems(run_cases(cases, tmp_path), outputs, len(cases))
 
 
-@pytest.mark.xfail(strict=True, reason="issue 15 classes 1-3: fixes in progress")
 def test_special_files_where_files_go(tmp_path: Path) -> None:
     special = special_files(tmp_path)
     cases, outputs = [], {}
@@ -211,7 +210,6 @@ def test_special_files_where_files_go(tmp_path: Path) -> None:
     assert first[:8] not in echoed, "a file that is not a rule file was echoed"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 15 classes 1-3: fixes in progress")
 def test_damaged_mesh_files(tmp_path: Path) -> None:
     cube = facelsys.make_seed("cube")
     files = {}
