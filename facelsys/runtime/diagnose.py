@@ -39,10 +39,10 @@ from typing import Any
 import numpy as np
 
 from facelsys.compiler import ir
-from facelsys.runtime.interpreter import GENERATION, RULE
 from facelsys.runtime.intersect import RELATIVE_TOLERANCE, PairBudget, self_intersections
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops.registry import OPERATORS
+from facelsys.runtime.provenance import GENERATION, RULE
 from facelsys.runtime.validate import EXAMPLES_SHOWN, TOPOLOGY_CHECKS, Check, ValidationReport
 from facelsys.wording import plural
 

@@ -25,12 +25,12 @@ from facelsys.runtime.intersect import (
     self_intersections,
 )
 from facelsys.runtime.mesh import PolyMesh
+from facelsys.runtime.provenance import GENERATION, RULE
 from facelsys.wording import plural
 
 UNITS_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 NON_PLANAR = 1e-3  # corner distance from the face's plane, relative to its mean edge length
 ZERO_AREA = 1e-12  # area over perimeter squared: the validator's zero-area limit
-RULE, GENERATION = "rule", "generation"
 # Findings that are facts about the shape rather than defects: bent faces print (as one of their
 # triangulations) and every smoothed result has them. They are notes: the mesh is still
 # printable, and only --strict (which refuses any finding) counts them.
