@@ -18,3 +18,21 @@ MAX_GENERATIONS = 1000
 MAX_TIMES = 1000
 # Faces a built-in seed shape may have (`seed torus(100000, 100000)` asked numpy for 74.5 GiB).
 MAX_SEED_FACES = 100_000_000
+# How deep a rule file may nest, checked by the parser before any pass walks the tree (every
+# pass recurses once per level, so these keep them all far from Python's recursion limit).
+# An expression level is an operator applied to another's result (`not not x`, `- - x`,
+# `(a - (b - c))`, `2 ^ 2 ^ 2`) or a function call (`min(min(...))`); a chain of one
+# precedence (`a + b - c + ...`, `x or y or ...`, `a * b / c`) is one level however long,
+# so a painted block's long `or` chain is fine.
+MAX_EXPRESSION_DEPTH = 100
+# Operators nested in outputs (`top: extrude { top: inset { ... } }`), all in one generation.
+MAX_OPERATOR_DEPTH = 64
+# Work a face-count prediction may do: groups of faces (label, label arguments, degree) sent
+# through a rule or a scheme, role faces labelled, over all generations (a unit is ~20 us
+# here, so this is a few seconds). The examples need under 1,000; a program past it cannot
+# have its face budget checked, so it is refused as a run over the budget is.
+MAX_PREDICTION_WORK = 200_000
+# Global scheme applications in one run, over all its generations and finally steps
+# (`generations 1000` with `each { dual times 1000 }` is 1,000,000): each takes about a
+# millisecond even on a cube, and a mesh that does not grow never meets the face budget.
+MAX_SCHEME_STEPS = 10_000

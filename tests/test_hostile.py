@@ -16,7 +16,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 from hostile_cases import EXAMPLES, deep_programs, mesh_variants, special_files
 
 import facelsys
@@ -140,7 +139,6 @@ def _mutations_of(text: str, rng: random.Random):
     return _mutations(text, rng, 25)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 15 classes 1-3: fixes in progress")
 def test_deep_nesting_and_huge_numbers(tmp_path: Path) -> None:
     cases, outputs = [], {}
     for name, text in deep_programs().items():

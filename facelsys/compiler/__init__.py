@@ -7,7 +7,6 @@ Passes, one module each: `parse` (grammar `grammar/flsys.lark`, Lark LALR) -> `a
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,8 +15,6 @@ from facelsys.compiler.check import Checker
 from facelsys.compiler.diagnostics import CompileError, FlsysWarning
 from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
-
-DEEPEST_EXPRESSION = 20_000  # recursion limit while compiling: 1000s of nested terms are fine
 
 
 @dataclass(frozen=True)
@@ -37,13 +34,9 @@ def compile_file(
 ) -> Compiled:
     """Compile a rule file (or `text` under the name `path`); raise `CompileError` with every
     error found. With `read_seed_mesh` a `seed mesh` file is read too (it is checked, and its
-    labels matched with the rules)."""
-    limit = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(limit, DEEPEST_EXPRESSION))  # the passes recurse over the tree
-    try:
-        return _compile(Path(path), defines, text, read_seed_mesh)
-    finally:
-        sys.setrecursionlimit(limit)
+    labels matched with the rules). The parser refuses nesting deeper than
+    `facelsys.limits` allows, so no pass recurses deeper than that."""
+    return _compile(Path(path), defines, text, read_seed_mesh)
 
 
 def _compile(

@@ -67,6 +67,17 @@ class Binary:
 
 
 @dataclass(frozen=True)
+class Chain:
+    """`a + b - c`, `x or y or z`: three or more operands of one precedence level (or, and,
+    + -, * /), left-associative: ((a op b) op c) .... One node however long the chain, so a
+    painted block's 1,000-term `or` is one level deep, not 1,000 (two operands: `Binary`)."""
+
+    ops: tuple[str, ...]  # len(operands) - 1 operators
+    operands: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
 class AnyNeighbour:
     """`any neighbour is Spike`."""
 
@@ -74,7 +85,7 @@ class AnyNeighbour:
     span: Span
 
 
-Expr = Number | Bool | Name | Member | Call | Unary | Binary | AnyNeighbour
+Expr = Number | Bool | Name | Member | Call | Unary | Binary | Chain | AnyNeighbour
 
 # -- labels and outputs -----------------------------------------------------------------
 

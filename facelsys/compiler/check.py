@@ -30,6 +30,7 @@ from facelsys.compiler.diagnostics import (
 )
 from facelsys.errors import MeshFormatError, MeshValidityError
 from facelsys.io import FORMATS, load_mesh
+from facelsys.limits import MAX_GENERATIONS, MAX_TIMES
 from facelsys.runtime.labels import parse_hex_color
 from facelsys.runtime.ops import OPERATORS
 from facelsys.runtime.ops.registry import ParamSpec
@@ -107,6 +108,10 @@ class Checker:
         self.seed_labels: dict[str, int] | None = None  # faces per label of a seed mesh file
         self.rules_placed: set[float | None] = set()  # `at` generations (None: `each`)
         self.unvalued: set[str] = set()  # params declared with a value that has an error
+        # Folded values by (formals, node id), so each node is folded once, bottom-up:
+        # checking a node checks (and folds) its parts first. Cleared when a param is added.
+        self.folded: dict[tuple[str, ...], dict[int, float | None]] = {}
+        self.visible: dict[tuple[str, ...], dict[str, float]] = {}  # params not shadowed
 
     # -- reporting ---------------------------------------------------------------------
     def error(self, kind: type[FlsysError], message: str, span: Span, hint: str | None = None):
@@ -151,9 +156,19 @@ class Checker:
         if isinstance(s, ast.SeedShape | ast.SeedMesh):
             self._seed(s)
         elif isinstance(s, ast.Generations):
-            self.symbols.generations = self._whole(s.count, s.span, "generations", 0)
+            self.symbols.generations = self._whole(
+                s.count,
+                s.span,
+                "generations",
+                0,
+                MAX_GENERATIONS,
+                f"at most {MAX_GENERATIONS:,}: a program that grows meets the face budget "
+                "long before, one that does not gains nothing from more",
+            )
         elif isinstance(s, ast.RandomSeed):
-            self.symbols.random_seed = self._whole(s.value, s.span, "random", 0, EXACT_WHOLE)
+            self.symbols.random_seed = self._whole(
+                s.value, s.span, "random", 0, EXACT_WHOLE, "whole numbers are exact up to 2^53"
+            )
         elif isinstance(s, ast.Paint):
             info = self._label_ref(s.label, Scope(paint=True, neighbours=False, generation=False))
             if info is not None:
@@ -199,6 +214,8 @@ class Checker:
             labels[s.name] = LabelInfo(len(labels), s.name, len(s.params), color, s.span)
 
     def _param_decl(self, s: ast.ParamDecl) -> None:
+        self.folded.clear()  # values folded so far saw fewer params
+        self.visible.clear()
         # The value and range are checked even when the name is wrong: mistakes of their own.
         value = self._constant(s.value, "a param value")
         low = self._constant(s.low, "a range bound") if s.low is not None else None
@@ -388,6 +405,9 @@ class Checker:
         rules run in generations 1, 2, ..., so `gen == 0` or `gen < 1` silently never apply."""
         if isinstance(e, ast.Unary):
             self._gen_never_holds(e.operand)
+        if isinstance(e, ast.Chain):
+            for operand in e.operands:
+                self._gen_never_holds(operand)
         if not isinstance(e, ast.Binary):
             return
         if e.op not in COMPARISONS:
@@ -611,7 +631,14 @@ class Checker:
                 None if spec is None else [r.name for r in spec.roles],
                 Scope(neighbours=False),
             )
-            self._whole(item.times, item.span, "times", 1)
+            self._whole(
+                item.times,
+                item.span,
+                "times",
+                1,
+                MAX_TIMES,
+                f"a step repeats at most {MAX_TIMES:,} times in one generation",
+            )
 
     # -- expressions -------------------------------------------------------------------
     def _expect(self, e: ast.Expr, wanted: str, scope: Scope, what: str) -> str | None:
@@ -684,6 +711,18 @@ class Checker:
             if not (left and right):
                 return None
             return BOOL if e.op in COMPARISONS else NUMBER
+        if isinstance(e, ast.Chain):
+            logical = e.ops[0] in ("and", "or")
+            wanted = BOOL if logical else NUMBER
+            ok = True
+            for k, operand in enumerate(e.operands):
+                side = (
+                    f"the left side of {e.ops[0]}"
+                    if k == 0
+                    else f"the right side of {e.ops[k - 1]}"
+                )
+                ok = self._expect(operand, wanted, scope, side) is not None and ok
+            return wanted if ok else None
         raise AssertionError(e)  # pragma: no cover
 
     def _name_type(self, e: ast.Name, scope: Scope) -> str | None:
@@ -698,6 +737,13 @@ class Checker:
             )
             return None
         if name in self.symbols.params or name in self.unvalued:
+            return NUMBER
+        if (
+            (name in FACE_QUERIES and scope.per_face)
+            or (name == "gen" and scope.generation)
+            or (name in ("i", "n") and scope.roles)
+            or (name == "face" and scope.paint)
+        ):
             return NUMBER
         available = set(self.symbols.params) | set(scope.formals)
         if scope.per_face:
@@ -793,16 +839,28 @@ class Checker:
         parameters shadow params of the same name)."""
         params = self.symbols.params
         if scope.formals:
-            params = {k: v for k, v in params.items() if k not in scope.formals}
+            if scope.formals not in self.visible:
+                self.visible[scope.formals] = {
+                    k: v for k, v in params.items() if k not in scope.formals
+                }
+            params = self.visible[scope.formals]
         try:
-            return fold(e, params)
+            return fold(e, params, self.folded.setdefault(scope.formals, {}))
         except FoldError as error:
             self.error(
                 FlsysValueError, f"cannot compute this value: {error}", error.expr.span, error.hint
             )
             return None
 
-    def _whole(self, value: float, span: Span, what: str, low: int, high: int | None = None) -> int:
+    def _whole(
+        self,
+        value: float,
+        span: Span,
+        what: str,
+        low: int,
+        high: int | None = None,
+        hint: str | None = None,
+    ) -> int:
         if not math.isfinite(value) or value != round(value) or value < low:
             self.error(
                 FlsysValueError, f"{what} needs a whole number >= {low}, got {value:g}", span
@@ -813,7 +871,7 @@ class Checker:
                 FlsysValueError,
                 f"{what} needs a whole number from {low} to {high}, got {value:g}",
                 span,
-                "whole numbers are exact up to 2^53",
+                hint,
             )
             return low
         return int(value)
@@ -911,12 +969,24 @@ class FoldError(ValueError):
         self.hint = hint
 
 
-def fold(e: ast.Expr, params: dict[str, float]) -> float | None:
+def fold(
+    e: ast.Expr, params: dict[str, float], memo: dict[int, float | None] | None = None
+) -> float | None:
     """Evaluate a constant expression (numbers, params, arithmetic, functions); None when it
     involves a per-face value; `FoldError` at the innermost part with no finite real value.
     Every part is evaluated, so an uncomputable part is found even beside a per-face one.
     What an operation means on one number is `facelsys.runtime.evaluate`'s, the same that
-    runs and predicts per-face values, so all three agree."""
+    runs and predicts per-face values, so all three agree. With `memo` (values by node id,
+    for these params), a part folded before is not folded again."""
+    if memo is None:
+        return _fold(e, params, None)
+    key = id(e)
+    if key not in memo:
+        memo[key] = _fold(e, params, memo)
+    return memo[key]
+
+
+def _fold(e: ast.Expr, params: dict[str, float], memo: dict[int, float | None] | None):
     if isinstance(e, ast.Number):
         return _computed(e, "literal", e.value)
     if isinstance(e, ast.Bool):
@@ -924,25 +994,35 @@ def fold(e: ast.Expr, params: dict[str, float]) -> float | None:
     if isinstance(e, ast.Name):
         return params.get(e.id)
     if isinstance(e, ast.Unary):
-        inner = fold(e.operand, params)
+        inner = fold(e.operand, params, memo)
         return None if inner is None else _computed(e, "unary", e.op, inner)
     if isinstance(e, ast.Binary):
-        left, right = fold(e.left, params), fold(e.right, params)
-        if e.op == "/" and right == 0 and left is None:  # whatever the left side is
-            raise FoldError(
-                "this divides by zero (its divisor is 0 for every face)",
-                e,
-                "keep the divisor away from 0, e.g. x / max(d, 0.001)",
-            )
-        if left is None or right is None:
-            return None
-        return _computed(e, "binary", e.op, left, right)
+        left = fold(e.left, params, memo)
+        return _fold_step(e, e.op, left, fold(e.right, params, memo))
+    if isinstance(e, ast.Chain):  # left to right, as ((a op b) op c) ... would fold
+        value = fold(e.operands[0], params, memo)
+        for op, operand in zip(e.ops, e.operands[1:], strict=True):
+            value = _fold_step(e, op, value, fold(operand, params, memo))
+        return value
     if isinstance(e, ast.Call):
-        values = [fold(a, params) for a in e.args]
+        values = [fold(a, params, memo) for a in e.args]
         if e.function not in FUNCTIONS or any(v is None for v in values):
             return None
         return _computed(e, "function", e.function, values)
     return None
+
+
+def _fold_step(e: ast.Expr, op: str, left: float | None, right: float | None) -> float | None:
+    """`left op right` folded, for `e` (a Binary, or a step of a Chain)."""
+    if op == "/" and right == 0 and left is None:  # whatever the left side is
+        raise FoldError(
+            "this divides by zero (its divisor is 0 for every face)",
+            e,
+            "keep the divisor away from 0, e.g. x / max(d, 0.001)",
+        )
+    if left is None or right is None:
+        return None
+    return _computed(e, "binary", op, left, right)
 
 
 @cache

@@ -74,6 +74,11 @@ class FlsysImportError(FlsysError):
     """An import that cannot be read or that imports itself."""
 
 
+class FlsysDepthError(FlsysError):
+    """Nesting deeper than `facelsys.limits` allows (expressions, nested operators): found
+    by the parser, before any pass walks the tree."""
+
+
 @dataclass(frozen=True)
 class FlsysWarning:
     """A warning: legal, probably not what was meant."""
@@ -98,8 +103,13 @@ def did_you_mean(name: str, choices: Iterable[str]) -> str | None:
     return f"did you mean '{close[0]}'?" if close else None
 
 
-def render(item: FlsysError | FlsysWarning, sources: dict[str, str]) -> str:
-    """The file:line:col line, the source line with a caret under the span, and the hint."""
+def render(
+    item: FlsysError | FlsysWarning,
+    sources: dict[str, str],
+    lines_of: dict[str, list[str]] | None = None,
+) -> str:
+    """The file:line:col line, the source line with a caret under the span, and the hint
+    (`lines_of`: the sources split in lines, when rendering many items of one file)."""
     kind = "warning" if isinstance(item, FlsysWarning) else "error"
     message = item.message
     span = item.span
@@ -107,22 +117,47 @@ def render(item: FlsysError | FlsysWarning, sources: dict[str, str]) -> str:
         lines = [f"{kind}: {message}"]
     else:
         lines = [f"{span}: {kind}: {message}"]
-        text = sources.get(span.file)
-        if text is not None:
-            source_lines = text.split("\n")
-            if 1 <= span.line <= len(source_lines):
-                line = source_lines[span.line - 1]
-                end = span.end_column if span.end_line == span.line else len(line) + 1
-                width = max(1, end - span.column)
-                lines.append(f"    {line}")
-                lines.append("    " + " " * (span.column - 1) + "^" * width)
+        source_lines = _lines(span.file, sources, {} if lines_of is None else lines_of)
+        if source_lines is not None and 1 <= span.line <= len(source_lines):
+            line = source_lines[span.line - 1]
+            end = span.end_column if span.end_line == span.line else len(line) + 1
+            shown, column, width = _window(line, span.column, max(1, end - span.column))
+            lines.append(f"    {shown}")
+            lines.append("    " + " " * (column - 1) + "^" * width)
     if item.hint:
         lines.append(f"hint: {item.hint}")
     return "\n".join(lines)
 
 
+def _lines(file: str, sources: dict[str, str], split: dict[str, list[str]]) -> list[str] | None:
+    if file not in split:
+        text = sources.get(file)
+        if text is None:
+            return None
+        split[file] = text.split("\n")
+    return split[file]
+
+
+# A source line longer than this is shown as a window around the span (a 2 MB line is not
+# echoed whole).
+WIDEST_LINE = 160
+
+
+def _window(line: str, column: int, width: int) -> tuple[str, int, int]:
+    """(the text shown of `line`, the span's column in it, the caret's width)."""
+    if len(line) <= WIDEST_LINE:
+        return line, column, width
+    first = max(0, column - 1 - WIDEST_LINE // 3)
+    last = min(len(line), first + WIDEST_LINE)
+    before = "..." if first > 0 else ""
+    shown = before + line[first:last] + ("..." if last < len(line) else "")
+    column = column - first + len(before)
+    return shown, column, max(1, min(width, last - first - (column - 1 - len(before))))
+
+
 def render_all(items: Sequence[FlsysError | FlsysWarning], sources: dict[str, str]) -> str:
-    return "\n".join(render(item, sources) for item in items)
+    lines_of: dict[str, list[str]] = {}  # each file split once, however many items
+    return "\n".join(render(item, sources, lines_of) for item in items)
 
 
 def to_dict(item: FlsysError | FlsysWarning) -> dict[str, Any]:

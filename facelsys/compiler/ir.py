@@ -51,6 +51,15 @@ class Binary:
 
 
 @dataclass(frozen=True)
+class Chain:
+    """`a + b - c`, `x or y or z`: three or more operands, evaluated left to right as
+    ((a op b) op c) ...; a long chain is one node, not a tree as deep as it is long."""
+
+    ops: tuple[str, ...]  # len(operands) - 1 operators, all of one precedence level
+    operands: tuple[Expr, ...]
+
+
+@dataclass(frozen=True)
 class Func:
     """min, max, abs, sqrt, sin, cos."""
 
@@ -73,7 +82,21 @@ class Neighbours:
     label: int
 
 
-Expr = Const | Query | LabelArg | Unary | Binary | Func | Rand | Neighbours
+Expr = Const | Query | LabelArg | Unary | Binary | Chain | Func | Rand | Neighbours
+
+
+def children(e: Expr) -> tuple[Expr, ...]:
+    """The expressions directly inside `e` (none for a leaf), in evaluation order."""
+    if isinstance(e, Unary):
+        return (e.operand,)
+    if isinstance(e, Binary):
+        return (e.left, e.right)
+    if isinstance(e, Chain):
+        return e.operands
+    if isinstance(e, Func):
+        return e.args
+    return ()
+
 
 # -- outputs and rules ------------------------------------------------------------------
 

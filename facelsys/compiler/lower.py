@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from facelsys.compiler import ast, ir
-from facelsys.compiler.check import Symbols, fold
+from facelsys.compiler.check import Symbols
+from facelsys.runtime import evaluate
 
 
 class Lowering:
@@ -105,12 +106,18 @@ class Lowering:
         return ir.Scheme(item.name, args, outputs, int(item.times), source)
 
     def expr(self, e: ast.Expr, formals: tuple[str, ...]) -> ir.Expr:
-        constant = fold(e, self.symbols.params) if not _mentions(e, formals) else None
-        if constant is not None:
-            return ir.Const(constant, _is_boolean(e))
+        """`e` in the IR, bottom-up: a part whose parts are all constants is folded into
+        one (params are constants; rule formals, which shadow params, are not), each node
+        once. The checker has computed every constant part already, so none fails here."""
+        if isinstance(e, ast.Number):
+            return ir.Const(e.value)
+        if isinstance(e, ast.Bool):
+            return ir.Const(1.0 if e.value else 0.0, True)
         if isinstance(e, ast.Name):
             if e.id in formals:
                 return ir.LabelArg(formals.index(e.id), e.id)
+            if e.id in self.symbols.params:
+                return ir.Const(self.symbols.params[e.id])
             return ir.Query(e.id)
         if isinstance(e, ast.Member):
             return ir.Query(f"{e.base}.{e.field}")
@@ -124,33 +131,50 @@ class Lowering:
                 label = e.args[1]
                 assert isinstance(label, ast.Name)
                 return ir.Neighbours("count", self.symbols.labels[label.id].index)
-            return ir.Func(e.function, tuple(self.expr(a, formals) for a in e.args))
+            args = tuple(self.expr(a, formals) for a in e.args)
+            if all(isinstance(a, ir.Const) for a in args):
+                return ir.Const(evaluate.function(e.function, [a.value for a in args]))
+            return ir.Func(e.function, args)
         if isinstance(e, ast.Unary):
-            return ir.Unary(e.op, self.expr(e.operand, formals))
+            operand = self.expr(e.operand, formals)
+            if isinstance(operand, ir.Const):
+                return ir.Const(evaluate.unary(e.op, operand.value), e.op == "not")
+            return ir.Unary(e.op, operand)
         if isinstance(e, ast.Binary):
-            return ir.Binary(e.op, self.expr(e.left, formals), self.expr(e.right, formals))
+            return _joined([e.op], [self.expr(e.left, formals), self.expr(e.right, formals)])
+        if isinstance(e, ast.Chain):
+            return _joined(list(e.ops), [self.expr(o, formals) for o in e.operands])
         raise AssertionError(e)  # pragma: no cover
 
 
-def _mentions(e: ast.Expr, names: tuple[str, ...]) -> bool:
-    """Whether `e` uses any of `names` (rule formals shadow params of the same name)."""
-    if isinstance(e, ast.Name):
-        return e.id in names
-    if isinstance(e, ast.Unary):
-        return _mentions(e.operand, names)
-    if isinstance(e, ast.Binary):
-        return _mentions(e.left, names) or _mentions(e.right, names)
-    if isinstance(e, ast.Call):
-        return any(_mentions(a, names) for a in e.args)
-    return False
+_TRUTH_OPS = frozenset(("and", "or", "<", "<=", ">", ">=", "==", "!="))
+# Operators that chain, by precedence level: `(a - b) + c` is `a - b + c`.
+_LEVEL = {"or": 0, "and": 1, "+": 2, "-": 2, "*": 3, "/": 3}
 
 
-def _is_boolean(e: ast.Expr) -> bool:
-    """Whether `e` is a truth value (the checker has typed it; this reads its shape)."""
-    if isinstance(e, ast.Bool | ast.AnyNeighbour):
-        return True
-    if isinstance(e, ast.Unary):
-        return e.op == "not"
-    if isinstance(e, ast.Binary):
-        return e.op in ("and", "or", "<", "<=", ">", ">=", "==", "!=")
-    return False
+def _joined(ops: list[str], operands: list[ir.Expr]) -> ir.Expr:
+    """`operands[0] ops[0] operands[1] ...` (left to right) with its constant start folded,
+    as a left-deep tree of the same operations would fold: a Const, a Binary or a Chain.
+    A first operand that is itself a chain of the same level (`(a + b) + c`) is taken in,
+    so both ways of writing a left-associative chain give the same IR."""
+    first, level = operands[0], _LEVEL.get(ops[0])
+    if isinstance(first, ir.Binary) and level is not None and _LEVEL.get(first.op) == level:
+        ops, operands = [first.op, *ops], [first.left, first.right, *operands[1:]]
+    elif isinstance(first, ir.Chain) and level is not None and _LEVEL[first.ops[0]] == level:
+        ops, operands = [*first.ops, *ops], [*first.operands, *operands[1:]]
+    value = operands[0]
+    taken = 1
+    while taken < len(operands) and isinstance(value, ir.Const):
+        right = operands[taken]
+        if not isinstance(right, ir.Const):
+            break
+        op = ops[taken - 1]
+        value = ir.Const(evaluate.binary(op, value.value, right.value), op in _TRUTH_OPS)
+        taken += 1
+    if taken > 1:
+        ops, operands = ops[taken - 1 :], [value, *operands[taken:]]
+    if len(operands) == 1:
+        return operands[0]
+    if len(operands) == 2:
+        return ir.Binary(ops[0], operands[0], operands[1])
+    return ir.Chain(tuple(ops), tuple(operands))

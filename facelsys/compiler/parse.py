@@ -3,6 +3,14 @@
 The grammar is `grammar/flsys.lark`, installed as package data `facelsys.grammar`, parsed with
 Lark's LALR parser in strict mode (no conflicts allowed) with positions on every node. On a
 syntax error the parser skips ahead and goes on, so several errors are reported at once.
+
+Depth. Lark's LALR parser keeps its stack in a list and the AST is built without recursion
+(`Transformer_NonRecursive`), so any nesting parses; a chain of one precedence level
+(`a + b + c`, `x or y or z`) becomes one `ast.Chain` node, however long. Then the nesting is
+measured (iteratively) against `facelsys.limits.MAX_EXPRESSION_DEPTH` and
+`MAX_OPERATOR_DEPTH`, and deeper nesting is a located `FlsysDepthError`: every later pass
+(checker, lowering, printer, evaluation, prediction, JSON) recurses once per level, and may,
+since no tree it is given is deeper than that.
 """
 
 from __future__ import annotations
@@ -21,13 +29,16 @@ from pathlib import Path
 from typing import Any
 
 import lark
-from lark import Lark, Token, Transformer, Tree, v_args
+from lark import Lark, Token, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 from lark.lexer import PatternStr
+from lark.visitors import Transformer_NonRecursive
 
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import (
     CompileError,
+    FlsysDepthError,
+    FlsysError,
     FlsysSyntaxError,
     FlsysWarning,
     Span,
@@ -36,6 +47,7 @@ from facelsys.compiler.diagnostics import (
 from facelsys.errors import FacelsysError
 from facelsys.io._files import open_input, read_limited
 from facelsys.io.atomic import atomic_write
+from facelsys.limits import MAX_EXPRESSION_DEPTH, MAX_OPERATOR_DEPTH
 
 MAX_SYNTAX_ERRORS = 10
 
@@ -302,7 +314,95 @@ def parse(text: str, file: str = "<string>") -> ast.Module:
     except UnexpectedInput:
         raise CompileError(_errors_by_statement(source, file), {file: text}) from None
     module = _Builder(file).transform(tree)
+    too_deep = _too_deep(module)
+    if too_deep:
+        raise CompileError(too_deep, {file: text})
     return dataclasses.replace(module, warnings=tuple(_colour_comments(module, text)))
+
+
+def _expression_children(e: ast.Expr) -> tuple[ast.Expr, ...]:
+    if isinstance(e, ast.Unary):
+        return (e.operand,)
+    if isinstance(e, ast.Binary):
+        return (e.left, e.right)
+    if isinstance(e, ast.Chain):
+        return e.operands
+    if isinstance(e, ast.Call):
+        return e.args
+    return ()
+
+
+def _statement_parts(s: ast.Statement) -> tuple[list[ast.Expr], list[ast.Action | ast.SchemeCall]]:
+    """The expressions directly in a statement, and its top-level operators (or scheme
+    calls, whose outputs are like an operator's)."""
+    if isinstance(s, ast.SeedShape):
+        return list(s.args), []
+    if isinstance(s, ast.Paint):
+        return [*s.label.args, *([s.where] if s.where is not None else [])], []
+    if isinstance(s, ast.ParamDecl):
+        return [e for e in (s.value, s.low, s.high) if e is not None], []
+    if isinstance(s, ast.Rule):
+        guard = [s.guard] if s.guard is not None else []
+        return guard, [a.action for a in s.alternatives]
+    if isinstance(s, ast.Step):
+        return [], [item for item in s.items if isinstance(item, ast.SchemeCall)]
+    return [], []
+
+
+def _too_deep(module: ast.Module) -> list[FlsysError]:
+    """A located error for each statement nested deeper than the limits allow (a place in
+    it that is too deep, one for expressions and one for operators), found without
+    recursion."""
+    errors: list[FlsysError] = []
+    for statement in module.statements:
+        roots, actions = _statement_parts(statement)
+        deep_expression: ast.Expr | None = None
+        deep_action: ast.Action | None = None
+        operators: list[tuple[ast.Action | ast.SchemeCall, int]] = [(a, 1) for a in actions]
+        while operators:
+            action, level = operators.pop()
+            if level > MAX_OPERATOR_DEPTH and isinstance(action, ast.Action):
+                deep_action = deep_action or action
+                continue
+            roots += [arg.value for arg in action.args]
+            for out in action.outputs:
+                target = out.target
+                if isinstance(target, ast.Action):
+                    operators.append((target, level + 1))
+                elif isinstance(target, ast.LabelList):
+                    roots += [e for ref in target.labels for e in ref.args]
+                else:
+                    roots += list(target.args)
+        stack = [(e, 1) for e in roots]
+        while stack and deep_expression is None:
+            e, level = stack.pop()
+            if level > MAX_EXPRESSION_DEPTH:
+                deep_expression = e
+                break
+            stack += [(child, level + 1) for child in _expression_children(e)]
+        if deep_action is not None:
+            errors.append(
+                FlsysDepthError(
+                    f"operators nested deeper than {MAX_OPERATOR_DEPTH} levels",
+                    deep_action.name_span,
+                    "nested operators all run in one generation: give the inner faces a "
+                    "label and rewrite them with a rule of that label, a generation later",
+                )
+            )
+        if deep_expression is not None:
+            at = deep_expression.span
+            errors.append(
+                FlsysDepthError(
+                    f"expression nested deeper than {MAX_EXPRESSION_DEPTH} levels",
+                    Span(at.file, at.line, at.column, at.line, at.column + 1),
+                    "each 'not', '-', '^', function call or bracketed operation inside "
+                    "another is a level (a chain like a + b + c or x or y or z is one): "
+                    "simplify it, or compute a constant part in a param",
+                )
+            )
+        if len(errors) >= MAX_SYNTAX_ERRORS:
+            break
+    return errors
 
 
 # Right after a label's name, '#' then letters and digits up to the next space: a colour meant
@@ -381,8 +481,8 @@ def _errors_by_statement(text: str, file: str) -> list[FlsysSyntaxError]:
 
 
 @v_args(meta=True)
-class _Builder(Transformer):
-    """Lark tree -> AST, one method per grammar rule."""
+class _Builder(Transformer_NonRecursive):
+    """Lark tree -> AST, one method per grammar rule, bottom-up without recursion."""
 
     def __init__(self, file: str) -> None:
         super().__init__()
@@ -397,12 +497,15 @@ class _Builder(Transformer):
     def _token_span(self, token: Token) -> Span:
         return Span(self.file, token.line, token.column, token.end_line, token.end_column)
 
+    def _chain(self, meta: Any, ops: list[str], operands: list[Any]) -> ast.Expr:
+        """`a op b` as a Binary; `a op b op c ...` (left-associative) as one Chain."""
+        if len(operands) == 2:
+            return ast.Binary(ops[0], operands[0], operands[1], self._span(meta))
+        return ast.Chain(tuple(ops), tuple(operands), self._span(meta))
+
     def _fold(self, meta: Any, children: list[Any]) -> ast.Expr:
-        """Left-fold `a op b op c` (sum, product, comparison)."""
-        result = children[0]
-        for op, right in zip(children[1::2], children[2::2], strict=True):
-            result = ast.Binary(str(op), result, right, self._span(meta))
-        return result
+        """`a op b op c` (sum, product, comparison): operands with operator tokens between."""
+        return self._chain(meta, [str(op) for op in children[1::2]], children[0::2])
 
     # -- module --------------------------------------------------------------------------
     def start(self, meta: Any, children: list[Any]) -> ast.Module:
@@ -568,16 +671,10 @@ class _Builder(Transformer):
 
     # -- expressions ---------------------------------------------------------------------
     def or_expr(self, meta: Any, children: list[Any]) -> ast.Expr:
-        result = children[0]
-        for right in children[1:]:
-            result = ast.Binary("or", result, right, self._span(meta))
-        return result
+        return self._chain(meta, ["or"] * (len(children) - 1), children)
 
     def and_expr(self, meta: Any, children: list[Any]) -> ast.Expr:
-        result = children[0]
-        for right in children[1:]:
-            result = ast.Binary("and", result, right, self._span(meta))
-        return result
+        return self._chain(meta, ["and"] * (len(children) - 1), children)
 
     def not_(self, meta: Any, children: list[Any]) -> ast.Expr:
         return ast.Unary("not", children[0], self._span(meta))

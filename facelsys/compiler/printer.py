@@ -139,4 +139,9 @@ def _expr(e: ir.Expr, labels) -> str:
         )
     if isinstance(e, ir.Binary):
         return f"({_expr(e.left, labels)} {e.op} {_expr(e.right, labels)})"
+    if isinstance(e, ir.Chain):  # flat, so it reads back as one chain
+        parts = [_expr(e.operands[0], labels)]
+        for op, operand in zip(e.ops, e.operands[1:], strict=True):
+            parts += [op, _expr(operand, labels)]
+        return f"({' '.join(parts)})"
     raise AssertionError(e)  # pragma: no cover

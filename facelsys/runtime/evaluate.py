@@ -11,6 +11,10 @@ Every part of an expression must be a finite real number for every face it is ev
 operation and its operands, never nan or inf passed on. Underflow is not an error (1e-200 ^ 2
 is 0). The checker reports such a part when it is constant; otherwise the run stops where it
 happens, naming what was evaluated and for how many faces.
+
+Evaluation recurses once per level of an expression, which the parser keeps to at most
+`facelsys.limits.MAX_EXPRESSION_DEPTH`; a chain (`ir.Chain`, `a + b + c ...`) is a loop, so
+a painted block's 1,000-term `or` is one level.
 """
 
 from __future__ import annotations
@@ -270,16 +274,12 @@ def _eval(e: ir.Expr, ctx: FaceContext) -> np.ndarray | float:
         return np.negative(value) if e.op == "-" else np.logical_not(value).astype(np.float64)
     if isinstance(e, ir.Binary):
         left = _eval(e.left, ctx)
-        right = _eval(e.right, ctx)
-        if e.op == "and":
-            return np.logical_and(left, right).astype(np.float64)
-        if e.op == "or":
-            return np.logical_or(left, right).astype(np.float64)
-        if e.op in _TRUTH:
-            return _BINARY[e.op](left, right).astype(np.float64)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            out = _BINARY[e.op](left, right)
-        return _finite(out, e.op, (left, right), ctx)
+        return _binary(e.op, left, _eval(e.right, ctx), ctx)
+    if isinstance(e, ir.Chain):  # left to right, one operation at a time, in a loop
+        value = _eval(e.operands[0], ctx)
+        for op, operand in zip(e.ops, e.operands[1:], strict=True):
+            value = _binary(op, value, _eval(operand, ctx), ctx)
+        return value
     if isinstance(e, ir.Func):
         args = [_eval(a, ctx) for a in e.args]
         if e.name in ("min", "max"):
@@ -299,6 +299,20 @@ def _eval(e: ir.Expr, ctx: FaceContext) -> np.ndarray | float:
         count = np.add.reduceat(hits.astype(np.int64), offsets[:-1]) if len(ctx) else hits[:0]
         return (count > 0).astype(np.float64) if e.kind == "any" else count.astype(np.float64)
     raise AssertionError(e)  # pragma: no cover
+
+
+def _binary(
+    op: str, left: np.ndarray | float, right: np.ndarray | float, ctx: FaceContext
+) -> np.ndarray | float:
+    if op == "and":
+        return np.logical_and(left, right).astype(np.float64)
+    if op == "or":
+        return np.logical_or(left, right).astype(np.float64)
+    if op in _TRUTH:
+        return _BINARY[op](left, right).astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        out = _BINARY[op](left, right)
+    return _finite(out, op, (left, right), ctx)
 
 
 def _query(name: str, ctx: FaceContext) -> np.ndarray | float:

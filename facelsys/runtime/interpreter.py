@@ -25,7 +25,7 @@ import numpy as np
 
 from facelsys.compiler import ir
 from facelsys.errors import FacelsysError
-from facelsys.limits import DEFAULT_MAX_FACES
+from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.hashing import uniform
 from facelsys.runtime.labelling import modulus_labels, random_phase
@@ -133,8 +133,12 @@ class Interpreter:
         check: Callable[[int, PolyMesh], None] | None = None,
         first: int = 1,
     ) -> PolyMesh:
-        """Generations `first`..`generations` (1-based) on `mesh`."""
+        """Generations `first`..`generations` (1-based) on `mesh`. A generation that
+        rewrites nothing, where every later one must do the same (see `_repeats_from`),
+        ends the run early: the rest would leave the mesh as it is."""
+        repeats_from = _repeats_from(self.program)
         for generation in range(first, generations + 1):
+            before = mesh
             for step in self.program.steps_of(generation):
                 if isinstance(step, ir.RulesPass):
                     mesh = self.rules_pass(mesh, generation)
@@ -144,6 +148,10 @@ class Interpreter:
                 check(generation, mesh)
             if progress is not None:
                 progress(generation, generations, mesh)
+            if repeats_from is not None and generation >= repeats_from and mesh is before:
+                if progress is not None and generation < generations:
+                    progress(generations, generations, mesh)
+                break
         return mesh
 
     def finish(self, mesh: PolyMesh, generations: int | None = None) -> PolyMesh:
@@ -407,6 +415,19 @@ class Interpreter:
                 args[faces[chosen], a] = evaluate(expr, ctx.subset(chosen), what(choice, a))
 
 
+def _repeats_from(program: ir.Program) -> int | None:
+    """The generation from which one that rewrites nothing (no rule applies, no scheme) is
+    followed by more of the same: past the last `at` step, when no guard reads `gen` or
+    `rand()` (whose draws differ by generation); None when guards read them."""
+    stack = [rule.guard for rule in program.rules if rule.guard is not None]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, ir.Rand) or (isinstance(e, ir.Query) and e.name == "gen"):
+            return None
+        stack += ir.children(e)
+    return max((g for g, _ in program.at), default=0) + 1
+
+
 class BudgetError(FacelsysError, ValueError):
     """A run the prediction says would exceed its face budget; refused before it starts."""
 
@@ -423,8 +444,10 @@ def _prepared(
 
     program = compile_file(path, params).program
     last = program.generations if last is None else last
-    if isinstance(last, bool) or not isinstance(last, int) or last < 0:
-        raise ValueError(f"generations must be a whole number, 0 or more, got {last!r}")
+    if isinstance(last, bool) or not isinstance(last, int) or not 0 <= last <= MAX_GENERATIONS:
+        raise ValueError(
+            f"generations must be a whole number from 0 to {MAX_GENERATIONS:,}, got {last!r}"
+        )
     interpreter = Interpreter(program, seed)
     mesh = interpreter.start(Path(path).parent, max_faces, knob="max_faces=")
     if max_faces is not None:
@@ -541,6 +564,8 @@ def budget_error(prediction: Prediction, max_faces: int, knob: str = "--max-face
                 f"generation {row.generation} would have up to {row.faces_max:,.0f} faces, over "
                 f"the budget of {max_faces:,} ({knob} raises it); the largest labels: {biggest}"
             )
+    if prediction.unpredicted:
+        return f"{prediction.unpredicted}: refused before anything is built"
     return None
 
 

@@ -17,6 +17,17 @@ follow when labels differ. Where the census cannot be exact, a deterministic pro
 counted on its real connectivity instead: the kernels run on the seed step by step while the
 next step's exactly known size stays within `SIMULATE_FACES` (and the face budget), then the
 census takes over from the real mesh.
+
+Work. What one parent face's operator makes (nested operators included) is worked out once
+per (operator node, parent group, role place i and n, generation) and reused, so nesting costs
+in proportion to the program's size, not to the faces it makes (15 levels of `sides:` make
+4^15 faces per face). A generation whose counts equal the one before, in a program that
+reads no `gen` and has no `at` steps left, repeats for ever: its row is copied to the end.
+With a face budget, the prediction stops after the first generation over it. All of the
+counting together may do `facelsys.limits.MAX_PREDICTION_WORK` units (a group of faces sent
+through a rule or a scheme, a role face labelled); past it the prediction stops at that
+generation (`Prediction.unpredicted`), which a budget check refuses as over the budget. So
+is a run of more than `MAX_SCHEME_STEPS` global scheme applications, not counted at all.
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ import numpy as np
 
 from facelsys.compiler import ir
 from facelsys.errors import FacelsysError
+from facelsys.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS
 from facelsys.runtime import census
 from facelsys.runtime.evaluate import ExpressionError, binary, function, literal, unary
 from facelsys.runtime.mesh import PolyMesh
@@ -75,6 +87,9 @@ class Prediction:
     expected_known: bool = True  # False: a guard could not be decided; only max faces holds
     topology_until: int = 0  # generations up to this one were counted on the real mesh
     bounded: bool = True  # False: max faces rests on estimated degrees or labels, no bound
+    # Why the rows stop short, when the run is too much to count or to run ("generation 9
+    # is more than the prediction can count ..."), or "": a budget check refuses it.
+    unpredicted: str = ""
 
     def to_dict(self) -> dict:
         return {
@@ -84,6 +99,7 @@ class Prediction:
             "expected_known": self.expected_known,
             "topology_until": self.topology_until,
             "bounded": self.bounded,
+            "unpredicted": self.unpredicted or None,
             "generations": [row.__dict__ for row in self.rows],
         }
 
@@ -127,6 +143,10 @@ class _Site:
     parent: str = ""
 
 
+class _TooMuchWork(Exception):
+    """The counting went past `MAX_PREDICTION_WORK` units."""
+
+
 class _Predictor:
     def __init__(self, program: ir.Program):
         self.program = program
@@ -135,6 +155,21 @@ class _Predictor:
         self.needs_topology = False  # the census could not follow a scheme exactly
         self.estimated = False  # ... so degrees or labels are estimates: max faces no bound
         self.deterministic = _deterministic(program)
+        self.arity = max((label.arity for label in program.labels), default=0)
+        self.rules_of: dict[int, list[ir.Rule]] = defaultdict(list)  # by label, in order
+        for rule in program.rules:
+            self.rules_of[rule.label].append(rule)
+        self.work = 0  # units of counting done (see `spend`)
+        # What one parent face's operator makes, by where it is applied (see `made`); for
+        # one generation at a time.
+        self.made_by: dict[tuple, Counts] = {}
+        self.made_generation: float | None = None
+
+    def spend(self, units: int) -> None:
+        """Count `units` of work; `_TooMuchWork` past the limit."""
+        self.work += units
+        if self.work > MAX_PREDICTION_WORK:
+            raise _TooMuchWork
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -167,6 +202,12 @@ class _Predictor:
             if a is None or b is None:
                 return None
             return binary(e.op, a, b)
+        if isinstance(e, ir.Chain):  # left to right, each part evaluated as the run does
+            a = self.static(e.operands[0], env)
+            for op, operand in zip(e.ops, e.operands[1:], strict=True):
+                b = self.static(operand, env)
+                a = None if a is None or b is None else binary(op, a, b)
+            return a
         if isinstance(e, ir.Func):
             values = [self.static(a, env) for a in e.args]
             if any(v is None for v in values):
@@ -205,6 +246,7 @@ class _Predictor:
         out = Counts(vertices=counts.vertices)
         gains: set[int | None] = set()
         made: dict[int, float] = defaultdict(float)  # valences of the new vertices
+        self.spend(len(counts.groups))
         for (label, args, degree), count in counts.groups.items():
             env = {"args": args, "gen": float(generation), "degree": float(degree)}
             rule = self.choose(label, env, count)
@@ -293,7 +335,9 @@ class _Predictor:
             )
             self.needs_topology = self.estimated = True
         out = Counts(vertices=made.vertices, valence=made.valence)
+        self.spend(len(counts.groups) + len(made.shared))
         for (label, args, n), count in counts.groups.items():
+            self.spend(len(made.per_face.get(n, ())))
             for role, degree, per, i in made.per_face.get(n, ()):
                 env = {"args": args, "i": float(i), "n": float(n), "degree": float(degree), **gen}
                 site = _Site(
@@ -345,7 +389,7 @@ class _Predictor:
         """The rules a face of this group may take (guards that hold or cannot be decided,
         up to the first that surely holds), and whether it may be left as it is."""
         rules = []
-        for rule in self.program.rules_for(label):
+        for rule in self.rules_of.get(label, ()):
             verdict = None if rule.guard is None else self.guard(rule, env, count)
             if rule.guard is None or verdict:
                 return [*rules, rule], False
@@ -354,7 +398,7 @@ class _Predictor:
         return rules, True
 
     def choose(self, label: int, env: dict, count: float = 0.0) -> ir.Rule | None:
-        for rule in self.program.rules_for(label):
+        for rule in self.rules_of.get(label, ()):
             if rule.guard is None:
                 return rule
             verdict = self.guard(rule, env, count)
@@ -370,6 +414,7 @@ class _Predictor:
 
     def guard(self, rule: ir.Rule, env: dict, count: float) -> float | None:
         assert rule.guard is not None
+        self.spend(1)
         parent = self.name((rule.label, env["args"], 0))
         site = _Site(f"rule at {rule.source}", int(env["gen"]), count, parent)
         return self.value(rule.guard, env, site, "its guard")
@@ -386,8 +431,33 @@ class _Predictor:
     ) -> None:
         """Add what `apply` makes of `count` faces of `parent` to `out`: expected counts, or
         with `bound` the most any run can make. `site` names the rule, for errors."""
+        made = self.made(apply, parent, count, env, bound, site or _Site("a rule", None, 0.0))
+        for group, number in made.groups.items():
+            out.groups[group] += count * number
+        out.vertices += count * made.vertices
+
+    def made(
+        self, apply: ir.Apply, parent: Group, count: float, env: dict, bound: bool, site: _Site
+    ) -> Counts:
+        """What `apply` makes of one face of `parent` (nested operators included), worked
+        out once per place: the operator node, the parent group, its i and n, the
+        generation; `count` (the faces there) is only for a message."""
+        generation = env.get("gen")
+        if generation != self.made_generation:
+            self.made_by.clear()
+            self.made_generation = generation
+        key = (id(apply), parent, env.get("i"), env.get("n"), generation, bound)
+        key += (site.text, site.faces > 0)  # what an error there says, and if it stops
+        known = self.made_by.get(key)
+        if known is None:
+            known = self.made_by[key] = self._made(apply, parent, count, env, bound, site)
+        return known
+
+    def _made(
+        self, apply: ir.Apply, parent: Group, count: float, env: dict, bound: bool, site: _Site
+    ) -> Counts:
         label, args, n = parent
-        site = site or _Site("a rule", None, 0.0)
+        out = Counts()
         spec = get_operator(apply.operator)
         constants = {
             name: expr.value
@@ -398,11 +468,12 @@ class _Predictor:
             if not isinstance(expr, ir.Const):
                 self.value(expr, env, site, f"{apply.operator}'s parameter '{name}'")
         recipe = spec.recipe_for(constants)
-        out.vertices += count * recipe.new_vertices(n)
+        out.vertices += recipe.new_vertices(n)
         outputs = dict(apply.outputs)
         for template in recipe.faces:
             degree = len(template.corners) if template.per_corner else n
             indices = range(n) if template.per_corner else (0,)
+            self.spend(len(indices))
             output = outputs.get(template.role)
             role_site = dataclasses.replace(
                 site, text=f"{site.text}, role '{template.role}'", faces=count
@@ -412,7 +483,7 @@ class _Predictor:
                 # bounds every draw.
                 made = self.most_by_start(output, degree, n, indices, env, role_site)
                 for group, number in made.items():
-                    out.groups[group] += count * number
+                    out.groups[group] += number
                 continue
             for i in indices:
                 # A role face's own degree; i and n: its place on the parent, and the parent's.
@@ -423,9 +494,13 @@ class _Predictor:
                     if isinstance(group, ir.Apply):
                         child = (label, args, degree)
                         nested = dataclasses.replace(role_site, faces=count * share)
-                        self.apply(group, child, count * share, role_env, out, bound, nested)
+                        inner = self.made(group, child, count * share, role_env, bound, nested)
+                        for made_group, number in inner.groups.items():
+                            out.groups[made_group] += share * number
+                        out.vertices += share * inner.vertices
                     else:
-                        out.groups[group] += count * share
+                        out.groups[group] += share
+        return out
 
     def most_by_start(
         self,
@@ -439,6 +514,7 @@ class _Predictor:
         """Per group, the most role faces of one parent it gets over the modulus's starts."""
         m = len(output.labels)
         most: dict[Group, float] = defaultdict(float)
+        self.spend(m * len(indices))
         for start in range(m):
             made: dict[Group, float] = defaultdict(float)
             for i in indices:
@@ -493,8 +569,7 @@ class _Predictor:
                 unknown="a label argument reads geometry; its value is taken as 0",
             )
             values.append(0.0 if v is None else v)
-        arity = max((lab.arity for lab in self.program.labels), default=0)
-        values += [0.0] * (arity - len(values))
+        values += [0.0] * (self.arity - len(values))
         return (out.label, tuple(values), degree)
 
 
@@ -520,12 +595,7 @@ def _reads_parent(output) -> set[str]:
             reads.add("label")
         elif isinstance(e, ir.Query) and e.name == "n":
             reads.add("n")
-        elif isinstance(e, ir.Unary):
-            stack.append(e.operand)
-        elif isinstance(e, ir.Binary):
-            stack += [e.left, e.right]
-        elif isinstance(e, ir.Func):
-            stack += list(e.args)
+        stack += ir.children(e)
     return reads
 
 
@@ -588,16 +658,34 @@ def predict(
     generations: int | None = None,
     max_faces: float | None = None,
 ) -> Prediction:
-    """Predicted counts for generations 0..N of `program` started from the painted `seed`.
+    """Predicted counts for generations 0..N of `program` started from the painted `seed`
+    (N at most `MAX_GENERATIONS`; a `ValueError` past it).
 
     The census alone first; when it cannot follow a scheme exactly and the program is
     deterministic, again counting on the real connectivity while it stays small: never a
-    step past `SIMULATE_FACES` faces or `max_faces`, so a budget check allocates no more."""
-    prediction, needs_topology = _predict(program, seed, generations, None)
+    step past `SIMULATE_FACES` faces or `max_faces`, so a budget check allocates no more.
+    With `max_faces`, the rows end at the first generation whose max faces is over it (what
+    comes after is refused anyway). A generation too much work to count ends the rows
+    before it, named by `unpredicted`."""
+    if generations is not None and not 0 <= generations <= MAX_GENERATIONS:
+        raise ValueError(f"{generations} generations: from 0 to {MAX_GENERATIONS:,}")
+    steps = scheme_steps(program, program.generations if generations is None else generations)
+    if steps > MAX_SCHEME_STEPS:
+        reason = (
+            f"the run would apply global schemes {steps:,} times, more than the "
+            f"{MAX_SCHEME_STEPS:,} a run may (each generation's scheme steps, times their "
+            "'times', and the finally steps)"
+        )
+        counts = initial_counts(seed)
+        names = [label.name for label in program.labels]
+        euler = seed.n_vertices - seed.n_edges + seed.n_faces
+        row = _row(0, counts, counts, euler, names, seed)
+        return Prediction((row,), False, (reason,), unpredicted=reason)
+    prediction, needs_topology = _predict(program, seed, generations, None, max_faces)
     if prediction.exact or not needs_topology or not _deterministic(program):
         return prediction
     cap = SIMULATE_FACES if max_faces is None else min(SIMULATE_FACES, max_faces)
-    return _predict(program, seed, generations, cap)[0]
+    return _predict(program, seed, generations, cap, max_faces)[0]
 
 
 def _random_start(output: object) -> bool:
@@ -615,14 +703,7 @@ def _deterministic(program: ir.Program) -> bool:
         return _random_start(output)
 
     def random(e) -> bool:
-        if isinstance(e, ir.Rand):
-            return True
-        children = {
-            ir.Unary: lambda: (e.operand,),
-            ir.Binary: lambda: (e.left, e.right),
-            ir.Func: lambda: e.args,
-        }.get(type(e), tuple)()
-        return any(random(c) for c in children)
+        return isinstance(e, ir.Rand) or any(random(c) for c in ir.children(e))
 
     steps = [*program.each, *(s for _, items in program.at for s in items), *program.final]
     return all(
@@ -656,25 +737,29 @@ class _Topology:
         mesh = self.mesh
         assert mesh is not None
         now = initial_counts(mesh)
-        if isinstance(step, ir.RulesPass):
-            size = self.sizer.rules_pass(now, generation, bound=True).faces
-        else:
-            size = self.sizer.scheme(now, step, generation=generation).faces
         try:
+            if isinstance(step, ir.RulesPass):
+                size = self.sizer.rules_pass(now, generation, bound=True).faces
+            else:
+                size = self.sizer.scheme(now, step, generation=generation).faces
             if size > self.cap:
                 raise OverflowError
             if isinstance(step, ir.RulesPass):
                 self.mesh = self.interpreter.rules_pass(mesh, generation)
             else:
                 self.mesh = self.interpreter.scheme(mesh, step, generation)
-        except (OverflowError, FacelsysError):
+        except (OverflowError, FacelsysError, _TooMuchWork):
             self.mesh = None
             return None
         return initial_counts(self.mesh)
 
 
 def _predict(
-    program: ir.Program, seed: PolyMesh, generations: int | None, cap: float | None
+    program: ir.Program,
+    seed: PolyMesh,
+    generations: int | None,
+    cap: float | None,
+    max_faces: float | None = None,
 ) -> tuple[Prediction, bool]:
     generations = program.generations if generations is None else generations
     predictor = _Predictor(program)
@@ -685,6 +770,8 @@ def _predict(
     names = [label.name for label in program.labels]
     rows = [_row(0, expected, bound, euler, names, seed)]
     topology_until = 0
+    # From which generation on every generation does the same to the same counts.
+    repeats_from = None if _reads_gen(program) else max((g for g, _ in program.at), default=0) + 1
 
     def run(step, generation: int) -> None:
         """Counts through one step (schemes once per `times`)."""
@@ -704,11 +791,24 @@ def _predict(
             expected = predictor.scheme(expected, one, generation=generation)
             bound = predictor.scheme(bound, one, bound=True, generation=generation)
 
-    overflow = False
+    stopped = False  # before the last generation: past 1.8e308, over max_faces, or work
+    unpredicted = ""
     for generation in range(1, generations + 1):
-        with np.errstate(over="ignore", invalid="ignore"):  # counts past 1.8e308: see below
-            for step in program.steps_of(generation):
-                run(step, generation)
+        before = (expected, bound)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # counts past 1.8e308: below
+                for step in program.steps_of(generation):
+                    run(step, generation)
+        except _TooMuchWork:
+            unpredicted = (
+                f"generation {generation} is more than the prediction can count (over "
+                f"{MAX_PREDICTION_WORK:,} steps of counting, each a group of faces of one "
+                "label, label arguments and degree through a rule or scheme, or a role face "
+                "labelled), so the face budget cannot be checked"
+            )
+            predictor.note(unpredicted)
+            stopped = True
+            break
         if topology is not None and topology.mesh is not None:
             topology_until = generation
         rows.append(_row(generation, expected, bound, euler, names, seed))
@@ -717,16 +817,41 @@ def _predict(
                 f"generation {generation} has more faces than a number can count (beyond "
                 "1.8e308): the prediction stops there"
             )
-            overflow = True
+            stopped = True
             break
-    after_finally = bool(program.final) and not overflow
+        if max_faces is not None and rows[-1].faces_max > max_faces:
+            stopped = generation < generations
+            break
+        if (
+            repeats_from is not None
+            and generation >= repeats_from
+            and (topology is None or topology.mesh is None)
+            and _same(before, (expected, bound))
+        ):
+            # Nothing changed, and the next generation does the same as this one did.
+            rows += [
+                dataclasses.replace(rows[-1], generation=g)
+                for g in range(generation + 1, generations + 1)
+            ]
+            break
+    after_finally = bool(program.final) and not stopped
     if after_finally:
-        for step in program.final:
-            run(step, generations + 1)
-        last = rows[-1].generation
-        rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
-        if topology_until and (topology is None or topology.mesh is None):
-            topology_until = min(topology_until, last - 1)  # finally ran on the census
+        try:
+            for step in program.final:
+                run(step, generations + 1)
+        except _TooMuchWork:
+            unpredicted = (
+                f"the finally steps are more than the prediction can count (over "
+                f"{MAX_PREDICTION_WORK:,} steps of counting), so the face budget cannot be "
+                "checked"
+            )
+            predictor.note(unpredicted)
+            after_finally = False
+        else:
+            last = rows[-1].generation
+            rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
+            if topology_until and (topology is None or topology.mesh is None):
+                topology_until = min(topology_until, last - 1)  # finally ran on the census
     if any(len(rule.alternatives) > 1 for rule in program.rules):
         predictor.note(
             "stochastic alternatives: faces are expected counts"
@@ -740,8 +865,55 @@ def _predict(
         expected_known=not predictor.guessed,
         topology_until=topology_until,
         bounded=not predictor.estimated,
+        unpredicted=unpredicted,
     )
     return prediction, predictor.needs_topology
+
+
+def scheme_steps(program: ir.Program, generations: int) -> int:
+    """How many global scheme applications a run of `generations` does (each `times`)."""
+    each = sum(s.times for s in program.each if isinstance(s, ir.Scheme))
+    at = sum(
+        s.times
+        for g, items in program.at
+        if g <= generations
+        for s in items
+        if isinstance(s, ir.Scheme)
+    )
+    return generations * each + at + sum(s.times for s in program.final)
+
+
+def _same(a: tuple[Counts, Counts], b: tuple[Counts, Counts]) -> bool:
+    return all(
+        x.vertices == y.vertices and x.valence == y.valence and dict(x.groups) == dict(y.groups)
+        for x, y in zip(a, b, strict=True)
+    )
+
+
+def _reads_gen(program: ir.Program) -> bool:
+    """Whether any expression of the rules or steps reads `gen` (so a generation may do
+    other than the one before it did)."""
+    stack: list = []
+    applies = [a.apply for rule in program.rules for a in rule.alternatives]
+    stack += [rule.guard for rule in program.rules if rule.guard is not None]
+    steps = [*program.each, *(s for _, items in program.at for s in items), *program.final]
+    schemes = [s for s in steps if isinstance(s, ir.Scheme)]
+    stack += [e for s in schemes for _, e in s.args]
+    outputs = [o for s in schemes for _, o in s.outputs]
+    while applies:
+        apply = applies.pop()
+        stack += [e for _, e in apply.args]
+        outputs += [o for _, o in apply.outputs]
+        applies += [o for _, o in apply.outputs if isinstance(o, ir.Apply)]
+    for output in outputs:
+        labels = output.labels if isinstance(output, ir.Modulus) else (output,)
+        stack += [e for label in labels if isinstance(label, ir.LabelOut) for e in label.args]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, ir.Query) and e.name == "gen":
+            return True
+        stack += ir.children(e)
+    return False
 
 
 def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> GenerationCounts:

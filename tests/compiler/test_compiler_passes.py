@@ -99,9 +99,9 @@ def test_parse_builds_typed_nodes_with_spans() -> None:
 def test_parse_expression_precedence_and_folding_shape() -> None:
     [param] = parse("param x = 1 - 2 - 3 * -4 ^ 2\n").statements
     value = param.value
-    # (1 - 2) - (3 * (-(4 ^ 2))): left-assoc sums, unary minus above '^' on the right
-    assert value.op == "-" and value.left.op == "-"
-    product = value.right
+    # 1 - 2 - (3 * (-(4 ^ 2))): one left-assoc chain, unary minus above '^' on the right
+    assert isinstance(value, ast.Chain) and value.ops == ("-", "-")
+    product = value.operands[2]
     assert product.op == "*" and isinstance(product.right, ast.Unary)
     assert product.right.operand.op == "^"
     [paint] = parse("paint A where not a > 1 and b < 2 or any neighbour is B\n").statements
@@ -399,11 +399,11 @@ def test_lower_resolves_names_and_queries() -> None:
                  ir.Binary("<", ir.Rand(1), ir.Const(0.5))),
     )  # fmt: skip
     rule = program.rules[0]
-    assert rule.guard == ir.Binary(
-        "and",
-        ir.Binary("and", ir.Neighbours("any", 1),
-                  ir.Binary(">=", ir.Neighbours("count", 0), ir.Const(1.0))),
-        ir.Binary("<", ir.Query("gen"), ir.Const(2.0)),
+    assert rule.guard == ir.Chain(
+        ("and", "and"),
+        (ir.Neighbours("any", 1),
+         ir.Binary(">=", ir.Neighbours("count", 0), ir.Const(1.0)),
+         ir.Binary("<", ir.Query("gen"), ir.Const(2.0))),
     )  # fmt: skip
     apply = rule.alternatives[0].apply
     assert apply.args == (
