@@ -467,9 +467,12 @@ def _generation_count(text: str) -> int:
 def _generation_range(text: str) -> tuple[int, int]:
     low, sep, high = text.partition("..")
     try:
-        return (int(low), int(high)) if sep else (0, int(low))
+        first, last = (int(low), int(high)) if sep else (0, int(low))
     except ValueError:
         raise ValueError(f"--gens {text!r}: write A..B, e.g. 0..5") from None
+    if last > MAX_GENERATIONS:
+        raise ValueError(f"--gens {text}: at most {MAX_GENERATIONS:,} generations")
+    return first, last
 
 
 def _cmd_family(args: argparse.Namespace) -> int:

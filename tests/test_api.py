@@ -134,3 +134,27 @@ def test_generation_counts_are_bounded(capsys: pytest.CaptureFixture[str]) -> No
         main(["run", str(SPIKY), "-n", "1000000000", "-o", "x.ply"])
     assert exit_info.value.code == 2
     assert "at most 1,000" in capsys.readouterr().err
+
+
+def test_generate_gives_the_cli_diagnosis_of_crossing_pits(tmp_path: Path) -> None:
+    rules = tmp_path / "pits.flsys"
+    rules.write_text("seed cube\nlabel A\nrule A -> extrude(height: -0.6 * size, scale: 0.6)\n")
+    with pytest.raises(facelsys.MeshValidityError) as error:
+        facelsys.generate(rules, generations=1)
+    text = str(error.value)
+    assert "pits.flsys:3" in text and "cross each other" in text and "clamp: true" in text
+    assert "inside-out)" not in text.replace("not because it is inside-out", "")
+    assert not error.value.report.ok
+
+
+def test_documented_errors_are_facelsys_errors(tmp_path: Path) -> None:
+    rules = tmp_path / "bad.flsys"
+    rules.write_text(
+        "seed cube\nlabel A\nlabel C(k)\nrule A -> extrude { sides: C((i - 2) ^ 0.5) }\n"
+    )
+    with pytest.raises(facelsys.FacelsysError):
+        facelsys.generate(rules)
+    with pytest.raises(facelsys.CompileError, match="nothere"):
+        facelsys.generate(tmp_path / "nothere.flsys")
+    assert issubclass(facelsys.ExpressionError, facelsys.FacelsysError)
+    assert issubclass(facelsys.ProgramRunError, facelsys.FacelsysError)

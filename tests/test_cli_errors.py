@@ -210,9 +210,19 @@ def test_ctrl_c_during_the_imports_exits_130_without_a_traceback() -> None:
 @pytest.mark.parametrize("delay", [0.15, 0.3, 0.6])
 def test_a_real_sigint_early_in_a_run_exits_130(tmp_path: Path, delay: float) -> None:
     process = subprocess.Popen(
-        [*FACELSYS, "run", str(EXAMPLES / "spiky-cube.flsys"), "-n", "7", "-q",
-         "-o", str(tmp_path / "out.ply")],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [
+            *FACELSYS,
+            "run",
+            str(EXAMPLES / "spiky-cube.flsys"),
+            "-n",
+            "7",
+            "-q",
+            "-o",
+            str(tmp_path / "out.ply"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )  # fmt: skip  (about 3 s of work: the signal lands in the imports or the first generations)
     time.sleep(delay)
     process.send_signal(signal.SIGINT)

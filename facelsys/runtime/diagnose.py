@@ -46,6 +46,8 @@ from facelsys.runtime.provenance import GENERATION, RULE
 from facelsys.runtime.validate import EXAMPLES_SHOWN, TOPOLOGY_CHECKS, Check, ValidationReport
 from facelsys.wording import plural
 
+# Coordinates beyond this make areas, volumes and the detector's products overflow.
+MEASURABLE = 1e100
 SEARCH_TRIANGLES = 60_000  # searched whole up to this many; in windows beyond
 WINDOWS = 4
 PAIRS_PER_TRIANGLE = 25  # candidate pairs a search may examine, per triangle searched
@@ -110,7 +112,9 @@ class Diagnosis:
     `cause`: "crossing" (the surface crosses itself: the volume's sign says nothing about
     orientation), "inside_out" (a complete search found no crossing: the faces point
     inward), "no_crossing_found" (a bounded search found none: inside-out, or crossing where
-    it did not look; the volume message says both), or "" (the failed checks' own words say
+    it did not look; the volume message says both), "unmeasurable" (coordinates so far out
+    that volumes and the search overflow: nothing is searched), or "" (the failed checks' own
+    words say
     it: the search did not run). `suffix` follows "the result is not a valid mesh" in the error
     line: the crossing's account, or ' (faces made by the rules at f:3, ...)'. `report` is the
     validator's report with the volume check reworded to match (and naming the crossing
@@ -149,6 +153,13 @@ def diagnose(
     plain = Diagnosis("", blame(program, mesh, report), report)
     if report.ok or not _volume_in_doubt(report):
         return plain
+    reach = float(np.abs(mesh.vertices).max()) if mesh.n_vertices else 0.0
+    if not reach < MEASURABLE:  # products of such coordinates overflow: nothing to search
+        suffix = (
+            f"{plain.suffix}: coordinates reach {reach:.3g}, too far out to measure (a height "
+            "or offset far beyond the shape's size?)"
+        )
+        return dataclasses.replace(plain, suffix=suffix, cause="unmeasurable")
     search = find_crossings(mesh, search_triangles)
     volume = report.check("volume")
     if len(search.pairs) == 0:
@@ -523,16 +534,26 @@ def _sign(e: ir.Expr) -> float | None:
         return None if inner is None else -inner
     if isinstance(e, ir.Func) and e.name in ("abs", "sqrt"):
         return None  # may be 0
-    if isinstance(e, ir.Binary) and e.op in ("*", "/", "+"):
-        left, right = _sign(e.left), _sign(e.right)
-        if left is None or right is None:
-            return None
-        if e.op == "+":
-            return left if left == right else None
+    if isinstance(e, ir.Binary):
+        return _sign_of(e.op, _sign(e.left), _sign(e.right))
+    if isinstance(e, ir.Chain):  # ((a op b) op c) ...
+        sign = _sign(e.operands[0])
+        for op, operand in zip(e.ops, e.operands[1:], strict=True):
+            sign = _sign_of(op, sign, _sign(operand))
+        return sign
+    return None
+
+
+def _sign_of(op: str, left: float | None, right: float | None) -> float | None:
+    """The sign of `left op right` from its operands' signs, when it is known."""
+    if left is None or right is None:
+        return None
+    if op in ("*", "/"):
         return left * right
-    if isinstance(e, ir.Binary) and e.op == "-":
-        left, right = _sign(e.left), _sign(e.right)
-        return left if left is not None and right == -left else None
+    if op == "+":
+        return left if left == right else None
+    if op == "-":
+        return left if right == -left else None
     return None
 
 
@@ -581,6 +602,12 @@ def _text(e: ir.Expr, labels: Sequence[ir.Label]) -> tuple[str, int]:
         if e.op == "not":
             return f"not {_wrap(e.operand, labels, _PRECEDENCE['not'])}", _PRECEDENCE["not"]
         return f"-{_wrap(e.operand, labels, _UNARY)}", _UNARY
+    if isinstance(e, ir.Chain):  # left-associative: each right operand binds tighter
+        level = _PRECEDENCE[e.ops[0]]
+        parts = [_wrap(e.operands[0], labels, level)]
+        for op, operand in zip(e.ops, e.operands[1:], strict=True):
+            parts.append(f"{op} {_wrap(operand, labels, level + 1)}")
+        return " ".join(parts), level
     if isinstance(e, ir.Binary):
         if e.op == "^":  # atom ^ unary
             return f"{_wrap(e.left, labels, _ATOM)} ^ {_wrap(e.right, labels, _UNARY)}", _POWER

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from facelsys.compiler import ir
-from facelsys.errors import FacelsysError
+from facelsys.errors import FacelsysError, MeshValidityError
 from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
+from facelsys.runtime.diagnose import diagnose
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.hashing import uniform
 from facelsys.runtime.labelling import modulus_labels, random_phase
@@ -35,19 +36,20 @@ from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
 from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import Prediction, predict
+from facelsys.runtime.provenance import GENERATION, RULE
 from facelsys.runtime.remesh import KERNELS
 from facelsys.runtime.remesh.result import SchemeResult
 from facelsys.runtime.seeds import seed_faces, seed_text
+from facelsys.runtime.validate import validate as validated
 
 # Faces from which a generation plans its rule applications on two threads.
 PARALLEL_PLAN_FACES = 100_000
 
-RULE, GENERATION = "rule", "generation"
 Progress = Callable[[int, int, PolyMesh], None]
 
 
 class ProgramRunError(FacelsysError):
-    """A program could not be run (a scheme without a kernel, a bad per-face value, ...)."""
+    """A program could not be run: an operator refused what a rule asked of its faces."""
 
 
 @dataclass(frozen=True)
@@ -457,11 +459,18 @@ def _prepared(
     return interpreter, mesh, last
 
 
-def _checked(mesh: PolyMesh, generation: int, validate: bool) -> PolyMesh:
+def _checked(program: ir.Program, mesh: PolyMesh, generation: int, validate: bool) -> PolyMesh:
+    """`mesh`, or MeshValidityError with the CLI's diagnosis (which rule, crossing faces)."""
     if validate:
-        from facelsys.runtime.validate import require_valid
-
-        require_valid(mesh, f"generation {generation}")
+        report = validated(mesh)
+        if not report.ok:
+            diagnosis = diagnose(program, mesh, report)
+            details = "\n".join(f"  {c.name}: {c.message}" for c in diagnosis.report.failures)
+            raise MeshValidityError(
+                f"generation {generation}: not a closed 2-manifold mesh{diagnosis.suffix}\n"
+                f"{details}",
+                diagnosis.report,
+            )
     return mesh
 
 
@@ -486,7 +495,7 @@ def family(
         if generation:
             mesh = interpreter.run(mesh, generation, first=generation)
         member = interpreter.finish(mesh, generation) if interpreter.program.final else mesh
-        members.append(_checked(member, generation, validate))
+        members.append(_checked(interpreter.program, member, generation, validate))
     return members
 
 
@@ -518,13 +527,16 @@ def generate(
         CompileError: the rule file has errors (each located, as `facelsys check` prints).
         BudgetError: the prediction is over `max_faces`.
         MeshValidityError: `validate` is on and the result is not a valid mesh.
-        ProgramRunError: a per-face value is unusable at run time (e.g. not finite).
-        OSError: a file cannot be read.
-    All but OSError are `facelsys.FacelsysError`s.
+        ExpressionError: a per-face value is not a finite real number (naming the rule,
+            its role or parameter, the generation and how many faces).
+        ProgramRunError: an operator cannot do what a rule asks of its faces (naming
+            the rule).
+    All are `facelsys.FacelsysError`s; a rule file that cannot be read is a CompileError
+    naming it.
     """
     interpreter, mesh, last = _prepared(path, generations, params, seed, max_faces)
     mesh = interpreter.finish(interpreter.run(mesh, last), last)
-    return _checked(mesh, last, validate)
+    return _checked(interpreter.program, mesh, last, validate)
 
 
 def check_budget(
