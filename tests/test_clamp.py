@@ -162,3 +162,17 @@ def test_an_edge_nearly_in_the_plane_of_a_triangle_at_a_shared_vertex_is_no_inte
     assert _apart_but_the_shared_vertex(mesh.vertices, triangles[113], triangles[117])
     tol = default_tolerance(mesh.vertices)
     assert reference_pairs(mesh.vertices, triangles, tol) == set()
+
+
+def test_a_run_names_the_rule_whose_faces_find_no_clear_height(tmp_path, capsys) -> None:
+    from facelsys.cli import main
+
+    rules = tmp_path / "wide.flsys"
+    rules.write_text(
+        "seed cube\nlabel A\nlabel B\nrule B -> extrude\n"
+        "rule A -> extrude(height: -2 * size, scale: 1.5, clamp: true)\n"
+    )
+    assert main(["run", str(rules), "-n", "1", "-o", str(tmp_path / "w.ply"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "rule at " in err and "wide.flsys:5 (generation 1): clamp: 6 faces" in err
+    assert "wide.flsys:4" not in err

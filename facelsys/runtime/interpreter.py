@@ -32,6 +32,7 @@ from facelsys.runtime.hashing import uniform
 from facelsys.runtime.labelling import modulus_labels, random_phase
 from facelsys.runtime.mesh import PolyMesh, frozen
 from facelsys.runtime.ops import get_operator
+from facelsys.runtime.ops.clamp import ClampError
 from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
 from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
@@ -286,7 +287,12 @@ class Interpreter:
             if not pending:
                 break
             groups = self._plan_all(mesh, pending, generation)
-            result = rewrite(mesh, groups)
+            try:
+                result = rewrite(mesh, groups)
+            except ClampError as error:  # name the rules whose faces found no clear height
+                rules = sorted({p.rule for p in pending if np.isin(p.faces, error.faces).any()})
+                where = ", ".join(f"rule at {self.program.rules[k].source}" for k in rules)
+                raise ProgramRunError(f"{where} (generation {generation}): {error}") from error
             del groups  # the plans' vertex positions and frames: before labelling adds arrays
             before = mesh
             mesh, next_pending = self._label(mesh, result, pending, generation)
