@@ -32,6 +32,7 @@ from facelsys.printable import add_printability_options, report_printability
 from facelsys.progress import ProgressLine
 from facelsys.runtime.diagnose import diagnose
 from facelsys.runtime.interpreter import (
+    BudgetError,
     Interpreter,
     check_budget,
     explain,
@@ -330,15 +331,11 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _check_budget(
-    program: ir.Program, seed: PolyMesh, generations: int, max_faces: int
-) -> int | None:
-    """Exit code 2 with a message when the prediction is over `max_faces`, else None."""
+def _check_budget(program: ir.Program, seed: PolyMesh, generations: int, max_faces: int) -> None:
+    """BudgetError (exit 2) when the prediction is over `max_faces`."""
     error = check_budget(program, seed, generations, max_faces)
     if error:
-        print(f"facelsys: error: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return None
+        raise BudgetError(error)
 
 
 def _run_program(
@@ -356,9 +353,7 @@ def _run_program(
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed)
     mesh = interpreter.start(Path(args.file).parent, args.max_faces)
-    refused = _check_budget(program, mesh, generations, args.max_faces)
-    if refused is not None:
-        return refused
+    _check_budget(program, mesh, generations, args.max_faces)
 
     def check_generation(generation: int, current: PolyMesh) -> None:
         report = validate(current)
@@ -435,9 +430,7 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     generations = program.generations if args.generations is None else args.generations
     interpreter = Interpreter(program, args.seed, trace=True)
     start = interpreter.start(Path(args.file).parent, args.max_faces)
-    refused = _check_budget(program, start, generations, args.max_faces)
-    if refused is not None:
-        return refused
+    _check_budget(program, start, generations, args.max_faces)
     mesh = interpreter.run(start, generations)
     mesh = interpreter.finish(mesh, generations)  # face K of the written file, as `run` writes it
     chain = explain(interpreter, mesh, args.face)
@@ -490,9 +483,7 @@ def _family(args: argparse.Namespace, progress: ProgressLine) -> int:
         raise ValueError(f"--gens {args.gens}: need 0 <= first <= last")
     interpreter = Interpreter(program, args.seed)
     mesh = interpreter.start(Path(args.file).parent, args.max_faces)
-    refused = _check_budget(program, mesh, last, args.max_faces)
-    if refused is not None:
-        return refused
+    _check_budget(program, mesh, last, args.max_faces)
     args.output.mkdir(parents=True, exist_ok=True)
     rows = []
     started = time.perf_counter()
@@ -890,11 +881,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     except OSError as error:  # "name: No such file or directory", not "[Errno 2] ..."
         where = f"{error.filename}: " if error.filename else ""
-        print(f"facelsys: error: {where}{error.strerror or error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _bad_input(args, f"{where}{error.strerror or error}")
     except (FacelsysError, ValueError) as error:
-        print(f"facelsys: error: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _bad_input(args, str(error))
+
+
+def _bad_input(args: argparse.Namespace, message: str) -> int:
+    """Exit 2: the message on stderr, and with --json also as JSON on stdout."""
+    print(f"facelsys: error: {message}", file=sys.stderr)
+    if getattr(args, "json", False):
+        where = {"file": str(args.file)} if hasattr(args, "file") else {}
+        print(json.dumps({**where, "ok": False, "error": message}, indent=2))
+    return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import signal
 import subprocess
 import sys
@@ -270,3 +271,12 @@ def test_output_on_a_terminal_never_lands_on_the_progress_line(
     assert "so far)facelsys" not in screen and "so far)wrote" not in screen
     assert "\r\x1b[Kfacelsys: warning" in screen  # the line cleared, then the warning
     assert sys.stderr is terminal and sys.stdout is terminal  # given back on leaving
+
+
+def test_json_commands_answer_errors_in_json(capsys: pytest.CaptureFixture[str]) -> None:
+    spiky = str(EXAMPLES / "spiky-cube.flsys")
+    assert cli.main(["run", spiky, "-n", "12", "-o", "x.ply", "--json"]) == 2
+    out, err = capsys.readouterr()
+    answer = json.loads(out)
+    assert answer["ok"] is False and "over the budget" in answer["error"]
+    assert answer["file"] == spiky and "facelsys: error:" in err
