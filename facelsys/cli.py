@@ -25,6 +25,7 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
 from facelsys.errors import FacelsysError
 from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
+from facelsys.io.threemf import model_units
 from facelsys.launch import EXIT_INTERRUPTED, interrupted
 from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
 from facelsys.memory import run_memory_policy
@@ -106,8 +107,16 @@ def _cmd_seeds(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_validate(args: argparse.Namespace) -> int:
+def _mesh_with_units(args: argparse.Namespace) -> PolyMesh:
+    """The mesh file, and --units from what a 3MF records when not given."""
     mesh = load_mesh(args.file, validate=False)
+    if args.units is None and Path(args.file).suffix.lower() == ".3mf":
+        args.units = model_units(args.file)
+    return mesh
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    mesh = _mesh_with_units(args)
     report = validate(mesh)
     printable, refused = report_printability(mesh, args) if report.ok else (None, False)
     if not report.ok:  # a negative volume of a sound surface: crossing or inside-out?
@@ -144,7 +153,7 @@ def mesh_stats(mesh: PolyMesh) -> dict[str, Any]:
 
 
 def _cmd_stats(args: argparse.Namespace) -> int:
-    mesh = load_mesh(args.file, validate=False)
+    mesh = _mesh_with_units(args)
     stats = mesh_stats(mesh)
     printable, refused = report_printability(mesh, args) if stats["valid"] else (None, False)
     if printable:
@@ -409,7 +418,7 @@ def _run_and_write(args: argparse.Namespace, progress: ProgressLine) -> int:
         print("facelsys: error: not printable (--strict); nothing written", file=sys.stderr)
         return EXIT_INVALID
     progress.phase(f"writing {args.output}")
-    save_mesh(mesh, args.output, units=args.units)
+    save_mesh(mesh, args.output, units=args.units or "mm")
     if args.json:
         summary = {"file": str(args.file), "ok": True, "output": str(args.output)}
         extra = {"printability": printable.to_dict()} if printable else {}
@@ -606,13 +615,14 @@ def _cmd_watch(args: argparse.Namespace) -> int:
 def _cmd_fuzz(args: argparse.Namespace) -> int:
     from facelsys.fuzz import fuzz
 
-    result = fuzz(args.file, args.examples, args.max_faces, args.min_feature, args.units)
+    units = args.units or "mm"
+    result = fuzz(args.file, args.examples, args.max_faces, args.min_feature, units)
     if result.case is None:
         print(f"no failure in {result.examples} examples")
         return EXIT_OK
     print(f"failure: {result.problem}")
     print("minimal failing case:")
-    print(f"  {result.command(args.file, args.min_feature, args.units)}")
+    print(f"  {result.command(args.file, args.min_feature, units)}")
     return EXIT_INVALID
 
 

@@ -38,9 +38,9 @@ def add_printability_options(
     )
     p.add_argument(
         "--units",
-        default="mm",
         choices=sorted(UNITS_MM),
-        help="what one model unit is (default mm; 3MF files record it)",
+        help="what one model unit is (default: the unit a 3MF file records, else mm; 3MF "
+        "files written record it)",
     )
     if strict:  # commands that report (fuzz always checks, and always strictly)
         p.add_argument(
@@ -96,7 +96,7 @@ def report_printability(
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     if phase is not None:
         phase(f"checking printability of {triangles:,} triangles")
-    report = printability(mesh, args.min_feature, args.units, rule_sources)
+    report = printability(mesh, args.min_feature, args.units or "mm", rule_sources)
     for finding in report.findings:
         # Advisory findings (bent faces) are notes outside --strict, not warnings.
         if args.strict:

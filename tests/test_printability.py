@@ -260,3 +260,19 @@ def test_menger_example_is_printable_with_its_note(tmp_path: Path, capsys):
     report = json.loads(out)["printability"]
     assert code == 0 and report["printable"] is True and "warning" not in err
     assert [f["check"] for f in report["findings"]] == ["non_planar"]
+
+
+def test_stats_of_a_3mf_measures_in_the_unit_it_records(tmp_path: Path, capsys):
+    """A 3MF written in cm read back as mm made every length 10x off."""
+    rules = tmp_path / "dent.flsys"
+    rules.write_text(DENT.format(high=2))
+    target = tmp_path / "dent-cm.3mf"
+    assert run(capsys, "run", str(rules), "-o", str(target), "--units", "cm", "-q")[0] == 0
+    code, out, _ = run(capsys, "stats", str(target), "--json", "--min-feature", "0.01")
+    assert code == 0 and json.loads(out)["printability"]["units"] == "cm"
+    code, out, _ = run(capsys, "validate", str(target), "--json", "--units", "in")
+    assert json.loads(out)["printability"]["units"] == "in"  # the flag still wins
+    plain = tmp_path / "dent.ply"
+    assert run(capsys, "run", str(rules), "-o", str(plain), "-q")[0] == 0
+    code, out, _ = run(capsys, "stats", str(plain), "--json")
+    assert json.loads(out)["printability"]["units"] == "mm"

@@ -23,6 +23,7 @@ needs no post-processing.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import math
@@ -205,6 +206,36 @@ def load_3mf(path: PathLike, validate: bool = True) -> PolyMesh:
         except _ZIP_ERRORS as error:
             raise format_error(path, f"not a readable 3MF (zip) package: {error}") from None
     return reader.mesh(validate)
+
+
+# The 3MF spec's unit names, for the ones facelsys measures in.
+_UNIT_NAMES = {"millimeter": "mm", "centimeter": "cm", "meter": "m", "inch": "in"}
+
+
+class _Found(Exception):
+    """Stops the parse once the root element is read."""
+
+
+def model_units(path: PathLike) -> str | None:
+    """The unit a 3MF's model records (mm, cm, m or in; millimetre when it says none), read
+    from its root element alone; None for a unit facelsys does not measure in."""
+    found: list[str] = []
+    with open_input(path) as (handle, _size):
+        try:
+            with zipfile.ZipFile(handle) as package:
+                part = _model_part(path, package)
+                parser = _xml_parser(path, part)
+
+                def start(name: str, attrs: dict[str, str]) -> None:
+                    found.append(attrs.get("unit", "millimeter"))
+                    raise _Found
+
+                parser.StartElementHandler = start
+                with package.open(part) as stream, contextlib.suppress(_Found):
+                    _feed(path, part, parser, stream, max_input_bytes())
+        except _ZIP_ERRORS as error:
+            raise format_error(path, f"not a readable 3MF (zip) package: {error}") from None
+    return _UNIT_NAMES.get(found[0]) if found else None
 
 
 def _xml_parser(path: PathLike, part: str) -> Any:
