@@ -239,8 +239,8 @@ def test_paint_argument_is_evaluated_for_the_faces_it_paints(tmp_path: Path, cap
     bad.write_text("seed cube\nlabel A\nlabel C(k)\npaint C(1 / (face - 2))\n")
     assert main(["run", str(bad), "-o", str(tmp_path / "b.ply"), "-q"]) == 2
     assert (
-        "facelsys: error: paint C: argument 1 of label C is not a finite real number for 1 of "
-        "6 seed faces: 1 / 0 divides by zero" in capsys.readouterr().err
+        f"facelsys: error: {bad}:4: paint C: argument 1 of label C is not a finite real number "
+        "for 1 of 6 seed faces: 1 / 0 divides by zero" in capsys.readouterr().err
     )
 
 
@@ -338,7 +338,7 @@ label A
 label C(k)
 rule A -> extrude(height: 2 ^ 400) { top: C(0), sides: C(0) }
 """
-LOCATED = re.compile(r"(rule|scheme \w+) at \S+\.flsys:\d+|paint C: ")
+LOCATED = re.compile(r"(rule|scheme \w+) at \S+\.flsys:\d+|\.flsys:\d+: paint C: ")
 
 
 @example(text=FOUND)  # the case found: a TypeError in the prediction

@@ -144,6 +144,7 @@ class Rule:
 class Paint:
     label: LabelOut
     where: Expr | None
+    source: str = field(default="", compare=False)  # file:line, for errors
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,11 @@ class Lowering:
             else ir.SeedShape(seed.name, symbols.seed_args)
         )
         paints = tuple(
-            ir.Paint(self.label_out(s.label, ()), self.expr(s.where, ()) if s.where else None)
+            ir.Paint(
+                self.label_out(s.label, ()),
+                self.expr(s.where, ()) if s.where else None,
+                f"{s.span.file}:{s.span.line}",
+            )
             for s in statements
             if isinstance(s, ast.Paint)
         )

@@ -71,14 +71,15 @@ def painted_seed(program: ir.Program, mesh: PolyMesh, seed: int | None = None) -
     )
     for paint in program.paints:
         name = table.names[paint.label.label]
+        where = f"{paint.source}: " if paint.source else ""
         chosen = (
             np.ones(mesh.n_faces, dtype=bool)
             if paint.where is None
-            else evaluate(paint.where, everything, f"paint {name}: its where condition") != 0
+            else evaluate(paint.where, everything, f"{where}paint {name}: its where condition") != 0
         )
         labels[chosen] = paint.label.label
         for k, expr in enumerate(paint.label.args):  # for the faces it paints
-            what = f"paint {name}: argument {k + 1} of label {name}"
+            what = f"{where}paint {name}: argument {k + 1} of label {name}"
             args[chosen, k] = evaluate(expr, everything.subset(chosen), what)
     attrs = {**mesh.face_attrs, LINEAGE: lineage, LABEL_ARGS: args}
     return mesh.replace(face_label=labels, labels=table, face_attrs=attrs)
