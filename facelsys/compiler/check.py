@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cache
@@ -112,6 +113,10 @@ class Checker:
         # checking a node checks (and folds) its parts first. Cleared when a param is added.
         self.folded: dict[tuple[str, ...], dict[int, float | None]] = {}
         self.visible: dict[tuple[str, ...], dict[str, float]] = {}  # params not shadowed
+        # Labels each rule's label makes (None: made by a global step, whatever the seed):
+        # which rules can ever find a face of a seed mesh.
+        self.makes: dict[str | None, set[str]] = {}
+        self.producer: str | None = None  # the label of the rule being checked
 
     # -- reporting ---------------------------------------------------------------------
     def error(self, kind: type[FlsysError], message: str, span: Span, hint: str | None = None):
@@ -366,8 +371,12 @@ class Checker:
                         s.span,
                         "make the percentages sum to 100",
                     )
-        for alternative in s.alternatives:
-            self._action(alternative.action, scope)
+        self.producer = s.label
+        try:
+            for alternative in s.alternatives:
+                self._action(alternative.action, scope)
+        finally:
+            self.producer = None
 
     def _seed_labels_without_rules(self, statements: Sequence[ast.Statement]) -> set[str]:
         """The labels of rules that find no face, when the seed mesh's faces carry labels no
@@ -377,13 +386,16 @@ class Checker:
             return set()
         labels = self.symbols.labels
         ruled = [s.label for s in statements if isinstance(s, ast.Rule) and s.label in labels]
-        idle = [
-            name
-            for name in dict.fromkeys(ruled)
-            if name not in self.seed_labels
-            and not labels[name].painted
-            and not labels[name].produced
-        ]
+        # Labels some face can carry: the file's, painted ones, what global steps make, and
+        # what rules of those labels make, and so on.
+        reachable = set(self.seed_labels) | {n for n, info in labels.items() if info.painted}
+        reachable |= self.makes.get(None, set())
+        frontier = list(reachable)
+        while frontier:
+            for made in self.makes.get(frontier.pop(), set()) - reachable:
+                reachable.add(made)
+                frontier.append(made)
+        idle = [name for name in dict.fromkeys(ruled) if name not in reachable]
         unruled = [name for name in self.seed_labels if name not in ruled]
         if not idle or not unruled:
             return set()
@@ -391,12 +403,19 @@ class Checker:
         candidates = [name for name in unruled if name not in labels] or unruled
         guesses = [f"rule {_nearest(name, candidates)} for rule {name}" for name in idle]
         seed = self.symbols.seed
+        unnamed = all(re.fullmatch(r"L\d+", name) for name in unruled)
+        hint = (
+            f"the file names no labels (STL has none): paint the faces, e.g. paint {idle[0]}"
+            if unnamed
+            else f"did you mean {', '.join(guesses)}? (or paint the faces: paint {idle[0]} "
+            "where ...)"
+        )
         self.warn(
             f"seed mesh {seed.path}: its faces carry {', '.join(unruled)} (no rule), none "
-            f"carries {', '.join(idle)} (a rule, but no paint line or rule makes it): the "
-            "rules find no face",
+            f"carries {', '.join(idle)}, and no paint line, global step or rule that can find a "
+            "face makes them: the rules find no face",
             seed.span,
-            f"did you mean {', '.join(guesses)}? (or paint the faces: paint {idle[0]} where ...)",
+            hint,
         )
         return set(idle)
 
@@ -554,6 +573,7 @@ class Checker:
         info = self._label_ref(ref, scope)
         if info is not None:
             info.produced = True
+            self.makes.setdefault(self.producer, set()).add(info.name)
 
     def _label_name(self, name: str, span: Span) -> LabelInfo | None:
         info = self.symbols.labels.get(name)

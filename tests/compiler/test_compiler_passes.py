@@ -259,8 +259,9 @@ def test_warning_seed_mesh_labels_and_rules_do_not_meet(tmp_path: Path, capsys) 
     warnings = list(compile_file(path).warnings)
     [mismatch] = [w for w in warnings if w.message.startswith("seed mesh")]
     assert mismatch.message == (
-        "seed mesh plots.obj: its faces carry Ground, Lawn (no rule), none carries Plot "
-        "(a rule, but no paint line or rule makes it): the rules find no face"
+        "seed mesh plots.obj: its faces carry Ground, Lawn (no rule), none carries Plot, and "
+        "no paint line, global step or rule that can find a face makes them: the rules find "
+        "no face"
     )
     assert mismatch.span == Span(str(path), 1, 1, 1, 22)
     assert mismatch.hint is not None and mismatch.hint.startswith(
@@ -270,6 +271,27 @@ def test_warning_seed_mesh_labels_and_rules_do_not_meet(tmp_path: Path, capsys) 
     # run says it too, on stderr, and still runs
     assert main(["run", str(path), "-o", str(tmp_path / "out.ply")]) == 0
     assert "seed mesh plots.obj: its faces carry Ground, Lawn" in capsys.readouterr().err
+
+
+def test_rules_only_unreachable_rules_make_a_label_still_warn(tmp_path: Path) -> None:
+    """An unlabelled STL seed: Body is made by a rule of RimA, but no face ever carries RimA
+    (it was 'ok, 0 warnings' and every generation kept the seed as it was)."""
+    from facelsys import make_seed
+    from facelsys.io import save_mesh
+
+    save_mesh(make_seed("cube"), tmp_path / "plain.stl")
+    path = tmp_path / "s.flsys"
+    path.write_text(
+        'seed mesh "plain.stl"\nlabel Body\nlabel RimA\n'
+        "rule Body -> extrude { sides: RimA }\nrule RimA -> inset { top: Body }\n"
+    )
+    [warning] = [w for w in compile_file(path).warnings if w.message.startswith("seed mesh")]
+    assert "none carries Body, RimA" in warning.message
+    assert warning.hint == (
+        "the file names no labels (STL has none): paint the faces, e.g. paint Body"
+    )
+    path.write_text(path.read_text() + "paint Body\n")  # reachable now: no warning
+    assert not [w for w in compile_file(path).warnings if w.message.startswith("seed mesh")]
 
 
 @pytest.mark.parametrize(
