@@ -340,11 +340,11 @@ def test_a_rule_file_over_the_limit_is_refused_before_it_is_read(tmp_path: Path)
     with huge.open("wb") as out:
         out.write(b"seed cube\n")
         out.truncate(3 * 2**30)  # sparse: more than the child may allocate
-    refused(facelsys_capped("check", str(huge)), "huge.flsys", "more than the 4.0 MiB")
+    refused(facelsys_capped("check", str(huge)), "huge.flsys", "more than the 1.0 MiB")
     big = write(tmp_path / "big.flsys", "# padding\n" * 500_000)  # 5 MB of comments
     main = main_importing(tmp_path, "big.flsys")
-    refused(facelsys_capped("check", str(main)), "main.flsys:4:1", "more than the 4.0 MiB")
-    assert big.stat().st_size > 4 << 20
+    refused(facelsys_capped("check", str(main)), "main.flsys:4:1", "more than the 1.0 MiB")
+    assert big.stat().st_size > 1 << 20
 
 
 SECRET = "root:$6$SECRETHASH$abc:19000:0:99999:7:::\n"

@@ -19,7 +19,9 @@ from facelsys.compiler.parse import parse
 from facelsys.io._files import InputFileError, open_input, read_limited
 
 LIBRARY_STATEMENTS = (ast.Import, ast.LabelDecl, ast.ParamDecl, ast.Rule, ast.Step)
-MAX_RULE_FILE_BYTES = 4 << 20  # 4 MiB: a rule file is text someone wrote (or painted)
+# 1 MiB: a rule file is text someone wrote (or painted: ~60k painted faces). Parsing costs
+# ~30 us a token here: 3.8 MB of paint terms took 28 s and 800 MB, 1 MiB takes ~7 s.
+MAX_RULE_FILE_BYTES = 1 << 20
 RULE_SUFFIX = ".flsys"
 
 
