@@ -307,7 +307,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if args.predict:
         program = compiled.program
         seed = painted_seed(program, seed_mesh(program, Path(args.file).parent))
-        prediction = predict(program, seed)
+        prediction = predict(program, seed, args.generations)
     if args.json:
         report: dict[str, Any] = {
             "file": str(args.file),
@@ -727,6 +727,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--predict",
         action="store_true",
         help="print face, vertex and edge counts per generation, before any geometry",
+    )
+    p.add_argument(
+        "-n",
+        "--generations",
+        type=_generation_count,
+        help="with --predict: this many generations (default: the file's)",
     )
     p.set_defaults(run=_cmd_check)
 

@@ -280,3 +280,12 @@ def test_json_commands_answer_errors_in_json(capsys: pytest.CaptureFixture[str])
     answer = json.loads(out)
     assert answer["ok"] is False and "over the budget" in answer["error"]
     assert answer["file"] == spiky and "facelsys: error:" in err
+
+
+def test_check_predicts_as_many_generations_as_asked(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    spiky = str(EXAMPLES / "spiky-cube.flsys")
+    assert cli.main(["check", "--predict", "--json", spiky, "-n", "5"]) == 0
+    rows = json.loads(capsys.readouterr().out)["prediction"]["generations"]
+    assert [row["generation"] for row in rows] == [0, 1, 2, 3, 4, 5]
