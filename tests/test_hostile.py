@@ -2,7 +2,7 @@
 every command ends with exit 0, 1 or 2 and a message, never a traceback or a hang, and writes
 nothing when it fails.
 
-The cases (tests/hostile_cases.py) run in a worker process under a 3 GiB address-space cap and
+The cases (tests/hostile_cases.py) run in a worker process under a 2 GB address-space cap and
 a 30 s alarm per case (tests/hostile_worker.py); a case that kills or hangs the worker is
 reported and the worker restarted past it. Cases are made from a fixed random seed, so every
 run tries the same ones.
@@ -21,7 +21,7 @@ from hostile_cases import EXAMPLES, deep_programs, mesh_variants, special_files
 import facelsys
 
 HERE = Path(__file__).resolve().parent
-MEMORY = 3 * 2**30
+MEMORY = 2 * 10**9  # the goal: no run over 2 GB that a budget should refuse
 TIMEOUT = 30
 
 
