@@ -14,11 +14,11 @@ from hypothesis import strategies as st
 
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_file, compile_source
+from facelsys.compiler.printer import expression_text
 from facelsys.runtime.diagnose import (
     WINDOWS,
     blame,
     diagnose,
-    expression_text,
     find_crossings,
 )
 from facelsys.runtime.interpreter import Interpreter

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from facelsys.compiler import ir
+from facelsys.compiler.printer import expression_text
 from facelsys.runtime.intersect import RELATIVE_TOLERANCE, PairBudget, self_intersections
 from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.ops.registry import OPERATORS
@@ -565,61 +566,3 @@ def _constant(e: ir.Expr | None) -> float | None:
         inner = _constant(e.operand)
         return None if inner is None else -inner
     return None
-
-
-_PRECEDENCE = {"or": 1, "and": 2, "not": 3, "compare": 4, "+": 5, "-": 5, "*": 6, "/": 6}
-_UNARY, _POWER, _ATOM = 7, 8, 9
-
-
-def expression_text(e: ir.Expr, labels: Sequence[ir.Label] = ()) -> str:
-    """`e` as a rule file would write it, parenthesised only where the grammar needs it
-    ('-0.6 * size', not the IR printer's '((-0.6) * size)')."""
-    return _text(e, labels)[0]
-
-
-def _number(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() and abs(value) < 2**53 else repr(value)
-
-
-def _text(e: ir.Expr, labels: Sequence[ir.Label]) -> tuple[str, int]:
-    """(text, precedence of its outermost operator)."""
-    if isinstance(e, ir.Const):
-        if e.boolean:
-            return ("true" if e.value else "false"), _ATOM
-        return (f"-{_number(-e.value)}", _UNARY) if e.value < 0 else (_number(e.value), _ATOM)
-    if isinstance(e, ir.Query | ir.LabelArg):
-        return e.name, _ATOM
-    if isinstance(e, ir.Rand):
-        return "rand()", _ATOM
-    if isinstance(e, ir.Neighbours):
-        name = labels[e.label].name if e.label < len(labels) else str(e.label)
-        if e.kind == "any":
-            return f"any neighbour is {name}", _ATOM
-        return f"count(neighbours, {name})", _ATOM
-    if isinstance(e, ir.Func):
-        return f"{e.name}({', '.join(_text(a, labels)[0] for a in e.args)})", _ATOM
-    if isinstance(e, ir.Unary):
-        if e.op == "not":
-            return f"not {_wrap(e.operand, labels, _PRECEDENCE['not'])}", _PRECEDENCE["not"]
-        return f"-{_wrap(e.operand, labels, _UNARY)}", _UNARY
-    if isinstance(e, ir.Chain):  # left-associative: each right operand binds tighter
-        level = _PRECEDENCE[e.ops[0]]
-        parts = [_wrap(e.operands[0], labels, level)]
-        for op, operand in zip(e.ops, e.operands[1:], strict=True):
-            parts.append(f"{op} {_wrap(operand, labels, level + 1)}")
-        return " ".join(parts), level
-    if isinstance(e, ir.Binary):
-        if e.op == "^":  # atom ^ unary
-            return f"{_wrap(e.left, labels, _ATOM)} ^ {_wrap(e.right, labels, _UNARY)}", _POWER
-        level = _PRECEDENCE.get(e.op, _PRECEDENCE["compare"])
-        if level == _PRECEDENCE["compare"]:  # sum COMPARE sum, not chained
-            left, right = _wrap(e.left, labels, 5), _wrap(e.right, labels, 5)
-        else:  # left-associative: the right operand binds tighter
-            left, right = _wrap(e.left, labels, level), _wrap(e.right, labels, level + 1)
-        return f"{left} {e.op} {right}", level
-    raise AssertionError(e)  # pragma: no cover
-
-
-def _wrap(e: ir.Expr, labels: Sequence[ir.Label], least: int) -> str:
-    text, level = _text(e, labels)
-    return text if level >= least else f"({text})"
