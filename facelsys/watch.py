@@ -48,7 +48,8 @@ from facelsys.compiler import compile_file, ir
 from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.errors import FacelsysError
 from facelsys.io.atomic import atomic_write
-from facelsys.runtime.interpreter import DEFAULT_MAX_FACES, Interpreter, check_budget
+from facelsys.limits import DEFAULT_MAX_FACES
+from facelsys.runtime.interpreter import Interpreter, check_budget
 from facelsys.runtime.validate import validate
 from facelsys.viewer import SEED_FACE, mesh_payload, page
 from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces

@@ -67,7 +67,9 @@ TOKENS = [
 ]
 
 
-def _mutations(text: str, rng: random.Random, count: int) -> Iterator[str]:
+def mutations(text: str, rng: random.Random, count: int) -> Iterator[str]:
+    """`count` variants of `text`, each with 1-3 deletions, duplications, spliced tokens,
+    extreme numbers or repeated and dropped lines."""
     for _ in range(count):
         chars = list(text)
         for _ in range(rng.randint(1, 3)):

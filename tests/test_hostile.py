@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hostile_cases import EXAMPLES, deep_programs, mesh_variants, special_files
+from hostile_cases import EXAMPLES, deep_programs, mesh_variants, mutations, special_files
 
 import facelsys
 
@@ -103,7 +103,7 @@ def test_mutated_rule_files(tmp_path: Path) -> None:
     cases, outputs = [], {}
     for example in EXAMPLES:
         text = example.read_text()
-        for k, mutated in enumerate(_mutations_of(text, rng)):
+        for k, mutated in enumerate(mutations(text, rng, 25)):
             name = f"{example.stem}-{k}"
             source = tmp_path / f"{name}.flsys"
             source.write_text(mutated, encoding="utf-8", errors="surrogatepass")
@@ -131,12 +131,6 @@ def test_mutated_rule_files(tmp_path: Path) -> None:
             if k % 3 == 0:
                 cases.append((f"predict {name}", ["check", "--predict", str(source)]))
     assert_no_problems(run_cases(cases, tmp_path), outputs, len(cases))
-
-
-def _mutations_of(text: str, rng: random.Random):
-    from hostile_cases import _mutations
-
-    return _mutations(text, rng, 25)
 
 
 def test_deep_nesting_and_huge_numbers(tmp_path: Path) -> None:
