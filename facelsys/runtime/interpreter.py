@@ -41,6 +41,7 @@ from facelsys.runtime.provenance import GENERATION, RULE
 from facelsys.runtime.remesh import KERNELS
 from facelsys.runtime.remesh.result import SchemeResult
 from facelsys.runtime.seeds import seed_faces, seed_text
+from facelsys.runtime.validate import failures_text
 from facelsys.runtime.validate import validate as validated
 
 # Faces from which a generation plans its rule applications on two threads.
@@ -471,10 +472,9 @@ def _checked(program: ir.Program, mesh: PolyMesh, generation: int, validate: boo
         report = validated(mesh)
         if not report.ok:
             diagnosis = diagnose(program, mesh, report)
-            details = "\n".join(f"  {c.name}: {c.message}" for c in diagnosis.report.failures)
             raise MeshValidityError(
                 f"generation {generation}: not a closed 2-manifold mesh{diagnosis.suffix}\n"
-                f"{details}",
+                f"{failures_text(diagnosis.report)}",
                 diagnosis.report,
             )
     return mesh

@@ -565,6 +565,12 @@ def require_valid(mesh: PolyMesh, context: str) -> ValidationReport:
     """Validate `mesh`; raise `MeshValidityError` naming `context` and every failure."""
     report = validate(mesh)
     if not report.ok:
-        details = "\n".join(f"  {c.name}: {c.message}" for c in report.failures)
-        raise MeshValidityError(f"{context}: not a closed 2-manifold mesh\n{details}", report)
+        raise MeshValidityError(
+            f"{context}: not a closed 2-manifold mesh\n{failures_text(report)}", report
+        )
     return report
+
+
+def failures_text(report: ValidationReport) -> str:
+    """One indented line per failed check: name and message."""
+    return "\n".join(f"  {c.name}: {c.message}" for c in report.failures)
