@@ -13,8 +13,12 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 
 
 def main() -> int:
+    return run_command(sys.argv[1:])
+
+
+def run_command(argv: list[str]) -> int:
+    """The command line on `argv`, in this process: its exit code."""
     try:
-        argv = sys.argv[1:]
         if argv in (["--version"], ["-V"]):
             from facelsys import __version__
 
