@@ -14,9 +14,9 @@ from typing import Any
 def keep_memory() -> bool:
     """Keep freed memory mapped in the process (no munmap, no trim), so a benchmark times
     compute, not page faults on fresh memory. False off glibc. (The CLI also turns numpy's
-    huge pages off, see facelsys/memory.py; these peer benchmarks leave them on, so their
+    huge pages off, see facelsys/base/memory.py; these peer benchmarks leave them on, so their
     figures stay comparable with earlier runs.)"""
-    from facelsys.memory import keep_freed_memory
+    from facelsys.base.memory import keep_freed_memory
 
     return keep_freed_memory()
 

@@ -78,9 +78,9 @@ except ImportError:
 
 from bench_common import Sample, Timing, keep_memory, peak_new_memory
 
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops.registry import apply_operator, get_operator
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
+from facelsys.ops.registry import apply_operator, get_operator
 
 HERE = Path(__file__).resolve().parent
 BLENDER_SCRIPT = HERE / "blender_extrude.py"
@@ -236,8 +236,9 @@ PHASE_DOC = {
 
 
 def time_phases(grid: Grid, op: str, repeat: int) -> dict[str, Any]:
-    from facelsys.runtime.ops.patch import Rewrite, rewrite
-    from facelsys.runtime.ops.selection import Selection
+    from facelsys.ops.patch import rewrite
+    from facelsys.ops.recipe import Rewrite
+    from facelsys.ops.selection import Selection
 
     spec = get_operator(op)
     steps: dict[str, list[float]] = {name: [] for name in PHASE_DOC}
@@ -294,7 +295,7 @@ def _time_lineage(result: Any) -> float:
     """The lineage hashing of the new faces, as `rewrite` does it, timed alone (nan if the
     engine's internals moved)."""
     try:
-        from facelsys.runtime.hashing import child_lineage, seed_lineage
+        from facelsys.base.hashing import child_lineage, seed_lineage
 
         made = np.flatnonzero(result.group >= 0)
         parent = seed_lineage(int(result.parent.max()) + 1)[result.parent[made]]

@@ -40,11 +40,11 @@ except ImportError:
 
 from bench_common import Timing, keep_memory, timed
 
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime import seeds
-from facelsys.runtime.intersect import default_tolerance, triangle_intersections
-from facelsys.runtime.ops import apply_operator
-from facelsys.runtime.remesh.subdivide import catmull_clark
+from facelsys.core import seeds
+from facelsys.core.intersect import default_tolerance, triangle_intersections
+from facelsys.core.triangulate import triangulate
+from facelsys.ops import apply_operator
+from facelsys.schemes.subdivide import catmull_clark
 
 
 def box_dent(depth: float, levels: int) -> tuple[np.ndarray, np.ndarray]:

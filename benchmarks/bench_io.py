@@ -24,9 +24,10 @@ try:  # plain script before `pip install -e .`: put the repository root on the p
 except ImportError:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from facelsys.io import load_mesh, save_mesh, triangulate
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import triangulate
+from facelsys.io import load_mesh, save_mesh
 
 T = TypeVar("T")
 

@@ -22,7 +22,7 @@ printed). In-process methods run interleaved, in an order rotated every round, s
 falls on all alike:
 
 - facelsys: the kernel call (`catmull_clark`, `loop_style`, `corner_cutting`, `checkerboard`
-  from `facelsys.runtime.remesh`) on a fresh `PolyMesh` each run, built outside the timer from
+  from `facelsys.schemes`) on a fresh `PolyMesh` each run, built outside the timer from
   the same arrays, so the corner topology and geometry the kernel needs are computed inside
   the timer, as in a real run; the output `PolyMesh` (positions, CSR faces, labels, lineage)
   is built inside. Smooth variants (`smooth=1`) are the rows peers are compared with; the
@@ -291,9 +291,9 @@ except ImportError:
 
 from bench_common import Sample, Timing, keep_memory, peak_new_memory  # noqa: E402
 
-from facelsys.runtime import seeds  # noqa: E402
-from facelsys.runtime.mesh import PolyMesh  # noqa: E402
-from facelsys.runtime.remesh import (  # noqa: E402
+from facelsys.core import seeds  # noqa: E402
+from facelsys.core.mesh import PolyMesh  # noqa: E402
+from facelsys.schemes import (  # noqa: E402
     catmull_clark,
     checkerboard,
     corner_cutting,
@@ -664,11 +664,11 @@ PHASE_DOC = {
 def time_phases(grid: Grid, key: str, repeat: int) -> dict[str, Any]:
     """The kernel `key` on fresh meshes with a PhaseProbe installed: exclusive seconds per
     wrapped part (medians of `repeat` runs after a warm-up), grouped into PHASE_ORDER."""
-    import facelsys.runtime.ops.placement as placement
-    import facelsys.runtime.remesh.conway as conway
-    import facelsys.runtime.remesh.result as result_module
-    import facelsys.runtime.remesh.subdivide as subdivide
-    from facelsys.runtime.topology import Topology
+    import facelsys.ops.placement as placement
+    import facelsys.schemes.conway as conway
+    import facelsys.schemes.result as result_module
+    import facelsys.schemes.subdivide as subdivide
+    from facelsys.core.topology import Topology
 
     spec, kernel = FACELSYS[key]
     per_run: list[dict[str, float]] = []

@@ -4,7 +4,7 @@ Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory]
 Prints per-generation times, the end-to-end output faces per second (goal: >= 2M/s including
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
 it keeps freed memory in the process, in 4 KB pages, unless --default-memory (see
-facelsys/memory.py for why, with the figures).
+facelsys/base/memory.py for why, with the figures).
 
 Pass 1 is what `facelsys run` does in a new process; pass 2 repeats it on the memory pass 1
 left, so it is the compute alone. They differ by the first touch of fresh memory: pass 1's sys
@@ -19,14 +19,14 @@ import tempfile
 import time
 from pathlib import Path
 
+from facelsys.base.memory import run_memory_policy
 from facelsys.compiler import compile_file
-from facelsys.memory import run_memory_policy
+from facelsys.core.validate import validate
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     Interpreter,
     check_budget,
 )
-from facelsys.runtime.validate import validate
 
 PROGRAM = """
 # Every face extrudes each generation: faces x5 per generation, labels by modulus.

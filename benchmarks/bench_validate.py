@@ -54,10 +54,10 @@ except ImportError:
 
 from bench_common import Sample, keep_memory, timed
 
-from facelsys.runtime import seeds
-from facelsys.runtime import validate as validate_module
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.validate import validate
+from facelsys.core import seeds
+from facelsys.core import validate as validate_module
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import validate
 
 WHAT_IS_CHECKED = {
     "facelsys": (

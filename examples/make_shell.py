@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from facelsys import PolyMesh, require_valid, save_mesh
-from facelsys.runtime.labels import LabelTable
+from facelsys.core.labels import LabelTable
 
 TURNS = 2.0  # whorls of the spiral
 RINGS = 72  # rings of the tube along the spiral, apex to aperture

@@ -14,27 +14,27 @@ __version__ = "0.1.0"
 
 # public name -> the module that defines it
 _EXPORTS = {
-    "FacelsysError": "facelsys.errors",
-    "MeshFormatError": "facelsys.errors",
-    "MeshStructureError": "facelsys.errors",
-    "MeshValidityError": "facelsys.errors",
-    "TopologyError": "facelsys.errors",
-    "BudgetError": "facelsys.runtime.interpreter",
+    "FacelsysError": "facelsys.base.errors",
+    "MeshFormatError": "facelsys.base.errors",
+    "MeshStructureError": "facelsys.base.errors",
+    "MeshValidityError": "facelsys.core.validate",
+    "TopologyError": "facelsys.base.errors",
+    "BudgetError": "facelsys.base.errors",
     "CompileError": "facelsys.compiler.diagnostics",
     "ExpressionError": "facelsys.runtime.evaluate",
     "ProgramRunError": "facelsys.runtime.interpreter",
-    "DEFAULT_MAX_FACES": "facelsys.limits",
+    "DEFAULT_MAX_FACES": "facelsys.base.limits",
     "load_mesh": "facelsys.io",
     "save_mesh": "facelsys.io",
-    "family": "facelsys.runtime.interpreter",
-    "generate": "facelsys.runtime.interpreter",
-    "LabelTable": "facelsys.runtime.labels",
-    "PolyMesh": "facelsys.runtime.mesh",
-    "SEEDS": "facelsys.runtime.seeds",
-    "make_seed": "facelsys.runtime.seeds",
-    "ValidationReport": "facelsys.runtime.validate",
-    "require_valid": "facelsys.runtime.validate",
-    "validate": "facelsys.runtime.validate",
+    "family": "facelsys.driver",
+    "generate": "facelsys.driver",
+    "LabelTable": "facelsys.core.labels",
+    "PolyMesh": "facelsys.core.mesh",
+    "SEEDS": "facelsys.core.seeds",
+    "make_seed": "facelsys.core.seeds",
+    "ValidationReport": "facelsys.core.validate",
+    "require_valid": "facelsys.core.validate",
+    "validate": "facelsys.core.validate",
 }
 
 __all__ = [
@@ -62,22 +62,28 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from facelsys.compiler.diagnostics import CompileError
-    from facelsys.errors import (
+    from facelsys.base.errors import (
+        BudgetError,
         FacelsysError,
         MeshFormatError,
         MeshStructureError,
-        MeshValidityError,
         TopologyError,
     )
+    from facelsys.base.limits import DEFAULT_MAX_FACES
+    from facelsys.compiler.diagnostics import CompileError
+    from facelsys.core.labels import LabelTable
+    from facelsys.core.mesh import PolyMesh
+    from facelsys.core.seeds import SEEDS, make_seed
+    from facelsys.core.validate import (
+        MeshValidityError,
+        ValidationReport,
+        require_valid,
+        validate,
+    )
+    from facelsys.driver import family, generate
     from facelsys.io import load_mesh, save_mesh
-    from facelsys.limits import DEFAULT_MAX_FACES
     from facelsys.runtime.evaluate import ExpressionError
-    from facelsys.runtime.interpreter import BudgetError, ProgramRunError, family, generate
-    from facelsys.runtime.labels import LabelTable
-    from facelsys.runtime.mesh import PolyMesh
-    from facelsys.runtime.seeds import SEEDS, make_seed
-    from facelsys.runtime.validate import ValidationReport, require_valid, validate
+    from facelsys.runtime.interpreter import ProgramRunError
 
 
 def __getattr__(name: str) -> Any:

@@ -19,36 +19,33 @@ from typing import Any
 import numpy as np
 
 from facelsys import __version__
-from facelsys.compiler import Compiled, compile_file, ir
+from facelsys.base.errors import BudgetError, FacelsysError
+from facelsys.base.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
+from facelsys.base.memory import run_memory_policy
+from facelsys.base.wording import plural
+from facelsys.catalogue import operators_markdown, operators_text, schemes_text
+from facelsys.compiler import Compiled, compile_file
 from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.compiler.printer import to_source
-from facelsys.errors import FacelsysError
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.seeds import SEEDS, make_seed
+from facelsys.core.validate import validate
 from facelsys.io import FORMATS, atomic_write, check_writable, load_mesh, save_mesh
 from facelsys.io.threemf import model_units
+from facelsys.lang import ir
 from facelsys.launch import EXIT_INTERRUPTED, interrupted
-from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
-from facelsys.memory import run_memory_policy
+from facelsys.ops import apply_operator, get_operator
+from facelsys.ops.recipe import lineage_of
+from facelsys.ops.registry import ParamSpec
 from facelsys.printable import add_printability_options, report_printability
 from facelsys.progress import ProgressLine
+from facelsys.runtime.budget import check_budget
 from facelsys.runtime.diagnose import diagnose
-from facelsys.runtime.interpreter import (
-    BudgetError,
-    Interpreter,
-    check_budget,
-    explain,
-)
+from facelsys.runtime.interpreter import Interpreter, explain
 from facelsys.runtime.labelling import RoleLabels, label_roles
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops import apply_operator, get_operator
-from facelsys.runtime.ops.catalog import operators_markdown, operators_text, schemes_text
-from facelsys.runtime.ops.patch import lineage_of
-from facelsys.runtime.ops.registry import ParamSpec
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
-from facelsys.runtime.seeds import SEEDS, make_seed
-from facelsys.runtime.validate import validate
-from facelsys.wording import plural
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
 # The default face budget of commands that show the mesh in a browser page (view, watch): past a few
@@ -603,7 +600,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_watch(args: argparse.Namespace) -> int:
-    from facelsys.watch import serve
+    from facelsys.watch.session import serve
 
     if args.file.suffix != ".flsys":
         raise ValueError(f"watch runs a .flsys rule file, not {args.file.name}")

@@ -18,12 +18,13 @@ from pathlib import Path
 from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
+from facelsys.base.errors import BudgetError, FacelsysError
 from facelsys.compiler import compile_file
-from facelsys.errors import FacelsysError
-from facelsys.runtime.interpreter import BudgetError, Interpreter, budget_error
+from facelsys.core.printability import printability
+from facelsys.core.validate import validate
+from facelsys.runtime.budget import budget_error
+from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.predict import predict
-from facelsys.runtime.printability import printability
-from facelsys.runtime.validate import validate
 
 MAX_GENERATIONS = 12
 DEFAULT_MAX_FACES = 200_000

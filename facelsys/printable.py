@@ -12,9 +12,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from facelsys.memory import available_bytes
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.printability import UNITS_MM, PrintabilityReport, printability
+from facelsys.base.memory import available_bytes
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.printability import UNITS_MM, PrintabilityReport, printability
 
 # Peak memory of the report per triangle, measured: about 850 B (1.8M triangles, 1.55 GB).
 BYTES_PER_TRIANGLE = 1000

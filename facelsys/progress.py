@@ -18,7 +18,7 @@ import time
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from facelsys.runtime.mesh import PolyMesh
+    from facelsys.core.mesh import PolyMesh
 
 # Seconds a run goes before it shows progress.
 PROGRESS_AFTER = 1.0

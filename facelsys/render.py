@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from facelsys.io.atomic import atomic_write
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.base.atomic import atomic_write
+from facelsys.core.mesh import PolyMesh
 
 VIEWS = {
     "iso": ((1.0, -1.4, 0.9), (0.0, 0.0, 1.0)),

@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import strategies as st
 
-from facelsys.runtime import seeds
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.core import seeds
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.ops import OPERATORS, apply_operator, get_operator
 
 # Outward quads of a unit cell, per axis and side: corner offsets (dx, dy, dz), CCW from outside.
 _CELL_FACES = {
@@ -144,8 +145,6 @@ def operator_params(
     """Random valid parameters for `operator` on `faces` of `mesh` (some left at defaults,
     switches such as `clamp` always); length-like ones are per-face arrays proportional to
     each face's size."""
-    from facelsys.runtime.ops import get_operator
-
     spec = get_operator(operator)
     params: dict[str, object] = {}
     for param in spec.params:
@@ -169,8 +168,6 @@ def operator_params(
 def operated_meshes(draw: st.DrawFn, max_steps: int = 3, max_faces: int = 2000) -> PolyMesh:
     """A closed mesh after a random sequence of operators on random selections with random
     valid parameters: still a closed oriented 2-manifold, with richer shapes than seeds."""
-    from facelsys.runtime.ops import OPERATORS, apply_operator
-
     mesh = draw(closed_meshes())
     for _ in range(draw(st.integers(1, max_steps))):
         if mesh.n_faces >= max_faces:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
 
 
 def _cube_faces() -> tuple[np.ndarray, list[list[int]]]:

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops import apply_operator
-from facelsys.runtime.remesh.subdivide import catmull_clark
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
+from facelsys.ops import apply_operator
+from facelsys.schemes.subdivide import catmull_clark
 from facelsys.testing import genus_two
 
 

@@ -2,7 +2,7 @@
 (no spatial index), tested by edge crossings — each edge of one triangle against the other
 triangle (Möller-Trumbore), and in a common plane each edge against each edge and each
 corner against the other triangle. Points at shared vertices and the shared edge itself do not
-count. A different algorithm from facelsys.runtime.intersect, so agreement means something."""
+count. A different algorithm from facelsys.core.intersect, so agreement means something."""
 
 from __future__ import annotations
 

@@ -95,7 +95,7 @@ def test_a_seed_over_the_budget_is_refused_before_it_is_built(
     """`seed torus(100000, 100000)` asked numpy for 74.5 GiB before any budget was checked."""
     import dataclasses
 
-    from facelsys.runtime import seeds
+    from facelsys.core import seeds
 
     built: list[str] = []
     watched = dataclasses.replace(seeds.SEEDS["torus"], build=lambda *a: built.append("torus"))

@@ -9,12 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from facelsys.io.triangulate import FAN_DEGREE, halving_pattern, triangulate
-from facelsys.runtime.intersect import candidate_pairs, default_tolerance, self_intersections
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.printability import printability
-from facelsys.runtime.seeds import make_seed
-from facelsys.runtime.validate import PAIRWISE_DEGREE, _faces_with_repeated_vertex, validate
+from facelsys.core.intersect import candidate_pairs, default_tolerance, self_intersections
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.printability import printability
+from facelsys.core.seeds import make_seed
+from facelsys.core.triangulate import FAN_DEGREE, halving_pattern, triangulate
+from facelsys.core.validate import PAIRWISE_DEGREE, _faces_with_repeated_vertex, validate
 
 
 @pytest.mark.parametrize("degree", [3, 4, 5, 8, 13, 64, 1001])

@@ -11,12 +11,12 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, pr
 from printability_defects import _face_towards
 from reference_intersections import reference_pairs
 
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime import seeds
-from facelsys.runtime.intersect import default_tolerance, self_intersections
-from facelsys.runtime.ops import apply_operator
-from facelsys.runtime.ops.clamp import ClampError
-from facelsys.runtime.validate import validate
+from facelsys.core import seeds
+from facelsys.core.intersect import default_tolerance, self_intersections
+from facelsys.core.triangulate import triangulate
+from facelsys.core.validate import validate
+from facelsys.ops import apply_operator
+from facelsys.ops.clamp import ClampError
 
 MAX_FACES = 150
 OPERATORS = ["extrude", "stellate", "octahedral", "dome", "cuboctahedral"]

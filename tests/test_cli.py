@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from facelsys.cli import main
+from facelsys.core.seeds import SEEDS
 from facelsys.io import load_mesh
-from facelsys.runtime.seeds import SEEDS
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -128,7 +128,7 @@ def test_apply_bad_input_exits_2_and_writes_nothing(tmp_path: Path, capsys, argv
 
 
 def test_ops_lists_every_operator(capsys) -> None:
-    from facelsys.runtime.ops import OPERATORS
+    from facelsys.ops import OPERATORS
 
     code, out, _ = run(capsys, "ops")
     assert code == 0
@@ -162,7 +162,7 @@ def test_run_writes_a_valid_mesh_and_is_reproducible(tmp_path: Path, capsys) -> 
 
 
 def validate_file(path: Path) -> bool:
-    from facelsys.runtime.validate import validate
+    from facelsys.core.validate import validate
 
     return validate(load_mesh(path, validate=False)).ok
 

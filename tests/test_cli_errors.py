@@ -93,7 +93,7 @@ def test_browser_pages_default_to_a_budget_a_page_can_show() -> None:
 
 
 def test_counts_read_as_words() -> None:
-    from facelsys.wording import plural
+    from facelsys.base.wording import plural
 
     assert plural(1, "label") == "1 label"
     assert plural(25_656, "pair") == "25,656 pairs"

@@ -10,11 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.remesh import KERNELS
-from facelsys.runtime.schemes import SCHEMES
-from facelsys.runtime.validate import validate
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import validate
+from facelsys.schemes import KERNELS
+from facelsys.schemes.specs import SCHEMES
 from facelsys.testing import operated_meshes
 
 

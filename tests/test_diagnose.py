@@ -15,6 +15,10 @@ from hypothesis import strategies as st
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_file, compile_source
 from facelsys.compiler.printer import expression_text
+from facelsys.core.intersect import PairBudget, self_intersections, triangle_intersections
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.seeds import make_seed
+from facelsys.core.validate import validate
 from facelsys.runtime.diagnose import (
     WINDOWS,
     blame,
@@ -22,10 +26,6 @@ from facelsys.runtime.diagnose import (
     find_crossings,
 )
 from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.intersect import PairBudget, self_intersections, triangle_intersections
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.seeds import make_seed
-from facelsys.runtime.validate import validate
 
 PITS = """seed cube
 label A

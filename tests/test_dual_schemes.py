@@ -12,14 +12,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from facelsys.compiler import compile_source
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import validate
 from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.mesh import PolyMesh
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import _predict, predict
-from facelsys.runtime.remesh import KERNELS
-from facelsys.runtime.remesh.compose import _SWAPPED, DUALIZABLE, dual_roles, vertex_layout
-from facelsys.runtime.schemes import SCHEMES
-from facelsys.runtime.validate import validate
+from facelsys.schemes import KERNELS
+from facelsys.schemes.compose import _SWAPPED, DUALIZABLE, dual_roles, vertex_layout
+from facelsys.schemes.specs import SCHEMES
 from facelsys.testing import operated_meshes
 
 SELECTIVE = [n for n in DUALIZABLE if any(p.name == "degree" for p in SCHEMES[n].params)]

@@ -10,7 +10,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("example_hashes", ROOT / "tools" / "example_hashes.py")
+    tool = ROOT / "tools" / "example_hashes.py"
+    spec = importlib.util.spec_from_file_location("example_hashes", tool)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

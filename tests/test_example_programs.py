@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from facelsys.compiler import compile_file
+from facelsys.core.validate import validate
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.predict import predict
-from facelsys.runtime.validate import validate
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.flsys"))
 
@@ -62,8 +62,8 @@ def test_example_is_reproducible(path: Path) -> None:
 def test_results_ignore_face_order() -> None:
     """Random choices hash face lineage, not position: shuffling the seed's faces changes the
     order of the output, never its content."""
-    from facelsys.runtime.mesh import PolyMesh
-    from facelsys.runtime.ops.patch import LINEAGE
+    from facelsys.core.mesh import PolyMesh
+    from facelsys.ops.recipe import LINEAGE
 
     path = EXAMPLES[0].parent / "rubble.flsys"
     program = compile_file(path).program

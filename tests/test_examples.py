@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from facelsys.cli import main
+from facelsys.core.validate import validate
 from facelsys.io import load_mesh
-from facelsys.runtime.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -18,17 +18,19 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from facelsys.base.errors import FacelsysError
 from facelsys.cli import main
-from facelsys.compiler import CompileError, ast, compile_file, compile_source, ir
+from facelsys.compiler import CompileError, ast, compile_file, compile_source
 from facelsys.compiler.check import FoldError, fold
 from facelsys.compiler.diagnostics import FlsysValueError, Span
-from facelsys.errors import FacelsysError, MeshValidityError
+from facelsys.core.seeds import make_seed
+from facelsys.core.validate import MeshValidityError
+from facelsys.driver import generate
+from facelsys.lang import ir
+from facelsys.ops.recipe import lineage_of
 from facelsys.runtime.evaluate import ExpressionError, FaceContext, evaluate
-from facelsys.runtime.interpreter import generate
-from facelsys.runtime.ops.patch import lineage_of
 from facelsys.runtime.paint import LABEL_ARGS
 from facelsys.runtime.predict import _Predictor
-from facelsys.runtime.seeds import make_seed
 
 # -- the case found ---------------------------------------------------------------------------
 

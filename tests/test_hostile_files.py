@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import facelsys.io.atomic
-from facelsys.errors import MeshFormatError
+import facelsys.base.atomic
+from facelsys.base.errors import MeshFormatError
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.seeds import make_seed
 from facelsys.io import check_writable, load_mesh, save_mesh
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.seeds import make_seed
 
 MEMORY = int(2.5 * 2**30)  # address space of a child: every hostile read must fit
 TIMEOUT = 120  # a hang guard for a child, far above what any case takes
@@ -129,11 +129,11 @@ def test_an_mtl_that_facelsys_did_not_write_is_refused(tmp_path: Path) -> None:
 
 WRITER = r"""
 import os, sys, time
-import facelsys.io.atomic as atomic
+import facelsys.base.atomic as atomic
 import facelsys.io.obj as obj
 import facelsys.io.ply as ply
 from facelsys.io import save_mesh
-from facelsys.runtime.seeds import make_seed
+from facelsys.core.seeds import make_seed
 
 target, named = sys.argv[1], sys.argv[2] == "named"
 if named:  # no O_TMPFILE: temporary files with names, as on other systems
@@ -200,7 +200,7 @@ def test_after_sigkill_nothing_is_left_or_the_next_write_cleans_it(tmp_path: Pat
 
 
 def test_stale_temporary_files_of_live_processes_or_others_are_kept(tmp_path: Path) -> None:
-    host = facelsys.io.atomic._HOST
+    host = facelsys.base.atomic._HOST
     alive = tmp_path / f".m.ply.{host}-{os.getppid()}-0123abcd.tmp"
     other_host = tmp_path / ".m.ply.ffffff-999999-0123abcd.tmp"
     other_name = tmp_path / f".n.ply.{host}-999999-0123abcd.tmp"
@@ -259,8 +259,8 @@ CONCURRENT = r"""
 import sys
 import numpy as np
 from facelsys.io import save_mesh
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.seeds import make_seed
+from facelsys.core.labels import LabelTable
+from facelsys.core.seeds import make_seed
 
 k = int(sys.argv[2])
 mesh = make_seed("cube")

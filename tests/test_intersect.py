@@ -10,16 +10,16 @@ from hypothesis import strategies as st
 from printability_defects import DEFECTS, clean_controls
 from reference_intersections import reference_pairs
 
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime import seeds
-from facelsys.runtime.intersect import (
+from facelsys.core import seeds
+from facelsys.core.intersect import (
     default_tolerance,
     exact_self_intersections,
     self_intersections,
     triangle_intersections,
 )
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops import apply_operator
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import triangulate
+from facelsys.ops import apply_operator
 
 CONTROLS = clean_controls()
 

@@ -21,12 +21,13 @@ from hypothesis import strategies as st
 import facelsys.io.obj
 import facelsys.io.ply
 import facelsys.io.stl
-from facelsys.errors import MeshFormatError, MeshValidityError
-from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh, triangulate
-from facelsys.io.triangulate import STRAIGHT_TURN, _fan_safe, _triangulate_projected
-from facelsys.runtime.geometry import unit_normals
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.base.errors import MeshFormatError
+from facelsys.core.geometry import unit_normals
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import STRAIGHT_TURN, _fan_safe, _triangulate_projected, triangulate
+from facelsys.core.validate import MeshValidityError
+from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
 from facelsys.testing import closed_meshes
 
 POLYGON_FORMATS = ("obj", "ply", "off")

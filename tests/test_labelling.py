@@ -8,12 +8,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from facelsys.runtime import seeds
+from facelsys.core import seeds
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.ops import apply_operator
+from facelsys.ops.recipe import LINEAGE, lineage_of
 from facelsys.runtime.labelling import RoleLabels, label_roles, modulus_labels
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops import apply_operator
-from facelsys.runtime.ops.patch import LINEAGE, lineage_of
 
 TABLE = LabelTable.from_names(["Body", "A", "B", "C", "Top"])
 

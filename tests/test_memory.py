@@ -30,7 +30,7 @@ def _run(code: str) -> dict:
 RESIDENT = """
     import json, os
     import numpy as np
-    from facelsys import memory
+    from facelsys.base import memory
 
     def resident() -> int:
         with open("/proc/self/statm") as statm:
@@ -67,7 +67,7 @@ def test_policy_turns_numpy_huge_pages_off() -> None:
         """
     import json
     from numpy._core.multiarray import _get_madvise_hugepage
-    from facelsys import memory
+    from facelsys.base import memory
     before = _get_madvise_hugepage()
     memory.run_memory_policy()
     print(json.dumps({"before": before, "after": _get_madvise_hugepage()}))

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from facelsys.errors import MeshStructureError, TopologyError
-from facelsys.runtime import seeds
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.base.errors import MeshStructureError, TopologyError
+from facelsys.core import seeds
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
 from facelsys.testing import closed_meshes
 
 TRI = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0)], float)
@@ -216,7 +216,7 @@ def test_label_names_must_be_identifiers() -> None:
 @pytest.mark.parametrize("index_type", [np.int64, np.int32])
 @pytest.mark.parametrize("max_bits", [64, 30, 24])
 def test_edge_key_sort_paths_agree(max_bits: int, index_type: type) -> None:
-    from facelsys.runtime.topology import sort_edge_keys
+    from facelsys.core.topology import sort_edge_keys
 
     rng = np.random.default_rng(max_bits)
     n_vertices = 3000
@@ -235,7 +235,7 @@ def test_edge_key_sort_paths_agree(max_bits: int, index_type: type) -> None:
 
 def _general_topology(mesh: PolyMesh):
     """The same mesh's topology forced onto the general edge search (no oriented pairing)."""
-    from facelsys.runtime.topology import Topology
+    from facelsys.core.topology import Topology
 
     topo = Topology(mesh.face_offsets, mesh.corner_vertex, mesh.n_vertices)
     topo.__dict__["_adjacency"] = None
@@ -278,7 +278,7 @@ def test_pinched_vertices_by_walking_agree_with_pointer_jumping(
 ) -> None:
     import defects
 
-    from facelsys.runtime import topology
+    from facelsys.core import topology
 
     monkeypatch.setattr(topology, "_MAX_WALK", walk_limit)
     pinched = defects.cubes_sharing_vertex()
@@ -318,7 +318,7 @@ def test_pinched_vertices_of_every_fan_split(
 ) -> None:
     """A vertex is pinched however its corners split into fans, the smallest fan of a
     valid mesh (2 corners) included."""
-    from facelsys.runtime import topology
+    from facelsys.core import topology
 
     monkeypatch.setattr(topology, "_MAX_WALK", walk_limit)
     topo = _bouquet(fans).topology
@@ -344,7 +344,7 @@ def test_measures_in_blocks_equal_whole_mesh_arrays(mesh: PolyMesh, block: int) 
     """Blocking is invisible: every face gets the values of the whole-mesh formulas, bit for
     bit, whatever the block size (a block of quads in a mixed mesh must not take the
     quad shortcut)."""
-    from facelsys.runtime import geometry
+    from facelsys.core import geometry
 
     measures = geometry.measure_faces(
         mesh.vertices, mesh.face_offsets, mesh.corner_vertex, block_corners=block
@@ -369,7 +369,7 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
     """The validator's reductions in blocks equal the reductions of the per-face values:
     shortest edge, flattest face and bounds exactly, the volume within rounding of the sum
     order."""
-    from facelsys.runtime import geometry
+    from facelsys.core import geometry
 
     origin = mesh.bounds.mean(axis=0)
     solid = geometry.measure_solid(
@@ -393,7 +393,7 @@ def test_solid_measures_reduce_the_face_measures(mesh: PolyMesh, block: int) -> 
 def test_quad_volume_shortcut_is_the_centroid_fan_volume() -> None:
     """All-quad meshes take the volume from corners 0 and 1 (c.N = (p0 + p1).N / 2 for a
     quad's diagonal-cross-product N), bent quads included."""
-    from facelsys.runtime import geometry
+    from facelsys.core import geometry
 
     torus = seeds.make_seed("torus", 12, 8)
     bent = torus.vertices + np.random.default_rng(5).normal(scale=0.05, size=torus.vertices.shape)
@@ -435,7 +435,7 @@ def test_replacing_labels_checks_them_and_shares_the_topology() -> None:
 # A 32-bit word, one whose top bucket's end needs bit 32 (so a 64-bit word), a 64-bit word.
 @pytest.mark.parametrize("index_bits", [13, 26, 40])
 def test_bucket_order_is_the_stable_argsort(index_bits: int) -> None:
-    from facelsys.runtime.topology import _bucket_order
+    from facelsys.core.topology import _bucket_order
 
     bucket = np.random.default_rng(index_bits).integers(0, 1 << 6, 5000)
     order, bounds = _bucket_order(bucket, 6, index_bits)

@@ -9,9 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops import (
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import TOPOLOGY_CHECKS, validate
+from facelsys.ops import (
     OPERATORS,
     Application,
     OperatorError,
@@ -19,7 +20,6 @@ from facelsys.runtime.ops import (
     apply_operators,
     get_operator,
 )
-from facelsys.runtime.validate import TOPOLOGY_CHECKS, validate
 from facelsys.testing import closed_meshes, operator_params
 
 
@@ -289,8 +289,8 @@ def test_per_face_parameters_follow_the_selection() -> None:
         assert lift == pytest.approx(heights[k])
 
 
-# The operator table of the reference catalogue (shared/reference/operators.md): new vertices
-# and faces replacing one n-gon, written out independently of the recipes.
+# New vertices and faces replacing one n-gon, per operator, as the paper's constructions give
+# them: written out by hand, independently of the recipes.
 CATALOGUE = {
     "extrude": (lambda n: n, lambda n: n + 1),
     "inset": (lambda n: n, lambda n: n + 1),

@@ -9,8 +9,8 @@ from hypothesis import settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
-from facelsys.runtime.ops import OPERATORS, apply_operator
-from facelsys.runtime.validate import TOPOLOGY_CHECKS, validate
+from facelsys.core.validate import TOPOLOGY_CHECKS, validate
+from facelsys.ops import OPERATORS, apply_operator
 from facelsys.testing import closed_meshes, operator_params
 
 MAX_FACES = 4000

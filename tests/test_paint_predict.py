@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from facelsys.compiler import compile_source
+from facelsys.ops import apply_operator
+from facelsys.ops.recipe import lineage_of
 from facelsys.runtime.evaluate import FaceContext, evaluate
-from facelsys.runtime.ops import apply_operator
-from facelsys.runtime.ops.patch import lineage_of
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
 

@@ -10,13 +10,14 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from facelsys.compiler import compile_source
-from facelsys.runtime.census import made
-from facelsys.runtime.interpreter import Interpreter, check_budget
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.core.mesh import PolyMesh
+from facelsys.runtime.budget import check_budget
+from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import _predict, predict
-from facelsys.runtime.remesh import KERNELS
-from facelsys.runtime.schemes import SCHEMES
+from facelsys.schemes import KERNELS
+from facelsys.schemes.census import made
+from facelsys.schemes.specs import SCHEMES
 from facelsys.testing import operated_meshes
 
 SELECTIVE = ("kis", "truncate", "loft", "dual_kis", "dual_truncate")

@@ -11,13 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from facelsys.base.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS, MAX_TIMES
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_source
 from facelsys.compiler.diagnostics import FlsysValueError
-from facelsys.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS, MAX_TIMES
+from facelsys.driver import generate
 from facelsys.runtime import interpreter as interpreter_module
 from facelsys.runtime import predict as predict_module
-from facelsys.runtime.interpreter import Interpreter, budget_error, check_budget, generate
+from facelsys.runtime.budget import budget_error, check_budget
+from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.predict import predict
 
 HEAD = "seed cube\nlabel A\nlabel B\n"

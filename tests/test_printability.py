@@ -15,15 +15,15 @@ from hypothesis import strategies as st
 from printability_defects import DEFECTS, UNPRINTABLE, clean_controls
 from reference_intersections import reference_pairs
 
+from facelsys.base.errors import FacelsysError
 from facelsys.cli import main
 from facelsys.compiler import compile_file
-from facelsys.errors import FacelsysError
+from facelsys.core.intersect import default_tolerance, self_intersections
+from facelsys.core.printability import printability
+from facelsys.core.triangulate import triangulate
+from facelsys.core.validate import validate
 from facelsys.io import save_mesh
-from facelsys.io.triangulate import triangulate
 from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.intersect import default_tolerance, self_intersections
-from facelsys.runtime.printability import printability
-from facelsys.runtime.validate import validate
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

@@ -10,13 +10,14 @@ import pytest
 import trimesh
 from hypothesis import given, settings
 
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.remesh import ALIASES, COUNTS, KERNELS
-from facelsys.runtime.validate import validate
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import validate
+from facelsys.schemes import ALIASES, COUNTS, KERNELS
 from facelsys.testing import operated_meshes
 
-# V', E', F' of the reference catalogue's remeshing table (shared/reference/operators.md).
+# V', E', F' of each scheme from the old mesh's V, E, F, as the schemes' definitions give them:
+# written out by hand, independently of the kernels and their censuses.
 TABLE = {
     "loop_style": lambda v, e, f: (v + e, 4 * e, f + 2 * e),
     "catmull_clark": lambda v, e, f: (v + e + f, 4 * e, 2 * e),
@@ -92,7 +93,7 @@ def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh) ->
 
 
 def test_labels_and_parents_pass_on() -> None:
-    from facelsys.runtime.labels import LabelTable
+    from facelsys.core.labels import LabelTable
 
     cube = seeds.cube().replace(
         face_label=np.arange(6, dtype=np.int32), labels=LabelTable.default(6)
@@ -207,7 +208,7 @@ def test_sqrt3_twice_is_a_ternary_refinement() -> None:
 
 
 def test_every_registered_scheme_has_a_kernel() -> None:
-    from facelsys.runtime.schemes import SCHEMES
+    from facelsys.schemes.specs import SCHEMES
 
     assert set(SCHEMES) <= set(KERNELS)
 

@@ -9,8 +9,8 @@ import pytest
 from PIL import Image
 
 from facelsys.cli import main
+from facelsys.core import seeds
 from facelsys.render import contact_sheet, render
-from facelsys.runtime import seeds
 from facelsys.testing import PAINTED_CUBE_COLORS, painted_cube
 
 COLORS = list(PAINTED_CUBE_COLORS)

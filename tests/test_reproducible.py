@@ -65,8 +65,8 @@ def test_finally_sees_the_generations_run_and_family_members_equal_runs(tmp_path
 def test_planning_and_writing_on_two_threads_give_the_same_mesh(monkeypatch) -> None:
     """Big generations plan their rule applications, and write the rewritten faces, on two
     threads; every example comes out bit for bit as when each task runs in turn."""
+    from facelsys.ops import patch
     from facelsys.runtime import interpreter
-    from facelsys.runtime.ops import patch
 
     examples = sorted((Path(__file__).parent.parent / "examples").glob("*.flsys"))
     for example in [e for e in examples if e.stem in {"rubble", "city-block", "spiky-cube"}]:

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 import facelsys
-from facelsys.runtime.hashing import geometric_lineage
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.base.hashing import geometric_lineage
+from facelsys.core.mesh import PolyMesh
 
 PROGRAM = """seed mesh "seed.obj"
 generations 2

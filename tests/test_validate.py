@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from facelsys.errors import MeshValidityError
-from facelsys.runtime import seeds
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.validate import require_valid, validate
+from facelsys.core import seeds
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import MeshValidityError, require_valid, validate
 from facelsys.testing import closed_meshes, genus_two, operated_meshes, polycube
 
 CONTROLS = {
@@ -228,7 +227,7 @@ def test_no_worker_outlives_validate(monkeypatch: pytest.MonkeyPatch) -> None:
     """When a check raises, the validator's worker threads are waited for, not left running."""
     import threading
 
-    from facelsys.runtime import validate as validate_module
+    from facelsys.core import validate as validate_module
 
     def broken(mesh):
         raise RuntimeError("a bug in a check")

@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from reference_checker import euler_characteristic, topology_ok
 
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.validate import TOPOLOGY_CHECKS, validate
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import TOPOLOGY_CHECKS, validate
 from facelsys.testing import closed_meshes
 
 DAMAGE = ["none", "delete", "flip", "duplicate", "weld", "reverse_all", "glue_vertex", "split"]

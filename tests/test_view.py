@@ -11,8 +11,8 @@ import pytest
 from browser import canvas_pixels, chromium, colour_share, wait_for_viewer
 
 from facelsys.cli import main
+from facelsys.core import seeds
 from facelsys.io import save_mesh
-from facelsys.runtime import seeds
 from facelsys.testing import PAINTED_CUBE_COLORS, painted_cube
 from facelsys.viewer import mesh_payload
 

@@ -40,7 +40,7 @@ from facelsys.viewer.paint_lines import (
     painted_faces,
     with_painted_faces,
 )
-from facelsys.watch import Session, make_server
+from facelsys.watch.session import Session, make_server
 
 
 @pytest.fixture(autouse=True)

@@ -35,8 +35,8 @@ from watching import (
 
 from facelsys.compiler import compile_file
 from facelsys.viewer.paint_lines import BEGIN, END, painted_faces, with_painted_faces
-from facelsys.watch import Session
-from facelsys.watch_server import TOKEN_HEADER, Limits
+from facelsys.watch.server import TOKEN_HEADER, Limits
+from facelsys.watch.session import Session
 
 PAINT = json.dumps({"label": "Roof", "faces": [0]}).encode()
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from facelsys.runtime.ops.catalog import operators_markdown, schemes_markdown
+from facelsys.catalogue import operators_markdown, schemes_markdown
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

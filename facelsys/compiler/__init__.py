@@ -10,11 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from facelsys.compiler import ir
 from facelsys.compiler.check import Checker
 from facelsys.compiler.diagnostics import CompileError, FlsysWarning
 from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
+from facelsys.lang import ir
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ def compile_file(
     """Compile a rule file (or `text` under the name `path`); raise `CompileError` with every
     error found. With `read_seed_mesh` a `seed mesh` file is read too (it is checked, and its
     labels matched with the rules). The parser refuses nesting deeper than
-    `facelsys.limits` allows, so no pass recurses deeper than that."""
+    `facelsys.base.limits` allows, so no pass recurses deeper than that."""
     return _compile(Path(path), defines, text, read_seed_mesh)
 
 

@@ -18,6 +18,8 @@ from functools import cache
 from pathlib import Path
 from types import ModuleType
 
+from facelsys.base.errors import MeshFormatError
+from facelsys.base.limits import MAX_GENERATIONS, MAX_TIMES
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import (
     FlsysError,
@@ -29,14 +31,13 @@ from facelsys.compiler.diagnostics import (
     Span,
     did_you_mean,
 )
-from facelsys.errors import MeshFormatError, MeshValidityError
+from facelsys.core.labels import parse_hex_color
+from facelsys.core.seeds import SEEDS, check_seed_args
+from facelsys.core.validate import MeshValidityError
 from facelsys.io import FORMATS, load_mesh
-from facelsys.limits import MAX_GENERATIONS, MAX_TIMES
-from facelsys.runtime.labels import parse_hex_color
-from facelsys.runtime.ops import OPERATORS
-from facelsys.runtime.ops.registry import ParamSpec
-from facelsys.runtime.schemes import SCHEMES
-from facelsys.runtime.seeds import SEEDS, check_seed_args
+from facelsys.ops import OPERATORS
+from facelsys.ops.registry import ParamSpec
+from facelsys.schemes.specs import SCHEMES
 
 NUMBER, BOOL = "number", "truth value"
 FACE_QUERIES = {"size", "area", "degree"}

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from facelsys.errors import FacelsysError
+from facelsys.base.errors import FacelsysError
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ class FlsysImportError(FlsysError):
 
 
 class FlsysDepthError(FlsysError):
-    """Nesting deeper than `facelsys.limits` allows (expressions, nested operators): found
+    """Nesting deeper than `facelsys.base.limits` allows (expressions, nested operators): found
     by the parser, before any pass walks the tree."""
 
 

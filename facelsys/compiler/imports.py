@@ -13,10 +13,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from facelsys.base.files import InputFileError, open_input, read_limited
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import CompileError, FlsysError, FlsysImportError, Span
 from facelsys.compiler.parse import parse
-from facelsys.io._files import InputFileError, open_input, read_limited
 
 LIBRARY_STATEMENTS = (ast.Import, ast.LabelDecl, ast.ParamDecl, ast.Rule, ast.Step)
 # 1 MiB: a rule file is text someone wrote (or painted: ~60k painted faces). Parsing costs

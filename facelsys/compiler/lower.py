@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from facelsys.compiler import ast, ir
+from facelsys.compiler import ast
 from facelsys.compiler.check import Symbols
+from facelsys.lang import ir
 from facelsys.runtime import evaluate
 
 

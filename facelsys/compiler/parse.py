@@ -7,7 +7,7 @@ syntax error the parser skips ahead and goes on, so several errors are reported 
 Depth. Lark's LALR parser keeps its stack in a list and the AST is built without recursion
 (`Transformer_NonRecursive`), so any nesting parses; a chain of one precedence level
 (`a + b + c`, `x or y or z`) becomes one `ast.Chain` node, however long. Then the nesting is
-measured (iteratively) against `facelsys.limits.MAX_EXPRESSION_DEPTH` and
+measured (iteratively) against `facelsys.base.limits.MAX_EXPRESSION_DEPTH` and
 `MAX_OPERATOR_DEPTH`, and deeper nesting is a located `FlsysDepthError`: every later pass
 (checker, lowering, printer, evaluation, prediction, JSON) recurses once per level, and may,
 since no tree it is given is deeper than that.
@@ -34,6 +34,10 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from lark.lexer import PatternStr
 from lark.visitors import Transformer_NonRecursive
 
+from facelsys.base.atomic import atomic_write
+from facelsys.base.errors import FacelsysError
+from facelsys.base.files import open_input, read_limited
+from facelsys.base.limits import MAX_EXPRESSION_DEPTH, MAX_OPERATOR_DEPTH
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import (
     CompileError,
@@ -44,10 +48,6 @@ from facelsys.compiler.diagnostics import (
     Span,
     did_you_mean,
 )
-from facelsys.errors import FacelsysError
-from facelsys.io._files import open_input, read_limited
-from facelsys.io.atomic import atomic_write
-from facelsys.limits import MAX_EXPRESSION_DEPTH, MAX_OPERATOR_DEPTH
 
 MAX_SYNTAX_ERRORS = 10
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from facelsys.compiler import ir
+from facelsys.lang import ir
 
 
 def to_source(program: ir.Program) -> str:

@@ -2,9 +2,9 @@
 
 `save_mesh` and `load_mesh` pick the format from the file extension (or `format=`). Polygon
 formats (OBJ, PLY, OFF) keep n-gons and read back exactly; STL, GLB and 3MF are triangulated
-on export. Every writer replaces its file atomically (`facelsys.io.atomic`); every reader
+on export. Every writer replaces its file atomically (`facelsys.base.atomic`); every reader
 opens regular files only, within a size limit, and reads in bounded steps
-(`facelsys.io._files`); malformed files raise `MeshFormatError` with the file and, where there
+(`facelsys.base.files`); malformed files raise `MeshFormatError` with the file and, where there
 is one, the line or byte; every reader validates by default, so a mesh that is open or
 non-manifold is reported, never silently repaired.
 """
@@ -14,8 +14,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from facelsys.base.atomic import atomic_files, atomic_write, check_target
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import triangulate
 from facelsys.io._common import PathLike, format_error
-from facelsys.io.atomic import atomic_files, atomic_write, check_target
 from facelsys.io.glb import save_glb
 from facelsys.io.obj import check_mtl_target, load_obj, save_obj
 from facelsys.io.off import load_off, save_off
@@ -23,8 +25,6 @@ from facelsys.io.ply import load_ply, save_ply
 from facelsys.io.stl import save_stl
 from facelsys.io.threemf import load_3mf, save_3mf
 from facelsys.io.triangles import load_glb, load_stl
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime.mesh import PolyMesh
 
 FORMATS: dict[str, str] = {
     "obj": "Wavefront OBJ + MTL: polygons, one material per label (read/write)",

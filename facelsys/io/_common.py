@@ -10,10 +10,10 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from facelsys.errors import MeshFormatError
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.validate import require_valid
+from facelsys.base.errors import MeshFormatError
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import require_valid
 
 PathLike = str | os.PathLike[str]
 
@@ -38,12 +38,6 @@ def gc_paused() -> Iterator[None]:
             gc.enable()
 
 
-def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Concatenated `arange(s, s + n)` for each (s, n), without a Python loop."""
-    ends = np.cumsum(lengths)
-    return np.arange(ends[-1] if len(ends) else 0, dtype=np.int64) + np.repeat(
-        starts - (ends - lengths), lengths
-    )
 
 
 def float_text(values: np.ndarray) -> list[float]:

@@ -19,11 +19,12 @@ import struct
 
 import numpy as np
 
-from facelsys.io._common import PathLike, format_error, ranges, srgb_to_linear
-from facelsys.io.atomic import atomic_write
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.topology import uniform_degree
+from facelsys.base.arrays import ranges
+from facelsys.base.atomic import atomic_write
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.topology import uniform_degree
+from facelsys.core.triangulate import triangulate
+from facelsys.io._common import PathLike, format_error, srgb_to_linear
 
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _FLOAT, _UNSIGNED_INT = 5126, 5125

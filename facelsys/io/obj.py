@@ -23,7 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from facelsys.errors import MeshFormatError
+from facelsys.base.atomic import atomic_files
+from facelsys.base.errors import MeshFormatError
+from facelsys.base.files import open_input, text_blocks
+from facelsys.core.labels import LabelTable, default_color, sanitize_label_name
+from facelsys.core.mesh import PolyMesh
 from facelsys.io._common import (
     PathLike,
     assemble,
@@ -33,10 +37,6 @@ from facelsys.io._common import (
     gc_paused,
     parse_tokens,
 )
-from facelsys.io._files import open_input, text_blocks
-from facelsys.io.atomic import atomic_files
-from facelsys.runtime.labels import LabelTable, default_color, sanitize_label_name
-from facelsys.runtime.mesh import PolyMesh
 
 _DEFAULT_LABEL = "default"
 _NAME_KEYS = ("usemtl", "g", "o")  # label sources, in order of preference

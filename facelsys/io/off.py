@@ -15,6 +15,10 @@ from typing import BinaryIO
 
 import numpy as np
 
+from facelsys.base.atomic import atomic_write
+from facelsys.base.files import open_input, text_blocks
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
 from facelsys.io._common import (
     PathLike,
     assemble,
@@ -27,10 +31,6 @@ from facelsys.io._common import (
     parse_tokens,
     row_text,
 )
-from facelsys.io._files import open_input, text_blocks
-from facelsys.io.atomic import atomic_write
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
 
 _HEADERS = ("OFF", "COFF", "NOFF", "CNOFF")
 

@@ -27,6 +27,16 @@ from typing import BinaryIO
 
 import numpy as np
 
+from facelsys.base.arrays import ranges
+from facelsys.base.atomic import atomic_write
+from facelsys.base.files import max_input_bytes, open_input, read_limited, text_blocks
+from facelsys.core.labels import (
+    LabelTable,
+    default_color,
+    parse_hex_color,
+    sanitize_label_name,
+)
+from facelsys.core.mesh import PolyMesh
 from facelsys.io._common import (
     PathLike,
     assemble,
@@ -35,17 +45,7 @@ from facelsys.io._common import (
     gc_paused,
     labels_from_colors,
     parse_tokens,
-    ranges,
 )
-from facelsys.io._files import max_input_bytes, open_input, read_limited, text_blocks
-from facelsys.io.atomic import atomic_write
-from facelsys.runtime.labels import (
-    LabelTable,
-    default_color,
-    parse_hex_color,
-    sanitize_label_name,
-)
-from facelsys.runtime.mesh import PolyMesh
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",

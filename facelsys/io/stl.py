@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from facelsys.base.atomic import atomic_write
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import triangulate
 from facelsys.io._common import PathLike
-from facelsys.io.atomic import atomic_write
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime.mesh import PolyMesh
 
 _RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
 # Readers sniff "solid" at the start to detect ascii STL; a binary header must not begin so.

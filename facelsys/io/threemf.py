@@ -39,13 +39,14 @@ from xml.parsers import expat
 import lib3mf
 import numpy as np
 
-from facelsys.errors import MeshFormatError
+from facelsys.base.atomic import atomic_write
+from facelsys.base.errors import MeshFormatError
+from facelsys.base.files import max_input_bytes, open_input
+from facelsys.core.labels import LabelTable, sanitize_label_name
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import triangulate
 from facelsys.io._common import PathLike, format_error
-from facelsys.io._files import max_input_bytes, open_input
-from facelsys.io.atomic import atomic_write
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime.labels import LabelTable, sanitize_label_name
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.io.triangles import weld
 
 # float32 carries 24 bits: 9 significant decimal digits always give the same float back.
 _FLOAT32_DIGITS = 9
@@ -497,8 +498,6 @@ class _ModelReader:
 
     # -- the build ---------------------------------------------------------------------------
     def mesh(self, validate: bool) -> PolyMesh:
-        from facelsys.io.triangles import weld
-
         if not self.items:
             raise format_error(self.path, f"{self.part}: the build has no items")
         points: list[np.ndarray] = []

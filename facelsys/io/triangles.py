@@ -21,15 +21,14 @@ from __future__ import annotations
 import io
 import json
 import struct
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from facelsys.base.files import open_input, read_input, text_blocks
+from facelsys.core.labels import LabelTable, sanitize_label_name
+from facelsys.core.mesh import PolyMesh
 from facelsys.io._common import PathLike, assemble, format_error, parse_tokens
-from facelsys.io._files import open_input, read_input, text_blocks
-from facelsys.runtime.labels import LabelTable, sanitize_label_name
-from facelsys.runtime.mesh import PolyMesh
 
 _STL_RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
 _GLTF_MODES = {0: "points", 1: "lines", 2: "line loops", 3: "line strips", 5: "triangle strips",
@@ -64,18 +63,6 @@ def weld(
     corners = inverse.reshape(-1)[triangles.reshape(-1)]
     degree = np.full(len(corners) // 3, 3, dtype=np.int64)
     return assemble(path, points[first], degree, corners, face_label, labels, validate)
-
-
-def load_triangles(path: PathLike, validate: bool = True) -> PolyMesh:
-    """A PolyMesh of triangles from a GLB, STL or 3MF file (by its extension)."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".stl":
-        return load_stl(path, validate)
-    if suffix == ".3mf":
-        from facelsys.io.threemf import load_3mf
-
-        return load_3mf(path, validate)
-    return load_glb(path, validate)
 
 
 # -- STL ------------------------------------------------------------------------------------

@@ -38,14 +38,14 @@ from typing import Any
 
 import numpy as np
 
-from facelsys.compiler import ir
+from facelsys.base.provenance import GENERATION, RULE
+from facelsys.base.wording import plural
 from facelsys.compiler.printer import expression_text
-from facelsys.runtime.intersect import RELATIVE_TOLERANCE, PairBudget, self_intersections
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops.registry import OPERATORS
-from facelsys.runtime.provenance import GENERATION, RULE
-from facelsys.runtime.validate import EXAMPLES_SHOWN, TOPOLOGY_CHECKS, Check, ValidationReport
-from facelsys.wording import plural
+from facelsys.core.intersect import RELATIVE_TOLERANCE, PairBudget, self_intersections
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.validate import EXAMPLES_SHOWN, TOPOLOGY_CHECKS, Check, ValidationReport
+from facelsys.lang import ir
+from facelsys.ops.registry import OPERATORS
 
 # Coordinates beyond this make areas, volumes and the detector's products overflow.
 MEASURABLE = 1e100

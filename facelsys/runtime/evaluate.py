@@ -13,7 +13,7 @@ is 0). The checker reports such a part when it is constant; otherwise the run st
 happens, naming what was evaluated and for how many faces.
 
 Evaluation recurses once per level of an expression, which the parser keeps to at most
-`facelsys.limits.MAX_EXPRESSION_DEPTH`; a chain (`ir.Chain`, `a + b + c ...`) is a loop, so
+`facelsys.base.limits.MAX_EXPRESSION_DEPTH`; a chain (`ir.Chain`, `a + b + c ...`) is a loop, so
 a painted block's 1,000-term `or` is one level.
 """
 
@@ -27,10 +27,10 @@ from functools import cached_property
 
 import numpy as np
 
-from facelsys.compiler import ir
-from facelsys.errors import FacelsysError
-from facelsys.runtime.hashing import uniform
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.base.errors import FacelsysError
+from facelsys.base.hashing import uniform
+from facelsys.core.mesh import PolyMesh
+from facelsys.lang import ir
 
 # -- one number ----------------------------------------------------------------------------
 

@@ -23,26 +23,22 @@ from pathlib import Path
 
 import numpy as np
 
-from facelsys.compiler import ir
-from facelsys.errors import FacelsysError, MeshValidityError
-from facelsys.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
-from facelsys.runtime.diagnose import diagnose
+from facelsys.base.errors import BudgetError, FacelsysError
+from facelsys.base.hashing import uniform
+from facelsys.base.provenance import GENERATION, RULE
+from facelsys.core.mesh import PolyMesh, frozen
+from facelsys.core.seeds import seed_faces, seed_text
+from facelsys.lang import ir
+from facelsys.ops import get_operator
+from facelsys.ops.clamp import ClampError
+from facelsys.ops.patch import rewrite
+from facelsys.ops.recipe import LINEAGE, Rewrite, RewriteResult
+from facelsys.ops.selection import Selection
 from facelsys.runtime.evaluate import FaceContext, evaluate
-from facelsys.runtime.hashing import uniform
 from facelsys.runtime.labelling import modulus_labels, random_phase
-from facelsys.runtime.mesh import PolyMesh, frozen
-from facelsys.runtime.ops import get_operator
-from facelsys.runtime.ops.clamp import ClampError
-from facelsys.runtime.ops.patch import LINEAGE, Rewrite, RewriteResult, rewrite
-from facelsys.runtime.ops.selection import Selection
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
-from facelsys.runtime.predict import Prediction, predict
-from facelsys.runtime.provenance import GENERATION, RULE
-from facelsys.runtime.remesh import KERNELS
-from facelsys.runtime.remesh.result import SchemeResult
-from facelsys.runtime.seeds import seed_faces, seed_text
-from facelsys.runtime.validate import failures_text
-from facelsys.runtime.validate import validate as validated
+from facelsys.schemes import KERNELS
+from facelsys.schemes.result import SchemeResult
 
 # Faces from which a generation plans its rule applications on two threads.
 PARALLEL_PLAN_FACES = 100_000
@@ -435,156 +431,6 @@ def _repeats_from(program: ir.Program) -> int | None:
             return None
         stack += ir.children(e)
     return max((g for g, _ in program.at), default=0) + 1
-
-
-class BudgetError(FacelsysError, ValueError):
-    """A run the prediction says would exceed its face budget; refused before it starts."""
-
-
-def _prepared(
-    path: str | Path,
-    last: int | None,
-    params: dict[str, float] | None,
-    seed: int | None,
-    max_faces: int | None,
-) -> tuple[Interpreter, PolyMesh, int]:
-    """Compile, paint the seed and check the budget: what every API run does first."""
-    from facelsys.compiler import compile_file
-
-    program = compile_file(path, params).program
-    last = program.generations if last is None else last
-    if isinstance(last, bool) or not isinstance(last, int) or not 0 <= last <= MAX_GENERATIONS:
-        raise ValueError(
-            f"generations must be a whole number from 0 to {MAX_GENERATIONS:,}, got {last!r}"
-        )
-    interpreter = Interpreter(program, seed)
-    mesh = interpreter.start(Path(path).parent, max_faces, knob="max_faces=")
-    if max_faces is not None:
-        error = check_budget(program, mesh, last, max_faces, knob="max_faces=")
-        if error:
-            raise BudgetError(error)
-    return interpreter, mesh, last
-
-
-def _checked(program: ir.Program, mesh: PolyMesh, generation: int, validate: bool) -> PolyMesh:
-    """`mesh`, or MeshValidityError with the CLI's diagnosis (which rule, crossing faces)."""
-    if validate:
-        report = validated(mesh)
-        if not report.ok:
-            diagnosis = diagnose(program, mesh, report)
-            raise MeshValidityError(
-                f"generation {generation}: not a closed 2-manifold mesh{diagnosis.suffix}\n"
-                f"{failures_text(diagnosis.report)}",
-                diagnosis.report,
-            )
-    return mesh
-
-
-def family(
-    path: str | Path,
-    generations: int | None = None,
-    params: dict[str, float] | None = None,
-    seed: int | None = None,
-    *,
-    max_faces: int | None = DEFAULT_MAX_FACES,
-    validate: bool = True,
-) -> list[PolyMesh]:
-    """The meshes of generations 0..N of a rule file, in one run: the Python API behind
-    `facelsys family`, each member what `generate(path, k)` returns (`finally` steps applied).
-
-    Parameters and errors are `generate`'s; the budget applies to generation N.
-    Returns N + 1 meshes, generation 0 (the painted seed) first.
-    """
-    interpreter, mesh, last = _prepared(path, generations, params, seed, max_faces)
-    members = []
-    for generation in range(0, last + 1):
-        if generation:
-            mesh = interpreter.run(mesh, generation, first=generation)
-        member = interpreter.finish(mesh, generation) if interpreter.program.final else mesh
-        members.append(_checked(interpreter.program, member, generation, validate))
-    return members
-
-
-def generate(
-    path: str | Path,
-    generations: int | None = None,
-    params: dict[str, float] | None = None,
-    seed: int | None = None,
-    *,
-    max_faces: int | None = DEFAULT_MAX_FACES,
-    validate: bool = True,
-) -> PolyMesh:
-    """Compile and run a rule file: the Python API behind `facelsys run`, with its checks.
-
-    Parameters:
-        path: the `.flsys` rule file (its imports and `seed mesh` files are found beside it).
-        generations: how many generations to run (default: the file's `generations`).
-        params: values for the file's `param`s, as `-D name=value` gives them.
-        seed: the random seed (default: the file's `random`).
-        max_faces: refuse, before anything is built, a run the face-count prediction says
-            could exceed this many faces: the command line's default (20M, about 20 GB of
-            peak memory); None turns the budget off.
-        validate: check that the result is a closed, oriented, connected 2-manifold.
-
-    Returns the final mesh (with the `finally` steps applied), its faces labelled, with the
-    provenance attributes `rule`, `generation`, `lineage` and `label_args`.
-
-    Raises:
-        CompileError: the rule file has errors (each located, as `facelsys check` prints).
-        BudgetError: the prediction is over `max_faces`.
-        MeshValidityError: `validate` is on and the result is not a valid mesh.
-        ExpressionError: a per-face value is not a finite real number (naming the rule,
-            its role or parameter, the generation and how many faces).
-        ProgramRunError: an operator cannot do what a rule asks of its faces (naming
-            the rule).
-    All are `facelsys.FacelsysError`s; a rule file that cannot be read is a CompileError
-    naming it.
-    """
-    interpreter, mesh, last = _prepared(path, generations, params, seed, max_faces)
-    mesh = interpreter.finish(interpreter.run(mesh, last), last)
-    return _checked(interpreter.program, mesh, last, validate)
-
-
-def check_budget(
-    program: ir.Program,
-    seed: PolyMesh,
-    generations: int,
-    max_faces: int,
-    knob: str = "--max-faces",
-) -> str | None:
-    """A message when the prediction says the run would exceed `max_faces`, else None;
-    `knob` is how the caller raises the budget."""
-    prediction = predict(program, seed, generations, max_faces=max_faces)
-    return budget_error(prediction, max_faces, knob)
-
-
-def budget_error(prediction: Prediction, max_faces: int, knob: str = "--max-faces") -> str | None:
-    """A message when `prediction` has a generation over `max_faces`, else None."""
-    for row in prediction.rows:
-        if not prediction.bounded and row.faces_max > max_faces:
-            return (
-                f"generation {row.generation} could have about {row.faces_max:,.0f} faces (an "
-                "estimate, not a bound: the prediction estimates degrees or labels on the way), "
-                f"over the budget of {max_faces:,} ({knob} raises it)"
-            )
-        if row.faces_max > max_faces:
-            growth = sorted(row.per_label.items(), key=lambda kv: -kv[1])[:3]
-            biggest = ", ".join(f"{name} ({count:,.0f})" for name, count in growth)
-            if row.faces_max > row.faces and prediction.expected_known:
-                # Random choices or undecided guards: the bound takes the largest branch.
-                return (
-                    f"generation {row.generation} could have up to {row.faces_max:,.0f} faces "
-                    f"(expected about {row.faces:,.0f}; the bound takes the largest alternative "
-                    f"of every random choice and guard), over the budget of {max_faces:,} "
-                    f"({knob} raises it); the largest labels, expected: {biggest}"
-                )
-            return (
-                f"generation {row.generation} would have up to {row.faces_max:,.0f} faces, over "
-                f"the budget of {max_faces:,} ({knob} raises it); the largest labels: {biggest}"
-            )
-    if prediction.unpredicted:
-        return f"{prediction.unpredicted}: refused before anything is built"
-    return None
 
 
 def explain(interpreter: Interpreter, mesh: PolyMesh, face: int) -> list[str]:

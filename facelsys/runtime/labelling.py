@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facelsys.runtime.hashing import hash_parts
-from facelsys.runtime.ops.patch import RewriteResult
+from facelsys.base.hashing import hash_parts
+from facelsys.ops.recipe import RewriteResult
 
 
 @dataclass(frozen=True)

@@ -13,14 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from facelsys.compiler import ir
+from facelsys.base.hashing import geometric_lineage
+from facelsys.core.labels import LabelTable
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.seeds import make_seed
 from facelsys.io import load_mesh
+from facelsys.lang import ir
+from facelsys.ops.recipe import LINEAGE, lineage_of
 from facelsys.runtime.evaluate import FaceContext, evaluate
-from facelsys.runtime.hashing import geometric_lineage
-from facelsys.runtime.labels import LabelTable
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops.patch import LINEAGE, lineage_of
-from facelsys.runtime.seeds import make_seed
 
 LABEL_ARGS = "label_args"
 

@@ -9,7 +9,7 @@ any alternative, or any start of the modulus, makes of it). Guards that read
 geometry or neighbours, and schemes whose counts are not known yet, make the prediction
 inexact: it says so and why.
 
-Global schemes are counted from a census (`facelsys.runtime.census`): faces by degree and,
+Global schemes are counted from a census (`facelsys.schemes.census`): faces by degree and,
 where a scheme's faces depend on them, vertices by valence, which every scheme transforms in
 closed form and a rules pass keeps when every face gains the same number of edges per corner.
 Faces at old vertices and edges take the label of a face around them, which a census does not
@@ -24,7 +24,7 @@ in proportion to the program's size, not to the faces it makes (15 levels of `si
 4^15 faces per face). A generation whose counts equal the one before, in a program that
 reads no `gen` and has no `at` steps left, repeats for ever: its row is copied to the end.
 With a face budget, the prediction stops after the first generation over it. All of the
-counting together may do `facelsys.limits.MAX_PREDICTION_WORK` units (a group of faces sent
+counting together may do `facelsys.base.limits.MAX_PREDICTION_WORK` units (a group of faces sent
 through a rule or a scheme, a role face labelled); past it the prediction stops at that
 generation (`Prediction.unpredicted`), which a budget check refuses as over the budget. So
 is a run of more than `MAX_SCHEME_STEPS` global scheme applications, not counted at all.
@@ -40,14 +40,17 @@ from functools import lru_cache
 
 import numpy as np
 
-from facelsys.compiler import ir
-from facelsys.errors import FacelsysError
-from facelsys.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS
-from facelsys.runtime import census
+from facelsys.base.errors import FacelsysError
+from facelsys.base.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS
+from facelsys.base.provenance import GENERATION, RULE
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.seeds import prism
+from facelsys.lang import ir
+from facelsys.ops import apply_operator, get_operator
 from facelsys.runtime.evaluate import ExpressionError, binary, function, literal, unary
-from facelsys.runtime.mesh import PolyMesh
-from facelsys.runtime.ops import get_operator
+from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import LABEL_ARGS
+from facelsys.schemes import census
 
 Group = tuple[int, tuple[float, ...], int]  # label, label args, degree
 
@@ -603,9 +606,6 @@ def _reads_parent(output) -> set[str]:
 def _recipe_valences(operator: str, constants: tuple, n: int) -> tuple[int | None, tuple[int, ...]]:
     """(edges each corner of an n-gon gains, valences of the vertices the operator makes on
     it), read off one application to an n-gon prism's cap; gain None if corners differ."""
-    from facelsys.runtime.ops import apply_operator
-    from facelsys.runtime.seeds import prism
-
     if n < 3:
         return None, ()
     cap = prism(n)
@@ -719,8 +719,6 @@ class _Topology:
     known size stays within `cap` faces."""
 
     def __init__(self, program: ir.Program, seed: PolyMesh, cap: float):
-        from facelsys.runtime.interpreter import GENERATION, RULE, Interpreter
-
         self.interpreter = Interpreter(program)
         attrs = {
             **seed.face_attrs,

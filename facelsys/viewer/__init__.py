@@ -11,9 +11,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from facelsys.io.atomic import atomic_write
+from facelsys.base.atomic import atomic_write
+from facelsys.core.mesh import PolyMesh
 from facelsys.render import EDGE_LIMIT
-from facelsys.runtime.mesh import PolyMesh
 from facelsys.viewer.payload import SEED_FACE, mesh_payload
 
 __all__ = ["SEED_FACE", "mesh_payload", "page", "write_view"]

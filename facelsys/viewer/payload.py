@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from facelsys.io.triangulate import triangulate
-from facelsys.runtime.mesh import PolyMesh
+from facelsys.core.mesh import PolyMesh
+from facelsys.core.triangulate import triangulate
 
 MAGIC = b"FLSV"
 SEED_FACE = "seed_face"  # face attribute: the seed (generation 0) face each face grew from

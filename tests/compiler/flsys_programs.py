@@ -19,10 +19,10 @@ from dataclasses import dataclass, replace
 
 from hypothesis import strategies as st
 
-from facelsys.runtime.ops import OPERATORS
-from facelsys.runtime.ops.registry import ParamSpec
-from facelsys.runtime.schemes import SCHEMES
-from facelsys.runtime.seeds import SEEDS
+from facelsys.core.seeds import SEEDS
+from facelsys.ops import OPERATORS
+from facelsys.ops.registry import ParamSpec
+from facelsys.schemes.specs import SCHEMES
 
 # Words the grammar or the checker gives a meaning; generated names avoid them all.
 RESERVED = frozenset(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from facelsys.compiler import CompileError, ast, compile_file, compile_source, ir
+from facelsys.compiler import CompileError, ast, compile_file, compile_source
 from facelsys.compiler.check import Checker
 from facelsys.compiler.diagnostics import (
     FlsysSyntaxError,
@@ -20,6 +20,7 @@ from facelsys.compiler.diagnostics import (
 from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
 from facelsys.compiler.parse import parse
+from facelsys.lang import ir
 
 EXAMPLE = (
     "seed prism(6)\n"
@@ -237,8 +238,8 @@ def painted_cube_obj(folder: Path, names: list[str]) -> Path:
     import numpy as np
 
     from facelsys import make_seed
+    from facelsys.core.labels import LabelTable
     from facelsys.io import save_mesh
-    from facelsys.runtime.labels import LabelTable
 
     cube = make_seed("cube")
     face_label = (np.arange(cube.n_faces) % len(names)).astype(np.int32)

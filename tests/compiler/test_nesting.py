@@ -1,5 +1,5 @@
 """Deep and long programs (issue 15, class 2): chains of one precedence level are one node
-however long, nesting past `facelsys.limits` is a located error from the parser, and what is
+however long, nesting past `facelsys.base.limits` is a located error from the parser, and what is
 within the limits goes through every pass (checker, lowering, printer, JSON, evaluation,
 prediction) under Python's default recursion limit. Each test failed before: with a
 RecursionError, or (the 3,000-term sum) folding every subtree again at every node."""
@@ -13,12 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from facelsys.base.limits import MAX_EXPRESSION_DEPTH, MAX_OPERATOR_DEPTH
 from facelsys.cli import main
-from facelsys.compiler import CompileError, ast, check, compile_source, ir
+from facelsys.compiler import CompileError, ast, check, compile_source
 from facelsys.compiler.diagnostics import FlsysDepthError, render
 from facelsys.compiler.parse import parse
 from facelsys.compiler.printer import to_source
-from facelsys.limits import MAX_EXPRESSION_DEPTH, MAX_OPERATOR_DEPTH
+from facelsys.lang import ir
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict

@@ -16,8 +16,9 @@ from flsys_programs import valid_programs
 from hypothesis import HealthCheck, example, given, settings
 
 from facelsys.cli import main
-from facelsys.compiler import compile_file, compile_source, ir
+from facelsys.compiler import compile_file, compile_source
 from facelsys.compiler.printer import to_source
+from facelsys.lang import ir
 
 ROUNDTRIP = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

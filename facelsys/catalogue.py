@@ -1,0 +1,102 @@
+"""Human-readable listings of the registry: `facelsys ops` and the README's operator table are
+printed from here, so the documentation cannot drift from the code."""
+
+from __future__ import annotations
+
+from facelsys.ops.registry import OPERATORS, OperatorSpec
+from facelsys.schemes import KERNELS
+from facelsys.schemes.specs import SCHEMES
+
+SHAPES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon"}
+
+
+def _linear(at7: int, at8: int) -> str:
+    """'2n+1'-style text for a count that is linear in the parent degree n."""
+    a = at8 - at7
+    b = at7 - 7 * a
+    parts = [("n" if a == 1 else f"{a}n")] if a else []
+    if b or not parts:
+        parts.append(str(b))
+    return "+".join(parts)
+
+
+def _counts(spec: OperatorSpec) -> str:
+    """'+n vertices; n quads (sides), 1 n-gon (top)': what replaces an n-gon."""
+    recipe = spec.recipe_for()
+    at7, at8 = recipe.faces_by_role(7), recipe.faces_by_role(8)
+    parts = []
+    for role in recipe.roles:
+        for degree, count in at7[role].items():
+            if degree == 7:  # the ring face: an n-gon in both evaluations
+                parts.append(f"{_linear(count, at8[role][8])} n-gon ({role})")
+            else:
+                shape = SHAPES.get(degree, f"{degree}-gon")
+                parts.append(f"{_linear(count, at8[role][degree])} {shape}s ({role})")
+    vertices = _linear(recipe.new_vertices(7), recipe.new_vertices(8))
+    return f"{', '.join(parts)}; {vertices} new vertices"
+
+
+def operators_text() -> str:
+    """The registry as plain text, for `facelsys ops`."""
+    lines = []
+    for spec in OPERATORS.values():
+        lines.append(f"{spec.name}: {spec.summary}")
+        lines.append(f"  an n-gon becomes {_counts(spec)}")
+        for role in spec.roles:
+            lines.append(f"  role {role.name}: {role.doc}")
+        for p in spec.params:
+            constant = "" if p.per_face else ", one value per rule"
+            lines.append(f"  param {p.name} = {p.default_doc}, {p.range_text()}{constant}: {p.doc}")
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def schemes_text() -> str:
+    """The global schemes, for `facelsys ops`."""
+    lines = ["global schemes (in each / at N / finally steps):"]
+    for spec in SCHEMES.values():
+        status = "" if spec.name in KERNELS else "  [kernel not yet available]"
+        conway = f" (Conway {spec.conway})" if spec.conway else ""
+        roles = ", ".join(r.name for r in spec.roles) or "-"
+        params = ", ".join(f"{p.name} = {p.default_doc}" for p in spec.params) or "-"
+        lines.append(
+            f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}{status}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def schemes_markdown() -> str:
+    """The global schemes as a Markdown table, for the README."""
+    rows = [
+        "| scheme | Conway | what it does | roles | parameters | kernel |",
+        "|---|---|---|---|---|---|",
+    ]
+    for spec in SCHEMES.values():
+        roles = ", ".join(f"`{r.name}`" for r in spec.roles) or "—"
+        params = ", ".join(f"`{p.name}` = {p.default_doc}" for p in spec.params) or "—"
+        kernel = "yes" if spec.name in KERNELS else "not yet"
+        conway = spec.conway or "—"
+        rows.append(
+            f"| `{spec.name}` | {conway} | {spec.summary} | {roles} | {params} | {kernel} |"
+        )
+    return "\n".join(rows) + "\n"
+
+
+def operators_markdown() -> str:
+    """The registry as a Markdown table, for the README."""
+    rows = [
+        "| operator | what it does | replaces an n-gon by | roles | parameters (default) |",
+        "|---|---|---|---|---|",
+    ]
+    for spec in OPERATORS.values():
+        roles = "<br>".join(f"`{r.name}`: {r.doc}" for r in spec.roles)
+        params = "<br>".join(
+            f"`{p.name}` = {p.default_doc}, {p.range_text()}"
+            + ("" if p.per_face else ", one value per rule")
+            + f": {p.doc}"
+            for p in spec.params
+        )
+        rows.append(
+            f"| `{spec.name}` | {spec.summary} | {_counts(spec)} | {roles} | {params or '—'} |"
+        )
+    return "\n".join(rows) + "\n"

@@ -1,0 +1,277 @@
+"""The operator registry: the one place that says which operators exist, their parameters
+(type, default, valid range, meaning) and output roles.
+
+The compiler checks rule files against it, the runtime calls its kernels, `facelsys ops` and the
+README's operator table are printed from it. A face-local operator is a `Recipe` (topology, see
+`patch.py`) plus a placement function computing new vertex positions for a whole selection.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from facelsys.base.errors import FacelsysError
+from facelsys.core.mesh import PolyMesh
+from facelsys.ops.patch import rewrite
+from facelsys.ops.recipe import Recipe, Rewrite, RewriteResult
+from facelsys.ops.selection import Selection
+
+ParamValues = Mapping[str, np.ndarray]
+Placement = Callable[[Selection, ParamValues], tuple[np.ndarray, np.ndarray]]
+
+
+class OperatorError(FacelsysError, ValueError):
+    """An operator was asked for with a bad name or bad parameters."""
+
+    def __init__(self, message: str, operator: str, parameter: str | None = None) -> None:
+        super().__init__(message)
+        self.operator = operator
+        self.parameter = parameter
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One operator parameter. `default` is a number or a function of the selection giving
+    one value per face (e.g. proportional to the face size); `default_doc` says which."""
+
+    name: str
+    doc: str
+    default: float | Callable[[Selection], np.ndarray]
+    default_doc: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    integer: bool = False
+    per_face: bool = True
+    kind: str = "number"  # or "bool" (true / false, stored as 1.0 / 0.0)
+
+    def range_text(self) -> str:
+        if self.kind == "bool":
+            return "true or false"
+        if math.isinf(self.low) and math.isinf(self.high):
+            return "any value"
+        lo = "(" if self.low_open else "["
+        hi = ")" if self.high_open else "]"
+        fmt = "{:g}".format
+        return f"{lo}{fmt(self.low)}, {fmt(self.high)}{hi}"
+
+    def check(self, operator: str, values: np.ndarray) -> None:
+        """Raise `OperatorError` naming the operator and parameter for any bad value."""
+        if not np.all(np.isfinite(values)):
+            raise OperatorError(
+                f"{operator}: parameter '{self.name}' must be a finite number, got "
+                f"{values[~np.isfinite(values)][:1].tolist()[0]}",
+                operator,
+                self.name,
+            )
+        below = values <= self.low if self.low_open else values < self.low
+        above = values >= self.high if self.high_open else values > self.high
+        bad = below | above
+        if np.any(bad):
+            raise OperatorError(
+                f"{operator}: parameter '{self.name}' = {values[bad][0]:g} is outside its "
+                f"range {self.range_text()}",
+                operator,
+                self.name,
+            )
+        if self.integer and np.any(values != np.round(values)):
+            raise OperatorError(
+                f"{operator}: parameter '{self.name}' must be a whole number",
+                operator,
+                self.name,
+            )
+
+
+@dataclass(frozen=True)
+class RoleSpec:
+    """An output role: which of the new faces it names, for labelling."""
+
+    name: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class OperatorSpec:
+    """A face-local operator: parameters, roles, topology recipe and vertex placement."""
+
+    name: str
+    summary: str
+    params: tuple[ParamSpec, ...]
+    roles: tuple[RoleSpec, ...]
+    recipe: Callable[[Mapping[str, float]], Recipe]
+    place: Placement
+    family: str = "extrusion"
+
+    def param(self, name: str) -> ParamSpec:
+        for spec in self.params:
+            if spec.name == name:
+                return spec
+        hint = _did_you_mean(name, [p.name for p in self.params])
+        known = ", ".join(p.name for p in self.params) or "none"
+        raise OperatorError(
+            f"{self.name}: unknown parameter '{name}'{hint} (parameters: {known})",
+            self.name,
+            name,
+        )
+
+    def constant_params(self, given: Mapping[str, Any]) -> dict[str, float]:
+        """Values of the parameters that shape the topology (one value per call)."""
+        out: dict[str, float] = {}
+        for spec in self.params:
+            if spec.per_face:
+                continue
+            value = given.get(spec.name, spec.default)
+            if callable(value):
+                raise OperatorError(
+                    f"{self.name}: '{spec.name}' needs a constant default", self.name, spec.name
+                )
+            array = np.atleast_1d(np.asarray(value, dtype=np.float64))
+            if array.size > 1 and np.any(array != array[0]):
+                raise OperatorError(
+                    f"{self.name}: parameter '{spec.name}' changes the topology and must have "
+                    "one value for all faces of a rule",
+                    self.name,
+                    spec.name,
+                )
+            spec.check(self.name, array[:1])
+            out[spec.name] = float(array[0])
+        return out
+
+    def recipe_for(self, given: Mapping[str, Any] | None = None) -> Recipe:
+        """The recipe for these constant parameters (all defaults when none are given)."""
+        given = dict(given or {})
+        for name in given:
+            self.param(name)
+        return self.recipe(self.constant_params(given))
+
+    def resolve(self, selection: Selection, given: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """Per-face parameter arrays (S,) for the selection: given values checked, defaults
+        filled in."""
+        for name in given:
+            self.param(name)
+        count = len(selection)
+        values: dict[str, np.ndarray] = {}
+        for spec in self.params:
+            raw = given.get(spec.name, spec.default)
+            if callable(raw):
+                array = np.asarray(raw(selection), dtype=np.float64)
+            else:
+                try:
+                    array = np.asarray(raw, dtype=np.float64)
+                except (TypeError, ValueError):
+                    raise OperatorError(
+                        f"{self.name}: parameter '{spec.name}' must be a number, got {raw!r}",
+                        self.name,
+                        spec.name,
+                    ) from None
+            if array.ndim == 0:
+                array = np.full(count, float(array))
+            if array.shape != (count,):
+                raise OperatorError(
+                    f"{self.name}: parameter '{spec.name}' needs one value or {count} values "
+                    f"(one per face), got shape {array.shape}",
+                    self.name,
+                    spec.name,
+                )
+            spec.check(self.name, array)
+            values[spec.name] = array
+        return values
+
+    def plan(self, mesh: PolyMesh, faces: Any, given: Mapping[str, Any] | None = None) -> Rewrite:
+        """The rewrite group for applying this operator to `faces` of `mesh`."""
+        return self.plan_selection(Selection(mesh, _face_indices(mesh, faces)), given or {})
+
+    def plan_selection(self, selection: Selection, given: Mapping[str, Any]) -> Rewrite:
+        """The rewrite group for a prepared selection; `given` values may be per-face arrays."""
+        given = dict(given)
+        recipe = self.recipe_for({k: v for k, v in given.items() if not self.param(k).per_face})
+        values = self.resolve(selection, given)
+        rings, apexes = self.place(selection, values)
+        clamp = values["clamp"] > 0.5 if "clamp" in values else None
+        return Rewrite(recipe, selection, rings, apexes, clamp)
+
+
+def _face_indices(mesh: PolyMesh, faces: Any) -> np.ndarray:
+    """Sorted unique face ids from an index array, a boolean mask or None (all faces)."""
+    if faces is None:
+        return np.arange(mesh.n_faces, dtype=np.int64)
+    array = np.asarray(faces)
+    if array.dtype == bool:
+        if array.shape != (mesh.n_faces,):
+            raise ValueError(f"a face mask needs {mesh.n_faces} entries, got {array.shape}")
+        return np.flatnonzero(array)
+    array = array.astype(np.int64).reshape(-1)
+    if len(array) and (array.min() < 0 or array.max() >= mesh.n_faces):
+        raise ValueError(f"face ids must lie in 0..{mesh.n_faces - 1}")
+    unique = np.unique(array)
+    if len(unique) != len(array):
+        raise ValueError("face ids must not repeat")
+    if not np.array_equal(unique, array):
+        raise ValueError("face ids must be sorted (per-face parameters follow their order)")
+    return array
+
+
+def _did_you_mean(name: str, choices: Sequence[str]) -> str:
+    close = difflib.get_close_matches(name, choices, n=1, cutoff=0.6)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+OPERATORS: dict[str, OperatorSpec] = {}
+
+
+CLAMP = ParamSpec(
+    "clamp",
+    "shorten the height until the new faces clear the rest of the mesh (see README)",
+    0.0,
+    "false",
+    kind="bool",
+)
+
+
+def register(spec: OperatorSpec) -> OperatorSpec:
+    """Add `spec`; every extrusion-family operator with parameters also takes `clamp`."""
+    if spec.name in OPERATORS:
+        raise ValueError(f"operator {spec.name} registered twice")
+    if spec.family == "extrusion" and spec.params:
+        spec = dataclasses.replace(spec, params=(*spec.params, CLAMP))
+    OPERATORS[spec.name] = spec
+    return spec
+
+
+def get_operator(name: str) -> OperatorSpec:
+    """The registered operator `name`, or an error suggesting the nearest name."""
+    try:
+        return OPERATORS[name]
+    except KeyError:
+        hint = _did_you_mean(name, list(OPERATORS))
+        raise OperatorError(f"unknown operator '{name}'{hint}", name) from None
+
+
+@dataclass(frozen=True)
+class Application:
+    """One operator applied to some faces with some parameters (values or per-face arrays)."""
+
+    operator: str
+    faces: Any
+    params: Mapping[str, Any]
+
+
+def apply_operators(mesh: PolyMesh, applications: Sequence[Application]) -> RewriteResult:
+    """Apply several operators to disjoint face sets of `mesh` in one rewrite pass."""
+    groups = [get_operator(app.operator).plan(mesh, app.faces, app.params) for app in applications]
+    return rewrite(mesh, groups)
+
+
+def apply_operator(
+    mesh: PolyMesh, operator: str, faces: Any = None, **params: Any
+) -> RewriteResult:
+    """Apply one operator to `faces` (ids, mask, or None for all) of `mesh`."""
+    return apply_operators(mesh, [Application(operator, faces, params)])
