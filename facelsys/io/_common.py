@@ -38,8 +38,6 @@ def gc_paused() -> Iterator[None]:
             gc.enable()
 
 
-
-
 def float_text(values: np.ndarray) -> list[float]:
     """Python floats, whose `%r` is the shortest text that reads back bit-exactly."""
     return np.asarray(values, dtype=np.float64).ravel().tolist()

@@ -19,6 +19,7 @@ from facelsys.ops.selection import Selection
 
 LINEAGE = "lineage"
 
+
 @dataclass(frozen=True)
 class Ref:
     """One corner of a template: the parent vertex (ring 0) or ring-k vertex at corner
@@ -188,5 +189,3 @@ def lineage_of(mesh: PolyMesh) -> np.ndarray:
     if LINEAGE in mesh.face_attrs:
         return mesh.face_attrs[LINEAGE]
     return seed_lineage(mesh.n_faces)
-
-
