@@ -40,12 +40,11 @@ from facelsys.ops.recipe import lineage_of
 from facelsys.ops.registry import ParamSpec
 from facelsys.printable import add_printability_options, report_printability
 from facelsys.progress import ProgressLine
-from facelsys.runtime.budget import check_budget
 from facelsys.runtime.diagnose import diagnose
 from facelsys.runtime.interpreter import Interpreter, explain
 from facelsys.runtime.labelling import RoleLabels, label_roles
 from facelsys.runtime.paint import painted_seed, seed_mesh
-from facelsys.runtime.predict import predict
+from facelsys.runtime.predict import check_budget, predict
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
 # The default face budget of commands that show the mesh in a browser page (view, watch): past a few

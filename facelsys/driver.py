@@ -16,9 +16,9 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import MeshValidityError, failures_text
 from facelsys.core.validate import validate as validated
 from facelsys.lang import ir
-from facelsys.runtime.budget import check_budget
 from facelsys.runtime.diagnose import diagnose
 from facelsys.runtime.interpreter import Interpreter
+from facelsys.runtime.predict import check_budget
 
 
 def prepared(

@@ -22,9 +22,8 @@ from facelsys.base.errors import BudgetError, FacelsysError
 from facelsys.compiler import compile_file
 from facelsys.core.printability import printability
 from facelsys.core.validate import validate
-from facelsys.runtime.budget import budget_error
 from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.predict import predict
+from facelsys.runtime.predict import budget_error, predict
 
 MAX_GENERATIONS = 12
 DEFAULT_MAX_FACES = 200_000

@@ -16,7 +16,8 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import validate
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
-from facelsys.runtime.predict import _predict, predict
+from facelsys.runtime.predict import predict
+from facelsys.runtime.predict.prediction import predict_once
 from facelsys.schemes import KERNELS
 from facelsys.schemes.compose import _SWAPPED, DUALIZABLE, dual_roles, vertex_layout
 from facelsys.schemes.specs import SCHEMES
@@ -115,7 +116,7 @@ def _run(text: str) -> tuple[list[PolyMesh], object, object]:
     meshes = [interpreter.start()]
     out = interpreter.run(meshes[0], program.generations, lambda g, n, m: meshes.append(m))
     meshes[-1] = interpreter.finish(out)
-    return meshes, predict(program, seed), _predict(program, seed, None, None)[0]
+    return meshes, predict(program, seed), predict_once(program, seed, None, None)[0]
 
 
 def _matches(prediction, meshes: list[PolyMesh]) -> bool:

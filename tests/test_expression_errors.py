@@ -30,7 +30,7 @@ from facelsys.lang import ir
 from facelsys.ops.recipe import lineage_of
 from facelsys.runtime.evaluate import ExpressionError, FaceContext, evaluate
 from facelsys.runtime.paint import LABEL_ARGS
-from facelsys.runtime.predict import _Predictor
+from facelsys.runtime.predict.counting import Predictor
 
 # -- the case found ---------------------------------------------------------------------------
 
@@ -162,7 +162,7 @@ def three_ways(e_ast: ast.Expr, e_ir: ir.Expr, args: tuple[float, ...]):
         outcomes.append(float(evaluate(e_ir, ctx)[0]))
     except ExpressionError as error:
         outcomes.append(error.reason)
-    predictor = _Predictor(compile_source("seed cube\n").program)
+    predictor = Predictor(compile_source("seed cube\n").program)
     try:
         outcomes.append(predictor.static(e_ir, {"args": args}))
     except ExpressionError as error:

@@ -11,10 +11,10 @@ from hypothesis import strategies as st
 
 from facelsys.compiler import compile_source
 from facelsys.core.mesh import PolyMesh
-from facelsys.runtime.budget import check_budget
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
-from facelsys.runtime.predict import _predict, predict
+from facelsys.runtime.predict import check_budget, predict
+from facelsys.runtime.predict.prediction import predict_once
 from facelsys.schemes import KERNELS
 from facelsys.schemes.census import made
 from facelsys.schemes.specs import SCHEMES
@@ -132,7 +132,7 @@ def test_prediction_equals_the_run_for_random_programs(text: str) -> None:
     prediction = predict(program, mesh)
     assert prediction.exact, (text, prediction.notes)
     _assert_matches(prediction, meshes)
-    census, _ = _predict(program, mesh, None, None)
+    census, _ = predict_once(program, mesh, None, None)
     if census.exact:  # the census alone, where it claims to be exact, is
         _assert_matches(census, meshes)
 
@@ -155,7 +155,7 @@ def test_the_census_alone_is_exact_where_the_labels_are_known(steps: str) -> Non
         + "\n"
     )
     program, mesh = _program(text)
-    census, needs_topology = _predict(program, mesh, None, None)
+    census, needs_topology = predict_once(program, mesh, None, None)
     assert census.exact and not needs_topology, census.notes
     assert census.topology_until == 0
     _assert_matches(census, _run(program, mesh))
@@ -167,7 +167,7 @@ def test_mixed_labels_are_counted_on_the_topology_within_the_budget() -> None:
         "rule B -> extrude { top: B, sides: A }\neach { rules dual ambo }\n"
     )
     program, mesh = _program(text)
-    census, needs_topology = _predict(program, mesh, None, None)
+    census, needs_topology = predict_once(program, mesh, None, None)
     assert needs_topology and not census.exact
     actual = _run(program, mesh)
     assert census.rows[1].faces == actual[1].n_faces  # valences estimated, totals exact

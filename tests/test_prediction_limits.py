@@ -1,7 +1,7 @@
 """Prediction and budgets under hostile input (issue 15, class 1): prediction work grows with
 the program's size, not with the faces it makes; steady counts end it early, so does a face
 budget; what is too much to count or to run is refused before anything is built; and the
-checker caps `generations` and `times`. Work is counted (`_Predictor.work`, calls of the
+checker caps `generations` and `times`. Work is counted (`Predictor.work`, calls of the
 rules pass), never timed."""
 
 from __future__ import annotations
@@ -17,10 +17,9 @@ from facelsys.compiler import CompileError, compile_source
 from facelsys.compiler.diagnostics import FlsysValueError
 from facelsys.driver import generate
 from facelsys.runtime import interpreter as interpreter_module
-from facelsys.runtime import predict as predict_module
-from facelsys.runtime.budget import budget_error, check_budget
 from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.predict import predict
+from facelsys.runtime.predict import budget_error, check_budget, predict
+from facelsys.runtime.predict.counting import Predictor
 
 HEAD = "seed cube\nlabel A\nlabel B\n"
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -34,15 +33,15 @@ def _program(text: str):
 
 @pytest.fixture
 def predictors(monkeypatch) -> list:
-    """Every `_Predictor` made while the test runs (their `work` counts the counting)."""
+    """Every `Predictor` made while the test runs (their `work` counts the counting)."""
     made: list = []
-    original = predict_module._Predictor.__init__
+    original = Predictor.__init__
 
     def init(self, program) -> None:
         original(self, program)
         made.append(self)
 
-    monkeypatch.setattr(predict_module._Predictor, "__init__", init)
+    monkeypatch.setattr(Predictor, "__init__", init)
     return made
 
 

@@ -51,8 +51,8 @@ from facelsys.compiler import compile_file
 from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.core.validate import validate
 from facelsys.lang import ir
-from facelsys.runtime.budget import check_budget
 from facelsys.runtime.interpreter import Interpreter
+from facelsys.runtime.predict import check_budget
 from facelsys.viewer import SEED_FACE, mesh_payload, page
 from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces
 from facelsys.watch.server import (

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from facelsys.core.mesh import PolyMesh
 from facelsys.lang import ir
-from facelsys.runtime.predict import Prediction, predict
+from facelsys.runtime.predict.counts import Prediction
+from facelsys.runtime.predict.prediction import predict
 
 
 def check_budget(

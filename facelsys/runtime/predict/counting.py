@@ -1,33 +1,27 @@
-"""Face-count prediction before any geometry, from the rules and the painted seed.
+"""The census walk: face counts through one rules pass or one global scheme step, before any
+geometry.
 
-Faces are tracked as groups (label, label arguments, degree) -> count. A generation sends each
-group through the first rule whose guard holds; the operator's recipe says exactly which faces
-of which degree each role makes, and the role's output says their labels. Deterministic
-programs get exact face, edge and vertex counts; stochastic alternatives and random-start
-moduli give the expected count and a bound that no run can exceed (per group, the most that
-any alternative, or any start of the modulus, makes of it). Guards that read
-geometry or neighbours, and schemes whose counts are not known yet, make the prediction
-inexact: it says so and why.
+A rules pass sends each group (label, label arguments, degree) through the first rule whose
+guard holds; the operator's recipe says exactly which faces of which degree each role makes,
+and the role's output says their labels. Deterministic programs get exact face, edge and
+vertex counts; stochastic alternatives and random-start moduli give the expected count and a
+bound that no run can exceed (per group, the most that any alternative, or any start of the
+modulus, makes of it). Guards that read geometry or neighbours make the prediction inexact:
+it says so and why.
 
 Global schemes are counted from a census (`facelsys.schemes.census`): faces by degree and,
 where a scheme's faces depend on them, vertices by valence, which every scheme transforms in
 closed form and a rules pass keeps when every face gains the same number of edges per corner.
 Faces at old vertices and edges take the label of a face around them, which a census does not
-follow when labels differ. Where the census cannot be exact, a deterministic program is
-counted on its real connectivity instead: the kernels run on the seed step by step while the
-next step's exactly known size stays within `SIMULATE_FACES` (and the face budget), then the
-census takes over from the real mesh.
+follow when labels differ: then the counts are estimates and `Predictor.needs_topology` asks
+for the real run (`simulation.RealRun`).
 
 Work. What one parent face's operator makes (nested operators included) is worked out once
 per (operator node, parent group, role place i and n, generation) and reused, so nesting costs
 in proportion to the program's size, not to the faces it makes (15 levels of `sides:` make
-4^15 faces per face). A generation whose counts equal the one before, in a program that
-reads no `gen` and has no `at` steps left, repeats for ever: its row is copied to the end.
-With a face budget, the prediction stops after the first generation over it. All of the
-counting together may do `facelsys.base.limits.MAX_PREDICTION_WORK` units (a group of faces sent
-through a rule or a scheme, a role face labelled); past it the prediction stops at that
-generation (`Prediction.unpredicted`), which a budget check refuses as over the budget. So
-is a run of more than `MAX_SCHEME_STEPS` global scheme applications, not counted at all.
+4^15 faces per face). All of the counting together may do
+`facelsys.base.limits.MAX_PREDICTION_WORK` units (a group of faces sent through a rule or a
+scheme, a role face labelled); past it `TooMuchWork` stops the prediction.
 """
 
 from __future__ import annotations
@@ -35,103 +29,17 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 
-import numpy as np
-
 from facelsys.base.errors import FacelsysError
-from facelsys.base.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS
-from facelsys.base.provenance import GENERATION, RULE
-from facelsys.core.mesh import PolyMesh
+from facelsys.base.limits import MAX_PREDICTION_WORK
 from facelsys.core.seeds import prism
 from facelsys.lang import ir
 from facelsys.ops import apply_operator, get_operator
 from facelsys.runtime.evaluate import ExpressionError, binary, function, literal, unary
-from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.paint import LABEL_ARGS
+from facelsys.runtime.predict.counts import Counts, Group
 from facelsys.schemes import census
-
-Group = tuple[int, tuple[float, ...], int]  # label, label args, degree
-
-# Largest mesh the prediction builds to count on real connectivity (faces after a step).
-SIMULATE_FACES = 200_000
-
-
-@dataclass
-class Counts:
-    """Faces per group, with vertex totals and, when known, vertices by valence."""
-
-    groups: dict[Group, float] = field(default_factory=lambda: defaultdict(float))
-    vertices: float = 0.0
-    valence: dict[int, float] | None = None
-
-    @property
-    def faces(self) -> float:
-        return sum(self.groups.values())
-
-
-@dataclass(frozen=True)
-class GenerationCounts:
-    generation: int
-    faces: float
-    vertices: float
-    edges: float
-    faces_max: float
-    per_label: dict[str, float]
-
-
-@dataclass(frozen=True)
-class Prediction:
-    rows: tuple[GenerationCounts, ...]
-    exact: bool
-    notes: tuple[str, ...]
-    after_finally: bool = False  # the last row counts the output, after `finally`
-    expected_known: bool = True  # False: a guard could not be decided; only max faces holds
-    topology_until: int = 0  # generations up to this one were counted on the real mesh
-    bounded: bool = True  # False: max faces rests on estimated degrees or labels, no bound
-    # Why the rows stop short, when the run is too much to count or to run ("generation 9
-    # is more than the prediction can count ..."), or "": a budget check refuses it.
-    unpredicted: str = ""
-
-    def to_dict(self) -> dict:
-        return {
-            "exact": self.exact,
-            "notes": list(self.notes),
-            "last_row_after_finally": self.after_finally,
-            "expected_known": self.expected_known,
-            "topology_until": self.topology_until,
-            "bounded": self.bounded,
-            "unpredicted": self.unpredicted or None,
-            "generations": [row.__dict__ for row in self.rows],
-        }
-
-    def table(self) -> str:
-        lines = [f"{'gen':>4} {'faces':>14} {'max faces':>14} {'vertices':>14} {'edges':>14}"]
-        for row in self.rows:
-            faces, vertices, edges = (
-                (_count(row.faces), _count(row.vertices), _count(row.edges))
-                if self.expected_known or row.generation == 0
-                else ("?", "?", "?")
-            )
-            lines.append(
-                f"{row.generation:>4} {faces:>14} {_count(row.faces_max):>14} "
-                f"{vertices:>14} {edges:>14}"
-            )
-        if self.after_finally:
-            lines.append(f"(generation {self.rows[-1].generation}: after the finally steps)")
-        if self.topology_until:
-            lines.append(f"(generations up to {self.topology_until} counted on the real mesh)")
-        if not self.bounded:
-            lines.append("(max faces is an estimate, not a bound: it rests on estimated counts)")
-        lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
-        return "\n".join(lines)
-
-
-def _count(value: float) -> str:
-    if not math.isfinite(value):
-        return "inf" if value > 0 else "?"
-    return f"{value:,.0f}" if abs(value - round(value)) < 1e-6 else f"{value:,.1f}"
 
 
 @dataclass(frozen=True)
@@ -146,18 +54,18 @@ class _Site:
     parent: str = ""
 
 
-class _TooMuchWork(Exception):
+class TooMuchWork(Exception):
     """The counting went past `MAX_PREDICTION_WORK` units."""
 
 
-class _Predictor:
+class Predictor:
     def __init__(self, program: ir.Program):
         self.program = program
         self.notes: list[str] = []
         self.guessed = False
         self.needs_topology = False  # the census could not follow a scheme exactly
         self.estimated = False  # ... so degrees or labels are estimates: max faces no bound
-        self.deterministic = _deterministic(program)
+        self.deterministic = deterministic(program)
         self.arity = max((label.arity for label in program.labels), default=0)
         self.rules_of: dict[int, list[ir.Rule]] = defaultdict(list)  # by label, in order
         for rule in program.rules:
@@ -169,10 +77,10 @@ class _Predictor:
         self.made_generation: float | None = None
 
     def spend(self, units: int) -> None:
-        """Count `units` of work; `_TooMuchWork` past the limit."""
+        """Count `units` of work; `TooMuchWork` past the limit."""
         self.work += units
         if self.work > MAX_PREDICTION_WORK:
-            raise _TooMuchWork
+            raise TooMuchWork
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -638,62 +546,12 @@ def _patch_valences(alternatives, n: int) -> tuple[int | None, tuple[int, ...]]:
     return results.pop() if len(results) == 1 else (None, ())
 
 
-def initial_counts(mesh: PolyMesh) -> Counts:
-    """Groups of the painted seed, and its vertices by valence."""
-    counts = Counts(vertices=float(mesh.n_vertices))
-    args = mesh.face_attrs.get(LABEL_ARGS, np.zeros((mesh.n_faces, 0)))
-    keys = np.column_stack([mesh.face_label, mesh.face_degree, args]) if mesh.n_faces else []
-    rows, tally = np.unique(np.asarray(keys, dtype=np.float64), axis=0, return_counts=True)
-    for row, count in zip(rows, tally, strict=True):
-        counts.groups[(int(row[0]), tuple(float(v) for v in row[2:]), int(row[1]))] += count
-    if mesh.topology.is_closed_manifold_edges:
-        valence, number = np.unique(mesh.topology.vertex_valence, return_counts=True)
-        counts.valence = {int(k): float(c) for k, c in zip(valence, number, strict=True)}
-    return counts
-
-
-def predict(
-    program: ir.Program,
-    seed: PolyMesh,
-    generations: int | None = None,
-    max_faces: float | None = None,
-) -> Prediction:
-    """Predicted counts for generations 0..N of `program` started from the painted `seed`
-    (N at most `MAX_GENERATIONS`; a `ValueError` past it).
-
-    The census alone first; when it cannot follow a scheme exactly and the program is
-    deterministic, again counting on the real connectivity while it stays small: never a
-    step past `SIMULATE_FACES` faces or `max_faces`, so a budget check allocates no more.
-    With `max_faces`, the rows end at the first generation whose max faces is over it (what
-    comes after is refused anyway). A generation too much work to count ends the rows
-    before it, named by `unpredicted`."""
-    if generations is not None and not 0 <= generations <= MAX_GENERATIONS:
-        raise ValueError(f"{generations} generations: from 0 to {MAX_GENERATIONS:,}")
-    steps = scheme_steps(program, program.generations if generations is None else generations)
-    if steps > MAX_SCHEME_STEPS:
-        reason = (
-            f"the run would apply global schemes {steps:,} times, more than the "
-            f"{MAX_SCHEME_STEPS:,} a run may (each generation's scheme steps, times their "
-            "'times', and the finally steps)"
-        )
-        counts = initial_counts(seed)
-        names = [label.name for label in program.labels]
-        euler = seed.n_vertices - seed.n_edges + seed.n_faces
-        row = _row(0, counts, counts, euler, names, seed)
-        return Prediction((row,), False, (reason,), unpredicted=reason)
-    prediction, needs_topology = _predict(program, seed, generations, None, max_faces)
-    if prediction.exact or not needs_topology or not _deterministic(program):
-        return prediction
-    cap = SIMULATE_FACES if max_faces is None else min(SIMULATE_FACES, max_faces)
-    return _predict(program, seed, generations, cap, max_faces)[0]
-
-
 def _random_start(output: object) -> bool:
     """A modulus whose start is drawn per parent face, over labels that differ."""
     return isinstance(output, ir.Modulus) and output.start is None and len(set(output.labels)) > 1
 
 
-def _deterministic(program: ir.Program) -> bool:
+def deterministic(program: ir.Program) -> bool:
     """No stochastic alternatives, random guards or random-start moduli: one run stands for
     every run."""
 
@@ -712,220 +570,3 @@ def _deterministic(program: ir.Program) -> bool:
         and not any(drawn(a.apply) for a in rule.alternatives)
         for rule in program.rules
     ) and not any(drawn(o) for s in steps if isinstance(s, ir.Scheme) for _, o in s.outputs)
-
-
-class _Topology:
-    """The program run for real on the seed, step by step, while the next step's exactly
-    known size stays within `cap` faces."""
-
-    def __init__(self, program: ir.Program, seed: PolyMesh, cap: float):
-        self.interpreter = Interpreter(program)
-        attrs = {
-            **seed.face_attrs,
-            RULE: np.full(seed.n_faces, -1, dtype=np.int32),
-            GENERATION: np.zeros(seed.n_faces, dtype=np.int32),
-        }
-        self.mesh: PolyMesh | None = seed.replace(face_attrs=attrs)
-        self.cap = cap
-        self.sizer = _Predictor(program)  # its notes are not the prediction's
-
-    def step(self, step, generation: int, euler: int) -> Counts | None:
-        """The counts after `step` on the real mesh, or None (and no mesh from now on) when
-        the step would pass the cap or cannot run."""
-        mesh = self.mesh
-        assert mesh is not None
-        now = initial_counts(mesh)
-        try:
-            if isinstance(step, ir.RulesPass):
-                size = self.sizer.rules_pass(now, generation, bound=True).faces
-            else:
-                size = self.sizer.scheme(now, step, generation=generation).faces
-            if size > self.cap:
-                raise OverflowError
-            if isinstance(step, ir.RulesPass):
-                self.mesh = self.interpreter.rules_pass(mesh, generation)
-            else:
-                self.mesh = self.interpreter.scheme(mesh, step, generation)
-        except (OverflowError, FacelsysError, _TooMuchWork):
-            self.mesh = None
-            return None
-        return initial_counts(self.mesh)
-
-
-def _predict(
-    program: ir.Program,
-    seed: PolyMesh,
-    generations: int | None,
-    cap: float | None,
-    max_faces: float | None = None,
-) -> tuple[Prediction, bool]:
-    generations = program.generations if generations is None else generations
-    predictor = _Predictor(program)
-    topology = _Topology(program, seed, cap) if cap is not None else None
-    euler = seed.n_vertices - seed.n_edges + seed.n_faces
-    expected = initial_counts(seed)
-    bound = initial_counts(seed)
-    names = [label.name for label in program.labels]
-    rows = [_row(0, expected, bound, euler, names, seed)]
-    topology_until = 0
-    # From which generation on every generation does the same to the same counts.
-    repeats_from = None if _reads_gen(program) else max((g for g, _ in program.at), default=0) + 1
-
-    def run(step, generation: int) -> None:
-        """Counts through one step (schemes once per `times`)."""
-        nonlocal expected, bound
-        repeats = 1 if isinstance(step, ir.RulesPass) else step.times
-        for _ in range(repeats):
-            one = step if isinstance(step, ir.RulesPass) else dataclasses.replace(step, times=1)
-            if topology is not None and topology.mesh is not None:
-                counts = topology.step(one, generation, euler)
-                if counts is not None:
-                    expected = bound = counts
-                    continue  # else the census carries on from the last real mesh's counts
-            if isinstance(one, ir.RulesPass):
-                expected = predictor.rules_pass(expected, generation, bound=False)
-                bound = predictor.rules_pass(bound, generation, bound=True)
-                continue
-            expected = predictor.scheme(expected, one, generation=generation)
-            bound = predictor.scheme(bound, one, bound=True, generation=generation)
-
-    stopped = False  # before the last generation: past 1.8e308, over max_faces, or work
-    unpredicted = ""
-    for generation in range(1, generations + 1):
-        before = (expected, bound)
-        try:
-            with np.errstate(over="ignore", invalid="ignore"):  # counts past 1.8e308: below
-                for step in program.steps_of(generation):
-                    run(step, generation)
-        except _TooMuchWork:
-            unpredicted = (
-                f"generation {generation} is more than the prediction can count (over "
-                f"{MAX_PREDICTION_WORK:,} steps of counting, each a group of faces of one "
-                "label, label arguments and degree through a rule or scheme, or a role face "
-                "labelled), so the face budget cannot be checked"
-            )
-            predictor.note(unpredicted)
-            stopped = True
-            break
-        if topology is not None and topology.mesh is not None:
-            topology_until = generation
-        rows.append(_row(generation, expected, bound, euler, names, seed))
-        if not math.isfinite(rows[-1].faces_max):
-            predictor.note(
-                f"generation {generation} has more faces than a number can count (beyond "
-                "1.8e308): the prediction stops there"
-            )
-            stopped = True
-            break
-        if max_faces is not None and rows[-1].faces_max > max_faces:
-            stopped = generation < generations
-            break
-        if (
-            repeats_from is not None
-            and generation >= repeats_from
-            and (topology is None or topology.mesh is None)
-            and _same(before, (expected, bound))
-        ):
-            # Nothing changed, and the next generation does the same as this one did.
-            rows += [
-                dataclasses.replace(rows[-1], generation=g)
-                for g in range(generation + 1, generations + 1)
-            ]
-            break
-    after_finally = bool(program.final) and not stopped
-    if after_finally:
-        try:
-            for step in program.final:
-                run(step, generations + 1)
-        except _TooMuchWork:
-            unpredicted = (
-                f"the finally steps are more than the prediction can count (over "
-                f"{MAX_PREDICTION_WORK:,} steps of counting), so the face budget cannot be "
-                "checked"
-            )
-            predictor.note(unpredicted)
-            after_finally = False
-        else:
-            last = rows[-1].generation
-            rows[-1] = _row(last, expected, bound, euler, names, seed)  # the output, smoothed
-            if topology_until and (topology is None or topology.mesh is None):
-                topology_until = min(topology_until, last - 1)  # finally ran on the census
-    if any(len(rule.alternatives) > 1 for rule in program.rules):
-        predictor.note(
-            "stochastic alternatives: faces are expected counts"
-            + ("" if predictor.estimated else ", max faces a bound")
-        )
-    prediction = Prediction(
-        tuple(rows),
-        not predictor.notes,
-        tuple(predictor.notes),
-        after_finally,
-        expected_known=not predictor.guessed,
-        topology_until=topology_until,
-        bounded=not predictor.estimated,
-        unpredicted=unpredicted,
-    )
-    return prediction, predictor.needs_topology
-
-
-def scheme_steps(program: ir.Program, generations: int) -> int:
-    """How many global scheme applications a run of `generations` does (each `times`)."""
-    each = sum(s.times for s in program.each if isinstance(s, ir.Scheme))
-    at = sum(
-        s.times
-        for g, items in program.at
-        if g <= generations
-        for s in items
-        if isinstance(s, ir.Scheme)
-    )
-    return generations * each + at + sum(s.times for s in program.final)
-
-
-def _same(a: tuple[Counts, Counts], b: tuple[Counts, Counts]) -> bool:
-    return all(
-        x.vertices == y.vertices and x.valence == y.valence and dict(x.groups) == dict(y.groups)
-        for x, y in zip(a, b, strict=True)
-    )
-
-
-def _reads_gen(program: ir.Program) -> bool:
-    """Whether any expression of the rules or steps reads `gen` (so a generation may do
-    other than the one before it did)."""
-    stack: list = []
-    applies = [a.apply for rule in program.rules for a in rule.alternatives]
-    stack += [rule.guard for rule in program.rules if rule.guard is not None]
-    steps = [*program.each, *(s for _, items in program.at for s in items), *program.final]
-    schemes = [s for s in steps if isinstance(s, ir.Scheme)]
-    stack += [e for s in schemes for _, e in s.args]
-    outputs = [o for s in schemes for _, o in s.outputs]
-    while applies:
-        apply = applies.pop()
-        stack += [e for _, e in apply.args]
-        outputs += [o for _, o in apply.outputs]
-        applies += [o for _, o in apply.outputs if isinstance(o, ir.Apply)]
-    for output in outputs:
-        labels = output.labels if isinstance(output, ir.Modulus) else (output,)
-        stack += [e for label in labels if isinstance(label, ir.LabelOut) for e in label.args]
-    while stack:
-        e = stack.pop()
-        if isinstance(e, ir.Query) and e.name == "gen":
-            return True
-        stack += ir.children(e)
-    return False
-
-
-def _row(generation, expected: Counts, bound: Counts, euler, names, seed) -> GenerationCounts:
-    per_label: dict[str, float] = defaultdict(float)
-    for (label, _, _), count in expected.groups.items():
-        name = names[label] if label < len(names) else seed.labels.names[label]
-        per_label[name] += count
-    faces = expected.faces
-    return GenerationCounts(
-        generation,
-        faces,
-        expected.vertices,
-        expected.vertices + faces - euler,
-        # Counts are whole: no rounding noise over a budget (and past 1.8e308, infinite).
-        math.floor(bound.faces + 1e-6) if math.isfinite(bound.faces) else bound.faces,
-        dict(per_label),
-    )
