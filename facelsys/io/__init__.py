@@ -12,6 +12,7 @@ non-manifold is reported, never silently repaired.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from facelsys.base.atomic import atomic_files, atomic_write, check_target
@@ -26,37 +27,61 @@ from facelsys.io.stl import save_stl
 from facelsys.io.threemf import load_3mf, save_3mf
 from facelsys.io.triangles import load_glb, load_stl
 
-FORMATS: dict[str, str] = {
-    "obj": "Wavefront OBJ + MTL: polygons, one material per label (read/write)",
-    "ply": "Stanford PLY: polygons, face colours and labels (read/write)",
-    "off": "OFF: polygons, face colours (read/write)",
-    "stl": "binary STL: triangles, geometry only (read/write)",
-    "glb": "binary glTF 2.0: triangles, one material per label (read/write)",
-    "3mf": "3MF: triangles, one base material per label (read/write)",
-}
 
-_WRITERS: dict[str, Callable[[PolyMesh, PathLike], None]] = {
-    "obj": save_obj,
-    "ply": save_ply,
-    "off": save_off,
-    "stl": save_stl,
-    "glb": save_glb,
-    "3mf": save_3mf,
-}
-_READERS: dict[str, Callable[[PathLike, bool], PolyMesh]] = {
-    "obj": load_obj,
-    "ply": load_ply,
-    "off": load_off,
-    "stl": load_stl,
-    "glb": load_glb,
-    "3mf": load_3mf,
-}
+@dataclass(frozen=True)
+class MeshFormat:
+    """One file format, declared once: everything else (the CLI's help and choices, the
+    checker's hint listing seed files, `save_mesh`/`load_mesh`) reads this table."""
+
+    name: str  # the file extension, lower case
+    description: str
+    save: Callable[..., None]  # (mesh, path) or, with `units`, (mesh, path, units)
+    load: Callable[[PathLike, bool], PolyMesh]  # (path, validate)
+    records_units: bool = False  # the writer takes `units` (what one model unit is)
+    companion: Callable[[PathLike], Path] | None = None  # a second file written beside it
 
 
-def _format_of(path: Path, format: str | None, known: dict[str, object], action: str) -> str:
+MESH_FORMATS: dict[str, MeshFormat] = {
+    f.name: f
+    for f in (
+        MeshFormat(
+            "obj",
+            "Wavefront OBJ + MTL: polygons, one material per label (read/write)",
+            save_obj,
+            load_obj,
+            companion=check_mtl_target,
+        ),
+        MeshFormat(
+            "ply",
+            "Stanford PLY: polygons, face colours and labels (read/write)",
+            save_ply,
+            load_ply,
+        ),
+        MeshFormat("off", "OFF: polygons, face colours (read/write)", save_off, load_off),
+        MeshFormat("stl", "binary STL: triangles, geometry only (read/write)", save_stl, load_stl),
+        MeshFormat(
+            "glb",
+            "binary glTF 2.0: triangles, one material per label (read/write)",
+            save_glb,
+            load_glb,
+        ),
+        MeshFormat(
+            "3mf",
+            "3MF: triangles, one base material per label (read/write)",
+            save_3mf,
+            load_3mf,
+            records_units=True,
+        ),
+    )
+}
+# name -> description, derived from MESH_FORMATS (for help texts and hints)
+FORMATS: dict[str, str] = {name: f.description for name, f in MESH_FORMATS.items()}
+
+
+def _format_of(path: Path, format: str | None, action: str) -> MeshFormat:
     name = (format or path.suffix.lstrip(".")).lower()
-    if name not in known:
-        choices = ", ".join(sorted(known))
+    if name not in MESH_FORMATS:
+        choices = ", ".join(sorted(MESH_FORMATS))
         hint = (
             " (a rule file: `facelsys run` grows it into a mesh, `facelsys check --predict` "
             "counts its faces)"
@@ -66,7 +91,7 @@ def _format_of(path: Path, format: str | None, known: dict[str, object], action:
         raise format_error(
             path, f"cannot {action} format {name or '(none)'!r}; use {choices}{hint}"
         )
-    return name
+    return MESH_FORMATS[name]
 
 
 def check_writable(path: PathLike, format: str | None = None) -> None:
@@ -74,35 +99,37 @@ def check_writable(path: PathLike, format: str | None = None) -> None:
     that does not exist, a path that is (or links to) something other than a regular file,
     or, for OBJ, an MTL beside it that facelsys did not write."""
     path = Path(path)
-    name = _format_of(path, format, _WRITERS, "write")
+    mesh_format = _format_of(path, format, "write")
     folder = path.parent
     if not folder.is_dir():
         raise format_error(path, f"the folder {str(folder)!r} does not exist")
     check_target(path)
-    if name == "obj":
-        check_target(check_mtl_target(path))
+    if mesh_format.companion is not None:
+        check_target(mesh_format.companion(path))
 
 
 def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None, units: str = "mm") -> None:
     """Write `mesh` to `path` in `format` (default: from the extension). `units` is what one
     model unit is; of the formats only 3MF records it."""
     path = Path(path)
-    name = _format_of(path, format, _WRITERS, "write")
-    if name == "3mf":
-        save_3mf(mesh, path, units)
+    mesh_format = _format_of(path, format, "write")
+    if mesh_format.records_units:
+        mesh_format.save(mesh, path, units)
     else:
-        _WRITERS[name](mesh, path)
+        mesh_format.save(mesh, path)
 
 
 def load_mesh(path: PathLike, validate: bool = True, format: str | None = None) -> PolyMesh:
     """Read a mesh; with `validate`, raise `MeshValidityError` unless it is a closed,
     oriented 2-manifold (malformed files raise `MeshFormatError`)."""
     path = Path(path)
-    return _READERS[_format_of(path, format, _READERS, "read")](path, validate)
+    return _format_of(path, format, "read").load(path, validate)
 
 
 __all__ = [
     "FORMATS",
+    "MESH_FORMATS",
+    "MeshFormat",
     "atomic_files",
     "atomic_write",
     "check_writable",
