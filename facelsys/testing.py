@@ -8,13 +8,15 @@ Later layers add strategies that apply random operator sequences.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from hypothesis import strategies as st
 
 from facelsys.core import seeds
 from facelsys.core.labels import LabelTable
 from facelsys.core.mesh import PolyMesh
-from facelsys.ops import OPERATORS, apply_operator, get_operator
+from facelsys.ops import OPERATORS, ParamSpec, apply_operator, get_operator
 
 # Outward quads of a unit cell, per axis and side: corner offsets (dx, dy, dz), CCW from outside.
 _CELL_FACES = {
@@ -124,44 +126,35 @@ def closed_meshes(draw: st.DrawFn, max_labels: int = 4) -> PolyMesh:
     return draw(labelled(mesh, max_labels))
 
 
-# Parameter values that keep an operator's output free of degenerate faces, per name: a
-# (low, high) range, "length" for lengths drawn per face as a multiple of the face size.
-_SAFE = {
-    "height": "length",
-    "spike": "length",
-    "scale": (0.3, 1.5),
-    "twist": (-60.0, 60.0),
-    "segments": (1, 3),
-    "tau": (0.0, 0.9),
-    "angle": (0.0, 60.0),
-    "length": (0.5, 1.5),
-}
-
-
 @st.composite
-def operator_params(
-    draw: st.DrawFn, operator: str, mesh: PolyMesh, faces: np.ndarray
+def param_values(
+    draw: st.DrawFn, params: Sequence[ParamSpec], mesh: PolyMesh, faces: np.ndarray
 ) -> dict[str, object]:
-    """Random valid parameters for `operator` on `faces` of `mesh` (some left at defaults,
-    switches such as `clamp` always); length-like ones are per-face arrays proportional to
-    each face's size."""
-    spec = get_operator(operator)
-    params: dict[str, object] = {}
-    for param in spec.params:
-        if param.kind == "bool" or not draw(st.booleans()):
+    """Random values for the parameters that declare a `safe` range (some left at their
+    defaults, switches such as `clamp` always); lengths are per-face arrays, multiples of each
+    face's size of either sign."""
+    values: dict[str, object] = {}
+    for param in params:
+        safe = param.safe
+        if safe is None or param.kind == "bool" or not draw(st.booleans()):
             continue
-        safe = _SAFE[param.name]
-        if safe == "length":
-            magnitude = draw(st.floats(0.1, 1.5))
+        if safe.per_size:
+            magnitude = draw(st.floats(safe.low, safe.high))
             sign = draw(st.sampled_from([1.0, -1.0]))
-            params[param.name] = sign * magnitude * mesh.face_sizes[faces]
+            values[param.name] = sign * magnitude * mesh.face_sizes[faces]
         elif param.integer:
-            params[param.name] = draw(st.integers(int(safe[0]), int(safe[1])))
+            values[param.name] = draw(st.integers(int(safe.low), int(safe.high)))
         else:
-            low = max(safe[0], param.low + 0.05 if param.low_open else param.low)
-            high = min(safe[1], param.high - 0.05 if param.high_open else param.high)
-            params[param.name] = draw(st.floats(low, high))
-    return params
+            low = max(safe.low, param.low + 0.05 if param.low_open else param.low)
+            high = min(safe.high, param.high - 0.05 if param.high_open else param.high)
+            values[param.name] = draw(st.floats(low, high))
+    return values
+
+
+def operator_params(operator: str, mesh: PolyMesh, faces: np.ndarray) -> st.SearchStrategy:
+    """Random valid parameters for `operator` on `faces` of `mesh`, from its specs' safe
+    ranges."""
+    return param_values(get_operator(operator).params, mesh, faces)
 
 
 @st.composite

@@ -1,6 +1,7 @@
-"""Face-local operators: the registry and the extrusion family, one family a module.
+"""Face-local operators: the registry and the operator families, one family a module.
 
-Importing this package registers every operator in `OPERATORS`.
+Importing this package registers every operator in `OPERATORS`; `register_operator` adds one
+more (checked), `unregister_operator` takes it away again.
 """
 
 from facelsys.ops import extrusions, identity, polyhedral, stellations
@@ -11,9 +12,14 @@ from facelsys.ops.registry import (
     Application,
     OperatorError,
     OperatorSpec,
+    ParamSpec,
+    RoleSpec,
+    SafeRange,
     apply_operator,
     apply_operators,
     get_operator,
+    register_operator,
+    unregister_operator,
 )
 
 __all__ = [
@@ -21,14 +27,19 @@ __all__ = [
     "Application",
     "OperatorError",
     "OperatorSpec",
+    "ParamSpec",
     "Recipe",
     "RewriteResult",
+    "RoleSpec",
+    "SafeRange",
     "apply_operator",
     "apply_operators",
     "extrusions",
     "get_operator",
     "identity",
     "polyhedral",
+    "register_operator",
     "rewrite",
     "stellations",
+    "unregister_operator",
 ]

@@ -22,7 +22,14 @@ from facelsys.ops.placement import (
     rotate_about,
 )
 from facelsys.ops.recipe import FaceTemplate, Recipe, Ref, apex, parent, ring
-from facelsys.ops.registry import OperatorSpec, ParamSpec, RoleSpec, register
+from facelsys.ops.registry import (
+    SAFE_LENGTH,
+    OperatorSpec,
+    ParamSpec,
+    RoleSpec,
+    SafeRange,
+    register_operator,
+)
 from facelsys.ops.selection import Selection
 
 TOP = RoleSpec("top", "the cap n-gon, a copy of the parent moved along its normal")
@@ -81,11 +88,19 @@ def _place_extrude(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndar
 
 
 SCALE = ParamSpec(
-    "scale", "cap size relative to the parent, about its centroid", 1.0, "1", 0.0, low_open=True
+    "scale",
+    "cap size relative to the parent, about its centroid",
+    1.0,
+    "1",
+    0.0,
+    low_open=True,
+    safe=SafeRange(0.3, 1.5),
 )
-TWIST = ParamSpec("twist", "cap rotation about the normal, degrees", 0.0, "0")
+TWIST = ParamSpec(
+    "twist", "cap rotation about the normal, degrees", 0.0, "0", safe=SafeRange(-60.0, 60.0)
+)
 
-extrude = register(
+extrude = register_operator(
     OperatorSpec(
         name="extrude",
         summary="cubical extrusion: side quads on every edge and a moved copy of the face",
@@ -95,6 +110,7 @@ extrude = register(
                 "distance of the cap along the face normal (negative: inward)",
                 lambda sel: sel.size,
                 "size",
+                safe=SAFE_LENGTH,
             ),
             SCALE,
             TWIST,
@@ -107,6 +123,7 @@ extrude = register(
                 64.0,
                 integer=True,
                 per_face=False,
+                safe=SafeRange(1.0, 3.0),
             ),
         ),
         roles=(TOP, SIDES),
@@ -120,7 +137,7 @@ def _place_inset(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarra
     return _cap_rings(sel, p, 1), _no_apex(sel)
 
 
-inset = register(
+inset = register_operator(
     OperatorSpec(
         name="inset",
         summary="inset: a smaller copy of the face inside it, framed by side quads",
@@ -134,8 +151,11 @@ inset = register(
                 1.0,
                 low_open=True,
                 high_open=True,
+                safe=SafeRange(0.3, 1.0),
             ),
-            ParamSpec("height", "lift of the inset face along the normal", 0.0, "0"),
+            ParamSpec(
+                "height", "lift of the inset face along the normal", 0.0, "0", safe=SAFE_LENGTH
+            ),
             TWIST,
         ),
         roles=(TOP, SIDES),
@@ -153,7 +173,7 @@ def _place_doo_sabin(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.nd
     return cap[None], _no_apex(sel)
 
 
-doo_sabin = register(
+doo_sabin = register_operator(
     OperatorSpec(
         name="doo_sabin",
         summary="Doo-Sabin extrusion: as extrude, the cap a Doo-Sabin smoothing of the face",
@@ -163,6 +183,7 @@ doo_sabin = register(
                 "lift of the cap along the normal",
                 lambda sel: 0.5 * sel.size,
                 "0.5 * size",
+                safe=SAFE_LENGTH,
             ),
             ParamSpec(
                 "tau",
@@ -171,6 +192,7 @@ doo_sabin = register(
                 "0",
                 0.0,
                 1.0,
+                safe=SafeRange(0.0, 0.9),
             ),
         ),
         roles=(TOP, SIDES),
@@ -205,7 +227,7 @@ def _place_dome(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     return np.stack(rings), apex_points[None]
 
 
-dome = register(
+dome = register_operator(
     OperatorSpec(
         name="dome",
         summary="dome: five rings of quads rising on a spherical profile, closed by a small fan",
@@ -215,6 +237,7 @@ dome = register(
                 "height of the dome's top (negative: a dimple)",
                 lambda sel: sel.radius,
                 "radius (mean centroid-corner distance)",
+                safe=SAFE_LENGTH,
             ),
         ),
         roles=(

@@ -8,7 +8,7 @@ from functools import cache
 import numpy as np
 
 from facelsys.ops.recipe import FaceTemplate, Recipe
-from facelsys.ops.registry import OperatorSpec, RoleSpec, register
+from facelsys.ops.registry import OperatorSpec, RoleSpec, register_operator
 from facelsys.ops.selection import Selection
 
 
@@ -23,7 +23,7 @@ def _place_nothing(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndar
 
 FACE = RoleSpec("face", "the face itself (keeps its label unless the rule gives one)")
 
-keep = register(
+keep = register_operator(
     OperatorSpec(
         name="keep",
         summary="keep the face as it is",
@@ -34,7 +34,7 @@ keep = register(
     )
 )
 
-relabel = register(
+relabel = register_operator(
     OperatorSpec(
         name="relabel",
         summary="keep the face's geometry and give it the label of its `face` role",

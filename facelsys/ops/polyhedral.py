@@ -29,7 +29,14 @@ from facelsys.ops.placement import (
     unit,
 )
 from facelsys.ops.recipe import FaceTemplate, Recipe, parent, ring
-from facelsys.ops.registry import OperatorSpec, ParamSpec, RoleSpec, register
+from facelsys.ops.registry import (
+    SAFE_LENGTH,
+    OperatorSpec,
+    ParamSpec,
+    RoleSpec,
+    SafeRange,
+    register_operator,
+)
 from facelsys.ops.selection import Selection
 
 TOP_HALF_STEP = RoleSpec("top", "the cap n-gon, its corner i over parent edge i (half step)")
@@ -42,6 +49,7 @@ SCALE = ParamSpec(
     "1",
     0.0,
     low_open=True,
+    safe=SafeRange(0.3, 1.5),
 )
 
 # -- octahedral --------------------------------------------------------------------------
@@ -67,7 +75,7 @@ def _place_octahedral(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.n
     return m[None], np.zeros((0, len(sel), 3))
 
 
-octahedral = register(
+octahedral = register_operator(
     OperatorSpec(
         name="octahedral",
         summary="octahedral extrusion: an antiprism band of triangles and a half-step cap",
@@ -77,9 +85,16 @@ octahedral = register(
                 "cap distance along the normal",
                 lambda sel: uniform_antiprism_height(sel.degree) * sel.size,
                 "uniform antiprism height (regular octahedron on a triangle)",
+                safe=SAFE_LENGTH,
             ),
             SCALE,
-            ParamSpec("twist", "extra cap rotation about the normal, degrees", 0.0, "0"),
+            ParamSpec(
+                "twist",
+                "extra cap rotation about the normal, degrees",
+                0.0,
+                "0",
+                safe=SafeRange(-60.0, 60.0),
+            ),
         ),
         roles=(
             RoleSpec("sides", "triangle i on parent edge i"),
@@ -140,7 +155,7 @@ def _place_dodecahedral(
     return np.stack([a, b, t]), np.zeros((0, len(sel), 3))
 
 
-dodecahedral = register(
+dodecahedral = register_operator(
     OperatorSpec(
         name="dodecahedral",
         summary="dodecahedral extrusion: pentagons on edges and corners and a half-step cap",
@@ -152,6 +167,7 @@ dodecahedral = register(
                 f"{REGULAR_DODECAHEDRAL_TILT:.4f} (regular dodecahedron)",
                 -80.0,
                 80.0,
+                safe=SafeRange(0.0, 60.0),
             ),
             ParamSpec(
                 "length",
@@ -160,8 +176,17 @@ dodecahedral = register(
                 "1",
                 0.0,
                 low_open=True,
+                safe=SafeRange(0.5, 1.5),
             ),
-            ParamSpec("scale", "cap size relative to the parent", 1.0, "1", 0.0, low_open=True),
+            ParamSpec(
+                "scale",
+                "cap size relative to the parent",
+                1.0,
+                "1",
+                0.0,
+                low_open=True,
+                safe=SafeRange(0.3, 1.5),
+            ),
         ),
         roles=(
             RoleSpec("sides", "pentagon i on parent edge i"),
@@ -240,7 +265,7 @@ def _place_icosahedral(
     return _place_profile(sel, p, directions, _icosahedron_profile())
 
 
-icosahedral = register(
+icosahedral = register_operator(
     OperatorSpec(
         name="icosahedral",
         summary="icosahedral extrusion: edge triangles, five-triangle fans at corners, a cap",
@@ -250,6 +275,7 @@ icosahedral = register(
                 "cap distance along the normal",
                 lambda sel: _icosahedron_profile()[-1][1] * sel.size,
                 "regular icosahedron's height (1.5115 * size)",
+                safe=SAFE_LENGTH,
             ),
             SCALE,
         ),
@@ -294,7 +320,7 @@ def _place_cuboctahedral(
     return _place_profile(sel, p, directions, CUBOCTAHEDRON_PROFILE)
 
 
-cuboctahedral = register(
+cuboctahedral = register_operator(
     OperatorSpec(
         name="cuboctahedral",
         summary="cuboctahedral (Archimedean) extrusion: triangles, corner quads, triangles, cap",
@@ -304,6 +330,7 @@ cuboctahedral = register(
                 "cap distance along the normal",
                 lambda sel: math.sqrt(2.0) * sel.size,
                 "sqrt(2) * size (a cuboctahedron on a square)",
+                safe=SAFE_LENGTH,
             ),
             SCALE,
         ),

@@ -37,9 +37,24 @@ class OperatorError(FacelsysError, ValueError):
 
 
 @dataclass(frozen=True)
+class SafeRange:
+    """Values a property test may draw for a parameter without making degenerate faces:
+    uniform in [low, high]; with `per_size`, that many face sizes (drawn per face) of either
+    sign, for lengths."""
+
+    low: float
+    high: float
+    per_size: bool = False
+
+
+SAFE_LENGTH = SafeRange(0.1, 1.5, per_size=True)
+
+
+@dataclass(frozen=True)
 class ParamSpec:
     """One operator parameter. `default` is a number or a function of the selection giving
-    one value per face (e.g. proportional to the face size); `default_doc` says which."""
+    one value per face (e.g. proportional to the face size); `default_doc` says which.
+    `safe`: the values property tests draw (None: tests leave it at its default)."""
 
     name: str
     doc: str
@@ -52,6 +67,7 @@ class ParamSpec:
     integer: bool = False
     per_face: bool = True
     kind: str = "number"  # or "bool" (true / false, stored as 1.0 / 0.0)
+    safe: SafeRange | None = None
 
     def range_text(self) -> str:
         if self.kind == "bool":
@@ -236,14 +252,71 @@ CLAMP = ParamSpec(
 )
 
 
-def register(spec: OperatorSpec) -> OperatorSpec:
-    """Add `spec`; every extrusion-family operator with parameters also takes `clamp`."""
+def check_name(kind: str, name: str) -> None:
+    """Raise ValueError unless a rule file can spell `name` (a letter or _, then letters,
+    digits or _)."""
+    if not (isinstance(name, str) and name.isascii() and name.isidentifier()):
+        raise ValueError(f"{kind} name {name!r} is not a name a rule file can spell")
+
+
+def check_roles(owner: str, roles: Sequence[RoleSpec]) -> None:
+    """Raise ValueError unless `roles` are at least one, well named and distinct."""
+    if not roles:
+        raise ValueError(f"{owner}: needs at least one role (the faces it makes)")
+    for role in roles:
+        check_name(f"{owner}: role", role.name)
+    names = [r.name for r in roles]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{owner}: roles repeat: {', '.join(names)}")
+
+
+def check_params(owner: str, params: Sequence[ParamSpec]) -> None:
+    """Raise ValueError for parameters a rule file could not use as documented: bad or
+    repeated names, an unknown kind, a number default outside its range, a test range
+    outside it."""
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{owner}: parameters repeat: {', '.join(names)}")
+    for p in params:
+        check_name(f"{owner}: parameter", p.name)
+        if p.kind not in ("number", "bool"):
+            raise ValueError(f"{owner}: parameter '{p.name}' has unknown kind {p.kind!r}")
+        if not p.low <= p.high:
+            raise ValueError(f"{owner}: parameter '{p.name}' has an empty range")
+        if not callable(p.default):
+            try:
+                p.check(owner, np.array([p.default], dtype=np.float64))
+            except (OperatorError, TypeError, ValueError) as error:
+                raise ValueError(f"{owner}: default of '{p.name}': {error}") from None
+        safe = p.safe
+        if safe is not None and not (
+            safe.low <= safe.high and (safe.per_size or (p.low <= safe.low and safe.high <= p.high))
+        ):
+            raise ValueError(f"{owner}: parameter '{p.name}': test range outside its range")
+
+
+def register_operator(spec: OperatorSpec) -> OperatorSpec:
+    """Add `spec` to the registry (rule files, `facelsys ops`, the prediction and the README
+    table all read it), after checking it; every extrusion-family operator with parameters
+    also takes `clamp`. Returns the registered spec."""
+    check_name("operator", spec.name)
     if spec.name in OPERATORS:
         raise ValueError(f"operator {spec.name} registered twice")
     if spec.family == "extrusion" and spec.params:
         spec = dataclasses.replace(spec, params=(*spec.params, CLAMP))
+    check_roles(spec.name, spec.roles)
+    check_params(spec.name, spec.params)
+    made = set(spec.recipe_for().roles) - {r.name for r in spec.roles}
+    if made:
+        raise ValueError(f"{spec.name}: its recipe makes undeclared roles {sorted(made)}")
     OPERATORS[spec.name] = spec
     return spec
+
+
+def unregister_operator(name: str) -> None:
+    """Remove operator `name` (for tests and plug-ins that add one for a while)."""
+    get_operator(name)
+    del OPERATORS[name]
 
 
 def get_operator(name: str) -> OperatorSpec:

@@ -16,7 +16,13 @@ import numpy as np
 
 from facelsys.ops.placement import cross, unit
 from facelsys.ops.recipe import FaceTemplate, Recipe, apex, parent, ring
-from facelsys.ops.registry import OperatorSpec, ParamSpec, RoleSpec, register
+from facelsys.ops.registry import (
+    SAFE_LENGTH,
+    OperatorSpec,
+    ParamSpec,
+    RoleSpec,
+    register_operator,
+)
 from facelsys.ops.selection import Selection
 
 REGULAR_TETRAHEDRON = math.sqrt(2.0 / 3.0)  # apex height over a unit equilateral triangle
@@ -40,9 +46,10 @@ HEIGHT = ParamSpec(
     "apex distance along the face normal (negative: a pit)",
     lambda sel: REGULAR_TETRAHEDRON * sel.size,
     "sqrt(2/3) * size (a regular tetrahedron on an equilateral triangle)",
+    safe=SAFE_LENGTH,
 )
 
-stellate = register(
+stellate = register_operator(
     OperatorSpec(
         name="stellate",
         summary="tetrahedral extrusion: a pyramid of triangles over the face, no cap",
@@ -78,7 +85,7 @@ def _place_double(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarr
     return b[None], a[None]
 
 
-double_stellate = register(
+double_stellate = register_operator(
     OperatorSpec(
         name="double_stellate",
         summary="double stellation: the stellation's triangles stellated again (3n triangles)",
@@ -89,6 +96,7 @@ double_stellate = register(
                 "lift of each side triangle's new point off that triangle",
                 lambda sel: 0.25 * sel.size,
                 "0.25 * size",
+                safe=SAFE_LENGTH,
             ),
         ),
         roles=(
