@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -19,6 +18,7 @@ import numpy as np
 
 from facelsys.base.errors import FacelsysError
 from facelsys.core.mesh import PolyMesh
+from facelsys.lang.specs import ParamSpec, RoleSpec, SafeRange
 from facelsys.ops.patch import rewrite
 from facelsys.ops.recipe import Recipe, Rewrite, RewriteResult
 from facelsys.ops.selection import Selection
@@ -36,82 +36,34 @@ class OperatorError(FacelsysError, ValueError):
         self.parameter = parameter
 
 
-@dataclass(frozen=True)
-class SafeRange:
-    """Values a property test may draw for a parameter without making degenerate faces:
-    uniform in [low, high]; with `per_size`, that many face sizes (drawn per face) of either
-    sign, for lengths."""
-
-    low: float
-    high: float
-    per_size: bool = False
-
-
 SAFE_LENGTH = SafeRange(0.1, 1.5, per_size=True)
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One operator parameter. `default` is a number or a function of the selection giving
-    one value per face (e.g. proportional to the face size); `default_doc` says which.
-    `safe`: the values property tests draw (None: tests leave it at its default)."""
-
-    name: str
-    doc: str
-    default: float | Callable[[Selection], np.ndarray]
-    default_doc: str
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = False
-    high_open: bool = False
-    integer: bool = False
-    per_face: bool = True
-    kind: str = "number"  # or "bool" (true / false, stored as 1.0 / 0.0)
-    safe: SafeRange | None = None
-
-    def range_text(self) -> str:
-        if self.kind == "bool":
-            return "true or false"
-        if math.isinf(self.low) and math.isinf(self.high):
-            return "any value"
-        lo = "(" if self.low_open else "["
-        hi = ")" if self.high_open else "]"
-        fmt = "{:g}".format
-        return f"{lo}{fmt(self.low)}, {fmt(self.high)}{hi}"
-
-    def check(self, operator: str, values: np.ndarray) -> None:
-        """Raise `OperatorError` naming the operator and parameter for any bad value."""
-        if not np.all(np.isfinite(values)):
-            raise OperatorError(
-                f"{operator}: parameter '{self.name}' must be a finite number, got "
-                f"{values[~np.isfinite(values)][:1].tolist()[0]}",
-                operator,
-                self.name,
-            )
-        below = values <= self.low if self.low_open else values < self.low
-        above = values >= self.high if self.high_open else values > self.high
-        bad = below | above
-        if np.any(bad):
-            raise OperatorError(
-                f"{operator}: parameter '{self.name}' = {values[bad][0]:g} is outside its "
-                f"range {self.range_text()}",
-                operator,
-                self.name,
-            )
-        if self.integer and np.any(values != np.round(values)):
-            raise OperatorError(
-                f"{operator}: parameter '{self.name}' must be a whole number",
-                operator,
-                self.name,
-            )
-
-
-@dataclass(frozen=True)
-class RoleSpec:
-    """An output role: which of the new faces it names, for labelling."""
-
-    name: str
-    doc: str
+def check_values(spec: ParamSpec, operator: str, values: np.ndarray) -> None:
+    """Raise `OperatorError` naming the operator and parameter for any bad value."""
+    if not np.all(np.isfinite(values)):
+        raise OperatorError(
+            f"{operator}: parameter '{spec.name}' must be a finite number, got "
+            f"{values[~np.isfinite(values)][:1].tolist()[0]}",
+            operator,
+            spec.name,
+        )
+    below = values <= spec.low if spec.low_open else values < spec.low
+    above = values >= spec.high if spec.high_open else values > spec.high
+    bad = below | above
+    if np.any(bad):
+        raise OperatorError(
+            f"{operator}: parameter '{spec.name}' = {values[bad][0]:g} is outside its "
+            f"range {spec.range_text()}",
+            operator,
+            spec.name,
+        )
+    if spec.integer and np.any(values != np.round(values)):
+        raise OperatorError(
+            f"{operator}: parameter '{spec.name}' must be a whole number",
+            operator,
+            spec.name,
+        )
 
 
 @dataclass(frozen=True)
@@ -157,7 +109,7 @@ class OperatorSpec:
                     self.name,
                     spec.name,
                 )
-            spec.check(self.name, array[:1])
+            check_values(spec, self.name, array[:1])
             out[spec.name] = float(array[0])
         return out
 
@@ -197,7 +149,7 @@ class OperatorSpec:
                     self.name,
                     spec.name,
                 )
-            spec.check(self.name, array)
+            check_values(spec, self.name, array)
             values[spec.name] = array
         return values
 
@@ -285,7 +237,7 @@ def check_params(owner: str, params: Sequence[ParamSpec]) -> None:
             raise ValueError(f"{owner}: parameter '{p.name}' has an empty range")
         if not callable(p.default):
             try:
-                p.check(owner, np.array([p.default], dtype=np.float64))
+                check_values(p, owner, np.array([p.default], dtype=np.float64))
             except (OperatorError, TypeError, ValueError) as error:
                 raise ValueError(f"{owner}: default of '{p.name}': {error}") from None
         safe = p.safe

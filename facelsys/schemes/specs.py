@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from facelsys.ops.registry import ParamSpec, RoleSpec
+from facelsys.lang.specs import ParamSpec, RoleSpec
 
 FACE = RoleSpec("face", "the shrunken copy of each old face")
 CHILD = RoleSpec("child", "the faces inside each old face, child i at old corner i")
