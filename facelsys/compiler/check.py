@@ -14,9 +14,7 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
-from types import ModuleType
 
 from facelsys.base.errors import MeshFormatError
 from facelsys.base.limits import MAX_GENERATIONS, MAX_TIMES
@@ -35,6 +33,7 @@ from facelsys.core.labels import parse_hex_color
 from facelsys.core.seeds import SEEDS, check_seed_args
 from facelsys.core.validate import MeshValidityError
 from facelsys.io import FORMATS, load_mesh
+from facelsys.lang import semantics
 from facelsys.ops import OPERATORS
 from facelsys.ops.registry import ParamSpec
 from facelsys.schemes.specs import SCHEMES
@@ -1046,18 +1045,8 @@ def _fold_step(e: ast.Expr, op: str, left: float | None, right: float | None) ->
     return _computed(e, "binary", op, left, right)
 
 
-@cache
-def _meaning() -> ModuleType:
-    """`facelsys.runtime.evaluate`, imported on first use: it imports the IR, whose package
-    imports this module."""
-    from facelsys.runtime import evaluate
-
-    return evaluate
-
-
 def _computed(e: ast.Expr, operation: str, *operands: object) -> float:
-    meaning = _meaning()
     try:
-        return getattr(meaning, operation)(*operands)
-    except meaning.ExpressionError as error:
+        return getattr(semantics, operation)(*operands)
+    except semantics.ExpressionError as error:
         raise FoldError(error.reason, e, error.hint) from None

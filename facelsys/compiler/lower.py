@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 from facelsys.compiler import ast
 from facelsys.compiler.check import Symbols
-from facelsys.lang import ir
-from facelsys.runtime import evaluate
+from facelsys.lang import ir, semantics
 
 
 class Lowering:
@@ -138,12 +137,12 @@ class Lowering:
                 return ir.Neighbours("count", self.symbols.labels[label.id].index)
             args = tuple(self.expr(a, formals) for a in e.args)
             if all(isinstance(a, ir.Const) for a in args):
-                return ir.Const(evaluate.function(e.function, [a.value for a in args]))
+                return ir.Const(semantics.function(e.function, [a.value for a in args]))
             return ir.Func(e.function, args)
         if isinstance(e, ast.Unary):
             operand = self.expr(e.operand, formals)
             if isinstance(operand, ir.Const):
-                return ir.Const(evaluate.unary(e.op, operand.value), e.op == "not")
+                return ir.Const(semantics.unary(e.op, operand.value), e.op == "not")
             return ir.Unary(e.op, operand)
         if isinstance(e, ast.Binary):
             return _joined([e.op], [self.expr(e.left, formals), self.expr(e.right, formals)])
@@ -174,7 +173,7 @@ def _joined(ops: list[str], operands: list[ir.Expr]) -> ir.Expr:
         if not isinstance(right, ir.Const):
             break
         op = ops[taken - 1]
-        value = ir.Const(evaluate.binary(op, value.value, right.value), op in _TRUTH_OPS)
+        value = ir.Const(semantics.binary(op, value.value, right.value), op in _TRUTH_OPS)
         taken += 1
     if taken > 1:
         ops, operands = ops[taken - 1 :], [value, *operands[taken:]]

@@ -45,6 +45,7 @@ from facelsys.core.intersect import RELATIVE_TOLERANCE, PairBudget, self_interse
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import EXAMPLES_SHOWN, TOPOLOGY_CHECKS, Check, ValidationReport
 from facelsys.lang import ir
+from facelsys.lang.semantics import number_query
 from facelsys.ops.registry import OPERATORS
 
 # Coordinates beyond this make areas, volumes and the detector's products overflow.
@@ -521,15 +522,13 @@ def _why(apply: ir.Apply) -> str:
 
 # -- expressions, read statically --------------------------------------------------------
 
-_POSITIVE_QUERIES = {"size", "area", "degree", "n", "gen"}
-
 
 def _sign(e: ir.Expr) -> float | None:
     """+1 or -1 when `e` has that sign for every face, whatever the face; else None."""
     if isinstance(e, ir.Const):
         return float(np.sign(e.value)) or None
     if isinstance(e, ir.Query):
-        return 1.0 if e.name in _POSITIVE_QUERIES else None
+        return 1.0 if number_query(e.name)[0].positive else None
     if isinstance(e, ir.Unary) and e.op == "-":
         inner = _sign(e.operand)
         return None if inner is None else -inner

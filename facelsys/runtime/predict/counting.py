@@ -35,9 +35,9 @@ from functools import lru_cache
 from facelsys.base.errors import FacelsysError
 from facelsys.base.limits import MAX_PREDICTION_WORK
 from facelsys.core.seeds import prism
-from facelsys.lang import ir
+from facelsys.lang import ir, semantics
+from facelsys.lang.semantics import ExpressionError
 from facelsys.ops import apply_operator, get_operator
-from facelsys.runtime.evaluate import ExpressionError, binary, function, literal, unary
 from facelsys.runtime.predict.counts import Counts, Group
 from facelsys.schemes import census
 
@@ -96,35 +96,10 @@ class Predictor:
         return f"{known.name}({values})" if known.arity else known.name
 
     def static(self, e: ir.Expr, env: dict) -> float | None:
-        """Value of `e` from label args, gen, i, n and degree alone; None if it needs more;
-        an `ExpressionError` when a part of it is not a finite real number (every part is
-        evaluated, as the run does)."""
-        if isinstance(e, ir.Const):
-            return literal(e.value)
-        if isinstance(e, ir.LabelArg):
-            return env["args"][e.index]
-        if isinstance(e, ir.Query):
-            return env.get(e.name)
-        if isinstance(e, ir.Unary):
-            v = self.static(e.operand, env)
-            return None if v is None else unary(e.op, v)
-        if isinstance(e, ir.Binary):
-            a, b = self.static(e.left, env), self.static(e.right, env)
-            if a is None or b is None:
-                return None
-            return binary(e.op, a, b)
-        if isinstance(e, ir.Chain):  # left to right, each part evaluated as the run does
-            a = self.static(e.operands[0], env)
-            for op, operand in zip(e.ops, e.operands[1:], strict=True):
-                b = self.static(operand, env)
-                a = None if a is None or b is None else binary(op, a, b)
-            return a
-        if isinstance(e, ir.Func):
-            values = [self.static(a, env) for a in e.args]
-            if any(v is None for v in values):
-                return None
-            return function(e.name, values)  # type: ignore[arg-type]
-        return None  # rand(), neighbours
+        """Value of `e` from label args and the queries the prediction knows (gen, degree,
+        i, n: `facelsys.lang.semantics`); None if it needs more; an `ExpressionError` when a
+        part of it is not a finite real number (every part is evaluated, as the run does)."""
+        return semantics.value(e, env, env["args"])
 
     def value(
         self, e: ir.Expr, env: dict, site: _Site, what: str, unknown: str | None = None
