@@ -55,9 +55,9 @@ except ImportError:
 from bench_common import Sample, keep_memory, timed
 
 from facelsys.core import seeds
-from facelsys.core import validate as validate_module
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import validate
+from facelsys.core.validate_checks import component_labels, faces_with_repeated_vertex
 
 WHAT_IS_CHECKED = {
     "facelsys": (
@@ -276,7 +276,7 @@ PHASES: list[tuple[str, str, Callable[[PolyMesh], Any]]] = [
     (
         "faces",
         "repeated vertex in a face",
-        lambda m: validate_module._faces_with_repeated_vertex(m),
+        lambda m: faces_with_repeated_vertex(m),
     ),
     (
         "edge pairing",
@@ -286,7 +286,7 @@ PHASES: list[tuple[str, str, Callable[[PolyMesh], Any]]] = [
     ("opposite", "opposite_corner", lambda m: m.topology.opposite_corner),
     ("fans", "vertex_valence (adjacency row lengths)", lambda m: m.topology.vertex_valence),
     ("fans", "pinched_vertices (fan walk)", lambda m: m.topology.pinched_vertices),
-    ("components", "_component_labels (scipy csgraph, vertex graph)", lambda m: _components(m)),
+    ("components", "component_labels (scipy csgraph, vertex graph)", lambda m: _components(m)),
     ("geometry", "solid_measures (volume, edges, flatness, bounds)", lambda m: m.solid_measures),
     ("checks", "validate() on the cached mesh (recomputes components)", lambda m: validate(m)),
 ]
@@ -296,7 +296,7 @@ REPEATED_IN_CHECKS = "components"  # not cached: validate() computes it again
 def _components(mesh: PolyMesh) -> Any:
     topo = mesh.topology
     manifold = topo.is_closed_manifold_edges and len(topo.pinched_vertices) == 0
-    return validate_module._component_labels(mesh, manifold)
+    return component_labels(mesh, manifold)
 
 
 def time_phases(case: Case, repeat: int) -> dict[str, Any]:

@@ -14,7 +14,8 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.core.printability import printability
 from facelsys.core.seeds import make_seed
 from facelsys.core.triangulate import FAN_DEGREE, halving_pattern, triangulate
-from facelsys.core.validate import PAIRWISE_DEGREE, _faces_with_repeated_vertex, validate
+from facelsys.core.validate import validate
+from facelsys.core.validate_checks import PAIRWISE_DEGREE, faces_with_repeated_vertex
 
 
 @pytest.mark.parametrize("degree", [3, 4, 5, 8, 13, 64, 1001])
@@ -92,7 +93,7 @@ def test_repeated_vertices_are_found_in_faces_of_any_degree(degrees, data) -> No
             i, j = data.draw(st.lists(st.integers(0, d - 1), min_size=2, max_size=2, unique=True))
             corners[offsets[f] + j] = corners[offsets[f] + i]
     mesh = PolyMesh(np.random.default_rng(0).random((n_vertices, 3)), offsets, corners)
-    assert _faces_with_repeated_vertex(mesh).tolist() == naive_repeats(mesh)
+    assert faces_with_repeated_vertex(mesh).tolist() == naive_repeats(mesh)
 
 
 @pytest.mark.parametrize("degree", [PAIRWISE_DEGREE + 1, 64])
@@ -101,4 +102,4 @@ def test_uniform_big_faces_take_the_sorted_path(degree: int) -> None:
     corners[degree + 5] = corners[degree + 40 % degree]  # face 1 repeats a vertex
     offsets = np.array([0, degree, 2 * degree])
     mesh = PolyMesh(np.zeros((2 * degree, 3)), offsets, corners)
-    assert _faces_with_repeated_vertex(mesh).tolist() == naive_repeats(mesh) == [1]
+    assert faces_with_repeated_vertex(mesh).tolist() == naive_repeats(mesh) == [1]

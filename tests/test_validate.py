@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
+import re
+
 import defects
 import numpy as np
 import pytest
 from hypothesis import given, settings
 
 from facelsys.core import seeds
+from facelsys.core import validate as validate_module
 from facelsys.core.mesh import PolyMesh
-from facelsys.core.validate import MeshValidityError, require_valid, validate
+from facelsys.core.validate import TOPOLOGY_CHECKS, MeshValidityError, require_valid, validate
+from facelsys.core.validate_checks import CHECKS
 from facelsys.testing import closed_meshes, genus_two, operated_meshes, polycube
 
 CONTROLS = {
@@ -227,13 +232,26 @@ def test_no_worker_outlives_validate(monkeypatch: pytest.MonkeyPatch) -> None:
     """When a check raises, the validator's worker threads are waited for, not left running."""
     import threading
 
-    from facelsys.core import validate as validate_module
-
-    def broken(mesh):
+    def broken(found):
         raise RuntimeError("a bug in a check")
 
-    monkeypatch.setattr(validate_module, "_edge_checks", broken)
+    # The edge checks run while the workers look for repeated vertices and measure the mesh.
+    table = tuple(
+        dataclasses.replace(spec, check=broken) if spec.name == "closed" else spec
+        for spec in CHECKS
+    )
+    monkeypatch.setattr(validate_module, "CHECKS", table)
     before = {t.ident for t in threading.enumerate()}
     with pytest.raises(RuntimeError, match="a bug in a check"):
         validate(seeds.make_seed("torus", 40, 30))
     assert {t.ident for t in threading.enumerate() if t.is_alive()} <= before
+
+
+def test_the_checks_run_in_the_documented_order() -> None:
+    """The table of checks is the list the validator's docstring gives, in its order; the
+    report names them so."""
+    documented = re.findall(r"^- `(\w+)`:", validate_module.__doc__ or "", re.MULTILINE)
+    assert [spec.name for spec in CHECKS] == documented
+    report = validate(seeds.cube())
+    assert [check.name for check in report.checks] == documented
+    assert set(TOPOLOGY_CHECKS) == set(documented) - {"short_edge", "zero_area", "volume"}
