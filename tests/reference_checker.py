@@ -1,5 +1,5 @@
 """An independent, deliberately naive checker: plain Python sets, dicts and walks, no numpy
-topology, no shared code with `facelsys.runtime`. The validator is tested against it."""
+topology, no shared code with `facelsys`. The validator is tested against it."""
 
 from __future__ import annotations
 

@@ -107,8 +107,15 @@ def initial_counts(mesh: PolyMesh) -> Counts:
 
 
 def generation_row(
-    generation, expected: Counts, bound: Counts, euler, names, seed
+    generation: int,
+    expected: Counts,
+    bound: Counts,
+    euler: int,
+    names: list[str],
+    seed: PolyMesh,
 ) -> GenerationCounts:
+    """One generation's row: expected counts, the bound's max faces, faces per label name
+    (a label the seed mesh brought is named from it)."""
     per_label: dict[str, float] = defaultdict(float)
     for (label, _, _), count in expected.groups.items():
         name = names[label] if label < len(names) else seed.labels.names[label]

@@ -91,7 +91,7 @@ def predict_once(
         for _ in range(repeats):
             one = step if isinstance(step, ir.RulesPass) else dataclasses.replace(step, times=1)
             if real_run is not None and real_run.mesh is not None:
-                counts = real_run.step(one, generation, euler)
+                counts = real_run.step(one, generation)
                 if counts is not None:
                     expected = bound = counts
                     continue  # else the census carries on from the last real mesh's counts

@@ -31,7 +31,7 @@ class RealRun:
         self.cap = cap
         self.sizer = Predictor(program)  # its notes are not the prediction's
 
-    def step(self, step, generation: int, euler: int) -> Counts | None:
+    def step(self, step: ir.RulesPass | ir.Scheme, generation: int) -> Counts | None:
         """The counts after `step` on the real mesh, or None (and no mesh from now on) when
         the step would pass the cap or cannot run."""
         mesh = self.mesh
