@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from facelsys.base.colours import parse_hex_color
 from facelsys.base.errors import MeshFormatError
 from facelsys.base.limits import MAX_GENERATIONS, MAX_TIMES
 from facelsys.compiler import ast
@@ -29,7 +30,6 @@ from facelsys.compiler.diagnostics import (
     Span,
     did_you_mean,
 )
-from facelsys.core.labels import parse_hex_color
 from facelsys.core.seeds import SEEDS, check_seed_args
 from facelsys.core.validate import MeshValidityError
 from facelsys.io import FORMATS, load_mesh

@@ -35,14 +35,6 @@ def default_color(index: int) -> tuple[int, int, int]:
     return _PALETTE[index % len(_PALETTE)]
 
 
-def parse_hex_color(text: str) -> tuple[int, int, int]:
-    """`#rrggbb` (or `rrggbb`) to an (r, g, b) tuple of 0..255."""
-    digits = text[1:] if text.startswith("#") else text
-    if not re.fullmatch(r"[0-9a-fA-F]{6}", digits):
-        raise ValueError(f"colour {text!r} is not of the form #rrggbb")
-    return (int(digits[0:2], 16), int(digits[2:4], 16), int(digits[4:6], 16))
-
-
 def sanitize_label_name(text: str) -> str:
     """A usable label name from a material or group name found in a file."""
     cleaned = re.sub(r"[^A-Za-z0-9_.\-]", "_", text.strip()) or "L"

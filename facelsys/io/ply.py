@@ -29,13 +29,9 @@ import numpy as np
 
 from facelsys.base.arrays import ranges
 from facelsys.base.atomic import atomic_write
+from facelsys.base.colours import parse_hex_color
 from facelsys.base.files import max_input_bytes, open_input, read_limited, text_blocks
-from facelsys.core.labels import (
-    LabelTable,
-    default_color,
-    parse_hex_color,
-    sanitize_label_name,
-)
+from facelsys.core.labels import LabelTable, default_color, sanitize_label_name
 from facelsys.core.mesh import PolyMesh
 from facelsys.io._common import (
     PathLike,
