@@ -1,61 +1,184 @@
 """The one sequence every front end runs: compile -> budget -> run -> validate.
 
+`prepare` compiles a rule file, paints its seed and checks the face budget against the
+prediction, building nothing: a `Run`. `Run.built` runs it (the generations, then the
+`finally` steps), `validated` checks a mesh (`Run.result` does both), `Run.members` gives each
+generation's mesh of one run; printability (facelsys.core.printability) and writing
+(facelsys.io.save_mesh, atomic) follow where a front end wants them. Every
+failure is a typed `FacelsysError` (CompileError, BudgetError, ExpressionError,
+ProgramRunError, InvalidResult, MeshFormatError) or, for a bad count or value, a ValueError.
+
 `generate` and `family` are the Python API (`facelsys.generate`, `facelsys.family`); the
-command line, `watch`, `view`, `render` and `fuzz` go through the same steps, so a notebook
-gets the command line's face budget and validation.
+command line, `watch`, `view`, `render` and `fuzz` call `prepare` too, so a notebook gets the
+command line's face budget and validation, and all of them check a generation count in one
+place (`facelsys.base.limits.generation_count`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from facelsys.base.errors import BudgetError
-from facelsys.base.limits import DEFAULT_MAX_FACES, MAX_GENERATIONS
-from facelsys.compiler import compile_file
+from facelsys.base.limits import DEFAULT_MAX_FACES, generation_count
+from facelsys.compiler import Compiled, compile_file
 from facelsys.core.mesh import PolyMesh
-from facelsys.core.validate import MeshValidityError, failures_text
-from facelsys.core.validate import validate as validated
+from facelsys.core.validate import MeshValidityError, ValidationReport, failures_text, validate
 from facelsys.lang import ir
-from facelsys.runtime.diagnose import diagnose
-from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.predict import check_budget
+from facelsys.runtime.diagnose import Diagnosis, diagnose
+from facelsys.runtime.interpreter import Interpreter, Progress
+from facelsys.runtime.predict import Prediction, check_budget, predict
+
+Phase = Callable[[str], None]
 
 
-def prepared(
-    path: str | Path,
-    last: int | None,
-    params: dict[str, float] | None,
-    seed: int | None,
-    max_faces: int | None,
-) -> tuple[Interpreter, PolyMesh, int]:
-    """Compile, paint the seed and check the budget: what every API run does first."""
-    program = compile_file(path, params).program
-    last = program.generations if last is None else last
-    if isinstance(last, bool) or not isinstance(last, int) or not 0 <= last <= MAX_GENERATIONS:
-        raise ValueError(
-            f"generations must be a whole number from 0 to {MAX_GENERATIONS:,}, got {last!r}"
+class InvalidResult(MeshValidityError):
+    """A mesh a run (or an operator) made is not a closed 2-manifold: `generation` (None for
+    an operator's result), `diagnosis` (which rules made the faces at fault; crossing or
+    inside-out), and whether it is the run's `whole` result (else one generation of it, as
+    `--debug` and `family` check). `hint` is what a front end adds on how to fix it."""
+
+    def __init__(self, diagnosis: Diagnosis, generation: int | None, whole: bool) -> None:
+        where = "the result" if generation is None else f"generation {generation}"
+        super().__init__(
+            f"{where}: not a closed 2-manifold mesh{diagnosis.suffix}\n"
+            f"{failures_text(diagnosis.report)}",
+            diagnosis.report,
         )
-    interpreter = Interpreter(program, seed)
-    mesh = interpreter.start(Path(path).parent, max_faces, knob="max_faces=")
+        self.diagnosis = diagnosis
+        self.generation = generation
+        self.whole = whole
+        self.hint = ""
+
+
+def compile_program(path: str | Path, params: dict[str, float] | None = None) -> Compiled:
+    """The rule file compiled (its `param` values from `params`), or a CompileError with every
+    error located: the one place the front ends call the compiler."""
+    return compile_file(path, params)
+
+
+def validated(
+    mesh: PolyMesh,
+    program: ir.Program | None,
+    generation: int | None = None,
+    whole: bool = True,
+    phase: Phase | None = None,
+) -> ValidationReport:
+    """`mesh`'s validation report when it is a closed, oriented, connected 2-manifold, else
+    an InvalidResult with the diagnosis (traced to `program`'s rules when there is one).
+    `phase` hears what the wait is for (a progress line)."""
+    if phase is not None:
+        phase(f"validating {mesh.n_faces:,} faces")
+    report = validate(mesh)
+    if report.ok:
+        return report
+    if phase is not None:
+        phase("looking for the cause")
+    raise InvalidResult(diagnose(program, mesh, report), generation, whole)
+
+
+class Member(NamedTuple):
+    """One generation of a family: its mesh and, when validated, its report."""
+
+    generation: int
+    mesh: PolyMesh
+    report: ValidationReport | None
+
+
+@dataclass(frozen=True)
+class Run:
+    """A rule file compiled, its seed painted (`start`, generation 0) and its face budget
+    checked for `generations`: nothing built yet."""
+
+    path: Path
+    compiled: Compiled
+    interpreter: Interpreter
+    start: PolyMesh
+    generations: int
+
+    @property
+    def program(self) -> ir.Program:
+        return self.compiled.program
+
+    def built(self, progress: Progress | None = None, every_generation: bool = False) -> PolyMesh:
+        """The mesh `facelsys run` writes (the generations, then the `finally` steps), not yet
+        validated; with `every_generation` each generation is validated as it is made."""
+
+        def check(generation: int, mesh: PolyMesh) -> None:
+            validated(mesh, self.program, generation, whole=False)
+
+        mesh = self.interpreter.run(
+            self.start, self.generations, progress, check if every_generation else None
+        )
+        return self.interpreter.finish(mesh, self.generations)
+
+    def result(self, progress: Progress | None = None, validate: bool = True) -> PolyMesh:
+        """`built`, validated (an InvalidResult when it is not a valid mesh)."""
+        mesh = self.built(progress)
+        if validate:
+            validated(mesh, self.program, self.generations)
+        return mesh
+
+    def members(
+        self, first: int = 0, progress: Progress | None = None, validate: bool = True
+    ) -> Iterator[Member]:
+        """Generations `first`..N in one run, each what `result` is for that many generations
+        (`finally` steps applied), validated as it comes."""
+        mesh = self.start
+        for generation in range(self.generations + 1):
+            if generation:
+                mesh = self.interpreter.run(mesh, generation, first=generation)
+            if generation < first:
+                continue
+            member = self.interpreter.finish(mesh, generation) if self.program.final else mesh
+            report = validated(member, self.program, generation, whole=False) if validate else None
+            yield Member(generation, member, report)
+            if progress is not None:
+                progress(generation, self.generations, mesh)
+
+    def prediction(
+        self, generations: int | None = None, max_faces: int | None = None
+    ) -> Prediction:
+        """The face-count prediction of generations 0..N (default: the run's), before any
+        geometry; with `max_faces` its rows end at the first generation over it."""
+        count = self.generations if generations is None else generation_count(generations)
+        return predict(self.program, self.start, count, max_faces=max_faces)
+
+    def with_start(self, start: PolyMesh) -> Run:
+        """The same run from `start` (the seed with more face attributes, e.g. `watch`'s
+        `seed_face`): the same faces, so the same budget."""
+        return Run(self.path, self.compiled, self.interpreter, start, self.generations)
+
+
+def prepare(
+    path: str | Path,
+    params: dict[str, float] | None = None,
+    seed: int | None = None,
+    generations: int | None = None,
+    max_faces: int | None = DEFAULT_MAX_FACES,
+    *,
+    knob: str = "max_faces=",
+    trace: bool = False,
+    compiled: Compiled | None = None,
+) -> Run:
+    """Compile (unless `compiled` is the file already compiled), paint the seed and check the
+    face budget, before anything is built: BudgetError when a seed shape or the prediction of
+    `generations` (default: the file's) is over `max_faces` (None: no budget); `knob` is how
+    the caller raises it. With `trace` every step is kept (`runtime.interpreter.explain`)."""
+    path = Path(path)
+    if compiled is None:
+        compiled = compile_program(path, params)
+    program = compiled.program
+    count = generation_count(program.generations if generations is None else generations)
+    interpreter = Interpreter(program, seed, trace=trace)
+    start = interpreter.start(path.parent, max_faces, knob=knob)
     if max_faces is not None:
-        error = check_budget(program, mesh, last, max_faces, knob="max_faces=")
+        error = check_budget(program, start, count, max_faces, knob=knob)
         if error:
             raise BudgetError(error)
-    return interpreter, mesh, last
-
-
-def checked(program: ir.Program, mesh: PolyMesh, generation: int, validate: bool) -> PolyMesh:
-    """`mesh`, or MeshValidityError with the CLI's diagnosis (which rule, crossing faces)."""
-    if validate:
-        report = validated(mesh)
-        if not report.ok:
-            diagnosis = diagnose(program, mesh, report)
-            raise MeshValidityError(
-                f"generation {generation}: not a closed 2-manifold mesh{diagnosis.suffix}\n"
-                f"{failures_text(diagnosis.report)}",
-                diagnosis.report,
-            )
-    return mesh
+    return Run(path, compiled, interpreter, start, count)
 
 
 def family(
@@ -73,14 +196,8 @@ def family(
     Parameters and errors are `generate`'s; the budget applies to generation N.
     Returns N + 1 meshes, generation 0 (the painted seed) first.
     """
-    interpreter, mesh, last = prepared(path, generations, params, seed, max_faces)
-    members = []
-    for generation in range(0, last + 1):
-        if generation:
-            mesh = interpreter.run(mesh, generation, first=generation)
-        member = interpreter.finish(mesh, generation) if interpreter.program.final else mesh
-        members.append(checked(interpreter.program, member, generation, validate))
-    return members
+    run = prepare(path, params, seed, generations, max_faces)
+    return [member.mesh for member in run.members(validate=validate)]
 
 
 def generate(
@@ -96,7 +213,8 @@ def generate(
 
     Parameters:
         path: the `.flsys` rule file (its imports and `seed mesh` files are found beside it).
-        generations: how many generations to run (default: the file's `generations`).
+        generations: how many generations to run (default: the file's `generations`), a
+            whole number from 0 to 1,000 (a ValueError otherwise).
         params: values for the file's `param`s, as `-D name=value` gives them.
         seed: the random seed (default: the file's `random`).
         max_faces: refuse, before anything is built, a run the face-count prediction says
@@ -110,7 +228,8 @@ def generate(
     Raises:
         CompileError: the rule file has errors (each located, as `facelsys check` prints).
         BudgetError: the prediction is over `max_faces`.
-        MeshValidityError: `validate` is on and the result is not a valid mesh.
+        MeshValidityError: `validate` is on and the result is not a valid mesh (the
+            diagnosis names the rules that made the faces at fault, as the CLI does).
         ExpressionError: a per-face value is not a finite real number (naming the rule,
             its role or parameter, the generation and how many faces).
         ProgramRunError: an operator cannot do what a rule asks of its faces (naming
@@ -118,6 +237,4 @@ def generate(
     All are `facelsys.FacelsysError`s; a rule file that cannot be read is a CompileError
     naming it.
     """
-    interpreter, mesh, last = prepared(path, generations, params, seed, max_faces)
-    mesh = interpreter.finish(interpreter.run(mesh, last), last)
-    return checked(interpreter.program, mesh, last, validate)
+    return prepare(path, params, seed, generations, max_faces).result(validate=validate)

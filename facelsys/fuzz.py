@@ -17,13 +17,12 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
+from hypothesis.errors import Unsatisfiable
 
 from facelsys.base.errors import BudgetError, FacelsysError
-from facelsys.compiler import compile_file
 from facelsys.core.printability import printability
 from facelsys.core.validate import validate
-from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.predict import budget_error, predict
+from facelsys.driver import prepare
 
 MAX_GENERATIONS = 12
 DEFAULT_MAX_FACES = 200_000
@@ -74,11 +73,12 @@ def fuzz(
     min_feature: float | None = None,
     units: str = "mm",
 ) -> FuzzResult:
-    """Search `examples` cases of the rule file at `path` for a failure (see module)."""
+    """Search `examples` cases of the rule file at `path` for a failure (see module); a
+    BudgetError when its first generation is over `max_faces` already, or every case is."""
     path = Path(path)
-    program = compile_file(path).program
-    seed_mesh = Interpreter(program).start(path.parent)
-    prediction = predict(program, seed_mesh, MAX_GENERATIONS, max_faces=max_faces)
+    plan = prepare(path, generations=1, max_faces=max_faces, knob="--max-faces")
+    program = plan.program
+    prediction = plan.prediction(MAX_GENERATIONS, max_faces)
     most = 1  # the last generation before the first one over the budget
     for row in prediction.rows:
         if row.faces_max > max_faces:
@@ -111,6 +111,10 @@ def fuzz(
         probe()
     except _Failure as found:
         return FuzzResult(examples, found.case, found.problem)
+    except Unsatisfiable:  # every case drawn was over the budget
+        raise BudgetError(
+            f"no case of {path.name} fits the budget of {max_faces:,} faces (--max-faces raises it)"
+        ) from None
     return FuzzResult(examples)
 
 
@@ -121,20 +125,16 @@ def _values(low: float, high: float):
 def _problem(path: Path, case: Case, max_faces: int, min_feature: float | None, units: str) -> str:
     """What is wrong with the case's result ('' when nothing; 'over budget' when skipped)."""
     try:
-        program = compile_file(path, dict(case.defines)).program
-        interpreter = Interpreter(program, case.seed)
-        mesh = interpreter.start(path.parent, max_faces)
-        if budget_error(predict(program, mesh, case.generations, max_faces=max_faces), max_faces):
-            return "over budget"
-        mesh = interpreter.finish(interpreter.run(mesh, case.generations), case.generations)
-    except BudgetError:  # a seed over the budget
+        plan = prepare(path, dict(case.defines), case.seed, case.generations, max_faces)
+        mesh = plan.built()
+    except BudgetError:
         return "over budget"
     except (FacelsysError, ValueError) as error:
         return f"the run stops: {error}"
     report = validate(mesh)
     if not report.ok:
         return f"not a valid mesh: {report.summary()}"
-    printable = printability(mesh, min_feature, units, [r.source for r in program.rules])
+    printable = printability(mesh, min_feature, units, [r.source for r in plan.program.rules])
     # fuzz checks strictly: a note (bent faces) is a finding too
     if printable.flawless:
         return ""

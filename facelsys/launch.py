@@ -1,15 +1,16 @@
-"""The `facelsys` console script: answers `--version` and a Ctrl-C during start-up before the
-command line's heavy imports (numpy, lark, the mesh libraries: most of a second) are done.
+"""The `facelsys` console script (pyproject's entry point) and `run_command` for tools that
+run the command line in their own process (tools/example_hashes.py).
 
-Python's own handling would print the import's traceback and die by the signal (exit -2 as a
-subprocess sees it); a shell expects 130.
+Importing the command line costs argparse only (facelsys/cli/parser.py builds the chosen
+command's options and imports its module when it runs), so `--version`, `--help` and a Ctrl-C
+during start-up (exit 130, one line) are answered before any numpy or lark import.
 """
 
 from __future__ import annotations
 
 import sys
 
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
+from facelsys.cli import main as cli_main
 
 
 def main() -> int:
@@ -17,22 +18,9 @@ def main() -> int:
 
 
 def run_command(argv: list[str]) -> int:
-    """The command line on `argv`, in this process: its exit code."""
+    """The command line on `argv`, in this process: its exit code, also where argparse
+    ends the process (--help, --version, a usage error)."""
     try:
-        if argv in (["--version"], ["-V"]):
-            from facelsys import __version__
-
-            print(f"facelsys {__version__}")
-            return 0
-        from facelsys.cli import main as cli_main
-
         return cli_main(argv)
-    except KeyboardInterrupt:
-        interrupted()
-        return EXIT_INTERRUPTED
-
-
-def interrupted() -> None:
-    """One line; on a terminal first off the line the ^C was echoed on."""
-    step_off = "\n" if sys.stderr.isatty() else ""
-    print(f"{step_off}facelsys: interrupted; nothing written", file=sys.stderr)
+    except SystemExit as stop:
+        return stop.code if isinstance(stop.code, int) else int(stop.code is not None)

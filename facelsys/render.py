@@ -33,8 +33,8 @@ CAPTION_ZOOM = 0.78
 
 
 def _pyvista():
-    import pyvista
-    import vtk
+    import pyvista  # lazy: start-up (pyvista and VTK take about a second to import)
+    import vtk  # lazy: start-up
 
     vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_OFF)  # no X server chatter
     pyvista.OFF_SCREEN = True
@@ -82,7 +82,7 @@ def _save(plotter, path: Path) -> None:
     path = Path(path)
     with atomic_write(path, "wb") as handle:
         image = plotter.screenshot(return_img=True)
-        from PIL import Image
+        from PIL import Image  # lazy: start-up
 
         Image.fromarray(image).save(handle, format="PNG")
     plotter.close()

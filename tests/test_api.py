@@ -4,6 +4,7 @@ refuses at once)."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -62,10 +63,28 @@ def test_generate_validates_the_result(monkeypatch: pytest.MonkeyPatch) -> None:
         facelsys.family(SPIKY, generations=1)
 
 
-@pytest.mark.parametrize("bad", [-1, 2.5, True, "3"])
-def test_generations_must_be_a_count(bad: object) -> None:
-    with pytest.raises(ValueError, match="generations must be a whole number"):
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [
+        (-1, "-1 generations: need 0 or more"),
+        (1001, "1001 generations: at most 1,000"),
+        (2.5, "generations must be a whole number, got 2.5"),
+        (True, "generations must be a whole number, got True"),
+        ("3", "generations must be a whole number, got '3'"),
+    ],
+)
+def test_generations_must_be_a_count(
+    bad: object, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """One check of a count, in the command line's words (`-n` says the same)."""
+    with pytest.raises(ValueError, match=re.escape(message)):
         facelsys.generate(SPIKY, generations=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=re.escape(message)):
+        facelsys.family(SPIKY, generations=bad)  # type: ignore[arg-type]
+    if isinstance(bad, int) and not isinstance(bad, bool):
+        with pytest.raises(SystemExit):
+            main(["run", str(SPIKY), "-n", str(bad), "-o", "x.ply"])
+        assert message in capsys.readouterr().err
 
 
 def test_family_members_are_what_generate_returns(tmp_path: Path) -> None:

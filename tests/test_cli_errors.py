@@ -12,8 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from facelsys import cli
+from facelsys import cli, driver
 from facelsys import progress as progress_line
+from facelsys.cli import running
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
@@ -42,7 +43,7 @@ def test_an_unwritable_output_is_refused_before_the_run(
     fragment: str,
 ) -> None:
     ran: list[bool] = []
-    monkeypatch.setattr(cli, "_run_program", lambda *a: ran.append(True) or 2)
+    monkeypatch.setattr(running, "prepared", lambda *a: ran.append(True) or 2)
     code, err = _run(
         ["run", str(EXAMPLES / "spiky-cube.flsys"), "-o", str(tmp_path / output)], capsys
     )
@@ -64,7 +65,7 @@ def test_an_interrupted_run_exits_130_and_writes_nothing(
     def interrupted(*args: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "validate", interrupted)
+    monkeypatch.setattr(driver, "validate", interrupted)
     out = tmp_path / "out.ply"
     code, err = _run(["run", str(EXAMPLES / "spiky-cube.flsys"), "-o", str(out)], capsys)
     assert code == 130 and "interrupted; nothing written" in err

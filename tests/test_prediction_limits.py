@@ -172,7 +172,7 @@ def test_the_checker_caps_generations_and_times(line: str, message: str) -> None
 def test_generations_past_the_limit_are_refused_by_the_api(tmp_path: Path) -> None:
     path = tmp_path / "static.flsys"
     path.write_text(HEAD)
-    with pytest.raises(ValueError, match=f"from 0 to {MAX_GENERATIONS:,}"):
+    with pytest.raises(ValueError, match=f"at most {MAX_GENERATIONS:,}"):
         generate(path, MAX_GENERATIONS + 1)
     program, _, start = _program(HEAD)
     with pytest.raises(ValueError, match=f"from 0 to {MAX_GENERATIONS:,}"):

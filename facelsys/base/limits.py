@@ -36,3 +36,19 @@ MAX_PREDICTION_WORK = 200_000
 # (`generations 1000` with `each { dual times 1000 }` is 1,000,000): each takes about a
 # millisecond even on a cube, and a mesh that does not grow never meets the face budget.
 MAX_SCHEME_STEPS = 10_000
+
+
+def generation_count(value: object) -> int:
+    """`value` if it is a generation count a run may ask for (0 to MAX_GENERATIONS), else a
+    ValueError saying why: the one check of the counts callers give (`-n`, `--gens`,
+    `generations=`); a file's own `generations` line is checked, located, by the checker."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"generations must be a whole number, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{value} generations: need 0 or more")
+    if value > MAX_GENERATIONS:
+        raise ValueError(
+            f"{value} generations: at most {MAX_GENERATIONS:,} (a growing program meets the face "
+            "budget long before)"
+        )
+    return value

@@ -47,12 +47,11 @@ import numpy as np
 from facelsys.base.atomic import atomic_write
 from facelsys.base.errors import FacelsysError
 from facelsys.base.limits import DEFAULT_MAX_FACES
-from facelsys.compiler import compile_file
 from facelsys.compiler.diagnostics import CompileError, render_all
-from facelsys.core.validate import validate
+from facelsys.core.mesh import PolyMesh
+from facelsys.driver import compile_program, prepare
 from facelsys.lang import ir
-from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.predict import check_budget
+from facelsys.render import render
 from facelsys.viewer import SEED_FACE, mesh_payload, page
 from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces
 from facelsys.watch.server import (
@@ -189,7 +188,7 @@ class Session:
         """The -D defines and the page's overrides of params the file still declares."""
         if not self.overrides:
             return self.defines
-        declared = {p.name for p in compile_file(self.path, self.defines).program.params}
+        declared = {p.name for p in compile_program(self.path, self.defines).program.params}
         kept = {name: v for name, v in self.overrides.items() if name in declared}
         return {**self.defines, **kept}
 
@@ -202,6 +201,9 @@ class Session:
             files = {Path(name) for name in error.sources if not name.startswith("<")}
             count = len(error.errors)
             self._publish_error(f"{text}\n{count} error{'s' if count != 1 else ''}", files)
+            return
+        except FacelsysError as error:  # over the budget, an invalid result, a run that stops
+            self._publish_error(str(error))
             return
         except Exception as error:  # the page shows any failure; the server keeps running
             self._publish_error(f"{type(error).__name__}: {error}")
@@ -232,30 +234,31 @@ class Session:
         seconds = time.perf_counter() - started
         self._say(f"ran {self.path.name}: {mesh.n_faces:,} faces in {seconds:.2f} s")
         if self.png is not None:
-            from facelsys.render import render
-
             render(mesh, self.png)
 
-    def _run_program(self):
-        compiled = compile_file(self.path, self._defines())
-        program = compiled.program
-        files = {Path(name) for name in compiled.sources}
+    def _run_program(self) -> tuple[ir.Program, set[Path], PolyMesh, PolyMesh, int]:
+        """The driver's run of the file (its budget, its validation), from a seed whose faces
+        carry `seed_face`: the program, its files, the seed, the result, its generations."""
+        plan = prepare(
+            self.path,
+            self._defines(),
+            self.seed,
+            self.generations,
+            self.max_faces,
+            knob="--max-faces",
+        )
+        program = plan.program
+        files = {Path(name) for name in plan.compiled.sources}
         if isinstance(program.seed, ir.SeedMesh):
             files.add(self.path.parent / program.seed.path)
-        generations = program.generations if self.generations is None else self.generations
-        interpreter = Interpreter(program, self.seed)
-        start = interpreter.start(self.path.parent, self.max_faces)
-        start = start.replace(
-            face_attrs={**start.face_attrs, SEED_FACE: np.arange(start.n_faces, dtype=np.int64)}
+        start = plan.start.replace(
+            face_attrs={
+                **plan.start.face_attrs,
+                SEED_FACE: np.arange(plan.start.n_faces, dtype=np.int64),
+            }
         )
-        budget_error = check_budget(program, start, generations, self.max_faces)
-        if budget_error:
-            raise ValueError(budget_error)
-        mesh = interpreter.finish(interpreter.run(start, generations), generations)
-        report = validate(mesh)
-        if not report.ok:
-            raise ValueError(f"the result is not a valid mesh\n{report}")
-        return program, files, start, mesh, generations
+        mesh = plan.with_start(start).result()
+        return program, files, start, mesh, plan.generations
 
     def _publish_error(self, text: str, files: set[Path] | None = None) -> None:
         with self.lock:
