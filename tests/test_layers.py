@@ -44,16 +44,8 @@ PENDING_UPWARD = {
     "facelsys.compiler.check -> facelsys.runtime.evaluate",
     "facelsys.compiler.lower -> facelsys.runtime.evaluate",
 }
-PENDING_CYCLES = {("facelsys.cli", "facelsys.launch")}
+PENDING_CYCLES: set[tuple[str, ...]] = set()
 PENDING_UNMARKED = {
-    "facelsys.cli: from facelsys.render import contact_sheet",
-    "facelsys.cli: from facelsys.render import render",
-    "facelsys.cli: from facelsys.viewer import write_view",
-    "facelsys.cli: from facelsys.watch.session import serve",
-    "facelsys.cli: from facelsys.fuzz import fuzz",
-    "facelsys.launch: from facelsys import __version__",
-    "facelsys.launch: from facelsys.cli import main as cli_main",
-    "facelsys.watch.session: from facelsys.render import render",
     "facelsys.schemes.compose: from facelsys.ops import apply_operator",
     "facelsys.schemes.compose: from facelsys.schemes.conway import _dual_of, dual",
     "facelsys.schemes.specs: from facelsys.schemes.census import ALIASES",
