@@ -293,12 +293,8 @@ from bench_common import Sample, Timing, keep_memory, peak_new_memory  # noqa: E
 
 from facelsys.core import seeds  # noqa: E402
 from facelsys.core.mesh import PolyMesh  # noqa: E402
-from facelsys.schemes import (  # noqa: E402
-    catmull_clark,
-    checkerboard,
-    corner_cutting,
-    loop_style,
-)
+from facelsys.schemes.conway import corner_cutting  # noqa: E402
+from facelsys.schemes.subdivide import catmull_clark, checkerboard, loop_style  # noqa: E402
 
 
 @dataclass
@@ -664,7 +660,6 @@ PHASE_DOC = {
 def time_phases(grid: Grid, key: str, repeat: int) -> dict[str, Any]:
     """The kernel `key` on fresh meshes with a PhaseProbe installed: exclusive seconds per
     wrapped part (medians of `repeat` runs after a warm-up), grouped into PHASE_ORDER."""
-    import facelsys.ops.placement as placement
     import facelsys.schemes.conway as conway
     import facelsys.schemes.result as result_module
     import facelsys.schemes.subdivide as subdivide
@@ -688,12 +683,11 @@ def time_phases(grid: Grid, key: str, repeat: int) -> dict[str, Any]:
             probe.patch_attr(result_module, "PolyMesh", "PolyMesh(...) output", "output PolyMesh")
             probe.patch_attr(result_module, "child_lineage", "child_lineage", "lineage")
             probe.patch_attr(result_module, "lineage_of", "lineage_of", "lineage")
-            for helper in ("_vertex_sums", "_loop_vertices", "_loop_edge_points", "_midpoints"):
+            for helper in ("vertex_sums", "_loop_vertices", "_loop_edge_points", "midpoints"):
                 probe.patch_attr(subdivide, helper, f"subdivide.{helper}", "kernel body")
-            probe.patch_attr(conway, "_vertex_block", "conway._vertex_block", "kernel body")
+            probe.patch_attr(conway, "vertex_block", "conway.vertex_block", "kernel body")
             for helper in ("per_degree_mix", "doo_sabin_weights"):
-                if hasattr(placement, helper):
-                    probe.patch_attr(placement, helper, f"placement.{helper}", "kernel body")
+                probe.patch_attr(conway, helper, f"placement.{helper}", "kernel body")
             body = probe.wrap("kernel (own lines)", kernel)
             probe.names["kernel (own lines)"] = "kernel body"
             t0 = time.perf_counter()

@@ -4,8 +4,7 @@ printed from here, so the documentation cannot drift from the code."""
 from __future__ import annotations
 
 from facelsys.ops.registry import OPERATORS, OperatorSpec
-from facelsys.schemes import KERNELS
-from facelsys.schemes.specs import SCHEMES
+from facelsys.schemes import SCHEMES, SchemeSpec
 
 SHAPES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon"}
 
@@ -51,34 +50,35 @@ def operators_text() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def _scheme_entries() -> list[SchemeSpec]:
+    """Every scheme name a rule file can use: the declared schemes with their aliases first,
+    then the `dual_X` ones, each in registration order."""
+    entries = list(SCHEMES.values())
+    return [s for s in entries if s.dual_of is None] + [s for s in entries if s.dual_of]
+
+
 def schemes_text() -> str:
     """The global schemes, for `facelsys ops`."""
     lines = ["global schemes (in each / at N / finally steps):"]
-    for spec in SCHEMES.values():
-        status = "" if spec.name in KERNELS else "  [kernel not yet available]"
+    for spec in _scheme_entries():
         conway = f" (Conway {spec.conway})" if spec.conway else ""
-        roles = ", ".join(r.name for r in spec.roles) or "-"
+        roles = ", ".join(r.name for r in spec.roles)
         params = ", ".join(f"{p.name} = {p.default_doc}" for p in spec.params) or "-"
-        lines.append(
-            f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}{status}"
-        )
+        lines.append(f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}")
     return "\n".join(lines) + "\n"
 
 
 def schemes_markdown() -> str:
     """The global schemes as a Markdown table, for the README."""
     rows = [
-        "| scheme | Conway | what it does | roles | parameters | kernel |",
-        "|---|---|---|---|---|---|",
+        "| scheme | Conway | what it does | roles | parameters |",
+        "|---|---|---|---|---|",
     ]
-    for spec in SCHEMES.values():
-        roles = ", ".join(f"`{r.name}`" for r in spec.roles) or "—"
+    for spec in _scheme_entries():
+        roles = ", ".join(f"`{r.name}`" for r in spec.roles)
         params = ", ".join(f"`{p.name}` = {p.default_doc}" for p in spec.params) or "—"
-        kernel = "yes" if spec.name in KERNELS else "not yet"
         conway = spec.conway or "—"
-        rows.append(
-            f"| `{spec.name}` | {conway} | {spec.summary} | {roles} | {params} | {kernel} |"
-        )
+        rows.append(f"| `{spec.name}` | {conway} | {spec.summary} | {roles} | {params} |")
     return "\n".join(rows) + "\n"
 
 

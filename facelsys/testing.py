@@ -3,12 +3,15 @@
 `closed_meshes()` draws valid closed oriented 2-manifolds: a seed shape (with random
 parameters), a random orientation-preserving affine transform, and random face labels.
 `polycube()` builds the surface of a set of unit cubes, which gives controls of any genus.
-Later layers add strategies that apply random operator sequences.
+`operated_meshes()` applies random operator sequences to them; `operator_params()` and
+`scheme_args()` draw parameters from the ranges their specs call safe (`ParamSpec.safe`).
+`registered()` adds operators and schemes for a `with` block only.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 import numpy as np
 from hypothesis import strategies as st
@@ -16,7 +19,16 @@ from hypothesis import strategies as st
 from facelsys.core import seeds
 from facelsys.core.labels import LabelTable
 from facelsys.core.mesh import PolyMesh
-from facelsys.ops import OPERATORS, ParamSpec, apply_operator, get_operator
+from facelsys.ops import (
+    OPERATORS,
+    OperatorSpec,
+    ParamSpec,
+    apply_operator,
+    get_operator,
+    register_operator,
+    unregister_operator,
+)
+from facelsys.schemes import SchemeSpec, get_scheme, register_scheme, unregister_scheme
 
 # Outward quads of a unit cell, per axis and side: corner offsets (dx, dy, dz), CCW from outside.
 _CELL_FACES = {
@@ -128,20 +140,22 @@ def closed_meshes(draw: st.DrawFn, max_labels: int = 4) -> PolyMesh:
 
 @st.composite
 def param_values(
-    draw: st.DrawFn, params: Sequence[ParamSpec], mesh: PolyMesh, faces: np.ndarray
+    draw: st.DrawFn, params: Sequence[ParamSpec], sizes: np.ndarray | None = None
 ) -> dict[str, object]:
     """Random values for the parameters that declare a `safe` range (some left at their
-    defaults, switches such as `clamp` always); lengths are per-face arrays, multiples of each
-    face's size of either sign."""
+    defaults, switches such as `clamp` always); lengths (`per_size`) are per-face arrays,
+    multiples of `sizes` (the faces' sizes) of either sign."""
     values: dict[str, object] = {}
     for param in params:
         safe = param.safe
         if safe is None or param.kind == "bool" or not draw(st.booleans()):
             continue
         if safe.per_size:
+            if sizes is None:
+                raise ValueError(f"parameter '{param.name}' is a length: give the face sizes")
             magnitude = draw(st.floats(safe.low, safe.high))
             sign = draw(st.sampled_from([1.0, -1.0]))
-            values[param.name] = sign * magnitude * mesh.face_sizes[faces]
+            values[param.name] = sign * magnitude * sizes
         elif param.integer:
             values[param.name] = draw(st.integers(int(safe.low), int(safe.high)))
         else:
@@ -154,7 +168,12 @@ def param_values(
 def operator_params(operator: str, mesh: PolyMesh, faces: np.ndarray) -> st.SearchStrategy:
     """Random valid parameters for `operator` on `faces` of `mesh`, from its specs' safe
     ranges."""
-    return param_values(get_operator(operator).params, mesh, faces)
+    return param_values(get_operator(operator).params, mesh.face_sizes[faces])
+
+
+def scheme_args(name: str) -> st.SearchStrategy:
+    """Random valid constant arguments for scheme `name`, from its specs' safe ranges."""
+    return param_values(get_scheme(name).params)
 
 
 @st.composite
@@ -173,3 +192,24 @@ def operated_meshes(draw: st.DrawFn, max_steps: int = 3, max_faces: int = 2000) 
         params = draw(operator_params(name, mesh, faces))
         mesh = apply_operator(mesh, name, faces, **params).mesh
     return mesh
+
+
+@contextmanager
+def registered(*specs: OperatorSpec | SchemeSpec) -> Iterator[None]:
+    """Operators and schemes registered for the `with` block only (through the public
+    registration API), so that other tests never see them."""
+    added: list[OperatorSpec | SchemeSpec] = []
+    try:
+        for spec in specs:
+            if isinstance(spec, SchemeSpec):
+                register_scheme(spec)
+            else:
+                register_operator(spec)
+            added.append(spec)
+        yield
+    finally:
+        for spec in reversed(added):
+            if isinstance(spec, SchemeSpec):
+                unregister_scheme(spec.name)
+            else:
+                unregister_operator(spec.name)

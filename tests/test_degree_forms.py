@@ -13,9 +13,10 @@ from hypothesis import strategies as st
 from facelsys.core import seeds
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import validate
-from facelsys.schemes import KERNELS
-from facelsys.schemes.specs import SCHEMES
+from facelsys.schemes import SCHEMES
 from facelsys.testing import operated_meshes
+
+KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
 
 
 def _by_vertex(mesh: PolyMesh, d: int) -> tuple[int, int, int]:

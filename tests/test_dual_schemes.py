@@ -18,19 +18,28 @@ from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
 from facelsys.runtime.predict.prediction import predict_once
-from facelsys.schemes import KERNELS
-from facelsys.schemes.compose import _SWAPPED, DUALIZABLE, dual_roles, vertex_layout
-from facelsys.schemes.specs import SCHEMES
+from facelsys.schemes import SCHEMES, Elements
+from facelsys.schemes.census import SWAPPED
 from facelsys.testing import operated_meshes
 
+KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
+DUALIZABLE = [n for n, s in SCHEMES.items() if not s.dual_of and f"dual_{n}" in SCHEMES]
 SELECTIVE = [n for n in DUALIZABLE if any(p.name == "degree" for p in SCHEMES[n].params)]
 
 
+def vertex_layout(name: str, mesh: PolyMesh, args: dict) -> list[tuple[str, int]]:
+    """Scheme `name`'s new vertices on `mesh` as its census lays them out: (kind, count)."""
+    runs = SCHEMES[name].census.layout(Elements.of(mesh), args).vertices
+    return [(run.kind, len(run.sizes)) for run in runs]
+
+
 def test_every_scheme_but_dual_has_a_dual() -> None:
-    """`dual` is left out: d d d is d. `dual_pentagonal`'s dual is `dual_snub`."""
-    plain = [n for n in SCHEMES if not n.startswith("dual_")]
+    """`dual` is left out: d d d is d. `dual_pentagonal` is d pentagonal d, snub's dual is
+    `dual_snub`."""
+    plain = [n for n, s in SCHEMES.items() if not s.dual_of]
     assert [n for n in plain if f"dual_{n}" not in SCHEMES] == ["dual"]
-    assert all(f"dual_{n}" in KERNELS for n in plain if n != "dual")
+    assert all(SCHEMES[f"dual_{n}"].dual_of == SCHEMES[n].canonical for n in DUALIZABLE)
+    assert not any(n.startswith("dual_") for n in plain)
 
 
 @settings(max_examples=25, deadline=None)
@@ -56,7 +65,7 @@ def test_dual_schemes_are_the_composition_with_roles_by_layout(mesh: PolyMesh, d
             assert sorted(out.face_degree.tolist()) == sorted(composed.face_degree.tolist())
             expected: dict[str, int] = defaultdict(int)
             for kind, count in vertex_layout(name, dual_mesh, args):
-                expected[_SWAPPED[kind]] += count
+                expected[SWAPPED[kind]] += count
             roles = Counter(result.roles[r] for r in result.role.tolist())
             assert dict(roles) == {k: v for k, v in expected.items() if v}, (name, args)
             assert set(roles) <= {r.name for r in SCHEMES[f"dual_{name}"].roles}
@@ -150,4 +159,6 @@ def test_dual_schemes_run_in_programs_as_predicted(name: str) -> None:
             assert census.exact and _matches(census, meshes), text
         made = dict(zip(roles, labels, strict=True))
         used = {meshes[-1].labels.names[k] for k in np.unique(meshes[-1].face_label)}
-        assert used == {made[r] for r in dual_roles(name[5:], False)}, text
+        dual_seed = KERNELS["dual"](meshes[0]).mesh  # X runs on it: its vertex kinds are the roles
+        plain = {SWAPPED[kind] for kind, count in vertex_layout(name[5:], dual_seed, {}) if count}
+        assert used == {made[r] for r in plain}, text

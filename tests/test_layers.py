@@ -21,8 +21,8 @@ LAYERS: dict[str, set[str]] = {
     "base": set(),
     "core": {"base"},
     "io": {"base", "core"},
-    "ops": {"base", "core"},
-    "schemes": {"base", "core", "ops"},
+    "ops": {"base", "core", "lang"},
+    "schemes": {"base", "core", "lang", "ops"},
     "lang": {"base"},
     "compiler": {"base", "lang"},
     "catalogue": {"base", "core", "io", "ops", "schemes", "lang"},
@@ -46,15 +46,6 @@ PENDING_UPWARD = {
 }
 PENDING_CYCLES: set[tuple[str, ...]] = set()
 PENDING_UNMARKED = {
-    "facelsys.schemes.compose: from facelsys.ops import apply_operator",
-    "facelsys.schemes.compose: from facelsys.schemes.conway import _dual_of, dual",
-    "facelsys.schemes.specs: from facelsys.schemes.census import ALIASES",
-    "facelsys.schemes.specs: from facelsys.schemes.compose import DUALIZABLE, dual_roles",
-    "facelsys.schemes.conway: from facelsys.ops.placement import doo_sabin_weights, per_degree_mix",
-    "facelsys.schemes.conway: from facelsys.ops.selection import Selection",
-    "facelsys.schemes.conway: from facelsys.schemes.edges import pentagonal",
-    "facelsys.schemes.conway: from facelsys.schemes.edges import _edge_thirds",
-    "facelsys.schemes.conway: from facelsys.schemes.subdivide import _vertex_sums",
     "facelsys.compiler.check: from facelsys.runtime import evaluate",
 }
 

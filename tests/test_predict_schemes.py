@@ -15,12 +15,10 @@ from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import check_budget, predict
 from facelsys.runtime.predict.prediction import predict_once
-from facelsys.schemes import KERNELS
-from facelsys.schemes.census import made
-from facelsys.schemes.specs import SCHEMES
+from facelsys.schemes import SCHEMES
 from facelsys.testing import operated_meshes
 
-SELECTIVE = ("kis", "truncate", "loft", "dual_kis", "dual_truncate")
+SELECTIVE = [n for n, s in SCHEMES.items() if any(p.name == "degree" for p in s.params)]
 
 
 def _hist(values) -> dict[int, float]:
@@ -32,11 +30,11 @@ def _hist(values) -> dict[int, float]:
 def test_census_says_what_every_kernel_makes(mesh: PolyMesh, degree: int) -> None:
     faces = _hist(mesh.face_degree)
     valence = _hist(mesh.topology.vertex_valence)
-    for name, kernel in KERNELS.items():
+    for name, spec in SCHEMES.items():
         for args in [{}, {"degree": degree}] if name in SELECTIVE else [{}]:
-            result = kernel(mesh, **args)
+            result = spec.kernel(mesh, **args)
             out = result.mesh
-            census = made(name, args, faces, valence, mesh.n_vertices)
+            census = spec.census.made(args, faces, valence, mesh.n_vertices)
             assert census is not None
             expected: dict[tuple[str, int], float] = defaultdict(float)
             for n, items in census.per_face.items():

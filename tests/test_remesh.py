@@ -9,12 +9,15 @@ import numpy as np
 import pytest
 import trimesh
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from facelsys.core import seeds
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import validate
-from facelsys.schemes import ALIASES, COUNTS, KERNELS
-from facelsys.testing import operated_meshes
+from facelsys.schemes import SCHEMES
+from facelsys.testing import operated_meshes, scheme_args
+
+KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
 
 # V', E', F' of each scheme from the old mesh's V, E, F, as the schemes' definitions give them:
 # written out by hand, independently of the kernels and their censuses.
@@ -42,7 +45,9 @@ TABLE = {
     "propeller": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
     "whirl": lambda v, e, f: (v + 4 * e, 7 * e, f + 2 * e),
 }
-TABLE.update({alias: TABLE[name] for alias, name in ALIASES.items()})
+TABLE.update({s.name: TABLE[s.alias_of] for s in SCHEMES.values() if s.alias_of in TABLE})
+# "snub" was the kernel of `dual_pentagonal` before the registry: d g, gyro's dual.
+TABLE["snub"] = lambda v, e, f: (2 * e, 5 * e, v + f + 2 * e)
 
 
 def _dual_counts(name: str):
@@ -50,46 +55,29 @@ def _dual_counts(name: str):
     return lambda v, e, f: tuple(reversed(TABLE[name](f, e, v)))
 
 
-TABLE.update(
-    {
-        name: _dual_counts(name[len("dual_") :])
-        for name in KERNELS
-        if name.startswith("dual_") and name[len("dual_") :] in TABLE
-    }
-)
+TABLE.update({s.name: _dual_counts(s.dual_of) for s in SCHEMES.values() if s.dual_of})
 
 
-def test_every_kernel_is_in_the_table() -> None:
-    assert set(KERNELS) == set(TABLE) == set(COUNTS)
+def test_every_scheme_is_in_the_table() -> None:
+    assert set(SCHEMES) == set(TABLE)
 
 
 @settings(max_examples=40, deadline=None)
-@given(operated_meshes(max_steps=2, max_faces=600))
-def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh) -> None:
+@given(operated_meshes(max_steps=2, max_faces=600), st.data())
+def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh, data) -> None:
+    """Every scheme, with arguments from its parameters' safe ranges: a closed manifold of
+    the same Euler characteristic, and (without `degree`) the counts the table says."""
     before = validate(mesh)
     v, e, f = mesh.n_vertices, mesh.n_edges, mesh.n_faces
     for name, kernel in KERNELS.items():
-        result = kernel(mesh)
-        out = result.mesh
+        args = data.draw(scheme_args(name), label=name)
+        out = kernel(mesh, **args).mesh
         report = validate(out)
         for check in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected"):
-            assert report.check(check).ok, f"{name}: {report}"
+            assert report.check(check).ok, f"{name}({args}): {report}"
         assert report.euler_characteristic == before.euler_characteristic
-        assert (out.n_vertices, out.n_edges, out.n_faces) == TABLE[name](v, e, f), name
-        faces_of, vertices_of = COUNTS[name]
-        if vertices_of is not None:
-            assert out.n_vertices == vertices_of(v, e, f)
-        if faces_of is None:
-            continue
-        expected: dict[tuple[str, int], int] = defaultdict(int)
-        for n in mesh.face_degree.tolist():
-            for role, by_degree in faces_of(n, {}).items():
-                for degree, count in by_degree.items():
-                    expected[(role, degree)] += count
-        got: dict[tuple[str, int], int] = defaultdict(int)
-        for role, degree in zip(result.role.tolist(), out.face_degree.tolist(), strict=True):
-            got[(result.roles[role], degree)] += 1
-        assert got == expected, name
+        if not args.get("degree"):
+            assert (out.n_vertices, out.n_edges, out.n_faces) == TABLE[name](v, e, f), name
 
 
 def test_labels_and_parents_pass_on() -> None:
@@ -194,9 +182,10 @@ def test_conversion_schemes_reach_their_valence_or_degree() -> None:
     assert set(KERNELS["sqrt3"](mesh).mesh.face_degree.tolist()) == {3}
     assert set(KERNELS["pentagonal"](mesh).mesh.face_degree.tolist()) == {5}
     assert set(KERNELS["honeycomb"](mesh).mesh.topology.vertex_valence.tolist()) == {3}
+    assert set(KERNELS["snub"](mesh).mesh.topology.vertex_valence.tolist()) == {5}
     assert set(KERNELS["dual_pentagonal"](mesh).mesh.topology.vertex_valence.tolist()) == {5}
     assert set(KERNELS["corner_cutting"](mesh).mesh.topology.vertex_valence.tolist()) == {4}
-    snub = KERNELS["dual_pentagonal"](seeds.cube())
+    snub = KERNELS["snub"](seeds.cube())
     assert int(snub.role_mask("edge").sum()) == 2 * 12
 
 
@@ -205,12 +194,6 @@ def test_sqrt3_twice_is_a_ternary_refinement() -> None:
     mesh = seeds.make_seed("icosahedron")
     twice = KERNELS["sqrt3"](KERNELS["sqrt3"](mesh).mesh).mesh
     assert twice.n_faces == 9 * mesh.n_faces
-
-
-def test_every_registered_scheme_has_a_kernel() -> None:
-    from facelsys.schemes.specs import SCHEMES
-
-    assert set(SCHEMES) <= set(KERNELS)
 
 
 def test_kis_on_one_degree_only() -> None:

@@ -37,7 +37,7 @@ from facelsys.ops.selection import Selection
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.labelling import modulus_labels, random_phase
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
-from facelsys.schemes import KERNELS
+from facelsys.schemes import get_scheme
 from facelsys.schemes.result import SchemeResult
 
 # Faces from which a generation plans its rule applications on two threads.
@@ -166,11 +166,7 @@ class Interpreter:
         self, mesh: PolyMesh, step: ir.Scheme, generation: int, final: bool = False
     ) -> PolyMesh:
         """A global scheme, `times` times, its roles labelled as the step says."""
-        kernel = KERNELS.get(step.name)
-        if kernel is None:
-            raise ProgramRunError(
-                f"scheme '{step.name}' has no kernel yet; kernels so far: {', '.join(KERNELS)}"
-            )
+        kernel = get_scheme(step.name).kernel
         ctx = FaceContext(mesh, np.zeros(1, dtype=np.int64), np.zeros(1, np.uint64), generation)
         args = {name: float(evaluate(expr, ctx)[0]) for name, expr in step.args}
         outputs = dict(step.outputs)

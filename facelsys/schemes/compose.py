@@ -1,20 +1,34 @@
-"""Schemes made of other schemes (Conway's recipes: bevel = truncate ambo, meta = kis join),
-loft, which is the inset operator on every face, and `dual X` = d X d for every scheme X.
-Roles of a composition follow the first scheme's faces unless the second scheme's role says
-where they came from; the faces of d X d are X's vertices, so their roles say what each of
-those vertices was made at (the census's vertex parts, listed in the kernel's order)."""
+"""Schemes made of other schemes (Conway's recipes: bevel = truncate ambo, meta = kis join)
+and loft, which is the inset operator on every face. Roles of a composition follow the first
+scheme's faces unless the second scheme's role says where they came from."""
 
 from __future__ import annotations
 
 import zlib
-from collections.abc import Callable
+from collections import defaultdict
 
 import numpy as np
 
 from facelsys.core.mesh import PolyMesh
-from facelsys.schemes import census
+from facelsys.lang.specs import ParamSpec, SafeRange
+from facelsys.ops import apply_operator
+from facelsys.schemes.census import (
+    Elements,
+    Hist,
+    Layout,
+    Made,
+    Part,
+    Parts,
+    Run,
+    Selective,
+    fixed,
+    same,
+    selected_faces_vertices,
+    twice,
+)
 from facelsys.schemes.conway import ambo, join, kis, truncate
 from facelsys.schemes.result import SchemeResult, assemble
+from facelsys.schemes.specs import DEGREE, EDGE, FACE, VERTEX, SchemeSpec, register_scheme
 
 
 def then(
@@ -51,18 +65,56 @@ def bevel(mesh: PolyMesh) -> SchemeResult:
     return then(mesh, ambo(mesh), truncate(ambo(mesh).mesh), {"face": None, "vertex": "edge"})
 
 
+register_scheme(
+    SchemeSpec(
+        "bevel",
+        "truncate ambo: 2n-gons, 2k-gons and edge quads",
+        (),
+        (FACE, VERTEX, EDGE),
+        bevel,
+        Parts(
+            (
+                Part("face", "face", twice),
+                Part("vertex", "vertex", twice),
+                Part("edge", "edge", fixed(4)),
+            ),
+            (Part("edge", "edge", fixed(3), 4),),
+        ),
+        conway="b",
+    )
+)
+
+
 def meta(mesh: PolyMesh) -> SchemeResult:
     """Meta (kis join): every face's kite fan of triangles, by old edge (`edge`)."""
     joined = join(mesh)
     return then(mesh, joined, kis(joined.mesh), {"child": None})
 
 
+register_scheme(
+    SchemeSpec(
+        "meta",
+        "kis join: triangle fans on the edge quads",
+        (),
+        (EDGE,),
+        meta,
+        Parts(
+            (Part("edge", "edge", fixed(3), 4),),
+            (
+                Part("vertex", "vertex", twice),
+                Part("face", "face", twice),
+                Part("edge", "edge", fixed(4)),
+            ),
+        ),
+        conway="m",
+    )
+)
+
+
 def loft(mesh: PolyMesh, scale: float = 0.5, degree: float = 0.0) -> SchemeResult:
     """Loft: every face inset by `scale` (the inset operator on all faces): the inner copy
     (`face`) and a quad on every old edge (`edge`). `degree` k > 0 lofts only the k-gons
     (l4 = degree 4); the other faces stay (role `face`)."""
-    from facelsys.ops import apply_operator
-
     faces = np.flatnonzero(mesh.face_degree == degree) if degree else None
     result = apply_operator(mesh, "inset", faces, scale=scale)
     out = result.mesh
@@ -71,76 +123,65 @@ def loft(mesh: PolyMesh, scale: float = 0.5, degree: float = 0.0) -> SchemeResul
     return SchemeResult(out, result.parent, role, ("face", "edge"), result.index)
 
 
-def vertex_layout(name: str, mesh: PolyMesh, args: dict[str, float]) -> tuple[tuple[str, int], ...]:
-    """Where scheme `name` puts its new vertices on `mesh`, in order, as (kind, count) runs:
-    the census's vertex parts, which list them in the kernel's order (so the roles `dual_X`
-    gives and the roles prediction counts are one table). The degree-selective forms (kis,
-    truncate, loft with `degree`) depend on which faces or vertices have that degree."""
-    base = census.ALIASES.get(name, name)
-    degree = args.get("degree", 0.0)
-    if degree and base == "kis":
-        return (("vertex", mesh.n_vertices), ("face", int(np.sum(mesh.face_degree == degree))))
-    if degree and base == "truncate":
-        cut = int(np.sum(mesh.topology.vertex_valence == degree))
-        return (("vertex", mesh.n_vertices - cut), ("edge", int(degree) * cut))
-    if degree and base == "loft":  # the inset ring: one point per corner of the chosen faces
-        chosen = mesh.face_degree[mesh.face_degree == degree]
-        return (("vertex", mesh.n_vertices), ("corner", int(chosen.sum())))
-    per = {
-        "vertex": mesh.n_vertices,
-        "face": mesh.n_faces,
-        "edge": mesh.n_edges,
-        "corner": mesh.n_corners,
-        "vcorner": mesh.n_corners,
-    }
-    return tuple((part.role, part.count * per[part.at]) for part in census.SHAPES[base][1])
+def _loft_at(degree: int, faces: Hist, valence: Hist | None, vertices: float) -> Made:
+    """Loft on the `degree`-gons only; the other faces stay (role `face`). An old vertex gains
+    an edge per selected face around it: known only when all faces or none are selected."""
+    out = Made(defaultdict(list), [], [])
+    for n in faces:
+        if n != degree:
+            out.per_face[n].append(("face", n, 1.0, 0))
+        else:
+            out.per_face[n] += [("edge", 4, 1.0, i) for i in range(n)] + [("face", n, 1.0, 0)]
+    selected = faces.get(degree, 0.0)
+    out.kinds += selected_faces_vertices(degree, selected, faces, valence, vertices, out)
+    out.kinds.append(("corner", 3, degree * selected))
+    return out
 
 
-# Every scheme but `dual` (d d d is d) has a dual; `dual_pentagonal`'s is reached through its
-# Conway name, as `dual_snub` (d s d, gyro's topology).
-DUALIZABLE = tuple(
-    name
-    for name in (*census.SHAPES, *census.ALIASES)
-    if name != "dual" and not name.startswith("dual_")
+def _loft_layout(el: Elements, degree: int) -> Layout:
+    """The faces kept, then the chosen faces' edge quads and their inner copies (the inset
+    operator's order); the old vertices (each one edge more per chosen face around it), then
+    the inner copies' corners."""
+    chosen = el.face_degree == degree
+    count = int(chosen.sum())
+    return Layout(
+        (
+            Run("face", el.face_degree[~chosen]),
+            Run("edge", np.full(degree * count, 4)),
+            Run("face", np.full(count, degree)),
+        ),
+        (
+            Run("vertex", el.valence + el.faces_around(chosen)),
+            Run("corner", np.full(degree * count, 3)),
+        ),
+    )
+
+
+register_scheme(
+    SchemeSpec(
+        "loft",
+        "every face (or every k-gon) inset: inner copy and edge quads",
+        (
+            ParamSpec(
+                "scale",
+                "inner copy's size",
+                0.5,
+                "1/2",
+                0.0,
+                1.0,
+                True,
+                True,
+                safe=SafeRange(0.2, 0.9),
+            ),
+            DEGREE,
+        ),
+        (FACE, EDGE),
+        loft,
+        Parts(
+            (Part("edge", "corner", fixed(4)), Part("face", "face", same)),
+            (Part("vertex", "vertex", twice), Part("corner", "corner", fixed(3))),
+            Selective(_loft_at, _loft_layout, ("face", "edge"), ("vertex", "corner")),
+        ),
+        conway="l",
+    )
 )
-
-# In the dual, the input's vertices are the mesh's faces and the other way round.
-_SWAPPED = {"vertex": "face", "face": "vertex", "edge": "edge", "corner": "corner"}
-
-
-def dual_roles(name: str, selective: bool) -> tuple[str, ...]:
-    """The roles of `dual_{name}`'s faces, in order: what each vertex kind of `name` is in the
-    original mesh. `selective`: the scheme has a `degree` form, which may keep old vertices
-    that the full form moves (truncate's uncut ones)."""
-    parts = census.SHAPES[census.ALIASES.get(name, name)][1]
-    kinds = dict.fromkeys(_SWAPPED[part.role] for part in parts)
-    if selective:
-        kinds.setdefault(_SWAPPED["vertex"])
-    return tuple(kinds)
-
-
-def dual_of(name: str, kernel: Callable[..., SchemeResult]) -> Callable[..., SchemeResult]:
-    """The scheme `dual X` = d X d: one face per vertex that X makes on the dual mesh; its
-    role says what of the original that vertex came from (a face's copy, an edge's, ...)."""
-
-    def dual_scheme(mesh: PolyMesh, **args: float) -> SchemeResult:
-        from facelsys.schemes.conway import _dual_of, dual
-
-        outer = dual(mesh)
-        d = outer.mesh
-        inner = kernel(d, **args)
-        kinds = np.concatenate(
-            [
-                np.full(count, _SWAPPED[kind], dtype=object)
-                for kind, count in vertex_layout(name, d, args)
-            ]
-        )
-        composed = SchemeResult(
-            inner.mesh, outer.parent[inner.parent], inner.role, inner.roles, inner.index
-        )
-        key = f"dual_{census.ALIASES.get(name, name)}"  # an alias's dual is its target's
-        return _dual_of(mesh, composed, kinds, key.encode())
-
-    dual_scheme.__name__ = f"dual_{name}"
-    dual_scheme.__doc__ = f"The dual of {name} (d {name} d)."
-    return dual_scheme

@@ -1,9 +1,6 @@
-"""Dual-type schemes built on vertex orbits: dual, kis, ambo (the paper's Simplest) and corner
-cutting (Doo-Sabin's remeshing, Conway's expand).
-
-Vertex faces need the corners around each vertex in order: `Topology.vertex_corners` lists them
-counter-clockwise seen from outside, so a face through them is oriented outward too. Counts for
-a closed mesh (V, E, F):
+"""Dual-type schemes built on vertex orbits: dual, kis, ambo (the paper's Simplest), corner
+cutting (Doo-Sabin's remeshing, Conway's expand), honeycomb, snub, truncation, join and plain
+relaxation. Counts for a closed mesh (V, E, F):
 
 - dual: F vertices, one face per old vertex (role `vertex`): V faces.
 - kis: V + F vertices; n triangles per n-gon (role `child`): 2E faces.
@@ -16,55 +13,71 @@ a closed mesh (V, E, F):
 from __future__ import annotations
 
 import zlib
+from collections import defaultdict
 
 import numpy as np
 
 from facelsys.core.mesh import PolyMesh
+from facelsys.lang.specs import ParamSpec, SafeRange
+from facelsys.ops.placement import doo_sabin_weights, per_degree_mix
+from facelsys.ops.selection import Selection
+from facelsys.schemes.census import (
+    Elements,
+    Hist,
+    Layout,
+    Made,
+    Part,
+    Parts,
+    Run,
+    Selective,
+    fixed,
+    same,
+    selected_faces_vertices,
+    twice,
+)
+from facelsys.schemes.common import (
+    dual_faces,
+    edge_thirds,
+    midpoints,
+    require_closed,
+    vertex_block,
+    vertex_sums,
+)
+from facelsys.schemes.dualize import dual
+from facelsys.schemes.edges import pentagonal
 from facelsys.schemes.result import SchemeResult, assemble
-from facelsys.schemes.subdivide import _midpoints, _require_closed
+from facelsys.schemes.specs import (
+    CHILD,
+    DEGREE,
+    EDGE,
+    FACE,
+    SMOOTH,
+    VALENCE,
+    VERTEX,
+    SchemeSpec,
+    ratio,
+    register_scheme,
+)
 
-
-def _vertex_block(
-    mesh: PolyMesh,
-    corner_vertex_ids: np.ndarray,
-    role: str = "vertex",
-    chosen: np.ndarray | None = None,
-):
-    """One face per old vertex (or per `chosen` one) through `corner_vertex_ids[c]` for its
-    corners c in orbit order; parent: the face of the orbit's first corner."""
-    topo = mesh.topology
-    ordered = topo.vertex_corners
-    offsets = topo.vertex_corner_offsets
-    valence = topo.vertex_valence
-    vertices = np.arange(mesh.n_vertices)
-    if chosen is not None:
-        ordered = ordered[chosen[mesh.corner_vertex[ordered]]]
-        vertices = np.flatnonzero(chosen)
-        valence = valence[vertices]
-        offsets = np.zeros(len(vertices) + 1, dtype=np.int64)
-        np.cumsum(valence, out=offsets[1:])
-    first = ordered[offsets[:-1]]
-    return (
-        role,
-        valence,
-        corner_vertex_ids[ordered],
-        topo.corner_face[first],
-        np.zeros(len(vertices)),
+register_scheme(
+    SchemeSpec(
+        "dual",
+        "one face per old vertex",
+        (),
+        (VERTEX,),
+        dual,
+        Parts((Part("vertex", "vertex", same),), (Part("face", "face", same),)),
+        conway="d",
+        dualize=False,  # d d d is d
     )
-
-
-def dual(mesh: PolyMesh) -> SchemeResult:
-    """The dual: a vertex at every face centroid, a face around every old vertex."""
-    _require_closed(mesh, "dual")
-    block = _vertex_block(mesh, mesh.topology.corner_face)
-    return assemble(mesh, mesh.face_centroids.copy(), [block], zlib.crc32(b"dual"))
+)
 
 
 def kis(mesh: PolyMesh, height: float = 0.0, degree: float = 0.0) -> SchemeResult:
     """Kis: every n-gon becomes n triangles around a new vertex at its centroid, raised by
     `height` times the face size along its normal. `degree` k > 0 kisses only the k-gons
     (Conway's k4 = degree 4); the other faces stay (role `face`)."""
-    _require_closed(mesh, "kis")
+    require_closed(mesh, "kis")
     topo = mesh.topology
     chosen = topo.face_degree == degree if degree else np.ones(mesh.n_faces, dtype=bool)
     faces = np.flatnonzero(chosen)
@@ -88,27 +101,96 @@ def kis(mesh: PolyMesh, height: float = 0.0, degree: float = 0.0) -> SchemeResul
     return assemble(mesh, vertices, blocks, zlib.crc32(b"kis"))
 
 
+def _kis_at(degree: int, faces: Hist, valence: Hist | None, vertices: float) -> Made:
+    """Kis on the `degree`-gons only; the other faces stay (role `face`). An old vertex gains
+    an edge per selected face around it: known only when all faces or none are selected."""
+    out = Made(defaultdict(list), [], [])
+    for n in faces:
+        if n != degree:
+            out.per_face[n].append(("face", n, 1.0, 0))
+        else:
+            out.per_face[n] += [("child", 3, 1.0, i) for i in range(n)]
+    selected = faces.get(degree, 0.0)
+    out.kinds += selected_faces_vertices(degree, selected, faces, valence, vertices, out)
+    out.kinds.append(("face", degree, selected))
+    return out
+
+
+def _kis_layout(el: Elements, degree: int) -> Layout:
+    """The child triangles of the chosen faces' corners, then the faces kept; the old
+    vertices (each one edge more per chosen face around it), then one apex per chosen face."""
+    chosen = el.face_degree == degree
+    corners = int(el.face_degree[chosen].sum())
+    return Layout(
+        (Run("child", np.full(corners, 3)), Run("face", el.face_degree[~chosen])),
+        (
+            Run("vertex", el.valence + el.faces_around(chosen)),
+            Run("face", np.full(int(chosen.sum()), degree)),
+        ),
+    )
+
+
+register_scheme(
+    SchemeSpec(
+        "kis",
+        "a triangle fan on every face (or on the k-gons only)",
+        (
+            ParamSpec(
+                "height",
+                "apex lift in units of the face size",
+                0.0,
+                "0",
+                safe=SafeRange(-0.5, 0.5),
+            ),
+            DEGREE,
+        ),
+        (CHILD, FACE),
+        kis,
+        Parts(
+            (Part("child", "corner", fixed(3)),),
+            (Part("vertex", "vertex", twice), Part("face", "face", same)),
+            Selective(_kis_at, _kis_layout, ("child", "face"), ("vertex", "face")),
+        ),
+        conway="k",
+    )
+)
+
+
 def ambo(mesh: PolyMesh) -> SchemeResult:
     """Ambo (rectification), the paper's Simplest scheme: edge midpoints, each face's midpoint
     polygon and each vertex's."""
-    _require_closed(mesh, "ambo")
+    require_closed(mesh, "ambo")
     topo = mesh.topology
     mid = topo.edge_of_corner
     face = ("face", topo.face_degree, mid, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
-    return assemble(mesh, _midpoints(mesh), [face, _vertex_block(mesh, mid)], zlib.crc32(b"ambo"))
+    return assemble(mesh, midpoints(mesh), [face, vertex_block(mesh, mid)], zlib.crc32(b"ambo"))
+
+
+register_scheme(
+    SchemeSpec(
+        "ambo",
+        "midpoint faces: face on midpoints + vertex faces",
+        (),
+        (FACE, VERTEX),
+        ambo,
+        Parts(
+            (Part("face", "face", same), Part("vertex", "vertex", same)),
+            (Part("edge", "edge", fixed(4)),),
+        ),
+        conway="a",
+        aliases=("simplest",),
+    )
+)
 
 
 def corner_cutting(mesh: PolyMesh, smooth: float = 0.0, ratio: float = 0.25) -> SchemeResult:
     """Corner cutting: a point per corner at `ratio` of the way to its face centroid (with
     `smooth`, Doo-Sabin's weights instead); the face's copy, a quad per edge, a polygon per
     vertex."""
-    _require_closed(mesh, "corner_cutting")
+    require_closed(mesh, "corner_cutting")
     topo = mesh.topology
     cv, face = mesh.corner_vertex, topo.corner_face
     if smooth:
-        from facelsys.ops.placement import doo_sabin_weights, per_degree_mix
-        from facelsys.ops.selection import Selection
-
         selection = Selection(mesh, np.arange(mesh.n_faces))
         points = per_degree_mix(selection, selection.points, doo_sabin_weights)
     else:
@@ -128,60 +210,88 @@ def corner_cutting(mesh: PolyMesh, smooth: float = 0.0, ratio: float = 0.25) -> 
     # shared edge in c's face, walked back in the other.
     quads = np.stack([nxt[c], c, nxt[o], o], axis=1).reshape(-1)
     edge = ("edge", np.full(topo.n_edges, 4), quads, face[c], np.zeros(topo.n_edges))
-    vertex = _vertex_block(mesh, np.arange(mesh.n_corners))
+    vertex = vertex_block(mesh, np.arange(mesh.n_corners))
     return assemble(mesh, points, [own, edge, vertex], zlib.crc32(b"corner_cutting"))
 
 
-def _dual_of(mesh: PolyMesh, inner: SchemeResult, role_of_vertex: np.ndarray, key: bytes):
-    """The dual of `inner.mesh`, told in terms of `mesh`: each new face (one per vertex of the
-    inner mesh) takes the role `role_of_vertex` names and, as parent, the old face under the
-    first inner face around it."""
-    out = inner.mesh
-    topo = out.topology
-    ordered = topo.vertex_corners
-    first = ordered[topo.vertex_corner_offsets[:-1]]
-    parent = inner.parent[topo.corner_face[first]]
-    roles = tuple(dict.fromkeys(role_of_vertex.tolist()))
-    blocks = []
-    for role in roles:
-        chosen = np.flatnonzero(role_of_vertex == role)
-        degree = topo.vertex_valence[chosen]
-        starts = topo.vertex_corner_offsets[chosen]
-        corners = ordered[_ranges(starts, degree)]
-        blocks.append(
-            (role, degree, topo.corner_face[corners], parent[chosen], np.zeros(len(chosen)))
-        )
-    return assemble(mesh, out.face_centroids.copy(), blocks, zlib.crc32(key))
-
-
-def _ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Concatenated ranges starts[k] .. starts[k] + lengths[k] as one index array."""
-    total = int(lengths.sum())
-    offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
-    np.cumsum(lengths, out=offsets[1:])
-    return np.repeat(starts - offsets[:-1], lengths) + np.arange(total)
+register_scheme(
+    SchemeSpec(
+        "corner_cutting",
+        "Doo-Sabin: face, edge quads and vertex faces",
+        (SMOOTH, ratio("corner points at v + ratio (c - v)", 0.25, "1/4")),
+        (FACE, EDGE, VERTEX),
+        corner_cutting,
+        Parts(
+            (
+                Part("face", "face", same),
+                Part("edge", "edge", fixed(4)),
+                Part("vertex", "vertex", same),
+            ),
+            (Part("corner", "corner", fixed(4)),),
+        ),
+        conway="e",
+        aliases=("expand",),
+    )
+)
 
 
 def honeycomb(mesh: PolyMesh) -> SchemeResult:
     """Honeycomb (Conway zip, the dual of kis): each old face shrinks to an n-gon (`face`) and
     every old vertex of valence k becomes a 2k-gon (`vertex`); all vertices end 3-valent."""
-    _require_closed(mesh, "honeycomb")
+    require_closed(mesh, "honeycomb")
     inner = kis(mesh)
     role = np.where(np.arange(inner.mesh.n_vertices) < mesh.n_vertices, "vertex", "face")
-    return _dual_of(mesh, inner, role, b"honeycomb")
+    return dual_faces(mesh, inner, role, b"honeycomb")
 
 
-def dual_pentagonal(mesh: PolyMesh) -> SchemeResult:
+register_scheme(
+    SchemeSpec(
+        "honeycomb",
+        "dual of sqrt3: face + vertex 2k-gons",
+        (),
+        (FACE, VERTEX),
+        honeycomb,
+        Parts(
+            (Part("vertex", "vertex", twice), Part("face", "face", same)),
+            (Part("corner", "corner", fixed(3)),),
+        ),
+        conway="z",
+        aliases=("zip",),
+    )
+)
+
+
+def snub(mesh: PolyMesh) -> SchemeResult:
     """Snub (the dual of gyro): a face per old face (`face`), per old vertex (`vertex`), and two
-    triangles per old edge (`edge`); all vertices end 5-valent."""
-    from facelsys.schemes.edges import pentagonal
-
-    _require_closed(mesh, "dual_pentagonal")
+    triangles per old edge (`edge`); all vertices end 5-valent. Its lineage key is
+    `dual_pentagonal`, its name before the registry (which keeps programs' outputs)."""
+    require_closed(mesh, "snub")
     inner = pentagonal(mesh)
     ids = np.arange(inner.mesh.n_vertices)
     v, e = mesh.n_vertices, mesh.n_edges
     role = np.where(ids < v, "vertex", np.where(ids < v + 2 * e, "edge", "face"))
-    return _dual_of(mesh, inner, role, b"dual_pentagonal")
+    return dual_faces(mesh, inner, role, b"dual_pentagonal")
+
+
+register_scheme(
+    SchemeSpec(
+        "snub",
+        "face + vertex faces + two triangles per edge",
+        (),
+        (FACE, VERTEX, EDGE),
+        snub,
+        Parts(
+            (
+                Part("vertex", "vertex", same),
+                Part("edge", "edge", fixed(3), 2),
+                Part("face", "face", same),
+            ),
+            (Part("corner", "edge", fixed(5), 2),),
+        ),
+        conway="s",
+        key="dual_pentagonal",
+    )
+)
 
 
 def truncate(mesh: PolyMesh, ratio: float = 1.0 / 3.0, degree: float = 0.0) -> SchemeResult:
@@ -189,13 +299,11 @@ def truncate(mesh: PolyMesh, ratio: float = 1.0 / 3.0, degree: float = 0.0) -> S
     2n-gon (`face`) and each vertex of valence k a k-gon (`vertex`). `degree` k > 0 cuts only
     the vertices of valence k (Conway's t3 = degree 3): an n-gon gains one corner per cut
     corner, the other vertices stay."""
-    from facelsys.schemes.edges import _edge_thirds
-
-    _require_closed(mesh, "truncate")
+    require_closed(mesh, "truncate")
     topo = mesh.topology
     cv = mesh.corner_vertex
     cut = topo.vertex_valence == degree if degree else np.ones(mesh.n_vertices, dtype=bool)
-    points, near_tail, near_head = _edge_thirds(mesh, ratio)
+    points, near_tail, near_head = edge_thirds(mesh, ratio)
     # Kept: the old vertices not cut, then the edge points beside a cut vertex.
     ends = topo.edge_vertices
     needed = np.concatenate([~cut, cut[ends].reshape(-1)])
@@ -217,14 +325,64 @@ def truncate(mesh: PolyMesh, ratio: float = 1.0 / 3.0, degree: float = 0.0) -> S
         topo.corner_face, head_cut, minlength=mesh.n_faces
     ).astype(np.int64)
     face = ("face", face_degree, ring, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
-    vertex = _vertex_block(mesh, point_id[near_tail], chosen=None if not degree else cut)
+    vertex = vertex_block(mesh, point_id[near_tail], chosen=None if not degree else cut)
     return assemble(mesh, vertices, [face, vertex], zlib.crc32(b"truncate"))
+
+
+def _truncate_at(degree: int, faces: Hist, valence: Hist | None, vertices: float) -> Made | None:
+    """Truncate at the `degree`-valent vertices only: a vertex face each (degree `degree`),
+    every face one corner more per cut corner, `degree` points per cut vertex. Which faces
+    have cut corners is known only when all vertices or none are cut."""
+    if valence is None:
+        return None
+    cut = valence.get(degree, 0.0)
+    total = sum(valence.values())
+    corners = sum(n * c for n, c in faces.items())
+    share = degree * cut / corners if corners else 0.0  # of the corners, those at cut vertices
+    out = Made(defaultdict(list), [], [], exact_degrees=cut in (0.0, total))
+    for n in faces:
+        out.per_face[n].append(("face", n + round(n * share), 1.0, 0))
+    out.shared.append(("vertex", degree, cut, 0))
+    out.kinds = [("vertex", k, c) for k, c in valence.items() if k != degree]
+    out.kinds.append(("edge", 3, degree * cut))
+    return out
+
+
+def _truncate_layout(el: Elements, degree: int) -> Layout:
+    """Every face (one corner more per cut corner), then a face per cut vertex; the vertices
+    not cut, then `degree` points per cut vertex."""
+    cut = el.valence == degree
+    gained = np.bincount(el.corner_face, cut[el.corner_vertex], minlength=len(el.face_degree))
+    return Layout(
+        (
+            Run("face", el.face_degree + gained.astype(np.int64)),
+            Run("vertex", np.full(int(cut.sum()), degree)),
+        ),
+        (Run("vertex", el.valence[~cut]), Run("edge", np.full(degree * int(cut.sum()), 3))),
+    )
+
+
+register_scheme(
+    SchemeSpec(
+        "truncate",
+        "corners cut off: 2n-gons and vertex k-gons (or at the k-valent vertices only)",
+        (ratio("cut at this fraction of each edge", 1.0 / 3.0, "1/3", high=0.5), VALENCE),
+        (FACE, VERTEX),
+        truncate,
+        Parts(
+            (Part("face", "face", twice), Part("vertex", "vertex", same)),
+            (Part("edge", "edge", fixed(3), 2),),
+            Selective(_truncate_at, _truncate_layout, ("face", "vertex"), ("vertex", "edge")),
+        ),
+        conway="t",
+    )
+)
 
 
 def join(mesh: PolyMesh) -> SchemeResult:
     """Join (the dual of ambo): old vertices and face centres, a quad over every old edge
     (`edge`) through its two ends and the centres of the faces beside it."""
-    _require_closed(mesh, "join")
+    require_closed(mesh, "join")
     topo = mesh.topology
     cv, face = mesh.corner_vertex, topo.corner_face
     points = np.concatenate([mesh.vertices, mesh.face_centroids])
@@ -236,14 +394,28 @@ def join(mesh: PolyMesh) -> SchemeResult:
     return assemble(mesh, points, [block], zlib.crc32(b"join"))
 
 
+register_scheme(
+    SchemeSpec(
+        "join",
+        "dual of ambo: a quad over every edge",
+        (),
+        (EDGE,),
+        join,
+        Parts(
+            (Part("edge", "edge", fixed(4)),),
+            (Part("vertex", "vertex", same), Part("face", "face", same)),
+        ),
+        conway="j",
+    )
+)
+
+
 def relax(mesh: PolyMesh, strength: float = 0.5) -> SchemeResult:
     """Plain Laplacian relaxation: every vertex moves `strength` of the way to the mean of its
     neighbours; the faces stay as they are (role `face`)."""
-    _require_closed(mesh, "smooth")
+    require_closed(mesh, "smooth")
     topo = mesh.topology
-    from facelsys.schemes.subdivide import _vertex_sums
-
-    mean = _vertex_sums(mesh, mesh.vertices[topo.corner_head]) / topo.vertex_valence[:, None]
+    mean = vertex_sums(mesh, mesh.vertices[topo.corner_head]) / topo.vertex_valence[:, None]
     points = mesh.vertices + strength * (mean - mesh.vertices)
     block = (
         "face",
@@ -253,3 +425,26 @@ def relax(mesh: PolyMesh, strength: float = 0.5) -> SchemeResult:
         np.zeros(mesh.n_faces),
     )
     return assemble(mesh, points, [block], zlib.crc32(b"smooth"))
+
+
+register_scheme(
+    SchemeSpec(
+        "smooth",
+        "plain relaxation of vertex positions",
+        (
+            ParamSpec(
+                "strength",
+                "fraction of the way to the neighbours' mean",
+                0.5,
+                "1/2",
+                0.0,
+                1.0,
+                True,
+                safe=SafeRange(0.1, 1.0),
+            ),
+        ),
+        (FACE,),
+        relax,
+        Parts((Part("face", "face", same),), (Part("vertex", "vertex", same),)),
+    )
+)

@@ -1,173 +1,213 @@
-"""Global remeshing schemes: their names, parameters and label roles.
+"""The scheme registry: one declaration per global scheme (`SchemeSpec`), the one place that
+says which schemes exist, their parameters, roles, kernel and census.
 
 A scheme rewrites every face at once (the paper's section 3.4). Rule files name schemes in
-`each`, `at N` and `finally` steps with a role mapping, so the compiler checks them against this
-table; their kernels arrive with the remeshing issue, and until then running a program that
-uses one stops with a clear error naming the scheme.
+`each`, `at N` and `finally` steps with a role mapping; the compiler checks them against this
+registry (through the catalogue), the interpreter runs their kernels, the prediction counts
+through their censuses, and `facelsys ops` and the README's scheme table are printed from it.
+`register_scheme` derives the rest of a declaration's entries: one per alias (Conway's names)
+and, unless the scheme says otherwise, `dual_X` = d X d for its name and each alias.
 
 Roles (see the operator reference): `face`, the shrunken copy of an old face (inherits its
 label by default); `child`, faces inside an old face (default: the parent's label); `edge`,
-faces at old edges; `vertex`, faces at old vertices (default for both: the label of one of the
-faces around them, documented per scheme once its kernel lands).
+faces at old edges; `vertex`, faces at old vertices; `corner`, faces at the corners of old
+faces (default for faces at edges and vertices: the label of one of the faces around them).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from facelsys.lang.specs import ParamSpec, RoleSpec
+from facelsys.base.errors import FacelsysError
+from facelsys.lang.specs import ParamSpec, RoleSpec, SafeRange
+from facelsys.ops.registry import OPERATORS, check_name, check_params, check_roles
+from facelsys.schemes.census import SWAPPED, Census, Dual
+from facelsys.schemes.dualize import dual_kernel
+from facelsys.schemes.result import SchemeResult
 
 FACE = RoleSpec("face", "the shrunken copy of each old face")
 CHILD = RoleSpec("child", "the faces inside each old face, child i at old corner i")
 EDGE = RoleSpec("edge", "the faces at old edges")
 VERTEX = RoleSpec("vertex", "the faces at old vertices")
 CORNER = RoleSpec("corner", "the faces at the old corners of each face")
+# The roles a dual_X can have: what of the original mesh X's vertices were made at.
+_DUAL_ROLES = {r.name: r for r in (FACE, EDGE, VERTEX, CORNER)}
 
 SMOOTH = ParamSpec(
     "smooth", "move vertices by the scheme's smoothing masks", 0.0, "false", kind="bool"
 )
-RATIO = ParamSpec("ratio", "corner points at v + ratio (c - v)", 0.25, "1/4", 0.0, 1.0, True, True)
-HEIGHT = ParamSpec("height", "apex lift in units of the face size", 0.0, "0")
-RATIO3 = ParamSpec(
-    "ratio", "inner points this far towards the centre", 1.0 / 3.0, "1/3", 0.0, 1.0, True, True
-)
-LOFT = ParamSpec("scale", "inner copy's size", 0.5, "1/2", 0.0, 1.0, True, True)
 DEGREE = ParamSpec(
-    "degree", "only faces of this many corners (0: all)", 0.0, "0", 0.0, 64.0, integer=True
+    "degree",
+    "only faces of this many corners (0: all)",
+    0.0,
+    "0",
+    0.0,
+    64.0,
+    integer=True,
+    safe=SafeRange(0.0, 6.0),
 )
 VALENCE = ParamSpec(
-    "degree", "only vertices where this many edges meet (0: all)", 0.0, "0", 0.0, 64.0, integer=True
+    "degree",
+    "only vertices where this many edges meet (0: all)",
+    0.0,
+    "0",
+    0.0,
+    64.0,
+    integer=True,
+    safe=SafeRange(0.0, 6.0),
 )
-CUT = ParamSpec(
-    "ratio", "cut at this fraction of each edge", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
-)
-STRENGTH = ParamSpec(
-    "strength", "fraction of the way to the neighbours' mean", 0.5, "1/2", 0.0, 1.0, True
-)
-THICKNESS = ParamSpec(
-    "thickness", "width of the edge and corner bands", 1.0 / 3.0, "1/3", 0.0, 0.5, True, True
-)
+
+
+def ratio(doc: str, default: float, default_doc: str, high: float = 1.0) -> ParamSpec:
+    """A `ratio` parameter in (0, high): where a scheme puts its new points."""
+    return ParamSpec(
+        "ratio", doc, default, default_doc, 0.0, high, True, True, safe=SafeRange(0.1, 0.45)
+    )
+
+
+Kernel = Callable[..., SchemeResult]
+
+
+class SchemeError(FacelsysError, ValueError):
+    """A scheme was asked for by a name no scheme has."""
 
 
 @dataclass(frozen=True)
 class SchemeSpec:
-    """A global scheme: what it does, its parameters and the roles of the faces it makes."""
+    """A global scheme: what it does, its parameters, the roles of the faces it makes, its
+    kernel (mesh and constant arguments -> `SchemeResult`) and its census (what the kernel
+    makes, in closed form, and in which order: see `census.Census`).
+
+    `conway`: its letter in Conway's notation; `aliases`: other names for it (Conway's words,
+    the paper's); `dualize`: whether `dual_X` entries are derived from it; `key`: the name its
+    faces' lineage is hashed under in `dual_X` (default: its name; a renamed scheme keeps its
+    old key so programs keep their outputs). `alias_of` and `dual_of` are set by the registry
+    on the entries it derives.
+    """
 
     name: str
     summary: str
     params: tuple[ParamSpec, ...]
     roles: tuple[RoleSpec, ...]
+    kernel: Kernel
+    census: Census
     conway: str | None = None
+    aliases: tuple[str, ...] = ()
+    dualize: bool = True
+    key: str | None = None
+    alias_of: str | None = None
+    dual_of: str | None = None
+
+    @property
+    def canonical(self) -> str:
+        """The name of the declaration this entry belongs to."""
+        return self.alias_of or self.name
 
 
-SCHEMES: dict[str, SchemeSpec] = {
-    s.name: s
-    for s in (
-        SchemeSpec(
-            "loop_style",
-            "central face on edge midpoints + a triangle at each corner",
-            (SMOOTH,),
-            (FACE, CORNER),
-            "u",
-        ),
-        SchemeSpec("catmull_clark", "vertex insertion: n quads per face", (SMOOTH,), (CHILD,), "o"),
-        SchemeSpec(
-            "corner_cutting",
-            "Doo-Sabin: face, edge quads and vertex faces",
-            (SMOOTH, RATIO),
-            (FACE, EDGE, VERTEX),
-            "e",
-        ),
-        SchemeSpec("simplest", "face on midpoints + vertex faces", (), (FACE, VERTEX), "a"),
-        SchemeSpec("ambo", "Conway ambo (= simplest): midpoint faces", (), (FACE, VERTEX), "a"),
-        SchemeSpec(
-            "kis",
-            "a triangle fan on every face (or on the k-gons only)",
-            (HEIGHT, DEGREE),
-            (CHILD, FACE),
-            "k",
-        ),
-        SchemeSpec(
-            "truncate",
-            "corners cut off: 2n-gons and vertex k-gons (or at the k-valent vertices only)",
-            (CUT, VALENCE),
-            (FACE, VERTEX),
-            "t",
-        ),
-        SchemeSpec("join", "dual of ambo: a quad over every edge", (), (EDGE,), "j"),
-        SchemeSpec(
-            "bevel", "truncate ambo: 2n-gons, 2k-gons and edge quads", (), (FACE, VERTEX, EDGE), "b"
-        ),
-        SchemeSpec("meta", "kis join: triangle fans on the edge quads", (), (EDGE,), "m"),
-        SchemeSpec(
-            "propeller", "a turned central face and a blade quad per corner", (), (FACE, CHILD), "p"
-        ),
-        SchemeSpec(
-            "whirl", "a turned central face and a hexagon per corner", (RATIO3,), (FACE, CHILD), "w"
-        ),
-        SchemeSpec(
-            "loft",
-            "every face (or every k-gon) inset: inner copy and edge quads",
-            (LOFT, DEGREE),
-            (FACE, EDGE),
-            "l",
-        ),
-        SchemeSpec(
-            "expand", "Conway expand (= corner_cutting)", (SMOOTH, RATIO), (FACE, EDGE, VERTEX), "e"
-        ),
-        SchemeSpec("ortho", "Conway ortho (= catmull_clark)", (SMOOTH,), (CHILD,), "o"),
-        SchemeSpec("needle", "Conway needle (= sqrt3)", (SMOOTH,), (EDGE,), "n"),
-        SchemeSpec("zip", "Conway zip (= honeycomb)", (), (FACE, VERTEX), "z"),
-        SchemeSpec("chamfer", "Conway chamfer (= hexagonal)", (RATIO,), (FACE, EDGE), "c"),
-        SchemeSpec("gyro", "Conway gyro (= pentagonal)", (), (CHILD,), "g"),
-        SchemeSpec("snub", "Conway snub (= dual_pentagonal)", (), (FACE, VERTEX, EDGE), "s"),
-        SchemeSpec("quinto", "Conway quinto (= pentagon_preserving)", (RATIO,), (FACE, CHILD), "q"),
-        SchemeSpec("sqrt3", "two triangles per old edge", (SMOOTH,), (EDGE,), "n"),
-        SchemeSpec("honeycomb", "dual of sqrt3: face + vertex 2k-gons", (), (FACE, VERTEX), "z"),
-        SchemeSpec("hexagonal", "dual of Loop: face + edge hexagons", (RATIO,), (FACE, EDGE), "c"),
-        SchemeSpec("pentagonal", "pentagonalization: n pentagons per face", (), (CHILD,), "g"),
-        SchemeSpec(
-            "dual_pentagonal",
-            "face + vertex faces + two triangles per edge",
-            (),
-            (FACE, VERTEX, EDGE),
-            "s",
-        ),
-        SchemeSpec(
-            "checkerboard",
-            "face + edge quads + corner quads (Menger look-alikes)",
-            (THICKNESS,),
-            (FACE, EDGE, CORNER),
-        ),
-        SchemeSpec("pentagon_preserving", "face + n pentagons", (RATIO,), (FACE, CHILD), "q"),
-        SchemeSpec("dual", "one face per old vertex", (), (VERTEX,), "d"),
-        SchemeSpec("smooth", "plain relaxation of vertex positions", (STRENGTH,), (FACE,)),
+# Every name a rule file can use -> its entry (aliases and dual_X entries included).
+SCHEMES: dict[str, SchemeSpec] = {}
+
+
+def get_scheme(name: str) -> SchemeSpec:
+    """The registered scheme `name`, or an error suggesting the nearest name."""
+    try:
+        return SCHEMES[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, list(SCHEMES), n=1, cutoff=0.6)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise SchemeError(f"unknown scheme '{name}'{hint}") from None
+
+
+def _aliased(spec: SchemeSpec, alias: str, summary: str) -> SchemeSpec:
+    return dataclasses.replace(spec, name=alias, summary=summary, aliases=(), alias_of=spec.name)
+
+
+def _dual(spec: SchemeSpec) -> SchemeSpec:
+    """`dual_X` = d X d, with X's parameters; its roles say what of the original mesh each of
+    X's vertices on the dual was made at."""
+    census = Dual(spec.census)
+    return SchemeSpec(
+        f"dual_{spec.name}",
+        f"the dual of {spec.name} (d {spec.name} d)",
+        spec.params,
+        tuple(_DUAL_ROLES[role] for role in census.roles),
+        dual_kernel(spec.name, spec.kernel, spec.census, f"dual_{spec.key or spec.name}"),
+        census,
+        f"d{spec.conway}d" if spec.conway else None,
+        tuple(f"dual_{alias}" for alias in spec.aliases),
+        dualize=False,
+        dual_of=spec.name,
     )
-}
 
 
-def _dual_schemes() -> dict[str, SchemeSpec]:
-    """`dual_X` = d X d for every scheme X but `dual` (see `DUALIZABLE`), with X's parameters;
-    its roles say what of the original mesh each of X's vertices on the dual was made at."""
-    from facelsys.schemes.census import ALIASES
-    from facelsys.schemes.compose import DUALIZABLE, dual_roles
-
-    roles = {"face": FACE, "edge": EDGE, "vertex": VERTEX, "corner": CORNER}
-    out = {}
-    for name, spec in SCHEMES.items():
-        if name not in DUALIZABLE:
-            continue
-        selective = any(p.name == "degree" for p in spec.params)
-        target = ALIASES.get(name)
-        same = f" (= dual_{target})" if target in DUALIZABLE else f" (d {name} d)"
-        out[f"dual_{name}"] = SchemeSpec(
-            f"dual_{name}",
-            f"the dual of {name}{same}",
-            spec.params,
-            tuple(roles[k] for k in dual_roles(name, selective)),
-            f"d{spec.conway}d" if spec.conway else None,
-        )
+def _entries(spec: SchemeSpec) -> list[SchemeSpec]:
+    """The declaration's entries: itself, its aliases, its dual and the dual's aliases."""
+    out = [spec] + [_aliased(spec, a, f"{spec.summary} (= {spec.name})") for a in spec.aliases]
+    if spec.dualize:
+        dual = _dual(spec)
+        out.append(dual)
+        out += [
+            _aliased(dual, f"dual_{a}", f"the dual of {a} (= {dual.name})") for a in spec.aliases
+        ]
     return out
 
 
-SCHEMES.update(_dual_schemes())
+def _check(spec: SchemeSpec) -> None:
+    """Raise ValueError for a declaration a rule file, the prediction or `dual_X` could not
+    use as it says."""
+    if spec.alias_of or spec.dual_of:
+        raise ValueError(f"{spec.name}: alias_of and dual_of are the registry's to set")
+    for name in (spec.name, *spec.aliases):
+        check_name("scheme", name)
+        if name.startswith("dual_"):
+            raise ValueError(f"scheme {name}: dual_ names are the registry's (d X d)")
+    check_roles(spec.name, spec.roles)
+    check_params(spec.name, spec.params)
+    names = {r.name for r in spec.roles}
+    if set(spec.census.roles) != names:
+        raise ValueError(
+            f"{spec.name}: its census makes roles {list(spec.census.roles)}, "
+            f"it declares {sorted(names)}"
+        )
+    if spec.dualize and not set(spec.census.vertex_kinds) <= set(SWAPPED):
+        raise ValueError(
+            f"{spec.name}: to have a dual, its vertex kinds must be among {sorted(SWAPPED)}"
+        )
+    kernel = inspect.signature(spec.kernel).parameters
+    for p in spec.params:
+        if p.name not in kernel:
+            raise ValueError(f"{spec.name}: its kernel takes no parameter '{p.name}'")
+        if kernel[p.name].default != p.default:
+            raise ValueError(
+                f"{spec.name}: parameter '{p.name}' defaults to {p.default} here and to "
+                f"{kernel[p.name].default} in the kernel"
+            )
+
+
+def register_scheme(spec: SchemeSpec) -> SchemeSpec:
+    """Add `spec` to the registry after checking it (names a rule file can spell, none taken
+    by a scheme or an operator; distinct roles and parameters, defaults in range and equal
+    to the kernel's; the census's roles the declared ones), with its derived entries
+    (aliases, `dual_X`). Returns `spec`."""
+    _check(spec)
+    entries = _entries(spec)
+    for entry in entries:
+        if entry.name in SCHEMES:
+            raise ValueError(f"scheme {entry.name} registered twice")
+        if entry.name in OPERATORS:
+            raise ValueError(f"scheme {entry.name}: an operator has that name")
+    SCHEMES.update({entry.name: entry for entry in entries})
+    return spec
+
+
+def unregister_scheme(name: str) -> None:
+    """Remove the declaration of scheme `name` and every entry derived from it (for tests
+    and plug-ins that add one for a while)."""
+    spec = get_scheme(name)
+    root = spec.dual_of or spec.canonical
+    for key in [k for k, s in SCHEMES.items() if root in (s.canonical, s.dual_of)]:
+        del SCHEMES[key]

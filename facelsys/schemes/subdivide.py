@@ -14,59 +14,58 @@ corner, so every face's patch follows its corners. Counts for a closed mesh (V, 
 
 from __future__ import annotations
 
-import zlib
-
 import numpy as np
 
 from facelsys.base.errors import TopologyError
 from facelsys.core import geometry
 from facelsys.core.mesh import PolyMesh
+from facelsys.lang.specs import ParamSpec, SafeRange
+from facelsys.schemes.census import Part, Parts, fixed, same
+from facelsys.schemes.common import (
+    corner_arrays,
+    midpoints,
+    require_closed,
+    scheme_key,
+    vertex_sums,
+)
 from facelsys.schemes.result import SchemeResult, assemble
-
-
-def _require_closed(mesh: PolyMesh, scheme: str) -> None:
-    if not mesh.topology.is_closed_manifold_edges:
-        raise TopologyError(f"{scheme} needs a closed manifold mesh")
-
-
-def _key(name: str) -> int:
-    return zlib.crc32(name.encode())
-
-
-def _corner_arrays(mesh: PolyMesh):
-    topo = mesh.topology
-    return (
-        mesh.corner_vertex,
-        topo.edge_of_corner,
-        topo.prev_corner,
-        topo.corner_face,
-        topo.corner_index,
-    )
-
-
-def _midpoints(mesh: PolyMesh) -> np.ndarray:
-    edges = mesh.topology.edge_vertices
-    return 0.5 * (mesh.vertices[edges[:, 0]] + mesh.vertices[edges[:, 1]])
+from facelsys.schemes.specs import CHILD, CORNER, EDGE, FACE, SMOOTH, SchemeSpec, register_scheme
 
 
 def loop_style(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
     """Loop's remeshing on any polygons: edge midpoints, a central face on them, a triangle at
     every corner. `smooth` (triangle meshes only) applies Loop's masks (Loop's beta)."""
-    _require_closed(mesh, "loop_style")
+    require_closed(mesh, "loop_style")
     topo = mesh.topology
-    cv, edge, prev, face, index = _corner_arrays(mesh)
+    cv, edge, prev, face, index = corner_arrays(mesh)
     v = mesh.n_vertices
     if smooth:
         if np.any(topo.face_degree != 3):
             raise TopologyError("loop_style(smooth: true) needs a triangle mesh")
         vertices = np.concatenate([_loop_vertices(mesh), _loop_edge_points(mesh)])
     else:
-        vertices = np.concatenate([mesh.vertices, _midpoints(mesh)])
+        vertices = np.concatenate([mesh.vertices, midpoints(mesh)])
     mid = v + edge
     centre = ("face", topo.face_degree, mid, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
     corners = np.stack([cv, mid, mid[prev]], axis=1).reshape(-1)
     corner = ("corner", np.full(mesh.n_corners, 3), corners, face, index)
-    return assemble(mesh, vertices, [centre, corner], _key("loop_style"))
+    return assemble(mesh, vertices, [centre, corner], scheme_key("loop_style"))
+
+
+register_scheme(
+    SchemeSpec(
+        "loop_style",
+        "central face on edge midpoints + a triangle at each corner",
+        (SMOOTH,),
+        (FACE, CORNER),
+        loop_style,
+        Parts(
+            (Part("face", "face", same), Part("corner", "corner", fixed(3))),
+            (Part("vertex", "vertex", same), Part("edge", "edge", fixed(6))),
+        ),
+        conway="u",
+    )
+)
 
 
 def _loop_edge_points(mesh: PolyMesh) -> np.ndarray:
@@ -84,16 +83,8 @@ def _loop_vertices(mesh: PolyMesh) -> np.ndarray:
     k = topo.vertex_valence.astype(np.float64)
     # Loop's beta = (5/8 - (3/8 + cos(2 pi / k) / 4)^2) / k.
     beta = (40.0 - (2.0 * np.cos(2.0 * np.pi / k) + 3.0) ** 2) / (64.0 * k)
-    neighbours = _vertex_sums(mesh, mesh.vertices[topo.corner_head])
+    neighbours = vertex_sums(mesh, mesh.vertices[topo.corner_head])
     return (1.0 - k * beta)[:, None] * mesh.vertices + beta[:, None] * neighbours
-
-
-def _vertex_sums(mesh: PolyMesh, per_corner: np.ndarray) -> np.ndarray:
-    """(V, 3) sums over each vertex's corners of per-corner vectors."""
-    cv = mesh.corner_vertex
-    return np.stack(
-        [np.bincount(cv, per_corner[:, k], minlength=mesh.n_vertices) for k in range(3)], axis=1
-    )
 
 
 def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
@@ -103,7 +94,7 @@ def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
 
     Positions are computed one coordinate at a time on contiguous rows (the corner positions
     the centroids already needed), written straight into the output array."""
-    _require_closed(mesh, "catmull_clark")
+    require_closed(mesh, "catmull_clark")
     topo = mesh.topology
     v, e = mesh.n_vertices, topo.n_edges
     face = topo.corner_face
@@ -141,18 +132,39 @@ def catmull_clark(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
     np.add(face, v + e, out=quads[:, 2])
     quads[:, 3] = topo.step_within_faces(edge_point, -1)
     child = ("child", 4, quads.reshape(-1), face, topo.corner_index)
-    return assemble(mesh, vertices, [child], _key("catmull_clark"))
+    return assemble(mesh, vertices, [child], scheme_key("catmull_clark"))
+
+
+register_scheme(
+    SchemeSpec(
+        "catmull_clark",
+        "vertex insertion: n quads per face",
+        (SMOOTH,),
+        (CHILD,),
+        catmull_clark,
+        Parts(
+            (Part("child", "corner", fixed(4)),),
+            (
+                Part("vertex", "vertex", same),
+                Part("edge", "edge", fixed(4)),
+                Part("face", "face", same),
+            ),
+        ),
+        conway="o",
+        aliases=("ortho",),
+    )
+)
 
 
 def checkerboard(mesh: PolyMesh, thickness: float = 1.0 / 3.0) -> SchemeResult:
     """The checkerboard scheme: two points on every edge at `thickness` from its ends, an
     inner point per corner at 2 * thickness of the way to the centroid; per n-gon a shrunken
     copy, n edge quads and n corner quads (on a quad with thickness 1/3, its 3 x 3 grid)."""
-    _require_closed(mesh, "checkerboard")
+    require_closed(mesh, "checkerboard")
     if not 0.0 < thickness < 0.5:
         raise ValueError(f"checkerboard: thickness must lie in (0, 0.5), got {thickness}")
     topo = mesh.topology
-    cv, edge, prev, face, index = _corner_arrays(mesh)
+    cv, edge, prev, face, index = corner_arrays(mesh)
     v, e = mesh.n_vertices, topo.n_edges
     ends = topo.edge_vertices
     a, b = mesh.vertices[ends[:, 0]], mesh.vertices[ends[:, 1]]
@@ -174,4 +186,39 @@ def checkerboard(mesh: PolyMesh, thickness: float = 1.0 / 3.0) -> SchemeResult:
         ("edge", np.full(mesh.n_corners, 4), edge_quads, face, index),
         ("corner", np.full(mesh.n_corners, 4), corner_quads, face, index),
     ]
-    return assemble(mesh, vertices, blocks, _key("checkerboard"))
+    return assemble(mesh, vertices, blocks, scheme_key("checkerboard"))
+
+
+register_scheme(
+    SchemeSpec(
+        "checkerboard",
+        "face + edge quads + corner quads (Menger look-alikes)",
+        (
+            ParamSpec(
+                "thickness",
+                "width of the edge and corner bands",
+                1.0 / 3.0,
+                "1/3",
+                0.0,
+                0.5,
+                True,
+                True,
+                safe=SafeRange(0.1, 0.45),
+            ),
+        ),
+        (FACE, EDGE, CORNER),
+        checkerboard,
+        Parts(
+            (
+                Part("face", "face", same),
+                Part("edge", "corner", fixed(4)),
+                Part("corner", "corner", fixed(4)),
+            ),
+            (
+                Part("vertex", "vertex", same),
+                Part("edge", "edge", fixed(4), 2),
+                Part("corner", "corner", fixed(4)),
+            ),
+        ),
+    )
+)

@@ -9,8 +9,8 @@ bound that no run can exceed (per group, the most that any alternative, or any s
 modulus, makes of it). Guards that read geometry or neighbours make the prediction inexact:
 it says so and why.
 
-Global schemes are counted from a census (`facelsys.schemes.census`): faces by degree and,
-where a scheme's faces depend on them, vertices by valence, which every scheme transforms in
+Global schemes are counted from their census (`SchemeSpec.census`): faces by degree and, where
+a scheme's faces depend on them, vertices by valence, which every scheme transforms in
 closed form and a rules pass keeps when every face gains the same number of edges per corner.
 Faces at old vertices and edges take the label of a face around them, which a census does not
 follow when labels differ: then the counts are estimates and `Predictor.needs_topology` asks
@@ -39,7 +39,7 @@ from facelsys.lang import ir, semantics
 from facelsys.lang.semantics import ExpressionError
 from facelsys.ops import apply_operator, get_operator
 from facelsys.runtime.predict.counts import Counts, Group
-from facelsys.schemes import census
+from facelsys.schemes import get_scheme
 
 
 @dataclass(frozen=True)
@@ -204,7 +204,8 @@ class Predictor:
         for (_, _, n), count in counts.groups.items():
             faces[n] += count
         valence = counts.valence
-        if valence is None and census.made(step.name, constants, faces, None, 1.0) is None:
+        census = get_scheme(step.name).census
+        if valence is None and census.made(constants, faces, None, 1.0) is None:
             self.note(
                 f"scheme '{step.name}' makes faces at old vertices, whose valences the "
                 "rules before it leave unknown; they are estimated from the mean valence "
@@ -212,7 +213,7 @@ class Predictor:
             )
             self.needs_topology = self.estimated = True
             valence = _mean_valence(sum(n * c for n, c in faces.items()), counts.vertices)
-        made = census.made(step.name, constants, dict(faces), valence, counts.vertices)
+        made = census.made(constants, dict(faces), valence, counts.vertices)
         assert made is not None
         if not made.exact_degrees:
             self.note(
