@@ -3,6 +3,7 @@ predicted counts against real runs of random programs mixing extrusions and sche
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter, defaultdict
 
 import pytest
@@ -11,9 +12,10 @@ from hypothesis import strategies as st
 
 from facelsys.compiler import compile_source
 from facelsys.core.mesh import PolyMesh
+from facelsys.lang import ir
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
-from facelsys.runtime.predict import check_budget, predict
+from facelsys.runtime.predict import SIMULATE_FACES, check_budget, predict
 from facelsys.runtime.predict.prediction import predict_once
 from facelsys.schemes import SCHEMES
 from facelsys.testing import operated_meshes
@@ -122,14 +124,54 @@ def programs(draw) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _run_by_steps(program) -> tuple[list[PolyMesh], int]:
+    """The run one rules pass or one scheme application at a time (as the prediction's real
+    run goes): each generation's mesh, the last one after the finally steps, and the most
+    faces any step made."""
+    interpreter = Interpreter(program)
+    mesh = interpreter.start()
+    meshes, most = [mesh], mesh.n_faces
+
+    def apply(step, generation: int, final: bool = False) -> None:
+        nonlocal mesh, most
+        if isinstance(step, ir.RulesPass):
+            mesh = interpreter.rules_pass(mesh, generation)
+        else:
+            for _ in range(step.times):
+                once = dataclasses.replace(step, times=1)
+                mesh = interpreter.scheme(mesh, once, generation, final)
+                most = max(most, mesh.n_faces)
+        most = max(most, mesh.n_faces)
+
+    for generation in range(1, program.generations + 1):
+        for step in program.steps_of(generation):
+            apply(step, generation)
+        meshes.append(mesh)
+    for step in program.final:
+        apply(step, program.generations + 1, final=True)
+    meshes[-1] = mesh
+    return meshes, most
+
+
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(programs())
+@example(  # the finally steps pass the simulation's reach: 200,450 faces
+    "seed cube\ngenerations 2\nlabel A\nlabel B\nlabel C\npaint A\npaint B where face == 0\n"
+    "rule A -> octahedral\neach { rules bevel }\nfinally { bevel times 2 }\n"
+)
 def test_prediction_equals_the_run_for_random_programs(text: str) -> None:
+    """Exact wherever the prediction can follow the run on the real mesh (no step past
+    SIMULATE_FACES faces); past that the census goes on alone, and where it cannot be exact
+    (faces at vertices and edges of mixed labels) it says so and where the real run ended."""
     program, mesh = _program(text)
-    meshes = _run(program, mesh)
+    meshes, most = _run_by_steps(program)
     prediction = predict(program, mesh)
-    assert prediction.exact, (text, prediction.notes)
-    _assert_matches(prediction, meshes)
+    if most <= SIMULATE_FACES:
+        assert prediction.exact, (text, prediction.notes)
+    elif not prediction.exact:
+        assert prediction.notes and prediction.topology_until < program.generations, text
+    if prediction.exact:
+        _assert_matches(prediction, meshes)
     census, _ = predict_once(program, mesh, None, None)
     if census.exact:  # the census alone, where it claims to be exact, is
         _assert_matches(census, meshes)
