@@ -28,6 +28,8 @@ _EXPORTS = {
     "save_mesh": "facelsys.io",
     "family": "facelsys.driver",
     "generate": "facelsys.driver",
+    "prepare": "facelsys.driver",
+    "Run": "facelsys.driver",
     "LabelTable": "facelsys.core.labels",
     "PolyMesh": "facelsys.core.mesh",
     "SEEDS": "facelsys.core.seeds",
@@ -50,12 +52,14 @@ __all__ = [
     "MeshValidityError",
     "PolyMesh",
     "ProgramRunError",
+    "Run",
     "TopologyError",
     "ValidationReport",
     "family",
     "generate",
     "load_mesh",
     "make_seed",
+    "prepare",
     "require_valid",
     "save_mesh",
     "validate",
@@ -80,7 +84,7 @@ if TYPE_CHECKING:
         require_valid,
         validate,
     )
-    from facelsys.driver import family, generate
+    from facelsys.driver import Run, family, generate, prepare
     from facelsys.io import load_mesh, save_mesh
     from facelsys.runtime.evaluate import ExpressionError
     from facelsys.runtime.interpreter import ProgramRunError

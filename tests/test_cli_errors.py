@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from facelsys import cli, driver
+from facelsys import cli
 from facelsys import progress as progress_line
 from facelsys.cli import running
+from facelsys.driver import run as driver_run
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
@@ -65,7 +66,7 @@ def test_an_interrupted_run_exits_130_and_writes_nothing(
     def interrupted(*args: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(driver, "validate", interrupted)
+    monkeypatch.setattr(driver_run, "validate", interrupted)
     out = tmp_path / "out.ply"
     code, err = _run(["run", str(EXAMPLES / "spiky-cube.flsys"), "-o", str(out)], capsys)
     assert code == 130 and "interrupted; nothing written" in err

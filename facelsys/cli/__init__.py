@@ -1,7 +1,7 @@
 """The `facelsys` command line: flags (`parser`), one module per group of commands (`meshes`:
 seed, seeds, validate, stats, apply, ops; `checking`: check, compile; `running`: run, family,
 explain; `pictures`: render, view; `live`: watch, fuzz), each calling the driver
-(facelsys/driver.py), and `errors`: how a raised error becomes an exit code.
+(facelsys/driver/), and `errors`: how a raised error becomes an exit code.
 
 Exit codes: 0 success, 1 an invalid result (the mesh is not a closed 2-manifold, or not
 printable with --strict), 2 bad input or usage (unreadable file, unknown seed, bad flag, over

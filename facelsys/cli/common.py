@@ -6,11 +6,15 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from facelsys.compiler import Compiled
 from facelsys.compiler.diagnostics import render_all
-from facelsys.driver import Run, compile_program, prepare
+from facelsys.driver import compile_program
 from facelsys.io import FORMATS
+
+if TYPE_CHECKING:
+    from facelsys.driver import Run
 
 
 def parse_assignment(text: str, what: str) -> tuple[str, str]:
@@ -51,6 +55,8 @@ def prepared(args: argparse.Namespace, program: Compiled | None = None, trace: b
     """The driver's run of args.file (`program` when it is compiled already) with the
     command's flags (-D, --seed, -n, --max-faces: none, no budget), its budget checked:
     nothing built yet."""
+    from facelsys.driver import prepare  # lazy: start-up (check and compile build nothing)
+
     return prepare(
         args.file,
         seed=getattr(args, "seed", None),

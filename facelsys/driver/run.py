@@ -1,17 +1,6 @@
-"""The one sequence every front end runs: compile -> budget -> run -> validate.
-
-`prepare` compiles a rule file, paints its seed and checks the face budget against the
-prediction, building nothing: a `Run`. `Run.built` runs it (the generations, then the
-`finally` steps), `validated` checks a mesh (`Run.result` does both), `Run.members` gives each
-generation's mesh of one run; printability (facelsys.core.printability) and writing
-(facelsys.io.save_mesh, atomic) follow where a front end wants them. Every
-failure is a typed `FacelsysError` (CompileError, BudgetError, ExpressionError,
-ProgramRunError, InvalidResult, MeshFormatError) or, for a bad count or value, a ValueError.
-
-`generate` and `family` are the Python API (`facelsys.generate`, `facelsys.family`); the
-command line, `watch`, `view`, `render` and `fuzz` call `prepare` too, so a notebook gets the
-command line's face budget and validation, and all of them check a generation count in one
-place (`facelsys.base.limits.generation_count`).
+"""A run, from its compiled rule file to a validated mesh: `prepare` (compile, paint the seed,
+check the face budget against the prediction: nothing built), `Run.built` (the generations,
+then the `finally` steps), `validated` (the validator, and the diagnosis of a failure).
 """
 
 from __future__ import annotations
@@ -23,9 +12,10 @@ from typing import NamedTuple
 
 from facelsys.base.errors import BudgetError
 from facelsys.base.limits import DEFAULT_MAX_FACES, generation_count
-from facelsys.compiler import Compiled, compile_file
+from facelsys.compiler import Compiled
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import MeshValidityError, ValidationReport, failures_text, validate
+from facelsys.driver.compiling import compile_program
 from facelsys.lang import ir
 from facelsys.runtime.diagnose import Diagnosis, diagnose
 from facelsys.runtime.interpreter import Interpreter, Progress
@@ -51,12 +41,6 @@ class InvalidResult(MeshValidityError):
         self.generation = generation
         self.whole = whole
         self.hint = ""
-
-
-def compile_program(path: str | Path, params: dict[str, float] | None = None) -> Compiled:
-    """The rule file compiled (its `param` values from `params`), or a CompileError with every
-    error located: the one place the front ends call the compiler."""
-    return compile_file(path, params)
 
 
 def validated(
@@ -179,62 +163,3 @@ def prepare(
         if error:
             raise BudgetError(error)
     return Run(path, compiled, interpreter, start, count)
-
-
-def family(
-    path: str | Path,
-    generations: int | None = None,
-    params: dict[str, float] | None = None,
-    seed: int | None = None,
-    *,
-    max_faces: int | None = DEFAULT_MAX_FACES,
-    validate: bool = True,
-) -> list[PolyMesh]:
-    """The meshes of generations 0..N of a rule file, in one run: the Python API behind
-    `facelsys family`, each member what `generate(path, k)` returns (`finally` steps applied).
-
-    Parameters and errors are `generate`'s; the budget applies to generation N.
-    Returns N + 1 meshes, generation 0 (the painted seed) first.
-    """
-    run = prepare(path, params, seed, generations, max_faces)
-    return [member.mesh for member in run.members(validate=validate)]
-
-
-def generate(
-    path: str | Path,
-    generations: int | None = None,
-    params: dict[str, float] | None = None,
-    seed: int | None = None,
-    *,
-    max_faces: int | None = DEFAULT_MAX_FACES,
-    validate: bool = True,
-) -> PolyMesh:
-    """Compile and run a rule file: the Python API behind `facelsys run`, with its checks.
-
-    Parameters:
-        path: the `.flsys` rule file (its imports and `seed mesh` files are found beside it).
-        generations: how many generations to run (default: the file's `generations`), a
-            whole number from 0 to 1,000 (a ValueError otherwise).
-        params: values for the file's `param`s, as `-D name=value` gives them.
-        seed: the random seed (default: the file's `random`).
-        max_faces: refuse, before anything is built, a run the face-count prediction says
-            could exceed this many faces: the command line's default (20M, about 20 GB of
-            peak memory); None turns the budget off.
-        validate: check that the result is a closed, oriented, connected 2-manifold.
-
-    Returns the final mesh (with the `finally` steps applied), its faces labelled, with the
-    provenance attributes `rule`, `generation`, `lineage` and `label_args`.
-
-    Raises:
-        CompileError: the rule file has errors (each located, as `facelsys check` prints).
-        BudgetError: the prediction is over `max_faces`.
-        MeshValidityError: `validate` is on and the result is not a valid mesh (the
-            diagnosis names the rules that made the faces at fault, as the CLI does).
-        ExpressionError: a per-face value is not a finite real number (naming the rule,
-            its role or parameter, the generation and how many faces).
-        ProgramRunError: an operator cannot do what a rule asks of its faces (naming
-            the rule).
-    All are `facelsys.FacelsysError`s; a rule file that cannot be read is a CompileError
-    naming it.
-    """
-    return prepare(path, params, seed, generations, max_faces).result(validate=validate)
