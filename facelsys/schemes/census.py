@@ -139,12 +139,9 @@ class Elements:
         if part.at in ("edge", "side"):
             per = 2 if part.at == "side" else part.count
             return np.full(per * self.n_edges, part.size(0), dtype=np.int64)
-        base = {
-            "face": self.face_degree,
-            "corner": np.repeat(self.face_degree, self.face_degree),
-            "vertex": self.valence,
-            "vcorner": np.repeat(self.valence, self.valence),
-        }[part.at]
+        base = self.face_degree if part.at in ("face", "corner") else self.valence
+        if part.at in ("corner", "vcorner"):  # one per corner, the size of its face or vertex
+            base = np.repeat(base, base)
         return np.broadcast_to(np.asarray(part.size(base), dtype=np.int64), base.shape)
 
 
