@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.sparse import csr_array
 
 from facelsys.base.errors import TopologyError
 
@@ -143,6 +142,8 @@ class Topology:
         pair up exactly when no entry was merged as a duplicate, no edge is a loop and the
         matrix equals its transpose in pattern; the transpose, at the same position, holds
         the reverse corner of every entry."""
+        from scipy.sparse import csr_array  # lazy: start-up (0.1 s `check` does not need)
+
         if self.n_corners == 0 or self.n_corners % 2:
             return None
         # Ids in int32 where they fit: half the memory and bandwidth of every pass.
