@@ -20,8 +20,8 @@ import time
 from pathlib import Path
 
 from facelsys.base.memory import run_memory_policy
-from facelsys.compiler import compile_file
 from facelsys.core.validate import validate
+from facelsys.driver import compile_program
 from facelsys.runtime.interpreter import (
     DEFAULT_MAX_FACES,
     Interpreter,
@@ -94,7 +94,7 @@ def one_pass(path: Path) -> tuple[int, float, float]:
     seconds)."""
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
-    program = compile_file(path).program
+    program = compile_program(path).program
     interpreter = Interpreter(program)
     mesh = interpreter.start()
     t1 = time.perf_counter()

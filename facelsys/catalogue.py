@@ -1,12 +1,37 @@
-"""Human-readable listings of the registry: `facelsys ops` and the README's operator table are
-printed from here, so the documentation cannot drift from the code."""
+"""The default catalogue the compiler checks rule files against (the live operator and scheme
+registries, the seed shapes, the mesh formats), and human-readable listings of the registry:
+`facelsys ops` and the README's operator table are printed from here, so the documentation
+cannot drift from the code."""
 
 from __future__ import annotations
 
+from functools import cache
+from pathlib import Path
+
+from facelsys.base.errors import MeshFormatError
+from facelsys.core.seeds import SEEDS, check_seed_args
+from facelsys.core.validate import MeshValidityError
+from facelsys.io import FORMATS, load_mesh
+from facelsys.lang.catalogue import Catalogue, SeedFileError
 from facelsys.ops.registry import OPERATORS, OperatorSpec
 from facelsys.schemes import SCHEMES, SchemeSpec
 
 SHAPES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon"}
+
+
+@cache
+def default_catalogue() -> Catalogue:
+    """The operators, schemes and seeds of this installation. It holds the registries
+    themselves, not copies: an operator or scheme registered later is in it too."""
+    return Catalogue(OPERATORS, SCHEMES, SEEDS, check_seed_args, tuple(FORMATS), _seed_labels)
+
+
+def _seed_labels(path: Path) -> dict[str, int]:
+    """Faces per label of a seed mesh file (read and validated as a seed is)."""
+    try:
+        return load_mesh(path).label_counts()
+    except (MeshFormatError, MeshValidityError) as error:
+        raise SeedFileError(str(error)) from None
 
 
 def _linear(at7: int, at8: int) -> str:

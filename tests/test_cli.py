@@ -9,9 +9,12 @@ from pathlib import Path
 
 import pytest
 
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.core.seeds import SEEDS
 from facelsys.io import load_mesh
+
+CATALOGUE = default_catalogue()
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -291,9 +294,13 @@ def test_nested_operator_needs_no_brackets_and_operator_names_get_a_hint(tmp_pat
 
     ok = compile_source(
         "seed cube\nlabel A\nlabel Tip\npaint A\n"
-        "rule A -> extrude { top: stellate { sides: Tip } }\n"
+        "rule A -> extrude { top: stellate { sides: Tip } }\n",
+        catalogue=CATALOGUE,
     )
     assert ok.program.rules[0].alternatives[0].apply.outputs[0][1].operator == "stellate"
     with pytest.raises(CompileError) as caught:
-        compile_source("seed cube\nlabel A\npaint A\nrule A -> extrude { top: stellate }\n")
+        compile_source(
+            "seed cube\nlabel A\npaint A\nrule A -> extrude { top: stellate }\n",
+            catalogue=CATALOGUE,
+        )
     assert "is an operator: write stellate()" in caught.value.errors[0].hint

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_file, compile_source
 from facelsys.compiler.printer import expression_text
@@ -27,6 +28,8 @@ from facelsys.runtime.diagnose import (
 )
 from facelsys.runtime.interpreter import Interpreter
 
+CATALOGUE = default_catalogue()
+
 PITS = """seed cube
 label A
 rule A -> extrude(height: -0.6 * size, scale: 0.6) { top: A }
@@ -41,7 +44,7 @@ def write(tmp_path: Path, text: str, name: str = "pits.flsys") -> Path:
 
 
 def run_file(path: Path, generations: int = 1):
-    program = compile_file(path).program
+    program = compile_file(path, catalogue=CATALOGUE).program
     interpreter = Interpreter(program)
     mesh = interpreter.start(path.parent)
     mesh = interpreter.finish(interpreter.run(mesh, generations), generations)
@@ -138,7 +141,7 @@ rule B -> relabel { face: C }
 def test_an_extrude_already_clamped_is_not_told_to_clamp(tmp_path):
     # the crossing mesh of the unclamped program, worded against the clamped one
     _, mesh, report = run_file(write(tmp_path, PITS))
-    clamped = compile_file(write(tmp_path, CLAMPED, "clamped.flsys")).program
+    clamped = compile_file(write(tmp_path, CLAMPED, "clamped.flsys"), catalogue=CATALOGUE).program
     diagnosis = diagnose(clamped, mesh, report)
     assert "already has `clamp: true`" in diagnosis.suffix
     assert "`clamp: true` on that extrude" not in diagnosis.suffix
@@ -272,7 +275,9 @@ EXPRESSIONS = [
 
 
 def _height(text: str):
-    program = compile_source(f"seed cube\nlabel A\nrule A -> extrude(height: {text})\n").program
+    program = compile_source(
+        f"seed cube\nlabel A\nrule A -> extrude(height: {text})\n", catalogue=CATALOGUE
+    ).program
     return dict(program.rules[0].alternatives[0].apply.args)["height"]
 
 

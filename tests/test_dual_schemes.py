@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import compile_source
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import validate
@@ -21,6 +22,8 @@ from facelsys.runtime.predict.prediction import predict_once
 from facelsys.schemes import SCHEMES, Elements
 from facelsys.schemes.census import SWAPPED
 from facelsys.testing import operated_meshes
+
+CATALOGUE = default_catalogue()
 
 KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
 DUALIZABLE = [n for n, s in SCHEMES.items() if not s.dual_of and f"dual_{n}" in SCHEMES]
@@ -119,7 +122,7 @@ def test_vertex_layouts_say_where_each_vertex_was_made(mesh: PolyMesh) -> None:
 
 
 def _run(text: str) -> tuple[list[PolyMesh], object, object]:
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     seed = painted_seed(program, seed_mesh(program, None), program.random_seed)
     interpreter = Interpreter(program)
     meshes = [interpreter.start()]

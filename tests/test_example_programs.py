@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from facelsys.compiler import compile_file
 from facelsys.core.validate import validate
+from facelsys.driver import compile_program
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.predict import predict
 
@@ -18,7 +18,7 @@ EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.fls
 
 
 def _run(path: Path, seed: int | None = None):
-    program = compile_file(path).program
+    program = compile_program(path).program
     interpreter = Interpreter(program, seed)
     start = interpreter.start(path.parent)
     counts = []
@@ -66,7 +66,7 @@ def test_results_ignore_face_order() -> None:
     from facelsys.ops.recipe import LINEAGE
 
     path = EXAMPLES[0].parent / "rubble.flsys"
-    program = compile_file(path).program
+    program = compile_program(path).program
     interpreter = Interpreter(program)
     start = interpreter.start(path.parent)
     order = np.random.default_rng(3).permutation(start.n_faces)

@@ -19,9 +19,11 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from facelsys.base.errors import FacelsysError
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.compiler import CompileError, ast, compile_file, compile_source
-from facelsys.compiler.check import FoldError, fold
+from facelsys.compiler.check.expressions import CONSTANT, Expressions
+from facelsys.compiler.check.state import State
 from facelsys.compiler.diagnostics import FlsysValueError, Span
 from facelsys.core.seeds import make_seed
 from facelsys.core.validate import MeshValidityError
@@ -31,6 +33,8 @@ from facelsys.ops.recipe import lineage_of
 from facelsys.runtime.evaluate import ExpressionError, FaceContext, evaluate
 from facelsys.runtime.paint import LABEL_ARGS
 from facelsys.runtime.predict.counting import Predictor
+
+CATALOGUE = default_catalogue()
 
 # -- the case found ---------------------------------------------------------------------------
 
@@ -86,7 +90,7 @@ def test_constant_without_a_value_is_a_located_error(
     value: str, column: int, reason: str, hint: str | None
 ) -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source(f"seed cube\nparam h = {value}\n")
+        compile_source(f"seed cube\nparam h = {value}\n", catalogue=CATALOGUE)
     (error,) = caught.value.errors
     assert isinstance(error, FlsysValueError)
     assert (error.span.line, error.span.column) == (2, column)
@@ -106,7 +110,7 @@ def test_constant_without_a_value_is_a_located_error(
 )
 def test_constant_part_of_a_per_face_expression_is_a_located_error(line: str) -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source(f"seed cube\nlabel A\nlabel C(k)\n{line}\n")
+        compile_source(f"seed cube\nlabel A\nlabel C(k)\n{line}\n", catalogue=CATALOGUE)
     assert [(type(e), e.span.line) for e in caught.value.errors] == [(FlsysValueError, 4)]
 
 
@@ -121,7 +125,7 @@ def test_constant_part_of_a_per_face_expression_is_a_located_error(line: str) ->
 def test_huge_random_seed_or_start_is_a_located_error(line: str, column: int, message: str) -> None:
     # They ran into an OverflowError traceback (numpy's int64) at the run.
     with pytest.raises(CompileError) as caught:
-        compile_source(f"seed cube\nlabel A\nlabel C(k)\n{line}\n")
+        compile_source(f"seed cube\nlabel A\nlabel C(k)\n{line}\n", catalogue=CATALOGUE)
     (error,) = caught.value.errors
     assert (error.span.line, error.span.column) == (4, column)
     assert message in error.message
@@ -146,15 +150,21 @@ SPAN = Span("<test>", 1, 1, 1, 2)
 CUBE = make_seed("cube")
 
 
+def checker_value(e: ast.Expr, params: dict[str, float]) -> float | str | None:
+    """What the checker folds `e` to with these params, or the reason it has no value."""
+    state = State(CATALOGUE, None)
+    state.symbols.params.update(params)
+    typed = Expressions(state).type(e, CONSTANT)
+    if state.symbols.errors:
+        return state.symbols.errors[0].message.removeprefix("cannot compute this value: ")
+    assert typed is not None
+    return typed.value
+
+
 def three_ways(e_ast: ast.Expr, e_ir: ir.Expr, args: tuple[float, ...]):
     """(checker, run, prediction): a value or the reason it has none, for one face whose
     label arguments are `args` (the checker reads them as constants)."""
-    params = {f"a{k}": v for k, v in enumerate(args)}
-    outcomes = []
-    try:
-        outcomes.append(fold(e_ast, params))
-    except FoldError as error:
-        outcomes.append(str(error))
+    outcomes = [checker_value(e_ast, {f"a{k}": v for k, v in enumerate(args)})]
     ctx = FaceContext(
         CUBE, np.arange(1), lineage_of(CUBE)[:1], 1, 0, np.array([args], dtype=np.float64)
     )
@@ -162,7 +172,7 @@ def three_ways(e_ast: ast.Expr, e_ir: ir.Expr, args: tuple[float, ...]):
         outcomes.append(float(evaluate(e_ir, ctx)[0]))
     except ExpressionError as error:
         outcomes.append(error.reason)
-    predictor = Predictor(compile_source("seed cube\n").program)
+    predictor = Predictor(compile_source("seed cube\n", catalogue=CATALOGUE).program)
     try:
         outcomes.append(predictor.static(e_ir, {"args": args}))
     except ExpressionError as error:
@@ -181,8 +191,13 @@ def agree(outcomes: list) -> None:
 
 @given(op=st.sampled_from(["+", "-", "*", "/", "^", "<", "==", "and"]), a=VALUES, b=VALUES)
 def test_checker_run_and_prediction_agree_on_an_operation(op: str, a: float, b: float) -> None:
-    e_ast = ast.Binary(op, ast.Name("a0", SPAN), ast.Name("a1", SPAN), SPAN)
-    e_ir = ir.Binary(op, ir.LabelArg(0, "a0"), ir.LabelArg(1, "a1"))
+    sides_ast = [ast.Name(f"a{k}", SPAN) for k in range(2)]
+    sides_ir: list[ir.Expr] = [ir.LabelArg(k, f"a{k}") for k in range(2)]
+    if op == "and":  # its operands are truth values: a0 != 0 and a1 != 0
+        sides_ast = [ast.Binary("!=", side, ast.Number(0.0, SPAN), SPAN) for side in sides_ast]
+        sides_ir = [ir.Binary("!=", side, ir.Const(0.0)) for side in sides_ir]
+    e_ast = ast.Binary(op, *sides_ast, SPAN)
+    e_ir = ir.Binary(op, *sides_ir)
     agree(three_ways(e_ast, e_ir, (a, b)))
 
 
@@ -260,7 +275,7 @@ def test_prediction_reads_a_role_face_own_degree(tmp_path: Path) -> None:
     from facelsys.runtime.paint import painted_seed, seed_mesh
     from facelsys.runtime.predict import predict
 
-    program = compile_file(path).program
+    program = compile_file(path, catalogue=CATALOGUE).program
     prediction = predict(program, painted_seed(program, seed_mesh(program)))
     assert prediction.exact
     assert prediction.rows[-1].faces == generate(path).n_faces == 41
@@ -357,7 +372,7 @@ def test_what_check_accepts_runs_or_stops_with_a_located_error(
     path = tmp_path / "risky.flsys"
     path.write_text(text)
     try:
-        compile_file(path)
+        compile_file(path, catalogue=CATALOGUE)
     except CompileError as error:
         assert all(e.span is not None and e.span.line >= 1 for e in error.errors)
         return

@@ -33,21 +33,9 @@ FRONT_END = "front end"  # every other module: cli, watch, viewer, render, fuzz,
 
 # The redesign's remaining work (issue 16), each entry removed as it is fixed: the tests below
 # fail on any violation not listed here and on any listed one that no longer occurs.
-PENDING_UPWARD = {
-    "facelsys.compiler.check -> facelsys.core.labels",
-    "facelsys.compiler.check -> facelsys.core.seeds",
-    "facelsys.compiler.check -> facelsys.core.validate",
-    "facelsys.compiler.check -> facelsys.io",
-    "facelsys.compiler.check -> facelsys.ops",
-    "facelsys.compiler.check -> facelsys.ops.registry",
-    "facelsys.compiler.check -> facelsys.schemes.specs",
-    "facelsys.compiler.check -> facelsys.runtime.evaluate",
-    "facelsys.compiler.lower -> facelsys.runtime.evaluate",
-}
+PENDING_UPWARD: set[str] = set()
 PENDING_CYCLES: set[tuple[str, ...]] = set()
-PENDING_UNMARKED = {
-    "facelsys.compiler.check: from facelsys.runtime import evaluate",
-}
+PENDING_UNMARKED: set[str] = set()
 
 
 def _layer(module: str) -> str:

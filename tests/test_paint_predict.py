@@ -5,12 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import compile_source
 from facelsys.ops import apply_operator
 from facelsys.ops.recipe import lineage_of
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
+
+CATALOGUE = default_catalogue()
 
 HEADER = """
 seed cube
@@ -22,7 +25,7 @@ label Side
 
 
 def _painted(text: str):
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     return program, painted_seed(program, seed_mesh(program))
 
 
@@ -40,7 +43,8 @@ def test_paint_lines_override_in_order() -> None:
 def test_evaluate_queries_and_functions() -> None:
     program = compile_source(
         HEADER + "paint Body\nrule Body when max(abs(normal.x), 0.5) > 0.9 and degree == 4 "
-        "and not (area < 0.5) and sqrt(size) == 1 -> keep\n"
+        "and not (area < 0.5) and sqrt(size) == 1 -> keep\n",
+        catalogue=CATALOGUE,
     ).program
     mesh = painted_seed(program, seed_mesh(program))
     ctx = FaceContext(mesh, np.arange(6), lineage_of(mesh))
@@ -49,7 +53,9 @@ def test_evaluate_queries_and_functions() -> None:
 
 
 def test_rand_is_per_face_and_reproducible() -> None:
-    program = compile_source(HEADER + "paint Body\nrule Body when rand() < 0.5 -> keep\n").program
+    program = compile_source(
+        HEADER + "paint Body\nrule Body when rand() < 0.5 -> keep\n", catalogue=CATALOGUE
+    ).program
     mesh = painted_seed(program, seed_mesh(program))
     ctx = FaceContext(mesh, np.arange(6), lineage_of(mesh), seed=3)
     first = evaluate(program.rules[0].guard.left, ctx)

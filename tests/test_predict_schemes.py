@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import compile_source
 from facelsys.core.mesh import PolyMesh
 from facelsys.lang import ir
@@ -19,6 +20,8 @@ from facelsys.runtime.predict import SIMULATE_FACES, check_budget, predict
 from facelsys.runtime.predict.prediction import predict_once
 from facelsys.schemes import SCHEMES
 from facelsys.testing import operated_meshes
+
+CATALOGUE = default_catalogue()
 
 SELECTIVE = [n for n, s in SCHEMES.items() if any(p.name == "degree" for p in s.params)]
 
@@ -57,7 +60,7 @@ def test_census_says_what_every_kernel_makes(mesh: PolyMesh, degree: int) -> Non
 
 
 def _program(text: str):
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     return program, painted_seed(program, seed_mesh(program, None), program.random_seed)
 
 

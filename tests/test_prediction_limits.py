@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from facelsys.base.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS, MAX_TIMES
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_source
 from facelsys.compiler.diagnostics import FlsysValueError
@@ -21,12 +22,14 @@ from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.predict import budget_error, check_budget, predict
 from facelsys.runtime.predict.counting import Predictor
 
+CATALOGUE = default_catalogue()
+
 HEAD = "seed cube\nlabel A\nlabel B\n"
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _program(text: str):
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     interpreter = Interpreter(program)
     return program, interpreter, interpreter.start()
 
@@ -162,11 +165,14 @@ def test_too_many_scheme_steps_are_refused_before_counting(predictors, capsys) -
 )
 def test_the_checker_caps_generations_and_times(line: str, message: str) -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source(f"{HEAD}{line}\n")
+        compile_source(f"{HEAD}{line}\n", catalogue=CATALOGUE)
     [error] = caught.value.errors
     assert isinstance(error, FlsysValueError) and error.message.startswith(message)
     assert error.span is not None and error.span.line == 4
-    compile_source(f"{HEAD}generations {MAX_GENERATIONS}\neach {{ dual times {MAX_TIMES} }}\n")
+    compile_source(
+        f"{HEAD}generations {MAX_GENERATIONS}\neach {{ dual times {MAX_TIMES} }}\n",
+        catalogue=CATALOGUE,
+    )
 
 
 def test_generations_past_the_limit_are_refused_by_the_api(tmp_path: Path) -> None:

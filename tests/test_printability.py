@@ -17,11 +17,11 @@ from reference_intersections import reference_pairs
 
 from facelsys.base.errors import FacelsysError
 from facelsys.cli import main
-from facelsys.compiler import compile_file
 from facelsys.core.intersect import default_tolerance, self_intersections
 from facelsys.core.printability import printability
 from facelsys.core.triangulate import triangulate
 from facelsys.core.validate import validate
+from facelsys.driver import compile_program
 from facelsys.io import save_mesh
 from facelsys.runtime.interpreter import Interpreter
 
@@ -160,7 +160,7 @@ def clamped_programs(draw) -> str:
 def test_random_clamped_programs_stay_valid_and_embedded(tmp_path_factory, text, generations):
     path = tmp_path_factory.mktemp("programs") / "random.flsys"
     path.write_text(text)
-    program = compile_file(path).program
+    program = compile_program(path).program
     interpreter = Interpreter(program)
     try:
         mesh = interpreter.run(interpreter.start(path.parent), generations)

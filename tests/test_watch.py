@@ -32,6 +32,7 @@ from watching import (
     watching,
 )
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import compile_file
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.viewer.paint_lines import (
@@ -41,6 +42,8 @@ from facelsys.viewer.paint_lines import (
     with_painted_faces,
 )
 from facelsys.watch.session import Session, make_server
+
+CATALOGUE = default_catalogue()
 
 
 @pytest.fixture(autouse=True)
@@ -166,7 +169,7 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
 
     text = program.read_text()
     assert text.startswith(PROGRAM) and "on seed cube (6 faces)" in text
-    compiled = compile_file(program)
+    compiled = compile_file(program, catalogue=CATALOGUE)
     seed = painted_seed(compiled.program, seed_mesh(compiled.program, program.parent))
     names = np.asarray(seed.labels.names)[seed.face_label]
     painted = painted_faces(text)
@@ -289,7 +292,7 @@ def test_painted_block_lines_compile_and_paint() -> None:
     text = with_painted_faces(text, [5], "B", "cube (6 faces)")
     from facelsys.compiler import compile_source
 
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     seed = painted_seed(program, seed_mesh(program))
     assert seed.face_label.tolist() == [1, 0, 1, 0, 1, 1]
 

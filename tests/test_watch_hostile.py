@@ -33,7 +33,7 @@ from watching import (
     watching,
 )
 
-from facelsys.compiler import compile_file
+from facelsys.driver import compile_program
 from facelsys.viewer.paint_lines import BEGIN, END, painted_faces, with_painted_faces
 from facelsys.watch.server import TOKEN_HEADER, Limits
 from facelsys.watch.session import Session
@@ -453,7 +453,7 @@ AFTER = "# after the block\u2028\x85\x1c still this line\n\f\n# the last line, n
 
 
 def _rules(program: Path) -> int:
-    return len(compile_file(program).program.rules)
+    return len(compile_program(program).program.rules)
 
 
 def test_a_paint_keeps_every_byte_outside_the_block(watched: tuple[Path, Client]) -> None:

@@ -1,12 +1,17 @@
-"""The `.flsys` compiler: source text -> parse tree -> typed AST -> checked -> operation IR.
+"""The `.flsys` compiler: source text -> typed AST -> checked -> operation IR.
 
 Passes, one module each: `parse` (grammar `grammar/flsys.lark`, Lark LALR) -> `ast`;
 `imports` (files and their imports); `check` (names, types, folded constants, warnings);
 `lower` (-> `ir`); `printer` (IR -> canonical source). `compile_file` runs them all.
+
+The compiler knows operators, schemes and seeds only through the `Catalogue` it is given
+(`facelsys.lang.catalogue`); the front ends give it the default one through the driver
+(`facelsys.driver.compile_program`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,6 +20,7 @@ from facelsys.compiler.diagnostics import CompileError, FlsysWarning
 from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
 from facelsys.lang import ir
+from facelsys.lang.catalogue import Catalogue
 
 
 @dataclass(frozen=True)
@@ -28,22 +34,18 @@ class Compiled:
 
 def compile_file(
     path: str | Path,
-    defines: dict[str, float] | None = None,
+    defines: Mapping[str, float] | None = None,
+    *,
+    catalogue: Catalogue,
     text: str | None = None,
     read_seed_mesh: bool = True,
 ) -> Compiled:
-    """Compile a rule file (or `text` under the name `path`); raise `CompileError` with every
-    error found. With `read_seed_mesh` a `seed mesh` file is read too (it is checked, and its
-    labels matched with the rules). The parser refuses nesting deeper than
-    `facelsys.base.limits` allows, so no pass recurses deeper than that."""
-    return _compile(Path(path), defines, text, read_seed_mesh)
-
-
-def _compile(
-    path: Path, defines: dict[str, float] | None, text: str | None, read_seed_mesh: bool
-) -> Compiled:
-    modules, sources = load_modules(path, text)
-    symbols = Checker(defines, read_seed_mesh).check(modules)
+    """Compile a rule file (or `text` under the name `path`) against `catalogue`; raise
+    `CompileError` with every error found. With `read_seed_mesh` a `seed mesh` file is read
+    too (it is checked, and its labels matched with the rules). The parser refuses nesting
+    deeper than `facelsys.base.limits` allows, so no pass recurses deeper than that."""
+    modules, sources = load_modules(Path(path), text)
+    symbols = Checker(catalogue, defines, read_seed_mesh).check(modules)
     if symbols.errors:
         errors = sorted(
             symbols.errors,
@@ -54,10 +56,12 @@ def _compile(
     return Compiled(program, tuple(symbols.warnings), sources)
 
 
-def compile_source(text: str, defines: dict[str, float] | None = None) -> Compiled:
+def compile_source(
+    text: str, defines: Mapping[str, float] | None = None, *, catalogue: Catalogue
+) -> Compiled:
     """Compile program text on its own (imports resolve relative to the current folder; a
     `seed mesh` file is not read: the text has no folder of its own to find it in)."""
-    return compile_file("<string>", defines, text, read_seed_mesh=False)
+    return compile_file("<string>", defines, catalogue=catalogue, text=text, read_seed_mesh=False)
 
 
 __all__ = ["CompileError", "Compiled", "compile_file", "compile_source"]

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import Compiled, compile_file
 
 
 def compile_program(path: str | Path, params: dict[str, float] | None = None) -> Compiled:
     """The rule file compiled (its `param` values from `params`), or a CompileError with every
     error located: the one place the front ends call the compiler."""
-    return compile_file(path, params)
+    return compile_file(path, params, catalogue=default_catalogue())

@@ -13,7 +13,10 @@ from pathlib import Path
 
 import pytest
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import CompileError, compile_source
+
+CATALOGUE = default_catalogue()
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -21,7 +24,7 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 def errors_of(text: str, defines: dict[str, float] | None = None) -> list[tuple[int, int, str]]:
     """(line, column, message) of every error, in source order."""
     with pytest.raises(CompileError) as caught:
-        compile_source(text, defines)
+        compile_source(text, defines, catalogue=CATALOGUE)
     return [(e.span.line, e.span.column, e.message) for e in caught.value.errors]
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import CompileError, ast, compile_file, compile_source
 from facelsys.compiler.check import Checker
 from facelsys.compiler.diagnostics import (
@@ -21,6 +22,8 @@ from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
 from facelsys.compiler.parse import parse
 from facelsys.lang import ir
+
+CATALOGUE = default_catalogue()
 
 EXAMPLE = (
     "seed prism(6)\n"
@@ -133,7 +136,7 @@ def test_imports_load_each_file_once_before_its_importer(tmp_path: Path) -> None
     names = [Path(m.file).name for m in modules]
     assert names == ["base.flsys", "left.flsys", "right.flsys", "main.flsys"]
     assert set(sources) == {m.file for m in modules}
-    program = compile_file(main).program
+    program = compile_file(main, catalogue=CATALOGUE).program
     assert [label.name for label in program.labels] == ["Base", "Left", "Right", "Main"]
 
 
@@ -142,7 +145,7 @@ def test_imports_load_each_file_once_before_its_importer(tmp_path: Path) -> None
 
 def test_checker_resolves_symbols() -> None:
     module = parse(EXAMPLE, "x.flsys")
-    symbols = Checker({"h": 0.25}).check([module])
+    symbols = Checker(CATALOGUE, {"h": 0.25}).check([module])
     assert symbols.errors == []
     assert symbols.params == {"h": 0.25}
     assert symbols.param_ranges == {"h": (0.0, 1.0)}
@@ -153,7 +156,7 @@ def test_checker_resolves_symbols() -> None:
 
 
 def warnings_of(text: str) -> list[FlsysWarning]:
-    return list(compile_source(text).warnings)
+    return list(compile_source(text, catalogue=CATALOGUE).warnings)
 
 
 def test_warning_label_never_painted_or_produced() -> None:
@@ -257,7 +260,7 @@ def test_warning_seed_mesh_labels_and_rules_do_not_meet(tmp_path: Path, capsys) 
     path = tmp_path / "p.flsys"
     text = 'seed mesh "plots.obj"\nlabel Plot\nlabel Roof\nrule Plot -> extrude { top: Roof }\n'
     path.write_text(text)
-    warnings = list(compile_file(path).warnings)
+    warnings = list(compile_file(path, catalogue=CATALOGUE).warnings)
     [mismatch] = [w for w in warnings if w.message.startswith("seed mesh")]
     assert mismatch.message == (
         "seed mesh plots.obj: its faces carry Ground, Lawn (no rule), none carries Plot, and "
@@ -286,13 +289,21 @@ def test_rules_only_unreachable_rules_make_a_label_still_warn(tmp_path: Path) ->
         'seed mesh "plain.stl"\nlabel Body\nlabel RimA\n'
         "rule Body -> extrude { sides: RimA }\nrule RimA -> inset { top: Body }\n"
     )
-    [warning] = [w for w in compile_file(path).warnings if w.message.startswith("seed mesh")]
+    [warning] = [
+        w
+        for w in compile_file(path, catalogue=CATALOGUE).warnings
+        if w.message.startswith("seed mesh")
+    ]
     assert "none carries Body, RimA" in warning.message
     assert warning.hint == (
         "the file names no labels (STL has none): paint the faces, e.g. paint Body"
     )
     path.write_text(path.read_text() + "paint Body\n")  # reachable now: no warning
-    assert not [w for w in compile_file(path).warnings if w.message.startswith("seed mesh")]
+    assert not [
+        w
+        for w in compile_file(path, catalogue=CATALOGUE).warnings
+        if w.message.startswith("seed mesh")
+    ]
 
 
 @pytest.mark.parametrize(
@@ -309,20 +320,26 @@ def test_no_seed_mesh_warning_when_the_rules_find_faces(tmp_path: Path, lines: s
     path.write_text(
         f'seed mesh "plots.obj"\nlabel Plot\nlabel Lawn\nlabel Ground\nlabel Roof\n{lines}\n'
     )
-    assert not [w for w in compile_file(path).warnings if w.message.startswith("seed mesh")]
+    assert not [
+        w
+        for w in compile_file(path, catalogue=CATALOGUE).warnings
+        if w.message.startswith("seed mesh")
+    ]
 
 
 def test_label_not_in_the_seed_mesh_is_never_painted(tmp_path: Path) -> None:
     painted_cube_obj(tmp_path, ["Lawn"])
     path = tmp_path / "p.flsys"
     path.write_text('seed mesh "plots.obj"\nlabel Lawn\nlabel Ghost\nrule Lawn -> keep\n')
-    [warning] = compile_file(path).warnings
+    [warning] = compile_file(path, catalogue=CATALOGUE).warnings
     assert warning.message == "label 'Ghost' is never painted or produced"
     assert warning.span.line == 3
 
 
 def test_compiling_text_does_not_read_the_seed_mesh() -> None:
-    compiled = compile_source('seed mesh "no/such/file.obj"\nlabel A\nrule A -> keep\n')
+    compiled = compile_source(
+        'seed mesh "no/such/file.obj"\nlabel A\nrule A -> keep\n', catalogue=CATALOGUE
+    )
     assert compiled.program.seed.path == "no/such/file.obj"
 
 
@@ -364,16 +381,16 @@ PARAM_H = "seed cube\nlabel A\nparam h = 2\nrule A -> extrude(height: h * size)\
 
 
 def test_lower_folds_params() -> None:
-    program = compile_source(PARAM_H).program
+    program = compile_source(PARAM_H, catalogue=CATALOGUE).program
     assert first_arg(program) == ir.Binary("*", ir.Const(2.0), ir.Query("size"))
     assert program.params == (ir.Param("h", 2.0, None, None),)
 
 
 def test_lower_define_override_changes_the_ir() -> None:
-    program = compile_source(PARAM_H, defines={"h": 3}).program
+    program = compile_source(PARAM_H, defines={"h": 3}, catalogue=CATALOGUE).program
     assert first_arg(program) == ir.Binary("*", ir.Const(3.0), ir.Query("size"))
     assert program.params == (ir.Param("h", 3.0, None, None),)
-    assert program != compile_source(PARAM_H).program
+    assert program != compile_source(PARAM_H, catalogue=CATALOGUE).program
 
 
 def test_lower_rule_formals_shadow_params() -> None:
@@ -382,7 +399,7 @@ def test_lower_rule_formals_shadow_params() -> None:
         "rule A(k) when k < 3 -> extrude(height: k * size) { top: A(k + 1) }\n"
         "rule A(j) -> extrude(height: k * size)\n"
     )
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     shadowed = program.rules[0]
     assert shadowed.guard == ir.Binary("<", ir.LabelArg(0, "k"), ir.Const(3.0))
     assert first_arg(program) == ir.Binary("*", ir.LabelArg(0, "k"), ir.Query("size"))
@@ -396,11 +413,13 @@ def test_one_face_rule_pass_a_generation_where_rules_places_it() -> None:
     """`rules` in an `at N` block places generation N's face rules (it does not add a second
     pass); elsewhere `each` places them, or they run first."""
     base = "seed cube\nlabel A\npaint A\nrule A -> extrude { top: A }\n"
-    placed = compile_source(base + "each { smooth rules }\nat 2 { dual rules simplest }\n")
+    placed = compile_source(
+        base + "each { smooth rules }\nat 2 { dual rules simplest }\n", catalogue=CATALOGUE
+    )
     program = placed.program
     names = [[getattr(s, "name", "rules") for s in program.steps_of(g)] for g in (1, 2)]
     assert names == [["smooth", "rules"], ["smooth", "dual", "rules", "simplest"]]
-    first = compile_source(base + "at 1 { rules }\n").program
+    first = compile_source(base + "at 1 { rules }\n", catalogue=CATALOGUE).program
     assert [type(s).__name__ for s in first.steps_of(1)] == ["RulesPass"]
     assert [type(s).__name__ for s in first.steps_of(2)] == ["RulesPass"]
 
@@ -416,7 +435,7 @@ def test_lower_resolves_names_and_queries() -> None:
         "at 3 { smooth }\nat 1 { rules }\neach { catmull_clark }\nat 3 { dual }\n"
         "finally { sqrt3(smooth: true) times 2 }\n"
     )
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     assert program.paints == (
         ir.Paint(ir.LabelOut(1, (ir.Query("face"),)),
                  ir.Binary("<", ir.Rand(1), ir.Const(0.5))),
@@ -459,14 +478,14 @@ def test_lower_resolves_names_and_queries() -> None:
 
 def test_lower_marks_folded_truth_values() -> None:
     text = "seed cube\nlabel A\nparam h = 1\nrule A when h > 0 and not false -> keep\n"
-    assert compile_source(text).program.rules[0].guard == ir.Const(1.0, True)
+    assert compile_source(text, catalogue=CATALOGUE).program.rules[0].guard == ir.Const(1.0, True)
 
 
 def test_lowering_runs_on_checked_symbols() -> None:
     module = parse(PARAM_H, "x.flsys")
-    symbols = Checker().check([module])
+    symbols = Checker(CATALOGUE).check([module])
     program = Lowering(symbols).program([module])
-    assert program == compile_source(PARAM_H).program
+    assert program == compile_source(PARAM_H, catalogue=CATALOGUE).program
 
 
 # -- diagnostics --------------------------------------------------------------------------
@@ -479,7 +498,7 @@ def test_did_you_mean() -> None:
 
 def test_diagnostic_json_shape() -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source("seed cube\nlabel A\nrule A -> extrud\n")
+        compile_source("seed cube\nlabel A\nrule A -> extrud\n", catalogue=CATALOGUE)
     assert to_dict(caught.value.errors[0]) == {
         "severity": "error",
         "type": "FlsysNameError",

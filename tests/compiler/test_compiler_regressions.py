@@ -7,16 +7,19 @@ from pathlib import Path
 
 import pytest
 
+from facelsys.catalogue import default_catalogue
 from facelsys.compiler import CompileError, compile_file, compile_source
 from facelsys.compiler.diagnostics import FlsysImportError, FlsysValueError
 from facelsys.compiler.printer import to_source
+
+CATALOGUE = default_catalogue()
 
 
 def value_error_at(text: str, line: int, column: int) -> None:
     """A FlsysValueError on `line` (`column` says where the culprit starts; a fix may point
     at the whole expression instead, so only the line is asserted)."""
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     assert any(
         isinstance(e, FlsysValueError) and e.span.line == line and e.span.column <= column
         for e in caught.value.errors
@@ -90,7 +93,7 @@ def test_huge_whole_number_is_a_diagnostic(text: str, line: int, column: int) ->
 )
 def test_long_expression_compiles_or_is_a_diagnostic(value: str) -> None:
     try:
-        compiled = compile_source(f"seed cube\nparam h = {value}\n")
+        compiled = compile_source(f"seed cube\nparam h = {value}\n", catalogue=CATALOGUE)
     except CompileError:
         return
     assert compiled.program.params[0].value in (3000.0, 1.0)
@@ -101,13 +104,13 @@ def test_long_expression_compiles_or_is_a_diagnostic(value: str) -> None:
 
 def test_formal_shadowing_a_param_is_not_range_checked_as_the_param() -> None:
     text = "seed cube\nlabel A(k)\npaint A(1)\nparam k = 0\nrule A(k) -> extrude(scale: k)\n"
-    compile_source(text)
+    compile_source(text, catalogue=CATALOGUE)
 
 
 def test_formal_shadowing_a_param_is_not_a_constant() -> None:
     text = "seed cube\nlabel A(k)\npaint A(1)\nparam k = 3\nrule A(k) -> extrude(segments: k)\n"
     with pytest.raises(CompileError):
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
 
 
 # -- non-finite numbers -------------------------------------------------------------------
@@ -117,15 +120,17 @@ def test_formal_shadowing_a_param_is_not_a_constant() -> None:
 def test_non_finite_param_is_rejected_or_round_trips(value: str) -> None:
     text = f"seed cube\nparam h = {value}\nlabel A\nrule A -> extrude(height: h * size)\n"
     try:
-        program = compile_source(text).program
+        program = compile_source(text, catalogue=CATALOGUE).program
     except CompileError:
         return  # rejected: fine
-    assert compile_source(to_source(program)).program == program
+    assert compile_source(to_source(program), catalogue=CATALOGUE).program == program
 
 
 def test_nan_define_is_outside_every_range() -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source("seed cube\nparam h = 1 in 0 .. 2\n", defines={"h": float("nan")})
+        compile_source(
+            "seed cube\nparam h = 1 in 0 .. 2\n", defines={"h": float("nan")}, catalogue=CATALOGUE
+        )
     assert isinstance(caught.value.errors[0], FlsysValueError)
 
 
@@ -154,8 +159,10 @@ def test_nan_define_is_outside_every_range() -> None:
     ],
 )
 def test_rand_draws_survive_the_printer(steps: str) -> None:
-    program = compile_source(f"seed cube\nlabel A(k)\npaint A(0)\n{steps}").program
-    assert compile_source(to_source(program)).program == program
+    program = compile_source(
+        f"seed cube\nlabel A(k)\npaint A(0)\n{steps}", catalogue=CATALOGUE
+    ).program
+    assert compile_source(to_source(program), catalogue=CATALOGUE).program == program
 
 
 # -- lines ----------------------------------------------------------------------------------
@@ -168,21 +175,23 @@ def test_syntax_error_line_after_an_odd_line_break(odd: str) -> None:
     text = f"seed cube{where}\nlabel A\nrule A -> extrude(height 1)\n"
     expected_line = text[: text.index("rule")].count("\n") + 1
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     assert [(e.span.line, e.span.column) for e in caught.value.errors] == [(expected_line, 26)]
 
 
 def test_rendered_source_line_after_a_form_feed() -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source("seed cube\f\nlabel A\nrule B -> keep\n")
+        compile_source("seed cube\f\nlabel A\nrule B -> keep\n", catalogue=CATALOGUE)
     assert "<string>:3:6: error: unknown label 'B'\n    rule B -> keep\n" in str(caught.value)
 
 
 def test_recovery_does_not_split_a_statement_at_a_continuation_line() -> None:
     text = "seed cube\nlabel A\nrule A -> extrude { sides: [A] start\nrandom }\nlabel B C\n"
-    compile_source(text.replace("label B C", "label B"))  # valid without the real error
+    compile_source(
+        text.replace("label B C", "label B"), catalogue=CATALOGUE
+    )  # valid without the real error
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     assert [(e.span.line, e.span.column) for e in caught.value.errors] == [(5, 9)]
 
 
@@ -191,7 +200,9 @@ def test_recovery_does_not_split_a_statement_at_a_continuation_line() -> None:
 
 @pytest.mark.parametrize("comment", ["#c0ffee", "#add more later", "#1 the first label"])
 def test_comment_on_the_line_after_a_label_is_a_comment(comment: str) -> None:
-    program = compile_source(f"seed cube\nlabel A\n{comment}\nrule A -> keep\n").program
+    program = compile_source(
+        f"seed cube\nlabel A\n{comment}\nrule A -> keep\n", catalogue=CATALOGUE
+    ).program
     assert program.labels[0].color is None
 
 
@@ -207,7 +218,7 @@ def test_file_that_is_not_utf8_is_an_import_error(tmp_path: Path, imported: bool
         path = tmp_path / "main.flsys"
         path.write_text('import "latin.flsys"\nseed cube\n')
     with pytest.raises(CompileError) as caught:
-        compile_file(path)
+        compile_file(path, catalogue=CATALOGUE)
     assert isinstance(caught.value.errors[0], FlsysImportError)
 
 
@@ -217,19 +228,19 @@ def test_file_that_is_not_utf8_is_an_import_error(tmp_path: Path, imported: bool
 @pytest.mark.parametrize("seed", ["prism(2)", "pyramid(4, -1)", "torus(3.5, 2, 7)"])
 def test_invalid_seed_arguments_are_diagnostics(seed: str) -> None:
     with pytest.raises(CompileError):
-        compile_source(f"seed {seed}\n")
+        compile_source(f"seed {seed}\n", catalogue=CATALOGUE)
 
 
 def test_define_reaches_params_derived_from_it() -> None:
     text = "seed cube\nparam a = 1\nparam b = a * 2\n"
-    params = compile_source(text, defines={"a": 3}).program.params
+    params = compile_source(text, defines={"a": 3}, catalogue=CATALOGUE).program.params
     assert [(p.name, p.value) for p in params] == [("a", 3.0), ("b", 6.0)]
 
 
 def test_syntax_hint_names_the_unclosed_bracket() -> None:
     text = "seed cube\nlabel A\nrule A -> extrude(height: 0.5 * (size + 1) { top: A }\n"
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     [error] = caught.value.errors
     assert (error.span.line, error.span.column) == (3, 44)
     assert error.hint.startswith("unclosed '(' at 3:18; expected ')'")

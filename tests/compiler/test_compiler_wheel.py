@@ -37,10 +37,12 @@ SNIPPET = textwrap.dedent(
     import json, sys
     from importlib import resources
     import facelsys
+    from facelsys.catalogue import default_catalogue
     from facelsys.compiler import compile_source
     from facelsys.compiler.parse import grammar_text
     program = compile_source(
-        "seed cube\\nlabel A\\nrule A -> extrude(height: 0.5 * size) { top: A }\\n"
+        "seed cube\\nlabel A\\nrule A -> extrude(height: 0.5 * size) { top: A }\\n",
+        catalogue=default_catalogue(),
     ).program
     print(json.dumps({
         "facelsys": facelsys.__file__,
@@ -104,8 +106,11 @@ ORIGINS_SNIPPET = textwrap.dedent(
     """
     import json, sys
     import facelsys, lark, manifold3d, numpy, scipy, trimesh
+    from facelsys.catalogue import default_catalogue
     from facelsys.compiler import compile_source
-    compile_source("seed cube\\nlabel A\\nrule A -> extrude { top: A }\\n")
+    compile_source(
+        "seed cube\\nlabel A\\nrule A -> extrude { top: A }\\n", catalogue=default_catalogue()
+    )
     files = sorted({
         getattr(m, "__file__", None) or "" for m in list(sys.modules.values())
     } - {""})

@@ -19,9 +19,12 @@ from pathlib import Path
 
 import pytest
 
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_file, compile_source, diagnostics
 from facelsys.compiler.diagnostics import FlsysError, render
+
+CATALOGUE = default_catalogue()
 
 CORPUS = Path(__file__).parent / "corpus"
 CASES = sorted(CORPUS.glob("*.flsys"))
@@ -102,7 +105,7 @@ def test_the_corpus_is_large_and_covers_every_error_class() -> None:
 def test_malformed_program_reports_located_error(path: Path) -> None:
     expected = read_expectation(path)
     with pytest.raises(CompileError) as caught:
-        compile_file(path)
+        compile_file(path, catalogue=CATALOGUE)
     error = caught.value
     assert error.errors, "a CompileError must carry at least one error"
     found = matching_error(error.errors, expected)
@@ -161,7 +164,7 @@ def test_define_outside_the_param_range(tmp_path: Path) -> None:
     path = tmp_path / "ranged.flsys"
     path.write_text(RANGED)
     with pytest.raises(CompileError) as caught:
-        compile_file(path, defines={"h": 3})
+        compile_file(path, defines={"h": 3}, catalogue=CATALOGUE)
     [error] = caught.value.errors
     assert type(error) is diagnostics.FlsysValueError
     # Located at the param's declaration, whose range it breaks.
@@ -174,7 +177,7 @@ def test_define_outside_the_param_range(tmp_path: Path) -> None:
     assert f"{path}:2:1: error: -D h=3 is outside the param's range 0..2" in str(caught.value)
     # Inside the range, and at its bounds, the override is taken.
     for value in (0.0, 1.5, 2.0):
-        params = compile_file(path, defines={"h": value}).program.params
+        params = compile_file(path, defines={"h": value}, catalogue=CATALOGUE).program.params
         assert [(p.name, p.value) for p in params] == [("h", value)]
 
 
@@ -182,13 +185,13 @@ def test_define_of_an_unknown_param_suggests_the_nearest(tmp_path: Path) -> None
     path = tmp_path / "ranged.flsys"
     path.write_text(RANGED)
     with pytest.raises(CompileError) as caught:
-        compile_file(path, defines={"hh": 1})
+        compile_file(path, defines={"hh": 1}, catalogue=CATALOGUE)
     [error] = caught.value.errors
     assert type(error) is diagnostics.FlsysNameError
     assert error.message == "-D hh: the program has no param 'hh'"
     assert error.hint == "did you mean 'h'?"
     with pytest.raises(CompileError) as caught:
-        compile_file(path, defines={"width": 1})
+        compile_file(path, defines={"width": 1}, catalogue=CATALOGUE)
     assert caught.value.errors[0].hint == "its params: h"
     assert "<command line>" in str(caught.value) and "    " not in str(caught.value)
 
@@ -209,7 +212,7 @@ def test_cli_define_out_of_range_exits_2(tmp_path: Path, capsys) -> None:
 @pytest.mark.parametrize("text", ["", "\n\n", "   \t\n", "# nothing but a comment\n"])
 def test_empty_program_has_no_seed(text: str) -> None:
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     [error] = caught.value.errors
     assert type(error) is diagnostics.FlsysNameError
     assert error.span is not None and (error.span.line, error.span.column) == (1, 1)
@@ -230,7 +233,7 @@ def test_every_semantic_error_of_a_file_is_reported_in_source_order() -> None:
         "generations 2.5\n"
     )
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     found = [(type(e).__name__, e.span.line, e.span.column) for e in caught.value.errors]
     assert found == [
         ("FlsysNameError", 3, 6),
@@ -254,7 +257,7 @@ def test_every_broken_statement_reports_one_syntax_error() -> None:
         "label B C\n"
     )
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     found = [(type(e).__name__, e.span.line, e.span.column) for e in caught.value.errors]
     assert found == [
         ("FlsysSyntaxError", 3, 26),
@@ -266,7 +269,7 @@ def test_every_broken_statement_reports_one_syntax_error() -> None:
 def test_syntax_errors_are_capped_at_ten() -> None:
     text = "seed cube\n" + "label A B\n" * 15
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     assert len(caught.value.errors) == 10
     assert [e.span.line for e in caught.value.errors] == list(range(2, 12))
 
@@ -275,7 +278,7 @@ def test_syntax_errors_hide_semantic_ones() -> None:
     """A file that does not parse is not checked: only its syntax errors are reported."""
     text = "seed cube\nrule Nope -> extrud\nlabel A B\n"
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     assert [type(e).__name__ for e in caught.value.errors] == ["FlsysSyntaxError"]
 
 
@@ -285,7 +288,7 @@ def test_syntax_errors_in_two_imported_files_are_both_reported(tmp_path: Path) -
     main_file = tmp_path / "main.flsys"
     main_file.write_text('import "one.flsys"\nimport "two.flsys"\nseed cube\n')
     with pytest.raises(CompileError) as caught:
-        compile_file(main_file)
+        compile_file(main_file, catalogue=CATALOGUE)
     found = [(Path(e.span.file).name, e.span.line, e.span.column) for e in caught.value.errors]
     assert found == [("one.flsys", 2, 26), ("two.flsys", 1, 9)]
 
@@ -295,7 +298,7 @@ def test_semantic_errors_in_a_library_and_the_main_file_are_all_reported(tmp_pat
     main_file = tmp_path / "main.flsys"
     main_file.write_text('import "lib.flsys"\nseed cube\nrule Q -> keep\n')
     with pytest.raises(CompileError) as caught:
-        compile_file(main_file)
+        compile_file(main_file, catalogue=CATALOGUE)
     found = [(Path(e.span.file).name, e.span.line, e.span.column) for e in caught.value.errors]
     assert found == [("lib.flsys", 2, 11), ("main.flsys", 3, 6)]
     text = str(caught.value)

@@ -24,11 +24,14 @@ from hypothesis.extra.lark import from_lark
 from lark import Lark
 from lark.lexer import PatternStr
 
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.compiler import CompileError, compile_source
 from facelsys.compiler.diagnostics import FlsysError
 from facelsys.compiler.parse import grammar_text, parser
 from facelsys.compiler.printer import to_source
+
+CATALOGUE = default_catalogue()
 
 FUZZ = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # drawing from the grammar is slower: fewer examples keep each test well under 20 s
@@ -42,7 +45,7 @@ CHECK_PY = os.path.join("facelsys", "compiler", "check.py")
 def outcome(text: str) -> str:
     """'ok' or 'error' (a CompileError); anything else escaping fails the test."""
     try:
-        compiled = compile_source(text)
+        compiled = compile_source(text, catalogue=CATALOGUE)
     except CompileError as error:
         assert error.errors and all(isinstance(e, FlsysError) for e in error.errors)
         assert str(error)  # renders
@@ -54,7 +57,7 @@ def outcome(text: str) -> str:
 def check_printer_roundtrip(program) -> None:
     printed = to_source(program)
     note(printed)
-    assert compile_source(printed).program == program
+    assert compile_source(printed, catalogue=CATALOGUE).program == program
 
 
 # -- from the grammar ---------------------------------------------------------------------

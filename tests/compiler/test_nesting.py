@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 
 from facelsys.base.limits import MAX_EXPRESSION_DEPTH, MAX_OPERATOR_DEPTH
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
-from facelsys.compiler import CompileError, ast, check, compile_source
+from facelsys.compiler import CompileError, ast, compile_source
+from facelsys.compiler.check.expressions import Expressions
 from facelsys.compiler.diagnostics import FlsysDepthError, render
 from facelsys.compiler.parse import parse
 from facelsys.compiler.printer import to_source
@@ -24,11 +26,13 @@ from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.paint import painted_seed, seed_mesh
 from facelsys.runtime.predict import predict
 
+CATALOGUE = default_catalogue()
+
 HEAD = "seed cube\nlabel A\nlabel B\n"
 
 
 def _painted(text: str):
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     return program, painted_seed(program, seed_mesh(program))
 
 
@@ -39,7 +43,7 @@ def _run(program: ir.Program, generations: int = 1):
 
 def _depth_error(text: str) -> FlsysDepthError:
     with pytest.raises(CompileError) as caught:
-        compile_source(text)
+        compile_source(text, catalogue=CATALOGUE)
     [error] = caught.value.errors
     assert isinstance(error, FlsysDepthError), error
     return error
@@ -63,7 +67,9 @@ def test_ten_thousand_terms_go_through_every_pass() -> None:
     height = " + ".join(["0.0001 * size"] * 10_000)
     text = f"{HEAD}paint B where {where}\nrule A -> extrude(height: {height}) {{ top: B }}\n"
     program, mesh = _painted(text)
-    assert compile_source(to_source(program)).program == program  # printer round trip
+    assert (
+        compile_source(to_source(program), catalogue=CATALOGUE).program == program
+    )  # printer round trip
     assert json.loads(program.to_json())["rules"][0]["node"] == "Rule"
     hash(program.rules[0])  # no RecursionError
     repr(program)
@@ -87,12 +93,14 @@ def test_a_chain_evaluates_left_to_right_like_the_nested_form() -> None:
 
 def test_a_sum_of_3000_terms_is_folded_once_per_node(monkeypatch) -> None:
     computed = []
-    original = check._computed
+    original = Expressions._computed
     monkeypatch.setattr(
-        check, "_computed", lambda *args: computed.append(1) or original(*args)
+        Expressions, "_computed", lambda *args: computed.append(1) or original(*args)
     )  # fmt: skip
     terms = 3000
-    compile_source(f"{HEAD}rule A -> extrude(height: {' + '.join(['0.0001'] * terms)})\n")
+    compile_source(
+        f"{HEAD}rule A -> extrude(height: {' + '.join(['0.0001'] * terms)})\n", catalogue=CATALOGUE
+    )
     # each literal once, each addition once (it folded every subtree at every node: ~n^2/2)
     assert len(computed) <= 2 * terms + 10
 
@@ -123,7 +131,7 @@ def test_nesting_past_the_limit_is_a_located_error(expression: str, column: int 
 def test_nesting_at_the_limit_compiles_and_runs() -> None:
     inside = "-" * (MAX_EXPRESSION_DEPTH - 3) + "size"  # with '>' and '*': the limit exactly
     text = f"{HEAD}rule A when 0.1 * {inside} < 1 -> extrude {{ top: B }}\n"
-    assert _run(compile_source(text).program).n_faces == 30
+    assert _run(compile_source(text, catalogue=CATALOGUE).program).n_faces == 30
     _depth_error(text.replace("0.1 * ", "0.1 * -"))
 
 
@@ -158,7 +166,7 @@ def test_the_deepest_program_needs_far_fewer_frames_than_the_default_limit() -> 
     sys.setrecursionlimit(depth + 800)
     try:
         program, mesh = _painted(text)
-        assert compile_source(to_source(program)).program == program
+        assert compile_source(to_source(program), catalogue=CATALOGUE).program == program
         json.loads(program.to_json())
         hash(program.rules[0])
         repr(program)

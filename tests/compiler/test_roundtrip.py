@@ -15,10 +15,13 @@ import pytest
 from flsys_programs import valid_programs
 from hypothesis import HealthCheck, example, given, settings
 
+from facelsys.catalogue import default_catalogue
 from facelsys.cli import main
 from facelsys.compiler import compile_file, compile_source
 from facelsys.compiler.printer import to_source
 from facelsys.lang import ir
+
+CATALOGUE = default_catalogue()
 
 ROUNDTRIP = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -48,10 +51,10 @@ finally { smooth }
 
 
 def roundtrip(text: str) -> ir.Program:
-    compiled = compile_source(text)
+    compiled = compile_source(text, catalogue=CATALOGUE)
     program = compiled.program
     printed = to_source(program)
-    again = compile_source(printed)
+    again = compile_source(printed, catalogue=CATALOGUE)
     assert again.program == program, f"IR changed through:\n{printed}"
     assert to_source(again.program) == printed, "to_source is not a fixed point"
     assert sorted(w.message for w in again.warnings) == sorted(
@@ -108,10 +111,10 @@ def test_cli_compile_prints_the_canonical_source(tmp_path: Path, capsys) -> None
     path.write_text(HAND_WRITTEN)
     assert main(["compile", str(path), "--ir"]) == 0
     out, _ = capsys.readouterr()
-    assert out == to_source(compile_file(path).program)
+    assert out == to_source(compile_file(path, catalogue=CATALOGUE).program)
     assert main(["compile", str(path), "--ir", "--json"]) == 0
     out, _ = capsys.readouterr()
-    assert json.loads(out) == compile_file(path).program.to_dict()
+    assert json.loads(out) == compile_file(path, catalogue=CATALOGUE).program.to_dict()
 
 
 def test_generated_names_avoid_reserved_words() -> None:
@@ -128,8 +131,8 @@ def test_generated_names_avoid_reserved_words() -> None:
 def test_whole_numbers_print_without_a_decimal_point(value: float, printed: str) -> None:
     text = f"seed cube\nlabel A\nrule A -> extrude(height: {value!r}) {{ top: A }}\n"
     text += "each { rules kis(degree: 4) }\n"
-    program = compile_source(text).program
+    program = compile_source(text, catalogue=CATALOGUE).program
     source = to_source(program)
     assert f"extrude(height: {printed})" in source
     assert "kis(degree: 4)" in source
-    assert compile_source(source).program == program
+    assert compile_source(source, catalogue=CATALOGUE).program == program
