@@ -16,8 +16,6 @@ from facelsys.core.validate import validate
 from facelsys.schemes import SCHEMES
 from facelsys.testing import operated_meshes
 
-KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
-
 
 def _by_vertex(mesh: PolyMesh, d: int) -> tuple[int, int, int]:
     """(V, E, F) after cutting the d-valent vertices: each becomes d points and a d-gon."""
@@ -57,7 +55,7 @@ def test_degree_forms_keep_a_closed_manifold_with_the_formula_counts(
 ) -> None:
     before = validate(mesh).euler_characteristic
     for name, formula in FORMS.items():
-        out = KERNELS[name](mesh, degree=degree).mesh
+        out = SCHEMES[name].kernel(mesh, degree=degree).mesh
         report = validate(out)
         for check in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected"):
             assert report.check(check).ok, f"{name}: {report}"
@@ -76,19 +74,22 @@ def _same(a: PolyMesh, b: PolyMesh) -> bool:
 @pytest.mark.parametrize("seed", ["cube", "dodecahedron", "torus"])
 def test_selecting_every_degree_is_the_plain_form(seed: str) -> None:
     mesh = getattr(seeds, seed)()
-    three_valent = KERNELS["truncate"](mesh).mesh  # every vertex 3-valent
+    three_valent = SCHEMES["truncate"].kernel(mesh).mesh  # every vertex 3-valent
     assert _same(
-        KERNELS["truncate"](three_valent, degree=3).mesh, KERNELS["truncate"](three_valent).mesh
+        SCHEMES["truncate"].kernel(three_valent, degree=3).mesh,
+        SCHEMES["truncate"].kernel(three_valent).mesh,
     )
-    triangles = KERNELS["kis"](mesh).mesh  # every face a triangle
+    triangles = SCHEMES["kis"].kernel(mesh).mesh  # every face a triangle
     for name in ("kis", "loft"):
-        assert _same(KERNELS[name](triangles, degree=3).mesh, KERNELS[name](triangles).mesh)
+        assert _same(
+            SCHEMES[name].kernel(triangles, degree=3).mesh, SCHEMES[name].kernel(triangles).mesh
+        )
 
 
 @pytest.mark.parametrize("name", ["kis", "truncate", "loft"])
 def test_selecting_no_element_keeps_the_mesh(name: str) -> None:
     mesh = seeds.cube()  # quads, 3-valent vertices: nothing of degree 7
-    result = KERNELS[name](mesh, degree=7)
+    result = SCHEMES[name].kernel(mesh, degree=7)
     assert _same(result.mesh, mesh)
     assert set(result.roles[r] for r in result.role.tolist()) == {"face"}
 
@@ -102,14 +103,14 @@ def test_duals_of_the_selective_forms_are_their_twins(mesh: PolyMesh, degree: in
         return Counter(out.face_degree.tolist()), Counter(out.topology.vertex_valence.tolist())
 
     for dual, twin in (("dual_kis", "truncate"), ("dual_truncate", "kis")):
-        a = KERNELS[dual](mesh, degree=degree).mesh
-        b = KERNELS[twin](mesh, degree=degree).mesh
+        a = SCHEMES[dual].kernel(mesh, degree=degree).mesh
+        b = SCHEMES[twin].kernel(mesh, degree=degree).mesh
         assert shape(a) == shape(b), dual
 
 
 def test_truncate_at_one_valence_labels_its_faces() -> None:
     mesh = seeds.pyramid(4)  # apex 4-valent, base corners 3-valent
-    result = KERNELS["truncate"](mesh, degree=3)
+    result = SCHEMES["truncate"].kernel(mesh, degree=3)
     out = result.mesh
     vertex = result.role_mask("vertex")
     assert vertex.sum() == 4 and np.all(out.face_degree[vertex] == 3)

@@ -25,7 +25,6 @@ from facelsys.testing import operated_meshes
 
 CATALOGUE = default_catalogue()
 
-KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
 DUALIZABLE = [n for n, s in SCHEMES.items() if not s.dual_of and f"dual_{n}" in SCHEMES]
 SELECTIVE = [n for n in DUALIZABLE if any(p.name == "degree" for p in SCHEMES[n].params)]
 
@@ -49,17 +48,17 @@ def test_every_scheme_but_dual_has_a_dual() -> None:
 @given(operated_meshes(max_steps=1, max_faces=200), st.sampled_from([3, 4, 5]))
 def test_dual_schemes_are_the_composition_with_roles_by_layout(mesh: PolyMesh, degree: int) -> None:
     before = validate(mesh).euler_characteristic
-    d = KERNELS["dual"]
+    d = SCHEMES["dual"].kernel
     dual_mesh = d(mesh).mesh
     for name in DUALIZABLE:
         for args in [{}, {"degree": degree}] if name in SELECTIVE else [{}]:
-            result = KERNELS[f"dual_{name}"](mesh, **args)
+            result = SCHEMES[f"dual_{name}"].kernel(mesh, **args)
             out = result.mesh
             report = validate(out)
             for check in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected"):
                 assert report.check(check).ok, (name, args, report)
             assert report.euler_characteristic == before
-            composed = d(KERNELS[name](dual_mesh, **args).mesh).mesh
+            composed = d(SCHEMES[name].kernel(dual_mesh, **args).mesh).mesh
             assert (out.n_vertices, out.n_edges, out.n_faces) == (
                 composed.n_vertices,
                 composed.n_edges,
@@ -105,7 +104,7 @@ def test_vertex_layouts_say_where_each_vertex_was_made(mesh: PolyMesh) -> None:
         for v in face:
             touching[int(v)].add(f)
     for name in DUALIZABLE:
-        result = KERNELS[name](mesh)
+        result = SCHEMES[name].kernel(mesh)
         out = result.mesh
         around = defaultdict(set)
         parents = result.parent[out.topology.corner_face]
@@ -162,6 +161,6 @@ def test_dual_schemes_run_in_programs_as_predicted(name: str) -> None:
             assert census.exact and _matches(census, meshes), text
         made = dict(zip(roles, labels, strict=True))
         used = {meshes[-1].labels.names[k] for k in np.unique(meshes[-1].face_label)}
-        dual_seed = KERNELS["dual"](meshes[0]).mesh  # X runs on it: its vertex kinds are the roles
+        dual_seed = SCHEMES["dual"].kernel(meshes[0]).mesh  # X's vertex kinds there: the roles
         plain = {SWAPPED[kind] for kind, count in vertex_layout(name[5:], dual_seed, {}) if count}
         assert used == {made[r] for r in plain}, text

@@ -17,8 +17,6 @@ from facelsys.core.validate import validate
 from facelsys.schemes import SCHEMES
 from facelsys.testing import operated_meshes, scheme_args
 
-KERNELS = {name: spec.kernel for name, spec in SCHEMES.items()}
-
 # V', E', F' of each scheme from the old mesh's V, E, F, as the schemes' definitions give them:
 # written out by hand, independently of the kernels and their censuses.
 TABLE = {
@@ -69,9 +67,9 @@ def test_schemes_keep_a_closed_manifold_with_the_table_counts(mesh: PolyMesh, da
     the same Euler characteristic, and (without `degree`) the counts the table says."""
     before = validate(mesh)
     v, e, f = mesh.n_vertices, mesh.n_edges, mesh.n_faces
-    for name, kernel in KERNELS.items():
+    for name, spec in SCHEMES.items():
         args = data.draw(scheme_args(name), label=name)
-        out = kernel(mesh, **args).mesh
+        out = spec.kernel(mesh, **args).mesh
         report = validate(out)
         for check in ("closed", "edge_manifold", "oriented", "vertex_manifold", "connected"):
             assert report.check(check).ok, f"{name}({args}): {report}"
@@ -86,8 +84,8 @@ def test_labels_and_parents_pass_on() -> None:
     cube = seeds.cube().replace(
         face_label=np.arange(6, dtype=np.int32), labels=LabelTable.default(6)
     )
-    for kernel in KERNELS.values():
-        result = kernel(cube)
+    for spec in SCHEMES.values():
+        result = spec.kernel(cube)
         assert np.array_equal(result.mesh.face_label, cube.face_label[result.parent])
 
 
@@ -99,7 +97,7 @@ def _sorted_rows(points: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("seed", ["icosahedron", "octahedron", "tetrahedron"])
 def test_loop_smoothing_equals_trimesh(seed: str) -> None:
     mesh = seeds.make_seed(seed)
-    ours = KERNELS["loop_style"](mesh, smooth=1.0).mesh
+    ours = SCHEMES["loop_style"].kernel(mesh, smooth=1.0).mesh
     theirs, faces = trimesh.remesh.subdivide_loop(mesh.vertices, mesh.corner_vertex.reshape(-1, 3))
     np.testing.assert_allclose(_sorted_rows(ours.vertices), _sorted_rows(theirs), atol=1e-9)
     assert ours.n_faces == len(faces)
@@ -134,7 +132,7 @@ def test_catmull_clark_equals_an_independent_implementation(seed: str) -> None:
     mesh = seeds.make_seed(seed)
     rng = np.random.default_rng(1)
     mesh = mesh.replace(vertices=mesh.vertices + rng.normal(0, 0.01, mesh.vertices.shape))
-    ours = KERNELS["catmull_clark"](mesh, smooth=1.0).mesh.vertices
+    ours = SCHEMES["catmull_clark"].kernel(mesh, smooth=1.0).mesh.vertices
     np.testing.assert_allclose(
         _sorted_rows(ours), _sorted_rows(_reference_catmull_clark(mesh)), atol=1e-9
     )
@@ -142,7 +140,7 @@ def test_catmull_clark_equals_an_independent_implementation(seed: str) -> None:
 
 def test_checkerboard_on_a_quad_is_its_three_by_three_grid() -> None:
     square = seeds.cube()
-    out = KERNELS["checkerboard"](square).mesh
+    out = SCHEMES["checkerboard"].kernel(square).mesh
     top = out.vertices[np.isclose(out.vertices[:, 2], 0.5)]
     grid = np.array(
         [(x, y) for x in (-0.5, -1 / 6, 1 / 6, 0.5) for y in (-0.5, -1 / 6, 1 / 6, 0.5)]
@@ -154,7 +152,7 @@ def test_checkerboard_on_a_quad_is_its_three_by_three_grid() -> None:
 def test_dual_of_dual_gives_back_the_mesh() -> None:
     for seed in ("cube", "dodecahedron", "torus", "prism"):
         mesh = seeds.make_seed(seed)
-        twice = KERNELS["dual"](KERNELS["dual"](mesh).mesh).mesh
+        twice = SCHEMES["dual"].kernel(SCHEMES["dual"].kernel(mesh).mesh).mesh
         assert (twice.n_vertices, twice.n_edges, twice.n_faces) == (
             mesh.n_vertices,
             mesh.n_edges,
@@ -168,37 +166,37 @@ def test_dual_of_dual_gives_back_the_mesh() -> None:
 def test_composition_identities_on_counts() -> None:
     """expand = ambo ambo (corner cutting's topology); ortho = dual expand (Catmull-Clark's)."""
     mesh = seeds.make_seed("dodecahedron")
-    expand = KERNELS["corner_cutting"](mesh).mesh
-    ambo_ambo = KERNELS["ambo"](KERNELS["ambo"](mesh).mesh).mesh
+    expand = SCHEMES["corner_cutting"].kernel(mesh).mesh
+    ambo_ambo = SCHEMES["ambo"].kernel(SCHEMES["ambo"].kernel(mesh).mesh).mesh
     counts = lambda m: (m.n_vertices, m.n_edges, m.n_faces, sorted(m.face_degree.tolist()))  # noqa: E731
     assert counts(expand) == counts(ambo_ambo)
-    ortho = KERNELS["dual"](expand).mesh
-    assert counts(ortho) == counts(KERNELS["catmull_clark"](mesh).mesh)
+    ortho = SCHEMES["dual"].kernel(expand).mesh
+    assert counts(ortho) == counts(SCHEMES["catmull_clark"].kernel(mesh).mesh)
 
 
 def test_conversion_schemes_reach_their_valence_or_degree() -> None:
     """sqrt3 triangulates, pentagonal makes pentagons; honeycomb is 3-valent, snub 5-valent."""
     mesh = seeds.make_seed("dodecahedron")
-    assert set(KERNELS["sqrt3"](mesh).mesh.face_degree.tolist()) == {3}
-    assert set(KERNELS["pentagonal"](mesh).mesh.face_degree.tolist()) == {5}
-    assert set(KERNELS["honeycomb"](mesh).mesh.topology.vertex_valence.tolist()) == {3}
-    assert set(KERNELS["snub"](mesh).mesh.topology.vertex_valence.tolist()) == {5}
-    assert set(KERNELS["dual_pentagonal"](mesh).mesh.topology.vertex_valence.tolist()) == {5}
-    assert set(KERNELS["corner_cutting"](mesh).mesh.topology.vertex_valence.tolist()) == {4}
-    snub = KERNELS["snub"](seeds.cube())
+    assert set(SCHEMES["sqrt3"].kernel(mesh).mesh.face_degree.tolist()) == {3}
+    assert set(SCHEMES["pentagonal"].kernel(mesh).mesh.face_degree.tolist()) == {5}
+    assert set(SCHEMES["honeycomb"].kernel(mesh).mesh.topology.vertex_valence.tolist()) == {3}
+    assert set(SCHEMES["snub"].kernel(mesh).mesh.topology.vertex_valence.tolist()) == {5}
+    assert set(SCHEMES["dual_pentagonal"].kernel(mesh).mesh.topology.vertex_valence.tolist()) == {5}
+    assert set(SCHEMES["corner_cutting"].kernel(mesh).mesh.topology.vertex_valence.tolist()) == {4}
+    snub = SCHEMES["snub"].kernel(seeds.cube())
     assert int(snub.role_mask("edge").sum()) == 2 * 12
 
 
 def test_sqrt3_twice_is_a_ternary_refinement() -> None:
     """Two sqrt(3) steps split every triangle in 9 (Kobbelt's 1-to-9)."""
     mesh = seeds.make_seed("icosahedron")
-    twice = KERNELS["sqrt3"](KERNELS["sqrt3"](mesh).mesh).mesh
+    twice = SCHEMES["sqrt3"].kernel(SCHEMES["sqrt3"].kernel(mesh).mesh).mesh
     assert twice.n_faces == 9 * mesh.n_faces
 
 
 def test_kis_on_one_degree_only() -> None:
     prism = seeds.prism(6)
-    result = KERNELS["kis"](prism, degree=4)
+    result = SCHEMES["kis"].kernel(prism, degree=4)
     assert result.mesh.n_faces == 2 + 6 * 4
     assert int(result.role_mask("face").sum()) == 2
     assert validate(result.mesh).ok
@@ -206,7 +204,7 @@ def test_kis_on_one_degree_only() -> None:
 
 def test_composite_roles_follow_their_origin() -> None:
     cube = seeds.cube()
-    bevel = KERNELS["bevel"](cube)
+    bevel = SCHEMES["bevel"].kernel(cube)
     assert sorted(bevel.mesh.face_degree[bevel.role_mask("face")].tolist()) == [8] * 6
     assert sorted(bevel.mesh.face_degree[bevel.role_mask("vertex")].tolist()) == [6] * 8
     assert sorted(bevel.mesh.face_degree[bevel.role_mask("edge")].tolist()) == [4] * 12
@@ -218,6 +216,6 @@ def test_dual_schemes_agree_with_their_named_twins() -> None:
     for seed in ("cube", "dodecahedron"):
         mesh = seeds.make_seed(seed)
         for dual_name, twin in (("dual_loop_style", "hexagonal"), ("dual_kis", "truncate")):
-            a, b = KERNELS[dual_name](mesh).mesh, KERNELS[twin](mesh).mesh
+            a, b = SCHEMES[dual_name].kernel(mesh).mesh, SCHEMES[twin].kernel(mesh).mesh
             assert (a.n_vertices, a.n_edges, a.n_faces) == (b.n_vertices, b.n_edges, b.n_faces)
             assert sorted(a.face_degree.tolist()) == sorted(b.face_degree.tolist())
