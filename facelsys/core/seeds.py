@@ -175,15 +175,47 @@ def _check_positive(name: str, param: str, value: float) -> float:
 
 
 @dataclass(frozen=True)
+class SeedParam:
+    """One positional parameter of a seed shape and the values it takes."""
+
+    name: str
+    kind: str  # "sides": a whole number >= 3; "positive"; "fraction": strictly between 0 and 1
+
+    def problem(self, seed: str, value: float) -> str | None:
+        """What is wrong with `value` for this parameter, or None."""
+        if self.kind == "sides" and (value != int(value) or value < 3):
+            return f"seed {seed}: {self.name} must be a whole number >= 3, got {value:g}"
+        if self.kind == "positive" and not value > 0:
+            return f"seed {seed}: {self.name} must be positive, got {value:g}"
+        if self.kind == "fraction" and not 0.0 < value < 1.0:
+            return f"seed {seed}: {self.name} must lie in (0, 1), got {value:g}"
+        return None
+
+    def converted(self, value: float) -> float | int:
+        """The value the constructor takes: sides as an int."""
+        return int(value) if self.kind == "sides" and float(value).is_integer() else value
+
+
+SIDES = SeedParam("n", "sides")
+HEIGHT = SeedParam("height", "positive")
+
+
+@dataclass(frozen=True)
 class SeedShape:
     """A named seed constructor with its parameters, for the CLI and the language, and its
-    face count from the parameters alone (checked against budgets before building)."""
+    face count from the parameters alone (checked against budgets before building). Adding a
+    seed is one entry in `SEEDS`."""
 
     name: str
     build: Callable[..., PolyMesh]
-    params: tuple[str, ...]
+    parameters: tuple[SeedParam, ...]
     summary: str
     faces: Callable[..., float]
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        """The parameters' names, in order."""
+        return tuple(p.name for p in self.parameters)
 
 
 SEEDS: dict[str, SeedShape] = {
@@ -199,28 +231,32 @@ SEEDS: dict[str, SeedShape] = {
         SeedShape(
             "prism",
             prism,
-            ("n", "height"),
+            (SIDES, HEIGHT),
             "n-gon prism: 2 n-gons + n quads",
             lambda n=6, height=None: n + 2,
         ),
         SeedShape(
             "antiprism",
             antiprism,
-            ("n", "height"),
+            (SIDES, HEIGHT),
             "n-gon antiprism: 2 n-gons + 2n tris",
             lambda n=6, height=None: 2 * n + 2,
         ),
         SeedShape(
             "pyramid",
             pyramid,
-            ("n", "height"),
+            (SIDES, HEIGHT),
             "n-gon pyramid: 1 n-gon + n triangles",
             lambda n=4, height=None: n + 1,
         ),
         SeedShape(
             "torus",
             torus,
-            ("ring", "sides", "thickness"),
+            (
+                SeedParam("ring", "sides"),
+                SeedParam("sides", "sides"),
+                SeedParam("thickness", "fraction"),
+            ),
             "genus-1 torus of ring*sides quads",
             lambda ring=24, sides=12, thickness=0.4: ring * sides,
         ),
@@ -231,15 +267,12 @@ SEEDS: dict[str, SeedShape] = {
 def check_seed_args(name: str, args: tuple[float, ...]) -> str | None:
     """What is wrong with `args` for seed `name` (without building it), or None."""
     shape = SEEDS[name]
-    if len(args) > len(shape.params):
-        return f"seed {name} takes at most {len(shape.params)} parameters, got {len(args)}"
-    for param, value in zip(shape.params, args, strict=False):
-        if param in ("n", "ring", "sides") and (value != int(value) or value < 3):
-            return f"seed {name}: {param} must be a whole number >= 3, got {value:g}"
-        if param == "height" and not value > 0:
-            return f"seed {name}: height must be positive, got {value:g}"
-        if param == "thickness" and not 0.0 < value < 1.0:
-            return f"seed {name}: thickness must lie in (0, 1), got {value:g}"
+    if len(args) > len(shape.parameters):
+        return f"seed {name} takes at most {len(shape.parameters)} parameters, got {len(args)}"
+    for param, value in zip(shape.parameters, args, strict=False):
+        problem = param.problem(name, value)
+        if problem:
+            return problem
     return _too_big(name, args)
 
 
@@ -261,7 +294,7 @@ def seed_text(name: str, args: tuple[float, ...] = ()) -> str:
 def seed_faces(name: str, args: tuple[float, ...] = ()) -> float:
     """How many faces seed `name` with `args` has, without building it."""
     shape = SEEDS[name]
-    return float(shape.faces(*(float(a) for a in args[: len(shape.params)])))
+    return float(shape.faces(*(float(a) for a in args[: len(shape.parameters)])))
 
 
 def make_seed(name: str, *args: float) -> PolyMesh:
@@ -278,8 +311,5 @@ def make_seed(name: str, *args: float) -> PolyMesh:
     problem = _too_big(name, tuple(float(a) for a in args))
     if problem:
         raise ValueError(problem)
-    converted = [
-        int(a) if p in ("n", "ring", "sides") and float(a).is_integer() else a
-        for p, a in zip(shape.params, args, strict=False)
-    ]
+    converted = [p.converted(a) for p, a in zip(shape.parameters, args, strict=False)]
     return shape.build(*converted)
