@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from facelsys.core.mesh import PolyMesh
 
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 # Seconds a run goes before it shows progress.
 PROGRESS_AFTER = 1.0
 # Seconds between rewrites of the line on a terminal, and between lines in a log.
@@ -141,3 +142,10 @@ class _ClearsTheLine:
 
     def __getattr__(self, name: str) -> object:
         return getattr(self._stream, name)
+
+
+def interrupted() -> None:
+    """What a Ctrl-C ends a command with: one line (`facelsys.launch` says it during start-up,
+    `facelsys.cli.errors` after), on a terminal first off the line the ^C was echoed on."""
+    step_off = "\n" if sys.stderr.isatty() else ""
+    print(f"{step_off}facelsys: interrupted; nothing written", file=sys.stderr)

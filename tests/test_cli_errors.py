@@ -190,14 +190,16 @@ def test_version_is_answered_without_the_heavy_imports() -> None:
     assert result.stdout.strip() == f"facelsys {facelsys.__version__}"
 
 
-def test_ctrl_c_during_the_imports_exits_130_without_a_traceback() -> None:
-    """A KeyboardInterrupt raised while the command line imports numpy (where a Ctrl-C in
-    the first second lands) ends in one line and exit 130, not a traceback and -2."""
+@pytest.mark.parametrize("module", ["argparse", "numpy"])
+def test_ctrl_c_during_the_imports_exits_130_without_a_traceback(module: str) -> None:
+    """A KeyboardInterrupt raised while the command line loads (argparse) or a command
+    imports numpy (where a Ctrl-C in the first second lands) ends in one line and exit 130,
+    not a traceback and -2."""
     probe = (
         "import builtins, sys\n"
         "real = builtins.__import__\n"
         "def importing(name, *args, **kwargs):\n"
-        "    if name == 'numpy':\n"
+        f"    if name == {module!r}:\n"
         "        raise KeyboardInterrupt\n"
         "    return real(name, *args, **kwargs)\n"
         "builtins.__import__ = importing\n"

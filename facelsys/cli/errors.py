@@ -18,12 +18,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from facelsys.base.errors import BudgetError, FacelsysError
+from facelsys.progress import EXIT_INTERRUPTED, interrupted
+
+if TYPE_CHECKING:
+    from facelsys.compiler.diagnostics import CompileError
+    from facelsys.driver import InvalidResult
 
 EXIT_OK, EXIT_INVALID, EXIT_BAD_INPUT = 0, 1, 2
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
 
 # What a command raises that `main` answers (anything else is a bug: its traceback shows).
 ANSWERED = (KeyboardInterrupt, OSError, FacelsysError, ValueError)
@@ -59,12 +63,6 @@ def answer(args: argparse.Namespace | None, error: BaseException) -> int:
     return _bad_input(args, str(error))
 
 
-def interrupted() -> None:
-    """One line; on a terminal first off the line the ^C was echoed on."""
-    step_off = "\n" if sys.stderr.isatty() else ""
-    print(f"{step_off}facelsys: interrupted; nothing written", file=sys.stderr)
-
-
 def _json_answer(args: argparse.Namespace | None, answer: dict[str, Any]) -> None:
     if getattr(args, "json", False):
         where = {"file": str(args.file)} if hasattr(args, "file") else {}
@@ -78,7 +76,7 @@ def _bad_input(args: argparse.Namespace | None, message: str) -> int:
     return EXIT_BAD_INPUT
 
 
-def _compile_errors(args: argparse.Namespace | None, error: Any) -> int:
+def _compile_errors(args: argparse.Namespace | None, error: CompileError) -> int:
     """Exit 2: every located error, or with --json the diagnostics as JSON (only)."""
     from facelsys.compiler.diagnostics import to_dict  # lazy: start-up
 
@@ -90,7 +88,7 @@ def _compile_errors(args: argparse.Namespace | None, error: Any) -> int:
     return EXIT_BAD_INPUT
 
 
-def _invalid(args: argparse.Namespace | None, error: Any) -> int:
+def _invalid(args: argparse.Namespace | None, error: InvalidResult) -> int:
     """Exit 1: which mesh is invalid, why (the diagnosis), and the validator's report."""
     diagnosis = error.diagnosis
     subject = "the result" if error.whole else f"generation {error.generation}"
