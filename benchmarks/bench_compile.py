@@ -1,7 +1,11 @@
-"""Compile time of a large rule file: 1,000 rules over 200 labels (the goal: under 1 s).
+"""Compile time against program size: it should grow linearly, per phase.
 
-Run: python benchmarks/bench_compile.py [--rules N] [--repeat R]
-Prints the median over R runs of parse, check + lower, and the total, after a warm-up.
+Programs of 1k, 10k and 100k terms in one expression (`height: 0.001 * size * (0*k + 1*k +
+...) / N`, k a rule parameter, so no term folds away), and a rule file of 1,000 rules over 200
+labels. Prints the median over R runs of each phase (parse, check, lower), the total, and the
+time per term; the last column should stay flat as the programs grow.
+
+Run: python benchmarks/bench_compile.py [--terms 1000 10000 100000] [--rules 1000] [--repeat R]
 """
 
 from __future__ import annotations
@@ -10,7 +14,9 @@ import argparse
 import statistics
 import time
 
-from facelsys.compiler import compile_source
+from facelsys.catalogue import default_catalogue
+from facelsys.compiler.check import Checker
+from facelsys.compiler.lower import Lowering
 from facelsys.compiler.parse import parse
 
 OPERATORS = [
@@ -22,7 +28,17 @@ OPERATORS = [
 ]
 
 
-def program(rules: int, labels: int = 200) -> str:
+def terms_program(terms: int) -> str:
+    """One rule whose height is a sum of `terms` per-face products."""
+    total = " + ".join(f"{t}*k" for t in range(terms))
+    return (
+        "seed cube\nlabel A(k)\npaint A(1)\n"
+        f"rule A(k) -> extrude(height: 0.001 * size * ({total}) / {terms}) {{ top: A(k) }}\n"
+    )
+
+
+def rules_program(rules: int, labels: int = 200) -> str:
+    """`rules` rules over `labels` labels, with guards, nesting and stochastic choice."""
     lines = ["seed cube", "generations 3", "random 1", "param h = 0.5 in 0 .. 1"]
     lines += [f"label L{k}" for k in range(labels)]
     lines.append("paint L0")
@@ -34,26 +50,46 @@ def program(rules: int, labels: int = 200) -> str:
     return "\n".join(lines) + "\n"
 
 
+def phases(text: str) -> dict[str, float]:
+    """Seconds of each compiler phase for `text` (one run)."""
+    catalogue = default_catalogue()
+    t0 = time.perf_counter()
+    module = parse(text, "<bench>")
+    t1 = time.perf_counter()
+    symbols = Checker(catalogue).check([module])
+    t2 = time.perf_counter()
+    assert not symbols.errors, symbols.errors
+    Lowering(symbols).program([module])
+    t3 = time.perf_counter()
+    return {"parse": t1 - t0, "check": t2 - t1, "lower": t3 - t2, "total": t3 - t0}
+
+
+def median_phases(text: str, repeat: int) -> dict[str, float]:
+    runs = [phases(text) for _ in range(repeat)]
+    return {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+
+
+def report(name: str, text: str, units: int, unit: str, repeat: int) -> None:
+    times = median_phases(text, repeat)
+    per = times["total"] / units * 1e6
+    print(
+        f"{name:<14} {len(text):>10,} chars  parse {times['parse']:7.3f} s  "
+        f"check {times['check']:7.3f} s  lower {times['lower']:7.3f} s  "
+        f"total {times['total']:7.3f} s  {per:6.1f} us/{unit}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--terms", type=int, nargs="*", default=[1000, 10000, 100000])
     parser.add_argument("--rules", type=int, default=1000)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    text = program(args.rules)
-    compile_source(text)  # warm-up: builds the parser once
-    parse_times, total_times = [], []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        parse(text, "<bench>")
-        t1 = time.perf_counter()
-        compile_source(text)
-        t2 = time.perf_counter()
-        parse_times.append(t1 - t0)
-        total_times.append(t2 - t1)
-    lines = text.count("\n")
-    print(f"{args.rules} rules, {lines} lines, {len(text):,} characters")
-    print(f"parse (grammar -> AST)         {statistics.median(parse_times):.3f} s")
-    print(f"compile (parse, check, lower)  {statistics.median(total_times):.3f} s  (goal < 1 s)")
+    phases(terms_program(10))  # warm-up: builds (or loads) the parser once
+    for terms in args.terms:
+        report(f"{terms:,} terms", terms_program(terms), terms, "term", args.repeat)
+    if args.rules:
+        report(f"{args.rules:,} rules", rules_program(args.rules), args.rules, "rule", args.repeat)
 
 
 if __name__ == "__main__":

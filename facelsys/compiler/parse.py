@@ -17,22 +17,23 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import gc
 import hashlib
 import json
 import os
 import re
 import stat
 import sys
+from contextvars import ContextVar
 from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import lark
-from lark import Lark, Token, Tree, v_args
+from lark import Lark, Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 from lark.lexer import PatternStr
-from lark.visitors import Transformer_NonRecursive
 
 from facelsys.base.atomic import atomic_write
 from facelsys.base.errors import FacelsysError
@@ -72,7 +73,7 @@ def grammar_text() -> str:
 _PARSER_OPTIONS: dict[str, Any] = {
     "parser": "lalr",
     "strict": True,
-    "propagate_positions": True,
+    "keep_all_tokens": True,  # the builders take spans from every token, brackets included
     "maybe_placeholders": False,
 }
 # Options a loaded parser could take from its file that name code or change what it builds:
@@ -81,15 +82,16 @@ _LOAD_OPTIONS: dict[str, Any] = {
     "postlex": None,
     "transformer": None,
     "lexer_callbacks": {},
-    "tree_class": None,
+    "tree_class": None,  # given as the AST builder in `parser()`
     "_plugins": {},
     "regex": False,
     "use_bytes": False,
     "g_regex_flags": 0,
     "debug": False,
-    "propagate_positions": True,
+    "propagate_positions": False,
 }
-_CACHE_FORMAT = "facelsys parser cache 2"  # JSON data; version 1 was a pickle (never read)
+# JSON data; version 1 was a pickle (never read), 2 dropped the tokens the AST does not hold
+_CACHE_FORMAT = "facelsys parser cache 3"
 MAX_CACHE_BYTES = 8 << 20
 
 
@@ -100,16 +102,30 @@ def parser() -> Lark:
     serialisation: plain data, which cannot run code when read) under a name that hashes
     the grammar and the versions; the file also carries that key, and is used only when it
     is a regular file (not a symlink) of this user that not everyone can write. A missing,
-    stale, foreign or damaged file is rebuilt."""
+    stale, foreign or damaged file is rebuilt. Either way the parser is made from the
+    tables, with the AST builders as Lark's tree builder (`_build`)."""
     path = _cache_path()
     if path is not None:
         loaded = _load_cached(path)
         if loaded is not None:
             return loaded
-    built = Lark(grammar_text(), **_PARSER_OPTIONS)
+    tables = _tables(Lark(grammar_text(), **_PARSER_OPTIONS))
     if path is not None:
-        _save_cached(built, path)
-    return built
+        _save_cached(tables, path)
+    return _from_tables(tables)
+
+
+def _tables(built: Lark) -> dict[str, Any]:
+    """A built parser's tables, as Lark serialises them (plain data)."""
+    from lark.grammar import Rule
+    from lark.lexer import TerminalDef
+
+    data, memo = built.memo_serialize([TerminalDef, Rule])
+    return {"data": data, "memo": memo}
+
+
+def _from_tables(tables: dict[str, Any]) -> Lark:
+    return Lark.__new__(Lark)._load(tables, **{**_LOAD_OPTIONS, "tree_class": _build})
 
 
 def _cache_key() -> str:
@@ -148,21 +164,13 @@ def _load_cached(path: Path) -> Lark | None:
             or document.get("key") != _cache_key()
         ):
             return None
-        return Lark.__new__(Lark)._load(_untag(document["parser"]), **_LOAD_OPTIONS)
+        return _from_tables(_untag(document["parser"]))
     except Exception:  # missing, damaged or foreign: build afresh and replace it
         return None
 
 
-def _save_cached(built: Lark, path: Path) -> None:
-    from lark.grammar import Rule
-    from lark.lexer import TerminalDef
-
-    data, memo = built.memo_serialize([TerminalDef, Rule])
-    document = {
-        "format": _CACHE_FORMAT,
-        "key": _cache_key(),
-        "parser": _tag({"data": data, "memo": memo}),
-    }
+def _save_cached(tables: dict[str, Any], path: Path) -> None:
+    document = {"format": _CACHE_FORMAT, "key": _cache_key(), "parser": _tag(tables)}
     try:
         # Not through a symlink planted there; readable by all, writable by this user only.
         with atomic_write(path, "w", follow_symlinks=False, permissions=0o644) as out:
@@ -309,11 +317,17 @@ def _blank_full_line_comments(text: str) -> str:
 def parse(text: str, file: str = "<string>") -> ast.Module:
     """Parse one file's text; raise `CompileError` listing the syntax errors found."""
     source = _blank_full_line_comments(text)
+    named = _FILE.set(file)
+    collecting = gc.isenabled()
+    gc.disable()  # the AST holds no cycles: collections while it grows only cost time
     try:
-        tree = parser().parse(source)
+        module = parser().parse(source)
     except UnexpectedInput:
         raise CompileError(_errors_by_statement(source, file), {file: text}) from None
-    module = _Builder(file).transform(tree)
+    finally:
+        if collecting:
+            gc.enable()
+        _FILE.reset(named)
     too_deep = _too_deep(module)
     if too_deep:
         raise CompileError(too_deep, {file: text})
@@ -480,247 +494,250 @@ def _errors_by_statement(text: str, file: str) -> list[FlsysSyntaxError]:
     return errors or [FlsysSyntaxError("the file does not parse", Span(file, 1, 1, 1, 2))]
 
 
-@v_args(meta=True)
-class _Builder(Transformer_NonRecursive):
-    """Lark tree -> AST, one method per grammar rule, bottom-up without recursion."""
+class _Part:
+    """What a grammar rule that is not an AST node builds (a tuple of arguments, a guard's
+    expression, a bracketed expression), with the span it covers: a rule around it starts
+    or ends where it does (`(a + b) * c` starts at its bracket)."""
 
-    def __init__(self, file: str) -> None:
-        super().__init__()
-        self.file = file
+    __slots__ = ("span", "value")
 
-    # -- helpers -------------------------------------------------------------------------
-    def _span(self, meta: Any) -> Span:
-        if getattr(meta, "empty", False):
-            return Span(self.file, 1, 1, 1, 1)
-        return Span(self.file, meta.line, meta.column, meta.end_line, meta.end_column)
+    def __init__(self, value: Any, span: Span) -> None:
+        self.value = value
+        self.span = span
 
-    def _token_span(self, token: Token) -> Span:
-        return Span(self.file, token.line, token.column, token.end_line, token.end_column)
 
-    def _chain(self, meta: Any, ops: list[str], operands: list[Any]) -> ast.Expr:
-        """`a op b` as a Binary; `a op b op c ...` (left-associative) as one Chain."""
-        if len(operands) == 2:
-            return ast.Binary(ops[0], operands[0], operands[1], self._span(meta))
-        return ast.Chain(tuple(ops), tuple(operands), self._span(meta))
+_FILE: ContextVar[str] = ContextVar("flsys_file", default="<string>")  # the file being parsed
 
-    def _fold(self, meta: Any, children: list[Any]) -> ast.Expr:
-        """`a op b op c` (sum, product, comparison): operands with operator tokens between."""
-        return self._chain(meta, [str(op) for op in children[1::2]], children[0::2])
 
-    # -- module --------------------------------------------------------------------------
-    def start(self, meta: Any, children: list[Any]) -> ast.Module:
-        return ast.Module(self.file, tuple(children))
+def _span(children: list[Any]) -> Span:
+    """From the first child's start to the last child's end (tokens, AST nodes or parts)."""
+    first, last = children[0], children[-1]
+    if isinstance(first, Token):
+        line, column = first.line, first.column
+    else:
+        line, column = first.span.line, first.span.column
+    if isinstance(last, Token):
+        return Span(_FILE.get(), line, column, last.end_line, last.end_column)
+    return Span(_FILE.get(), line, column, last.span.end_line, last.span.end_column)
 
-    def import_stmt(self, meta: Any, children: list[Any]) -> ast.Import:
-        return ast.Import(_unquote(children[0]), self._span(meta))
 
-    def seed_shape(self, meta: Any, children: list[Any]) -> ast.SeedShape:
-        args = children[1] if len(children) > 1 else ()
-        return ast.SeedShape(str(children[0]), tuple(args), self._span(meta))
+def _token_span(token: Token) -> Span:
+    return Span(_FILE.get(), token.line, token.column, token.end_line, token.end_column)
 
-    def seed_mesh(self, meta: Any, children: list[Any]) -> ast.SeedMesh:
-        return ast.SeedMesh(_unquote(children[0]), self._span(meta))
 
-    def generations_stmt(self, meta: Any, children: list[Any]) -> ast.Generations:
-        return ast.Generations(float(children[0]), self._span(meta))
+def _value(child: Any) -> Any:
+    return child.value if isinstance(child, _Part) else child
 
-    def random_stmt(self, meta: Any, children: list[Any]) -> ast.RandomSeed:
-        return ast.RandomSeed(float(children[0]), self._span(meta))
 
-    def label_stmt(self, meta: Any, children: list[Any]) -> ast.LabelDecl:
-        name = str(children[0])
-        params: tuple[str, ...] = ()
-        color = None
-        for child in children[1:]:
-            if isinstance(child, tuple):
-                params = child
+def _kept(children: list[Any]) -> list[Any]:
+    """The children that carry meaning: parts unwrapped, AST nodes, and named tokens; the
+    keywords and punctuation (kept for their positions) dropped."""
+    return [_value(c) for c in children if not isinstance(c, Token) or c.type in _NAMED]
+
+
+# Terminals a rule keeps as a value (a name, a number, an operator), not only for its place.
+_NAMED = frozenset(("NAME", "NUMBER", "STRING", "COLOR", "COMPARE", "ADD", "MUL"))
+
+
+class _Spliced:
+    """An EBNF helper rule's children (`("," arg)*`), which Lark splices into its parent's."""
+
+    __slots__ = ("children",)
+
+    def __init__(self, children: list[Any]) -> None:
+        self.children = children
+
+
+def _build(rule: str, children: list[Any]) -> Any:
+    """Lark's tree builder (its `tree_class`): the AST node (or part) for one grammar rule,
+    built as the parser reduces it, bottom-up, with every token kept for the spans."""
+    builder = _BUILDERS.get(rule)
+    return _Spliced(children) if builder is None else builder(children)
+
+
+def _chain(children: list[Any]) -> ast.Expr:
+    """`a op b` as a Binary, `a op b op c ...` (left-associative) as one Chain: operands with
+    operator tokens between them."""
+    span = _span(children)
+    operands = [_value(c) for c in children[0::2]]
+    ops = [str(op) for op in children[1::2]]
+    if len(operands) == 2:
+        return ast.Binary(ops[0], operands[0], operands[1], span)
+    return ast.Chain(tuple(ops), tuple(operands), span)
+
+
+def _module(children: list[Any]) -> ast.Module:
+    return ast.Module(_FILE.get(), tuple(_value(c) for c in children))
+
+
+def _seed_shape(children: list[Any]) -> ast.SeedShape:
+    args = _value(children[2]) if len(children) > 2 else ()
+    return ast.SeedShape(str(children[1]), args, _span(children))
+
+
+def _label(children: list[Any]) -> ast.LabelDecl:
+    params: tuple[str, ...] = ()
+    color = None
+    for child in children[2:]:
+        if isinstance(child, Token):
+            color = str(child)
+        else:
+            params = child.value
+    return ast.LabelDecl(str(children[1]), params, color, _span(children))
+
+
+def _param(children: list[Any]) -> ast.ParamDecl:
+    low, high = _value(children[4]) if len(children) > 4 else (None, None)
+    return ast.ParamDecl(str(children[1]), _value(children[3]), low, high, _span(children))
+
+
+def _rule(children: list[Any]) -> ast.Rule:
+    params: tuple[str, ...] = ()
+    guard = None
+    alternatives = []
+    for child in children[2:]:
+        if isinstance(child, ast.Alternative):
+            alternatives.append(child)
+        elif isinstance(child, _Part):
+            if isinstance(child.value, tuple):
+                params = child.value
             else:
-                color = str(child)
-        return ast.LabelDecl(name, params, color, self._span(meta))
+                guard = child.value
+    label = children[1]
+    return ast.Rule(
+        str(label), params, guard, tuple(alternatives), _span(children), _token_span(label)
+    )
 
-    def formals(self, meta: Any, children: list[Any]) -> tuple[str, ...]:
-        return tuple(str(c) for c in children)
 
-    def paint_stmt(self, meta: Any, children: list[Any]) -> ast.Paint:
-        where = children[1] if len(children) > 1 else None
-        return ast.Paint(children[0], where, self._span(meta))
+def _arguments_and_outputs(
+    children: list[Any],
+) -> tuple[tuple[ast.NamedArg, ...], tuple[ast.Output, ...], float]:
+    """An operator's or scheme's `(named: args)`, `{ role: outputs }` and `times N`, told
+    apart by what they hold (an empty `{}` gives no outputs, and keeps the arguments)."""
+    args: tuple[ast.NamedArg, ...] = ()
+    outputs: tuple[ast.Output, ...] = ()
+    times = 1.0
+    for child in children[1:]:
+        if isinstance(child.value, _Outputs):
+            outputs = child.value.items
+        elif isinstance(child.value, float):
+            times = child.value
+        else:
+            args = child.value
+    return args, outputs, times
 
-    def where(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return children[0]
 
-    def param_stmt(self, meta: Any, children: list[Any]) -> ast.ParamDecl:
-        low = high = None
-        if len(children) > 2:
-            low, high = children[2]
-        return ast.ParamDecl(str(children[0]), children[1], low, high, self._span(meta))
+class _Outputs:
+    """The role outputs of a `{ ... }`, told apart from the `( ... )` arguments beside it."""
 
-    def range(self, meta: Any, children: list[Any]) -> tuple[ast.Expr, ast.Expr]:
-        return children[0], children[1]
+    __slots__ = ("items",)
 
-    # -- rules ---------------------------------------------------------------------------
-    def rule_stmt(self, meta: Any, children: list[Any]) -> ast.Rule:
-        label_token = children[0]
-        params: tuple[str, ...] = ()
-        guard = None
-        alternatives = []
-        for child in children[1:]:
-            if isinstance(child, tuple):
-                params = child
-            elif isinstance(child, ast.Alternative):
-                alternatives.append(child)
-            else:
-                guard = child
-        return ast.Rule(
-            str(label_token),
-            params,
-            guard,
-            tuple(alternatives),
-            self._span(meta),
-            self._token_span(label_token),
-        )
+    def __init__(self, items: tuple[ast.Output, ...]) -> None:
+        self.items = items
 
-    def guard(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return children[0]
 
-    def alternative(self, meta: Any, children: list[Any]) -> ast.Alternative:
-        weight = children[0] if len(children) == 2 else None
-        return ast.Alternative(weight, children[-1], self._span(meta))
+def _action(children: list[Any]) -> ast.Action:
+    args, outputs, _ = _arguments_and_outputs(children)
+    name = children[0]
+    return ast.Action(str(name), args, outputs, _span(children), _token_span(name))
 
-    def weight(self, meta: Any, children: list[Any]) -> float:
-        return float(children[0])
 
-    def action(self, meta: Any, children: list[Any]) -> ast.Action:
-        name = children[0]
-        args: tuple[ast.NamedArg, ...] = ()
-        outputs: tuple[ast.Output, ...] = ()
-        for child in children[1:]:
-            if child and isinstance(child[0], ast.Output):
-                outputs = child
-            else:
-                args = child
-        return ast.Action(str(name), args, outputs, self._span(meta), self._token_span(name))
+def _scheme_call(children: list[Any]) -> ast.SchemeCall:
+    args, outputs, times = _arguments_and_outputs(children)
+    name = children[0]
+    return ast.SchemeCall(str(name), args, outputs, times, _span(children), _token_span(name))
 
-    nested = action
 
-    def named_args(self, meta: Any, children: list[Any]) -> tuple[ast.NamedArg, ...]:
-        return tuple(c for c in children if c is not None)
+def _label_list(children: list[Any]) -> ast.LabelList:
+    start = None
+    labels = []
+    for child in children[1:]:
+        if isinstance(child, ast.LabelRef):
+            labels.append(child)
+        elif isinstance(child, _Part):
+            start = child.value
+    return ast.LabelList(tuple(labels), start, _span(children))
 
-    def named_arg(self, meta: Any, children: list[Any]) -> ast.NamedArg:
-        return ast.NamedArg(str(children[0]), children[1], self._span(meta))
 
-    def outputs(self, meta: Any, children: list[Any]) -> tuple[ast.Output, ...]:
-        return tuple(c for c in children if c is not None)
+def _start_phase(children: list[Any]) -> _Part:
+    token = children[1]
+    return _Part("random" if token.type == "RANDOM" else float(token), _span(children))
 
-    def output(self, meta: Any, children: list[Any]) -> ast.Output:
-        return ast.Output(str(children[0]), children[1], self._span(meta))
 
-    def label_list(self, meta: Any, children: list[Any]) -> ast.LabelList:
-        start = None
-        labels = []
-        for child in children:
-            if isinstance(child, ast.LabelRef):
-                labels.append(child)
-            else:
-                start = child
-        return ast.LabelList(tuple(labels), start, self._span(meta))
+def _part(function: Any) -> Any:
+    """A builder of a part: `function` of the kept children, with the span of all."""
+    return lambda children: _Part(function(_kept(children)), _span(children))
 
-    def start_phase(self, meta: Any, children: list[Any]) -> float | str:
-        token = children[0]
-        return "random" if token.type == "RANDOM" else float(token)
 
-    def plain_label(self, meta: Any, children: list[Any]) -> ast.LabelRef:
-        return ast.LabelRef(str(children[0]), (), self._span(meta))
+def _node(function: Any) -> Any:
+    """A builder of an AST node: `function(kept children, span)`."""
+    return lambda children: function(_kept(children), _span(children))
 
-    def parametric_label(self, meta: Any, children: list[Any]) -> ast.LabelRef:
-        return ast.LabelRef(str(children[0]), tuple(children[1:]), self._span(meta))
 
-    # -- steps ---------------------------------------------------------------------------
-    def each_step(self, meta: Any, children: list[Any]) -> ast.Step:
-        return ast.Step("each", None, children[0], self._span(meta))
+def _bracketed(children: list[Any]) -> _Part:
+    """`( expr )`: the expression, covering its brackets."""
+    return _Part(_value(children[1]), _span(children))
 
-    def at_step(self, meta: Any, children: list[Any]) -> ast.Step:
-        return ast.Step("at", float(children[0]), children[1], self._span(meta))
 
-    def finally_step(self, meta: Any, children: list[Any]) -> ast.Step:
-        return ast.Step("finally", None, children[0], self._span(meta))
-
-    def block(self, meta: Any, children: list[Any]) -> tuple[Any, ...]:
-        return tuple(children)
-
-    def rules_marker(self, meta: Any, children: list[Any]) -> ast.RulesMarker:
-        return ast.RulesMarker(self._span(meta))
-
-    def scheme_call(self, meta: Any, children: list[Any]) -> ast.SchemeCall:
-        name = children[0]
-        args: tuple[ast.NamedArg, ...] = ()
-        outputs: tuple[ast.Output, ...] = ()
-        times = 1.0
-        for child in children[1:]:
-            if isinstance(child, float):
-                times = child
-            elif child and isinstance(child[0], ast.Output):
-                outputs = child
-            else:
-                args = child
-        return ast.SchemeCall(
-            str(name), args, outputs, times, self._span(meta), self._token_span(name)
-        )
-
-    def times(self, meta: Any, children: list[Any]) -> float:
-        return float(children[0])
-
-    # -- expressions ---------------------------------------------------------------------
-    def or_expr(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return self._chain(meta, ["or"] * (len(children) - 1), children)
-
-    def and_expr(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return self._chain(meta, ["and"] * (len(children) - 1), children)
-
-    def not_(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Unary("not", children[0], self._span(meta))
-
-    def comparison(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return self._fold(meta, children)
-
-    sum = comparison
-    product = comparison
-
-    def neg(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Unary("-", children[0], self._span(meta))
-
-    def power(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Binary("^", children[0], children[1], self._span(meta))
-
-    def number(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Number(float(children[0]), self._span(meta))
-
-    def true(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Bool(True, self._span(meta))
-
-    def false(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Bool(False, self._span(meta))
-
-    def name(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Name(str(children[0]), self._span(meta))
-
-    def member(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Member(str(children[0]), str(children[1]), self._span(meta))
-
-    def call(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.Call(str(children[0]), tuple(children[1]), self._span(meta))
-
-    def call_args(self, meta: Any, children: list[Any]) -> tuple[ast.Expr, ...]:
-        return tuple(c for c in children if c is not None)
-
-    def any_neighbour(self, meta: Any, children: list[Any]) -> ast.Expr:
-        return ast.AnyNeighbour(str(children[0]), self._span(meta))
-
-    def __default__(self, data: str, children: list[Any], meta: Any) -> Any:  # pragma: no cover
-        raise AssertionError(f"grammar rule {data!r} has no AST builder")
+# One builder per grammar rule (by the rule's name or alias), bottom-up without recursion.
+_BUILDERS: dict[str, Any] = {
+    "start": _module,
+    "import_stmt": _node(lambda k, span: ast.Import(_unquote(k[0]), span)),
+    "seed_shape": _seed_shape,
+    "seed_mesh": _node(lambda k, span: ast.SeedMesh(_unquote(k[0]), span)),
+    "generations_stmt": _node(lambda k, span: ast.Generations(float(k[0]), span)),
+    "random_stmt": lambda c: ast.RandomSeed(float(c[1]), _span(c)),  # 'random' is RANDOM
+    "label_stmt": _label,
+    "formals": _part(lambda k: tuple(str(name) for name in k)),
+    "paint_stmt": _node(lambda k, span: ast.Paint(k[0], k[1] if len(k) > 1 else None, span)),
+    "where": _part(lambda k: k[0]),
+    "param_stmt": _param,
+    "range": _part(lambda k: (k[0], k[1])),
+    "rule_stmt": _rule,
+    "guard": _part(lambda k: k[0]),
+    "alternative": _node(
+        lambda k, span: ast.Alternative(k[0] if len(k) == 2 else None, k[-1], span)
+    ),
+    "weight": _part(lambda k: float(k[0])),
+    "action": _action,
+    "nested": _action,
+    "named_args": _part(tuple),
+    "named_arg": _node(lambda k, span: ast.NamedArg(str(k[0]), k[1], span)),
+    "outputs": _part(lambda k: _Outputs(tuple(k))),
+    "output": _node(lambda k, span: ast.Output(str(k[0]), k[1], span)),
+    "label_list": _label_list,
+    "start_phase": _start_phase,
+    "plain_label": _node(lambda k, span: ast.LabelRef(str(k[0]), (), span)),
+    "parametric_label": _node(lambda k, span: ast.LabelRef(str(k[0]), tuple(k[1:]), span)),
+    "each_step": _node(lambda k, span: ast.Step("each", None, k[0], span)),
+    "at_step": _node(lambda k, span: ast.Step("at", float(k[0]), k[1], span)),
+    "finally_step": _node(lambda k, span: ast.Step("finally", None, k[0], span)),
+    "block": _part(tuple),
+    "rules_marker": lambda c: ast.RulesMarker(_span(c)),
+    "scheme_call": _scheme_call,
+    "times": _part(lambda k: float(k[0])),
+    "or_expr": _chain,
+    "and_expr": _chain,
+    "not_": _node(lambda k, span: ast.Unary("not", k[0], span)),
+    "comparison": _chain,
+    "sum": _chain,
+    "product": _chain,
+    "neg": _node(lambda k, span: ast.Unary("-", k[0], span)),
+    "power": lambda c: ast.Binary("^", _value(c[0]), _value(c[2]), _span(c)),
+    "number": lambda c: ast.Number(float(c[0]), _token_span(c[0])),
+    "true": lambda c: ast.Bool(True, _span(c)),
+    "false": lambda c: ast.Bool(False, _span(c)),
+    "name": lambda c: ast.Name(str(c[0]), _token_span(c[0])),
+    "member": _node(lambda k, span: ast.Member(str(k[0]), str(k[1]), span)),
+    "call": _node(lambda k, span: ast.Call(str(k[0]), k[1], span)),
+    "call_args": _part(tuple),
+    "any_neighbour": _node(lambda k, span: ast.AnyNeighbour(str(k[0]), span)),
+    "atom": _bracketed,
+}
 
 
 def _unquote(token: Token) -> str:
     return str(token)[1:-1]
 
 
-__all__ = ["Tree", "grammar_text", "parse", "parser"]
+__all__ = ["grammar_text", "parse", "parser"]

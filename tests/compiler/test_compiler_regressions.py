@@ -11,6 +11,7 @@ from facelsys.catalogue import default_catalogue
 from facelsys.compiler import CompileError, compile_file, compile_source
 from facelsys.compiler.diagnostics import FlsysImportError, FlsysValueError
 from facelsys.compiler.printer import to_source
+from facelsys.lang import ir
 
 CATALOGUE = default_catalogue()
 
@@ -244,3 +245,26 @@ def test_syntax_hint_names_the_unclosed_bracket() -> None:
     [error] = caught.value.errors
     assert (error.span.line, error.span.column) == (3, 44)
     assert error.hint.startswith("unclosed '(' at 3:18; expected ')'")
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "rule A -> extrude(height: 2) {}",
+        "rule A -> extrude(height: 1) { top: extrude(height: 2) {} }",
+    ],
+)
+def test_empty_outputs_keep_the_arguments_before_them(line: str) -> None:
+    # `{}` after the arguments replaced them: extrude(height: 2) {} ran with the default height.
+    program = compile_source(f"seed cube\nlabel A\n{line}\n", catalogue=CATALOGUE).program
+    apply = program.rules[0].alternatives[0].apply
+    while apply.outputs:
+        apply = apply.outputs[0][1]
+    assert apply.args == (("height", ir.Const(2.0)),)
+
+
+def test_empty_outputs_keep_a_scheme_step_arguments() -> None:
+    program = compile_source(
+        "seed cube\nlabel A\neach { sqrt3(smooth: true) {} times 2 }\n", catalogue=CATALOGUE
+    ).program
+    assert program.each == (ir.Scheme("sqrt3", (("smooth", ir.Const(1.0, True)),), (), 2),)

@@ -14,7 +14,7 @@ from pathlib import Path
 import lark
 import pytest
 
-from facelsys.compiler import parse
+from facelsys.compiler import ast, parse
 
 SOURCE = "seed cube\nlabel A\npaint A\nrule A -> extrude(height: 0.5) { top: A, sides: [A] }\n"
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "spiky-cube.flsys"
@@ -55,27 +55,26 @@ def test_a_damaged_cache_file_is_rebuilt(cache_home: Path) -> None:
     cached_file = _cached_file(cache_home)
     for damage in (b"not a parser", b'{"format": 1}', b"", b"\x80\x04K\x01."):
         cached_file.write_bytes(damage)
-        assert _build().parse(SOURCE).data == "start"
+        assert isinstance(_build().parse(SOURCE), ast.Module)
         assert json.loads(cached_file.read_text())["key"] == parse._cache_key()
 
 
-def test_a_cache_file_of_another_key_or_anyone_writable_is_not_used(cache_home: Path) -> None:
+def test_a_cache_file_of_another_key_or_anyone_writable_is_not_used(
+    cache_home: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     _build()
     cached_file = _cached_file(cache_home)
     document = json.loads(cached_file.read_text())
     document["key"] = "0" * 64  # e.g. written for another grammar
     cached_file.write_text(json.dumps(document))
-    assert _build().parse(SOURCE).data == "start"
+    assert isinstance(_build().parse(SOURCE), ast.Module)
     assert json.loads(cached_file.read_text())["key"] == parse._cache_key()
     os.chmod(cached_file, 0o666)
-    loads = []
-    original = parse.Lark._load
-    parse.Lark._load = lambda self, *a, **k: loads.append(1) or original(self, *a, **k)
-    try:
-        assert _build().parse(SOURCE).data == "start"
-    finally:
-        parse.Lark._load = original
-    assert not loads  # rebuilt, not loaded from a file anyone could have written
+    built = []
+    original = parse._tables
+    monkeypatch.setattr(parse, "_tables", lambda fresh: built.append(1) or original(fresh))
+    assert isinstance(_build().parse(SOURCE), ast.Module)
+    assert built  # rebuilt from the grammar, not loaded from a file anyone could have written
     assert cached_file.stat().st_mode & 0o777 == 0o644
 
 
@@ -86,7 +85,7 @@ def test_a_symlink_in_the_cache_folder_is_replaced_not_written_through(cache_hom
     victim.write_text("keep me\n")
     cached_file.unlink()
     cached_file.symlink_to(victim)
-    assert _build().parse(SOURCE).data == "start"
+    assert isinstance(_build().parse(SOURCE), ast.Module)
     assert victim.read_text() == "keep me\n"
     assert not cached_file.is_symlink()
     assert json.loads(cached_file.read_text())["key"] == parse._cache_key()
@@ -94,7 +93,7 @@ def test_a_symlink_in_the_cache_folder_is_replaced_not_written_through(cache_hom
 
 def test_no_cache_when_turned_off(cache_home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("FACELSYS_NO_CACHE", "1")
-    assert _build().parse(SOURCE).data == "start"
+    assert isinstance(_build().parse(SOURCE), ast.Module)
     assert not (cache_home / "facelsys").exists()
 
 
