@@ -30,7 +30,7 @@ from facelsys.base.errors import MeshFormatError
 from facelsys.core.labels import LabelTable
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.seeds import make_seed
-from facelsys.io import check_writable, load_mesh, save_mesh
+from facelsys.io import MESH_FORMATS, check_writable, load_mesh, save_mesh
 
 MEMORY = int(2.5 * 2**30)  # address space of a child: every hostile read must fit
 TIMEOUT = 120  # a hang guard for a child, far above what any case takes
@@ -420,7 +420,7 @@ def format_error_of(result: dict, *fragments: str) -> str:
     return result["message"]
 
 
-FORMATS = ("obj", "off", "ply", "stl", "glb", "3mf")
+FORMATS = tuple(MESH_FORMATS)  # every declared format, so a new one is tested here too
 
 
 def test_special_files_are_not_read_as_meshes(tmp_path: Path) -> None:
