@@ -295,14 +295,16 @@ def test_prediction_past_the_largest_number_stops_without_a_traceback(
 
 # -- property: whatever the checker accepts runs or stops with a located error ----------------
 
-RISKY_ATOMS = ["0", "2", "0.5", "3", "1e308", "1e-200", "400", "-2", "(-8)"]
+RISKY_ATOMS = ["0", "2", "0.5", "3", "1e308", "1e-200", "400", "-2", "(-8)", "(1 / 3)"]
 
 
 @st.composite
 def risky(draw, names: tuple[str, ...], depth: int = 2) -> str:
     """A number-valued expression that may divide by zero, take a negative base to a
-    fractional power, overflow or take the square root of a negative number."""
-    kinds = ["atom", "name", "binary", "power", "divide", "sqrt", "other"]
+    fractional power, overflow or take the square root of a negative number, in functions
+    nested in one another."""
+    kinds = ["atom", "name", "name", "binary", "power", "negative", "divide", "sqrt", "other"]
+    kinds.append("nested")
     kind = draw(st.sampled_from(kinds if depth else ["atom", "name"]))
     if kind == "atom" or (kind == "name" and not names):
         return draw(st.sampled_from(RISKY_ATOMS))
@@ -312,10 +314,16 @@ def risky(draw, names: tuple[str, ...], depth: int = 2) -> str:
     if kind == "power":  # below 0 for some faces, to a fractional, negative or huge power
         shift = draw(st.sampled_from(["1", "2", "3.5"]))
         return f"({inner} - {shift}) ^ {draw(st.sampled_from(['0.5', '-1', '1.5', '400']))}"
+    if kind == "negative":  # a negative base to a power that may be fractional
+        return f"(-abs({inner}) - 1) ^ {draw(st.sampled_from(['(1 / 3)', '0.5', '2', inner]))}"
     if kind == "divide":  # by 0 for some faces
         return f"{inner} / ({draw(risky(names, depth - 1))} - {draw(st.sampled_from(['1', '4']))})"
     if kind == "sqrt":
         return f"sqrt({inner} - {draw(st.sampled_from(['0', '1', '3']))})"
+    if kind == "nested":  # functions in functions: min(max(x, 1), sqrt(abs(y)))
+        other = draw(risky(names, depth - 1))
+        outer, middle = draw(st.sampled_from(["min", "max"])), draw(st.sampled_from(["min", "max"]))
+        return f"{outer}({middle}({inner}, 1), sqrt(abs({other})), cos({other}))"
     if kind == "other":
         function = draw(st.sampled_from(["abs", "sin", "min", "max"]))
         return f"{function}({inner}, 1)" if function in ("min", "max") else f"{function}({inner})"
@@ -325,28 +333,53 @@ def risky(draw, names: tuple[str, ...], depth: int = 2) -> str:
 
 @st.composite
 def risky_programs(draw) -> str:
-    rule = ("size", "degree", "gen", "k", "normal.z", "center.x")
-    role = (*rule, "i", "n")
+    """Risky expressions in every context: constants (params and their ranges, seed and
+    scheme arguments, a topology-shaping operator argument), paint lines, rule guards, operator
+    arguments, label arguments inside and outside roles, scheme role outputs."""
+    face = ("size", "degree", "gen", "normal.z", "center.x")
+    rule = (*face, "k")  # in rule C(k)
+    role = ("i", "n")
     lines = [
-        f"seed {draw(st.sampled_from(['cube', 'tetrahedron', 'prism(3)']))}",
+        f"seed {draw(st.sampled_from(['cube', 'tetrahedron', 'prism(3)', 'prism(p)']))}",
         f"generations {draw(st.integers(1, 2))}",
         "label A",
         "label C(k)",
     ]
+    params: tuple[str, ...] = ()
+    for name in ("p", "q")[: draw(st.integers(0, 2))]:  # each may use the params before it
+        bounds = draw(st.sampled_from(["", "", f" in {draw(risky(params, 0))} .. 1e6"]))
+        lines.append(f"param {name} = {draw(risky(params, 1))}{bounds}")
+        params = (*params, name)
+    if "prism(p)" in lines[0] and "p" not in params:
+        lines[0] = "seed prism(3)"
     if draw(st.booleans()):
-        where = f" where {draw(risky(('face', 'center.z')))} > 0" if draw(st.booleans()) else ""
-        lines.append(f"paint C({draw(risky(('face', 'normal.x')))}){where}")
-    sides = f"C({draw(risky(role))})"
+        where = (
+            f" where {draw(risky(('face', 'center.z', *params)))} > 0"
+            if draw(st.booleans())
+            else ""
+        )
+        lines.append(f"paint C({draw(risky(('face', 'normal.x', *params)))}){where}")
+    sides = f"C({draw(risky(face + role + params))})"
     if draw(st.booleans()):
         sides = f"[{sides}, A] start {draw(st.integers(0, 2))}"
-    lines.append(
-        f"rule A -> extrude(height: abs({draw(risky(rule[:3]))}) + 0.1) "
-        f"{{ top: C({draw(risky(rule[:3]))}), sides: {sides} }}"
+    segments = draw(
+        st.sampled_from(["", "", ", segments: 2", f", segments: {draw(risky(params, 0))}"])
     )
-    guard = f" when {draw(risky(rule))} < 1" if draw(st.booleans()) else ""
-    lines.append(f"rule C(k){guard} -> extrude(height: 0.2) {{ top: C({draw(risky(role))}) }}")
-    if draw(st.booleans()):
-        lines.append(f"each {{ rules loop_style {{ face: C({draw(risky(role))}) }} }}")
+    lines.append(
+        f"rule A -> extrude(height: abs({draw(risky(face[:3] + params))}) + 0.1{segments}) "
+        f"{{ top: C({draw(risky(face + params))}), sides: {sides} }}"
+    )
+    guard = f" when {draw(risky(rule + params))} < 1" if draw(st.booleans()) else ""
+    top = draw(risky(rule + role + params))
+    lines.append(f"rule C(k){guard} -> extrude(height: 0.2) {{ top: C({top}) }}")
+    step = draw(st.sampled_from(["", "loop_style", "kis", "smooth"]))
+    if step == "loop_style":
+        lines.append(
+            f"each {{ rules loop_style {{ face: C({draw(risky(face + role + params))}) }} }}"
+        )
+    elif step:  # a scheme argument is one constant for the whole step
+        name = "height" if step == "kis" else "strength"
+        lines.append(f"each {{ rules {step}({name}: {draw(risky(params, 0))} / 1e6) }}")
     return "\n".join(lines) + "\n"
 
 
@@ -356,12 +389,13 @@ label C(k)
 rule A -> extrude(height: 2 ^ 400) { top: C(0), sides: C(0) }
 """
 LOCATED = re.compile(r"(rule|scheme \w+) at \S+\.flsys:\d+|\.flsys:\d+: paint C: ")
+BUDGET = 200_000  # faces: the Python API's budget, as `run --max-faces` would give it
 
 
 @example(text=FOUND)  # the case found: a TypeError in the prediction
 @example(text=HUGE_HEIGHT)  # a finite height that puts vertices past 1e102: an OverflowError
 @settings(
-    max_examples=25,
+    max_examples=40,
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
@@ -376,6 +410,11 @@ def test_what_check_accepts_runs_or_stops_with_a_located_error(
     except CompileError as error:
         assert all(e.span is not None and e.span.line >= 1 for e in error.errors)
         return
+    # The prediction stops where a face surely meets a part without a value, or notes it.
+    code = main(["check", "--predict", str(path)])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert code == 0 or (code == 2 and LOCATED.search(err)), err
     out = tmp_path / "risky.ply"
     code = main(["run", str(path), "-o", str(out), "-q", "--no-printability"])
     err = capsys.readouterr().err
@@ -388,8 +427,8 @@ def test_what_check_accepts_runs_or_stops_with_a_located_error(
     # validator's, naming the generation: a huge but finite height puts vertices past
     # ±1.8e308, a result the validator refuses, as `run` does with exit code 1).
     try:
-        generate(path)
+        generate(path, max_faces=BUDGET)
     except MeshValidityError as error:
-        assert code == 1 and str(error).startswith("generation "), error
+        assert code == 1 and str(error).startswith(("generation ", "the result")), error
     except FacelsysError as error:
-        assert LOCATED.search(str(error)), error
+        assert LOCATED.search(str(error)) or "over the budget" in str(error), error
