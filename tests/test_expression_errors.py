@@ -29,6 +29,7 @@ from facelsys.core.seeds import make_seed
 from facelsys.core.validate import MeshValidityError
 from facelsys.driver import generate
 from facelsys.lang import ir
+from facelsys.lang.semantics import BINARY, FUNCTIONS, TRUTH
 from facelsys.ops.recipe import lineage_of
 from facelsys.runtime.evaluate import ExpressionError, FaceContext, evaluate
 from facelsys.runtime.paint import LABEL_ARGS
@@ -189,11 +190,11 @@ def agree(outcomes: list) -> None:
             assert math.isfinite(other) and math.isclose(first, other, rel_tol=1e-12), outcomes
 
 
-@given(op=st.sampled_from(["+", "-", "*", "/", "^", "<", "==", "and"]), a=VALUES, b=VALUES)
+@given(op=st.sampled_from(sorted(BINARY)), a=VALUES, b=VALUES)
 def test_checker_run_and_prediction_agree_on_an_operation(op: str, a: float, b: float) -> None:
     sides_ast = [ast.Name(f"a{k}", SPAN) for k in range(2)]
     sides_ir: list[ir.Expr] = [ir.LabelArg(k, f"a{k}") for k in range(2)]
-    if op == "and":  # its operands are truth values: a0 != 0 and a1 != 0
+    if BINARY[op].operand == TRUTH:  # a0 != 0 and a1 != 0
         sides_ast = [ast.Binary("!=", side, ast.Number(0.0, SPAN), SPAN) for side in sides_ast]
         sides_ir = [ir.Binary("!=", side, ir.Const(0.0)) for side in sides_ir]
     e_ast = ast.Binary(op, *sides_ast, SPAN)
@@ -201,13 +202,13 @@ def test_checker_run_and_prediction_agree_on_an_operation(op: str, a: float, b: 
     agree(three_ways(e_ast, e_ir, (a, b)))
 
 
-@given(name=st.sampled_from(["sqrt", "abs", "sin", "cos", "min", "max"]), a=VALUES, b=VALUES)
-def test_checker_run_and_prediction_agree_on_a_function(name: str, a: float, b: float) -> None:
-    count = 2 if name in ("min", "max") else 1
+@given(name=st.sampled_from(sorted(FUNCTIONS)), values=st.lists(VALUES, min_size=4, max_size=4))
+def test_checker_run_and_prediction_agree_on_a_function(name: str, values: list[float]) -> None:
+    count = FUNCTIONS[name].fewest + (FUNCTIONS[name].most is None)  # min(a, b, c) too
     names = [ast.Name(f"a{k}", SPAN) for k in range(count)]
     e_ast = ast.Call(name, tuple(names), SPAN)
     e_ir = ir.Func(name, tuple(ir.LabelArg(k, f"a{k}") for k in range(count)))
-    agree(three_ways(e_ast, e_ir, (a, b)[:count]))
+    agree(three_ways(e_ast, e_ir, tuple(values[:count])))
 
 
 # -- per-face values: the run names the rule and the faces ------------------------------------

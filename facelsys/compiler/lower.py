@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from facelsys.compiler import ast
 from facelsys.compiler.check import Symbols
 from facelsys.lang import ir, semantics
+from facelsys.lang.semantics import BINARY, TRUTH, UNARY
 
 
 class Lowering:
@@ -142,7 +143,8 @@ class Lowering:
         if isinstance(e, ast.Unary):
             operand = self.expr(e.operand, formals)
             if isinstance(operand, ir.Const):
-                return ir.Const(semantics.unary(e.op, operand.value), e.op == "not")
+                truth = UNARY[e.op].result == TRUTH
+                return ir.Const(semantics.unary(e.op, operand.value), truth)
             return ir.Unary(e.op, operand)
         if isinstance(e, ast.Binary):
             return _joined([e.op], [self.expr(e.left, formals), self.expr(e.right, formals)])
@@ -151,9 +153,8 @@ class Lowering:
         raise AssertionError(e)  # pragma: no cover
 
 
-_TRUTH_OPS = frozenset(("and", "or", "<", "<=", ">", ">=", "==", "!="))
 # Operators that chain, by precedence level: `(a - b) + c` is `a - b + c`.
-_LEVEL = {"or": 0, "and": 1, "+": 2, "-": 2, "*": 3, "/": 3}
+_LEVEL = {symbol: op.precedence for symbol, op in BINARY.items() if op.chains}
 
 
 def _joined(ops: list[str], operands: list[ir.Expr]) -> ir.Expr:
@@ -173,7 +174,8 @@ def _joined(ops: list[str], operands: list[ir.Expr]) -> ir.Expr:
         if not isinstance(right, ir.Const):
             break
         op = ops[taken - 1]
-        value = ir.Const(semantics.binary(op, value.value, right.value), op in _TRUTH_OPS)
+        truth = BINARY[op].result == TRUTH
+        value = ir.Const(semantics.binary(op, value.value, right.value), truth)
         taken += 1
     if taken > 1:
         ops, operands = ops[taken - 1 :], [value, *operands[taken:]]

@@ -7,6 +7,7 @@ import math
 from collections.abc import Sequence
 
 from facelsys.lang import ir
+from facelsys.lang.semantics import BINARY, UNARY
 
 
 def to_source(program: ir.Program) -> str:
@@ -150,8 +151,10 @@ def _expr(e: ir.Expr, labels) -> str:
 
 # -- one expression as a person writes it, for messages ------------------------------------
 
-_PRECEDENCE = {"or": 1, "and": 2, "not": 3, "compare": 4, "+": 5, "-": 5, "*": 6, "/": 6}
-_UNARY, _POWER, _ATOM = 7, 8, 9
+# The grammar's binding strengths (`facelsys.lang.semantics`); a name, number or call binds
+# tighter than any operator.
+_UNARY = UNARY["-"].precedence
+_ATOM = max(op.precedence for op in (*BINARY.values(), *UNARY.values())) + 1
 
 
 def expression_text(e: ir.Expr, labels: Sequence[ir.Label] = ()) -> str:
@@ -177,25 +180,31 @@ def _text(e: ir.Expr, labels: Sequence[ir.Label]) -> tuple[str, int]:
         return f"count(neighbours, {name})", _ATOM
     if isinstance(e, ir.Func):
         return f"{e.name}({', '.join(_text(a, labels)[0] for a in e.args)})", _ATOM
-    if isinstance(e, ir.Unary):
-        if e.op == "not":
-            return f"not {_wrap(e.operand, labels, _PRECEDENCE['not'])}", _PRECEDENCE["not"]
-        return f"-{_wrap(e.operand, labels, _UNARY)}", _UNARY
+    if isinstance(e, ir.Unary):  # `not not x`, `- -x`: the operand is of the same level
+        level = UNARY[e.op].precedence
+        space = " " if e.op.isalpha() else ""
+        return f"{e.op}{space}{_wrap(e.operand, labels, level)}", level
     if isinstance(e, ir.Chain):  # left-associative: each right operand binds tighter
-        level = _PRECEDENCE[e.ops[0]]
+        level = BINARY[e.ops[0]].precedence
         parts = [_wrap(e.operands[0], labels, level)]
         for op, operand in zip(e.ops, e.operands[1:], strict=True):
             parts.append(f"{op} {_wrap(operand, labels, level + 1)}")
         return " ".join(parts), level
     if isinstance(e, ir.Binary):
+        op = BINARY[e.op]
         if e.op == "^":  # atom ^ unary
-            return f"{_wrap(e.left, labels, _ATOM)} ^ {_wrap(e.right, labels, _UNARY)}", _POWER
-        level = _PRECEDENCE.get(e.op, _PRECEDENCE["compare"])
-        if level == _PRECEDENCE["compare"]:  # sum COMPARE sum, not chained
-            left, right = _wrap(e.left, labels, 5), _wrap(e.right, labels, 5)
-        else:  # left-associative: the right operand binds tighter
-            left, right = _wrap(e.left, labels, level), _wrap(e.right, labels, level + 1)
-        return f"{left} {e.op} {right}", level
+            left, right = _wrap(e.left, labels, _ATOM), _wrap(e.right, labels, _UNARY)
+        elif op.chains:  # left-associative: the right operand binds tighter
+            left, right = (
+                _wrap(e.left, labels, op.precedence),
+                _wrap(e.right, labels, op.precedence + 1),
+            )
+        else:  # sum COMPARE sum, not chained
+            left, right = (
+                _wrap(e.left, labels, op.precedence + 1),
+                _wrap(e.right, labels, op.precedence + 1),
+            )
+        return f"{left} {e.op} {right}", op.precedence
     raise AssertionError(e)  # pragma: no cover
 
 

@@ -236,6 +236,15 @@ def test_gen_guard_warning_ignores_a_label_parameter_named_gen() -> None:
     assert warnings_of(text) == []
 
 
+def test_gen_guard_warning_reads_a_rule_parameter_not_the_param_it_shadows() -> None:
+    # `z` in the guard is the rule's own parameter, not the param z = 0: gen < z may hold.
+    text = (
+        "seed cube\nparam z = 0\nlabel A(k)\npaint A(3)\n"
+        "rule A(z) when gen < z -> inset { top: A(z - 1) }\n"
+    )
+    assert warnings_of(text) == []
+
+
 def painted_cube_obj(folder: Path, names: list[str]) -> Path:
     """A cube OBJ whose faces carry `names` in turn (as `usemtl` materials)."""
     import numpy as np
