@@ -151,6 +151,11 @@ def number_query(name: str) -> tuple[Query, int | None]:
     return query, (query.fields.index(field) if field else None)
 
 
+def per_generation(name: str) -> bool:
+    """Whether the query an IR `Query` node reads changes from one generation to the next."""
+    return number_query(name)[0].context is Context.GENERATION
+
+
 # -- functions ----------------------------------------------------------------------------
 
 

@@ -29,6 +29,7 @@ from facelsys.base.provenance import GENERATION, RULE
 from facelsys.core.mesh import PolyMesh, frozen
 from facelsys.core.seeds import seed_faces, seed_text
 from facelsys.lang import ir
+from facelsys.lang.semantics import per_generation
 from facelsys.ops import get_operator
 from facelsys.ops.clamp import ClampError
 from facelsys.ops.patch import rewrite
@@ -423,7 +424,7 @@ def _repeats_from(program: ir.Program) -> int | None:
     stack = [rule.guard for rule in program.rules if rule.guard is not None]
     while stack:
         e = stack.pop()
-        if isinstance(e, ir.Rand) or (isinstance(e, ir.Query) and e.name == "gen"):
+        if isinstance(e, ir.Rand) or (isinstance(e, ir.Query) and per_generation(e.name)):
             return None
         stack += ir.children(e)
     return max((g for g, _ in program.at), default=0) + 1

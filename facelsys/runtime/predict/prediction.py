@@ -21,6 +21,7 @@ import numpy as np
 from facelsys.base.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS
 from facelsys.core.mesh import PolyMesh
 from facelsys.lang import ir
+from facelsys.lang.semantics import per_generation
 from facelsys.runtime.predict.counting import Predictor, TooMuchWork, deterministic
 from facelsys.runtime.predict.counts import Counts, Prediction, generation_row, initial_counts
 from facelsys.runtime.predict.simulation import RealRun
@@ -223,7 +224,7 @@ def _reads_gen(program: ir.Program) -> bool:
         stack += [e for label in labels if isinstance(label, ir.LabelOut) for e in label.args]
     while stack:
         e = stack.pop()
-        if isinstance(e, ir.Query) and e.name == "gen":
+        if isinstance(e, ir.Query) and per_generation(e.name):
             return True
         stack += ir.children(e)
     return False
