@@ -89,7 +89,7 @@ QUERIES: dict[str, Query] = {
     for q in (
         Query(
             "size",
-            "the face's size (mean distance from its centre to its corners)",
+            "the face's mean edge length",
             Context.FACE,
             lambda np, at: at.mesh.face_sizes[at.faces],
             positive=True,
@@ -121,14 +121,14 @@ QUERIES: dict[str, Query] = {
         ),
         Query(
             "i",
-            "the role face's index among its role's faces, from 0",
+            "the role face's index (side i stands on parent edge i), from 0",
             Context.ROLE,
             lambda np, at: at.role_index.astype(np.float64),
             known=True,
         ),
         Query(
             "n",
-            "how many faces the role has",
+            "the parent face's degree",
             Context.ROLE,
             lambda np, at: at.role_count.astype(np.float64),
             known=True,

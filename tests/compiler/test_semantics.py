@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,6 +109,16 @@ def test_the_prediction_is_exact_where_it_knows_the_query(name: str) -> None:
     program = compile_source(text, catalogue=CATALOGUE).program
     prediction = predict(program, painted_seed(program, seed_mesh(program)))
     assert prediction.exact is _query(name).known, prediction.notes
+
+
+def test_the_readme_names_every_query_and_function() -> None:
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    paragraph = text[text.index("**Expressions**") :].split("\n\n")[0]
+    for name, query in QUERIES.items():
+        written = f"{name}.{'/'.join(query.fields)}" if query.fields else name
+        assert re.search(rf"`{re.escape(written)}`", paragraph), name
+    for name in (*FUNCTIONS, "rand"):
+        assert re.search(rf"\b{name}\b", paragraph), name
 
 
 # -- functions and operators --------------------------------------------------------------
