@@ -2,8 +2,9 @@
 
 Programs of 1k, 10k and 100k terms in one expression (`height: 0.001 * size * (0*k + 1*k +
 ...) / N`, k a rule parameter, so no term folds away), and a rule file of 1,000 rules over 200
-labels. Prints the median over R runs of each phase (parse, check, lower), the total, and the
-time per term; the last column should stay flat as the programs grow.
+labels. Prints the median over R runs of each phase's CPU time (parse, check, lower: other
+processes on a shared machine change wall times more than CPU times), the total, the wall
+time, and the CPU time per term; the last column should stay flat as the programs grow.
 
 Run: python benchmarks/bench_compile.py [--terms 1000 10000 100000] [--rules 1000] [--repeat R]
 """
@@ -17,7 +18,7 @@ import time
 from facelsys.catalogue import default_catalogue
 from facelsys.compiler.check import Checker
 from facelsys.compiler.lower import Lowering
-from facelsys.compiler.parse import parse
+from facelsys.compiler.parse import parse, paused_collection
 
 OPERATORS = [
     "extrude(height: 0.3 * size, scale: 0.8) {{ top: L{a}, sides: [L{b}, L{c}] start random }}",
@@ -51,17 +52,24 @@ def rules_program(rules: int, labels: int = 200) -> str:
 
 
 def phases(text: str) -> dict[str, float]:
-    """Seconds of each compiler phase for `text` (one run)."""
+    """CPU seconds of each compiler phase for `text` (one run), and the wall time."""
     catalogue = default_catalogue()
-    t0 = time.perf_counter()
-    module = parse(text, "<bench>")
-    t1 = time.perf_counter()
-    symbols = Checker(catalogue).check([module])
-    t2 = time.perf_counter()
-    assert not symbols.errors, symbols.errors
-    Lowering(symbols).program([module])
-    t3 = time.perf_counter()
-    return {"parse": t1 - t0, "check": t2 - t1, "lower": t3 - t2, "total": t3 - t0}
+    with paused_collection():  # as compile_file runs the phases
+        wall, t0 = time.perf_counter(), time.process_time()
+        module = parse(text, "<bench>")
+        t1 = time.process_time()
+        symbols = Checker(catalogue).check([module])
+        t2 = time.process_time()
+        assert not symbols.errors, symbols.errors
+        Lowering(symbols).program([module])
+        t3 = time.process_time()
+    return {
+        "parse": t1 - t0,
+        "check": t2 - t1,
+        "lower": t3 - t2,
+        "total": t3 - t0,
+        "wall": time.perf_counter() - wall,
+    }
 
 
 def median_phases(text: str, repeat: int) -> dict[str, float]:
@@ -75,7 +83,7 @@ def report(name: str, text: str, units: int, unit: str, repeat: int) -> None:
     print(
         f"{name:<14} {len(text):>10,} chars  parse {times['parse']:7.3f} s  "
         f"check {times['check']:7.3f} s  lower {times['lower']:7.3f} s  "
-        f"total {times['total']:7.3f} s  {per:6.1f} us/{unit}"
+        f"total {times['total']:7.3f} s  (wall {times['wall']:7.3f} s)  {per:6.1f} us/{unit}"
     )
 
 

@@ -19,6 +19,7 @@ from facelsys.compiler.check import Checker
 from facelsys.compiler.diagnostics import CompileError, FlsysWarning
 from facelsys.compiler.imports import load_modules
 from facelsys.compiler.lower import Lowering
+from facelsys.compiler.parse import paused_collection
 from facelsys.lang import ir
 from facelsys.lang.catalogue import Catalogue
 
@@ -44,15 +45,16 @@ def compile_file(
     `CompileError` with every error found. With `read_seed_mesh` a `seed mesh` file is read
     too (it is checked, and its labels matched with the rules). The parser refuses nesting
     deeper than `facelsys.base.limits` allows, so no pass recurses deeper than that."""
-    modules, sources = load_modules(Path(path), text)
-    symbols = Checker(catalogue, defines, read_seed_mesh).check(modules)
-    if symbols.errors:
-        errors = sorted(
-            symbols.errors,
-            key=lambda e: (e.span.file, e.span.line, e.span.column) if e.span else ("", 0, 0),
-        )
-        raise CompileError(errors, sources)
-    program = Lowering(symbols).program(modules)
+    with paused_collection():
+        modules, sources = load_modules(Path(path), text)
+        symbols = Checker(catalogue, defines, read_seed_mesh).check(modules)
+        if symbols.errors:
+            errors = sorted(
+                symbols.errors,
+                key=lambda e: (e.span.file, e.span.line, e.span.column) if e.span else ("", 0, 0),
+            )
+            raise CompileError(errors, sources)
+        program = Lowering(symbols).program(modules)
     return Compiled(program, tuple(symbols.warnings), sources)
 
 

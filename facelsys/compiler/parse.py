@@ -24,6 +24,7 @@ import os
 import re
 import stat
 import sys
+from collections.abc import Iterator
 from contextvars import ContextVar
 from functools import cache
 from importlib import resources
@@ -314,19 +315,30 @@ def _blank_full_line_comments(text: str) -> str:
     )
 
 
+@contextlib.contextmanager
+def paused_collection() -> Iterator[None]:
+    """Python's cycle collector paused while a pass builds its tree: the AST and the IR hold
+    no cycles, and a collection every few hundred new nodes walks every node made so far
+    (a third of a 100k-term program's lowering, a half of its parse)."""
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()
+
+
 def parse(text: str, file: str = "<string>") -> ast.Module:
     """Parse one file's text; raise `CompileError` listing the syntax errors found."""
     source = _blank_full_line_comments(text)
     named = _FILE.set(file)
-    collecting = gc.isenabled()
-    gc.disable()  # the AST holds no cycles: collections while it grows only cost time
     try:
-        module = parser().parse(source)
+        with paused_collection():
+            module = parser().parse(source)
     except UnexpectedInput:
         raise CompileError(_errors_by_statement(source, file), {file: text}) from None
     finally:
-        if collecting:
-            gc.enable()
         _FILE.reset(named)
     too_deep = _too_deep(module)
     if too_deep:

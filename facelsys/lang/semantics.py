@@ -52,6 +52,8 @@ class Context(enum.Enum):
     def absent(self) -> str:
         return self.value
 
+    __hash__ = object.__hash__  # members are singletons: scopes test them per name, fast
+
 
 # -- queries ------------------------------------------------------------------------------
 

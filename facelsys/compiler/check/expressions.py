@@ -7,8 +7,9 @@ is constant, even beside a part that varies per face.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 from facelsys.compiler import ast
 from facelsys.compiler.check.state import State
@@ -86,12 +87,7 @@ class Expressions:
         """`e` typed and folded; None after an error (a wrong type: "`what` must be a ...")."""
         typed = self.type(e, scope)
         if typed is not None and typed.type != wanted:
-            self.state.error(
-                FlsysTypeError,
-                f"{what} must be a {wanted}, got a {typed.type}",
-                e.span,
-                "compare it, e.g. x > 0" if wanted == TRUTH else None,
-            )
+            self._mismatch(e, wanted, typed, what)
             return None
         return typed
 
@@ -106,58 +102,75 @@ class Expressions:
         operator's or parameter's argument): its names, functions and constants."""
         self.type(e, scope)
 
-    # -- the walk ----------------------------------------------------------------------
+    def _mismatch(self, e: ast.Expr, wanted: str, typed: Typed, what: str) -> None:
+        self.state.error(
+            FlsysTypeError,
+            f"{what} must be a {wanted}, got a {typed.type}",
+            e.span,
+            "compare it, e.g. x > 0" if wanted == TRUTH else None,
+        )
+
+    def _side(self, e: ast.Expr, wanted: str, scope: Scope, side: str, op: str) -> Typed | None:
+        """An operand (`side`: "left side", "right side", "operand") of `op`: `expect`,
+        with its words made only for an error."""
+        typed = self.type(e, scope)
+        if typed is not None and typed.type != wanted:
+            self._mismatch(e, wanted, typed, f"the {side} of {op}")
+            return None
+        return typed
+
+    # -- the walk: one method per kind of node -----------------------------------------
     def type(self, e: ast.Expr, scope: Scope) -> Typed | None:
-        if isinstance(e, ast.Number):
-            return self._computed(e, NUMBER, semantics.literal, e.value)
-        if isinstance(e, ast.Bool):
-            return Typed(TRUTH, 1.0 if e.value else 0.0)
-        if isinstance(e, ast.Name):
-            return self._name(e, scope)
-        if isinstance(e, ast.Member):
-            return self._member(e, scope)
-        if isinstance(e, ast.AnyNeighbour):
-            known = self.state.label(e.label, e.span)
-            if not scope.sees(Context.NEIGHBOURS):
-                self.state.error(FlsysTypeError, Context.NEIGHBOURS.absent, e.span)
+        return self._KINDS[e.__class__](self, e, scope)
+
+    def _number(self, e: ast.Number, scope: Scope) -> Typed | None:
+        return self._computed(e, NUMBER, semantics.literal, e.value)
+
+    def _bool(self, e: ast.Bool, scope: Scope) -> Typed | None:
+        return Typed(TRUTH, 1.0 if e.value else 0.0)
+
+    def _neighbour(self, e: ast.AnyNeighbour, scope: Scope) -> Typed | None:
+        known = self.state.label(e.label, e.span)
+        if not scope.sees(Context.NEIGHBOURS):
+            self.state.error(FlsysTypeError, Context.NEIGHBOURS.absent, e.span)
+            return None
+        return Typed(TRUTH, None) if known else None
+
+    def _unary(self, e: ast.Unary, scope: Scope) -> Typed | None:
+        op = UNARY[e.op]
+        operand = self._side(e.operand, op.operand, scope, "operand", e.op)
+        if operand is None:
+            return None
+        if operand.value is None:
+            return Typed(op.result, None)
+        return self._computed(e, op.result, semantics.unary, e.op, operand.value)
+
+    def _binary(self, e: ast.Binary, scope: Scope) -> Typed | None:
+        op = BINARY[e.op]
+        left = self._side(e.left, op.operand, scope, "left side", e.op)
+        right = self._side(e.right, op.operand, scope, "right side", e.op)
+        if left is None or right is None:
+            return None
+        if self.gen_tests is not None and e.op in _MIRRORED:
+            self._gen_test(e, left, right, scope)
+        return self._step(e, e.op, left.value, right.value)
+
+    def _chain(self, e: ast.Chain, scope: Scope) -> Typed | None:
+        wanted = BINARY[e.ops[0]].operand
+        parts = [self._side(e.operands[0], wanted, scope, "left side", e.ops[0])]
+        parts += [
+            self._side(operand, wanted, scope, "right side", op)
+            for op, operand in zip(e.ops, e.operands[1:], strict=True)
+        ]
+        if any(part is None for part in parts):
+            return None
+        result: Typed | None = parts[0]
+        for op, part in zip(e.ops, parts[1:], strict=True):  # left to right, as (a op b) op c
+            assert result is not None and part is not None
+            result = self._step(e, op, result.value, part.value)
+            if result is None:
                 return None
-            return Typed(TRUTH, None) if known else None
-        if isinstance(e, ast.Call):
-            return self._call(e, scope)
-        if isinstance(e, ast.Unary):
-            op = UNARY[e.op]
-            operand = self.expect(e.operand, op.operand, scope, f"the operand of {e.op}")
-            if operand is None:
-                return None
-            if operand.value is None:
-                return Typed(op.result, None)
-            return self._computed(e, op.result, semantics.unary, e.op, operand.value)
-        if isinstance(e, ast.Binary):
-            op = BINARY[e.op]
-            left = self.expect(e.left, op.operand, scope, f"the left side of {e.op}")
-            right = self.expect(e.right, op.operand, scope, f"the right side of {e.op}")
-            if left is None or right is None:
-                return None
-            if self.gen_tests is not None and e.op in _MIRRORED:
-                self._gen_test(e, left, right, scope)
-            return self._step(e, e.op, left.value, right.value)
-        if isinstance(e, ast.Chain):
-            wanted = BINARY[e.ops[0]].operand
-            sides = [f"the left side of {e.ops[0]}"] + [f"the right side of {op}" for op in e.ops]
-            parts = [
-                self.expect(operand, wanted, scope, side)
-                for operand, side in zip(e.operands, sides, strict=True)
-            ]
-            if any(part is None for part in parts):
-                return None
-            result: Typed | None = parts[0]
-            for op, part in zip(e.ops, parts[1:], strict=True):  # left to right, as (a op b) op c
-                assert result is not None and part is not None
-                result = self._step(e, op, result.value, part.value)
-                if result is None:
-                    return None
-            return result
-        raise AssertionError(e)  # pragma: no cover
+        return result
 
     def _step(self, e: ast.Expr, op: str, left: float | None, right: float | None) -> Typed | None:
         """`left op right` for `e` (a Binary, or a step of a Chain): its type and value."""
@@ -320,6 +333,18 @@ class Expressions:
                 self.gen_tests.append((e, e.op, right.value, "gen {} {:g}"))
         elif _is_gen(e.right, scope) and left.value is not None:
             self.gen_tests.append((e, _MIRRORED[e.op], left.value, "{1:g} {0} gen"))
+
+    _KINDS: ClassVar[dict[object, Callable[..., Typed | None]]] = {
+        ast.Number: _number,
+        ast.Bool: _bool,
+        ast.Name: _name,
+        ast.Member: _member,
+        ast.AnyNeighbour: _neighbour,
+        ast.Call: _call,
+        ast.Unary: _unary,
+        ast.Binary: _binary,
+        ast.Chain: _chain,
+    }
 
 
 def _is_gen(e: ast.Expr, scope: Scope) -> bool:
