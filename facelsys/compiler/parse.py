@@ -1,11 +1,14 @@
 """Pass 1: source text -> typed AST, with syntax errors located and explained.
 
 The grammar is `grammar/flsys.lark`, installed as package data `facelsys.grammar`, parsed with
-Lark's LALR parser in strict mode (no conflicts allowed) with positions on every node. On a
-syntax error the parser skips ahead and goes on, so several errors are reported at once.
+Lark's LALR parser in strict mode (no conflicts allowed). The AST is built as the parser
+reduces, one builder per grammar rule (`_BUILDERS`, Lark's tree builder): no parse tree is
+made, and every node's span runs from its first token to its last (brackets around a first or
+last part included), taken from the tokens, which are all kept. On a syntax error the parser
+skips ahead and goes on, so several errors are reported at once.
 
-Depth. Lark's LALR parser keeps its stack in a list and the AST is built without recursion
-(`Transformer_NonRecursive`), so any nesting parses; a chain of one precedence level
+Depth. Lark's LALR parser keeps its stack in a list and builds bottom-up, without recursion,
+so any nesting parses; a chain of one precedence level
 (`a + b + c`, `x or y or z`) becomes one `ast.Chain` node, however long. Then the nesting is
 measured (iteratively) against `facelsys.base.limits.MAX_EXPRESSION_DEPTH` and
 `MAX_OPERATOR_DEPTH`, and deeper nesting is a located `FlsysDepthError`: every later pass

@@ -1,9 +1,9 @@
 """The operation IR: all the runtime sees of a program.
 
 Params are folded to constants (a `-D` override recompiles), names are resolved to label ids,
-operator and scheme names are checked against the registries. Expressions stay trees of a few
-node kinds that the runtime evaluates over all faces of a label at once. Printable as text
-(`facelsys compile FILE --ir`) and JSON (`--ir --json`), and back to `.flsys` source
+operator and scheme names are checked against the compiler's catalogue. Expressions stay trees
+of a few node kinds that the runtime evaluates over all faces of a label at once. Printable as
+text (`facelsys compile FILE --ir`) and JSON (`--ir --json`), and back to `.flsys` source
 (`to_source`), which compiles to the same IR.
 """
 
@@ -24,7 +24,7 @@ class Const:
 
 @dataclass(frozen=True)
 class Query:
-    """A per-face value: size, area, degree, gen, face, i, n, normal.x/y/z, center.x/y/z."""
+    """A per-face value, by name (`size`, `normal.x`): `facelsys.lang.semantics.QUERIES`."""
 
     name: str
 
@@ -61,7 +61,7 @@ class Chain:
 
 @dataclass(frozen=True)
 class Func:
-    """min, max, abs, sqrt, sin, cos."""
+    """A function of numbers, by name (`min`, `sqrt`): `facelsys.lang.semantics.FUNCTIONS`."""
 
     name: str
     args: tuple[Expr, ...]
