@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 import re
 import tempfile
 from pathlib import Path
@@ -37,9 +36,7 @@ FUZZ = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCh
 # drawing from the grammar is slower: fewer examples keep each test well under 20 s
 GRAMMAR_FUZZ = settings(FUZZ, max_examples=150)
 
-# -- recognising the known bugs -----------------------------------------------------------
-
-CHECK_PY = os.path.join("facelsys", "compiler", "check.py")
+# -- what every program must do -----------------------------------------------------------
 
 
 def outcome(text: str) -> str:
