@@ -11,8 +11,11 @@ libraries it imported (what start-up is made of).
     python benchmarks/bench_startup.py            # 9 runs of each
     python benchmarks/bench_startup.py --runs 15
 
-Runs from a checkout without installing: the repository root goes first on PYTHONPATH.
-Nothing here asserts a time.
+Runs from a checkout without installing: the repository root goes first on PYTHONPATH. The
+bytecode of facelsys is cached in a temporary folder (PYTHONPYCACHEPREFIX; the warm-up run
+writes it), as an installed package has it, even where PYTHONDONTWRITEBYTECODE is set: without
+it every start compiles some 100 modules from source (about 0.3 s here; `--no-bytecode-cache`
+measures that). Nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -51,9 +54,19 @@ def _cases(output: Path) -> dict[str, list[str] | None]:
     }
 
 
-def _environment() -> dict[str, str]:
+def _environment(cache: Path | None) -> dict[str, str]:
+    """This checkout first on the path; bytecode cached under `cache` (None: none at all, every
+    module compiled from source at every start, as PYTHONDONTWRITEBYTECODE=1 without .pyc
+    files has it)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     path = os.environ.get("PYTHONPATH")
-    return {**os.environ, "PYTHONPATH": str(ROOT) + (os.pathsep + path if path else "")}
+    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + path if path else "")
+    if cache is None:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+        env.pop("PYTHONPYCACHEPREFIX", None)
+    else:
+        env["PYTHONPYCACHEPREFIX"] = str(cache)
+    return env
 
 
 def _time(words: list[str] | None, env: dict[str, str]) -> tuple[float, float]:
@@ -88,14 +101,20 @@ def _imported(words: list[str] | None, env: dict[str, str]) -> list[str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=9, help="runs of each case (default 9)")
+    parser.add_argument(
+        "--no-bytecode-cache",
+        action="store_true",
+        help="compile facelsys from source at every start (PYTHONDONTWRITEBYTECODE=1, no .pyc)",
+    )
     args = parser.parse_args()
-    env = _environment()
     with tempfile.TemporaryDirectory() as scratch:
+        cache = None if args.no_bytecode_cache else Path(scratch) / "pycache"
+        env = _environment(cache)
         cases = _cases(Path(scratch) / "x.ply")
         names = list(cases)
         times: dict[str, list[float]] = {name: [] for name in names}
         cpus: dict[str, list[float]] = {name: [] for name in names}
-        for name in names:  # one warm-up each (file caches, the parser's grammar cache)
+        for name in names:  # one warm-up each (file caches, bytecode, the grammar cache)
             _time(cases[name], env)
         for k in range(args.runs):
             for name in names[k % len(names) :] + names[: k % len(names)]:
@@ -105,7 +124,8 @@ def main() -> int:
         loaded = {name: _imported(cases[name], env) for name in names}
     bare = statistics.median(times["python -c pass"])
     bare_cpu = statistics.median(cpus["python -c pass"])
-    print(f"{args.runs} runs each, interleaved; {' '.join(_facelsys())}")
+    cached = "compiled from source each start" if args.no_bytecode_cache else "bytecode cached"
+    print(f"{args.runs} runs each, interleaved, {cached}; {' '.join(_facelsys())}")
     print(
         f"{'case':<16} {'median':>7} {'fastest':>8} {'over bare':>10} {'goal':>5} "
         f"{'cpu':>6} {'over bare':>10}  imports"
