@@ -10,8 +10,6 @@ from pathlib import Path
 
 from facelsys.base.errors import MeshFormatError
 from facelsys.core.seeds import SEEDS, check_seed_args
-from facelsys.core.validate import MeshValidityError
-from facelsys.io import FORMATS, load_mesh
 from facelsys.lang.catalogue import Catalogue, SeedFileError
 from facelsys.ops.registry import OPERATORS, OperatorSpec
 from facelsys.schemes import SCHEMES, SchemeSpec
@@ -23,15 +21,28 @@ SHAPES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon"}
 def default_catalogue() -> Catalogue:
     """The operators, schemes and seeds of this installation. It holds the registries
     themselves, not copies: an operator or scheme registered later is in it too."""
-    return Catalogue(OPERATORS, SCHEMES, SEEDS, check_seed_args, tuple(FORMATS), _seed_labels)
+    return Catalogue(OPERATORS, SCHEMES, SEEDS, check_seed_args, _MeshFiles())
 
 
-def _seed_labels(path: Path) -> dict[str, int]:
-    """Faces per label of a seed mesh file (read and validated as a seed is)."""
-    try:
-        return load_mesh(path).label_counts()
-    except (MeshFormatError, MeshValidityError) as error:
-        raise SeedFileError(str(error)) from None
+class _MeshFiles:
+    """Seed mesh files in the formats of `facelsys.io`, imported when a program has one: the
+    file formats take about 0.05 s to import, which `facelsys check` of a seed shape skips."""
+
+    @property
+    def formats(self) -> tuple[str, ...]:
+        from facelsys.io import FORMATS  # lazy: start-up (only a seed mesh needs the formats)
+
+        return tuple(FORMATS)
+
+    def labels(self, path: Path) -> dict[str, int]:
+        """Faces per label of a seed mesh file (read and validated as a seed is)."""
+        from facelsys.core.validate import MeshValidityError  # lazy: start-up, as above
+        from facelsys.io import load_mesh  # lazy: start-up, as above
+
+        try:
+            return load_mesh(path).label_counts()
+        except (MeshFormatError, MeshValidityError) as error:
+            raise SeedFileError(str(error)) from None
 
 
 def _linear(at7: int, at8: int) -> str:

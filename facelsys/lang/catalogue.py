@@ -39,21 +39,30 @@ class SeedFileError(Exception):
     what is wrong, the lines after it the details."""
 
 
+class SeedFiles(Protocol):
+    """Seed mesh files: the file suffixes they may have (for hints), and their labels."""
+
+    @property
+    def formats(self) -> Collection[str]: ...
+
+    def labels(self, path: Path) -> Mapping[str, int]:
+        """Faces per label of the mesh file at `path`: `OSError` when it cannot be read,
+        `SeedFileError` when it is not a valid mesh."""
+        ...
+
+
 @dataclass(frozen=True)
 class Catalogue:
     """Everything a rule file may name besides its own labels and params.
 
     `operators` rewrite a rule's faces, and a role's output may be another operator (nested);
     `schemes` rewrite every face in a global step, and their roles take labels only.
-    `check_seed(name, args)` says what is wrong with a seed's arguments, or None.
-    `seed_formats` are the file suffixes a seed mesh may have (for hints), and
-    `read_seed_labels(path)` reads a seed mesh file's faces per label, raising `OSError`
-    when it cannot be read and `SeedFileError` when it is not a valid mesh.
+    `check_seed(name, args)` says what is wrong with a seed's arguments, or None;
+    `seed_files` reads a `seed mesh` file's labels.
     """
 
     operators: Mapping[str, Signature]
     schemes: Mapping[str, Signature]
     seeds: Mapping[str, SeedSignature]
     check_seed: Callable[[str, tuple[float, ...]], str | None]
-    seed_formats: Collection[str]
-    read_seed_labels: Callable[[Path], Mapping[str, int]]
+    seed_files: SeedFiles

@@ -209,8 +209,7 @@ def test_the_compiler_knows_only_the_operators_of_its_catalogue() -> None:
         {},
         CATALOGUE.seeds,
         CATALOGUE.check_seed,
-        CATALOGUE.seed_formats,
-        CATALOGUE.read_seed_labels,
+        CATALOGUE.seed_files,
     )
     with pytest.raises(CompileError) as caught:
         compile_source(text + "each { dual }\n", catalogue=only_stellate)

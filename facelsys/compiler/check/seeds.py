@@ -71,16 +71,15 @@ class Seeds:
 
     def _mesh(self, s: ast.SeedMesh) -> None:
         """Read the seed mesh (relative to the rule file's folder) for its labels."""
-        catalogue = self.state.catalogue
+        files = self.state.catalogue.seed_files
         folder = Path(s.span.file).parent
         path = folder / s.path
         try:
-            self.state.seed_labels = catalogue.read_seed_labels(path)
+            self.state.seed_labels = files.labels(path)
         except OSError as error:
+            formats = files.formats
             nearby = [
-                p.name
-                for p in _listing(path.parent)
-                if p.suffix.lstrip(".").lower() in catalogue.seed_formats
+                p.name for p in _listing(path.parent) if p.suffix.lstrip(".").lower() in formats
             ]
             hint = did_you_mean(Path(s.path).name, nearby) or (
                 f"the path is relative to the rule file's folder ({folder})"
