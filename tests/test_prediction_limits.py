@@ -181,7 +181,7 @@ def test_generations_past_the_limit_are_refused_by_the_api(tmp_path: Path) -> No
     with pytest.raises(ValueError, match=f"at most {MAX_GENERATIONS:,}"):
         generate(path, MAX_GENERATIONS + 1)
     program, _, start = _program(HEAD)
-    with pytest.raises(ValueError, match=f"from 0 to {MAX_GENERATIONS:,}"):
+    with pytest.raises(ValueError, match=f"at most {MAX_GENERATIONS:,}"):
         predict(program, start, 10**9)
 
 

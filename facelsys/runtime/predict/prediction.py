@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from facelsys.base.limits import MAX_GENERATIONS, MAX_PREDICTION_WORK, MAX_SCHEME_STEPS
+from facelsys.base.limits import MAX_PREDICTION_WORK, MAX_SCHEME_STEPS, generation_count
 from facelsys.core.mesh import PolyMesh
 from facelsys.lang import ir
 from facelsys.lang.semantics import per_generation
@@ -45,8 +45,8 @@ def predict(
     With `max_faces`, the rows end at the first generation whose max faces is over it (what
     comes after is refused anyway). A generation too much work to count ends the rows
     before it, named by `unpredicted`."""
-    if generations is not None and not 0 <= generations <= MAX_GENERATIONS:
-        raise ValueError(f"{generations} generations: from 0 to {MAX_GENERATIONS:,}")
+    if generations is not None:
+        generation_count(generations)
     steps = scheme_steps(program, program.generations if generations is None else generations)
     if steps > MAX_SCHEME_STEPS:
         reason = (
