@@ -1,7 +1,7 @@
 """The printability report on the command line: the shared flags of `run`, `validate` and
 `stats`, and how findings reach the user (warnings on stderr, or errors with `--strict`).
 
-Kept out of cli.py so the command line stays a thin list of commands.
+Shared by the command modules (facelsys/cli/running.py and meshes.py) and their parser.
 """
 
 from __future__ import annotations
