@@ -11,7 +11,6 @@ from typing import TYPE_CHECKING
 from facelsys.compiler import Compiled
 from facelsys.compiler.diagnostics import render_all
 from facelsys.driver import compile_program
-from facelsys.io import FORMATS
 
 if TYPE_CHECKING:
     from facelsys.driver import Run
@@ -37,10 +36,19 @@ def defines(items: list[str]) -> dict[str, float]:
     return out
 
 
+def _mesh_file(path: Path) -> bool:
+    """Whether `path` is named as a mesh file facelsys reads."""
+    if path.suffix.lower() == ".flsys":
+        return False
+    from facelsys.io import FORMATS  # lazy: start-up (a .flsys file needs no file formats)
+
+    return path.suffix.lower().lstrip(".") in FORMATS
+
+
 def compiled(args: argparse.Namespace) -> Compiled:
     """args.file compiled with its -D defines, its warnings on stderr (not with --json or
     --quiet); a mesh file where the rule file goes is refused with a pointer."""
-    if Path(args.file).suffix.lower().lstrip(".") in FORMATS:
+    if _mesh_file(Path(args.file)):
         raise ValueError(
             f"{args.file} is a mesh; this command takes the .flsys rule file "
             "(`facelsys stats`, `validate` and `view` take meshes)"
