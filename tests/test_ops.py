@@ -104,8 +104,9 @@ def test_operators_keep_a_closed_manifold_and_touch_only_their_faces(case) -> No
 @given(operator_cases())
 def test_positive_settings_give_fully_valid_meshes(case) -> None:
     mesh, name, faces, params = case
-    if any(np.any(np.asarray(v) < 0) for k, v in params.items() if k in ("height", "spike")):
-        return
+    lengths = {p.name for p in get_operator(name).params if p.safe and p.safe.per_size}
+    if any(np.any(np.asarray(v) < 0) for k, v in params.items() if k in lengths):
+        return  # a negative length (a pit) may cut through its neighbours
     report = validate(apply_operator(mesh, name, faces, **params).mesh)
     assert report.ok, f"{name} {params}\n{report}"
 
@@ -311,6 +312,7 @@ CATALOGUE = {
 @pytest.mark.parametrize("seed", ["tetrahedron", "cube", "dodecahedron", "prism"])
 def test_counts_match_the_catalogue(name: str, seed: str) -> None:
     mesh = seeds.make_seed(seed)
+    assert name in CATALOGUE, f"add {name}'s new vertices and faces per n-gon to CATALOGUE"
     new_vertices, new_faces = CATALOGUE[name]
     out = apply_operator(mesh, name, None).mesh
     degrees = mesh.face_degree.tolist()

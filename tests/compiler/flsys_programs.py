@@ -20,20 +20,24 @@ from dataclasses import dataclass, replace
 from hypothesis import strategies as st
 
 from facelsys.core.seeds import SEEDS
+from facelsys.lang.semantics import CALLS, NUMBER, QUERIES, VECTOR, Context
 from facelsys.ops import OPERATORS
 from facelsys.ops.registry import ParamSpec
 from facelsys.schemes.specs import SCHEMES
 
-# Words the grammar or the checker gives a meaning; generated names avoid them all.
+# Words the grammar gives a meaning, and every name of the semantics table; generated names
+# avoid them all.
 RESERVED = frozenset(
     [
         "import", "seed", "mesh", "generations", "random", "label", "paint", "where", "param",
         "in", "rule", "when", "each", "at", "finally", "times", "rules", "start", "true",
-        "false", "and", "or", "not", "any", "neighbour", "is", "neighbours", "size", "area",
-        "degree", "normal", "center", "gen", "face", "i", "n", "rand", "count", "min", "max",
-        "abs", "sqrt", "sin", "cos",
+        "false", "and", "or", "not", "any", "neighbour", "is", "neighbours",
+        *QUERIES, *CALLS,
     ]
 )  # fmt: skip
+# The per-face queries a rule's expressions may read, and the vectors read by their fields.
+FACE_NUMBERS = [n for n, q in QUERIES.items() if q.context is Context.FACE and q.type == NUMBER]
+FACE_VECTORS = [n for n, q in QUERIES.items() if q.context is Context.FACE and q.type == VECTOR]
 LABEL_NAMES = ("Body", "Spike", "RimA", "RimB", "Cap", "Tip", "Ring", "Hole", "Frame", "Stem")
 FORMAL_NAMES = ("k", "j", "depth", "t")
 PARAM_NAMES = ("h", "s", "w", "ratio_", "amount", "tw", "lift", "p2")
@@ -106,9 +110,10 @@ def numeric(draw, scope: Scope, depth: int = 2) -> str:
     if kind == "param":
         return draw(st.sampled_from(scope.params))[0]
     if kind == "query":
-        return draw(st.sampled_from(["size", "area", "degree"]))
+        return draw(st.sampled_from(FACE_NUMBERS))
     if kind == "member":
-        return draw(st.sampled_from(["normal", "center"])) + "." + draw(st.sampled_from("xyz"))
+        vector = QUERIES[draw(st.sampled_from(FACE_VECTORS))]
+        return f"{vector.name}.{draw(st.sampled_from(vector.fields))}"
     if kind == "rand":
         return "rand()"
     if kind == "formal":
