@@ -21,21 +21,15 @@ LAYERS: dict[str, set[str]] = {
     "base": set(),
     "core": {"base"},
     "io": {"base", "core"},
+    "lang": {"base"},
     "ops": {"base", "core", "lang"},
     "schemes": {"base", "core", "lang", "ops"},
-    "lang": {"base"},
     "compiler": {"base", "lang"},
     "catalogue": {"base", "core", "io", "ops", "schemes", "lang"},
     "runtime": {"base", "core", "io", "ops", "schemes", "lang", "compiler", "catalogue"},
     "driver": {"base", "core", "io", "ops", "schemes", "lang", "compiler", "catalogue", "runtime"},
 }
 FRONT_END = "front end"  # every other module: cli, watch, viewer, render, fuzz, the API
-
-# The redesign's remaining work (issue 16), each entry removed as it is fixed: the tests below
-# fail on any violation not listed here and on any listed one that no longer occurs.
-PENDING_UPWARD: set[str] = set()
-PENDING_CYCLES: set[tuple[str, ...]] = set()
-PENDING_UNMARKED: set[str] = set()
 
 
 def _layer(module: str) -> str:
@@ -106,8 +100,7 @@ def test_no_module_imports_a_layer_above_its_own() -> None:
         for target, line, _, _ in edges
         if _layer(target) not in _allowed(_layer(module)) and target != "facelsys"
     }
-    assert not upward - PENDING_UPWARD, "\n".join(sorted(upward - PENDING_UPWARD))
-    assert not PENDING_UPWARD - upward, f"fixed, remove from PENDING: {PENDING_UPWARD - upward}"
+    assert not upward, "\n".join(sorted(upward))
 
 
 def test_front_ends_reach_the_package_root_only_through_its_public_api() -> None:
@@ -152,9 +145,7 @@ def test_no_import_cycles() -> None:
     for v in sorted(graph):
         if v not in index:
             connect(v)
-    found = {tuple(c) for c in cycles}
-    assert not found - PENDING_CYCLES, found - PENDING_CYCLES
-    assert not PENDING_CYCLES - found, f"fixed, remove from PENDING: {PENDING_CYCLES - found}"
+    assert not cycles, cycles
 
 
 def test_imports_inside_functions_say_they_are_lazy() -> None:
@@ -165,8 +156,7 @@ def test_imports_inside_functions_say_they_are_lazy() -> None:
         for _, line, inside, text in edges
         if inside and "# lazy:" not in text
     }
-    assert not unmarked - PENDING_UNMARKED, "\n".join(sorted(unmarked - PENDING_UNMARKED))
-    assert not PENDING_UNMARKED - unmarked, f"fixed, remove: {PENDING_UNMARKED - unmarked}"
+    assert not unmarked, "\n".join(sorted(unmarked))
 
 
 @pytest.mark.parametrize(
