@@ -527,53 +527,6 @@ def _bucket_order(
     return packed.astype(np.int64), bounds
 
 
-def connected_roots(n_nodes: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(n_nodes,) the smallest node of each node's connected component in the undirected graph
-    of edges `u[k] -- v[k]` (either direction, repeats and loops allowed).
-
-    Min-label hooking with shortcutting: every round hooks each tree root to the smallest
-    root it has an edge to (a scatter-min; pointers only ever go to smaller ids, so the trees
-    stay a forest and each component ends rooted at its smallest node), then pointer jumping
-    makes every tree a star (log2 of the depth passes), and the edges are contracted to
-    their roots, those inside one tree dropped. A root that does not hook in a round is
-    smaller than all its neighbouring roots, and each neighbour hooks to it or to a still
-    smaller root, so it hooks (or is done) in the next round: few rounds in any numbering, and
-    pointer jumping keeps long chains (a path of 1M nodes) to log2(depth) passes."""
-    node_type = index_type(n_nodes)
-    parent = np.arange(n_nodes, dtype=node_type)
-    u = np.asarray(u).astype(node_type, copy=False)
-    v = np.asarray(v).astype(node_type, copy=False)
-    first = True
-    while len(u):
-        if not first:  # roots of the contracted edges' ends (every tree is a star here)
-            u, v = parent[u], parent[v]
-        first = False
-        low = np.minimum(u, v)
-        high = np.maximum(u, v)
-        linked = low != high
-        if not linked.all():
-            low, high = low[linked], high[linked]
-        if not len(low):
-            break
-        np.minimum.at(parent, high, low)  # each root to its smallest neighbouring root
-        while True:  # pointer jumping until every node points at its root
-            grand = parent[parent]
-            if np.array_equal(grand, parent):
-                break
-            parent = grand
-        u, v = low, high
-    return parent
-
-
-def label_components(roots: np.ndarray) -> tuple[int, np.ndarray]:
-    """The components of `connected_roots` numbered 0, 1, ... in order of their smallest
-    node (as scipy's `connected_components` numbers them), and their count."""
-    is_root = roots == np.arange(len(roots), dtype=roots.dtype)
-    rank = np.cumsum(is_root, dtype=np.int32 if len(roots) < 2**31 else np.int64)
-    rank -= 1
-    return int(rank[-1]) + 1 if len(roots) else 0, rank[roots]
-
-
 def _frozen(array: np.ndarray) -> np.ndarray:
     array.flags.writeable = False
     return array

@@ -23,7 +23,6 @@ import numpy as np
 from facelsys.base.wording import plural
 from facelsys.core.geometry import SolidMeasures, flatness
 from facelsys.core.mesh import PolyMesh
-from facelsys.core.topology import connected_roots, index_type, label_components
 
 EXAMPLES_SHOWN = 8
 
@@ -102,30 +101,34 @@ def component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
     On a manifold (closed edges, one fan per vertex) the pieces are those of the vertex-edge
     graph, the smallest graph to search; otherwise faces are linked through shared edges only,
     so pieces touching at a pinched vertex or a crowded edge still count apart."""
+    from scipy.sparse import csr_array, csr_matrix  # lazy: scipy takes 0.2 s to import
+    from scipy.sparse.csgraph import connected_components  # lazy: as above
+
     topo = mesh.topology
     if manifold:
-        topo.vertex_graph  # noqa: B018 (raises unless every edge pairs up)
-        adjacency = topo._adjacency
-        assert adjacency is not None
-        # Each edge once (tail < head) is enough for an undirected search.
-        upper = adjacency.upper
-        roots = connected_roots(mesh.n_vertices, adjacency.tails[upper], adjacency.heads[upper])
-        count, vertex_labels = label_components(roots)
+        offsets, neighbours = topo.vertex_graph
+        # The edge weights do not matter: one broadcast 1.0 stands for all of them, where scipy
+        # would copy any other array to float64 (C x 8 bytes at the validator's memory peak).
+        weights = np.broadcast_to(np.float64(1.0), neighbours.shape)
+        graph = csr_array((weights, neighbours, offsets), shape=(mesh.n_vertices,) * 2, copy=False)
+        # The graph lists each edge from both ends, so its strong components are its connected
+        # ones, found without the transpose that scipy builds for an undirected search.
+        count, vertex_labels = connected_components(graph, directed=True, connection="strong")
         face_labels = vertex_labels[mesh.corner_vertex[mesh.face_offsets[:-1]]]
         if count > 1:  # unused vertices form pieces of their own: renumber the used ones
             _, face_labels = np.unique(face_labels, return_inverse=True)
             count = int(face_labels.max()) + 1
         return count, face_labels
-    # General case: faces linked through shared edges. Each edge first joins the smallest
-    # of its faces (a scatter-min), then every corner links its face to that one: the face
-    # graph of the face-edge incidence graph, whose pieces (numbered by smallest face, as
-    # faces come before edges there) are the same.
-    edge_face = np.full(topo.n_edges, mesh.n_faces, dtype=index_type(mesh.n_faces + 1))
-    corner_face = topo.corner_face.astype(edge_face.dtype)
-    np.minimum.at(edge_face, topo.edge_of_corner, corner_face)
-    roots = connected_roots(mesh.n_faces, corner_face, edge_face[topo.edge_of_corner])
-    count, face_labels = label_components(roots)
-    return count, face_labels.astype(np.intp)
+    # General case: a face-edge incidence graph, so any shared edge links its faces.
+    n = mesh.n_faces + topo.n_edges
+    graph = csr_matrix(
+        (np.ones(mesh.n_corners, np.int8), (topo.corner_face, mesh.n_faces + topo.edge_of_corner)),
+        shape=(n, n),
+    )
+    _, labels = connected_components(graph, directed=False)
+    face_labels = labels[: mesh.n_faces]
+    _, face_labels = np.unique(face_labels, return_inverse=True)
+    return int(face_labels.max()) + 1 if mesh.n_faces else 0, face_labels
 
 
 @dataclass(frozen=True)
