@@ -7,8 +7,9 @@ cost no numpy, lark or mesh-library imports until something needs them.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from facelsys.base.lazy import lazy_attributes
 
 __version__ = "0.1.0"
 
@@ -90,13 +91,7 @@ if TYPE_CHECKING:
     from facelsys.runtime.interpreter import ProgramRunError
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'facelsys' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _EXPORTS, globals())
 
 
 def __dir__() -> list[str]:

@@ -19,8 +19,9 @@ loaded on first use (PEP 562), so `facelsys check` imports `compiling` alone.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from facelsys.base.lazy import lazy_attributes
 
 # public name -> the module that defines it
 _EXPORTS = {
@@ -50,13 +51,7 @@ if TYPE_CHECKING:
     from facelsys.driver.run import InvalidResult, Member, Run, prepare, validated
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'facelsys.driver' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _EXPORTS, globals())
 
 
 def __dir__() -> list[str]:
