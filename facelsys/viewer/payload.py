@@ -25,26 +25,55 @@ MAGIC = b"FLSV"
 SEED_FACE = "seed_face"  # face attribute: the seed (generation 0) face each face grew from
 
 
+# Faces of up to this many corners find their triangles' corners by comparing with each corner
+# (T x 3 x degree comparisons); larger ones look the directed edges up in sorted keys.
+COMPARED_DEGREE = 16
+BITS = np.array([1, 2, 4], dtype=np.uint8)
+
+
 def polygon_edge_mask(mesh: PolyMesh, triangles: np.ndarray, tri_face: np.ndarray) -> np.ndarray:
     """(T,) uint8: bit k set when triangle edge (corner k, corner k+1) is an edge of its face.
 
-    A triangle keeps its face's winding, so its edge a -> b is a polygon edge exactly when the
-    face has the directed edge a -> b; directed edges are looked up as sorted int64 keys."""
+    A triangle keeps its face's winding, and a face of a valid mesh repeats no vertex, so edge
+    a -> b is a polygon edge exactly when b follows a in the face. Triangles of triangles are
+    their face (all three bits, no lookup); in an n-gon the triangle's corners are found among
+    the face's n corners, degree by degree; faces beyond `COMPARED_DEGREE` corners look their
+    directed edges up in sorted keys."""
+    degree = mesh.face_degree[tri_face]
+    mask = np.full(len(triangles), 7, dtype=np.uint8)
+    polygons = np.flatnonzero(degree > 3)
+    for d in np.unique(degree[polygons]).tolist():
+        rows = polygons[degree[polygons] == d]
+        if d > COMPARED_DEGREE:
+            mask[rows] = _looked_up(mesh, triangles[rows], tri_face[rows])
+            continue
+        first = mesh.face_offsets[tri_face[rows]]
+        corners = mesh.corner_vertex[first[:, None] + np.arange(d)]  # (R, d)
+        where = (triangles[rows][:, :, None] == corners[:, None, :]).argmax(axis=2)  # (R, 3)
+        follows = (np.roll(where, -1, axis=1) - where) % d == 1
+        mask[rows] = follows.astype(np.uint8) @ BITS
+    return mask
+
+
+def _looked_up(mesh: PolyMesh, triangles: np.ndarray, tri_face: np.ndarray) -> np.ndarray:
+    """`polygon_edge_mask` for triangles of large faces: the faces' directed edges as sorted
+    int64 keys, each triangle edge looked up among its own face's."""
+    faces = np.unique(tri_face)
+    degree = mesh.face_degree[faces]
+    starts = mesh.face_offsets[faces]
+    owner = np.repeat(faces, degree)
+    local = np.arange(len(owner)) - np.repeat(np.cumsum(degree) - degree, degree)
+    tails = mesh.corner_vertex[np.repeat(starts, degree) + local].astype(np.int64)
+    heads = mesh.corner_vertex[np.repeat(starts, degree) + (local + 1) % np.repeat(degree, degree)]
     n_vertices = np.int64(max(mesh.n_vertices, 1))
-    face_of_corner = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), mesh.face_degree)
-    offsets = mesh.face_offsets
-    following = np.arange(1, mesh.n_corners + 1, dtype=np.int64)
-    last = offsets[1:] - 1
-    following[last] = offsets[:-1]
-    tails = mesh.corner_vertex.astype(np.int64)
-    keys = tails * n_vertices + tails[following]
+    keys = tails * n_vertices + heads
     order = np.argsort(keys, kind="stable")
-    sorted_keys, owners = keys[order], face_of_corner[order]
+    sorted_keys, owners = keys[order], owner[order]
     mask = np.zeros(len(triangles), dtype=np.uint8)
     tri = triangles.astype(np.int64)
     for k in range(3):
         wanted = tri[:, k] * n_vertices + tri[:, (k + 1) % 3]
-        at = np.minimum(np.searchsorted(sorted_keys, wanted), max(len(sorted_keys) - 1, 0))
+        at = np.minimum(np.searchsorted(sorted_keys, wanted), len(sorted_keys) - 1)
         found = (sorted_keys[at] == wanted) & (owners[at] == tri_face)
         mask |= found.astype(np.uint8) << np.uint8(k)
     return mask
