@@ -49,7 +49,8 @@ from facelsys.base.errors import FacelsysError
 from facelsys.base.limits import DEFAULT_MAX_FACES
 from facelsys.compiler.diagnostics import CompileError, render_all
 from facelsys.core.mesh import PolyMesh
-from facelsys.driver import compile_program, prepare
+from facelsys.driver import compile_program, prepare, validated
+from facelsys.driver.kept import Kept
 from facelsys.lang import ir
 from facelsys.render import render
 from facelsys.viewer import SEED_FACE, mesh_payload, page
@@ -121,6 +122,7 @@ class Session:
         self.png = png
         self.log = log
         self.published = Published()
+        self.kept = Kept()  # each generation of the last run, so an edit re-runs from where it acts
         self.files: set[Path] = {self.path}
         self.lock = threading.Lock()
         self.file_lock = threading.Lock()  # held across a paint's read, edit and write
@@ -232,7 +234,8 @@ class Session:
             self.files = compiled_files
         self._remember_stamps()
         seconds = time.perf_counter() - started
-        self._say(f"ran {self.path.name}: {mesh.n_faces:,} faces in {seconds:.2f} s")
+        reused = f", generations 1-{self.kept.reused} kept" if self.kept.reused else ""
+        self._say(f"ran {self.path.name}: {mesh.n_faces:,} faces in {seconds:.2f} s{reused}")
         if self.png is not None:
             render(mesh, self.png)
 
@@ -257,7 +260,8 @@ class Session:
                 SEED_FACE: np.arange(plan.start.n_faces, dtype=np.int64),
             }
         )
-        mesh = plan.with_start(start).result()
+        mesh = self.kept.result(plan.with_start(start))
+        validated(mesh, program, plan.generations)
         return program, files, start, mesh, plan.generations
 
     def _publish_error(self, text: str, files: set[Path] | None = None) -> None:

@@ -1,0 +1,127 @@
+"""Kept results (`facelsys.driver.kept`): a run that reuses earlier generations gives what a
+cold run gives, bit for bit, and reuses exactly the generations whose inputs are unchanged."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import pytest
+
+from facelsys.core.mesh import PolyMesh
+from facelsys.driver import prepare
+from facelsys.driver.kept import Kept, mesh_bytes
+from facelsys.watch.session import Session
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+PROGRAM = """seed cube
+generations 4
+random 7
+label A #ff0000
+label B #00ff00
+paint A
+param h = 0.3 in 0 .. 1
+param r = 0.25 in 0.05 .. 0.45
+rule A -> extrude(height: h * size, scale: 0.6) { top: A, sides: B }
+rule B -> inset(scale: 0.8) { top: B }
+at 3 { corner_cutting(ratio: 0.25) }
+finally { corner_cutting(ratio: r) }
+"""
+
+
+def _same(a: PolyMesh, b: PolyMesh) -> None:
+    for name in ("vertices", "corner_vertex", "face_offsets", "face_label"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    assert a.face_attrs.keys() == b.face_attrs.keys()
+    for name in a.face_attrs:
+        assert a.face_attrs[name].tobytes() == b.face_attrs[name].tobytes(), name
+    assert a.labels == b.labels
+
+
+def _cold(path: Path, **kw) -> PolyMesh:
+    return prepare(path, **kw).built()
+
+
+@pytest.mark.parametrize("name", ["spiky-cube", "koch-island", "menger", "city-block"])
+def test_a_kept_run_is_the_cold_run(name: str) -> None:
+    path = EXAMPLES / f"{name}.flsys"
+    kept = Kept()
+    _same(kept.result(prepare(path)), _cold(path))
+    _same(kept.result(prepare(path)), _cold(path))  # the second run reuses every generation
+    assert kept.reused == prepare(path).generations
+
+
+@pytest.mark.parametrize(
+    ("edit", "reused"),
+    [
+        (("finally { corner_cutting(ratio: r) }", "finally { corner_cutting(ratio: 0.3) }"), 4),
+        (("at 3 { corner_cutting(ratio: 0.25) }", "at 3 { corner_cutting(ratio: 0.2) }"), 2),
+        (("rule B -> inset(scale: 0.8)", "rule B -> inset(scale: 0.7)"), 0),
+        (("random 7", "random 8"), 0),
+        (("param r = 0.25", "param r = 0.3"), 0),  # params are an input of every generation
+        (("generations 4", "generations 5"), 4),
+        (("label B #00ff00\n", "label B #00ff00\n\n# a comment\n"), 4),  # positions do not count
+    ],
+)
+def test_an_edit_reruns_from_the_first_changed_generation(
+    tmp_path: Path, edit: tuple[str, str], reused: int
+) -> None:
+    path = tmp_path / "p.flsys"
+    path.write_text(PROGRAM)
+    kept = Kept()
+    kept.result(prepare(path))
+    assert edit[0] in PROGRAM
+    path.write_text(PROGRAM.replace(edit[0], edit[1]))
+    _same(kept.result(prepare(path)), _cold(path))
+    assert kept.reused == reused
+
+
+def test_a_slider_override_and_a_seed_override_are_inputs(tmp_path: Path) -> None:
+    path = tmp_path / "p.flsys"
+    path.write_text(PROGRAM)
+    kept = Kept()
+    kept.result(prepare(path))
+    _same(kept.result(prepare(path, params={"h": 0.4})), _cold(path, params={"h": 0.4}))
+    assert kept.reused == 0
+    _same(
+        kept.result(prepare(path, params={"h": 0.4}, seed=3)),
+        _cold(path, params={"h": 0.4}, seed=3),
+    )
+    assert kept.reused == 0
+
+
+def test_kept_meshes_fit_their_budget_and_stay_exact(tmp_path: Path) -> None:
+    path = tmp_path / "p.flsys"
+    path.write_text(PROGRAM)
+    final = mesh_bytes(prepare(path).built())
+    kept = Kept(budget=final)  # room for the final mesh only: the last generation stays too
+    kept.result(prepare(path))
+    assert [key[1] for key, _ in kept.generations] == [4]
+    path.write_text(PROGRAM.replace("finally { corner_cutting(ratio: r) }", "finally { dual }"))
+    _same(kept.result(prepare(path)), _cold(path))
+    assert kept.reused == 4
+    path.write_text(PROGRAM.replace("at 3 { corner_cutting(ratio: 0.25) }", "at 4 { dual }"))
+    _same(kept.result(prepare(path)), _cold(path))  # generation 3 was dropped: from the seed
+    assert kept.reused == 0
+    roomy = Kept()
+    roomy.result(prepare(path))
+    assert len(roomy.generations) == 5
+
+
+def test_watch_reruns_an_edit_from_the_kept_generations(tmp_path: Path) -> None:
+    """The live session keeps its runs: an edit of the `finally` step re-runs only that step,
+    and the page gets what a cold session would show."""
+    path = tmp_path / "p.flsys"
+    path.write_text(PROGRAM)
+    said = io.StringIO()
+    session = Session(path, log=said)
+    session._run_once()
+    path.write_text(PROGRAM.replace("ratio: r) }", "ratio: 0.3) }"))
+    session._run_once()
+    assert session.kept.reused == 4
+    assert said.getvalue().splitlines()[-1].endswith("generations 1-4 kept")
+    cold = Session(path)
+    cold._run_once()
+    assert session.published.result == cold.published.result
+    assert session.published.error is None
