@@ -59,7 +59,8 @@ def test_a_kept_run_is_the_cold_run(name: str) -> None:
         (("at 3 { corner_cutting(ratio: 0.25) }", "at 3 { corner_cutting(ratio: 0.2) }"), 2),
         (("rule B -> inset(scale: 0.8)", "rule B -> inset(scale: 0.7)"), 0),
         (("random 7", "random 8"), 0),
-        (("param r = 0.25", "param r = 0.3"), 0),  # params are an input of every generation
+        (("param r = 0.25", "param r = 0.3"), 4),  # r is read by the finally step alone
+        (("param h = 0.3", "param h = 0.35"), 0),  # h by the rules
         (("generations 4", "generations 5"), 4),
         (("label B #00ff00\n", "label B #00ff00\n\n# a comment\n"), 4),  # positions do not count
     ],
@@ -84,6 +85,9 @@ def test_a_slider_override_and_a_seed_override_are_inputs(tmp_path: Path) -> Non
     kept.result(prepare(path))
     _same(kept.result(prepare(path, params={"h": 0.4})), _cold(path, params={"h": 0.4}))
     assert kept.reused == 0
+    both = {"h": 0.4, "r": 0.2}
+    _same(kept.result(prepare(path, params=both)), _cold(path, params=both))
+    assert kept.reused == 4  # a slider of the finally step alone
     _same(
         kept.result(prepare(path, params={"h": 0.4}, seed=3)),
         _cold(path, params={"h": 0.4}, seed=3),

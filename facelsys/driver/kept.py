@@ -1,11 +1,13 @@
 """Results kept between runs of an edited program, so a live session re-runs only from the first
 generation whose inputs changed (issue 17's incremental re-runs).
 
-Generation g's mesh depends on the painted seed, the random seed, the labels and params, the
-rules, and the steps of generations 1..g; the `finally` steps depend on all of that, on their
-own steps and on the generation count. Each kept mesh is stored under exactly that: the IR
-values themselves (frozen dataclasses, compared by value; source positions do not count), and
-a digest of the painted seed's arrays (a seed mesh file may change on disk). A kept mesh is
+Generation g's mesh depends on the painted seed, the random seed, the labels, the rules, and
+the steps of generations 1..g; the `finally` steps depend on all of that, on their own steps
+and on the generation count. Each kept mesh is stored under exactly that: the IR values
+themselves (frozen dataclasses, compared by value; source positions do not count), and a
+digest of the painted seed's arrays (a seed mesh file may change on disk). Params are folded
+into the IR's expressions by the compiler, so a param (or a slider) counts only where it is
+used: one read by the `finally` steps alone re-runs only them. A kept mesh is
 what a cold run makes, bit for bit: `tests/test_kept.py` compares them.
 """
 
@@ -46,7 +48,6 @@ def generation_keys(run: Run) -> list[Any]:
         _seed_digest(run.start),
         run.interpreter.seed,
         program.labels,
-        program.params,
         program.paints,
         program.rules,
     )
