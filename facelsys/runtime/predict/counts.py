@@ -96,13 +96,23 @@ def initial_counts(mesh: PolyMesh) -> Counts:
     """Groups of the painted seed, and its vertices by valence."""
     counts = Counts(vertices=float(mesh.n_vertices))
     args = mesh.face_attrs.get(LABEL_ARGS, np.zeros((mesh.n_faces, 0)))
-    keys = np.column_stack([mesh.face_label, mesh.face_degree, args]) if mesh.n_faces else []
-    rows, tally = np.unique(np.asarray(keys, dtype=np.float64), axis=0, return_counts=True)
-    for row, count in zip(rows, tally, strict=True):
-        counts.groups[(int(row[0]), tuple(float(v) for v in row[2:]), int(row[1]))] += count
+    if mesh.n_faces and args.shape[1] == 0:
+        # No label arguments: one int64 key per face, (label, degree) in the same order as
+        # the rows below (a 1-D sort, not np.unique over rows, which is 10x slower).
+        span = np.int64(mesh.face_degree.max()) + 1
+        keys = mesh.face_label.astype(np.int64) * span + mesh.face_degree
+        found, tally = np.unique(keys, return_counts=True)
+        for key, count in zip(found.tolist(), tally, strict=True):
+            counts.groups[(key // int(span), (), key % int(span))] += count
+    else:
+        keys = np.column_stack([mesh.face_label, mesh.face_degree, args]) if mesh.n_faces else []
+        rows, tally = np.unique(np.asarray(keys, dtype=np.float64), axis=0, return_counts=True)
+        for row, count in zip(rows, tally, strict=True):
+            counts.groups[(int(row[0]), tuple(float(v) for v in row[2:]), int(row[1]))] += count
     if mesh.topology.is_closed_manifold_edges:
-        valence, number = np.unique(mesh.topology.vertex_valence, return_counts=True)
-        counts.valence = {int(k): float(c) for k, c in zip(valence, number, strict=True)}
+        number = np.bincount(mesh.topology.vertex_valence)
+        valence = np.flatnonzero(number)
+        counts.valence = {int(k): float(number[k]) for k in valence}
     return counts
 
 
