@@ -65,6 +65,7 @@ from facelsys.watch.server import (
 )
 
 POLL_SECONDS = 0.25
+NOTIFY_DEBOUNCE_MS = 30  # notifications of one save arrive within this (an editor's rename)
 STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
 
 
@@ -131,6 +132,8 @@ class Session:
         self._worker = threading.Thread(target=self._work, name="facelsys-run", daemon=True)
         self._poller = threading.Thread(target=self._poll, name="facelsys-poll", daemon=True)
         self._stamps: dict[Path, tuple[int, int] | None] = {}
+        self._stopped = threading.Event()
+        self.watcher = "starting"  # then "watchfiles" (OS notifications) or "polling"
 
     # -- threads -----------------------------------------------------------------------
     def start(self) -> None:
@@ -143,6 +146,7 @@ class Session:
         """Stop the worker and the poller; False when a run under way outlasted `timeout`
         (its daemon thread ends with the process)."""
         self._stopping = True
+        self._stopped.set()
         self._wake.set()
         for thread in (self._worker, self._poller):
             if thread.ident is not None:
@@ -176,14 +180,48 @@ class Session:
         self._stamps = {path: self._stamp(path) for path in files}
 
     def _poll(self) -> None:
+        """Notice saves: by the operating system's file notifications (watchfiles, on the
+        watched files' folders) where it can, else by polling their stamps every
+        POLL_SECONDS. Either way a run is requested only when a stamp really changed."""
+        try:
+            self._notified()
+        except (ImportError, OSError, RuntimeError):  # no watchfiles, or no inotify watches left
+            self.watcher = "polling"
+            while not self._stopping:
+                time.sleep(POLL_SECONDS)
+                self._check_stamps()
+
+    def _notified(self) -> None:
+        import watchfiles  # lazy: start-up (only `watch` needs it)
+
         while not self._stopping:
-            time.sleep(POLL_SECONDS)
             with self.lock:
                 files = set(self.files)
-            stamps = {path: self._stamp(path) for path in files}
-            if stamps != self._stamps:
-                self._stamps = stamps
-                self.request_run()
+            folders = sorted({str(path.parent) for path in files if path.parent.is_dir()})
+            if not folders:
+                raise OSError("no folder to watch")
+            self.watcher = "watchfiles"
+            for _ in watchfiles.watch(
+                *folders,
+                stop_event=self._stopped,
+                debounce=NOTIFY_DEBOUNCE_MS,
+                step=10,
+                rust_timeout=int(POLL_SECONDS * 1000),
+                yield_on_timeout=True,
+                raise_interrupt=False,
+            ):
+                self._check_stamps()  # also on a timeout: a change the notifications missed
+                with self.lock:
+                    if self.files != files:
+                        break  # an import or a seed file came or went: watch its folder too
+
+    def _check_stamps(self) -> None:
+        with self.lock:
+            files = set(self.files)
+        stamps = {path: self._stamp(path) for path in files}
+        if stamps != self._stamps:
+            self._stamps = stamps
+            self.request_run()
 
     # -- running -----------------------------------------------------------------------
     def _defines(self) -> dict[str, float]:
