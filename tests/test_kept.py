@@ -129,3 +129,20 @@ def test_watch_reruns_an_edit_from_the_kept_generations(tmp_path: Path) -> None:
     cold._run_once()
     assert session.published.result == cold.published.result
     assert session.published.error is None
+
+
+def test_each_kept_generation_is_the_cold_run_of_that_many_generations() -> None:
+    """`Kept.mesh(g)`: what the page's generation slider shows is a cold run of g generations
+    (no finally steps), and a generation the budget dropped is None."""
+    path = EXAMPLES / "spiky-cube.flsys"
+    kept = Kept()
+    run = prepare(path)
+    kept.result(run)
+    assert kept.mesh(0) is not None and kept.mesh(0).n_faces == run.start.n_faces
+    for g in range(1, run.generations + 1):
+        cold = prepare(path)
+        _same(kept.mesh(g), cold.interpreter.run(cold.start, g))
+    assert kept.mesh(run.generations + 1) is None
+    small = Kept(budget=1)
+    small.result(prepare(path))
+    assert small.mesh(0) is None and small.mesh(run.generations) is not None

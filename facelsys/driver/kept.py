@@ -73,6 +73,15 @@ class Kept:
     generations: list[tuple[Any, PolyMesh]] = field(default_factory=list)
     final: tuple[Any, PolyMesh] | None = None
     reused: int = 0
+    numbers: list[int] = field(default_factory=list)  # the generation of each kept mesh
+
+    def mesh(self, generation: int) -> PolyMesh | None:
+        """The last run's mesh after `generation` generations (0: the painted seed), None when
+        the budget dropped it or the run had fewer."""
+        for number, (_, mesh) in zip(self.numbers, self.generations, strict=True):
+            if number == generation:
+                return mesh
+        return None
 
     @property
     def bytes(self) -> int:
@@ -100,7 +109,8 @@ class Kept:
             finished = self.final[1]
         else:
             finished = run.interpreter.finish(mesh, run.generations)
-        self.generations = [(keys[g], meshes[g]) for g in sorted(meshes)]
+        self.numbers = sorted(meshes)
+        self.generations = [(keys[g], meshes[g]) for g in self.numbers]
         self.final = (done, finished)
         self._trim()
         return finished
@@ -110,3 +120,4 @@ class Kept:
         and the last generation stay)."""
         while len(self.generations) > 1 and self.bytes > self.budget:
             self.generations.pop(0)
+            self.numbers.pop(0)
