@@ -8,10 +8,10 @@ from hypothesis import given, settings
 
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.seeds import make_seed
-from facelsys.core.triangulate import triangulate
+from facelsys.core.triangulate import FAN_DEGREE, triangle_corners, triangulate
 from facelsys.ops import apply_operator
 from facelsys.testing import closed_meshes
-from facelsys.viewer.payload import COMPARED_DEGREE, polygon_edge_mask
+from facelsys.viewer.payload import polygon_edge_mask
 
 
 def _reference(mesh: PolyMesh, triangles: np.ndarray, tri_face: np.ndarray) -> np.ndarray:
@@ -27,8 +27,11 @@ def _reference(mesh: PolyMesh, triangles: np.ndarray, tri_face: np.ndarray) -> n
 
 def _check(mesh: PolyMesh) -> None:
     triangles, tri_face = triangulate(mesh)
+    corners, same_faces = triangle_corners(mesh)
+    np.testing.assert_array_equal(mesh.corner_vertex[corners], triangles)
+    np.testing.assert_array_equal(same_faces, tri_face)
     np.testing.assert_array_equal(
-        polygon_edge_mask(mesh, triangles, tri_face), _reference(mesh, triangles, tri_face)
+        polygon_edge_mask(mesh, corners, tri_face), _reference(mesh, triangles, tri_face)
     )
 
 
@@ -38,9 +41,9 @@ def test_overlay_marks_polygon_edges_only(mesh: PolyMesh) -> None:
     _check(mesh)
 
 
-def test_large_faces_are_looked_up_alike() -> None:
-    """Faces past COMPARED_DEGREE corners take the sorted-key path; concave ones too."""
-    big = COMPARED_DEGREE + 7
+def test_large_and_concave_faces() -> None:
+    """Faces past FAN_DEGREE corners are halved, not fanned; concave ones are ear-clipped."""
+    big = FAN_DEGREE + 7
     mesh = make_seed("prism", big)
     _check(mesh)
     star = mesh.replace(

@@ -55,6 +55,14 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
 
     Faces of degree below 3 yield no triangle (the validator rejects such meshes).
     """
+    corners, tri_face = triangle_corners(mesh)
+    return mesh.corner_vertex[corners], tri_face
+
+
+def triangle_corners(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+    """`triangulate`'s triangles as corner ids (indices into `mesh.corner_vertex`), with their
+    faces: which corners of its face a triangle joins is what the viewer's edge overlay
+    needs (a triangle edge is a polygon edge when its second corner follows the first)."""
     n_tris = np.maximum(mesh.face_degree - 2, 0)
     tri_offsets = np.zeros(mesh.n_faces + 1, dtype=np.int64)
     np.cumsum(n_tris, out=tri_offsets[1:])
@@ -62,8 +70,8 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
 
     # Fan for every face first: triangle j of face f is corners (0, j + 1, j + 2).
     if degree is not None and degree >= 3:  # all alike: column copies of the (F, degree) table
-        table = mesh.corner_vertex.reshape(-1, degree)
-        fans = np.empty((mesh.n_faces, degree - 2, 3), dtype=mesh.corner_vertex.dtype)
+        table = np.arange(mesh.n_faces * degree, dtype=np.int64).reshape(-1, degree)
+        fans = np.empty((mesh.n_faces, degree - 2, 3), dtype=np.int64)
         fans[:, :, 0] = table[:, :1]
         fans[:, :, 1] = table[:, 1:-1]
         fans[:, :, 2] = table[:, 2:]
@@ -75,7 +83,7 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
         tri_face = np.repeat(np.arange(mesh.n_faces, dtype=np.int64), n_tris)
         first = mesh.face_offsets[tri_face]
         step = np.arange(len(tri_face), dtype=np.int64) - tri_offsets[tri_face]
-        tris = mesh.corner_vertex[np.stack([first, first + step + 1, first + step + 2], axis=1)]
+        tris = np.stack([first, first + step + 1, first + step + 2], axis=1)
 
     safe = _fan_safe(mesh)
     robust = np.flatnonzero(~safe & (n_tris > 1))
@@ -83,9 +91,7 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
     if len(many):
         _halve(mesh, many, tris, tri_offsets)
     if len(robust):
-        tris[ranges(tri_offsets[robust], n_tris[robust])] = mesh.corner_vertex[
-            _triangulate_projected(mesh, robust)
-        ]
+        tris[ranges(tri_offsets[robust], n_tris[robust])] = _triangulate_projected(mesh, robust)
     return tris, tri_face
 
 
@@ -103,13 +109,14 @@ def halving_pattern(degree: int) -> np.ndarray:
 
 
 def _halve(mesh: PolyMesh, faces: np.ndarray, tris: np.ndarray, tri_offsets: np.ndarray) -> None:
-    """Write the halving triangulation of `faces` (convex) into `tris`, degree by degree."""
+    """Write the halving triangulation of `faces` (convex) into `tris` (corner ids), degree by
+    degree."""
     degree = mesh.face_degree[faces]
     for k in np.unique(degree).tolist():
         mine = faces[degree == k]
         corners = mesh.face_offsets[mine][:, None, None] + halving_pattern(k)[None]
         rows = tri_offsets[mine][:, None] + np.arange(k - 2)[None]
-        tris[rows.reshape(-1)] = mesh.corner_vertex[corners].reshape(-1, 3)
+        tris[rows.reshape(-1)] = corners.reshape(-1, 3)
 
 
 def _fan_safe(mesh: PolyMesh) -> np.ndarray:
