@@ -7,6 +7,7 @@ reproducible bit for bit whatever the face order. SplitMix64's finaliser mixes e
 
 from __future__ import annotations
 
+import zlib
 from typing import Any
 
 import numpy as np
@@ -88,4 +89,36 @@ def child_lineage(parent: np.ndarray, template: np.ndarray, index: np.ndarray) -
             else (np.asarray(template, dtype=np.uint64) << np.uint64(24))
         )
         mixed += np.asarray(index).astype(np.uint64)
+        return splitmix64(mixed)
+
+
+# -- face paths: a face's identity by where it came from, in the words of a rule file -------
+#
+# A face's path is its seed face's index, then per rewrite that made it the role's name, its
+# index i there and its rank among the parent's faces of that role and index (0 but for the
+# layers of `extrude(segments: k)`, the fans of `icosahedral`, a scheme's vertex faces). Unlike
+# the lineage (keyed by operator template codes, which random draws read), the path hash is
+# keyed by role names: `3/top/sides.1` is the same face whichever operator made the `top`.
+
+_PATH_SEED = 0x9A7B5EED
+
+
+def role_code(role: str) -> int:
+    """The 32-bit code of a role name in path hashes."""
+    return zlib.crc32(role.encode())
+
+
+def seed_paths(n_faces: int) -> np.ndarray:
+    """Path hashes of the faces of a seed or imported mesh: a hash of the face index."""
+    return hash_parts(np.arange(n_faces, dtype=np.int64), _PATH_SEED)
+
+
+def child_path(parent: np.ndarray, role: Any, index: Any, rank: Any) -> np.ndarray:
+    """Path hashes of faces made from `parent` path hashes as (`role` code, `index`, `rank`)
+    segments, broadcast elementwise: one mixing round, as this runs on every new face."""
+    with np.errstate(over="ignore"):
+        mixed = np.asarray(parent, dtype=np.uint64) * _M2
+        mixed += np.asarray(role).astype(np.uint64)
+        mixed += np.asarray(index).astype(np.int64).view(np.uint64) * _GOLDEN
+        mixed += np.asarray(rank).astype(np.int64).view(np.uint64) * _M1
         return splitmix64(mixed)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from facelsys.compiler.diagnostics import FlsysWarning, Span
+from facelsys.compiler.paths import PathList, PathText
 
 # -- expressions ------------------------------------------------------------------------
 
@@ -183,6 +184,19 @@ class Paint:
 
 
 @dataclass(frozen=True)
+class PathPaint:
+    """`paint Roof at 2 on 3/top/sides.1, 5/top`: faces named by their paths take the label
+    after generation `at`'s steps (0: the painted seed; "final": after the `finally` steps).
+    `paths` is the list's text until the parser reads it (`parse.parse` does, after Lark)."""
+
+    label: LabelRef
+    at: float | str
+    at_span: Span
+    paths: PathText | PathList
+    span: Span
+
+
+@dataclass(frozen=True)
 class ParamDecl:
     name: str
     value: Expr
@@ -243,6 +257,7 @@ Statement = (
     | RandomSeed
     | LabelDecl
     | Paint
+    | PathPaint
     | ParamDecl
     | Rule
     | Step

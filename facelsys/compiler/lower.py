@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 from facelsys.compiler import ast
 from facelsys.compiler.check import Symbols
+from facelsys.compiler.paths import PathList
 from facelsys.lang import ir, semantics
 from facelsys.lang.semantics import BINARY, TRUTH, UNARY
 
@@ -42,6 +43,7 @@ class Lowering:
             for s in statements
             if isinstance(s, ast.Paint)
         )
+        path_paints = tuple(self.path_paint(s) for s in statements if isinstance(s, ast.PathPaint))
         rules = tuple(self.rule(s) for s in statements if isinstance(s, ast.Rule))
         # Steps lower in the order the printer writes them (each, at N by N, finally), so
         # rand() draws are numbered the same after a round trip through the source.
@@ -73,6 +75,21 @@ class Lowering:
             tuple(each),
             tuple((g, tuple(items)) for g, items in sorted(at.items())),
             tuple(final),
+            path_paints,
+        )
+
+    def path_paint(self, s: ast.PathPaint) -> ir.PathPaint:
+        at, paths = self.symbols.paint_paths[id(s)]
+        assert isinstance(s.paths, PathList)
+        where = s.paths.where
+        first_line = where.text.split("\n", 1)[0]
+        return ir.PathPaint(
+            self.label_out(s.label, ()),
+            at,
+            paths,
+            f"{s.span.file}:{where.line}",
+            where.column,
+            where.column + len(first_line),
         )
 
     def rule(self, s: ast.Rule) -> ir.Rule:

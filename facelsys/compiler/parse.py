@@ -53,6 +53,7 @@ from facelsys.compiler.diagnostics import (
     Span,
     did_you_mean,
 )
+from facelsys.compiler.paths import PathText, parse_paths
 
 MAX_SYNTAX_ERRORS = 10
 
@@ -346,7 +347,29 @@ def parse(text: str, file: str = "<string>") -> ast.Module:
     too_deep = _too_deep(module)
     if too_deep:
         raise CompileError(too_deep, {file: text})
+    module, errors = _read_paths(module)
+    if errors:
+        raise CompileError(errors, {file: text})
     return dataclasses.replace(module, warnings=tuple(_colour_comments(module, text)))
+
+
+def _read_paths(module: ast.Module) -> tuple[ast.Module, list[FlsysError]]:
+    """The module with each paint line's path list read (`compiler.paths`), and the first
+    error of each list that does not read."""
+    if not any(isinstance(s, ast.PathPaint) for s in module.statements):
+        return module, []
+    statements: list[ast.Statement] = []
+    errors: list[FlsysError] = []
+    for s in module.statements:
+        if isinstance(s, ast.PathPaint) and isinstance(s.paths, PathText):
+            try:
+                s = dataclasses.replace(s, paths=parse_paths(s.paths))
+            except FlsysError as error:
+                errors.append(error)
+                if len(errors) >= MAX_SYNTAX_ERRORS:
+                    break
+        statements.append(s)
+    return dataclasses.replace(module, statements=tuple(statements)), errors
 
 
 def _expression_children(e: ast.Expr) -> tuple[ast.Expr, ...]:
@@ -368,6 +391,8 @@ def _statement_parts(s: ast.Statement) -> tuple[list[ast.Expr], list[ast.Action 
         return list(s.args), []
     if isinstance(s, ast.Paint):
         return [*s.label.args, *([s.where] if s.where is not None else [])], []
+    if isinstance(s, ast.PathPaint):
+        return list(s.label.args), []
     if isinstance(s, ast.ParamDecl):
         return [e for e in (s.value, s.low, s.high) if e is not None], []
     if isinstance(s, ast.Rule):
@@ -585,6 +610,24 @@ def _module(children: list[Any]) -> ast.Module:
     return ast.Module(_FILE.get(), tuple(_value(c) for c in children))
 
 
+_PAINT_AT = re.compile(r"at(\s+)([0-9]+|final)")
+
+
+def _paint_at(children: list[Any]) -> ast.PathPaint:
+    """`paint L at K on PATHS`: the paths' text kept with its place, read after Lark."""
+    when, paths = children[2], children[-1]
+    match = _PAINT_AT.match(str(when))
+    assert match is not None  # the token's own pattern
+    number = match[2]
+    before = str(when)[: match.start(2)]
+    line = when.line + before.count("\n")
+    column = (len(before) - before.rfind("\n")) if "\n" in before else when.column + len(before)
+    at_span = Span(_FILE.get(), line, column, line, column + len(number))
+    at: float | str = "final" if number == "final" else float(number)
+    where = PathText(str(paths), _FILE.get(), paths.line, paths.column)
+    return ast.PathPaint(children[1], at, at_span, where, _span(children))
+
+
 def _seed_shape(children: list[Any]) -> ast.SeedShape:
     args = _value(children[2]) if len(children) > 2 else ()
     return ast.SeedShape(str(children[1]), args, _span(children))
@@ -705,6 +748,7 @@ _BUILDERS: dict[str, Any] = {
     "label_stmt": _label,
     "formals": _part(lambda k: tuple(str(name) for name in k)),
     "paint_stmt": _node(lambda k, span: ast.Paint(k[0], k[1] if len(k) > 1 else None, span)),
+    "paint_at": _paint_at,
     "where": _part(lambda k: k[0]),
     "param_stmt": _param,
     "range": _part(lambda k: (k[0], k[1])),

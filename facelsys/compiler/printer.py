@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from facelsys.compiler.paths import compact, wrapped
 from facelsys.lang import ir
 from facelsys.lang.semantics import BINARY, UNARY
 
@@ -26,6 +27,9 @@ def to_source(program: ir.Program) -> str:
     for paint in program.paints:
         where = f" where {_expr(paint.where, labels)}" if paint.where is not None else ""
         lines.append(f"paint {_label(paint.label, labels)}{where}")
+    for paint in program.path_paints:
+        head = f"paint {_label(paint.label, labels)} at {paint.at} on"
+        lines += wrapped(head, compact(paint.paths))
     for rule in program.rules:
         head = labels[rule.label].name + (f"({', '.join(rule.params)})" if rule.params else "")
         guard = f" when {_expr(rule.guard, labels)}" if rule.guard is not None else ""

@@ -13,12 +13,14 @@ from typing import NamedTuple
 from facelsys.base.errors import BudgetError
 from facelsys.base.limits import DEFAULT_MAX_FACES, generation_count
 from facelsys.compiler import Compiled
+from facelsys.compiler.diagnostics import FlsysWarning
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import MeshValidityError, ValidationReport, failures_text, validate
 from facelsys.driver.compiling import compile_program
 from facelsys.lang import ir
 from facelsys.runtime.diagnose import Diagnosis, diagnose
 from facelsys.runtime.interpreter import Interpreter, Progress
+from facelsys.runtime.path_identity import paint_warnings
 from facelsys.runtime.predict import Prediction, check_budget, predict
 
 Phase = Callable[[str], None]
@@ -116,11 +118,18 @@ class Run:
                 mesh = self.interpreter.run(mesh, generation, first=generation)
             if generation < first:
                 continue
-            member = self.interpreter.finish(mesh, generation) if self.program.final else mesh
+            finishes = self.program.final or self.program.paints_at(ir.FINAL)
+            member = self.interpreter.finish(mesh, generation) if finishes else mesh
             report = validated(member, self.program, generation, whole=False) if validate else None
             yield Member(generation, member, report)
             if progress is not None:
                 progress(generation, self.generations, mesh)
+
+    def warnings(self) -> list[FlsysWarning]:
+        """Located warnings of the last run of this `Run`: its paint lines that named faces
+        the run did not make (an edit removed that lineage), in file order."""
+        misses = [miss for found in self.interpreter.misses.values() for miss in found]
+        return paint_warnings(self.program, misses)
 
     def prediction(
         self, generations: int | None = None, max_faces: int | None = None

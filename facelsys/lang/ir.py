@@ -147,6 +147,23 @@ class Paint:
     source: str = field(default="", compare=False)  # file:line, for errors
 
 
+FINAL = "final"  # `paint L at final on ...`: after the `finally` steps
+
+
+@dataclass(frozen=True)
+class PathPaint:
+    """`paint L at K on 3/top/sides.1, ...`: the faces with these paths take the label after
+    generation K's steps (0: on the painted seed), or after the `finally` steps (`FINAL`).
+    `paths` are canonical (`facelsys.compiler.paths`: `.0` left out), sorted, each once."""
+
+    label: LabelOut
+    at: int | str
+    paths: tuple[str, ...]
+    source: str = field(default="", compare=False)  # file:line, for warnings
+    column: int = field(default=0, compare=False)  # where the path list starts on that line
+    end_column: int = field(default=0, compare=False)
+
+
 @dataclass(frozen=True)
 class RulesPass:
     """Where the face rules run within a generation's steps."""
@@ -199,6 +216,11 @@ class Program:
     each: tuple[RulesPass | Scheme, ...]
     at: tuple[tuple[int, tuple[RulesPass | Scheme, ...]], ...]
     final: tuple[Scheme, ...]
+    path_paints: tuple[PathPaint, ...] = ()
+
+    def paints_at(self, at: int | str) -> tuple[PathPaint, ...]:
+        """The path paint lines applied after generation `at` (or `FINAL`), in file order."""
+        return tuple(p for p in self.path_paints if p.at == at)
 
     def steps_of(self, generation: int) -> tuple[RulesPass | Scheme, ...]:
         """What runs in generation `generation` (1-based): the `each` steps, then that

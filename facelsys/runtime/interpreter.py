@@ -9,8 +9,11 @@ rules, never on the number of faces. Nested outputs (`top: stellate(...) { ... }
 passes within the same generation, one per nesting depth.
 
 Every face records its provenance in face attributes: `rule` (index into the program's rules,
--1 for seed faces), `generation` (when it was made) and `lineage` (its identity, which random
-draws hash, so results do not depend on face order).
+-1 for seed faces), `generation` (when it was made), `lineage` (its identity, which random
+draws hash, so results do not depend on face order) and `path` (the hash of its path, seed face
+and role segments, which `paint L at K on ...` lines name; `runtime.path_identity`). Paint
+lines `at K` apply after generation K's steps, `at 0` on the painted seed, `at final` after
+the `finally` steps.
 """
 
 from __future__ import annotations
@@ -38,6 +41,15 @@ from facelsys.ops.selection import Selection
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.labelling import modulus_labels, random_phase
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
+from facelsys.runtime.path_identity import (
+    PATH,
+    Miss,
+    PathStep,
+    apply_paints,
+    paths_of,
+    rewrite_paths,
+    scheme_paths,
+)
 from facelsys.schemes import get_scheme
 from facelsys.schemes.result import SchemeResult
 
@@ -104,6 +116,10 @@ class Interpreter:
         # With trace on, every rewrite pass and scheme step is kept, so `explain` can walk a
         # face's ancestry.
         self.passes: list[TracedPass | TracedScheme] | None = [] if trace else None
+        # Set to a list to keep each pass's path segments (`runtime.paths.face_paths`).
+        self.path_trace: list[PathStep] | None = None
+        # The paths each `at` paint found no face for, by when they applied (the last run's).
+        self.misses: dict[int | str, tuple[Miss, ...]] = {}
 
     def start(
         self, base: Path | None = None, max_faces: int | None = None, knob: str = "--max-faces"
@@ -123,8 +139,19 @@ class Interpreter:
             **mesh.face_attrs,
             RULE: np.full(mesh.n_faces, -1, dtype=np.int32),
             GENERATION: np.zeros(mesh.n_faces, dtype=np.int32),
+            PATH: paths_of(mesh),
         }
-        return mesh.replace(face_attrs=attrs)
+        return self.paint_at(mesh.replace(face_attrs=attrs), 0)
+
+    def paint_at(self, mesh: PolyMesh, at: int | str, generation: int | None = None) -> PolyMesh:
+        """`mesh` with the paint lines `at` K (or `ir.FINAL`) applied; the paths they found no
+        face for are kept in `misses`. `generation` is what `gen` reads (default K)."""
+        if not self.program.path_paints:
+            return mesh
+        gen = generation if generation is not None else at if isinstance(at, int) else 0
+        mesh, misses = apply_paints(self.program, mesh, at, self.seed, gen)
+        self.misses[at] = misses
+        return mesh
 
     def run(
         self,
@@ -133,10 +160,13 @@ class Interpreter:
         progress: Progress | None = None,
         check: Callable[[int, PolyMesh], None] | None = None,
         first: int = 1,
+        paint: bool = True,
     ) -> PolyMesh:
-        """Generations `first`..`generations` (1-based) on `mesh`. A generation that
-        rewrites nothing, where every later one must do the same (see `_repeats_from`),
-        ends the run early: the rest would leave the mesh as it is."""
+        """Generations `first`..`generations` (1-based) on `mesh` (the mesh after generation
+        `first` - 1, its paint lines applied), each followed by its `at` paint lines (the
+        last one's only with `paint`). A generation that rewrites nothing, where every later
+        one must do the same (see `_repeats_from`), ends the run early: the rest would leave
+        the mesh as it is."""
         repeats_from = _repeats_from(self.program)
         for generation in range(first, generations + 1):
             before = mesh
@@ -145,6 +175,8 @@ class Interpreter:
                     mesh = self.rules_pass(mesh, generation)
                 else:
                     mesh = self.scheme(mesh, step, generation)
+            if paint or generation < generations:
+                mesh = self.paint_at(mesh, generation)
             if check is not None:
                 check(generation, mesh)
             if progress is not None:
@@ -161,7 +193,7 @@ class Interpreter:
         last = self.program.generations if generations is None else generations
         for step in self.program.final:
             mesh = self.scheme(mesh, step, last + 1, final=True)
-        return mesh
+        return self.paint_at(mesh, ir.FINAL, last + 1)
 
     def scheme(
         self, mesh: PolyMesh, step: ir.Scheme, generation: int, final: bool = False
@@ -206,6 +238,7 @@ class Interpreter:
                 )
             attrs = {
                 **out.face_attrs,
+                PATH: frozen(scheme_paths(paths_of(mesh), result, self.path_trace)),
                 LABEL_ARGS: frozen(label_args),
                 RULE: frozen(np.full(out.n_faces, -1, dtype=np.int32)),  # a scheme's, no rule's
                 GENERATION: frozen(np.full(out.n_faces, generation, dtype=np.int32)),
@@ -385,6 +418,7 @@ class Interpreter:
                 )
         attrs = {**mesh.face_attrs, LABEL_ARGS: frozen(args), RULE: frozen(rule)}
         attrs[GENERATION] = frozen(made)
+        attrs[PATH] = frozen(rewrite_paths(paths_of(before), result, self.path_trace))
         return mesh.replace(face_label=frozen(labels), face_attrs=attrs), nested
 
     def _assign(
@@ -420,14 +454,16 @@ class Interpreter:
 def _repeats_from(program: ir.Program) -> int | None:
     """The generation from which one that rewrites nothing (no rule applies, no scheme) is
     followed by more of the same: past the last `at` step, when no guard reads `gen` or
-    `rand()` (whose draws differ by generation); None when guards read them."""
+    `rand()` (whose draws differ by generation), and past the last `at K` paint line (which
+    may give faces a label that has a rule); None when guards read them."""
     stack = [rule.guard for rule in program.rules if rule.guard is not None]
     while stack:
         e = stack.pop()
         if isinstance(e, ir.Rand) or (isinstance(e, ir.Query) and per_generation(e.name)):
             return None
         stack += ir.children(e)
-    return max((g for g, _ in program.at), default=0) + 1
+    painted = [p.at for p in program.path_paints if isinstance(p.at, int)]
+    return max([g for g, _ in program.at] + painted, default=0) + 1
 
 
 def explain(interpreter: Interpreter, mesh: PolyMesh, face: int) -> list[str]:

@@ -6,7 +6,8 @@ scope they appear in; constant values (params, topology-shaping operator argumen
 arguments) are folded and range-checked. The result, `Symbols`, is what lowering needs;
 warnings ride along. One part per concern: `expressions` (typing and folding), `labels`
 (declarations, references, paint lines), `params` (params, -D, generations, random),
-`operators` (rules and the operators they apply), `steps` (global steps and schemes), `seeds`
+`operators` (rules and the operators they apply), `steps` (global steps and schemes), `paths`
+(paint lines that name faces by path), `seeds`
 (the seed line and a seed mesh's labels), `findings` (what only the whole program shows);
 `state` holds what they share.
 """
@@ -21,6 +22,7 @@ from facelsys.compiler.check.findings import finish
 from facelsys.compiler.check.labels import Labels
 from facelsys.compiler.check.operators import Operators
 from facelsys.compiler.check.params import Params
+from facelsys.compiler.check.paths import PathPaints
 from facelsys.compiler.check.seeds import Seeds
 from facelsys.compiler.check.state import LabelInfo, State, Symbols
 from facelsys.compiler.check.steps import Steps
@@ -43,6 +45,7 @@ class Checker:
         self.operators = Operators(self.state, self.expressions, self.labels)
         self.steps = Steps(self.state, self.operators)
         self.seeds = Seeds(self.state, self.expressions, read_seed_mesh)
+        self.path_paints = PathPaints(self.state, self.labels)
 
     def check(self, modules: Sequence[ast.Module]) -> Symbols:
         statements = [s for m in modules for s in m.statements]
@@ -58,6 +61,7 @@ class Checker:
         self.params.check_defines()
         for statement in statements:
             self._statement(statement)
+        self.path_paints.check(statements)
         finish(self.state, self.seeds, statements)
         return self.state.symbols
 

@@ -44,6 +44,8 @@ class Symbols:
     seed_args: tuple[float, ...] = ()
     generations: int = 1
     random_seed: int = 0
+    # Per path paint statement (by id): when it applies and its paths, expanded, canonical.
+    paint_paths: dict[int, tuple[int | str, tuple[str, ...]]] = field(default_factory=dict)
     errors: list[FlsysError] = field(default_factory=list)
     warnings: list[FlsysWarning] = field(default_factory=list)
 
