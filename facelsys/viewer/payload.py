@@ -25,9 +25,6 @@ MAGIC = b"FLSV"
 SEED_FACE = "seed_face"  # face attribute: the seed (generation 0) face each face grew from
 
 
-BITS = np.array([1, 2, 4], dtype=np.uint8)
-
-
 def polygon_edge_mask(mesh: PolyMesh, corners: np.ndarray, tri_face: np.ndarray) -> np.ndarray:
     """(T,) uint8: bit k set when triangle edge (corner k, corner k+1) is an edge of its face,
     for triangles given as corner ids (`triangle_corners`).
@@ -36,10 +33,12 @@ def polygon_edge_mask(mesh: PolyMesh, corners: np.ndarray, tri_face: np.ndarray)
     edge exactly when b is the corner after a in the face: one subtraction per edge, for
     faces of every degree alike."""
     first = mesh.face_offsets[tri_face]
-    local = corners - first[:, None]
-    degree = (mesh.face_offsets[tri_face + 1] - first)[:, None]
-    follows = (np.roll(local, -1, axis=1) - local) % degree == 1
-    return follows.astype(np.uint8) @ BITS
+    local = (corners - first[:, None]).astype(np.int32)
+    degree = (mesh.face_offsets[tri_face + 1] - first).astype(np.int32)[:, None]
+    step = np.empty_like(local)  # corner k + 1 less corner k, in 1 - degree .. degree - 1
+    np.subtract(local[:, [1, 2, 0]], local, out=step)
+    follows = ((step == 1) | (step == 1 - degree)).view(np.uint8)
+    return follows[:, 0] | (follows[:, 1] << 1) | (follows[:, 2] << 2)
 
 
 def label_legend(mesh: PolyMesh) -> list[dict[str, Any]]:
