@@ -7,6 +7,7 @@ cost no numpy, lark or mesh-library imports until something needs them.
 
 from __future__ import annotations
 
+import sys
 from typing import TYPE_CHECKING
 
 from facelsys.base.lazy import lazy_attributes
@@ -96,3 +97,15 @@ __getattr__ = lazy_attributes(__name__, _EXPORTS, globals())
 
 def __dir__() -> list[str]:
     return sorted({*__all__, "__version__"})
+
+
+def _show_meshes_in_ipython() -> None:
+    """Inside a running IPython (a notebook's kernel) a PolyMesh shows itself in the viewer
+    (facelsys/notebook/display.py); elsewhere this imports nothing."""
+    if "IPython" in sys.modules:
+        from facelsys.notebook.display import register_display  # lazy: start-up (IPython only)
+
+        register_display()
+
+
+_show_meshes_in_ipython()
