@@ -146,3 +146,57 @@ def test_each_kept_generation_is_the_cold_run_of_that_many_generations() -> None
     small = Kept(budget=1)
     small.result(prepare(path))
     assert small.mesh(0) is None and small.mesh(run.generations) is not None
+
+
+# Repainting at generation K (`paint L at K on ...`): generations 0..K are kept, K's mesh as
+# shown is relabelled again, and the run goes on from K + 1.
+PAINTED = (
+    PROGRAM + "label C #0000ff\nrule C -> stellate\n" + "paint C at 2 on 0/top/top, 1/sides.1\n"
+)
+
+
+@pytest.mark.parametrize(
+    ("edit", "reused"),
+    [
+        (("paint C at 2 on 0/top/top", "paint B at 2 on 0/top/top"), 2),  # another label
+        (("paint C at 2 on 0/top/top, 1/sides.1", "paint C at 2 on 0/top/top"), 2),
+        (("paint C at 2", "paint C at 3"), 2),  # moved to generation 3: from 3 on
+        (("1/sides.1\n", "1/sides.1\npaint C at 3 on 2/top\n"), 3),
+        (("1/sides.1\n", "1/sides.1\npaint C at 4 on 2/top\n"), 4),  # the finally step again
+        (("1/sides.1\n", "1/sides.1\npaint C at final on 2/top/top/top/face\n"), 4),
+        (("paint C at 2 on 0/top/top, 1/sides.1", "paint C at 0 on 0"), 0),  # the seed's
+        (("label C #0000ff", "label C #0000ff\n# moved down a line"), 4),
+    ],
+)
+def test_a_repaint_reruns_from_the_generation_after_it(
+    tmp_path: Path, edit: tuple[str, str], reused: int
+) -> None:
+    path = tmp_path / "p.flsys"
+    path.write_text(PAINTED)
+    kept = Kept()
+    kept.result(prepare(path))
+    assert edit[0] in PAINTED
+    path.write_text(PAINTED.replace(edit[0], edit[1]))
+    _same(kept.result(prepare(path)), _cold(path))
+    assert kept.reused == reused
+    for g in range(5):  # each generation as shown: a cold run of g generations, its paints too
+        cold = prepare(path)
+        _same(kept.mesh(g), cold.interpreter.run(cold.start, g) if g else cold.start)
+
+
+def test_a_repaint_at_the_last_kept_generation_relabels_it_again(tmp_path: Path) -> None:
+    """Generation 2's mesh as made is kept, so a repaint at 2 only relabels it; a repaint
+    whose paths name no face says so, located, from the kept generations too."""
+    path = tmp_path / "p.flsys"
+    path.write_text(PAINTED)
+    kept = Kept()
+    kept.result(prepare(path))
+    made = kept.generations[2][1].made
+    path.write_text(PAINTED.replace("1/sides.1", "1/sides.1, 5/top/top/top"))
+    kept.result(prepare(path))
+    assert kept.generations[2][1].made is made and kept.reused == 2
+    assert [w.span.line for w in kept.warnings] == [PAINTED.count("\n")]
+    assert "5/top/top/top" in kept.warnings[0].message
+    path.write_text(PAINTED.replace("1/sides.1", "1/sides.1, 5/top/top/top") + "\n")
+    kept.result(prepare(path))  # every generation kept: the warning still said
+    assert kept.reused == 4 and len(kept.warnings) == 1

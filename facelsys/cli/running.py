@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 from facelsys.base.atomic import atomic_write
@@ -13,6 +14,8 @@ from facelsys.base.wording import plural
 from facelsys.cli.common import prepared
 from facelsys.cli.errors import EXIT_OK, NotPrintable
 from facelsys.cli.meshes import mesh_stats
+from facelsys.compiler.diagnostics import render_all
+from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.driver import InvalidResult, validated
 from facelsys.io import check_writable, load_mesh, save_mesh
 from facelsys.printable import report_printability
@@ -34,9 +37,14 @@ def run(args: argparse.Namespace) -> int:
             raise NotPrintable("not printable (--strict)")
         progress.phase(f"writing {args.output}")
         save_mesh(mesh, args.output, units=args.units or "mm")
+    warned = plan.warnings()  # paint lines whose paths named faces the run did not make
+    if warned and not args.json and not args.quiet:
+        print(render_all(warned, plan.compiled.sources), file=sys.stderr)
     if args.json:
         summary = {"file": str(args.file), "ok": True, "output": str(args.output)}
         extra = {"printability": printable.to_dict()} if printable else {}
+        if warned:
+            extra["warnings"] = [diagnostic_dict(w) for w in warned]
         print(json.dumps({**summary, **mesh_stats(mesh), **extra}, indent=2))
     elif not args.quiet:
         print(

@@ -118,26 +118,32 @@ class _Scanner:
 
     def __init__(self, where: PathText) -> None:
         self.where = where
-        self.tokens = [
+        # Tokens one at a time (a 1 MiB list is half a million of them): the next one, and
+        # where the last one taken ended.
+        self.tokens = (
             (m.lastgroup, m.group(), m.start())
             for m in _TOKEN.finditer(where.text)
             if m.lastgroup != "blank"
-        ]
-        self.at = 0
+        )
+        self.next: tuple[str | None, str, int] = next(self.tokens, (None, "", len(where.text)))
+        self.end = 0
         self.segments = 0
 
     def error(self, message: str, offset: int, length: int = 1, hint: str | None = None):
         return FlsysSyntaxError(message, self.where.span(offset, length), hint)
 
     def peek(self) -> tuple[str | None, str, int]:
-        if self.at < len(self.tokens):
-            return self.tokens[self.at]
-        return None, "", len(self.where.text)
+        return self.next
+
+    def advance(self) -> None:
+        _, text, offset = self.next
+        self.end = offset + len(text)
+        self.next = next(self.tokens, (None, "", len(self.where.text)))
 
     def take(self, value: str) -> bool:
-        kind, text, _ = self.peek()
+        kind, text, _ = self.next
         if kind == "punct" and text == value:
-            self.at += 1
+            self.advance()
             return True
         return False
 
@@ -161,7 +167,7 @@ class _Scanner:
                     f"paths nested deeper than {MAX_PATH_NESTING} braces", offset, 1,
                     "write the paths out, or group fewer levels",
                 )  # fmt: skip
-            self.at += 1
+            self.advance()
             alternatives = self.items(depth + 1)
             kind, text, end = self.peek()
             if not (kind == "punct" and text == "}"):
@@ -169,7 +175,7 @@ class _Scanner:
                     f"expected ',' or '}}', got {_shown(text)}", end, len(text) or 1,
                     f"the '{{' at {self.where.span(offset)} is not closed",
                 )  # fmt: skip
-            self.at += 1
+            self.advance()
             return Group(alternatives, offset)
         self.segments += 1
         if self.segments > MAX_PATH_SEGMENTS:
@@ -178,27 +184,23 @@ class _Scanner:
                 "no generation makes faces that deep; group common parts with braces",
             )  # fmt: skip
         if kind == "number":
-            self.at += 1
+            self.advance()
             low, high = self.range(text, offset)
-            return Atom(None, low, high, 0, 0, offset, self._end() - offset)
+            return Atom(None, low, high, 0, 0, offset, self.end - offset)
         if kind == "name":
-            self.at += 1
+            self.advance()
             low = high = rank_low = rank_high = 0
             if self.take("."):
                 low, high = self.number("the role index")
                 if self.take("."):
                     rank_low, rank_high = self.number("the rank")
-            return Atom(text, low, high, rank_low, rank_high, offset, self._end() - offset)
+            return Atom(text, low, high, rank_low, rank_high, offset, self.end - offset)
         raise self.error(
             f"expected a seed face number, a role name or '{{', got {_shown(text)}",
             offset,
             len(text) or 1,
             "a path is the seed face's number, then '/role.i' per rewrite: 3/top/sides.1",
         )
-
-    def _end(self) -> int:
-        _, text, offset = self.tokens[self.at - 1]
-        return offset + len(text)
 
     def number(self, what: str) -> tuple[int, int]:
         kind, text, offset = self.peek()
@@ -207,7 +209,7 @@ class _Scanner:
                 f"expected a number ({what}), got {_shown(text)}", offset, len(text) or 1,
                 "a role segment is 'role', 'role.i' or 'role.i.k', e.g. sides.2",
             )  # fmt: skip
-        self.at += 1
+        self.advance()
         return self.range(text, offset)
 
     def range(self, text: str, offset: int) -> tuple[int, int]:
@@ -220,7 +222,7 @@ class _Scanner:
                 f"expected the end of the range, got {_shown(high_text)}", high_offset,
                 len(high_text) or 1, "a range is 'a-b', both ends included: sides.0-3",
             )  # fmt: skip
-        self.at += 1
+        self.advance()
         high = self.whole(high_text, high_offset)
         if high < low:
             raise FlsysValueError(
@@ -451,19 +453,16 @@ def compact(paths: Iterable[str]) -> list[str]:
                 ends.setdefault((role, rank), []).append(number)
             if rest:
                 by_rest.setdefault((role, rank, tuple(rest)), []).append(number)
-        entries: list[str] = []
-        for (role, rank), numbers in sorted(ends.items(), key=_order):
-            entries += [_atom_text(role, lo, hi, rank) for lo, hi in _runs(sorted(numbers))]
-        for (role, rank, rest), numbers in sorted(by_rest.items(), key=_order):
+        entries: list[tuple[tuple[str, int, int, int], str]] = []  # (order, text)
+        for (role, rank), numbers in ends.items():
+            for lo, hi in _runs(sorted(numbers)):
+                entries.append(((role or "", lo, rank, 0), _atom_text(role, lo, hi, rank)))
+        for (role, rank, rest), numbers in by_rest.items():
             tail = "/" + _group_text(list(rest))
-            entries += [_atom_text(role, lo, hi, rank) + tail for lo, hi in _runs(sorted(numbers))]
-        entries_of[id(node)] = entries
+            for lo, hi in _runs(sorted(numbers)):
+                entries.append(((role or "", lo, rank, 1), _atom_text(role, lo, hi, rank) + tail))
+        entries_of[id(node)] = [text for _, text in sorted(entries)]
     return entries_of[id(trie)]
-
-
-def _order(item: tuple) -> tuple:
-    key, numbers = item
-    return (key[0] or "", min(numbers), key[1])
 
 
 def wrapped(head: str, items: Sequence[str], width: int = 96, indent: str = "    ") -> list[str]:
@@ -474,34 +473,42 @@ def wrapped(head: str, items: Sequence[str], width: int = 96, indent: str = "   
     line = head
     for k, item in enumerate(items):
         text = item + ("," if k < len(items) - 1 else "")
-        if len(line) + 1 + len(text) <= width:
-            line = f"{line} {text}" if line.strip() else line + text
+        gap = " " if line.strip() else ""
+        if len(line) + len(gap) + len(text) <= width:
+            line += gap + text
             continue
-        if line.strip():
-            lines.append(line)
-        pieces = _broken(text, width - len(indent))
-        lines += [indent + piece for piece in pieces[:-1]]
-        line = indent + pieces[-1]
-    lines.append(line)
+        room = width - len(line) - len(gap)
+        pieces = _broken(text, width - len(indent), room)
+        if pieces[0] and room > 0:
+            lines.append(line + gap + pieces[0])
+        elif line.strip():
+            lines += [line] + ([indent + pieces[0]] if pieces[0] else [])
+        lines += [indent + piece for piece in pieces[1:-1]]
+        line = indent + pieces[-1] if len(pieces) > 1 else indent
+    if line.strip():
+        lines.append(line)
     return lines
 
 
-def _broken(text: str, width: int) -> list[str]:
-    """`text` cut after commas and opening braces into pieces of about `width` characters."""
-    if len(text) <= width:
-        return [text]
+def _broken(text: str, width: int, first: int) -> list[str]:
+    """`text` cut after commas and opening braces into pieces of about `width` characters,
+    the first of about `first` (it may be "", when no cut fits there)."""
     pieces: list[str] = []
-    start = 0
-    while len(text) - start > width:
-        cut = max(text.rfind(", ", start, start + width), text.rfind("{", start, start + width))
-        if cut <= start:  # no place to break within the width: the next one after it
-            after = [p for p in (text.find(", ", start + width), text.find("{", start + width))]
+    start, room = 0, first
+    while len(text) - start > room:
+        cut = max(text.rfind(", ", start, start + room), text.rfind("{", start, start + room))
+        if cut < start:  # no place to break within the room
+            if not pieces and room < width:
+                pieces.append("")  # start on the next line instead
+                room = width
+                continue
+            after = [p for p in (text.find(", ", start + room), text.find("{", start + room))]
             after = [p for p in after if p >= 0]
             if not after:
                 break
             cut = min(after)
         end = cut + (2 if text.startswith(", ", cut) else 1)
         pieces.append(text[start:end].rstrip())
-        start = end
+        start, room = end, width
     pieces.append(text[start:])
     return pieces

@@ -54,7 +54,7 @@ _PAINT = re.compile(
 _FACE = re.compile(rf"face{_S}*=={_S}*([0-9]+)")
 _PATH_PAINT = re.compile(
     rf"paint{_S}+(?P<label>[A-Za-z_]\w*(?:{_S}*\([^()\n]*\))?){_S}+at{_S}+"
-    rf"(?P<at>[0-9]+|final){_S}+on{_S}+(?P<paths>.*)"
+    rf"(?P<at>[0-9]+|final){_S}+on(?:{_S}+(?P<paths>.*))?"
 )
 _LABEL = re.compile(rf"[A-Za-z_]\w*(?:{_S}*\([^()\n\r]*\))?")
 WIDTH = 96  # the longest line a path paint line is wrapped to (about)
@@ -113,7 +113,7 @@ def _open(text: str) -> bool:
     """Whether a path list goes on past this text: it ends with ',' or '{', or a '{' is
     not closed (where `paths.wrapped` breaks a line)."""
     bare = re.sub(r"#[^\n]*", "", text).rstrip()
-    return bare.endswith((",", "{")) or bare.count("{") > bare.count("}")
+    return not bare or bare.endswith((",", "{")) or bare.count("{") > bare.count("}")
 
 
 def _read(lines: list[str]) -> _Inside:
@@ -130,7 +130,7 @@ def _read(lines: list[str]) -> _Inside:
             continue
         match = _PATH_PAINT.fullmatch(line)
         if match:
-            end, text = k + 1, match.group("paths")
+            end, text = k + 1, match.group("paths") or ""
             while _open(text) and end < len(lines) and lines[end][:1] in _BLANKS:
                 text += "\n" + lines[end].rstrip("\r\n")
                 end += 1

@@ -51,8 +51,11 @@ class Prediction:
     # Why the rows stop short, when the run is too much to count or to run ("generation 9
     # is more than the prediction can count ..."), or "": a budget check refuses it.
     unpredicted: str = ""
+    # Paint lines whose paths named no face in the real run the prediction made.
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
+        extra = {"paint_warnings": list(self.warnings)} if self.warnings else {}
         return {
             "exact": self.exact,
             "notes": list(self.notes),
@@ -62,6 +65,7 @@ class Prediction:
             "bounded": self.bounded,
             "unpredicted": self.unpredicted or None,
             "generations": [row.__dict__ for row in self.rows],
+            **extra,
         }
 
     def table(self) -> str:
@@ -83,6 +87,7 @@ class Prediction:
         if not self.bounded:
             lines.append("(max faces is an estimate, not a bound: it rests on estimated counts)")
         lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
+        lines += [f"warning: {warning}" for warning in self.warnings]
         return "\n".join(lines)
 
 

@@ -3,9 +3,14 @@ and where it cannot be exact, for a deterministic program, again on the real con
 (`simulation.RealRun`) while the next step's exactly known size stays within `SIMULATE_FACES`
 (and the face budget), the census taking over from the last real mesh.
 
+Paint lines `at K` apply after generation K's steps: on the real mesh while it is being built
+(exact), else the census cannot tell which faces their paths name, and max faces counts each
+path as one more face of its label at the largest degree there is (a bound: a relabelled face
+is counted under both labels), the expected counts leaving them out (not exact, said so).
+
 A generation whose counts equal the one before, in a program that reads no `gen` and has no
-`at` steps left, repeats for ever: its row is copied to the end. With a face budget, the
-prediction stops after the first generation over it. Counting past `MAX_PREDICTION_WORK`
+`at` steps or paint lines left, repeats for ever: its row is copied to the end. With a face
+budget, the prediction stops after the first generation over it. Counting past `MAX_PREDICTION_WORK`
 stops it at that generation (`Prediction.unpredicted`), which a budget check refuses as over
 the budget; so is a run of more than `MAX_SCHEME_STEPS` global scheme applications, not
 counted at all.
@@ -22,7 +27,8 @@ from facelsys.base.limits import MAX_PREDICTION_WORK, MAX_SCHEME_STEPS, generati
 from facelsys.core.mesh import PolyMesh
 from facelsys.lang import ir
 from facelsys.lang.semantics import per_generation
-from facelsys.runtime.predict.counting import Predictor, TooMuchWork, deterministic
+from facelsys.runtime.path_identity import paint_warnings
+from facelsys.runtime.predict.counting import Predictor, TooMuchWork, _Site, deterministic
 from facelsys.runtime.predict.counts import Counts, Prediction, generation_row, initial_counts
 from facelsys.runtime.predict.simulation import RealRun
 
@@ -83,7 +89,35 @@ def predict_once(
     rows = [generation_row(0, expected, bound, euler, names, seed)]
     topology_until = 0
     # From which generation on every generation does the same to the same counts.
-    repeats_from = None if _reads_gen(program) else max((g for g, _ in program.at), default=0) + 1
+    painted = [p.at for p in program.path_paints if isinstance(p.at, int)]
+    last = max([g for g, _ in program.at] + painted, default=0)
+    repeats_from = None if _reads_gen(program) else last + 1
+    warnings: list[str] = []
+
+    def paint(at: int | str, generation: int) -> None:
+        """Counts through the paint lines `at` (after generation `at`, or the finally steps)."""
+        nonlocal expected, bound
+        lines = program.paints_at(at)
+        if not lines:
+            return
+        if real_run is not None and real_run.mesh is not None:
+            counts = real_run.paint(at, generation)
+            if counts is not None:
+                expected = bound = counts
+                found = real_run.interpreter.misses.get(at, ())
+                warnings.extend(f"{w.span}: {w.message}" for w in paint_warnings(program, found))
+                return
+        predictor.needs_topology = True  # the real mesh would know which faces they name
+        predictor.note(
+            f"paint lines at {at} name faces by path, which the census cannot follow: max "
+            "faces counts each path as a face more of its label"
+        )
+        degree = max((d for _, _, d in bound.groups), default=3)
+        site = _Site(f"paint at {at}", generation, 0.0)
+        env = {"args": (), "gen": float(generation), "degree": float(degree)}
+        for line in lines:
+            group = predictor.label_group(line.label, degree, env, site)
+            bound.groups[group] += len(line.paths)
 
     def run(step, generation: int) -> None:
         """Counts through one step (schemes once per `times`)."""
@@ -111,6 +145,7 @@ def predict_once(
             with np.errstate(over="ignore", invalid="ignore"):  # counts past 1.8e308: below
                 for step in program.steps_of(generation):
                     run(step, generation)
+                paint(generation, generation)
         except TooMuchWork:
             unpredicted = (
                 f"generation {generation} is more than the prediction can count (over "
@@ -146,11 +181,12 @@ def predict_once(
                 for g in range(generation + 1, generations + 1)
             ]
             break
-    after_finally = bool(program.final) and not stopped
+    after_finally = bool(program.final or program.paints_at(ir.FINAL)) and not stopped
     if after_finally:
         try:
             for step in program.final:
                 run(step, generations + 1)
+            paint(ir.FINAL, generations + 1)
         except TooMuchWork:
             unpredicted = (
                 f"the finally steps are more than the prediction can count (over "
@@ -180,6 +216,7 @@ def predict_once(
         topology_until=topology_until,
         bounded=not predictor.estimated,
         unpredicted=unpredicted,
+        warnings=tuple(warnings),
     )
     return prediction, predictor.needs_topology
 

@@ -52,3 +52,15 @@ class RealRun:
             self.mesh = None
             return None
         return initial_counts(self.mesh)
+
+    def paint(self, at: int | str, generation: int) -> Counts | None:
+        """The counts after the paint lines `at` applied to the real mesh (None when the
+        real run has stopped)."""
+        if self.mesh is None:
+            return None
+        try:
+            self.mesh = self.interpreter.paint_at(self.mesh, at, generation)
+        except FacelsysError:
+            self.mesh = None
+            return None
+        return initial_counts(self.mesh)
