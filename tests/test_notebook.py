@@ -279,6 +279,23 @@ def test_a_generation_too_big_to_send_is_refused_and_a_smaller_one_shown(tmp_pat
     assert widget.generation == 1 and "runs 0..3" in widget.error
 
 
+def test_a_new_widget_of_a_file_takes_over_its_watching(tmp_path: Path) -> None:
+    """Re-running a cell makes a new widget: the old one stops watching, so saves do not
+    re-run the file once more for every time the cell ran."""
+    shutil.copy(ROOT / "examples" / PROGRAM, tmp_path / PROGRAM)
+    first = live(tmp_path / PROGRAM)
+    second = live(tmp_path / PROGRAM)
+    try:
+        assert second.watching and not first.watching
+        assert first.status == f"not watching: a newer widget of {PROGRAM} watches it"
+        other = live(tmp_path / "missing.flsys", watch=False)  # an error, not a traceback
+        assert other.error and other.diagnostics[0]["severity"] == "error"
+    finally:
+        second.close()
+        first.close()
+    assert not second.watching
+
+
 def test_a_big_mesh_is_not_embedded_and_the_output_says_how_to_show_it() -> None:
     mesh = facelsys.generate(ROOT / "examples" / PROGRAM)
     refused = show(mesh, max_faces=100)._repr_mimebundle_()["text/html"]

@@ -179,7 +179,9 @@ class Live(anywidget.AnyWidget):
                 self.generations = plan.generations
                 if at_end or self.generation > plan.generations:
                     self.generation = plan.generations  # the slider follows the last one
-                self.warnings = render_all(compiled.warnings, compiled.sources)
+                # the compiler's, and the paint lines that named no face of this run
+                found = [*compiled.warnings, *self.kept.warnings]
+                self.warnings = render_all(found, compiled.sources)
             finally:
                 self._quiet = False
             reused = f", generations 1-{self.kept.reused} kept" if self.kept.reused else ""
@@ -222,7 +224,7 @@ class Live(anywidget.AnyWidget):
             latest = earlier[-1] if earlier else 0
             start = self.kept.mesh(latest) or plan.start  # generation 0 is the painted seed
             mesh = plan.interpreter.run(start, generation, first=latest + 1)
-        return plan.interpreter.finish(mesh, generation) if plan.program.final else mesh
+        return plan.interpreter.finish(mesh, generation)  # as `Run.built` for g generations
 
     def _show(self, generation: int, ran: str = "") -> None:
         """Send generation `generation` of the last good run to the front end, validated;
