@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
@@ -35,8 +36,9 @@ from jupyter_client.manager import KernelManager  # noqa: E402
 
 import facelsys  # noqa: E402
 from facelsys.notebook import live, show  # noqa: E402
+from facelsys.notebook import widget as widget_module  # noqa: E402
 from facelsys.notebook.display import embedded_bytes  # noqa: E402
-from facelsys.notebook.live import payload_header  # noqa: E402
+from facelsys.notebook.widget import payload_header  # noqa: E402
 from facelsys.viewer import mesh_payload  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,7 +81,8 @@ EXTRA_CELLS = [
 
         def saved(text):
             runs = spiky.runs
-            pathlib.Path("spiky-cube.flsys").write_text(text)
+            pathlib.Path("saving.tmp").write_text(text)  # saved as editors do: renamed over
+            pathlib.Path("saving.tmp").replace("spiky-cube.flsys")
             deadline = time.monotonic() + 60
             while spiky.runs == runs and time.monotonic() < deadline:
                 time.sleep(0.02)
@@ -294,6 +297,27 @@ def test_a_new_widget_of_a_file_takes_over_its_watching(tmp_path: Path) -> None:
         second.close()
         first.close()
     assert not second.watching
+
+
+def test_without_file_notifications_the_widget_polls(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def no_notifications(*folders: str, **options: Any) -> Iterator[set]:
+        raise OSError("inotify watch limit reached")
+
+    monkeypatch.setattr(widget_module.watchfiles, "watch", no_notifications)
+    shutil.copy(ROOT / "examples" / PROGRAM, tmp_path / PROGRAM)
+    widget = live(tmp_path / PROGRAM)
+    try:
+        runs = widget.runs
+        text = (tmp_path / PROGRAM).read_text()
+        (tmp_path / PROGRAM).write_text(text.replace("generations 3", "generations 1"))
+        deadline = time.monotonic() + 30
+        while widget.runs == runs and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert (widget.generations, widget.faces, widget.error) == (1, FACES[1], "")
+    finally:
+        widget.close()
 
 
 def test_a_big_mesh_is_not_embedded_and_the_output_says_how_to_show_it() -> None:

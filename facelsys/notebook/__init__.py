@@ -16,15 +16,15 @@ _EXPORTS = {
     "INLINE_FACES": "facelsys.notebook.display",
     "MeshView": "facelsys.notebook.display",
     "show": "facelsys.notebook.display",
-    "LIVE_FACES": "facelsys.notebook.live",
-    "Live": "facelsys.notebook.live",
-    "live": "facelsys.notebook.live",
+    "LIVE_FACES": "facelsys.notebook.widget",
+    "Live": "facelsys.notebook.widget",
+    "live": "facelsys.notebook.widget",
 }
 __all__ = ["INLINE_FACES", "LIVE_FACES", "Live", "MeshView", "live", "show"]
 
 if TYPE_CHECKING:
     from facelsys.notebook.display import INLINE_FACES, MeshView, show
-    from facelsys.notebook.live import LIVE_FACES, Live, live
+    from facelsys.notebook.widget import LIVE_FACES, Live, live
 
 
 __getattr__ = lazy_attributes(__name__, _EXPORTS, globals())
