@@ -4,7 +4,8 @@ each cell; the inline viewer and the widget's front end (live.js) checked in hea
 Chromium; and start-up without IPython.
 
 The notebook and its rule file run from a copy in a temporary folder, so a test that edits
-the rule file never touches the repository's.
+the rule file never touches the repository's. nbclient, nbformat, ipykernel and anywidget are
+test dependencies: without them these tests fail rather than skip.
 """
 
 from __future__ import annotations
@@ -24,22 +25,19 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import nbclient
+import nbformat
 import pytest
 from browser import chromium
+from jupyter_client.kernelspec import KernelSpecManager
+from jupyter_client.manager import KernelManager
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-pytest.importorskip("anywidget")
-
-from jupyter_client.kernelspec import KernelSpecManager  # noqa: E402
-from jupyter_client.manager import KernelManager  # noqa: E402
-
-import facelsys  # noqa: E402
-from facelsys.notebook import live, show  # noqa: E402
-from facelsys.notebook import widget as widget_module  # noqa: E402
-from facelsys.notebook.display import embedded_bytes  # noqa: E402
-from facelsys.notebook.widget import payload_header  # noqa: E402
-from facelsys.viewer import mesh_payload  # noqa: E402
+import facelsys
+from facelsys.notebook import live, show
+from facelsys.notebook import widget as widget_module
+from facelsys.notebook.display import embedded_bytes
+from facelsys.notebook.widget import payload_header
+from facelsys.viewer import mesh_payload
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOK = ROOT / "examples" / "notebook.ipynb"
