@@ -16,13 +16,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from facelsys.base.hashing import seed_paths
 from facelsys.compiler.diagnostics import render_all
 from facelsys.core.mesh import PolyMesh
+from facelsys.core.seeds import make_seed
 from facelsys.driver import prepare
 from facelsys.driver.kept import Kept
 from facelsys.launch import run_command
-from facelsys.runtime.path_identity import PATH, path_hashes
+from facelsys.ops.registry import OPERATORS
+from facelsys.runtime.path_identity import PATH, path_hashes, scheme_paths
 from facelsys.runtime.paths import PathMismatch, face_paths
+from facelsys.schemes import SCHEMES
 from facelsys.viewer.paint_lines import (
     painted_faces,
     painted_paths,
@@ -69,6 +73,27 @@ def test_every_face_has_a_path_of_its_own(name: str) -> None:
     for member in run.members(validate=False):
         paths = member.mesh.face_attrs[PATH]
         assert len(np.unique(paths)) == member.mesh.n_faces, member.generation
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_every_scheme_gives_each_face_a_path_of_its_own(scheme: str) -> None:
+    for seed in ("cube", "tetrahedron", "icosahedron", "prism"):
+        mesh = make_seed(seed)
+        result = SCHEMES[scheme].kernel(mesh)
+        paths = scheme_paths(seed_paths(mesh.n_faces), result, None)
+        assert len(np.unique(paths)) == result.mesh.n_faces, seed
+
+
+@pytest.mark.parametrize("operator", sorted(OPERATORS))
+def test_every_operator_gives_each_face_a_path_of_its_own(tmp_path: Path, operator: str) -> None:
+    path = _write(
+        tmp_path / "p.flsys",
+        f"seed prism(5)\ngenerations 2\nlabel A\npaint A\nrule A -> {operator} {{ top: A }}\n"
+        if "top" in {r.name for r in OPERATORS[operator].roles}
+        else f"seed prism(5)\ngenerations 1\nlabel A\npaint A\nrule A -> {operator}\n",
+    )
+    mesh = prepare(path).built()
+    assert len(np.unique(mesh.face_attrs[PATH])) == mesh.n_faces
 
 
 def test_ranks_tell_apart_faces_of_one_role_and_index(tmp_path: Path) -> None:
@@ -342,9 +367,12 @@ def test_painted_paths_is_the_last_word_of_each_path(steps: list) -> None:
         (-1, ["3"], "B", "generation -1"),
         ("3", ["3"], "B", "generation '3'"),
         (True, ["3"], "B", "generation True"),
-        (1, ["top/3"], "B", "not of the form"),
-        (1, ["3//x"], "B", "not of the form"),
-        (1, ["0-2147483647/top"], "B", "more than"),
+        (1, ["top/3"], "B", "not a face's path"),
+        (1, ["3//x"], "B", "not a face's path"),
+        (1, ["0-2147483647/top"], "B", "not a face's path"),  # one face each: no ranges
+        (1, ["3/top.2147483648"], "B", "not a face's path"),
+        (1, [3], "B", "not a face's path"),
+        (1, ["3/top"] * 1_000_001, "B", "more than 1,000,000 paths"),
         (1, ["3"], "B\nrule B -> x", "not a label"),
     ],
 )

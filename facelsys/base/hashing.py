@@ -115,10 +115,21 @@ def seed_paths(n_faces: int) -> np.ndarray:
 
 def child_path(parent: np.ndarray, role: Any, index: Any, rank: Any) -> np.ndarray:
     """Path hashes of faces made from `parent` path hashes as (`role` code, `index`, `rank`)
-    segments, broadcast elementwise: one mixing round, as this runs on every new face."""
+    segments, broadcast elementwise: one SplitMix64 round, in place on one array and one
+    scratch buffer, as this runs on every new face."""
     with np.errstate(over="ignore"):
-        mixed = np.asarray(parent, dtype=np.uint64) * _M2
-        mixed += np.asarray(role).astype(np.uint64)
-        mixed += np.asarray(index).astype(np.int64).view(np.uint64) * _GOLDEN
-        mixed += np.asarray(rank).astype(np.int64).view(np.uint64) * _M1
-        return splitmix64(mixed)
+        z = np.multiply(np.asarray(parent, dtype=np.uint64), _M2)
+        z += np.multiply(index, _GOLDEN, dtype=np.uint64, casting="unsafe")
+        if np.ndim(role) == 0 and np.ndim(rank) == 0:  # one segment kind: one constant
+            z += np.uint64((int(role) + int(rank) * int(_M1) + int(_GOLDEN)) % (1 << 64))
+        else:
+            z += np.asarray(role).astype(np.uint64)
+            z += np.multiply(rank, _M1, dtype=np.uint64, casting="unsafe")
+            z += _GOLDEN
+        scratch = np.empty_like(z)
+        for shift, factor in ((30, _M1), (27, _M2), (31, None)):
+            np.right_shift(z, np.uint64(shift), out=scratch)
+            z ^= scratch
+            if factor is not None:
+                z *= factor
+        return z

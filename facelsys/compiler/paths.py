@@ -25,13 +25,16 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from facelsys.compiler.diagnostics import FlsysError, FlsysSyntaxError, FlsysValueError, Span
 
-# Bounds on what one program may ask for: paths after expansion (all paint lines), the
-# characters of their canonical text, segments in one path, brace nesting, one number.
-MAX_PAINT_PATHS = 2_000_000
-MAX_PATH_CHARACTERS = 128 << 20
+# Bounds on what one program may ask for: paths after expansion (all paint lines; a million
+# is every face of a big generation), the characters of their canonical text, segments in
+# one path (more than 1,000 generations of 64 nested operators make), brace nesting, one
+# number. The text a run hashes is at most MAX_PATH_CHARACTERS, in bounded memory.
+MAX_PAINT_PATHS = 1_000_000
+MAX_PATH_CHARACTERS = 32 << 20
 MAX_PATH_SEGMENTS = 100_000
 MAX_PATH_NESTING = 32
 MAX_PATH_NUMBER = 2**31 - 1
@@ -59,10 +62,10 @@ class PathText:
         return Span(self.file, line, column, line, column + max(1, length))
 
 
-@dataclass(frozen=True)
-class Atom:
+class Atom(NamedTuple):
     """One step of a path as written: a seed index (role None) or a role segment, each number
-    a range `low..high` (equal for a single number); `offset`/`length`: where in the text."""
+    a range `low..high` (equal for a single number); `offset`/`length`: where in the text.
+    (A named tuple: a list of 20,000 paths makes 100,000 of them.)"""
 
     role: str | None
     low: int
@@ -87,8 +90,7 @@ class Atom:
         ]
 
 
-@dataclass(frozen=True)
-class Group:
+class Group(NamedTuple):
     """`{a, b/c, ...}`: each alternative (a sequence) in turn, where the group stands."""
 
     alternatives: tuple[tuple[Atom | Group, ...], ...]
@@ -127,7 +129,6 @@ class _Scanner:
         )
         self.next: tuple[str | None, str, int] = next(self.tokens, (None, "", len(where.text)))
         self.end = 0
-        self.segments = 0
 
     def error(self, message: str, offset: int, length: int = 1, hint: str | None = None):
         return FlsysSyntaxError(message, self.where.span(offset, length), hint)
@@ -177,12 +178,6 @@ class _Scanner:
                 )  # fmt: skip
             self.advance()
             return Group(alternatives, offset)
-        self.segments += 1
-        if self.segments > MAX_PATH_SEGMENTS:
-            raise self.error(
-                f"a path list of more than {MAX_PATH_SEGMENTS:,} segments", offset, len(text),
-                "no generation makes faces that deep; group common parts with braces",
-            )  # fmt: skip
         if kind == "number":
             self.advance()
             low, high = self.range(text, offset)
@@ -246,8 +241,84 @@ def _shown(text: str) -> str:
     return repr(text[:20]) if text else "the end of the list"
 
 
+# One step of a valid list per match: an atom whole, or a '/', ',', '{', '}' (blanks and
+# comments before it), or the end; anything else is a mistake the careful scanner explains.
+_FAST = re.compile(
+    r"(?:\s|#[^\n]*)*(?:(?P<seed>[0-9]{1,10})(?:-(?P<high>[0-9]{1,10}))?(?![0-9A-Za-z_.\-])"
+    r"|(?P<role>[A-Za-z_][A-Za-z0-9_]*)(?:\.(?P<i>[0-9]{1,10})(?:-(?P<ih>[0-9]{1,10}))?"
+    r"(?:\.(?P<r>[0-9]{1,10})(?:-(?P<rh>[0-9]{1,10}))?)?)?(?![0-9A-Za-z_.\-])"
+    r"|(?P<punct>[/{},])|(?P<end>$))",
+)
+
+
+class _Mistake(Exception):
+    """The fast reading stopped: the careful one says where and why."""
+
+
+def _fast(text: str) -> tuple[Sequence_, ...]:
+    """The items of a list that has no mistake, in one pass of `_FAST` matches and no
+    recursion (a stack of open braces); `_Mistake` at anything else."""
+    items: list[Sequence_] = []
+    open_groups: list[tuple[list[Sequence_], list, int]] = []  # alternatives, outer, '{'
+    sequence: list = []
+    want_unit = True
+    position = 0
+    while True:
+        m = _FAST.match(text, position)
+        if m is None:
+            raise _Mistake
+        position = m.end()
+        if want_unit:
+            start = m.start("seed") if m["seed"] is not None else m.start("role")
+            if m["seed"] is not None:
+                low = int(m["seed"])
+                high = low if m["high"] is None else int(m["high"])
+                if high > MAX_PATH_NUMBER or high < low:
+                    raise _Mistake
+                sequence.append(Atom(None, low, high, 0, 0, start, position - start))
+            elif m["role"] is not None:
+                low = int(m["i"] or 0)
+                high = low if m["ih"] is None else int(m["ih"])
+                rank = int(m["r"] or 0)
+                rank_high = rank if m["rh"] is None else int(m["rh"])
+                if max(high, rank_high) > MAX_PATH_NUMBER or high < low or rank_high < rank:
+                    raise _Mistake
+                sequence.append(
+                    Atom(m["role"], low, high, rank, rank_high, start, position - start)
+                )
+            elif m["punct"] == "{" and len(open_groups) < MAX_PATH_NESTING:
+                open_groups.append(([], sequence, m.start("punct")))
+                sequence = []
+                continue
+            else:
+                raise _Mistake
+            want_unit = False
+            continue
+        punct = m["punct"]
+        if punct == "/":
+            want_unit = True
+        elif punct == ",":
+            (open_groups[-1][0] if open_groups else items).append(tuple(sequence))
+            sequence, want_unit = [], True
+        elif punct == "}" and open_groups:
+            alternatives, outer, at = open_groups.pop()
+            alternatives.append(tuple(sequence))
+            sequence = outer
+            sequence.append(Group(tuple(alternatives), at))
+        elif m["end"] is not None and not open_groups:
+            items.append(tuple(sequence))
+            return tuple(items)
+        else:
+            raise _Mistake
+
+
 def parse_paths(where: PathText) -> PathList:
-    """The path list in `where.text`; a located FlsysError at its first mistake."""
+    """The path list in `where.text`; a located FlsysError at its first mistake. A valid list
+    is read in one fast pass; a list with a mistake again, carefully, to explain it."""
+    try:
+        return PathList(_fast(where.text), where)
+    except _Mistake:
+        pass
     scanner = _Scanner(where)
     items = scanner.items(0)
     kind, text, offset = scanner.peek()
@@ -370,6 +441,24 @@ def canonical(texts: Iterable[str]) -> tuple[str, ...]:
 
 
 # -- reading canonical paths back ---------------------------------------------------------
+
+
+_SINGLE = re.compile(r"[0-9]{1,10}(?:/[A-Za-z_][A-Za-z0-9_]*(?:\.[0-9]{1,10}){0,2})*")
+_NOT_CANONICAL = re.compile(r"\.0|^0[0-9]")  # a `.0` or a leading zero: written out again
+
+
+def single(path: str) -> str | None:
+    """`path` canonical when it names one face (no ranges or braces: what `face_paths`
+    gives), else None; each number at most MAX_PATH_NUMBER, at most MAX_PATH_SEGMENTS
+    segments."""
+    if not _SINGLE.fullmatch(path) or path.count("/") > MAX_PATH_SEGMENTS:
+        return None
+    if any(int(n) > MAX_PATH_NUMBER for n in re.findall(r"[0-9]+", path) if len(n) == 10):
+        return None
+    if not _NOT_CANONICAL.search(path):
+        return path
+    seed, segments = split(path)
+    return "/".join([str(seed), *(segment_text(*segment) for segment in segments)])
 
 
 def split(path: str) -> tuple[int, tuple[tuple[str, int, int], ...]]:

@@ -134,27 +134,38 @@ def scheme_paths(
     Faces of one role and index under one parent (a scheme's vertex faces) are told apart by
     their rank among them in the order the scheme makes them."""
     ids = np.array([ROLES.id(r) for r in result.roles], dtype=np.int32)[result.role]
-    parent_paths = before[result.parent]
-    codes = ROLES.codes[ids]
-    paths = child_path(parent_paths, codes, result.index, 0)
-    rank = np.zeros(len(paths), dtype=np.int32)
-    if len(paths) > 1:
-        order = np.argsort(paths, kind="stable")
-        ordered = paths[order]
-        repeat = np.flatnonzero(ordered[1:] == ordered[:-1]) + 1
-        if len(repeat):
-            starts = np.ones(len(paths), dtype=bool)
-            starts[repeat] = False
-            positions = np.arange(len(paths))
-            first = np.maximum.accumulate(np.where(starts, positions, 0))
-            rank[order] = positions - first
-            again = rank > 0
-            paths[again] = child_path(
-                parent_paths[again], codes[again], result.index[again], rank[again]
-            )
+    rank = _ranks(result, len(before))
+    paths = child_path(before[result.parent], ROLES.codes[ids], result.index, rank)
     if trace is not None:
         trace.append(PathStep(result.parent, ids, result.index.astype(np.int64), rank))
     return paths
+
+
+def _ranks(result: SchemeResult, parents: int) -> np.ndarray:
+    """(F_out,) each face's rank among the faces of its role with its parent and index, in
+    output order (0 for almost all). A role's (parent, index) pairs are counted in one
+    `bincount` when they span few more values than there are faces (a sort otherwise, and
+    for the faces of a role where some pair repeats)."""
+    rank = np.zeros(len(result.parent), dtype=np.int32)
+    for role in range(len(result.roles)):
+        faces = (
+            np.arange(len(rank)) if len(result.roles) == 1 else np.flatnonzero(result.role == role)
+        )
+        if len(faces) < 2:
+            continue
+        index = result.index[faces].astype(np.int64)
+        span = int(index.max()) + 1
+        key = result.parent[faces].astype(np.int64) * span + index
+        if parents * span <= 8 * len(faces) + 1024 and np.bincount(key).max() <= 1:
+            continue
+        order = np.argsort(key, kind="stable")
+        ordered = key[order]
+        starts = np.ones(len(order), dtype=bool)
+        starts[1:] = ordered[1:] != ordered[:-1]
+        positions = np.arange(len(order))
+        first = np.maximum.accumulate(np.where(starts, positions, 0))
+        rank[faces[order]] = positions - first
+    return rank
 
 
 # -- from text ----------------------------------------------------------------------------
@@ -162,26 +173,28 @@ def scheme_paths(
 
 @lru_cache(maxsize=64)
 def path_hashes(paths: tuple[str, ...]) -> np.ndarray:
-    """(P,) the path hashes of canonical path texts (the IR's), in their order: all paths'
-    k-th segments hashed at once."""
+    """(P,) the path hashes of canonical path texts (the IR's), in their order: the k-th
+    segments of all paths at least k long hashed at once (paths sorted by length, so they
+    are a suffix), from flat arrays of all segments (no padding to the longest path)."""
     seeds = np.empty(len(paths), dtype=np.int64)
-    segments: list[list[tuple[int, int, int]]] = []
+    lengths = np.empty(len(paths), dtype=np.int64)
+    flat: list[tuple[int, int, int]] = []
     for k, text in enumerate(paths):
         seed, steps = split(text)
-        seeds[k] = seed
-        segments.append([(ROLES.id(role), index, rank) for role, index, rank in steps])
-    hashes = seed_paths(int(seeds.max()) + 1)[seeds] if len(paths) else seeds.astype(np.uint64)
-    depth = max((len(s) for s in segments), default=0)
-    if depth:
-        table = np.full((len(paths), depth, 3), -1, dtype=np.int64)
-        for k, steps in enumerate(segments):
-            if steps:
-                table[k, : len(steps)] = steps
-        for d in range(depth):
-            rows = np.flatnonzero(table[:, d, 0] >= 0)
-            hashes[rows] = child_path(
-                hashes[rows], ROLES.codes[table[rows, d, 0]], table[rows, d, 1], table[rows, d, 2]
-            )
+        seeds[k], lengths[k] = seed, len(steps)
+        flat += [(ROLES.id(role), index, rank) for role, index, rank in steps]
+    if not len(paths):
+        return np.zeros(0, dtype=np.uint64)
+    hashes = seed_paths(int(seeds.max()) + 1)[seeds]
+    segments = np.array(flat, dtype=np.int64).reshape(-1, 3)
+    starts = np.zeros(len(paths), dtype=np.int64)
+    np.cumsum(lengths[:-1], out=starts[1:])
+    order = np.argsort(lengths, kind="stable")
+    by_length = lengths[order]
+    for depth in range(int(by_length[-1])):
+        rows = order[np.searchsorted(by_length, depth, side="right") :]
+        step = segments[starts[rows] + depth]
+        hashes[rows] = child_path(hashes[rows], ROLES.codes[step[:, 0]], step[:, 1], step[:, 2])
     hashes.flags.writeable = False
     return hashes
 

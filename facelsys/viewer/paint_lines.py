@@ -38,6 +38,7 @@ from facelsys.compiler.paths import (
     expand,
     measure,
     parse_paths,
+    single,
     wrapped,
 )
 
@@ -229,22 +230,26 @@ def with_painted_paths(
     """`text` with the faces `paths` name at `generation` (a number, or "final") painted
     `label` (None: back to what the program gives them) in the block, as `paint L at K on`
     lines; `seed` names the seed in the block's first line. The block is kept and rewritten
-    as `with_painted_faces` does (every byte outside it kept, line endings kept). A path is
-    read as the compiler reads it (a malformed one is a ValueError); a repainted path moves
-    to its new label's line."""
+    as `with_painted_faces` does (every byte outside it kept, line endings kept). Each path
+    names one face, as `runtime.paths.face_paths` gives it (`.0` may be written or not;
+    anything else is a ValueError); a repainted path moves to its new label's line."""
     if generation != "final" and (
         isinstance(generation, bool) or not isinstance(generation, int) or generation < 0
     ):
         raise ValueError(f"generation {generation!r}: a whole number from 0, or 'final'")
     if label is not None and not _LABEL.fullmatch(label):
         raise ValueError(f"{label[:40]!r} is not a label as a paint line writes it")
-    chosen = list(paths)
-    named = _paths(", ".join(chosen)) if chosen else ()
-    if named is None:
-        raise ValueError(
-            "the paths are not of the form 3/top/sides.1 (seed face, then role.i per rewrite), "
-            f"or more than {MAX_PAINT_PATHS:,}"
-        )
+    named = []
+    for path in paths:
+        one = single(path) if isinstance(path, str) else None
+        if one is None:
+            raise ValueError(
+                f"{str(path)[:60]!r} is not a face's path: the seed face's number, then "
+                "/role.i per rewrite, e.g. 3/top/sides.1"
+            )
+        named.append(one)
+        if len(named) > MAX_PAINT_PATHS:
+            raise ValueError(f"more than {MAX_PAINT_PATHS:,} paths at once")
 
     def change(inside: _Inside) -> None:
         for path in named:

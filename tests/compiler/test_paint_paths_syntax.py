@@ -4,11 +4,13 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from facelsys.catalogue import default_catalogue
 from facelsys.compiler import CompileError, compile_source
+from facelsys.compiler import paths as paths_module
+from facelsys.compiler.diagnostics import FlsysError
 from facelsys.compiler.paths import (
     MAX_PAINT_PATHS,
     MAX_PATH_NESTING,
@@ -227,3 +229,28 @@ def test_hostile_path_lists_are_refused_bounded() -> None:
 def test_path_errors_of_several_lines_are_all_reported() -> None:
     errors = errors_of("paint Roof at 2 on 3//x\npaint Roof at 1 on 4/top/\n")
     assert [e.span.line for e in errors] == [LINE, LINE + 1]
+
+
+LISTS = st.lists(PATH, min_size=1, max_size=8).map(lambda paths: ", ".join(compact(paths)))
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.one_of(st.text(alphabet="0123456789/.-,{} \n#abtop_", max_size=40), LISTS))
+@example("3/{top, sides.0-3/{top,\n # c\n sides.1.2}}, 0-5/face")
+@example("3/{" * 33 + "top" + "}" * 33)
+@example("3/top.1-0")
+def test_the_fast_and_the_careful_reading_agree(text: str) -> None:
+    """A list reads in one fast pass, or (with a mistake) again carefully to explain it: both
+    take the same lists to the same paths."""
+    where = PathText(text, "x", 1, 1)
+    try:
+        fast = paths_module._fast(text)
+    except paths_module._Mistake:
+        fast = None
+    try:
+        careful = paths_module._Scanner(where)
+        items = careful.items(0)
+        careful = items if careful.peek()[0] is None else None
+    except FlsysError:
+        careful = None
+    assert fast == careful

@@ -19,6 +19,7 @@ from facelsys.compiler.diagnostics import FlsysNameError, FlsysValueError, did_y
 from facelsys.compiler.paths import (
     MAX_PAINT_PATHS,
     MAX_PATH_CHARACTERS,
+    MAX_PATH_SEGMENTS,
     PathList,
     atoms,
     canonical,
@@ -75,14 +76,21 @@ class PathPaints:
             return
         if roles is not None and self._unknown_roles(paths, roles, at):
             return
-        count, characters, _ = measure(paths)
+        count, characters, segments = measure(paths)
         self.count += count
+        if segments > MAX_PATH_SEGMENTS:
+            state.error(
+                FlsysValueError,
+                f"a path of more than {MAX_PATH_SEGMENTS:,} segments",
+                s.span,
+                "no run makes faces that deep (each segment is one rewrite of the face)",
+            )
+            return
         if self.count > MAX_PAINT_PATHS or characters > MAX_PATH_CHARACTERS:
             state.error(
                 FlsysValueError,
-                f"the paint lines name more than {MAX_PAINT_PATHS:,} faces"
-                if self.count > MAX_PAINT_PATHS
-                else "this paint line's paths are too long",
+                f"the paint lines name more than {MAX_PAINT_PATHS:,} faces, or paths of more "
+                f"than {MAX_PATH_CHARACTERS >> 20} MiB",
                 s.span,
                 "name fewer faces, or give them a label with a rule",
             )
