@@ -57,8 +57,10 @@ def test_view_page_shows_label_colours_from_every_side(tmp_path: Path) -> None:
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(page_file.as_uri())
         wait_for_viewer(page)
-        legend = page.locator("#legend li").all_inner_texts()
-        assert [" ".join(row.split()) for row in legend] == [f"L{k} 1" for k in range(6)]
+        names = page.locator("#legend li .name").all_inner_texts()
+        counts = page.locator("#legend li .count").all_inner_texts()
+        assert names == [f"L{k}" for k in range(6)] and counts == ["1"] * 6
+        assert page.locator("#paint").is_hidden()  # a static page has nothing to paint into
 
         page.uncheck("#lighting")  # exact label colours
         wait_for_viewer(page, "v.drawn >= 2")

@@ -25,9 +25,12 @@ from watching import (
     PROGRAM,
     Client,
     facelsys_threads,
+    faces_on_screen,
     nothing_left,
     save,
+    set_generation,
     wait,
+    wait_for_page,
     watched_cube,
     watching,
 )
@@ -66,7 +69,9 @@ def test_watch_serves_each_saved_version_and_its_errors(watched: tuple[Path, Cli
     program, client = watched
     state = client.settled()
     assert state["error"] is None and state["version"] == 1
-    assert state["params"] == [{"name": "h", "value": 0.5, "low": 0.1, "high": 2.0}]
+    assert state["params"] == [
+        {"name": "h", "value": 0.5, "low": 0.1, "high": 2.0, "file": 0.5, "overridden": False}
+    ]
     assert "<canvas" in client.get("").decode()
     assert _counts(client.header()) == {"Body": 6, "Roof": 0, "Side": 24}
     assert client.header("seed")["faces"] == 6
@@ -99,58 +104,40 @@ def test_watch_serves_each_saved_version_and_its_errors(watched: tuple[Path, Cli
     assert client.post("params", {"width": 1})[0] == 400
 
 
-def wait_for_viewer(page: Any, condition: str = "v.ready", timeout: float = 30.0) -> None:
-    """Wait until `condition` (JavaScript over `v`, the page's facelsysViewer) holds. Polled
-    through page.evaluate: the watch page's Content-Security-Policy forbids the eval that
-    playwright's wait_for_function uses in the page."""
-    check = f"(() => {{ const v = window.facelsysViewer; return !!(v && ({condition})); }})()"
-    wait(lambda: page.evaluate(check), f"the viewer: {condition}", timeout)
-
-
-def _two_seed_faces(page: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Two points of the canvas, clear of the panels, over two different seed faces."""
-    hits = page.evaluate(
-        """() => {
-            const found = new Map();
-            for (let y = 120; y < 460; y += 20) for (let x = 290; x < 620; x += 20) {
-                const hit = window.facelsysViewer.pick(x, y);
-                if (hit && !found.has(hit.seed)) found.set(hit.seed, { seed: hit.seed, at: [x, y] })
-            }
-            return [...found.values()];
-        }"""
-    )
-    assert len(hits) >= 2, hits
-    return hits[0], hits[1]
-
-
 def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client]) -> None:
     program, client = watched
     client.settled()
     with chromium() as browser:
-        page = browser.new_page(viewport={"width": 640, "height": 480})
+        page = browser.new_page(viewport={"width": 1000, "height": 700})
         page.goto(client.url)
-        wait_for_viewer(page, "v.version === 1 && v.ready")
-        page.check("#show-seed")  # paint on the seed itself
-        wait_for_viewer(page, "v.which === 'seed' && v.ready")
-        first, second = _two_seed_faces(page)
-        page.click("#legend li[data-label=Roof]")
-        page.mouse.move(*first["at"])
+        wait_for_page(page, "v.shown && v.shown.version === 1 && v.ready")
+        set_generation(page, 0)  # paint on the seed itself
+        wait_for_page(page, "v.shown.generation === 0 && v.ready")
+        (first, a), (second, b), *_ = faces_on_screen(page).items()
+        page.check("#select-mode")
+        page.mouse.move(*a)
         page.mouse.down()
-        page.mouse.move(*second["at"], steps=8)  # a drag paints every face it passes
+        page.mouse.move(*b, steps=8)  # a drag selects every face it passes
         page.mouse.up()
+        wait_for_page(page, f"v.selection().includes({first}) && v.selection().includes({second})")
+        page.select_option("#paint-label", "Roof")
+        page.click("#paint-apply")
         wait(lambda: painted_faces(program.read_text()), "the painted block")
         state = client.settled()
         faces = painted_faces(program.read_text())
-        assert {first["seed"], second["seed"]} <= set(faces) and set(faces.values()) == {"Roof"}
-        wait_for_viewer(page, f"v.version >= {state['version']}")
+        assert {first, second} <= set(faces) and set(faces.values()) == {"Roof"}
+        wait_for_page(page, f"v.shown.version >= {state['version']}")
 
-        # on the result, a click paints the seed face the clicked face grew from
-        page.uncheck("#show-seed")
-        wait_for_viewer(page, "v.which === 'result' && v.ready")
-        hit = page.evaluate("window.facelsysViewer.pick(420, 300)")
-        assert hit["seed"] != hit["face"]  # the result's faces are numbered anew
-        page.click("#legend li[data-label=Side]")
-        page.mouse.click(420, 300)
+        # on the result, a click selects a face there; its seed face is painted
+        set_generation(page, 1)
+        wait_for_page(page, f"v.shown.generation === 1 && v.shown.version === {state['version']}")
+        face, at = next(iter(faces_on_screen(page).items()))
+        hit = page.evaluate(f"window.facelsysViewer.pick({at[0]}, {at[1]})")
+        assert hit["face"] == face and hit["seed"] != face  # the result's faces are numbered anew
+        page.mouse.click(*at)
+        wait_for_page(page, f"v.selection().length === 1 && v.selection()[0] === {face}")
+        page.select_option("#paint-label", "Side")
+        page.click("#paint-apply")
         wait(lambda: painted_faces(program.read_text()).get(hit["seed"]) == "Side", "Side")
         client.settled()
 

@@ -379,7 +379,7 @@ def test_a_trickling_client_is_dropped_at_the_request_deadline(
 def test_past_the_pool_and_its_queue_a_client_is_answered_503(tmp_path: Path) -> None:
     program = tmp_path / "cube.flsys"
     save(program, "seed cube\nlabel Body\n")
-    limits = Limits(idle_seconds=30, request_seconds=30, workers=2, backlog=2)
+    limits = Limits(idle_seconds=30, request_seconds=30, workers=2, backlog=2, streams=1)
     with watching(program, limits) as (_, client):
 
         def refused() -> bool:
@@ -392,7 +392,7 @@ def test_past_the_pool_and_its_queue_a_client_is_answered_503(tmp_path: Path) ->
 
         held = []
         try:
-            for _ in range(4):  # two taken by the workers, two waiting
+            for _ in range(5):  # three taken by the workers (one kept for a stream), two waiting
                 held.append(socket.create_connection(("127.0.0.1", client.port), timeout=30))
                 held[-1].sendall(b"GET /state HTTP/1.1\r\n")
             wait(refused, "a 503")  # the next ones are refused at once

@@ -167,6 +167,66 @@ class Client:
         return self.raw(("\r\n".join(lines) + "\r\n\r\n").encode("latin-1") + body)
 
 
+class EventStream:
+    """The page's event stream (GET /events) on a raw socket: its events, as the browser's
+    EventSource reads them (comments and `retry` skipped). A context manager."""
+
+    def __init__(self, client: Client, timeout: float = 20.0) -> None:
+        self.client, self.timeout = client, timeout
+        self.buffer = b""
+        self.sock: socket.socket | None = None
+
+    def __enter__(self) -> EventStream:
+        self.sock = socket.create_connection(("127.0.0.1", self.client.port), timeout=self.timeout)
+        host = f"127.0.0.1:{self.client.port}"
+        self.sock.sendall(
+            f"GET /events HTTP/1.1\r\nHost: {host}\r\nOrigin: http://{host}\r\n\r\n".encode()
+        )
+        while b"\r\n\r\n" not in self.buffer:
+            self._read()
+        head, _, self.buffer = self.buffer.partition(b"\r\n\r\n")
+        status, headers, _ = parse_answer(head + b"\r\n\r\n")
+        assert status == 200 and headers["content-type"].startswith("text/event-stream"), head
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+    def _read(self) -> None:
+        assert self.sock is not None
+        chunk = self.sock.recv(1 << 16)
+        if not chunk:
+            raise AssertionError("the event stream ended")
+        self.buffer += chunk
+
+    def next_event(self) -> tuple[str, Any]:
+        while True:
+            while b"\n\n" not in self.buffer:
+                self._read()
+            block, _, self.buffer = self.buffer.partition(b"\n\n")
+            fields = dict(
+                line.split(": ", 1) for line in block.decode().split("\n") if ": " in line
+            )
+            if "event" in fields:
+                return fields["event"], json.loads(fields["data"])
+
+    def next_state(self) -> dict[str, Any]:
+        name, data = self.next_event()
+        assert name == "state"
+        return data
+
+    def until(self, condition: Callable[[dict[str, Any]], Any]) -> dict[str, Any]:
+        """The first state event that meets `condition` (within the stream's timeout)."""
+        deadline = time.monotonic() + self.timeout
+        while time.monotonic() < deadline:
+            state = self.next_state()
+            if condition(state):
+                return state
+        raise AssertionError("timed out waiting for a state event")
+
+
 def read_all(sock: socket.socket) -> bytes:
     data = b""
     while chunk := sock.recv(1 << 16):
@@ -204,3 +264,44 @@ def watched_cube(tmp_path: Path) -> Iterator[tuple[Path, Client]]:
     save(program, PROGRAM)
     with watching(program, settle=False) as (_, client):
         yield program, client
+
+
+# -- the watch page in a browser -----------------------------------------------------------------
+def wait_for_page(page: Any, condition: str = "v.ready", timeout: float = 30.0) -> Any:
+    """Wait until `condition` (JavaScript over `v`, the page's facelsysViewer) holds; its
+    value. Polled through page.evaluate: the watch page's Content-Security-Policy forbids
+    the eval that playwright's wait_for_function uses in the page."""
+    check = f"(() => {{ const v = window.facelsysViewer; return v && ({condition}); }})()"
+    return wait(lambda: page.evaluate(check), f"the viewer: {condition}", timeout)
+
+
+def faces_on_screen(page: Any, step: int = 20) -> dict[int, list[int]]:
+    """Face -> a point of the canvas over it, clear of the panels (the middle of the page)."""
+    return {
+        int(face): at
+        for face, at in page.evaluate(
+            f"""() => {{
+            const found = new Map();
+            const left = document.getElementById("side").getBoundingClientRect().right + 10;
+            const right = document.getElementById("right").getBoundingClientRect().left - 10;
+            for (let y = 60; y < innerHeight - 60; y += {step})
+                for (let x = left; x < right; x += {step}) {{
+                    const hit = window.facelsysViewer.pick(x, y);
+                    if (hit && !found.has(hit.face)) found.set(hit.face, [x, y]);
+                }}
+            return [...found.entries()];
+        }}"""
+        )
+    }
+
+
+def set_generation(page: Any, value: int) -> None:
+    """Move the page's generation slider to `value`, as a user's drag ends there."""
+    page.evaluate(
+        """(value) => {
+            const input = document.getElementById("generation");
+            input.value = String(value);
+            input.dispatchEvent(new Event("input"));
+        }""",
+        value,
+    )

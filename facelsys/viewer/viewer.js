@@ -6,14 +6,23 @@
 // can be flat-shaded in its face's label colour (normals come from screen-space derivatives)
 // and identified by gl_VertexID / 3 when picking. Polygon edges are drawn in the fragment
 // shader from barycentric coordinates, only on the triangle edges that are polygon edges.
+//
+// Live (`facelsys watch`), the page listens to the server's event stream (/events: the state,
+// pushed at every change; polling /state only while the stream cannot be had), fetches the
+// mesh of the generation the slider shows, and lets the user select faces of it and paint
+// them into the rule file, with undo and redo.
 (() => {
   const config = JSON.parse(document.getElementById("facelsys-config").textContent);
   const live = config.mode === "live";
   const $ = (id) => document.getElementById(id);
   const canvas = $("view");
   const gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
-  const viewer = { ready: false, version: null, error: null, config };
-  window.facelsysViewer = viewer; // for tests and the curious
+  const now = () => performance.timeOrigin + performance.now(); // epoch ms, as a benchmark saves
+  // version: meshes set into the GL buffers; drawn: frames drawn; times: when each last changed
+  const viewer = { ready: false, version: 0, drawn: 0, times: { version: null, drawn: null } };
+  Object.assign(viewer, { error: null, config, shown: null, transport: null });
+  window.facelsysViewer = viewer; // for tests, benchmarks and the curious
+  if (live) document.body.classList.add("live");
 
   if (!gl) {
     $("nogl").style.display = "block";
@@ -21,7 +30,7 @@
   }
 
   // ---- the binary mesh payload ---------------------------------------------------------
-  const DTYPES = { float32: Float32Array, uint32: Uint32Array, uint8: Uint8Array };
+  const DTYPES = { float32: Float32Array, uint32: Uint32Array, uint8: Uint8Array, int32: Int32Array };
   const EDGE_LIMIT = 200000; // above this many faces edges only darken the picture (render.py)
 
   function parsePayload(buffer) {
@@ -37,6 +46,8 @@
   }
 
   function decodeBase64(text) {
+    // native where the browser has it (Chromium 140+: 67 MB of a 1M-face page in ~0.1 s)
+    if (Uint8Array.fromBase64) return Uint8Array.fromBase64(text.trim()).buffer;
     const clean = text.replace(/\s+/g, "");
     const bytes = new Uint8Array(Math.floor((clean.length * 3) / 4) - (clean.endsWith("==") ? 2 : clean.endsWith("=") ? 1 : 0));
     const chunk = 1 << 22; // a multiple of 4 characters: atob on 4 MB at a time
@@ -50,24 +61,30 @@
   }
 
   // ---- shaders ---------------------------------------------------------------------------
+  // a_flags: bit 0 selected (tinted), bit 1 a printability finding (striped). A label whose
+  // palette entry has alpha 0 is hidden: its triangles collapse outside the clip volume.
   const SURFACE_VS = `#version 300 es
     in vec3 a_position;
     in uint a_label;
     in uint a_edges;
+    in uint a_flags;
     uniform mat4 u_view, u_projection;
     uniform sampler2D u_palette;
     out vec3 v_viewPosition;
     out vec3 v_bary;
     flat out vec3 v_color;
     flat out uint v_edges;
+    flat out uint v_flags;
     void main() {
       vec4 p = u_view * vec4(a_position, 1.0);
       v_viewPosition = p.xyz;
       int corner = gl_VertexID % 3;
       v_bary = vec3(corner == 0, corner == 1, corner == 2);
-      v_color = texelFetch(u_palette, ivec2(int(a_label), 0), 0).rgb;
+      vec4 entry = texelFetch(u_palette, ivec2(int(a_label), 0), 0);
+      v_color = entry.rgb;
       v_edges = a_edges;
-      gl_Position = u_projection * p;
+      v_flags = a_flags;
+      gl_Position = entry.a < 0.5 ? vec4(2.0, 2.0, 2.0, 1.0) : u_projection * p;
     }`;
   const SURFACE_FS = `#version 300 es
     precision highp float;
@@ -75,10 +92,15 @@
     in vec3 v_bary;
     flat in vec3 v_color;
     flat in uint v_edges;
+    flat in uint v_flags;
     uniform bool u_lighting, u_showEdges;
     out vec4 o_color;
     void main() {
       vec3 color = v_color;
+      if ((v_flags & 2u) != 0u && mod(gl_FragCoord.x + gl_FragCoord.y, 10.0) < 5.0) {
+        color = vec3(0.86, 0.08, 0.55);
+      }
+      if ((v_flags & 1u) != 0u) color = mix(color, vec3(1.0, 0.84, 0.0), 0.65);
       if (u_lighting) {
         vec3 n = normalize(cross(dFdx(v_viewPosition), dFdy(v_viewPosition)));
         vec3 key = normalize(vec3(0.35, 0.55, 1.0));
@@ -99,11 +121,14 @@
     }`;
   const PICK_VS = `#version 300 es
     in vec3 a_position;
+    in uint a_label;
     uniform mat4 u_view, u_projection;
+    uniform sampler2D u_palette;
     flat out uint v_triangle;
     void main() {
       v_triangle = uint(gl_VertexID / 3) + 1u;
-      gl_Position = u_projection * u_view * vec4(a_position, 1.0);
+      bool hidden = texelFetch(u_palette, ivec2(int(a_label), 0), 0).a < 0.5;
+      gl_Position = hidden ? vec4(2.0, 2.0, 2.0, 1.0) : u_projection * u_view * vec4(a_position, 1.0);
     }`;
   const PICK_FS = `#version 300 es
     precision highp float;
@@ -125,9 +150,7 @@
     const p = gl.createProgram();
     gl.attachShader(p, compile(gl.VERTEX_SHADER, vsSource));
     gl.attachShader(p, compile(gl.FRAGMENT_SHADER, fsSource));
-    gl.bindAttribLocation(p, 0, "a_position");
-    gl.bindAttribLocation(p, 1, "a_label");
-    gl.bindAttribLocation(p, 2, "a_edges");
+    ["a_position", "a_label", "a_edges", "a_flags"].forEach((name, i) => gl.bindAttribLocation(p, i, name));
     gl.linkProgram(p);
     if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
     const uniforms = {};
@@ -142,19 +165,9 @@
   const picking = program(PICK_VS, PICK_FS);
 
   // ---- the mesh on the GPU ---------------------------------------------------------------
-  let mesh = null; // {meta, arrays, triangles, labels (per vertex), buffers, bySeed}
-
-  function groupBySeed(triSeed, seeds) {
-    // CSR of triangles per seed face (a counting sort), so painting a seed face recolours
-    // its descendants at once
-    const offsets = new Uint32Array(seeds + 1);
-    for (let t = 0; t < triSeed.length; t++) offsets[triSeed[t] + 1]++;
-    for (let s = 0; s < seeds; s++) offsets[s + 1] += offsets[s];
-    const fill = offsets.slice(0, seeds);
-    const triangles = new Uint32Array(triSeed.length);
-    for (let t = 0; t < triSeed.length; t++) triangles[fill[triSeed[t]]++] = t;
-    return { offsets, triangles };
-  }
+  // {meta, arrays, count (triangles), flags (per vertex), buffers, vao, and, made when first
+  //  needed: faceTriangles (CSR), neighbours (CSR), provenance}
+  let mesh = null;
 
   function setMesh(payload) {
     const { meta, arrays } = payload;
@@ -177,13 +190,14 @@
         edges[3 * t + k] = mask;
       }
     }
+    const flags = new Uint8Array(count * 3);
     if (mesh) for (const b of mesh.buffers) gl.deleteBuffer(b);
     const vao = mesh ? mesh.vao : gl.createVertexArray();
     gl.bindVertexArray(vao);
-    const buffer = (data, location, size, type, integer) => {
+    const buffer = (data, location, size, type, integer, usage = gl.STATIC_DRAW) => {
       const b = gl.createBuffer();
       gl.bindBuffer(gl.ARRAY_BUFFER, b);
-      gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+      gl.bufferData(gl.ARRAY_BUFFER, data, usage);
       gl.enableVertexAttribArray(location);
       if (integer) gl.vertexAttribIPointer(location, size, type, 0, 0);
       else gl.vertexAttribPointer(location, size, type, false, 0, 0);
@@ -193,30 +207,84 @@
       buffer(positions, 0, 3, gl.FLOAT, false),
       buffer(labels, 1, 1, gl.UNSIGNED_SHORT, true),
       buffer(edges, 2, 1, gl.UNSIGNED_BYTE, true),
+      buffer(flags, 3, 1, gl.UNSIGNED_BYTE, true, gl.DYNAMIC_DRAW),
     ];
     gl.bindVertexArray(null);
-    let bySeed = null;
-    if (arrays.face_seed) {
-      const triSeed = new Uint32Array(count);
-      for (let t = 0; t < count; t++) triSeed[t] = arrays.face_seed[triFace[t]];
-      bySeed = groupBySeed(triSeed, meta.seed_faces || 0);
-    }
     const first = !mesh;
     if (first && config.edges === "auto") $("edges").checked = meta.faces <= EDGE_LIMIT;
-    mesh = { meta, arrays, labels, buffers, vao, bySeed, count };
-    setPalette(meta.labels);
+    mesh = { meta, arrays, flags, buffers, vao, count, selected: new Uint8Array(meta.faces) };
+    mesh.selectedCount = 0;
+    setPalette();
     if (first || meta.extent > 2 * camera.extent || meta.extent < camera.extent / 2) frame(meta.extent);
+    viewer.version += 1;
+    viewer.times.version = now();
+    viewer.shown = live ? { version: meta.version, generation: meta.generation } : null;
     showLegend();
     $("status").textContent = statusText();
+    if (live) meshChanged();
     requestDraw();
   }
 
+  /** Triangles of each face (CSR by a counting sort), made once per mesh when needed. */
+  function faceTriangles() {
+    if (mesh.faceTriangles) return mesh.faceTriangles;
+    const triFace = mesh.arrays.tri_face;
+    const offsets = new Uint32Array(mesh.meta.faces + 1);
+    for (let t = 0; t < triFace.length; t++) offsets[triFace[t] + 1]++;
+    for (let f = 0; f < mesh.meta.faces; f++) offsets[f + 1] += offsets[f];
+    const fill = offsets.slice(0, mesh.meta.faces);
+    const triangles = new Uint32Array(triFace.length);
+    for (let t = 0; t < triFace.length; t++) triangles[fill[triFace[t]]++] = t;
+    mesh.faceTriangles = { offsets, triangles };
+    return mesh.faceTriangles;
+  }
+
+  /** Set or clear flag `bit` on `faces` (an iterable of face indices). */
+  function flagFaces(faces, bit, on) {
+    const { offsets, triangles } = faceTriangles();
+    for (const f of faces) {
+      if (f < 0 || f >= mesh.meta.faces) continue;
+      for (let i = offsets[f]; i < offsets[f + 1]; i++) {
+        const o = 3 * triangles[i];
+        for (let k = 0; k < 3; k++) mesh.flags[o + k] = on ? mesh.flags[o + k] | bit : mesh.flags[o + k] & ~bit;
+      }
+    }
+    mesh.flagsDirty = true;
+    requestDraw();
+  }
+
+  function clearFlag(bit) {
+    for (let i = 0; i < mesh.flags.length; i++) mesh.flags[i] &= ~bit;
+    mesh.flagsDirty = true;
+    requestDraw();
+  }
+
+  /** The centre of a face and the unit normal of its first triangle. */
+  function faceCentre(face) {
+    const { offsets, triangles } = faceTriangles();
+    const { positions, triangles: corners } = mesh.arrays;
+    const centre = [0, 0, 0];
+    let n = 0;
+    let normal = [0, 0, 1];
+    for (let i = offsets[face]; i < offsets[face + 1]; i++) {
+      const t = triangles[i];
+      const p = [0, 1, 2].map((k) => Array.from(positions.subarray(3 * corners[3 * t + k], 3 * corners[3 * t + k] + 3)));
+      for (const q of p) for (let k = 0; k < 3; k++) centre[k] += q[k];
+      n += 3;
+      if (i === offsets[face]) normal = unit(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+    }
+    return { centre: centre.map((c) => c / Math.max(n, 1)), normal };
+  }
+
+  // ---- the legend: label colours, hidden or isolated ---------------------------------------
+  const hidden = new Set(); // names of hidden labels (kept across meshes)
   const palette = gl.createTexture();
-  function setPalette(labels) {
+  function setPalette() {
+    const labels = mesh.meta.labels;
     const rgba = new Uint8Array(Math.max(labels.length, 1) * 4);
     labels.forEach((label, i) => {
       const hex = parseInt(label.color.slice(1), 16);
-      rgba.set([(hex >> 16) & 255, (hex >> 8) & 255, hex & 255, 255], 4 * i);
+      rgba.set([(hex >> 16) & 255, (hex >> 8) & 255, hex & 255, hidden.has(label.name) ? 0 : 255], 4 * i);
     });
     gl.bindTexture(gl.TEXTURE_2D, palette);
     gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, rgba.length / 4, 1, 0, gl.RGBA, gl.UNSIGNED_BYTE, rgba);
@@ -224,14 +292,123 @@
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
   }
 
-  // ---- camera: orbit about a target, Z up --------------------------------------------------
-  const camera = { yaw: -0.95, pitch: 0.48, distance: 3, target: [0, 0, 0], extent: 1, fov: 0.6 };
+  function setHidden(names) {
+    hidden.clear();
+    for (const name of names) hidden.add(name);
+    setPalette();
+    showLegend();
+    requestDraw();
+  }
+
+  function statusText() {
+    const m = mesh.meta;
+    const parts = [`${m.faces.toLocaleString("en")} faces`, `${m.vertices.toLocaleString("en")} vertices`];
+    if (m.summary) parts.unshift(m.summary);
+    return parts.join(" · ");
+  }
+
+  function button(text, title, action) {
+    const b = document.createElement("button");
+    b.textContent = text;
+    if (title) b.title = title;
+    b.addEventListener("click", (event) => {
+      event.stopPropagation();
+      action();
+    });
+    return b;
+  }
+
+  function showLegend() {
+    const list = $("legend");
+    list.textContent = "";
+    const names = mesh.meta.labels.map((label) => label.name);
+    for (const row of mesh.meta.labels) {
+      const item = document.createElement("li");
+      if (row.faces === 0) item.classList.add("empty");
+      if (hidden.has(row.name)) item.classList.add("hidden");
+      const swatch = document.createElement("span");
+      swatch.className = "swatch";
+      swatch.style.background = row.color;
+      const name = document.createElement("span");
+      name.className = "name";
+      name.textContent = row.name;
+      const count = document.createElement("span");
+      count.className = "count";
+      count.textContent = row.faces.toLocaleString("en");
+      const isolated = !hidden.has(row.name) && names.every((n) => n === row.name || hidden.has(n));
+      const hide = button(hidden.has(row.name) ? "show" : "hide", "hide or show this label's faces", () => {
+        const next = new Set(hidden);
+        if (next.has(row.name)) next.delete(row.name);
+        else next.add(row.name);
+        setHidden(next);
+      });
+      hide.className = "hide";
+      const only = button(isolated ? "all" : "only", "show only this label (again: all labels)", () =>
+        setHidden(isolated ? [] : names.filter((n) => n !== row.name)),
+      );
+      only.className = "only";
+      item.append(swatch, name, count, hide, only);
+      if (live) {
+        const pick = button("select", "select every face of this label", () => selectWhere((f) => mesh.arrays.face_label[f] === names.indexOf(row.name)));
+        pick.className = "select";
+        item.append(pick);
+      }
+      item.dataset.label = row.name;
+      list.append(item);
+    }
+  }
+
+  // ---- camera: orbit about a target, Z up, zoom within limits ------------------------------
+  const HOME = { yaw: -0.95, pitch: 0.48 };
+  const camera = { ...HOME, distance: 3, target: [0, 0, 0], extent: 1, fov: 0.6 };
+  viewer.camera = camera;
+  const ZOOM_IN = 0.02; // the closest the eye comes: this times the mesh's extent
+  const ZOOM_OUT = 12; // the farthest: this many times the distance that frames it
+
+  function framingDistance(extent) {
+    return (extent / 2 / Math.sin(camera.fov / 2)) * 1.05;
+  }
 
   function frame(extent) {
     camera.extent = extent;
-    camera.distance = (extent / 2 / Math.sin(camera.fov / 2)) * 1.05;
+    camera.distance = framingDistance(extent);
     camera.target = [0, 0, 0];
   }
+
+  function zoomTo(distance) {
+    const low = camera.extent * ZOOM_IN;
+    const high = framingDistance(camera.extent) * ZOOM_OUT;
+    camera.distance = Math.min(high, Math.max(low, distance));
+  }
+
+  function fitView() {
+    Object.assign(camera, HOME);
+    if (mesh) frame(mesh.meta.extent);
+    requestDraw();
+  }
+  viewer.fit = fitView;
+
+  /** Turn the view to look at `face` from outside, close enough to see it well. */
+  function flyTo(face) {
+    if (!mesh || face < 0 || face >= mesh.meta.faces) return;
+    const { centre, normal } = faceCentre(face);
+    camera.target = centre;
+    camera.yaw = Math.atan2(normal[1], normal[0]);
+    camera.pitch = Math.max(-1.5, Math.min(1.5, Math.asin(Math.max(-1, Math.min(1, normal[2])))));
+    const { offsets, triangles } = faceTriangles();
+    const { positions, triangles: corners } = mesh.arrays;
+    let size = 0;
+    for (let i = offsets[face]; i < offsets[face + 1]; i++) {
+      for (let k = 0; k < 3; k++) {
+        const v = 3 * corners[3 * triangles[i] + k];
+        size = Math.max(size, Math.hypot(positions[v] - centre[0], positions[v + 1] - centre[1], positions[v + 2] - centre[2]));
+      }
+    }
+    zoomTo(Math.max(size * 8, camera.extent * 0.08));
+    viewer.flownTo = face;
+    requestDraw();
+  }
+  viewer.flyTo = flyTo;
 
   function eye() {
     const c = Math.cos(camera.pitch);
@@ -271,8 +448,9 @@
 
   function projectionMatrix() {
     const aspect = canvas.width / Math.max(canvas.height, 1);
-    const near = Math.max(camera.distance - camera.extent, camera.distance * 0.01);
-    const far = camera.distance + camera.extent * 2;
+    const reach = camera.extent + Math.hypot(...camera.target);
+    const near = Math.max(camera.distance - reach, camera.distance * 0.01);
+    const far = camera.distance + reach * 2;
     const f = 1 / Math.tan(camera.fov / 2);
     return new Float32Array([
       f / aspect, 0, 0, 0,
@@ -281,6 +459,17 @@
       0, 0, (2 * far * near) / (near - far), 0,
     ]);
   }
+
+  /** Where a point of the mesh appears on the page (client pixels), for tests and picking. */
+  viewer.screenOf = (face) => {
+    const p = faceCentre(face).centre;
+    const v = viewMatrix();
+    const m = projectionMatrix();
+    const apply = (a, q) => [0, 1, 2, 3].map((r) => a[r] * q[0] + a[4 + r] * q[1] + a[8 + r] * q[2] + a[12 + r] * q[3]);
+    const clip = apply(m, apply(v, [...p, 1]));
+    const rect = canvas.getBoundingClientRect();
+    return [rect.left + ((clip[0] / clip[3] + 1) / 2) * rect.width, rect.top + ((1 - clip[1] / clip[3]) / 2) * rect.height];
+  };
 
   // ---- drawing ---------------------------------------------------------------------------
   let drawQueued = false;
@@ -304,6 +493,9 @@
     gl.useProgram(shader.program);
     gl.uniformMatrix4fv(shader.uniforms.u_view, false, viewMatrix());
     gl.uniformMatrix4fv(shader.uniforms.u_projection, false, projectionMatrix());
+    gl.activeTexture(gl.TEXTURE0);
+    gl.bindTexture(gl.TEXTURE_2D, palette);
+    gl.uniform1i(shader.uniforms.u_palette, 0);
     setUniforms(shader.uniforms);
     gl.bindVertexArray(mesh.vao);
     gl.drawArrays(gl.TRIANGLES, 0, mesh.count * 3);
@@ -317,22 +509,20 @@
     gl.clearColor(1, 1, 1, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     if (!mesh) return;
-    if (mesh.labelsDirty) {
-      gl.bindBuffer(gl.ARRAY_BUFFER, mesh.buffers[1]);
-      gl.bufferSubData(gl.ARRAY_BUFFER, 0, mesh.labels);
-      mesh.labelsDirty = false;
+    if (mesh.flagsDirty) {
+      gl.bindBuffer(gl.ARRAY_BUFFER, mesh.buffers[3]);
+      gl.bufferSubData(gl.ARRAY_BUFFER, 0, mesh.flags);
+      mesh.flagsDirty = false;
     }
     gl.enable(gl.DEPTH_TEST);
     gl.enable(gl.CULL_FACE);
-    gl.activeTexture(gl.TEXTURE0);
-    gl.bindTexture(gl.TEXTURE_2D, palette);
     drawWith(surface, (u) => {
-      gl.uniform1i(u.u_palette, 0);
       gl.uniform1i(u.u_lighting, $("lighting").checked ? 1 : 0);
       gl.uniform1i(u.u_showEdges, $("edges").checked ? 1 : 0);
     });
     viewer.ready = true;
-    viewer.drawn = (viewer.drawn || 0) + 1;
+    viewer.drawn += 1;
+    viewer.times.drawn = now();
   }
 
   // ---- picking: the triangle under a pixel, from an id-coloured render -----------------
@@ -383,68 +573,107 @@
     return { face, seed: mesh.arrays.face_seed ? mesh.arrays.face_seed[face] : null };
   };
 
-  // ---- the legend, and choosing a label to paint with ----------------------------------------
-  const paint = { choice: null, stroke: new Map() };
-  viewer.paint = paint;
-  let paintLabels = []; // [{name, text}] from the watch server, when the program can be painted
-
-  function statusText() {
-    const m = mesh.meta;
-    const parts = [`${m.faces.toLocaleString("en")} faces`, `${m.vertices.toLocaleString("en")} vertices`];
-    if (m.summary) parts.unshift(m.summary);
-    return parts.join(" · ");
-  }
-
-  function showLegend() {
-    const list = $("legend");
-    list.textContent = "";
-    const canPaint = live && mesh && mesh.bySeed && paintLabels.length;
-    const rows = mesh.meta.labels.map((label, id) => ({ ...label, id }));
-    if (canPaint) rows.push({ name: "erase", color: "#ffffff", faces: null, id: -1, erase: true });
-    for (const row of rows) {
-      const item = document.createElement("li");
-      const paintable = canPaint && (row.erase || paintLabels.some((p) => p.name === row.name));
-      if (paintable) item.classList.add("paintable");
-      if (row.faces === 0) item.classList.add("empty");
-      if (paint.choice && paint.choice.name === row.name) item.classList.add("chosen");
-      const swatch = document.createElement("span");
-      swatch.className = "swatch";
-      swatch.style.background = row.color;
-      const name = document.createElement("span");
-      name.textContent = row.erase ? "erase (back to the file's paint)" : row.name;
-      const count = document.createElement("span");
-      count.className = "count";
-      count.textContent = row.faces === null ? "" : row.faces.toLocaleString("en");
-      item.append(swatch, name, count);
-      item.dataset.label = row.name;
-      if (paintable) {
-        item.addEventListener("click", () => {
-          paint.choice = paint.choice && paint.choice.name === row.name ? null : row;
-          showLegend();
-        });
+  // ---- mouse and keys: orbit, zoom, pan, select ----------------------------------------------
+  let drag = null;
+  let pendingPick = null;
+  const selecting = () => live && $("select-mode").checked && mesh;
+  canvas.addEventListener("contextmenu", (event) => event.preventDefault());
+  canvas.addEventListener("pointerdown", (event) => {
+    canvas.setPointerCapture(event.pointerId);
+    const select = selecting() && event.button === 0 && !event.shiftKey;
+    const mode = select ? "select" : event.button === 0 && !event.ctrlKey ? "orbit" : "pan";
+    drag = { mode, x: event.clientX, y: event.clientY, remove: event.altKey };
+    if (select) queuePick(event);
+  });
+  canvas.addEventListener("pointermove", (event) => {
+    if (!drag) return;
+    const dx = event.clientX - drag.x;
+    const dy = event.clientY - drag.y;
+    drag.x = event.clientX;
+    drag.y = event.clientY;
+    if (drag.mode === "select") {
+      queuePick(event);
+    } else if (drag.mode === "orbit") {
+      camera.yaw -= dx * 0.008;
+      camera.pitch = Math.max(-1.55, Math.min(1.55, camera.pitch + dy * 0.008));
+      requestDraw();
+    } else {
+      const { right, up } = cameraAxes();
+      const scale = (2 * camera.distance * Math.tan(camera.fov / 2)) / canvas.clientHeight;
+      const most = camera.extent * 2; // panning stays near the mesh
+      for (let k = 0; k < 3; k++) {
+        camera.target[k] = Math.max(-most, Math.min(most, camera.target[k] + (-dx * right[k] + dy * up[k]) * scale));
       }
-      list.append(item);
+      requestDraw();
     }
-    $("hint").textContent = paint.choice
-      ? `painting ${paint.choice.erase ? "erase" : paint.choice.name}: click or drag over faces ` +
-        "(their seed faces are painted); shift-drag turns the view, right-drag pans"
-      : canPaint
-        ? "pick a label to paint seed faces with it"
-        : "";
+  });
+  canvas.addEventListener("pointerup", () => {
+    if (drag && drag.mode === "select") flushPick();
+    drag = null;
+  });
+  canvas.addEventListener(
+    "wheel",
+    (event) => {
+      event.preventDefault();
+      zoomTo(camera.distance * Math.exp(event.deltaY * 0.001));
+      requestDraw();
+    },
+    { passive: false },
+  );
+
+  function queuePick(event) {
+    // one pick per animation frame, however fast the pointer moves
+    const first = pendingPick === null;
+    pendingPick = { x: event.clientX, y: event.clientY, remove: drag && drag.remove };
+    if (first) requestAnimationFrame(flushPick);
   }
 
-  function paintSeed(seed) {
-    if (seed === null || paint.stroke.has(seed)) return;
-    paint.stroke.set(seed, paint.choice.name);
-    if (paint.choice.erase) return; // the file's own paint shows again after the re-run
-    const { offsets, triangles } = mesh.bySeed;
-    for (let i = offsets[seed]; i < offsets[seed + 1]; i++) {
-      const t = triangles[i];
-      mesh.labels.fill(paint.choice.id, 3 * t, 3 * t + 3);
-    }
-    mesh.labelsDirty = true;
-    requestDraw();
+  function flushPick() {
+    if (!pendingPick) return;
+    const hit = viewer.pick(pendingPick.x, pendingPick.y);
+    const remove = pendingPick.remove;
+    pendingPick = null;
+    if (hit) setSelected([hit.face], !remove);
   }
+
+  $("edges").checked = config.edges === true; // "auto": decided by the first mesh's size
+  for (const id of ["edges", "lighting"]) $(id).addEventListener("change", requestDraw);
+  $("fit").addEventListener("click", fitView);
+  window.addEventListener("resize", requestDraw);
+  $("title").textContent = config.title;
+
+  function typing(event) {
+    const t = event.target;
+    return t && (t.tagName === "TEXTAREA" || (t.tagName === "INPUT" && t.type !== "checkbox" && t.type !== "range"));
+  }
+
+  document.addEventListener("keydown", (event) => {
+    if (typing(event)) return;
+    const key = event.key.toLowerCase();
+    if ((event.ctrlKey || event.metaKey) && live) {
+      if (key === "z" && !event.shiftKey) undoRedo("undo");
+      else if ((key === "z" && event.shiftKey) || key === "y") undoRedo("redo");
+      else return;
+      event.preventDefault();
+    } else if (key === "f" && !event.altKey) {
+      fitView();
+    }
+  });
+
+  function showError(text) {
+    $("error").textContent = text || "";
+    viewer.error = text || null;
+  }
+
+  // ---- static page: the embedded mesh ---------------------------------------------------
+  if (!live) {
+    setMesh(parsePayload(decodeBase64($("facelsys-mesh").textContent)));
+    return;
+  }
+
+  // ---- live page: the state, pushed by the server ---------------------------------------
+  let state = null;
+  const hint = (text) => ($("hint").textContent = text || "");
 
   // A change goes to the watch server as JSON with the page's token: the server takes no
   // POST without both, so no other page (a form, a no-cors fetch) can paint into the file.
@@ -461,171 +690,488 @@
     }
   }
 
-  async function sendStroke() {
-    if (!paint.stroke.size) return;
-    const faces = [...paint.stroke.keys()];
-    const label = paint.choice.erase ? null : paintLabels.find((p) => p.name === paint.choice.name).text;
-    paint.stroke = new Map();
-    const answer = await post("/paint", { label, faces });
-    if (!answer.ok) $("hint").textContent = `not painted: ${answer.error}`;
-    poll();
-  }
-
-  // ---- mouse: orbit, zoom, pan, paint ------------------------------------------------------
-  let drag = null;
-  let pendingPaint = null;
-  canvas.addEventListener("contextmenu", (event) => event.preventDefault());
-  canvas.addEventListener("pointerdown", (event) => {
-    canvas.setPointerCapture(event.pointerId);
-    const painting = paint.choice && event.button === 0 && !event.shiftKey && mesh && mesh.bySeed;
-    const mode = painting ? "paint" : event.button === 0 && !event.ctrlKey ? "orbit" : "pan";
-    drag = { mode, x: event.clientX, y: event.clientY };
-    if (painting) queuePaint(event);
-  });
-  canvas.addEventListener("pointermove", (event) => {
-    if (!drag) return;
-    const dx = event.clientX - drag.x;
-    const dy = event.clientY - drag.y;
-    drag.x = event.clientX;
-    drag.y = event.clientY;
-    if (drag.mode === "paint") {
-      queuePaint(event);
-    } else if (drag.mode === "orbit") {
-      camera.yaw -= dx * 0.008;
-      camera.pitch = Math.max(-1.55, Math.min(1.55, camera.pitch + dy * 0.008));
-      requestDraw();
-    } else {
-      const { right, up } = cameraAxes();
-      const scale = (2 * camera.distance * Math.tan(camera.fov / 2)) / canvas.clientHeight;
-      for (let k = 0; k < 3; k++) camera.target[k] += (-dx * right[k] + dy * up[k]) * scale;
-      requestDraw();
-    }
-  });
-  canvas.addEventListener("pointerup", () => {
-    if (drag && drag.mode === "paint") {
-      flushPaint();
-      sendStroke();
-    }
-    drag = null;
-  });
-  canvas.addEventListener(
-    "wheel",
-    (event) => {
-      event.preventDefault();
-      camera.distance *= Math.exp(event.deltaY * 0.001);
-      requestDraw();
-    },
-    { passive: false },
-  );
-
-  function queuePaint(event) {
-    // one pick per animation frame, however fast the pointer moves
-    const first = pendingPaint === null;
-    pendingPaint = { x: event.clientX, y: event.clientY };
-    if (first) requestAnimationFrame(flushPaint);
-  }
-
-  function flushPaint() {
-    if (!pendingPaint) return;
-    const hit = viewer.pick(pendingPaint.x, pendingPaint.y);
-    pendingPaint = null;
-    if (hit) paintSeed(hit.seed);
-  }
-
-  $("edges").checked = config.edges === true; // "auto": decided by the first mesh's size
-  for (const id of ["edges", "lighting"]) $(id).addEventListener("change", requestDraw);
-  window.addEventListener("resize", requestDraw);
-  $("title").textContent = config.title;
-
-  function showError(text) {
-    $("error").textContent = text || "";
-    viewer.error = text || null;
-  }
-
-  // ---- static page: the embedded mesh ---------------------------------------------------
-  if (!live) {
-    setMesh(parsePayload(decodeBase64($("facelsys-mesh").textContent)));
-    return;
-  }
-
-  // ---- live page: poll the watch server --------------------------------------------------
-  let shown = { version: null, which: null };
-  let paramsKey = null;
+  // The event stream, with polling only while it cannot be had (EventSource itself
+  // reconnects after a dropped connection; a refusal, e.g. 503, closes it for good).
   let polling = null;
+  function listen() {
+    const source = new EventSource("/events");
+    source.addEventListener("state", (event) => onState(JSON.parse(event.data)));
+    source.addEventListener("open", () => {
+      viewer.transport = "events";
+      clearInterval(polling);
+      polling = null;
+    });
+    source.addEventListener("error", () => {
+      if (source.readyState !== EventSource.CLOSED) return; // reconnecting by itself
+      viewer.transport = "polling";
+      if (polling === null) polling = setInterval(poll, 400);
+      setTimeout(listen, 5000);
+    });
+  }
 
   async function poll() {
-    clearTimeout(polling);
     try {
-      const state = await (await fetch("/state", { cache: "no-store" })).json();
-      showError(state.error);
-      paintLabels = state.paint_labels || [];
-      $("seed-toggle").hidden = !state.version;
-      showParams(state.params || []);
-      const which = $("show-seed").checked ? "seed" : "result";
-      if (state.version && (state.version !== shown.version || which !== shown.which)) {
-        const reply = await fetch(`/mesh/${which}?v=${state.version}`, { cache: "no-store" });
-        if (reply.ok) {
-          setMesh(parsePayload(await reply.arrayBuffer()));
-          shown = { version: state.version, which };
-          Object.assign(viewer, shown);
-        }
-      }
-      if (state.building) $("status").textContent = "running…";
-      else if (mesh) $("status").textContent = statusText();
+      onState(await (await fetch("/state", { cache: "no-store" })).json());
     } catch (error) {
       $("status").textContent = `the watch server does not answer (${error.message})`;
     }
-    polling = setTimeout(poll, 400);
   }
-  $("show-seed").addEventListener("change", poll);
 
+  function onState(next) {
+    state = next;
+    if (scrub.position !== "end" && scrub.position > state.generations) scrub.position = state.generations;
+    showError(state.error);
+    showParams(state.params || []);
+    $("notes").textContent = (state.notes || []).join("\n");
+    showWarnings(state.warnings || []);
+    showReport(state.report);
+    showScrub();
+    showPaint();
+    if (state.building) $("status").textContent = "running…";
+    else if (mesh) $("status").textContent = statusText();
+    wantMesh();
+  }
+
+  // ---- the generation slider: any generation of the last good run, from the kept results ----
+  // position: "end" (the result, following re-runs) or a generation number (kept across
+  // re-runs, clamped when the run gets fewer generations)
+  const scrub = { position: "end", notKept: null };
+  viewer.scrub = scrub;
+
+  function scrubEnd() {
+    return state.generations + (state.final ? 1 : 0);
+  }
+
+  function wantedGeneration() {
+    if (scrub.position === "end") return state.final ? "final" : state.generations;
+    return Math.min(scrub.position, state.generations);
+  }
+
+  function showScrub() {
+    const input = $("generation");
+    input.max = String(scrubEnd());
+    const wanted = wantedGeneration();
+    if (document.activeElement !== input || scrub.position === "end") {
+      input.value = String(wanted === "final" ? scrubEnd() : wanted);
+    }
+    $("generation-name").textContent =
+      wanted === "final" ? `final (after ${state.generations} and the finally steps)` : `${wanted} of ${state.generations}`;
+    const kept = state.kept || {};
+    $("kept").textContent =
+      kept.budget === undefined
+        ? ""
+        : `kept results: ${sizeText(kept.bytes)} of ${sizeText(kept.budget)} (generations ${ranges(kept.generations || [])})`;
+    $("generation-note").textContent = scrub.notKept || "";
+  }
+
+  const sizeText = (bytes) =>
+    bytes >= 1 << 30 ? `${(bytes / 2 ** 30).toFixed(1)} GiB` : bytes >= 1 << 20 ? `${(bytes / 2 ** 20).toFixed(1)} MB` : `${Math.ceil(bytes / 1024)} kB`;
+
+  function ranges(numbers) {
+    const out = [];
+    for (const n of numbers) {
+      const last = out[out.length - 1];
+      if (last && last[1] === n - 1) last[1] = n;
+      else out.push([n, n]);
+    }
+    return out.map(([a, b]) => (a === b ? `${a}` : `${a}–${b}`)).join(", ") || "none";
+  }
+
+  $("generation").addEventListener("input", () => {
+    const value = Number($("generation").value);
+    scrub.position = value >= scrubEnd() ? "end" : value;
+    showScrub();
+    wantMesh();
+  });
+
+  // ---- fetching meshes: the newest wanted one, one fetch at a time, a few kept in the page ----
+  const cache = new Map(); // "version:generation" -> ArrayBuffer, for scrubbing back and forth
+  const CACHE_BYTES = 256 << 20;
+  let loading = false;
+
+  function wantedKey() {
+    return state && state.version ? `${state.version}:${wantedGeneration()}` : null;
+  }
+
+  async function wantMesh() {
+    if (loading) return; // the fetch under way looks again when it ends
+    const key = wantedKey();
+    if (!key || key === scrub.failed || (viewer.shown && `${viewer.shown.version}:${viewer.shown.generation}` === key)) return;
+    loading = true;
+    try {
+      const generation = wantedGeneration();
+      let buffer = cache.get(key);
+      if (!buffer) {
+        const end = generation === (state.final ? "final" : state.generations);
+        const route = end ? `/mesh/result?v=${state.version}` : `/mesh/generation?g=${generation}&v=${state.version}`;
+        const reply = await fetch(route, { cache: "no-store" });
+        if (!reply.ok) {
+          const answer = await reply.json().catch(() => ({ error: `HTTP ${reply.status}` }));
+          scrub.notKept = `generation ${generation} cannot be shown: ${answer.error}`;
+          scrub.failed = key;
+          showScrub();
+          return;
+        }
+        buffer = await reply.arrayBuffer();
+      }
+      scrub.notKept = scrub.failed = null;
+      const payload = parsePayload(buffer);
+      const got = `${payload.meta.version}:${payload.meta.generation}`;
+      for (const old of cache.keys()) if (!old.startsWith(`${payload.meta.version}:`)) cache.delete(old);
+      cache.set(got, buffer);
+      let bytes = 0;
+      for (const [k, b] of [...cache.entries()].reverse()) {
+        bytes += b.byteLength;
+        if (bytes > CACHE_BYTES) cache.delete(k);
+      }
+      setMesh(payload);
+      showScrub();
+    } catch (error) {
+      $("status").textContent = `the watch server does not answer (${error.message})`;
+    } finally {
+      loading = false;
+    }
+    wantMesh();
+  }
+
+  // ---- params: sliders, what overrides the file, and a reset --------------------------------
+  let paramsKey = null;
   function showParams(params) {
     const key = JSON.stringify(params.map((p) => [p.name, p.low, p.high]));
     const panel = $("params");
-    if (key === paramsKey) {
+    if (key !== paramsKey) {
+      paramsKey = key;
+      panel.textContent = "";
+      if (params.length) {
+        const heading = document.createElement("h1");
+        heading.textContent = "params";
+        panel.append(heading);
+      }
       for (const p of params) {
-        const input = panel.querySelector(`input[data-name="${p.name}"]`);
-        if (input && document.activeElement !== input) {
-          input.value = p.value;
-          input.parentElement.querySelector(".value").textContent = format(p.value);
+        const row = document.createElement("div");
+        row.className = "param";
+        row.dataset.name = p.name;
+        const label = document.createElement("label");
+        label.textContent = p.name;
+        const value = document.createElement("span");
+        value.className = "value";
+        const input = document.createElement("input");
+        input.dataset.name = p.name;
+        if (p.low !== null && p.high !== null) {
+          Object.assign(input, { type: "range", min: p.low, max: p.high, step: (p.high - p.low) / 200 });
+        } else {
+          Object.assign(input, { type: "number", step: "any" });
         }
+        input.addEventListener("input", () => (value.textContent = format(Number(input.value))));
+        input.addEventListener("change", async () => {
+          const answer = await post("/params", { [p.name]: Number(input.value) });
+          if (!answer.ok) hint(`not set: ${answer.error}`);
+        });
+        const override = document.createElement("div");
+        override.className = "override";
+        row.append(label, value, input, override);
+        panel.append(row);
       }
-      return;
     }
-    paramsKey = key;
-    panel.textContent = "";
-    if (!params.length) return;
-    const heading = document.createElement("h1");
-    heading.textContent = "params";
-    panel.append(heading);
     for (const p of params) {
-      const row = document.createElement("div");
-      row.className = "param";
-      const label = document.createElement("label");
-      label.textContent = p.name;
-      const value = document.createElement("span");
-      value.className = "value";
-      value.textContent = format(p.value);
-      const input = document.createElement("input");
-      input.dataset.name = p.name;
-      if (p.low !== null && p.high !== null) {
-        Object.assign(input, { type: "range", min: p.low, max: p.high, step: (p.high - p.low) / 200 });
-      } else {
-        Object.assign(input, { type: "number", step: "any" });
+      const row = panel.querySelector(`.param[data-name="${p.name}"]`);
+      const input = row.querySelector("input");
+      if (document.activeElement !== input) {
+        input.value = p.value;
+        row.querySelector(".value").textContent = format(p.value);
       }
-      input.value = p.value;
-      input.addEventListener("input", () => (value.textContent = format(Number(input.value))));
-      input.addEventListener("change", async () => {
-        const answer = await post("/params", { [p.name]: Number(input.value) });
-        if (!answer.ok) $("hint").textContent = `not set: ${answer.error}`;
-        poll();
-      });
-      row.append(label, value, input);
-      panel.append(row);
+      row.classList.toggle("overridden", p.overridden);
+      const override = row.querySelector(".override");
+      override.textContent = "";
+      if (p.overridden) {
+        override.append(`the slider overrides the file's ${format(p.file)}`);
+        const reset = button("reset", "back to the file's value", async () => {
+          const answer = await post("/reset", { params: [p.name] });
+          if (!answer.ok) hint(`not reset: ${answer.error}`);
+        });
+        reset.className = "reset";
+        override.append(reset);
+      }
     }
   }
 
   const format = (x) => (Math.abs(x) >= 1000 || x === Math.round(x) ? String(x) : x.toPrecision(3));
 
-  poll();
+  // ---- compile warnings and the printability report ------------------------------------------
+  let warningsKey = null;
+  function showWarnings(warnings) {
+    const key = JSON.stringify(warnings);
+    if (key === warningsKey) return;
+    warningsKey = key;
+    const panel = $("warnings");
+    panel.textContent = "";
+    if (!warnings.length) return;
+    const heading = document.createElement("h2");
+    heading.textContent = `${warnings.length} warning${warnings.length === 1 ? "" : "s"}`;
+    panel.append(heading);
+    for (const w of warnings) {
+      const item = document.createElement("div");
+      item.className = "finding warning";
+      item.textContent = w.line ? `line ${w.line}: ${w.message}` : w.message;
+      item.title = "click for the source line";
+      item.addEventListener("click", () => {
+        const open = item.querySelector("pre");
+        if (open) open.remove();
+        else {
+          const full = document.createElement("pre");
+          full.textContent = w.text;
+          item.append(full);
+        }
+      });
+      panel.append(item);
+    }
+  }
+
+  const report = { key: null, full: null, flagged: null };
+  viewer.report = report;
+
+  function showReport(summary) {
+    const panel = $("report");
+    const key = JSON.stringify(summary);
+    if (key === report.key) return;
+    report.key = key;
+    report.full = null;
+    panel.textContent = "";
+    if (!summary) return;
+    const heading = document.createElement("h2");
+    heading.textContent = "printability";
+    const status = document.createElement("div");
+    status.id = "report-status";
+    const findings = summary.findings || [];
+    status.textContent =
+      summary.status === "checking"
+        ? "checking… (the mesh is shown meanwhile)"
+        : summary.status === "done"
+          ? findings.length
+            ? `${findings.length} finding${findings.length === 1 ? "" : "s"} (striped faces)`
+            : "no findings: printable as far as these checks go"
+          : summary.note || summary.status;
+    panel.append(heading, status);
+    for (const [index, f] of findings.entries()) {
+      const item = document.createElement("div");
+      item.className = `finding ${f.kind}`;
+      item.dataset.check = f.check;
+      item.append(f.message);
+      const faces = document.createElement("div");
+      faces.className = "faces";
+      for (const face of f.faces) {
+        const b = button(`${face}`, "look at this face", () => lookAtFinding(index, face));
+        b.dataset.face = face;
+        faces.append(b);
+      }
+      if (f.count > f.faces.length) faces.append(`… ${f.count.toLocaleString("en")} faces in all`);
+      item.append(faces);
+      item.addEventListener("click", () => lookAtFinding(index, f.faces[0]));
+      panel.append(item);
+    }
+    if (summary.status === "done" && findings.length) fetchReport(summary.version);
+  }
+
+  async function fetchReport(version) {
+    const reply = await fetch(`/report?v=${version}`, { cache: "no-store" });
+    if (!reply.ok) return;
+    const full = await reply.json();
+    if (full.version !== version) return;
+    report.full = full;
+    flagFindings();
+  }
+
+  /** Stripe the report's defects on the result (the mesh they are of). */
+  function flagFindings(extra) {
+    if (!mesh) return;
+    clearFlag(2);
+    if (!report.full || viewer.shown.version !== report.full.version || scrub.position !== "end") return;
+    for (const f of report.full.findings) if (f.kind === "defect" || f === extra) flagFaces(f.faces, 2, true);
+  }
+
+  function lookAtFinding(index, face) {
+    const go = () => {
+      if (report.full) flagFindings(report.full.findings[index]);
+      flyTo(face);
+    };
+    if (scrub.position !== "end") {
+      scrub.position = "end";
+      showScrub();
+      pendingLook = go;
+      wantMesh();
+    } else go();
+  }
+  let pendingLook = null;
+
+  // ---- repainting: select faces of the generation shown, paint them with a label ---------------
+  function meshChanged() {
+    $("selected").textContent = "";
+    flagFindings();
+    if (pendingLook && scrub.position === "end") {
+      const go = pendingLook;
+      pendingLook = null;
+      go();
+    }
+  }
+
+  function setSelected(faces, on) {
+    const changed = [];
+    for (const f of faces) {
+      if (f < 0 || f >= mesh.meta.faces || mesh.selected[f] === (on ? 1 : 0)) continue;
+      mesh.selected[f] = on ? 1 : 0;
+      mesh.selectedCount += on ? 1 : -1;
+      changed.push(f);
+    }
+    if (changed.length) flagFaces(changed, 1, on);
+    const n = mesh.selectedCount;
+    $("selected").textContent = n ? `${n.toLocaleString("en")} face${n === 1 ? "" : "s"} selected` : "";
+    showPaint();
+  }
+
+  function selectedFaces() {
+    const out = [];
+    for (let f = 0; f < mesh.meta.faces; f++) if (mesh.selected[f]) out.push(f);
+    return out;
+  }
+  viewer.selection = () => (mesh ? selectedFaces() : []);
+
+  function selectWhere(test) {
+    const faces = [];
+    for (let f = 0; f < mesh.meta.faces; f++) if (!mesh.selected[f] && test(f)) faces.push(f);
+    setSelected(faces, true);
+  }
+
+  function sameLabel() {
+    const labels = new Set(selectedFaces().map((f) => mesh.arrays.face_label[f]));
+    if (!labels.size) return hint("select a face first");
+    selectWhere((f) => labels.has(mesh.arrays.face_label[f]));
+  }
+
+  async function provenance() {
+    if (mesh.provenance) return mesh.provenance;
+    const shown = viewer.shown;
+    const reply = await fetch(`/mesh/provenance?g=${shown.generation}&v=${shown.version}`, { cache: "no-store" });
+    if (!reply.ok) throw new Error((await reply.json()).error);
+    if (Number(reply.headers.get("X-Facelsys-Version")) !== shown.version || viewer.shown !== shown) {
+      throw new Error("the mesh changed meanwhile; try again");
+    }
+    const bytes = await reply.arrayBuffer();
+    const n = mesh.meta.faces;
+    mesh.provenance = { rule: new Int32Array(bytes, 0, n), generation: new Int32Array(bytes, 4 * n, n) };
+    return mesh.provenance;
+  }
+
+  async function sameRule() {
+    const chosen = selectedFaces();
+    if (!chosen.length) return hint("select a face first");
+    let made;
+    try {
+      made = await provenance();
+    } catch (error) {
+      return hint(`cannot select by rule: ${error.message}`);
+    }
+    const rules = new Set(chosen.map((f) => made.rule[f]));
+    selectWhere((f) => rules.has(made.rule[f]));
+    const names = [...rules].map((r) => (r < 0 ? "the seed" : `rule ${r + 1}: ${state.rules[r] || "?"}`));
+    hint(`faces made by ${names.join(", ")}`);
+  }
+
+  /** Faces that share a polygon edge, as CSR, made once per mesh when needed. */
+  function neighbours() {
+    if (mesh.neighbours) return mesh.neighbours;
+    const { triangles, tri_face: triFace, tri_edges: triEdges } = mesh.arrays;
+    const n = mesh.meta.vertices;
+    const open = new Map(); // edge key -> the face on its other side, until that side comes
+    const pairs = [];
+    for (let t = 0; t < triFace.length; t++) {
+      for (let k = 0; k < 3; k++) {
+        if (!(triEdges[t] & (1 << k))) continue;
+        const a = triangles[3 * t + k];
+        const b = triangles[3 * t + ((k + 1) % 3)];
+        const key = Math.min(a, b) * n + Math.max(a, b);
+        const other = open.get(key);
+        if (other === undefined) open.set(key, triFace[t]);
+        else {
+          pairs.push(other, triFace[t]);
+          open.delete(key);
+        }
+      }
+    }
+    const offsets = new Uint32Array(mesh.meta.faces + 1);
+    for (const f of pairs) offsets[f + 1]++;
+    for (let f = 0; f < mesh.meta.faces; f++) offsets[f + 1] += offsets[f];
+    const fill = offsets.slice(0, mesh.meta.faces);
+    const list = new Uint32Array(pairs.length);
+    for (let i = 0; i < pairs.length; i += 2) {
+      list[fill[pairs[i]]++] = pairs[i + 1];
+      list[fill[pairs[i + 1]]++] = pairs[i];
+    }
+    mesh.neighbours = { offsets, list };
+    return mesh.neighbours;
+  }
+
+  function grow() {
+    const chosen = selectedFaces();
+    if (!chosen.length) return hint("select a face first");
+    const { offsets, list } = neighbours();
+    const more = [];
+    for (const f of chosen) for (let i = offsets[f]; i < offsets[f + 1]; i++) more.push(list[i]);
+    setSelected(more, true);
+  }
+
+  function clearSelection() {
+    setSelected(selectedFaces(), false);
+  }
+
+  function showPaint() {
+    if (!state) return;
+    const select = $("paint-label");
+    const key = JSON.stringify(state.paint_labels);
+    if (select.dataset.key !== key) {
+      const chosen = select.dataset.key ? select.value : null;
+      select.textContent = "";
+      for (const label of state.paint_labels || []) select.append(new Option(label.name, label.text));
+      select.append(new Option("erase (back to the file's paint)", ""));
+      if (chosen !== null && [...select.options].some((o) => o.value === chosen)) select.value = chosen;
+      select.dataset.key = key;
+    }
+    const history = state.history || { undo: 0, redo: 0 };
+    $("undo").disabled = !history.undo;
+    $("redo").disabled = !history.redo;
+    $("undo").textContent = history.undo ? `undo (${history.undo})` : "undo";
+    $("redo").textContent = history.redo ? `redo (${history.redo})` : "redo";
+    $("paint-apply").disabled = !(mesh && mesh.selectedCount && mesh.arrays.face_seed);
+  }
+
+  async function applyPaint() {
+    if (!mesh || !mesh.selectedCount) return hint("select faces first");
+    const faces = selectedFaces();
+    const label = $("paint-label").value || null;
+    const { version, generation } = viewer.shown;
+    const answer = await post("/paint", { label, faces, generation, version });
+    if (!answer.ok) return hint(`not painted: ${answer.error}`);
+    hint(
+      `painted ${faces.length.toLocaleString("en")} face${faces.length === 1 ? "" : "s"} of generation ` +
+        `${generation} (${answer.seed_faces} seed face${answer.seed_faces === 1 ? "" : "s"}) ${label || "back"}`,
+    );
+    clearSelection();
+  }
+
+  async function undoRedo(which) {
+    const answer = await post(`/${which}`, {});
+    hint(answer.ok ? `${which} done` : `not ${which === "undo" ? "undone" : "redone"}: ${answer.error}`);
+  }
+
+  $("select-label").addEventListener("click", sameLabel);
+  $("select-rule").addEventListener("click", sameRule);
+  $("select-grow").addEventListener("click", grow);
+  $("select-clear").addEventListener("click", clearSelection);
+  $("paint-apply").addEventListener("click", applyPaint);
+  $("undo").addEventListener("click", () => undoRedo("undo"));
+  $("redo").addEventListener("click", () => undoRedo("redo"));
+  $("select-mode").addEventListener("change", () =>
+    hint($("select-mode").checked ? "click or drag over faces to select them (alt: unselect); shift-drag turns the view" : ""),
+  );
+
+  listen();
 })();

@@ -17,17 +17,24 @@ server takes none on trust:
   trickles a byte at a time, is answered 408 and dropped. Writes go out in chunks, each with
   a timeout.
 - **how many.** A fixed pool of worker threads takes accepted connections from a bounded
-  queue; past that, a connection is answered 503 at once. `server_close` shuts down every
-  open connection and joins every thread it started.
+  queue; past that, a connection is answered 503 at once. An event stream (server-sent
+  events, `text/event-stream`) holds its worker for as long as it is open, so the pool has
+  `Limits.streams` threads more than `Limits.workers` and at most that many streams are open
+  at once (503 beyond): streams never starve ordinary requests. A stream sends only the
+  newest event (one it was too slow for is skipped, never queued), a keep-alive comment when
+  idle, each chunk within the send timeout, and ends when its client goes away.
+  `server_close` ends every stream, shuts down every open connection and joins every thread
+  it started.
 - **what comes back.** Every answer, errors included, is JSON (`{"ok": false, "error":
   ...}`); a handler that crashes is answered 500, never a dropped connection.
 
 Why the standard library and not a server package: this is a one-user page on loopback, one
-small request at a time; the defences that matter here (Host, Origin, token, content type,
-JSON shapes, the rule file's integrity) are the application's own in any server, and the
-rest (timeouts, a bounded pool, bounded bodies) is the few dozen lines below. A dependency
-for one subcommand of a geometry library would cost more than it saves. Requests are
-HTTP/1.0, one per connection, which keeps the parsing `http.server` does simple.
+small request (or one event stream per open tab) at a time; the defences that matter here
+(Host, Origin, token, content type, JSON shapes, the rule file's integrity) are the
+application's own in any server, and the rest (timeouts, a bounded pool, bounded bodies,
+a capped number of streams) is the few dozen lines below. A dependency for one subcommand
+of a geometry library would cost more than it saves. Requests are HTTP/1.0, one per
+connection, which keeps the parsing `http.server` does simple.
 """
 
 from __future__ import annotations
@@ -39,6 +46,7 @@ import json
 import queue
 import re
 import secrets
+import selectors
 import socket
 import socketserver
 import threading
@@ -49,7 +57,7 @@ from dataclasses import dataclass, field
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, HTTPServer
 from typing import Any
-from urllib.parse import urlsplit
+from urllib.parse import parse_qsl, urlsplit
 
 TOKEN_HEADER = "X-Facelsys-Token"
 
@@ -62,8 +70,11 @@ class Limits:
     idle_seconds: float = 5.0  # the longest wait for the next bytes of a request
     request_seconds: float = 10.0  # the longest a whole request (line, headers, body) may take
     send_seconds: float = 10.0  # the longest one chunk of an answer may take to go out
-    workers: int = 8  # requests handled at once
+    workers: int = 8  # requests handled at once, besides the event streams
     backlog: int = 64  # accepted connections waiting for a worker; more are answered 503
+    streams: int = 6  # event streams open at once (each holds a thread); more are answered 503
+    keepalive_seconds: float = 15.0  # an idle stream sends a comment this often
+    query_fields: int = 8  # fields of a query string (?g=3&v=2)
 
 
 @dataclass
@@ -89,8 +100,48 @@ class RequestError(Exception):
         self.message = message
 
 
-Page = Callable[[], Reply]  # GET route
+Page = Callable[[dict[str, str]], Reply]  # GET route: the query string's fields -> answer
 Action = Callable[[Any], Any]  # POST route: the parsed JSON body -> a JSON-able answer or None
+
+
+def event_text(name: str, data: Any) -> bytes:
+    """One server-sent event: its name and its JSON data (one line: JSON has no raw newline)."""
+    return f"event: {name}\ndata: {json.dumps(data)}\n\n".encode()
+
+
+class Broadcast:
+    """The newest event of a stream, for any number of listeners.
+
+    `publish` replaces the event and numbers it; a listener asks for the first event after
+    the number it has seen, so one too slow for some events gets the newest, and nothing is
+    ever queued for it (memory stays one event, however many listeners and however slow)."""
+
+    def __init__(self) -> None:
+        self._changed = threading.Condition()
+        self._number = 0
+        self._event = b""
+
+    def publish(self, event: bytes) -> None:
+        with self._changed:
+            self._number += 1
+            self._event = event
+            self._changed.notify_all()
+
+    def wake(self) -> None:
+        """Wake every listener without an event (the server is closing)."""
+        with self._changed:
+            self._changed.notify_all()
+
+    def after(self, seen: int, timeout: float, stop: threading.Event) -> tuple[int, bytes | None]:
+        """(number, event) of the newest event when it is not `seen`, waiting at most
+        `timeout` seconds; (seen, None) after the wait, or at once when `stop` is set."""
+        with self._changed:
+            self._changed.wait_for(
+                lambda: (self._number != seen and self._number > 0) or stop.is_set(), timeout
+            )
+            if self._number == seen or self._number == 0 or stop.is_set():
+                return seen, None
+            return self._number, self._event
 
 
 class _DeadlineReader(io.RawIOBase):
@@ -203,9 +254,11 @@ class _Handler(BaseHTTPRequestHandler):
             for start in range(0, len(body), 1 << 20):  # each chunk within send_seconds
                 self.wfile.write(body[start : start + (1 << 20)])
 
-    def _answer(self, work: Callable[[], Reply]) -> None:
+    def _answer(self, work: Callable[[], Reply | None]) -> None:
         try:
             reply = work()
+            if reply is None:  # answered already (an event stream)
+                return
         except RequestError as error:
             reply = json_reply(_error(error.message), error.status)
         except TimeoutError:
@@ -218,7 +271,8 @@ class _Handler(BaseHTTPRequestHandler):
         self._write(reply)
 
     def do_GET(self) -> None:
-        self._answer(self._get)
+        stream = self.server.streams.get(urlsplit(self.path).path)
+        self._answer(self._get if stream is None else lambda: self._stream(stream))
 
     def do_POST(self) -> None:
         self._answer(self._post)
@@ -253,7 +307,71 @@ class _Handler(BaseHTTPRequestHandler):
         page = self.server.pages.get(route)
         if page is None:
             raise RequestError(404, f"no such page {route}")
-        return page()
+        return page(self._query())
+
+    def _query(self) -> dict[str, str]:
+        """The query string's fields (each named once, at most `Limits.query_fields`)."""
+        most = self.server.limits.query_fields
+        try:
+            fields = parse_qsl(
+                urlsplit(self.path).query, keep_blank_values=True, max_num_fields=most
+            )
+        except ValueError:
+            raise RequestError(400, f"at most {most} query fields are taken") from None
+        query = dict(fields)
+        if len(query) != len(fields):
+            raise RequestError(400, "a query field is named twice")
+        return query
+
+    # -- event streams -------------------------------------------------------------------
+    def _stream(self, events: Broadcast) -> None:
+        """Serve `events` as server-sent events until the client goes away or the server
+        closes, holding one of the pool's `Limits.streams` places meanwhile."""
+        self._check_sender(post=False)
+        self._route()
+        server = self.server
+        if not server.take_stream_place():
+            most = server.limits.streams
+            raise RequestError(503, f"{most} event streams are open already; close a page")
+        try:
+            self._answered = self.close_connection = True
+            self.request_version = "HTTP/1.0"
+            self.connection.settimeout(server.limits.send_seconds)
+            self.send_response(200)
+            headers = {
+                "Content-Type": "text/event-stream; charset=utf-8",
+                "Cache-Control": "no-store",
+                "X-Content-Type-Options": "nosniff",
+                "Cross-Origin-Resource-Policy": "same-origin",
+                "Referrer-Policy": "no-referrer",
+                "Connection": "close",
+            }
+            for name, value in headers.items():
+                self.send_header(name, value)
+            self.end_headers()
+            self._send_events(events)
+        except OSError:
+            pass  # the client went away, was too slow to take a chunk, or the server closed
+        finally:
+            server.give_back_stream_place()
+
+    def _send_events(self, events: Broadcast) -> None:
+        limits, closing = self.server.limits, self.server.closing
+        self.wfile.write(b"retry: 1000\n\n")  # how soon the page's EventSource reconnects
+        self.wfile.flush()
+        seen, quiet_since = 0, time.monotonic()
+        with selectors.DefaultSelector() as hangup:  # readable: the client closed (or misbehaves)
+            hangup.register(self.connection, selectors.EVENT_READ)
+            while not closing.is_set() and not hangup.select(0):
+                seen, event = events.after(seen, min(1.0, limits.keepalive_seconds), closing)
+                if event is None and time.monotonic() - quiet_since >= limits.keepalive_seconds:
+                    event = b": keep-alive\n\n"
+                if event is not None:
+                    body = memoryview(event)
+                    for start in range(0, len(body), 1 << 20):  # each chunk within send_seconds
+                        self.wfile.write(body[start : start + (1 << 20)])
+                    self.wfile.flush()
+                    quiet_since = time.monotonic()
 
     def _post(self) -> Reply:
         self._check_sender(post=True)
@@ -325,10 +443,14 @@ class LoopbackServer(HTTPServer):
         token: str | None = None,
         limits: Limits | None = None,
         log: Callable[[str], None] | None = None,
+        streams: dict[str, Broadcast] | None = None,
     ) -> None:
         self.pages, self.actions = pages, actions
+        self.streams = dict(streams or {})
         self.token = token or secrets.token_urlsafe(32)
         self.limits = limits or Limits()
+        self.open_streams = 0  # event streams open now, at most `limits.streams`
+        self.closing = threading.Event()
         self._log = log
         self._waiting: queue.Queue[tuple[socket.socket, Any] | None] = queue.Queue(
             self.limits.backlog
@@ -343,7 +465,7 @@ class LoopbackServer(HTTPServer):
         self.hosts = frozenset(
             [f"{name}:{self.port}" for name in names] + (list(names) if self.port == 80 else [])
         )
-        for number in range(self.limits.workers):
+        for number in range(self.limits.workers + self.limits.streams):
             worker = threading.Thread(target=self._work, name=f"facelsys-http-{number}")
             worker.start()
             self._workers.append(worker)
@@ -356,6 +478,17 @@ class LoopbackServer(HTTPServer):
     def log(self, text: str) -> None:
         if self._log is not None:
             self._log(text)
+
+    def take_stream_place(self) -> bool:
+        with self._open_lock:
+            if self.open_streams >= self.limits.streams:
+                return False
+            self.open_streams += 1
+            return True
+
+    def give_back_stream_place(self) -> None:
+        with self._open_lock:
+            self.open_streams -= 1
 
     def process_request(self, request: Any, client_address: Any) -> None:
         try:
@@ -396,6 +529,9 @@ class LoopbackServer(HTTPServer):
 
     def server_close(self) -> None:
         super().server_close()  # no more connections accepted
+        self.closing.set()
+        for events in self.streams.values():  # every stream sees `closing` at once
+            events.wake()
         while True:  # queued, never started: closed unanswered
             try:
                 item = self._waiting.get_nowait()
@@ -407,9 +543,10 @@ class LoopbackServer(HTTPServer):
             for request in self._open:  # a read or write blocked in a worker returns at once
                 with contextlib.suppress(OSError):
                     request.shutdown(socket.SHUT_RDWR)
-        for worker in self._workers:
-            if worker.is_alive():
-                self._waiting.put(None)
+        # one None per worker still running, counted before any is put: a worker that takes
+        # a None exits, so counting while putting would skip the ones that exited early
+        for _ in [worker for worker in self._workers if worker.is_alive()]:
+            self._waiting.put(None)
         for worker in self._workers:
             worker.join()
         self._workers = []

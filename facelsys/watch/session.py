@@ -1,26 +1,44 @@
 """`facelsys watch`: a live page of a rule file, re-run whenever it or an import is saved.
 
-Three parts, each small: a `Session` that runs the program (in one worker thread, so runs never
-overlap) and keeps the last good result beside the latest error; a poller that compares file
-modification times a few times a second (no file-system notification library needed); and an
-HTTP server on 127.0.0.1 (facelsys/watch/server.py: Host, Origin and token checks, bounded
-bodies, timeouts, a bounded pool) that serves the viewer page and answers it:
+Four parts, each small: a `Session` that runs the program (in one worker thread, so runs never
+overlap) and keeps the last good result beside the latest error; a watcher of the files (the
+operating system's notifications, polling where there are none); a checker thread that makes
+the printability report of each good result after it is shown (so the mesh never waits for
+it; a report a newer run overtook is dropped); and an HTTP server on 127.0.0.1
+(facelsys/watch/server.py: Host, Origin and token checks, bounded bodies, timeouts, a bounded
+pool, capped event streams) that serves the viewer page and answers it:
 
-    GET  /             the viewer page (live mode: it polls /state), carrying the token
-    GET  /state        JSON: version of the last good mesh, error text, params, paint labels
+    GET  /             the viewer page (live mode: it listens to /events), carrying the token
+    GET  /events       server-sent events: `state` (the JSON of /state) whenever it changes
+                       (a run starts or ends, an error, the report, the paint history)
+    GET  /state        JSON: version of the last good mesh, error text, params and overrides,
+                       generations and the kept results, warnings, the report's summary
     GET  /mesh/result  the last good result as a viewer payload (facelsys/viewer/payload.py)
-    GET  /mesh/seed    its painted seed (generation 0), for painting
+    GET  /mesh/seed    its painted seed (generation 0)
+    GET  /mesh/generation?g=K   the last good run after K generations (0..N, or `final`
+                       after the `finally` steps), from the kept results, built on demand
+    GET  /mesh/provenance?g=K   per face of that mesh: int32 rule that made it (-1: the
+                       seed), then int32 generation it was made in (for selecting by rule)
+    GET  /report       the printability report of the shown result, faces and all
     POST /params       {"name": value, ...}: param overrides (like -D), re-run at once
-    POST /paint        {"label": "Roof" or null, "faces": [seed face, ...]}: rewrite the
-                       file's painted block (facelsys/viewer/paint_lines.py), re-run at once
+    POST /reset        {"params": [name, ...]} (empty: all): the file's values again
+    POST /paint        {"label": "Roof" or null, "faces": [face, ...], "generation": K,
+                       "version": V}: paint faces of the mesh after K generations of run V
+                       (default: seed faces) into the file's painted block, re-run at once
+    POST /undo, /redo  {}: the painted block as it was before (after) the page's last paint
 
 A POST needs the page's token (header X-Facelsys-Token) and Content-Type: application/json.
 A paint rewrites the rule file under a lock (read, edit, write: concurrent paints all land),
 through a symlink to its target, atomically (a temporary file renamed over it), changing no
-byte outside the painted block.
+byte outside the painted block; undo and redo rewrite the block alone too
+(facelsys/watch/history.py), so edits made elsewhere in the file meanwhile stay.
 
 Faces carry the attribute `seed_face` from the start, which every operator and scheme copies
-from parent to child, so a click on any face of the result names the seed face it grew from.
+from parent to child, so a face of any generation names the seed face it grew from: a paint
+of generated faces paints the seed faces they grew from.
+
+A slider's override is of the value the file had when the slider moved: a saved change of that
+param in the file takes effect and clears the override (the file's word is the newer one).
 """
 
 from __future__ import annotations
@@ -35,7 +53,8 @@ import re
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from http import HTTPStatus
@@ -47,26 +66,37 @@ import numpy as np
 from facelsys.base.atomic import atomic_write
 from facelsys.base.errors import FacelsysError
 from facelsys.base.limits import DEFAULT_MAX_FACES
-from facelsys.compiler.diagnostics import CompileError, render_all
+from facelsys.base.memory import available_bytes
+from facelsys.base.provenance import GENERATION, RULE
+from facelsys.compiler.diagnostics import CompileError, render, render_all
 from facelsys.core.mesh import PolyMesh
+from facelsys.core.printability import printability
 from facelsys.driver import compile_program, prepare, validated
 from facelsys.driver.kept import Kept
 from facelsys.lang import ir
-from facelsys.render import render
+from facelsys.printable import AUTO_TRIANGLES, BYTES_PER_TRIANGLE
+from facelsys.render import render as render_png
 from facelsys.viewer import SEED_FACE, mesh_payload, page
 from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces
+from facelsys.watch.history import History, HistoryError, edit_of
 from facelsys.watch.server import (
     TOKEN_HEADER,
+    Broadcast,
     Limits,
     LoopbackServer,
     Reply,
     RequestError,
+    event_text,
     json_reply,
 )
 
 POLL_SECONDS = 0.25
 NOTIFY_DEBOUNCE_MS = 30  # notifications of one save arrive within this (an editor's rename)
 STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
+PAYLOAD_CACHE_BYTES = 512 << 20  # payloads of scrubbed generations kept for the page
+LISTED_FACES = 50  # faces of a finding listed in the state (the page's clickable list)
+REPORT_FACES = 100_000  # faces of a finding /report sends for highlighting
+FINAL = "final"
 
 
 class PortError(FacelsysError):
@@ -80,13 +110,21 @@ class Published:
     version: int = 0  # of the last good run
     runs: int = 0  # every run, good or not
     result: bytes | None = None
-    seed: bytes | None = None
+    final: PolyMesh | None = None  # the last good result
+    meshes: dict[int, PolyMesh] = field(default_factory=dict)  # its kept generations
+    generations: int = 0
+    has_final: bool = False  # the program has `finally` steps
     seed_faces: int = 0
     error: str | None = None
     building: bool = False
     params: list[dict[str, Any]] = field(default_factory=list)
     paint_labels: list[dict[str, str]] = field(default_factory=list)
+    rules: list[str] = field(default_factory=list)
     seed_name: str = ""
+    warnings: list[dict[str, Any]] = field(default_factory=list)
+    kept: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    report: dict[str, Any] | None = None  # the printability report of `version`
 
 
 def _seed_name(program: ir.Program) -> str:
@@ -101,6 +139,18 @@ def _label_text(label: ir.Label) -> str:
     return label.name + (f"({', '.join(['0'] * label.arity)})" if label.arity else "")
 
 
+def _warning(item: Any, sources: dict[str, str]) -> dict[str, Any]:
+    """A compile warning for the page: where, what, and the rendered text (caret, hint)."""
+    span = item.span
+    return {
+        "message": item.message,
+        "file": span.file if span else None,
+        "line": span.line if span else None,
+        "column": span.column if span else None,
+        "text": render(item, sources),
+    }
+
+
 class Session:
     """One watched rule file: runs it on request, publishes the result or the error."""
 
@@ -113,24 +163,38 @@ class Session:
         max_faces: int = DEFAULT_MAX_FACES,
         png: Path | None = None,
         log: Any = None,
+        min_feature: float | None = None,
+        units: str = "mm",
     ) -> None:
         self.path = Path(path)
         self.defines = dict(defines or {})
         self.overrides: dict[str, float] = {}  # from the page's sliders
+        self._override_base: dict[str, float] = {}  # the file's value each override is of
         self.seed = seed
         self.generations = generations
         self.max_faces = max_faces
         self.png = png
         self.log = log
+        self.min_feature = min_feature
+        self.units = units
         self.published = Published()
         self.kept = Kept()  # each generation of the last run, so an edit re-runs from where it acts
+        self.events = Broadcast()  # the state, pushed to the page at every change
+        self.history = History()  # the page's paints, for undo and redo
         self.files: set[Path] = {self.path}
         self.lock = threading.Lock()
         self.file_lock = threading.Lock()  # held across a paint's read, edit and write
+        self._payloads: OrderedDict[tuple[int, str], bytes] = OrderedDict()
+        self._payload_lock = threading.Lock()  # one payload built at a time
         self._wake = threading.Event()
+        self._check = threading.Event()  # a printability report is wanted
+        self._started_runs = 0  # runs begun; a report overtaken by one is dropped
         self._stopping = False
         self._worker = threading.Thread(target=self._work, name="facelsys-run", daemon=True)
         self._poller = threading.Thread(target=self._poll, name="facelsys-poll", daemon=True)
+        self._checker = threading.Thread(
+            target=self._check_work, name="facelsys-check", daemon=True
+        )
         self._stamps: dict[Path, tuple[int, int] | None] = {}
         self._stopped = threading.Event()
         self.watcher = "starting"  # then "watchfiles" (OS notifications) or "polling"
@@ -140,23 +204,31 @@ class Session:
         self._remember_stamps()
         self._worker.start()
         self._poller.start()
+        self._checker.start()
         self.request_run()
 
     def stop(self, timeout: float = STOP_SECONDS) -> bool:
-        """Stop the worker and the poller; False when a run under way outlasted `timeout`
-        (its daemon thread ends with the process)."""
+        """Stop the worker, the poller and the checker; False when a run or a report under
+        way outlasted `timeout` (its daemon thread ends with the process)."""
         self._stopping = True
         self._stopped.set()
         self._wake.set()
-        for thread in (self._worker, self._poller):
+        self._check.set()
+        threads = (self._worker, self._poller, self._checker)
+        for thread in threads:
             if thread.ident is not None:
                 thread.join(timeout)
-        return not (self._worker.is_alive() or self._poller.is_alive())
+        return not any(thread.is_alive() for thread in threads)
 
     def request_run(self) -> None:
         with self.lock:
             self.published.building = True
         self._wake.set()
+        self.announce()
+
+    def announce(self) -> None:
+        """Push the state to every open page."""
+        self.events.publish(event_text("state", self.state()))
 
     def _work(self) -> None:
         while True:
@@ -224,16 +296,38 @@ class Session:
             self.request_run()
 
     # -- running -----------------------------------------------------------------------
-    def _defines(self) -> dict[str, float]:
-        """The -D defines and the page's overrides of params the file still declares."""
-        if not self.overrides:
-            return self.defines
-        declared = {p.name for p in compile_program(self.path, self.defines).program.params}
-        kept = {name: v for name, v in self.overrides.items() if name in declared}
-        return {**self.defines, **kept}
+    def _defines(self) -> tuple[dict[str, float], dict[str, float], list[str]]:
+        """The -D defines with the page's overrides; the file's own values (with -D); and
+        what became of overrides the file overtook. An override stands while the file's
+        value of its param is the one it overrode: a saved change of it, or the param gone,
+        clears the override."""
+        with self.lock:
+            overrides = dict(self.overrides)
+        if not overrides:
+            return self.defines, {}, []
+        values = {p.name: p.value for p in compile_program(self.path, self.defines).program.params}
+        notes = []
+        with self.lock:
+            for name in overrides:
+                if name not in values:
+                    notes.append(f"{name}: no longer a param of the file; its slider is gone")
+                elif values[name] != self._override_base.get(name):
+                    notes.append(
+                        f"{name}: the file now says {values[name]:g} (it said "
+                        f"{self._override_base.get(name, math.nan):g} when the slider moved); "
+                        f"the slider's {overrides[name]:g} is dropped"
+                    )
+                else:
+                    continue
+                self.overrides.pop(name, None)
+                self._override_base.pop(name, None)
+            kept = dict(self.overrides)
+        return {**self.defines, **kept}, values, notes
 
     def _run_once(self) -> None:
         started = time.perf_counter()
+        with self.lock:
+            self._started_runs += 1
         try:
             outcome = self._run_program()
         except CompileError as error:
@@ -248,45 +342,67 @@ class Session:
         except Exception as error:  # the page shows any failure; the server keeps running
             self._publish_error(f"{type(error).__name__}: {error}")
             return
-        program, compiled_files, start, mesh, generations = outcome
-        result_payload = mesh_payload(
-            mesh, {"summary": f"generation {generations}", "seed_faces": start.n_faces}
-        )
-        seed_payload = mesh_payload(start, {"summary": "seed", "seed_faces": start.n_faces})
+        run, files, mesh, file_values, notes = outcome
+        program, start = run.program, run.start
+        meshes = {g: kept for g in self.kept.numbers if (kept := self.kept.mesh(g)) is not None}
+        version = self.published.version + 1
+        final = bool(program.final)
+        result_payload = mesh_payload(mesh, self._meta(version, run.generations, final, start))
         with self.lock:
             published = self.published
-            published.version += 1
+            published.version = version
             published.runs += 1
-            published.result, published.seed = result_payload, seed_payload
+            published.result, published.final, published.meshes = result_payload, mesh, meshes
+            published.generations, published.has_final = run.generations, final
             published.seed_faces = start.n_faces
             published.error = None
             published.params = [
-                {"name": p.name, "value": p.value, "low": p.low, "high": p.high}
+                {
+                    "name": p.name,
+                    "value": p.value,
+                    "low": p.low,
+                    "high": p.high,
+                    "file": file_values.get(p.name, p.value),
+                    "overridden": p.name in self.overrides,
+                }
                 for p in program.params
             ]
             published.paint_labels = [
                 {"name": label.name, "text": _label_text(label)} for label in program.labels
             ]
+            published.rules = [
+                f"{program.labels[rule.label].name} ({rule.source})" for rule in program.rules
+            ]
             published.seed_name = f"{_seed_name(program)} ({start.n_faces} faces)"
+            published.warnings = [_warning(w, run.compiled.sources) for w in run.compiled.warnings]
+            published.kept = {
+                "bytes": self.kept.bytes,
+                "budget": self.kept.budget,
+                "generations": sorted(meshes),
+                "reused": self.kept.reused,
+            }
+            published.notes = notes
+            published.report = None
             published.building = self._wake.is_set()
-            self.files = compiled_files
+            self.files = files
+            self._payloads.clear()  # of older versions: the page asks for this one
         self._remember_stamps()
+        self._check.set()
+        self.announce()
         seconds = time.perf_counter() - started
         reused = f", generations 1-{self.kept.reused} kept" if self.kept.reused else ""
         self._say(f"ran {self.path.name}: {mesh.n_faces:,} faces in {seconds:.2f} s{reused}")
+        for note in notes:
+            self._say(note)
         if self.png is not None:
-            render(mesh, self.png)
+            render_png(mesh, self.png)
 
-    def _run_program(self) -> tuple[ir.Program, set[Path], PolyMesh, PolyMesh, int]:
+    def _run_program(self) -> tuple[Any, set[Path], PolyMesh, dict[str, float], list[str]]:
         """The driver's run of the file (its budget, its validation), from a seed whose faces
-        carry `seed_face`: the program, its files, the seed, the result, its generations."""
+        carry `seed_face`: the run, its files, the result, the file's param values, notes."""
+        defines, file_values, notes = self._defines()
         plan = prepare(
-            self.path,
-            self._defines(),
-            self.seed,
-            self.generations,
-            self.max_faces,
-            knob="--max-faces",
+            self.path, defines, self.seed, self.generations, self.max_faces, knob="--max-faces"
         )
         program = plan.program
         files = {Path(name) for name in plan.compiled.sources}
@@ -298,9 +414,21 @@ class Session:
                 SEED_FACE: np.arange(plan.start.n_faces, dtype=np.int64),
             }
         )
-        mesh = self.kept.result(plan.with_start(start))
+        run = plan.with_start(start)
+        mesh = self.kept.result(run)
         validated(mesh, program, plan.generations)
-        return program, files, start, mesh, plan.generations
+        values = file_values or {p.name: p.value for p in program.params}
+        return run, files, mesh, values, notes
+
+    @staticmethod
+    def _meta(version: int, generations: int, final: bool, start: PolyMesh) -> dict[str, Any]:
+        """The result payload's header fields: which run, and which generation it shows."""
+        return {
+            "summary": "after the finally steps" if final else f"generation {generations}",
+            "seed_faces": start.n_faces,
+            "version": version,
+            "generation": FINAL if final else generations,
+        }
 
     def _publish_error(self, text: str, files: set[Path] | None = None) -> None:
         with self.lock:
@@ -310,16 +438,93 @@ class Session:
             if files:
                 self.files = self.files | files
         self._remember_stamps()
+        self._check.set()  # the last good result's report, if a newer run overtook it
+        self.announce()
         self._say(f"{self.path.name}: error (the page shows it)\n{text}")
 
     def _say(self, text: str) -> None:
         if self.log is not None:
             print(text, file=self.log, flush=True)
 
+    # -- the printability report, after the mesh is shown ---------------------------------
+    def _check_work(self) -> None:
+        while True:
+            self._check.wait()
+            if self._stopping:
+                return
+            self._check.clear()
+            self._report_once()
+
+    def _report_once(self) -> None:
+        """The report of the shown result, unless it has one, or a run is waiting or under
+        way (whose result will want its own); a run begun meanwhile drops it."""
+        with self.lock:
+            p = self.published
+            if p.final is None or p.report is not None or self._wake.is_set() or p.building:
+                return
+            version, mesh, runs, rules = p.version, p.final, self._started_runs, list(p.rules)
+            p.report = {"version": version, "status": "checking"}
+        self.announce()
+        report = self._printability(mesh, rules)
+        with self.lock:
+            p = self.published
+            if p.version != version:
+                return
+            if self._started_runs != runs:  # overtaken: asked again once the run is done
+                p.report = None
+                return
+            p.report = {"version": version, **report}
+        self.announce()
+
+    def _printability(self, mesh: PolyMesh, rules: list[str]) -> dict[str, Any]:
+        triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
+        if triangles > AUTO_TRIANGLES:
+            return {
+                "status": "skipped",
+                "note": f"printability not checked: {triangles:,} triangles, over "
+                f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more)",
+            }
+        available = available_bytes()
+        if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
+            return {
+                "status": "skipped",
+                "note": f"printability not checked: {triangles:,} triangles need about "
+                f"{triangles * BYTES_PER_TRIANGLE / 2**30:.1f} GiB, more than is free",
+            }
+        try:
+            report = printability(mesh, self.min_feature, self.units, rules)
+        except Exception as error:  # a report that fails says so; the page keeps its mesh
+            return {"status": "failed", "note": f"{type(error).__name__}: {error}"}
+        findings = [
+            {
+                "check": f.check,
+                "kind": "note" if f.advisory else "defect",
+                "message": f.message,
+                "count": len(f.faces),
+                "faces": np.asarray(f.faces[:REPORT_FACES]).tolist(),
+            }
+            for f in report.findings
+        ]
+        return {"status": "done", "findings": findings}
+
+    def report(self) -> dict[str, Any]:
+        """The printability report of the shown result, with its faces (up to REPORT_FACES
+        a finding) for the page to highlight."""
+        with self.lock:
+            report = self.published.report
+            version = self.published.version
+        return report or {"version": version, "status": "waiting"}
+
     # -- what the page asks --------------------------------------------------------------
     def state(self) -> dict[str, Any]:
         with self.lock:
             p = self.published
+            report = None
+            if p.report is not None:
+                report = {k: v for k, v in p.report.items() if k != "findings"}
+                report["findings"] = [
+                    {**f, "faces": f["faces"][:LISTED_FACES]} for f in p.report.get("findings", [])
+                ]
             return {
                 "file": str(self.path),
                 "version": p.version,
@@ -328,52 +533,194 @@ class Session:
                 "error": p.error,
                 "params": p.params,
                 "overrides": dict(self.overrides),
+                "notes": p.notes,
                 "paint_labels": p.paint_labels,
+                "rules": p.rules,
                 "seed": p.seed_name,
+                "generations": p.generations,
+                "final": p.has_final,
+                "faces": p.final.n_faces if p.final is not None else 0,
+                "kept": p.kept,
+                "warnings": p.warnings,
+                "report": report,
+                "history": {"undo": len(self.history.done), "redo": len(self.history.undone)},
             }
 
     def payload(self, which: str) -> bytes | None:
+        """The result's payload (`result`) or the seed's (`seed`); None before a good run."""
+        if which == "result":
+            with self.lock:
+                return self.published.result
         with self.lock:
-            return self.published.result if which == "result" else self.published.seed
+            if self.published.final is None:
+                return None
+        return self.generation_payload("0")
+
+    def _generation(self, text: str) -> tuple[int, int | str, PolyMesh]:
+        """(version, generation, mesh) of the last good run for a page's `g=` (a number
+        0..N, or `final`): ValueError for one that is no generation of it, LookupError for
+        one the kept results' budget dropped (or no good run yet)."""
+        with self.lock:
+            p = self.published
+            version, count, final, meshes, result = (
+                p.version,
+                p.generations,
+                p.has_final,
+                p.meshes,
+                p.final,
+            )
+        if result is None:
+            raise LookupError("no good run yet")
+        shown = text if len(text) <= 12 else text[:12] + "..."
+        if text == FINAL:
+            if not final:
+                raise ValueError(f"generation {FINAL}: the program has no finally steps")
+            return version, FINAL, result
+        if not re.fullmatch(r"[0-9]{1,9}", text):
+            raise ValueError(f"generation {shown!r}: a generation is 0..{count} or {FINAL}")
+        generation = int(text)
+        if generation > count:
+            raise ValueError(f"generation {generation}: the run has generations 0..{count}")
+        if generation == count and not final:
+            return version, generation, result
+        mesh = meshes.get(generation)
+        if mesh is None:
+            raise LookupError(
+                f"generation {generation} was not kept: the kept results' memory budget "
+                f"({self.kept.budget / 2**30:.1f} GiB) dropped it; the run keeps generations "
+                f"{', '.join(map(str, sorted(meshes))) or 'none'}"
+            )
+        return version, generation, mesh
+
+    def generation_payload(self, text: str) -> bytes:
+        """The viewer payload of the last good run after `text` generations, built once and
+        kept (up to PAYLOAD_CACHE_BYTES) for scrubbing back and forth."""
+        version, generation, mesh = self._generation(text)
+        with self.lock:
+            if mesh is self.published.final:
+                return self.published.result
+            start_faces = self.published.seed_faces
+        key = (version, str(generation))
+        with self._payload_lock:
+            with self.lock:
+                blob = self._payloads.get(key)
+            if blob is None:
+                meta = {
+                    "summary": f"generation {generation}",
+                    "seed_faces": start_faces,
+                    "version": version,
+                    "generation": generation,
+                }
+                blob = mesh_payload(mesh, meta)
+            with self.lock:
+                if self.published.version == version:
+                    self._payloads[key] = blob
+                    self._payloads.move_to_end(key)
+                    while sum(map(len, self._payloads.values())) > PAYLOAD_CACHE_BYTES:
+                        self._payloads.popitem(last=False)
+        return blob
+
+    def provenance(self, text: str) -> tuple[int, bytes]:
+        """(version, bytes): per face of that generation's mesh, int32 rule then int32
+        generation (little-endian; -1 and 0 where a mesh carries none)."""
+        version, _, mesh = self._generation(text)
+        attrs = mesh.face_attrs
+        rule = attrs.get(RULE, np.full(mesh.n_faces, -1))
+        made = attrs.get(GENERATION, np.zeros(mesh.n_faces))
+        return version, np.asarray(rule).astype("<i4").tobytes() + np.asarray(made).astype(
+            "<i4"
+        ).tobytes()
 
     def set_params(self, values: dict[str, Any]) -> None:
         """Override params of the program (name -> finite number), then re-run."""
         numbers: dict[str, float] = {}
         with self.lock:
-            known = {p["name"] for p in self.published.params}
+            files = {p["name"]: p["file"] for p in self.published.params}
             for name, value in values.items():
-                if name not in known:
+                if name not in files:
                     raise ValueError(f"{name!r} is not a param of the program")
                 numbers[name] = _finite(value, f"param {name}")
             self.overrides.update(numbers)
+            for name in numbers:
+                self._override_base[name] = files[name]
         self.request_run()
 
-    def paint(self, label: str | None, faces: list[Any]) -> None:
-        """Paint seed `faces` with `label` (a paint line's label, or None to unpaint) in the
-        rule file, then re-run.
+    def reset_params(self, names: list[Any]) -> None:
+        """Drop the overrides of `names` (all when empty): the file's values again."""
+        with self.lock:
+            unknown = [name for name in names if name not in self.overrides]
+            if unknown:
+                raise ValueError(f"{str(unknown[0])[:40]!r} is not overridden")
+            for name in names or list(self.overrides):
+                self.overrides.pop(name, None)
+                self._override_base.pop(name, None)
+        self.request_run()
 
-        The file is read, edited and written under `file_lock`, so paints from many requests
-        all land; a symlink is followed and its target replaced atomically (the link stays);
-        bytes outside the painted block are kept as they were, undecodable ones too."""
+    def paint(
+        self,
+        label: str | None,
+        faces: list[Any],
+        generation: Any = 0,
+        version: Any = None,
+    ) -> int:
+        """Paint `faces` of the last good run's mesh after `generation` generations with
+        `label` (a paint line's label, or None to unpaint) in the rule file, then re-run;
+        the number of seed faces painted.
+
+        The faces' seed faces are painted (every face names the one it grew from); a
+        `version` other than the last good run's is refused, since its faces are numbered
+        anew. The file is read, edited and written under `file_lock`, so paints from many
+        requests all land; a symlink is followed and its target replaced atomically (the
+        link stays); bytes outside the painted block are kept as they were, undecodable
+        ones too."""
         with self.lock:
             texts = {entry["text"] for entry in self.published.paint_labels}
-            count, seed_name = self.published.seed_faces, self.published.seed_name
+            now, seed_name = self.published.version, self.published.seed_name
         if label is not None and (not isinstance(label, str) or label not in texts):
             raise ValueError(f"cannot paint with {label!r}: not a label of the program")
+        if version is not None and version != now:
+            raise LookupError(
+                f"the faces are of run {version}, and the page now shows run {now}: "
+                "choose them again"
+            )
+        _, _, mesh = self._generation(str(generation))
+        count = mesh.n_faces
         if not faces or not all(type(f) is int and 0 <= f < count for f in faces):
-            raise ValueError(f"faces must be seed face indices in 0..{count - 1}")
+            raise ValueError(f"faces must be face indices in 0..{count - 1}")
+        seeds = np.unique(np.asarray(mesh.face_attrs[SEED_FACE])[faces]).tolist()
+        self._rewrite(lambda text: with_painted_faces(text, seeds, label, seed_name))
+        what = f"{len(faces)} face(s) of generation {generation}" if generation else "seed"
+        self._say(
+            f"painted {len(seeds)} seed face(s) {label or 'back'} ({what}) in {self.path.name}"
+        )
+        self.request_run()
+        return len(seeds)
+
+    def undo(self) -> None:
+        """The painted block as it was before the page's last paint (or redo)."""
+        self._rewrite(self.history.undo, record=False)
+        self.request_run()
+
+    def redo(self) -> None:
+        """The painted block as the last undone paint left it."""
+        self._rewrite(self.history.redo, record=False)
+        self.request_run()
+
+    def _rewrite(self, edit: Callable[[str], str], record: bool = True) -> None:
+        """Rewrite the rule file by `edit` of its text, under `file_lock`, through a symlink,
+        atomically; the change of its painted block goes into the history (`record`)."""
         with self.file_lock:
             target = Path(os.path.realpath(self.path))
             before = target.read_bytes()
             text = before.decode("utf-8", "surrogateescape")
-            after = with_painted_faces(text, faces, label, seed_name)
+            after = edit(text)
             written = after.encode("utf-8", "surrogateescape")
             if written != before:
                 with atomic_write(target, "wb") as handle:
                     handle.write(written)
+            if record:
+                self.history.record(edit_of(text, after))
             self._remember_stamps()
-        self._say(f"painted {len(faces)} seed face(s) {label or 'back'} in {self.path.name}")
-        self.request_run()
 
 
 def _finite(value: Any, what: str) -> float:
@@ -389,25 +736,53 @@ def _finite(value: Any, what: str) -> float:
     return number
 
 
-def _paint_request(body: Any) -> tuple[str | None, list[int]]:
-    """The /paint body's label and faces, its shape checked."""
-    shape = 'send {"label": "Name" or null, "faces": [seed face index, ...]}'
-    if not isinstance(body, dict) or "faces" not in body or set(body) - {"label", "faces"}:
+PAINT_KEYS = {"label", "faces", "generation", "version"}
+
+
+def _paint_request(body: Any) -> tuple[str | None, list[int], Any, Any]:
+    """The /paint body's label, faces, generation and version, its shape checked."""
+    shape = (
+        'send {"label": "Name" or null, "faces": [face index, ...], "generation": K, "version": V}'
+    )
+    if not isinstance(body, dict) or "faces" not in body or set(body) - PAINT_KEYS:
         raise RequestError(400, shape)
     label, faces = body.get("label"), body["faces"]
+    generation, version = body.get("generation", 0), body.get("version")
     if label is not None and not isinstance(label, str):
         raise RequestError(400, f"label: {type(label).__name__}, not a string or null; {shape}")
     if not isinstance(faces, list) or not faces:
-        raise RequestError(400, f"faces: not a list of seed face indices; {shape}")
+        raise RequestError(400, f"faces: not a list of face indices; {shape}")
     if not all(type(face) is int for face in faces):
-        raise RequestError(400, f"faces: seed face indices are integers; {shape}")
-    return label, list(dict.fromkeys(faces))
+        raise RequestError(400, f"faces: face indices are integers; {shape}")
+    if not (type(generation) is int and generation >= 0) and generation != FINAL:
+        raise RequestError(400, f"generation: a number 0..N or {FINAL!r}; {shape}")
+    if version is not None and type(version) is not int:
+        raise RequestError(400, f"version: the run's number; {shape}")
+    return label, list(dict.fromkeys(faces)), generation, version
 
 
 def _params_request(body: Any) -> dict[str, Any]:
     if not isinstance(body, dict):
         raise RequestError(400, 'send {"param name": number, ...}')
     return body
+
+
+def _reset_request(body: Any) -> list[str]:
+    shape = 'send {"params": [name, ...]} (an empty list: every param)'
+    if (
+        not isinstance(body, dict)
+        or set(body) != {"params"}
+        or not isinstance(body["params"], list)
+    ):
+        raise RequestError(400, shape)
+    if not all(isinstance(name, str) for name in body["params"]):
+        raise RequestError(400, f"params: names are strings; {shape}")
+    return body["params"]
+
+
+def _empty_request(body: Any) -> None:
+    if body != {}:
+        raise RequestError(400, "send {}")
 
 
 def _page_headers(html: str) -> dict[str, str]:
@@ -425,17 +800,55 @@ def _page_headers(html: str) -> dict[str, str]:
     return {"Content-Security-Policy": policy, "X-Frame-Options": "DENY"}
 
 
+def _no_field_but(query: dict[str, str], *names: str) -> None:
+    extra = set(query) - set(names)
+    if extra:
+        raise RequestError(HTTPStatus.BAD_REQUEST, f"unknown query field {sorted(extra)[0][:40]!r}")
+
+
 def make_server(session: Session, port: int = 0, limits: Limits | None = None) -> LoopbackServer:
     """The page's HTTP server on 127.0.0.1:`port` (0: any free port); not yet serving."""
 
-    def _page() -> Reply:
+    def _page(query: dict[str, str]) -> Reply:
         return Reply(HTTPStatus.OK, viewer_page, "text/html; charset=utf-8", page_headers)
 
-    def _mesh(which: str) -> Reply:
+    def _mesh(which: str, query: dict[str, str]) -> Reply:
+        _no_field_but(query, "v")
         blob = session.payload(which)
         if blob is None:
             return json_reply({"ok": False, "error": "no good run yet"}, HTTPStatus.NOT_FOUND)
         return Reply(HTTPStatus.OK, blob, "application/octet-stream")
+
+    def _generation(query: dict[str, str], answer: Callable[[str], Reply]) -> Reply:
+        _no_field_but(query, "g", "v")
+        if "g" not in query:
+            raise RequestError(HTTPStatus.BAD_REQUEST, "ask for a generation: ?g=K")
+        try:
+            return answer(query["g"])
+        except ValueError as error:
+            raise RequestError(HTTPStatus.BAD_REQUEST, str(error)) from None
+        except LookupError as error:
+            raise RequestError(HTTPStatus.NOT_FOUND, str(error)) from None
+
+    def _generation_mesh(query: dict[str, str]) -> Reply:
+        return _generation(
+            query,
+            lambda g: Reply(
+                HTTPStatus.OK, session.generation_payload(g), "application/octet-stream"
+            ),
+        )
+
+    def _provenance(query: dict[str, str]) -> Reply:
+        def answer(g: str) -> Reply:
+            version, blob = session.provenance(g)
+            return Reply(
+                HTTPStatus.OK,
+                blob,
+                "application/octet-stream",
+                {"X-Facelsys-Version": str(version)},
+            )
+
+        return _generation(query, answer)
 
     def _params(body: Any) -> None:
         try:
@@ -443,11 +856,16 @@ def make_server(session: Session, port: int = 0, limits: Limits | None = None) -
         except ValueError as error:
             raise RequestError(HTTPStatus.BAD_REQUEST, str(error)) from None
 
-    def _paint(body: Any) -> None:
-        label, faces = _paint_request(body)
+    def _reset(body: Any) -> None:
         try:
-            session.paint(label, faces)
-        except PaintBlockError as error:
+            session.reset_params(_reset_request(body))
+        except ValueError as error:
+            raise RequestError(HTTPStatus.BAD_REQUEST, str(error)) from None
+
+    def _file_change(change: Callable[[], Any]) -> Any:
+        try:
+            return change()
+        except (PaintBlockError, HistoryError, LookupError) as error:
             raise RequestError(HTTPStatus.CONFLICT, str(error)) from None
         except ValueError as error:
             raise RequestError(HTTPStatus.BAD_REQUEST, str(error)) from None
@@ -457,17 +875,47 @@ def make_server(session: Session, port: int = 0, limits: Limits | None = None) -
                 f"could not rewrite {session.path}: {error.strerror or error}",
             ) from None
 
+    def _paint(body: Any) -> dict[str, Any]:
+        label, faces, generation, version = _paint_request(body)
+        seeds = _file_change(lambda: session.paint(label, faces, generation, version))
+        return {"seed_faces": seeds}
+
+    def _undo(body: Any) -> None:
+        _empty_request(body)
+        _file_change(session.undo)
+
+    def _redo(body: Any) -> None:
+        _empty_request(body)
+        _file_change(session.redo)
+
+    def _plain(answer: Callable[[], Any]) -> Callable[[dict[str, str]], Reply]:
+        def page_of(query: dict[str, str]) -> Reply:
+            _no_field_but(query, "v")
+            return json_reply(answer())
+
+        return page_of
+
     server = LoopbackServer(
         port,
         pages={
             "/": _page,
-            "/state": lambda: json_reply(session.state()),
-            "/mesh/result": lambda: _mesh("result"),
-            "/mesh/seed": lambda: _mesh("seed"),
+            "/state": _plain(lambda: session.state()),
+            "/report": _plain(lambda: session.report()),
+            "/mesh/result": lambda query: _mesh("result", query),
+            "/mesh/seed": lambda query: _mesh("seed", query),
+            "/mesh/generation": _generation_mesh,
+            "/mesh/provenance": _provenance,
         },
-        actions={"/params": _params, "/paint": _paint},
+        actions={
+            "/params": _params,
+            "/reset": _reset,
+            "/paint": _paint,
+            "/undo": _undo,
+            "/redo": _redo,
+        },
         limits=limits,
         log=session._say if session.log is not None else None,
+        streams={"/events": session.events},
     )
     config = {"mode": "live", "edges": "auto", "token": server.token, "token_header": TOKEN_HEADER}
     viewer_page = page(f"facelsys watch: {session.path.name}", config).encode()
@@ -481,7 +929,8 @@ def serving(
 ) -> Iterator[LoopbackServer]:
     """Serve `session` from a background thread for the `with` block (the session started
     too). However the block ends, everything started is stopped and joined: the accept
-    loop, every worker and open connection, the session's run and poll threads."""
+    loop, every worker, stream and open connection, the session's run, poll and check
+    threads."""
     server = make_server(session, port, limits)
     accepting = threading.Thread(
         target=server.serve_forever, kwargs={"poll_interval": 0.05}, name="facelsys-serve"
@@ -510,6 +959,8 @@ def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
         args.max_faces,
         args.png,
         None if args.quiet else sys.stderr,
+        getattr(args, "min_feature", None),
+        getattr(args, "units", None) or "mm",
     )
     server = _bind(session, args.port)
     session.start()
