@@ -30,7 +30,13 @@ from watching import (
 )
 
 from facelsys.driver import prepare
-from facelsys.viewer.paint_lines import BEGIN, END, painted_faces, with_painted_faces
+from facelsys.viewer.paint_lines import (
+    BEGIN,
+    END,
+    painted_faces,
+    painted_paths,
+    with_painted_faces,
+)
 from facelsys.watch.history import History, HistoryError, edit_of
 from facelsys.watch.server import Broadcast, Limits, LoopbackServer, event_text, json_reply
 from facelsys.watch.session import Session, serving
@@ -378,38 +384,56 @@ def test_a_report_a_newer_run_overtakes_is_dropped(tmp_path: Path, monkeypatch) 
 
 
 # -- painting generated faces, undo and redo ----------------------------------------------------
-def test_faces_of_a_generation_paint_the_seed_faces_they_grew_from(
+def _arrays(blob: bytes) -> dict[str, np.ndarray]:
+    (length,) = np.frombuffer(blob[4:8], "<u4")
+    header = json.loads(blob[8 : 8 + int(length)])
+    return {
+        a["name"]: np.frombuffer(blob, a["dtype"], a["count"], 8 + int(length) + a["offset"])
+        for a in header["arrays"]
+    }
+
+
+def test_faces_of_a_generation_are_painted_by_their_lineage_paths(
     watched: tuple[Path, Client],
 ) -> None:
     program, client = watched
     before = program.read_bytes()
-    faces = client.header("generation?g=1")["faces"]
-    assert faces == 30
-    blob = client.get("mesh/generation?g=1")
-    (length,) = np.frombuffer(blob[4:8], "<u4")
-    header = json.loads(blob[8 : 8 + int(length)])
-    listing = {a["name"]: a for a in header["arrays"]}["face_seed"]
-    seeds = np.frombuffer(blob, "<u4", listing["count"], 8 + int(length) + listing["offset"])
-    chosen = [int(f) for f in np.flatnonzero(seeds == 4)[:3]]
+    chosen = [0, 5, 7]
     status, answer = client.post(
         "paint", {"label": "Roof", "faces": chosen, "generation": 1, "version": 1}
     )
-    assert (status, answer) == (200, {"ok": True, "seed_faces": 1})
-    assert painted_faces(program.read_text()) == {4: "Roof"}
+    assert (status, answer) == (200, {"ok": True, "generation": 1, "faces": 3, "lines": "paths"})
+    text = program.read_text()
     assert program.read_bytes().startswith(before)
+    paths = painted_paths(text)
+    assert len(paths) == 3 and {at for at, _ in paths} == {1} and set(paths.values()) == {"Roof"}
     state = client.settled()
-    assert state["history"] == {"undo": 1, "redo": 0}
+    assert state["error"] is None and state["history"] == {"undo": 1, "redo": 0}
+    header = client.header("generation?g=1")
+    roof = [label["name"] for label in header["labels"]].index("Roof")
+    labels = _arrays(client.get("mesh/generation?g=1"))["face_label"]
+    assert np.flatnonzero(labels == roof).tolist() == chosen  # those faces, and no other
+    assert client.header("generation?g=0")["labels"][roof]["faces"] == 0  # the seed: as it was
+
+    # generation 0 is the seed: its faces are painted as seed faces
+    assert client.post("paint", {"label": "Roof", "faces": [2], "generation": 0})[0] == 200
+    assert (
+        painted_faces(program.read_text()) == {2: "Roof"}
+        and len(painted_paths(program.read_text())) == 3
+    )
+    client.settled()
     for body, code in (
-        ({"label": "Roof", "faces": [0], "generation": 1, "version": 1}, 409),  # a run ago
+        ({"label": "Roof", "faces": [0], "generation": 1, "version": 1}, 409),  # runs ago
         ({"label": "Roof", "faces": [0], "generation": 7}, 400),
         ({"label": "Roof", "faces": [0], "generation": -1}, 400),
         ({"label": "Roof", "faces": [0], "generation": "1"}, 400),
         ({"label": "Roof", "faces": [0], "generation": True}, 400),
         ({"label": "Roof", "faces": [30], "generation": 1}, 400),
+        ({"label": "Roof", "faces": [0], "generation": "final"}, 400),  # no finally steps
         ({"label": "Roof", "faces": [0], "version": "2"}, 400),
     ):
         assert client.post("paint", body)[0] == code, body
-    assert painted_faces(program.read_text()) == {4: "Roof"}
+    assert len(painted_paths(program.read_text())) == 3
 
 
 def test_undo_and_redo_restore_the_block_and_keep_edits_elsewhere(

@@ -1150,10 +1150,8 @@
     const { version, generation } = viewer.shown;
     const answer = await post("/paint", { label, faces, generation, version });
     if (!answer.ok) return hint(`not painted: ${answer.error}`);
-    hint(
-      `painted ${faces.length.toLocaleString("en")} face${faces.length === 1 ? "" : "s"} of generation ` +
-        `${generation} (${answer.seed_faces} seed face${answer.seed_faces === 1 ? "" : "s"}) ${label || "back"}`,
-    );
+    const how = answer.lines === "paths" ? `by lineage path, at generation ${generation}` : "on the seed";
+    hint(`painted ${answer.faces.toLocaleString("en")} face${answer.faces === 1 ? "" : "s"} ${label || "back"} (${how})`);
     clearSelection();
   }
 

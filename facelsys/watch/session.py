@@ -23,8 +23,9 @@ pool, capped event streams) that serves the viewer page and answers it:
     POST /params       {"name": value, ...}: param overrides (like -D), re-run at once
     POST /reset        {"params": [name, ...]} (empty: all): the file's values again
     POST /paint        {"label": "Roof" or null, "faces": [face, ...], "generation": K,
-                       "version": V}: paint faces of the mesh after K generations of run V
-                       (default: seed faces) into the file's painted block, re-run at once
+                       "version": V}: paint faces of the mesh after K generations (or
+                       `final`) of run V (default: seed faces) into the file's painted
+                       block, by lineage path past generation 0, re-run at once
     POST /undo, /redo  {}: the painted block as it was before (after) the page's last paint
 
 A POST needs the page's token (header X-Facelsys-Token) and Content-Type: application/json.
@@ -34,8 +35,9 @@ byte outside the painted block; undo and redo rewrite the block alone too
 (facelsys/watch/history.py), so edits made elsewhere in the file meanwhile stay.
 
 Faces carry the attribute `seed_face` from the start, which every operator and scheme copies
-from parent to child, so a face of any generation names the seed face it grew from: a paint
-of generated faces paints the seed faces they grew from.
+from parent to child (seed faces are painted by it), and a lineage path hash (a face of a
+later generation is painted by its path, `paint L at K on 3/top/sides.1`, which the runtime
+spells out for the page: facelsys/runtime/paths.py).
 
 A slider's override is of the value the file had when the slider moved: a saved change of that
 param in the file takes effect and clears the override (the file's word is the newer one).
@@ -76,8 +78,9 @@ from facelsys.driver.kept import Kept
 from facelsys.lang import ir
 from facelsys.printable import AUTO_TRIANGLES, BYTES_PER_TRIANGLE
 from facelsys.render import render as render_png
+from facelsys.runtime.paths import PathMismatch, face_paths
 from facelsys.viewer import SEED_FACE, mesh_payload, page
-from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces
+from facelsys.viewer.paint_lines import PaintBlockError, with_painted_faces, with_painted_paths
 from facelsys.watch.history import History, HistoryError, edit_of
 from facelsys.watch.server import (
     TOKEN_HEADER,
@@ -96,7 +99,7 @@ STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
 PAYLOAD_CACHE_BYTES = 512 << 20  # payloads of scrubbed generations kept for the page
 LISTED_FACES = 50  # faces of a finding listed in the state (the page's clickable list)
 REPORT_FACES = 100_000  # faces of a finding /report sends for highlighting
-FINAL = "final"
+FINAL = ir.FINAL  # the generation slider's last stop: after the `finally` steps
 
 
 class PortError(FacelsysError):
@@ -125,6 +128,19 @@ class Published:
     kept: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     report: dict[str, Any] | None = None  # the printability report of `version`
+    run: Any = None  # the prepared run of `version` (a driver Run), for the paths of its faces
+
+
+@dataclass(frozen=True)
+class _Shown:
+    """The kept meshes of the last good run, as `runtime.paths.face_paths` reads a `Kept`:
+    the session's own snapshot, since the live `Kept` may hold a newer run that failed."""
+
+    final: tuple[object, PolyMesh] | None
+    meshes: dict[int, PolyMesh]
+
+    def mesh(self, generation: int) -> PolyMesh | None:
+        return self.meshes.get(generation)
 
 
 def _seed_name(program: ir.Program) -> str:
@@ -383,6 +399,7 @@ class Session:
             }
             published.notes = notes
             published.report = None
+            published.run = run
             published.building = self._wake.is_set()
             self.files = files
             self._payloads.clear()  # of older versions: the page asks for this one
@@ -662,20 +679,24 @@ class Session:
         faces: list[Any],
         generation: Any = 0,
         version: Any = None,
-    ) -> int:
-        """Paint `faces` of the last good run's mesh after `generation` generations with
-        `label` (a paint line's label, or None to unpaint) in the rule file, then re-run;
-        the number of seed faces painted.
+    ) -> dict[str, Any]:
+        """Paint `faces` of the last good run's mesh after `generation` generations (or
+        `final`) with `label` (a paint line's label, or None to unpaint) in the rule file,
+        then re-run; what was written.
 
-        The faces' seed faces are painted (every face names the one it grew from); a
-        `version` other than the last good run's is refused, since its faces are numbered
-        anew. The file is read, edited and written under `file_lock`, so paints from many
-        requests all land; a symlink is followed and its target replaced atomically (the
-        link stays); bytes outside the painted block are kept as they were, undecodable
-        ones too."""
+        Seed faces (generation 0) are painted as `paint L where face == K` lines; faces of a
+        later generation as `paint L at K on PATH, ...` lines, each face named by its
+        lineage path (runtime.paths.face_paths), applied after generation K, so the choice
+        holds wherever that lineage still exists. A `version` other than the last good
+        run's is refused, since its faces are numbered anew. The file is read, edited and
+        written under `file_lock`, so paints from many requests all land; a symlink is
+        followed and its target replaced atomically (the link stays); bytes outside the
+        painted block are kept as they were, undecodable ones too."""
         with self.lock:
-            texts = {entry["text"] for entry in self.published.paint_labels}
-            now, seed_name = self.published.version, self.published.seed_name
+            p = self.published
+            texts = {entry["text"] for entry in p.paint_labels}
+            now, seed_name, run = p.version, p.seed_name, p.run
+            shown = _Shown((None, p.final) if p.final is not None else None, dict(p.meshes))
         if label is not None and (not isinstance(label, str) or label not in texts):
             raise ValueError(f"cannot paint with {label!r}: not a label of the program")
         if version is not None and version != now:
@@ -683,18 +704,26 @@ class Session:
                 f"the faces are of run {version}, and the page now shows run {now}: "
                 "choose them again"
             )
-        _, _, mesh = self._generation(str(generation))
+        _, at, mesh = self._generation(str(generation))
         count = mesh.n_faces
         if not faces or not all(type(f) is int and 0 <= f < count for f in faces):
             raise ValueError(f"faces must be face indices in 0..{count - 1}")
-        seeds = np.unique(np.asarray(mesh.face_attrs[SEED_FACE])[faces]).tolist()
-        self._rewrite(lambda text: with_painted_faces(text, seeds, label, seed_name))
-        what = f"{len(faces)} face(s) of generation {generation}" if generation else "seed"
-        self._say(
-            f"painted {len(seeds)} seed face(s) {label or 'back'} ({what}) in {self.path.name}"
-        )
+        if at == 0:
+            seeds = np.unique(np.asarray(mesh.face_attrs[SEED_FACE])[faces]).tolist()
+            self._rewrite(lambda text: with_painted_faces(text, seeds, label, seed_name))
+            what = f"{len(seeds)} seed face(s)"
+            written = {"generation": 0, "faces": len(seeds), "lines": "seed faces"}
+        else:
+            try:
+                paths = face_paths(run, shown, at, faces)
+            except PathMismatch as error:
+                raise LookupError(f"{error}; the page's mesh is not the run's: reload") from None
+            self._rewrite(lambda text: with_painted_paths(text, at, paths, label, seed_name))
+            what = f"{len(paths)} face(s) at generation {at}"
+            written = {"generation": at, "faces": len(paths), "lines": "paths"}
+        self._say(f"painted {what} {label or 'back'} in {self.path.name}")
         self.request_run()
-        return len(seeds)
+        return written
 
     def undo(self) -> None:
         """The painted block as it was before the page's last paint (or redo)."""
@@ -877,8 +906,7 @@ def make_server(session: Session, port: int = 0, limits: Limits | None = None) -
 
     def _paint(body: Any) -> dict[str, Any]:
         label, faces, generation, version = _paint_request(body)
-        seeds = _file_change(lambda: session.paint(label, faces, generation, version))
-        return {"seed_faces": seeds}
+        return _file_change(lambda: session.paint(label, faces, generation, version))
 
     def _undo(body: Any) -> None:
         _empty_request(body)
