@@ -42,6 +42,7 @@ from facelsys.viewer.paint_lines import (
     END,
     PaintBlockError,
     painted_faces,
+    painted_paths,
     with_painted_faces,
 )
 from facelsys.watch.session import Session, make_server
@@ -128,19 +129,27 @@ def test_paint_in_the_page_is_saved_as_paint_lines(watched: tuple[Path, Client])
         assert {first, second} <= set(faces) and set(faces.values()) == {"Roof"}
         wait_for_page(page, f"v.shown.version >= {state['version']}")
 
-        # on the result, a click selects a face there; its seed face is painted
+        # on the result, a click selects a face of generation 1: painted by its lineage path
         set_generation(page, 1)
         wait_for_page(page, f"v.shown.generation === 1 && v.shown.version === {state['version']}")
-        face, at = next(iter(faces_on_screen(page).items()))
+        face, at = next(
+            (face, at)
+            for face, at in faces_on_screen(page).items()
+            if page.evaluate(f"window.facelsysViewer.labelOf({face})") == "Body"
+        )
         hit = page.evaluate(f"window.facelsysViewer.pick({at[0]}, {at[1]})")
         assert hit["face"] == face and hit["seed"] != face  # the result's faces are numbered anew
         page.mouse.click(*at)
         wait_for_page(page, f"v.selection().length === 1 && v.selection()[0] === {face}")
         page.select_option("#paint-label", "Side")
         page.click("#paint-apply")
-        wait(lambda: painted_faces(program.read_text()).get(hit["seed"]) == "Side", "Side")
-        client.settled()
-
+        wait(lambda: painted_paths(program.read_text()), "the path paint line")
+        ((at_generation, path), label), *_ = painted_paths(program.read_text()).items()
+        assert at_generation == 1 and label == "Side" and path.startswith(f"{hit['seed']}/")
+        state = client.settled()
+        wait_for_page(page, f"v.shown.version === {state['version']} && v.shown.generation === 1")
+        shown = page.evaluate(f"window.facelsysViewer.labelOf({face})")
+        assert shown == "Side"  # the page shows the face repainted, at generation 1
         # a slider's change is posted as the page's paints are (token, JSON)
         page.evaluate(
             """() => {

@@ -565,6 +565,9 @@
     return id - 1;
   }
 
+  /** The label name a face of the shown mesh has. */
+  viewer.labelOf = (face) => mesh.meta.labels[mesh.arrays.face_label[face]].name;
+
   /** The face under a pixel: {face, seed} (seed null when the mesh carries no provenance). */
   viewer.pick = (clientX, clientY) => {
     const t = pickTriangle(clientX, clientY);
