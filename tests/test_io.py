@@ -3,7 +3,6 @@ writes, and readers that reject malformed or invalid input with a useful message
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import struct
@@ -11,6 +10,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+import lib3mf
 import manifold3d
 import numpy as np
 import pytest
@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 import facelsys.io.obj
 import facelsys.io.ply
 import facelsys.io.stl
+import facelsys.io.threemf
 from facelsys.base.errors import MeshFormatError
 from facelsys.core.geometry import unit_normals
 from facelsys.core.labels import LabelTable
@@ -28,10 +29,13 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import STRAIGHT_TURN, _fan_safe, _triangulate_projected, triangulate
 from facelsys.core.validate import MeshValidityError
 from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
+from facelsys.io.threemf import PAINTED_LABELS, paint_code
 from facelsys.testing import closed_meshes
 
 POLYGON_FORMATS = ("obj", "ply", "off")
 TRIANGLE_FORMATS = ("stl", "glb", "3mf")
+_CORE_3MF = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
+SLIC3RPE = "http://schemas.slic3r.org/3mf/2017/06"
 
 
 # -- test meshes --------------------------------------------------------------------------
@@ -288,21 +292,93 @@ def test_3mf_is_byte_identical_for_the_same_mesh_and_reads_back(tmp_path: Path) 
     pytest.importorskip("lxml", reason="trimesh reads 3MF only with lxml installed")
     mesh = torus_grid()
     save_mesh(mesh, tmp_path / "a.3mf")
+    os.utime(tmp_path, (0, 0))  # nothing of the clock or the folder reaches the package
     save_mesh(mesh, tmp_path / "b.3mf")
     assert (tmp_path / "a.3mf").read_bytes() == (tmp_path / "b.3mf").read_bytes()
     with zipfile.ZipFile(tmp_path / "a.3mf") as package:
-        model = package.read("3D/3dmodel.model").decode()
-    ids = {part.split('"')[1] for part in model.split("p:UUID=")[1:]}
-    assert len(ids) == 3  # object, build and item keep distinct UUIDs
-    # A different mesh gets different UUIDs (they come from the content, not a constant).
-    save_mesh(unit_cube(), tmp_path / "c.3mf")
-    with zipfile.ZipFile(tmp_path / "c.3mf") as package:
-        assert not ids & {
-            p.split('"')[1] for p in package.read("3D/3dmodel.model").decode().split("p:UUID=")[1:]
+        assert {(i.date_time, i.create_system, i.external_attr) for i in package.infolist()} == {
+            ((1980, 1, 1, 0, 0, 0), 3, 0o644 << 16)
         }
     back = load_mesh(tmp_path / "a.3mf")  # validated on the way in
     assert back.n_faces == 2 * mesh.n_faces
     assert trimesh.load(tmp_path / "a.3mf", force="mesh").is_watertight
+
+
+def test_3mf_reads_in_lib3mf_strictly_with_its_materials(tmp_path: Path) -> None:
+    """lib3mf, the 3MF consortium's reference reader, in strict mode: no warning (the
+    PrusaSlicer attributes are in a declared namespace of their own), the mesh, the unit and
+    a base material per label with its colour."""
+    mesh = l_prism()
+    save_mesh(mesh, tmp_path / "m.3mf", units="in")
+    wrapper = lib3mf.get_wrapper()
+    model = wrapper.CreateModel()
+    reader = model.QueryReader("3mf")
+    reader.SetStrictModeActive(True)
+    reader.ReadFromFile(str(tmp_path / "m.3mf"))
+    assert [reader.GetWarning(i) for i in range(reader.GetWarningCount())] == []
+    assert model.GetUnit() == lib3mf.ModelUnit.Inch
+    objects = model.GetMeshObjects()
+    assert objects.MoveNext()
+    part = objects.GetCurrentMeshObject()
+    tris, tri_face = triangulate(mesh)
+    assert part.IsManifoldAndOriented()
+    assert part.GetTriangleCount() == len(tris) and part.GetVertexCount() == mesh.n_vertices
+    group = model.GetBaseMaterialGroupByID(1)
+    ids = group.GetAllPropertyIDs()
+    assert [group.GetName(i) for i in ids] == list(mesh.labels.names)
+    colours = [group.GetDisplayColor(i) for i in ids]
+    assert [(c.Red, c.Green, c.Blue, c.Alpha) for c in colours] == [
+        (*c, 255) for c in mesh.labels.colors
+    ]
+    properties = part.GetAllTriangleProperties()
+    assert [ids.index(p.PropertyIDs[0]) for p in properties] == mesh.face_label[tri_face].tolist()
+
+
+def paint_label(code: str | None) -> int | None:
+    """The label (extruder - 1) of a whole triangle's PrusaSlicer painting, decoded as its
+    TriangleSelector reads it: nibbles from the last; a leaf is 2 zero bits then 2 bits of
+    state, state 3 meaning the state less 3 is in the next nibble."""
+    if code is None:
+        return None
+    nibbles = [int(c, 16) for c in reversed(code)]
+    assert nibbles[0] & 0b11 == 0, "a split triangle"
+    state = nibbles[0] >> 2
+    if state == 3:
+        assert len(nibbles) == 2
+        state = 3 + nibbles[1]
+    else:
+        assert len(nibbles) == 1
+    return state - 1
+
+
+def test_3mf_paints_each_label_for_prusaslicer_with_its_colour(tmp_path: Path) -> None:
+    """Per triangle, PrusaSlicer's painting names the label's extruder (the first 16
+    labels; later ones unpainted), and its config gives one extruder per painted label in the
+    label's colour."""
+    base = hex_prism()
+    names = [f"L{k}" for k in range(18)]
+    colours = [(k * 13, 255 - k * 7, (k * 57) % 256) for k in range(18)]
+    table = LabelTable.from_names(names, colours)
+    mesh = base.replace(labels=table, face_label=np.arange(base.n_faces, dtype=np.int32) % 18)
+    save_mesh(mesh, tmp_path / "m.3mf")
+    with zipfile.ZipFile(tmp_path / "m.3mf") as package:
+        root = ET.fromstring(package.read("3D/3dmodel.model"))
+        config = package.read("Metadata/Slic3r_PE.config").decode()
+    triangles = root.findall(f".//{{{_CORE_3MF}}}triangle")
+    painted = [paint_label(t.get(f"{{{SLIC3RPE}}}mmu_segmentation")) for t in triangles]
+    _, tri_face = triangulate(mesh)
+    want = [k if k < PAINTED_LABELS else None for k in mesh.face_label[tri_face].tolist()]
+    assert painted == want
+    settings = dict(line[2:].split(" = ") for line in config.splitlines()[1:])
+    hexes = [f"#{r:02X}{g:02X}{b:02X}" for r, g, b in colours[:PAINTED_LABELS]]
+    assert settings == {
+        "extruder_colour": ";".join(hexes),
+        "filament_colour": ";".join(hexes),
+        "nozzle_diameter": ",".join(["0.4"] * PAINTED_LABELS),
+    }
+    assert [paint_label(paint_code(k)) for k in range(1, 17)] == list(range(16))
+    with pytest.raises(ValueError, match="1 to 16"):
+        paint_code(17)
 
 
 def test_stl_normals_point_outward(tmp_path: Path) -> None:
@@ -810,9 +886,8 @@ def test_failing_writer_leaves_nothing_behind(
         with pytest.raises(RuntimeError, match="disk on fire"):
             save_mesh(unit_cube(), tmp_path / f"m.{fmt}")
     assert sorted(os.listdir(tmp_path)) == before
-    # 3MF: lib3mf streams through ctypes callbacks, which swallow exceptions; the writer
-    # must still notice the failure and discard the file.
-    monkeypatch.setattr(ctypes, "string_at", fail)
+    # 3MF: the failure comes mid-stream, inside the zip's model part.
+    monkeypatch.setattr(facelsys.io.threemf, "_decimals", fail)  # after the header
     with pytest.raises(RuntimeError, match="disk on fire"):
         save_mesh(unit_cube(), tmp_path / "m.3mf")
     assert sorted(os.listdir(tmp_path)) == before
@@ -839,9 +914,6 @@ def test_triangle_formats_read_back(tmp_path: Path, fmt: str) -> None:
         assert dict(zip(back.labels.names, back.labels.colors, strict=True)) == dict(
             zip(mesh.labels.names, mesh.labels.colors, strict=True)
         )
-
-
-_CORE_3MF = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
 
 
 def test_3mf_components_transforms_and_colour_groups(tmp_path: Path) -> None:

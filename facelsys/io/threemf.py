@@ -1,42 +1,52 @@
-"""Coloured 3MF: written through lib3mf, one base material per label, assigned per triangle;
-read by facelsys's own streaming reader (`load_3mf`: zipfile + expat, no DTDs, bounded).
+"""Coloured 3MF, for slicers and every other 3MF reader; read by facelsys's own streaming
+reader (`load_3mf`: zipfile + expat, no DTDs, bounded).
 
-Why lib3mf, and why its C entry points: lib3mf is the 3MF consortium's reference
-implementation, so package parts, relationships and namespaces are right without hand-written
-XML. But the Python binding's `SetGeometry` / `SetAllTriangleProperties` copy their input into
-ctypes arrays one Python object per element (measured here: 0.7 s for 82k triangles, so ~9 s
-per million). The same C functions, fed pointers to numpy arrays laid out as lib3mf's
-`Position`, `Triangle` and `TriangleProperties` structs, take 0.1 s for 1M triangles; lib3mf's
-own serialisation then takes about 1 s. The binding's `_handle` and `_wrapper.lib` are internal
-to it, but they are exactly what each binding method passes to these calls.
+Written: one mesh object, the triangulated surface (one closed solid, as it prints), and per
+triangle its label twice over:
+- the label's base material (3MF core `basematerials`: name and display colour), which
+  lib3mf, trimesh and most viewers read;
+- PrusaSlicer's multi-material painting (`slic3rpe:mmu_segmentation`, the attribute its
+  painting tool saves): label k painted with extruder k + 1, for the first `PAINTED_LABELS`
+  labels (later labels are left unpainted: they print with the object's extruder, 1);
+and `Metadata/Slic3r_PE.config`, the settings PrusaSlicer takes from a project: one extruder
+per painted label (the length of `nozzle_diameter` is its extruder count) and the labels'
+colours as extruder and filament colours, so the model shows and slices in them.
 
-Coordinates are float32 (the 3MF data model), printed with enough decimals to keep every
-float32 digit relative to the mesh's extent. The model unit is millimetre unless `units` says
-what one model unit is (the CLI's `--units`), so a slicer shows the size the report measured.
+Why painting and not a volume per label: PrusaSlicer 2.5 reads neither base materials nor
+colour groups (its re-export drops them). Its volumes (triangle ranges named in
+`Metadata/Slic3r_PE_model.config`) are solids, but a label is a patch of the surface: a volume
+per label is a model with open edges (spiky-cube: `prusa-slicer --info` says manifold = no,
+732 open edges) that slices to empty layers. A painted surface is how PrusaSlicer itself keeps
+colours on one solid, and it slices into one tool per label. 16 labels at most: painted
+states up to 16 read the same in every PrusaSlicer version (a state is 2 bits, 3 meaning 4
+more bits follow; 2.9.6 turned the two largest 4-bit values into an extended form).
 
-Same mesh, same bytes: lib3mf gives the object, the build and its item fresh random
-`p:UUID`s (the production extension wants them), so they are set here from a SHA-256 of what
-is written (positions, triangles, their materials, label names and colours, unit). lib3mf's
-zip entries already carry a fixed 1980 timestamp and no other varying field, so the package
-needs no post-processing.
+Why written here and not through lib3mf: lib3mf cannot put another namespace's attribute on a
+triangle. The package has four parts (content types, relationships, the model, the
+PrusaSlicer config); the model is formatted a block of rows at a time (per-label templates
+filled by one `%` call, no loop over triangles) and streamed into the zip. Coordinates are
+float32 (the 3MF data model), printed with enough decimals to keep every float32 digit
+relative to the mesh's extent. The model unit is millimetre unless `units` says what one
+model unit is (the CLI's `--units`), so a slicer shows the size the report measured.
+
+Same mesh, same bytes: zip entries carry a fixed 1980 timestamp and attributes, nothing else
+varies (no UUIDs: the production extension is not used), and the same zlib deflates the same
+bytes the same way.
 """
 
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import hashlib
 import math
 import re
 import struct
-import uuid
 import zipfile
 import zlib
 from collections.abc import Iterator
 from typing import IO, Any
 from xml.parsers import expat
+from xml.sax.saxutils import quoteattr
 
-import lib3mf
 import numpy as np
 
 from facelsys.base.atomic import atomic_write
@@ -50,118 +60,141 @@ from facelsys.io.triangles import weld
 
 # float32 carries 24 bits: 9 significant decimal digits always give the same float back.
 _FLOAT32_DIGITS = 9
-_MAX_DECIMALS = 16  # lib3mf's limit
+_MAX_DECIMALS = 16
 
+# The 3MF spec's unit names.
+UNITS = {"mm": "millimeter", "cm": "centimeter", "m": "meter", "in": "inch"}
 
-UNITS = {
-    "mm": lib3mf.ModelUnit.MilliMeter,
-    "cm": lib3mf.ModelUnit.CentiMeter,
-    "m": lib3mf.ModelUnit.Meter,
-    "in": lib3mf.ModelUnit.Inch,
-}
+# Labels painted for PrusaSlicer, one extruder each (see the module docstring).
+PAINTED_LABELS = 16
+# PrusaSlicer's default nozzle, one per extruder: the length is what sets the extruder count.
+_NOZZLE_MM = "0.4"
+_SLIC3RPE = "http://schemas.slic3r.org/3mf/2017/06"
+_ROWS = 1 << 18  # vertices or triangles formatted per `%` call
+_ZIP64_BYTES = 1 << 30  # a model part that may pass 2 GiB is written with ZIP64 sizes
+_ROW_BYTES = 120  # a generous bound on one formatted vertex or triangle row
 
 
 def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
-    """Write the triangulated `mesh` as a 3MF with a base material per label, one model unit
-    being `units` (mm, cm, m or in)."""
+    """Write the triangulated `mesh` as a 3MF with a base material and PrusaSlicer's painting
+    per label (see the module docstring), one model unit being `units` (mm, cm, m or in)."""
     tris, tri_face = triangulate(mesh)
     if len(tris) == 0:
         raise format_error(path, "a 3MF needs at least one triangle")
-    wrapper = lib3mf.get_wrapper()
-    model = wrapper.CreateModel()
-    model.SetUnit(UNITS[units])
-    materials = model.AddBaseMaterialGroup()
-    property_ids = np.array(
+    positions = np.asarray(mesh.vertices, dtype=np.float32)
+    tri_label = mesh.face_label[tri_face]
+    big = (len(positions) + len(tris)) * _ROW_BYTES > _ZIP64_BYTES
+    with atomic_write(path, "wb") as out, zipfile.ZipFile(out, "w") as package:
+        _add(package, "[Content_Types].xml", _CONTENT_TYPES)
+        _add(package, "_rels/.rels", _RELATIONSHIPS)
+        with package.open(_entry("3D/3dmodel.model"), "w", force_zip64=big) as model:
+            for text in _model_text(mesh.labels, positions, tris, tri_label, units):
+                model.write(text.encode())
+        _add(package, "Metadata/Slic3r_PE.config", _prusaslicer_config(mesh.labels))
+
+
+def _entry(name: str) -> zipfile.ZipInfo:
+    """A deflated zip entry whose header holds nothing that varies (time, system, mode)."""
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.create_system = 3  # Unix, whatever the system writing it
+    info.external_attr = 0o644 << 16  # rw-r--r--
+    return info
+
+
+def _add(package: zipfile.ZipFile, name: str, text: str) -> None:
+    package.writestr(_entry(name), text.encode())
+
+
+_CONTENT_TYPES = """<?xml version="1.0" encoding="utf-8"?>
+<Types xmlns="http://schemas.openxmlformats.org/package/2006/content-types">
+<Default Extension="rels" ContentType="application/vnd.openxmlformats-package.relationships+xml"/>
+<Default Extension="model" ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/>
+<Default Extension="config" ContentType="text/plain"/>
+</Types>
+"""
+
+_RELATIONSHIPS = """<?xml version="1.0" encoding="utf-8"?>
+<Relationships xmlns="http://schemas.openxmlformats.org/package/2006/relationships">
+<Relationship Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel" \
+Target="/3D/3dmodel.model" Id="rel0"/>
+</Relationships>
+"""
+
+
+def paint_code(extruder: int) -> str:
+    """PrusaSlicer's `mmu_segmentation` text of a whole triangle painted with `extruder`
+    (1-16): the bit stream of one unsplit leaf in hex, last nibble first; 2 bits of state
+    after 2 zero bits, state 3 meaning the state less 3 follows in 4 more bits."""
+    if not 1 <= extruder <= PAINTED_LABELS:
+        raise ValueError(f"extruder {extruder}: PrusaSlicer's painting here takes 1 to 16")
+    return f"{extruder << 2:X}" if extruder < 3 else f"{extruder - 3:X}C"
+
+
+def _model_text(
+    labels: LabelTable,
+    positions: np.ndarray,
+    tris: np.ndarray,
+    tri_label: np.ndarray,
+    units: str,
+) -> Iterator[str]:
+    """The model part, in pieces: header and materials, vertex rows, triangle rows."""
+    bases = "".join(
+        f'<base name={quoteattr(name)} displaycolor="#{r:02X}{g:02X}{b:02X}FF"/>\n'
+        for name, (r, g, b) in zip(labels.names, labels.colors, strict=True)
+    )
+    yield (
+        '<?xml version="1.0" encoding="utf-8"?>\n'
+        f'<model unit="{UNITS[units]}" xml:lang="en-US" '
+        f'xmlns="{_CORE}" xmlns:slic3rpe="{_SLIC3RPE}">\n'
+        '<metadata name="slic3rpe:MmPaintingVersion">1</metadata>\n'
+        f'<resources>\n<basematerials id="1">\n{bases}</basematerials>\n'
+        f'<object id="2" name="facelsys" type="model" pid="1" pindex="{int(tri_label[0])}">\n'
+        "<mesh>\n<vertices>\n"
+    )
+    decimals = _decimals(positions)
+    vertex = f'<vertex x="%.{decimals}f" y="%.{decimals}f" z="%.{decimals}f"/>\n'
+    for first in range(0, len(positions), _ROWS):
+        block = positions[first : first + _ROWS]
+        yield (vertex * len(block)) % tuple(block.ravel().tolist())
+    yield "</vertices>\n<triangles>\n"
+    templates = np.array(
         [
-            materials.AddMaterial(name, wrapper.RGBAToColor(r, g, b, 255))
-            for name, (r, g, b) in zip(mesh.labels.names, mesh.labels.colors, strict=True)
+            f'<triangle v1="%d" v2="%d" v3="%d" pid="1" p1="{k}"'
+            + (f' slic3rpe:mmu_segmentation="{paint_code(k + 1)}"' if k < PAINTED_LABELS else "")
+            + "/>\n"
+            for k in range(len(labels.names))
         ],
-        dtype=np.uint32,
+        dtype=object,
     )
-    group = materials.GetUniqueResourceID()
+    for first in range(0, len(tris), _ROWS):
+        rows = templates[tri_label[first : first + _ROWS]]
+        yield "".join(rows.tolist()) % tuple(tris[first : first + _ROWS].ravel().tolist())
+    yield '</triangles>\n</mesh>\n</object>\n</resources>\n<build>\n<item objectid="2"/>\n'
+    yield "</build>\n</model>\n"
 
-    part = model.AddMeshObject()
-    part.SetName("facelsys")
-    positions = np.ascontiguousarray(mesh.vertices, dtype=np.float32)
-    triangles = np.ascontiguousarray(tris, dtype=np.uint32)
-    properties = np.empty((len(tris), 4), dtype=np.uint32)
-    properties[:, 0] = group
-    properties[:, 1:] = property_ids[mesh.face_label[tri_face]][:, None]
-    lib = wrapper.lib
-    wrapper.checkError(
-        part,
-        lib.lib3mf_meshobject_setgeometry(
-            part._handle,
-            len(positions),
-            positions.ctypes.data_as(ctypes.POINTER(lib3mf.Position)),
-            len(triangles),
-            triangles.ctypes.data_as(ctypes.POINTER(lib3mf.Triangle)),
-        ),
+
+def _prusaslicer_config(labels: LabelTable) -> str:
+    """PrusaSlicer's project settings (its `; key = value` lines) for the painted labels:
+    as many extruders, coloured as the labels."""
+    painted = labels.colors[:PAINTED_LABELS]
+    colours = ";".join(f"#{r:02X}{g:02X}{b:02X}" for r, g, b in painted)
+    return (
+        "; generated by facelsys\n"
+        f"; extruder_colour = {colours}\n"
+        f"; filament_colour = {colours}\n"
+        f"; nozzle_diameter = {','.join([_NOZZLE_MM] * len(painted))}\n"
     )
-    wrapper.checkError(
-        part,
-        lib.lib3mf_meshobject_setalltriangleproperties(
-            part._handle,
-            len(properties),
-            properties.ctypes.data_as(ctypes.POINTER(lib3mf.TriangleProperties)),
-        ),
-    )
-    part.SetObjectLevelProperty(group, int(property_ids[mesh.face_label[tri_face[0]]]))
-    item = model.AddBuildItem(part, wrapper.GetIdentityTransform())
-    object_id, build_id, item_id = _content_uuids(mesh, units, positions, triangles, properties)
-    part.SetUUID(object_id)
-    model.SetBuildUUID(build_id)
-    item.SetUUID(item_id)
-
-    writer = model.QueryWriter("3mf")
-    writer.SetDecimalPrecision(_decimals(positions))
-    with atomic_write(path, "wb") as out:
-        _write_through_callbacks(writer, out)
-
-
-def _content_uuids(mesh: PolyMesh, units: str, *arrays: np.ndarray) -> list[str]:
-    """UUIDs for the object, the build and its item that depend only on the written content
-    (name-based UUIDs, RFC 4122 version 5, in a namespace hashed from it), so writing the
-    same mesh twice gives the same file."""
-    digest = hashlib.sha256(repr((units, mesh.labels.names, mesh.labels.colors)).encode())
-    for array in arrays:
-        digest.update(np.ascontiguousarray(array).data)
-    namespace = uuid.UUID(bytes=digest.digest()[:16])
-    return [str(uuid.uuid5(namespace, part)) for part in ("object", "build", "item")]
 
 
 def _decimals(positions: np.ndarray) -> int:
-    """Decimals (lib3mf prints fixed-point) keeping 9 significant digits of the largest
-    coordinate, hence of the extent."""
+    """Decimals (fixed-point) keeping 9 significant digits of the largest coordinate, hence
+    of the extent."""
     largest = float(np.abs(positions).max()) if len(positions) else 1.0
     if not math.isfinite(largest) or largest == 0.0:
         return _FLOAT32_DIGITS
     exponent = math.floor(math.log10(largest))
     return int(np.clip(_FLOAT32_DIGITS - 1 - exponent, 1, _MAX_DECIMALS))
-
-
-def _write_through_callbacks(writer: lib3mf.Writer, out: IO[bytes]) -> None:
-    """Stream the package into an open file. ctypes swallows exceptions raised inside a
-    callback, so they are kept and re-raised once lib3mf returns."""
-    failures: list[BaseException] = []
-
-    @lib3mf.WriteCallback
-    def write(data: int, size: int, _user: int) -> None:
-        try:
-            out.write(ctypes.string_at(data, size))
-        except BaseException as error:
-            failures.append(error)
-
-    @lib3mf.SeekCallback
-    def seek(position: int, _user: int) -> None:
-        try:
-            out.seek(position)
-        except BaseException as error:
-            failures.append(error)
-
-    writer.WriteToCallback(write, seek, None)
-    if failures:
-        raise failures[0]
 
 
 # -- reading --------------------------------------------------------------------------------
@@ -210,7 +243,7 @@ def load_3mf(path: PathLike, validate: bool = True) -> PolyMesh:
 
 
 # The 3MF spec's unit names, for the ones facelsys measures in.
-_UNIT_NAMES = {"millimeter": "mm", "centimeter": "cm", "meter": "m", "inch": "in"}
+_UNIT_NAMES = {name: unit for unit, name in UNITS.items()}
 
 
 class _Found(Exception):
