@@ -473,6 +473,7 @@
 
   // ---- drawing ---------------------------------------------------------------------------
   let drawQueued = false;
+  viewer.pendingDraw = () => drawQueued; // a frame asked for and not yet drawn
   function requestDraw() {
     if (drawQueued) return;
     drawQueued = true;
@@ -564,6 +565,9 @@
     const id = (pixel[0] | (pixel[1] << 8) | (pixel[2] << 16) | (pixel[3] << 24)) >>> 0;
     return id - 1;
   }
+
+  /** The shown mesh's payload header (faces, vertices, labels, version, generation). */
+  viewer.meta = () => mesh && mesh.meta;
 
   /** The label name a face of the shown mesh has. */
   viewer.labelOf = (face) => mesh.meta.labels[mesh.arrays.face_label[face]].name;
