@@ -351,6 +351,20 @@ def test_warnings_and_the_report_reach_the_page_after_the_mesh(tmp_path: Path) -
         )
 
 
+def test_the_report_checks_thin_walls_with_a_min_feature(tmp_path: Path) -> None:
+    """`watch --min-feature X`: walls thinner than X are findings too (a floor 0.1 thick)."""
+    program = tmp_path / "thin.flsys"
+    save(program, DENT.replace("param d = 1.2", "param d = 0.9"))
+    with serving(Session(program, min_feature=0.2), 0, TEST_LIMITS) as server:
+        client = Client(server.url)
+        state = wait(
+            lambda: (s := client.state())["report"] and s["report"]["status"] == "done" and s,
+            "the report",
+        )
+    (finding,) = state["report"]["findings"]
+    assert finding["check"] == "thin_wall" and "thinner than 0.2 mm" in finding["message"]
+
+
 def test_a_report_a_newer_run_overtakes_is_dropped(tmp_path: Path, monkeypatch) -> None:
     """The report of run 1 is slow; run 2 starts meanwhile: run 1's report is never shown,
     run 2's is."""

@@ -979,6 +979,9 @@ def serving(
 
 def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
     """`facelsys watch` (its parsed flags and -D defines): serve until Ctrl-C, then exit 0."""
+    min_feature = getattr(args, "min_feature", None)
+    if min_feature is not None and not min_feature > 0:
+        raise ValueError(f"--min-feature must be positive, got {min_feature:g}")
     session = Session(
         args.file,
         defines,
@@ -987,7 +990,7 @@ def serve(args: argparse.Namespace, defines: dict[str, float]) -> int:
         args.max_faces,
         args.png,
         None if args.quiet else sys.stderr,
-        getattr(args, "min_feature", None),
+        min_feature,
         getattr(args, "units", None) or "mm",
     )
     server = _bind(session, args.port)
