@@ -275,6 +275,7 @@ def _watch(p: argparse.ArgumentParser) -> None:
     )
     _program_options(p, budget=PAGE_MAX_FACES)
     _generations(p)
+    _printability_options(p, strict=False)  # the page's printability report: thin walls too
     p.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (0: any free)")
     p.add_argument("--png", type=Path, help="also rewrite this PNG after every good run")
     _quiet(p, "no line per run")
