@@ -14,8 +14,11 @@ import pytest
 from browser import canvas_pixels, chromium, colour_share
 from test_watch_live import DENT, SCRUB, _cold_faces
 from watching import (
+    COLOURS,
     PROGRAM,
+    TEST_LIMITS,
     Client,
+    EventStream,
     faces_on_screen,
     nothing_left,
     save,
@@ -27,6 +30,8 @@ from watching import (
 )
 
 from facelsys.viewer.paint_lines import painted_paths
+from facelsys.watch.server import Limits
+from facelsys.watch.session import Session, serving
 
 VIEWPORT = {"width": 1100, "height": 760}
 
@@ -78,6 +83,50 @@ def test_saves_are_pushed_to_the_page_without_polling(
     assert not [route for route in routes if route.startswith("state")]  # pushed, not polled
     assert sum(route == "events" for route in routes) == 1 and not errors
     page.close()
+
+
+def test_without_a_stream_the_page_polls_and_takes_the_stream_when_it_can(
+    browser: Any, tmp_path: Path
+) -> None:
+    """Every stream place taken (the page's EventSource is answered 503): the page polls
+    /state, still shows each save, and listens again once a place is free."""
+    program = tmp_path / "cube.flsys"
+    save(tmp_path / "colours.flsys", COLOURS)
+    save(program, PROGRAM)
+    with watching(program, Limits(idle_seconds=2, request_seconds=4, streams=1)) as (_, client):
+        with EventStream(client) as taken:
+            taken.next_state()
+            page, routes, errors = _open(browser, client)
+            assert page.evaluate("window.facelsysViewer.transport") == "polling"
+            save(program, PROGRAM.replace("generations 1", "generations 2"))
+            wait_for_page(page, "v.meta().faces === 54")
+            assert any(route.startswith("state") for route in routes)
+        wait_for_page(page, "v.transport === 'events'", timeout=30)
+        polled = len([route for route in routes if route.startswith("state")])
+        save(program, PROGRAM)
+        wait_for_page(page, "v.meta().faces === 30")
+        assert len([route for route in routes if route.startswith("state")]) == polled
+        assert not errors
+        page.close()
+
+
+def test_a_generation_the_budget_dropped_is_said_in_the_page(browser: Any, tmp_path: Path) -> None:
+    program = tmp_path / "scrub.flsys"
+    save(program, SCRUB)
+    session = Session(program)
+    session.kept.budget = 1  # only generation 3 and the final mesh stay
+    with serving(session, 0, TEST_LIMITS) as server:
+        client = Client(server.url)
+        client.settled()
+        page, _, errors = _open(browser, client)
+        assert "(generations 3)" in page.inner_text("#kept")
+        set_generation(page, 1)
+        wait(lambda: "was not kept" in page.inner_text("#generation-note"), "the note")
+        assert page.evaluate("window.facelsysViewer.meta().generation") == "final"  # still shown
+        set_generation(page, 3)
+        wait_for_page(page, "v.meta().generation === 3")
+        assert page.inner_text("#generation-note") == "" and not errors
+        page.close()
 
 
 def test_the_generation_slider_shows_each_generation_as_a_cold_run(
