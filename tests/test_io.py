@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import struct
 import xml.etree.ElementTree as ET
 import zipfile
@@ -17,6 +18,7 @@ import pytest
 import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from painting import CORE_3MF, SLIC3RPE, paint_label
 
 import facelsys.io.obj
 import facelsys.io.ply
@@ -28,14 +30,13 @@ from facelsys.core.labels import LabelTable
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import STRAIGHT_TURN, _fan_safe, _triangulate_projected, triangulate
 from facelsys.core.validate import MeshValidityError
-from facelsys.io import FORMATS, atomic_write, load_mesh, save_mesh
+from facelsys.io import FORMATS, atomic_write, load_mesh, parse_size, save_mesh, scaled_to
 from facelsys.io.threemf import PAINTED_LABELS, paint_code
+from facelsys.launch import run_command
 from facelsys.testing import closed_meshes
 
 POLYGON_FORMATS = ("obj", "ply", "off")
 TRIANGLE_FORMATS = ("stl", "glb", "3mf")
-_CORE_3MF = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
-SLIC3RPE = "http://schemas.slic3r.org/3mf/2017/06"
 
 
 # -- test meshes --------------------------------------------------------------------------
@@ -334,23 +335,6 @@ def test_3mf_reads_in_lib3mf_strictly_with_its_materials(tmp_path: Path) -> None
     assert [ids.index(p.PropertyIDs[0]) for p in properties] == mesh.face_label[tri_face].tolist()
 
 
-def paint_label(code: str | None) -> int | None:
-    """The label (extruder - 1) of a whole triangle's PrusaSlicer painting, decoded as its
-    TriangleSelector reads it: nibbles from the last; a leaf is 2 zero bits then 2 bits of
-    state, state 3 meaning the state less 3 is in the next nibble."""
-    if code is None:
-        return None
-    nibbles = [int(c, 16) for c in reversed(code)]
-    assert nibbles[0] & 0b11 == 0, "a split triangle"
-    state = nibbles[0] >> 2
-    if state == 3:
-        assert len(nibbles) == 2
-        state = 3 + nibbles[1]
-    else:
-        assert len(nibbles) == 1
-    return state - 1
-
-
 def test_3mf_paints_each_label_for_prusaslicer_with_its_colour(tmp_path: Path) -> None:
     """Per triangle, PrusaSlicer's painting names the label's extruder (the first 16
     labels; later ones unpainted), and its config gives one extruder per painted label in the
@@ -364,7 +348,7 @@ def test_3mf_paints_each_label_for_prusaslicer_with_its_colour(tmp_path: Path) -
     with zipfile.ZipFile(tmp_path / "m.3mf") as package:
         root = ET.fromstring(package.read("3D/3dmodel.model"))
         config = package.read("Metadata/Slic3r_PE.config").decode()
-    triangles = root.findall(f".//{{{_CORE_3MF}}}triangle")
+    triangles = root.findall(f".//{{{CORE_3MF}}}triangle")
     painted = [paint_label(t.get(f"{{{SLIC3RPE}}}mmu_segmentation")) for t in triangles]
     _, tri_face = triangulate(mesh)
     want = [k if k < PAINTED_LABELS else None for k in mesh.face_label[tri_face].tolist()]
@@ -927,7 +911,7 @@ def test_3mf_components_transforms_and_colour_groups(tmp_path: Path) -> None:
         for k, (a, b, c) in enumerate(triangles)
     )
     model = f"""<?xml version="1.0" encoding="UTF-8"?>
-<model unit="millimeter" xmlns="{_CORE_3MF}"
+<model unit="millimeter" xmlns="{CORE_3MF}"
        xmlns:m="http://schemas.microsoft.com/3dmanufacturing/material/2015/02">
  <resources>
   <basematerials id="4"><base name="Stone" displaycolor="#808080FF"/></basematerials>
@@ -1110,3 +1094,90 @@ def test_glb_buffer_equals_the_plain_reference(tmp_path_factory, mesh: PolyMesh)
     ]
     assert document["accessors"][0]["min"] == positions.min(axis=0).tolist()
     assert document["accessors"][0]["max"] == positions.max(axis=0).tolist()
+
+
+# -- physical size ----------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("text", "millimetres"),
+    [("80mm", 80.0), ("8 cm", 80.0), (" 3.5in ", 88.9), ("0.2m", 200.0), (".5CM", 5.0)],
+)
+def test_sizes_read_in_millimetres(text: str, millimetres: float) -> None:
+    assert parse_size(text) == pytest.approx(millimetres)
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("80", "which unit? e.g. 80mm"),
+        ("80 furlongs", "unknown unit 'furlongs'"),
+        ("-3mm", "write a length and its unit"),
+        ("1e3mm", "write a length and its unit"),
+        ("nanmm", "write a length and its unit"),
+        ("", "write a length and its unit"),
+        ("0mm", "is 0 mm; a longest side from 0.1 mm to 10 m"),
+        ("0.05mm", "is 0.05 mm"),
+        ("20m", "is 20000 mm"),
+        ("9" * 400 + "mm", "is inf mm"),
+    ],
+)
+def test_malformed_or_absurd_sizes_are_refused(text: str, words: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(words)):
+        parse_size(text)
+
+
+def test_save_mesh_scales_to_a_size_in_the_unit_it_records(tmp_path: Path) -> None:
+    mesh = l_prism()  # not a cube: the longest side decides
+    extent = mesh.bounds[1] - mesh.bounds[0]
+    save_mesh(mesh, tmp_path / "mm.3mf", size="80mm")
+    save_mesh(mesh, tmp_path / "in.3mf", units="in", size="80mm")
+    save_mesh(mesh, tmp_path / "f.ply", size=25.4)  # a number is millimetres
+    for name, longest in (("mm.3mf", 80.0), ("in.3mf", 80 / 25.4), ("f.ply", 25.4)):
+        back = load_mesh(tmp_path / name)
+        back_extent = back.bounds[1] - back.bounds[0]
+        assert back_extent.max() == pytest.approx(longest, rel=1e-6)
+        np.testing.assert_allclose(back_extent / back_extent.max(), extent / extent.max(), 1e-6)
+    with zipfile.ZipFile(tmp_path / "in.3mf") as package:
+        assert b'unit="inch"' in package.read("3D/3dmodel.model")[:300]
+    assert np.array_equal(scaled_to(mesh, "2cm").face_label, mesh.face_label)
+    with pytest.raises(ValueError, match="a longest side from"):
+        save_mesh(mesh, tmp_path / "x.ply", size=1e9)
+
+
+def test_every_command_that_writes_meshes_takes_a_size(tmp_path: Path, capsys) -> None:
+    spiky = Path(__file__).resolve().parent.parent / "examples" / "spiky-cube.flsys"
+    out = tmp_path / "out"
+    out.mkdir()
+    runs = {
+        "seed.ply": ["seed", "cube", "-o", str(out / "seed.ply"), "--size", "3in", "-q"],
+        "apply.obj": [
+            "apply", "extrude", str(out / "seed.ply"), "-o", str(out / "apply.obj"),
+            "--size", "5cm", "-q",
+        ],
+        "run.3mf": ["run", str(spiky), "-o", str(out / "run.3mf"), "--size", "80mm", "-q"],
+    }  # fmt: skip
+    for name, argv in runs.items():
+        assert run_command(argv) == 0, name
+    longest = {"seed.ply": 76.2, "apply.obj": 50.0, "run.3mf": 80.0}
+    for name, size in longest.items():
+        mesh = load_mesh(out / name)
+        assert np.max(mesh.bounds[1] - mesh.bounds[0]) == pytest.approx(size, rel=1e-6), name
+    family = ["family", str(spiky), "--gens", "0..2", "--format", "stl", "-q"]
+    assert run_command([*family, "-o", str(tmp_path / "unit")]) == 0
+    assert run_command([*family, "-o", str(tmp_path / "sized"), "--size", "5cm"]) == 0
+    unit = json.loads((tmp_path / "unit" / "family.json").read_text())["generations"]
+    sized = json.loads((tmp_path / "sized" / "family.json").read_text())["generations"]
+    for plain, scaled in zip(unit, sized, strict=True):
+        lo, hi = (np.array(scaled["bounding_box"][k]) for k in ("min", "max"))
+        assert np.max(hi - lo) == pytest.approx(50.0)
+        mesh = load_mesh(tmp_path / "sized" / scaled["file"], validate=False)
+        np.testing.assert_allclose(mesh.bounds, [lo, hi], rtol=1e-6)  # float32 STL
+        box = plain["bounding_box"]
+        factor = 50.0 / np.max(np.subtract(box["max"], box["min"]))
+        assert scaled["volume"] == pytest.approx(plain["volume"] * factor**3)
+    capsys.readouterr()
+    for bad, words in (("80", "which unit?"), ("0mm", "a longest side from 0.1 mm")):
+        argv = ["run", str(spiky), "-o", str(out / "x.3mf"), "--size", bad]
+        assert run_command(argv) == 2
+        err = capsys.readouterr().err
+        assert f"argument --size: size '{bad}'" in err and words in err
+    assert not (out / "x.3mf").exists()

@@ -21,6 +21,7 @@ from facelsys.core.seeds import SEEDS, make_seed
 from facelsys.core.validate import validate
 from facelsys.driver import InvalidResult, validated
 from facelsys.io import load_mesh, save_mesh
+from facelsys.io.size import scaled_to
 from facelsys.io.threemf import model_units
 from facelsys.ops import apply_operator, get_operator
 from facelsys.ops.recipe import lineage_of
@@ -50,6 +51,8 @@ def _seed_call(name: str, params: list[str]) -> tuple[str, list[float]]:
 def seed(args: argparse.Namespace) -> int:
     name, params = _seed_call(args.name, args.params)
     mesh = make_seed(name, *params)
+    if args.size is not None:
+        mesh = scaled_to(mesh, args.size)
     save_mesh(mesh, args.output)
     if not args.quiet:
         print(f"wrote {args.output}: {mesh.n_vertices} vertices, {mesh.n_faces} faces")
@@ -180,6 +183,8 @@ def apply(args: argparse.Namespace) -> int:
         if error.diagnosis.cause == "crossing" and clampable and not params.get("clamp"):
             error.hint = "; -p clamp=true limits each extrusion to the room it has"
         raise
+    if args.size is not None:
+        out = scaled_to(out, args.size)
     save_mesh(out, args.output)
     if not args.quiet:
         per_label = ", ".join(f"{name} {count:,}" for name, count in out.label_counts().items())

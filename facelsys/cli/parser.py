@@ -101,6 +101,25 @@ def generations_flag(text: str) -> int:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
+def size_flag(text: str) -> float:
+    """argparse type of --size: a length with its unit, in millimetres."""
+    from facelsys.io.size import parse_size  # lazy: start-up (numpy)
+
+    try:
+        return parse_size(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _size(p: argparse.ArgumentParser, each: str = "") -> None:
+    p.add_argument(
+        "--size",
+        type=size_flag,
+        metavar="LENGTH",
+        help=f"scale {each}so its longest side measures LENGTH (80mm, 8cm, 3in, 0.2m)",
+    )
+
+
 def _generations(p: argparse.ArgumentParser, text: str = "override the file's generations") -> None:
     p.add_argument("-n", "--generations", type=generations_flag, help=text)
 
@@ -145,6 +164,7 @@ def _seed(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", metavar="NAME", help="seed name (see `seeds`), or NAME(ARGS)")
     p.add_argument("params", nargs="*", metavar="PARAM", help="e.g. 5 for prism 5")
     p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
+    _size(p)
     _quiet(p)
     p.set_defaults(run=lambda args: _meshes().seed(args))
 
@@ -177,6 +197,7 @@ def _apply(p: argparse.ArgumentParser) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE")
     p.add_argument("-r", "--role", action="append", default=[], metavar="ROLE=LABELS[@START]")
     p.add_argument("--seed", type=int, default=0, help="seed for @random starts")
+    _size(p)
     _quiet(p)
     p.set_defaults(run=lambda args: _meshes().apply(args))
 
@@ -199,6 +220,7 @@ def _run(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, type=Path, help="output mesh file")
     _generations(p)
     p.add_argument("--debug", action="store_true", help="validate every generation")
+    _size(p)
     _quiet(p, "no progress, no summary")
     _printability_options(p)
     p.set_defaults(run=lambda args: _running().run(args))
@@ -217,6 +239,7 @@ def _family(p: argparse.ArgumentParser) -> None:
         "--format", default="ply", choices=sorted(_format_names()), help="mesh format (default ply)"
     )
     p.add_argument("--sheet", type=Path, help="also a PNG contact sheet, a panel per generation")
+    _size(p, "each generation ")
     _quiet(p, "no progress, no summary")
     p.set_defaults(run=lambda args: _running().family(args))
 

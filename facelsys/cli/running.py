@@ -18,6 +18,7 @@ from facelsys.compiler.diagnostics import render_all
 from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.driver import InvalidResult, validated
 from facelsys.io import check_writable, load_mesh, save_mesh
+from facelsys.io.size import size_factor
 from facelsys.printable import report_printability
 from facelsys.progress import ProgressLine
 from facelsys.runtime.interpreter import explain as explained
@@ -31,12 +32,15 @@ def run(args: argparse.Namespace) -> int:
         plan = prepared(args)
         mesh = plan.built(progress, every_generation=args.debug)
         report = validated(mesh, plan.program, plan.generations, phase=progress.phase)
+        units = args.units or "mm"
+        if args.size is not None:  # before the printability report: it measures what prints
+            mesh = mesh.replace(vertices=mesh.vertices * size_factor(mesh, args.size, units))
         sources = [r.source for r in plan.program.rules]
         printable, refused = report_printability(mesh, args, sources, progress.phase)
         if refused:
             raise NotPrintable("not printable (--strict)")
         progress.phase(f"writing {args.output}")
-        save_mesh(mesh, args.output, units=args.units or "mm")
+        save_mesh(mesh, args.output, units=units)
     warned = plan.warnings()  # paint lines whose paths named faces the run did not make
     if warned and not args.json and not args.quiet:
         print(render_all(warned, plan.compiled.sources), file=sys.stderr)
@@ -83,6 +87,9 @@ def family(args: argparse.Namespace) -> int:
         try:
             for generation, member, report in plan.members(first, progress):
                 target = args.output / f"gen-{generation:02d}.{args.format}"
+                factor = 1.0 if args.size is None else size_factor(member, args.size)
+                if args.size is not None:
+                    member = member.replace(vertices=member.vertices * factor)
                 save_mesh(member, target)
                 lo, hi = member.bounds
                 rows.append(
@@ -94,7 +101,7 @@ def family(args: argparse.Namespace) -> int:
                         "faces": report.n_faces,
                         "faces_per_label": member.label_counts(),
                         "bounding_box": {"min": lo.tolist(), "max": hi.tolist()},
-                        "volume": report.volume,
+                        "volume": None if report.volume is None else report.volume * factor**3,
                         "seconds": round(time.perf_counter() - started, 4),
                     }
                 )

@@ -2,11 +2,12 @@
 
 `save_mesh` and `load_mesh` pick the format from the file extension (or `format=`). Polygon
 formats (OBJ, PLY, OFF) keep n-gons and read back exactly; STL, GLB and 3MF are triangulated
-on export. Every writer replaces its file atomically (`facelsys.base.atomic`); every reader
-opens regular files only, within a size limit, and reads in bounded steps
-(`facelsys.base.files`); malformed files raise `MeshFormatError` with the file and, where there
-is one, the line or byte; every reader validates by default, so a mesh that is open or
-non-manifold is reported, never silently repaired.
+on export; `size=` scales a mesh to a physical size first (`facelsys.io.size`). Every writer
+replaces its file atomically (`facelsys.base.atomic`); every reader opens regular files only,
+within a size limit, and reads in bounded steps (`facelsys.base.files`); malformed files raise
+`MeshFormatError` with the file and, where there is one, the line or byte; every reader
+validates by default, so a mesh that is open or non-manifold is reported, never silently
+repaired.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from facelsys.io.glb import save_glb
 from facelsys.io.obj import check_mtl_target, load_obj, save_obj
 from facelsys.io.off import load_off, save_off
 from facelsys.io.ply import load_ply, save_ply
+from facelsys.io.size import parse_size, scaled_to
 from facelsys.io.stl import save_stl
 from facelsys.io.threemf import load_3mf, save_3mf
 from facelsys.io.triangles import load_glb, load_stl
@@ -108,11 +110,20 @@ def check_writable(path: PathLike, format: str | None = None) -> None:
         check_target(mesh_format.companion(path))
 
 
-def save_mesh(mesh: PolyMesh, path: PathLike, format: str | None = None, units: str = "mm") -> None:
+def save_mesh(
+    mesh: PolyMesh,
+    path: PathLike,
+    format: str | None = None,
+    units: str = "mm",
+    size: str | float | None = None,
+) -> None:
     """Write `mesh` to `path` in `format` (default: from the extension). `units` is what one
-    model unit is; of the formats only 3MF records it."""
+    model unit is; of the formats only 3MF records it. `size` ('80mm', '3in', or millimetres)
+    scales the mesh so its longest side measures that, in `units` (`scaled_to`)."""
     path = Path(path)
     mesh_format = _format_of(path, format, "write")
+    if size is not None:
+        mesh = scaled_to(mesh, size, units)
     if mesh_format.records_units:
         mesh_format.save(mesh, path, units)
     else:
@@ -134,6 +145,8 @@ __all__ = [
     "atomic_write",
     "check_writable",
     "load_mesh",
+    "parse_size",
     "save_mesh",
+    "scaled_to",
     "triangulate",
 ]
