@@ -365,6 +365,26 @@ def test_the_report_checks_thin_walls_with_a_min_feature(tmp_path: Path) -> None
     assert finding["check"] == "thin_wall" and "thinner than 0.2 mm" in finding["message"]
 
 
+def test_a_large_result_is_checked_when_the_page_asks(tmp_path: Path, monkeypatch) -> None:
+    from facelsys.watch import session as live
+
+    monkeypatch.setattr(live, "LIVE_TRIANGLES", 10)  # the dent's 28 triangles are "large"
+    program = tmp_path / "dent.flsys"
+    save(program, DENT)
+    with watching(program) as (_, client):
+        report = wait(lambda: client.state()["report"], "the report")
+        assert report["status"] == "skipped" and report["can_check"]
+        assert "not checked yet: 28 triangles" in report["note"]
+        for body, code in (({"version": 7}, 409), ({}, 400), ({"version": "1"}, 400)):
+            assert client.post("check", body)[0] == code
+        assert client.post("check", {"version": 1}) == (200, {"ok": True})
+        report = wait(
+            lambda: (r := client.state()["report"]) and r["status"] == "done" and r, "the check"
+        )
+        assert report["findings"][0]["check"] == "self_intersection"
+        assert client.post("check", {"version": 1})[0] == 400  # done: nothing to ask
+
+
 def test_a_report_a_newer_run_overtakes_is_dropped(tmp_path: Path, monkeypatch) -> None:
     """The report of run 1 is slow; run 2 starts meanwhile: run 1's report is never shown,
     run 2's is."""

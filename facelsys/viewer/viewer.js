@@ -959,6 +959,14 @@
             : "no findings: printable as far as these checks go"
           : summary.note || summary.status;
     panel.append(heading, status);
+    if (summary.can_check) {
+      const check = button("check", "make the report now", async () => {
+        const answer = await post("/check", { version: summary.version });
+        if (!answer.ok) hint(`not checked: ${answer.error}`);
+      });
+      check.id = "report-check";
+      panel.append(check);
+    }
     for (const [index, f] of findings.entries()) {
       const item = document.createElement("div");
       item.className = `finding ${f.kind}`;
@@ -991,9 +999,15 @@
   /** Stripe the report's defects on the result (the mesh they are of). */
   function flagFindings(extra) {
     if (!mesh) return;
-    clearFlag(2);
+    if (mesh.striped) clearFlag(2);
+    mesh.striped = false;
     if (!report.full || viewer.shown.version !== report.full.version || scrub.position !== "end") return;
-    for (const f of report.full.findings) if (f.kind === "defect" || f === extra) flagFaces(f.faces, 2, true);
+    for (const f of report.full.findings) {
+      if (f.kind === "defect" || f === extra) {
+        flagFaces(f.faces, 2, true);
+        mesh.striped = true;
+      }
+    }
   }
 
   function lookAtFinding(index, face) {

@@ -20,6 +20,8 @@ pool, capped event streams) that serves the viewer page and answers it:
     GET  /mesh/provenance?g=K   per face of that mesh: int32 rule that made it (-1: the
                        seed), then int32 generation it was made in (for selecting by rule)
     GET  /report       the printability report of the shown result, faces and all
+    POST /check        {"version": V}: make the report of a result too large to check
+                       unasked (over LIVE_TRIANGLES triangles)
     POST /params       {"name": value, ...}: param overrides (like -D), re-run at once
     POST /reset        {"params": [name, ...]} (empty: all): the file's values again
     POST /paint        {"label": "Roof" or null, "faces": [face, ...], "generation": K,
@@ -99,6 +101,7 @@ STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
 PAYLOAD_CACHE_BYTES = 512 << 20  # payloads of scrubbed generations kept for the page
 LISTED_FACES = 50  # faces of a finding listed in the state (the page's clickable list)
 REPORT_FACES = 100_000  # faces of a finding /report sends for highlighting
+LIVE_TRIANGLES = 400_000  # a larger result is checked only when the page asks (POST /check)
 FINAL = ir.FINAL  # the generation slider's last stop: after the `finally` steps
 
 
@@ -205,6 +208,7 @@ class Session:
         self._wake = threading.Event()
         self._check = threading.Event()  # a printability report is wanted
         self._started_runs = 0  # runs begun; a report overtaken by one is dropped
+        self._asked_reports: set[int] = set()  # versions the page asked to check, however large
         self._stopping = False
         self._worker = threading.Thread(target=self._work, name="facelsys-run", daemon=True)
         self._poller = threading.Thread(target=self._poll, name="facelsys-poll", daemon=True)
@@ -482,7 +486,7 @@ class Session:
             version, mesh, runs, rules = p.version, p.final, self._started_runs, list(p.rules)
             p.report = {"version": version, "status": "checking"}
         self.announce()
-        report = self._printability(mesh, rules)
+        report = self._printability(mesh, rules, version in self._asked_reports)
         with self.lock:
             p = self.published
             if p.version != version:
@@ -493,13 +497,23 @@ class Session:
             p.report = {"version": version, **report}
         self.announce()
 
-    def _printability(self, mesh: PolyMesh, rules: list[str]) -> dict[str, Any]:
+    def _printability(self, mesh: PolyMesh, rules: list[str], asked: bool) -> dict[str, Any]:
+        """The report as the page shows it; above LIVE_TRIANGLES only when the page `asked`
+        (it would compete with the next run for the cores), above AUTO_TRIANGLES never."""
         triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
         if triangles > AUTO_TRIANGLES:
             return {
                 "status": "skipped",
                 "note": f"printability not checked: {triangles:,} triangles, over "
-                f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more)",
+                f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more; "
+                "facelsys run --printability checks)",
+            }
+        if triangles > LIVE_TRIANGLES and not asked:
+            return {
+                "status": "skipped",
+                "can_check": True,
+                "note": f"printability not checked yet: {triangles:,} triangles (about "
+                f"{3e-6 * triangles:.0f} s or more)",
             }
         available = available_bytes()
         if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
@@ -523,6 +537,18 @@ class Session:
             for f in report.findings
         ]
         return {"status": "done", "findings": findings}
+
+    def check(self, version: Any) -> None:
+        """Make the report of run `version` (the shown one) however large its result."""
+        with self.lock:
+            p = self.published
+            if version != p.version:
+                raise LookupError(f"run {version} is not the one shown (run {p.version})")
+            if p.report is None or not p.report.get("can_check"):
+                raise ValueError(f"run {version} needs no check asked for")
+            self._asked_reports = {version}
+            p.report = None
+        self._check.set()
 
     def report(self) -> dict[str, Any]:
         """The printability report of the shown result, with its faces (up to REPORT_FACES
@@ -908,6 +934,15 @@ def make_server(session: Session, port: int = 0, limits: Limits | None = None) -
         label, faces, generation, version = _paint_request(body)
         return _file_change(lambda: session.paint(label, faces, generation, version))
 
+    def _check(body: Any) -> None:
+        if (
+            not isinstance(body, dict)
+            or set(body) != {"version"}
+            or type(body["version"]) is not int
+        ):
+            raise RequestError(HTTPStatus.BAD_REQUEST, 'send {"version": V}: the run to check')
+        _file_change(lambda: session.check(body["version"]))
+
     def _undo(body: Any) -> None:
         _empty_request(body)
         _file_change(session.undo)
@@ -938,6 +973,7 @@ def make_server(session: Session, port: int = 0, limits: Limits | None = None) -
             "/params": _params,
             "/reset": _reset,
             "/paint": _paint,
+            "/check": _check,
             "/undo": _undo,
             "/redo": _redo,
         },
