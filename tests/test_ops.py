@@ -302,6 +302,7 @@ CATALOGUE = {
     "dodecahedral": (lambda n: 3 * n, lambda n: 2 * n + 1),
     "icosahedral": (lambda n: 3 * n, lambda n: 6 * n + 1),
     "cuboctahedral": (lambda n: 2 * n, lambda n: 3 * n + 1),
+    "rhombicuboctahedral": (lambda n: 5 * n, lambda n: 6 * n + 1),
     "dome": (lambda n: 5 * n + 1, lambda n: 6 * n),
     "keep": (lambda n: 0, lambda n: 1),
     "relabel": (lambda n: 0, lambda n: 1),

@@ -3,7 +3,16 @@
 Cubical extrusion (TopMod `extrudeFace`, the paper's Figure 2): over each parent corner p_i a
 new vertex t_i; side quads (p_i, p_{i+1}, t_{i+1}, t_i) on the parent edges and a cap n-gon
 t_0..t_{n-1} whose corner 0 sits over the parent's corner 0. With `segments` k the sides are
-k stacked rings of quads; the cap is where one segment would put it.
+k stacked rings of quads; the cap is where one segment would put it. With `repeat` k (TopMod's
+Segments, see repeat.py) the whole extrusion is applied again to its own cap, k times.
+
+The Doo-Sabin extrusion (TopMod `extrudeFaceDS`): cap point i is the Doo-Sabin mask applied to
+the points slid `tau` along each edge, (1 - tau) p_i + tau p_{i+1}, lifted `height` along the
+normal and scaled `scale` about the cap's centroid; `repeat` applies it again to its cap. The
+dome (TopMod `extrudeFaceDome`, five Doo-Sabin steps and a small stellation) puts its five
+smoothed rings on a spherical profile; `scale` sizes every ring and `twist` slides each ring's
+points `twist / 5` of an edge before smoothing it, as TopMod's dome hands each of its Doo-Sabin
+steps `rot / 5` as its slide.
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from facelsys.ops.registry import (
     SafeRange,
     register_operator,
 )
+from facelsys.ops.repeat import REPEAT, place_repeated, repeated
 from facelsys.ops.selection import Selection
 
 TOP = RoleSpec("top", "the cap n-gon, a copy of the parent moved along its normal")
@@ -84,7 +94,11 @@ def _no_apex(sel: Selection) -> np.ndarray:
 
 def _place_extrude(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     segments = int(p["segments"][0]) if len(p["segments"]) else 1
-    return _cap_rings(sel, p, segments), _no_apex(sel)
+
+    def step(at: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        return _cap_rings(at, p, segments), _no_apex(at)
+
+    return place_repeated(sel, p, step, segments)
 
 
 SCALE = ParamSpec(
@@ -125,9 +139,10 @@ extrude = register_operator(
                 per_face=False,
                 safe=SafeRange(1.0, 3.0),
             ),
+            REPEAT,
         ),
         roles=(TOP, SIDES),
-        recipe=lambda c: stacked_recipe("extrude", int(c["segments"])),
+        recipe=lambda c: repeated(stacked_recipe("extrude", int(c["segments"])), int(c["repeat"])),
         place=_place_extrude,
     )
 )
@@ -165,12 +180,21 @@ inset = register_operator(
 )
 
 
-def _place_doo_sabin(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def _doo_sabin_step(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     tau = sel.per_corner(p["tau"])[:, None]
     along = (1.0 - tau) * sel.points + tau * sel.points[sel.shifted(1)]
     cap = per_degree_mix(sel, along, doo_sabin_weights)
     cap += sel.per_corner(sel.normal) * sel.per_corner(p["height"])[:, None]
+    scale = p["scale"]
+    if np.any(scale != 1.0):
+        centre = sel.per_corner(np.add.reduceat(cap, sel.corner_start) / sel.degree[:, None])
+        factor = sel.per_corner(scale)[:, None]
+        cap = np.where(factor == 1.0, cap, centre + factor * (cap - centre))
     return cap[None], _no_apex(sel)
+
+
+def _place_doo_sabin(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    return place_repeated(sel, p, _doo_sabin_step, 1)
 
 
 doo_sabin = register_operator(
@@ -194,9 +218,19 @@ doo_sabin = register_operator(
                 1.0,
                 safe=SafeRange(0.0, 0.9),
             ),
+            ParamSpec(
+                "scale",
+                "cap size about its centroid, after the smoothing (TopMod's scale)",
+                1.0,
+                "1",
+                0.0,
+                low_open=True,
+                safe=SafeRange(0.5, 1.5),
+            ),
+            REPEAT,
         ),
         roles=(TOP, SIDES),
-        recipe=lambda c: stacked_recipe("doo_sabin", 1),
+        recipe=lambda c: repeated(stacked_recipe("doo_sabin", 1), int(c["repeat"])),
         place=_place_doo_sabin,
     )
 )
@@ -216,12 +250,17 @@ def _place_dome(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray
     radius = sel.radius
     rings = []
     shape = radial
+    slide = sel.per_corner(p["twist"] / DOME_RINGS)[:, None]
     for j in range(1, DOME_RINGS + 1):
-        # Each ring is a Doo-Sabin smoothing of the one below, sized to a spherical cap.
+        # Each ring is a Doo-Sabin smoothing of the one below (its points first slid along
+        # their edges by the twist), sized to a spherical cap.
+        if np.any(slide):
+            slid = (1.0 - slide) * shape + slide * shape[sel.shifted(1)]
+            shape = np.where(slide == 0.0, shape, slid)
         shape = per_degree_mix(sel, shape, doo_sabin_weights)
         mean = np.add.reduceat(np.linalg.norm(shape, axis=1), sel.corner_start) / sel.degree
         angle = 0.5 * math.pi * j / (DOME_RINGS + 1)
-        factor = np.cos(angle) * radius / np.maximum(mean, 1e-300)
+        factor = np.cos(angle) * radius / np.maximum(mean, 1e-300) * p["scale"]
         rings.append(lifted(sel, shape, factor, p["height"] * math.sin(angle)))
     apex_points = sel.centroid + sel.normal * p["height"][:, None]
     return np.stack(rings), apex_points[None]
@@ -238,6 +277,25 @@ dome = register_operator(
                 lambda sel: sel.radius,
                 "radius (mean centroid-corner distance)",
                 safe=SAFE_LENGTH,
+            ),
+            ParamSpec(
+                "scale",
+                "radial size of every ring relative to the spherical profile (TopMod's scale)",
+                1.0,
+                "1",
+                0.0,
+                low_open=True,
+                safe=SafeRange(0.5, 1.2),
+            ),
+            ParamSpec(
+                "twist",
+                "slide of each ring's points along their edges before it is smoothed, "
+                "twist / 5 of an edge per ring (TopMod's dome rotation)",
+                0.0,
+                "0",
+                0.0,
+                5.0,
+                safe=SafeRange(0.0, 2.0),
             ),
         ),
         roles=(

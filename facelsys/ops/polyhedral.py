@@ -37,6 +37,7 @@ from facelsys.ops.registry import (
     SafeRange,
     register_operator,
 )
+from facelsys.ops.repeat import REPEAT, place_repeated, repeated
 from facelsys.ops.selection import Selection
 
 TOP_HALF_STEP = RoleSpec("top", "the cap n-gon, its corner i over parent edge i (half step)")
@@ -69,10 +70,14 @@ def _octahedral_recipe() -> Recipe:
     )
 
 
-def _place_octahedral(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def _octahedral_step(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     radial = rotate_about(edge_radial(sel), sel.per_corner(sel.normal), sel.per_corner(p["twist"]))
     m = lifted(sel, radial, p["scale"], p["height"])
     return m[None], np.zeros((0, len(sel), 3))
+
+
+def _place_octahedral(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    return place_repeated(sel, p, _octahedral_step, 1)
 
 
 octahedral = register_operator(
@@ -95,13 +100,14 @@ octahedral = register_operator(
                 "0",
                 safe=SafeRange(-60.0, 60.0),
             ),
+            REPEAT,
         ),
         roles=(
             RoleSpec("sides", "triangle i on parent edge i"),
             RoleSpec("corners", "triangle i at parent corner i, between sides i-1 and i"),
             TOP_HALF_STEP,
         ),
-        recipe=lambda c: _octahedral_recipe(),
+        recipe=lambda c: repeated(_octahedral_recipe(), int(c["repeat"])),
         place=_place_octahedral,
     )
 )
@@ -109,8 +115,7 @@ octahedral = register_operator(
 # -- dodecahedral ------------------------------------------------------------------------
 
 REGULAR_DODECAHEDRAL_TILT = math.degrees(math.atan(0.5))  # 26.565: dihedral angle 116.565
-PENTAGON_HEIGHT = 0.5 * math.sqrt(5.0 + 2.0 * math.sqrt(5.0))  # apex over base, unit side
-COS72, SIN72 = math.cos(math.radians(72.0)), math.sin(math.radians(72.0))
+COS54 = math.cos(math.radians(54.0))  # a regular pentagon's apex over its diagonal, unit side
 
 
 @cache
@@ -128,31 +133,87 @@ def _dodecahedral_recipe() -> Recipe:
     )
 
 
-def _place_dodecahedral(
+@cache
+def _hexagonalized_recipe(count: int) -> Recipe:
+    """`count` dodecahedral extrusions, each on the cap of the one before, with the caps'
+    edges taken out (TopMod's hexagonalize): where one extrusion's upper pentagon at corner i
+    met the next one's lower pentagon on cap edge i-1, one hexagon (b_{i-1}, a_i, b_i, a'_i,
+    b'_{i-1}, a'_{i-1}); the caps between are not vertices of the patch (TopMod leaves them as
+    corners where two edges meet, an 8-gon in all). Rings: a and b of each extrusion, then
+    the last cap."""
+    faces = [FaceTemplate("sides", (parent(0), parent(1), ring(1, 1), ring(2, 0), ring(1, 0)))]
+    for step in range(1, count):
+        a, b, a2, b2 = 2 * step - 1, 2 * step, 2 * step + 1, 2 * step + 2
+        hexagon = (ring(b, -1), ring(a, 0), ring(b, 0), ring(a2, 0), ring(b2, -1), ring(a2, -1))
+        faces.append(FaceTemplate("corners", hexagon))
+    a, b, t = 2 * count - 1, 2 * count, 2 * count + 1
+    pentagon = (ring(b, -1), ring(a, 0), ring(b, 0), ring(t, 0), ring(t, -1))
+    faces.append(FaceTemplate("corners", pentagon))
+    faces.append(FaceTemplate("top", ring_face=t))
+    return Recipe("dodecahedral", 2 * count + 1, 0, tuple(faces))
+
+
+def _dodecahedral_recipe_for(c: Mapping[str, float]) -> Recipe:
+    count = int(c["repeat"])
+    if c["hexagonalize"] and count > 1:
+        return _hexagonalized_recipe(count)
+    return repeated(_dodecahedral_recipe(), count)
+
+
+def _meeting(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Unit direction of the line where planes with normals `first` and `second` meet, the
+    way up when the second plane follows the first counter-clockwise about the normal."""
+    return unit(cross(first, second))
+
+
+def _dodecahedral_step(
     sel: Selection, p: Mapping[str, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Each lower pentagon stands on its parent edge, tilted `angle` outward from the normal;
-    a_i averages the two pentagons' proposals at corner i, b_i is pentagon i's apex, and the
-    cap is the half-step rotated parent at the height of a regular dodecahedron's top."""
+    """TopMod's construction (`extrudeFaceDodeca` with an angle and three lengths): each lower
+    pentagon's plane holds its parent edge, tilted `angle` outward; a_i is length 1 times the
+    mean edge up the line where the planes of pentagons i-1 and i meet; b_i, pentagon i's apex,
+    length 2 times cos 54 deg times the mean edge over the midpoint of a_i a_{i+1}, up its
+    plane; t_i is length 3 times the mean of the two parent edges at corner i (TopMod squares
+    length 3 there) up the line where the upper pentagons at corners i and i+1 meet, each plane
+    through (b_{i-1}, a_i, b_i). Every pentagon is planar, and a regular pentagon at the
+    default angle and lengths makes a regular dodecahedron. `length` multiplies all three
+    lengths; `scale` sizes the cap about its centroid."""
     normal = sel.per_corner(sel.normal)
     p0, p1 = sel.points, sel.points[sel.shifted(1)]
     edge = p1 - p0
-    length = np.linalg.norm(edge, axis=1) * sel.per_corner(p["length"])
     along = unit(edge)
     outward = unit(cross(along, normal))
     tilt = np.radians(sel.per_corner(p["angle"]))[:, None]
-    up = np.cos(tilt) * normal + np.sin(tilt) * outward
-    side = length[:, None]
-    at_start = p0 + side * (-COS72 * along + SIN72 * up)  # pentagon i's vertex over p_i
-    at_end = p1 + side * (COS72 * along + SIN72 * up)  # pentagon i's vertex over p_{i+1}
-    a = 0.5 * (at_start + at_end[sel.shifted(-1)])
-    b = 0.5 * (p0 + p1) + side * PENTAGON_HEIGHT * up
-    centre = sel.per_corner(sel.centroid)
-    height_a = dot(a - centre, normal)
-    height_b = dot(b - centre, normal)
-    cap_height = np.add.reduceat(height_a + height_b, sel.corner_start) / sel.degree
-    t = lifted(sel, edge_radial(sel), p["scale"], cap_height)
+    side_normal = np.cos(tilt) * outward - np.sin(tilt) * normal
+    up = np.cos(tilt) * normal + np.sin(tilt) * outward  # up pentagon i's plane, across edge i
+    mean_edge = sel.per_corner(sel.size * p["length"])
+    before, after = sel.shifted(-1), sel.shifted(1)
+    a = p0 + (mean_edge * sel.per_corner(p["length1"]))[:, None] * _meeting(
+        side_normal[before], side_normal
+    )
+    apex = mean_edge * sel.per_corner(p["length2"]) * COS54
+    b = 0.5 * (a + a[after]) + apex[:, None] * up
+    upper = unit(cross(b - a, b[before] - a))  # the upper pentagon's normal at corner i
+    edges = np.linalg.norm(edge, axis=1)
+    adjacent = 0.5 * (edges + edges[before]) * sel.per_corner(p["length"] * p["length3"])
+    t = b + adjacent[:, None] * _meeting(upper, upper[after])
+    scale = p["scale"]
+    if np.any(scale != 1.0):
+        centre = sel.per_corner(np.add.reduceat(t, sel.corner_start) / sel.degree[:, None])
+        factor = sel.per_corner(scale)[:, None]
+        t = np.where(factor == 1.0, t, centre + factor * (t - centre))
     return np.stack([a, b, t]), np.zeros((0, len(sel), 3))
+
+
+def _place_dodecahedral(
+    sel: Selection, p: Mapping[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    hexagonalize = len(p["hexagonalize"]) and bool(p["hexagonalize"][0])
+    return place_repeated(sel, p, _dodecahedral_step, 3, kept=2 if hexagonalize else None)
+
+
+def _relative_length(name: str, doc: str) -> ParamSpec:
+    return ParamSpec(name, doc, 1.0, "1 (regular)", 0.0, low_open=True, safe=SafeRange(0.6, 1.4))
 
 
 dodecahedral = register_operator(
@@ -162,7 +223,7 @@ dodecahedral = register_operator(
         params=(
             ParamSpec(
                 "angle",
-                "outward tilt of the edge pentagons from the normal, degrees",
+                "outward tilt of the edge pentagons from the normal, degrees (TopMod's angle)",
                 REGULAR_DODECAHEDRAL_TILT,
                 f"{REGULAR_DODECAHEDRAL_TILT:.4f} (regular dodecahedron)",
                 -80.0,
@@ -171,7 +232,7 @@ dodecahedral = register_operator(
             ),
             ParamSpec(
                 "length",
-                "pentagon side relative to its parent edge",
+                "all three lengths at once: the pentagons' sides relative to the parent's edges",
                 1.0,
                 "1",
                 0.0,
@@ -180,20 +241,50 @@ dodecahedral = register_operator(
             ),
             ParamSpec(
                 "scale",
-                "cap size relative to the parent",
+                "cap size about its centroid",
                 1.0,
                 "1",
                 0.0,
                 low_open=True,
                 safe=SafeRange(0.3, 1.5),
             ),
+            _relative_length(
+                "length1",
+                "the edge rising from each parent corner, in mean parent edges (TopMod's length 1)",
+            ),
+            _relative_length(
+                "length2",
+                "each edge pentagon's apex over its upper diagonal, relative to a regular "
+                "pentagon's (TopMod's length 2)",
+            ),
+            _relative_length(
+                "length3",
+                "the edge from each apex up to the cap, in parent edges at that corner (TopMod's "
+                "length 3)",
+            ),
+            ParamSpec(
+                "hexagonalize",
+                "with repeat: take out the caps between the extrusions, so an upper pentagon and "
+                "the next lower one make a hexagon (TopMod's hexagonalize)",
+                0.0,
+                "false",
+                kind="bool",
+                per_face=False,
+            ),
+            REPEAT,
         ),
         roles=(
-            RoleSpec("sides", "pentagon i on parent edge i"),
-            RoleSpec("corners", "pentagon i over parent corner i"),
+            RoleSpec(
+                "sides", "pentagon i on parent edge i (with repeat, on the first extrusion's)"
+            ),
+            RoleSpec(
+                "corners",
+                "pentagon i over parent corner i; with hexagonalize, hexagon i where one "
+                "extrusion's meets the next one's pentagon on its cap edge i-1",
+            ),
             TOP_HALF_STEP,
         ),
-        recipe=lambda c: _dodecahedral_recipe(),
+        recipe=_dodecahedral_recipe_for,
         place=_place_dodecahedral,
     )
 )
@@ -258,11 +349,49 @@ def _place_profile(
     return np.stack(rings), np.zeros((0, len(sel), 3))
 
 
-def _place_icosahedral(
+def _icosahedral_profile_rings(
     sel: Selection, p: Mapping[str, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
     directions = (edge_radial(sel), corner_radial(sel), edge_radial(sel))
     return _place_profile(sel, p, directions, _icosahedron_profile())
+
+
+def _side_tilt(sel: Selection, u: np.ndarray) -> np.ndarray:
+    """(Cs,) outward tilt from the normal, degrees, of the side triangles (p_i, p_{i+1}, u_i):
+    of u_i's offset from the midpoint of edge i, in the plane across the edge."""
+    normal = sel.per_corner(sel.normal)
+    rise = u - sel.midpoints
+    outward = unit(cross(sel.points[sel.shifted(1)] - sel.points, normal))
+    return np.degrees(np.arctan2(dot(rise, outward), dot(rise, normal)))
+
+
+def _default_side_tilt(sel: Selection) -> np.ndarray:
+    """(S,) the side triangles' tilt at the default height and scale (the regular profile), at
+    each face's corner 0 (a regular face's corners all have the same)."""
+    default = {"height": _icosahedron_profile()[-1][1] * sel.size, "scale": np.ones(len(sel))}
+    u = _icosahedral_profile_rings(sel, default)[0][0]
+    return _side_tilt(sel, u)[sel.corner_start]
+
+
+def _icosahedral_step(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The regular profile's rings; with an `angle` other than the default, each side
+    triangle's apex u_i turned about its parent edge by the difference (TopMod's first ring,
+    u_i on the plane through edge i tilted `angle` outward)."""
+    rings, apexes = _icosahedral_profile_rings(sel, p)
+    turn = sel.per_corner(p["angle"] - _default_side_tilt(sel))
+    if np.any(turn):
+        mid = sel.midpoints
+        along = unit(sel.points[sel.shifted(1)] - sel.points)
+        turned = mid + rotate_about(rings[0] - mid, along, turn)
+        rings = rings.copy()
+        rings[0] = np.where((turn == 0.0)[:, None], rings[0], turned)
+    return rings, apexes
+
+
+def _place_icosahedral(
+    sel: Selection, p: Mapping[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    return place_repeated(sel, p, _icosahedral_step, 3)
 
 
 icosahedral = register_operator(
@@ -278,13 +407,25 @@ icosahedral = register_operator(
                 safe=SAFE_LENGTH,
             ),
             SCALE,
+            ParamSpec(
+                "angle",
+                "outward tilt of the side triangles from the normal, degrees (TopMod's "
+                "angle): at the default height and scale; otherwise they turn as much from "
+                "where those put them",
+                _default_side_tilt,
+                "the regular icosahedron's (48.19 on a triangle)",
+                -80.0,
+                80.0,
+                safe=SafeRange(30.0, 60.0),
+            ),
+            REPEAT,
         ),
         roles=(
             RoleSpec("sides", "triangle i on parent edge i"),
             RoleSpec("corners", "the five triangles around the new apex over corner i"),
             TOP_HALF_STEP,
         ),
-        recipe=lambda c: _icosahedral_recipe(),
+        recipe=lambda c: repeated(_icosahedral_recipe(), int(c["repeat"])),
         place=_place_icosahedral,
     )
 )
@@ -313,11 +454,17 @@ def _cuboctahedral_recipe() -> Recipe:
     )
 
 
-def _place_cuboctahedral(
+def _cuboctahedral_step(
     sel: Selection, p: Mapping[str, np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
     directions = (edge_radial(sel), corner_radial(sel))
     return _place_profile(sel, p, directions, CUBOCTAHEDRON_PROFILE)
+
+
+def _place_cuboctahedral(
+    sel: Selection, p: Mapping[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    return place_repeated(sel, p, _cuboctahedral_step, 2)
 
 
 cuboctahedral = register_operator(
@@ -333,6 +480,7 @@ cuboctahedral = register_operator(
                 safe=SAFE_LENGTH,
             ),
             SCALE,
+            REPEAT,
         ),
         roles=(
             RoleSpec("sides", "triangle i on parent edge i"),
@@ -340,7 +488,111 @@ cuboctahedral = register_operator(
             RoleSpec("upper", "triangle i under cap edge i, above side i"),
             TOP_ALIGNED,
         ),
-        recipe=lambda c: _cuboctahedral_recipe(),
+        recipe=lambda c: repeated(_cuboctahedral_recipe(), int(c["repeat"])),
         place=_place_cuboctahedral,
+    )
+)
+
+# -- small rhombicuboctahedral -----------------------------------------------------------
+
+
+@cache
+def _rhombicuboctahedral_recipe() -> Recipe:
+    # Rings (TopMod's order of repositioning): r1_i over corner i, the top of the lower
+    # square on edge i-1; m1_i over corner i, the top of the lower square on edge i; r2 and
+    # m2 the same a band higher; r3 the cap, over the corners.
+    r1, m1, r2, m2, r3 = 1, 2, 3, 4, 5
+    return Recipe(
+        "rhombicuboctahedral",
+        5,
+        0,
+        (
+            FaceTemplate("sides", (parent(0), parent(1), ring(r1, 1), ring(m1, 0))),
+            FaceTemplate("corners", (parent(0), ring(m1, 0), ring(r1, 0))),
+            FaceTemplate("band", (ring(r1, 0), ring(m1, 0), ring(m2, 0), ring(r2, 0))),
+            FaceTemplate("band", (ring(m1, 0), ring(r1, 1), ring(r2, 1), ring(m2, 0))),
+            FaceTemplate("upper_corners", (ring(r2, 0), ring(m2, 0), ring(r3, 0))),
+            FaceTemplate("upper", (ring(m2, 0), ring(r2, 1), ring(r3, 1), ring(r3, 0))),
+            FaceTemplate("top", ring_face=r3),
+        ),
+    )
+
+
+def _folded(edge: np.ndarray, normal: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+    """TopMod's fold (the `cos(alpha) ... + sin(alpha) ...` lines of its Archimedean
+    extrusions): the unit direction, across `edge` (unit), up a plane that leaves the plane of
+    `normal` along that edge turned `tilt` (radians, (N, 1)) towards `normal`'s back."""
+    across = unit(cross(edge, normal))
+    turned = unit(np.cos(tilt) * across - np.sin(tilt) * normal)
+    return unit(cross(turned, edge))
+
+
+def _rhombicuboctahedral_step(
+    sel: Selection, p: Mapping[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """TopMod's construction (`extrudeFaceSmallRhombiCubOcta`): the square on edge i rises
+    `length1` mean edges up the plane through the edge tilted `angle` outward (m1_i over p_i,
+    r1_{i+1} over p_{i+1}); the band square over it rises `length2` mean edges from its top
+    edge, folded `angle` about it; r3_i, over corner i, is the mean of where the upper squares
+    on the two band squares at corner i put it, `length3` mean edges up each, folded `angle`
+    again. A square at 45 degrees and unit lengths makes a small rhombicuboctahedron."""
+    normal = sel.per_corner(sel.normal)
+    tilt = np.radians(sel.per_corner(p["angle"]))[:, None]
+    step = sel.per_corner(sel.size)[:, None]
+    after, before = sel.shifted(1), sel.shifted(-1)
+    p0 = sel.points
+    up = _folded(unit(p0[after] - p0), normal, tilt)
+    rise1 = step * sel.per_corner(p["length1"])[:, None] * up
+    m1 = p0 + rise1
+    r1 = p0 + rise1[before]  # r1_{i+1} = p_{i+1} + the rise of square i
+    top1 = unit(r1[after] - m1)
+    square = unit(cross(top1, unit(p0 - m1)))  # the lower square's normal, outward
+    rise2 = step * sel.per_corner(p["length2"])[:, None] * _folded(top1, square, tilt)
+    m2 = m1 + rise2
+    r2 = r1 + rise2[before]
+    top2 = unit(r2[after] - m2)
+    band = unit(cross(top2, unit(r1[after] - r2[after])))  # the band square's normal over edge i
+    rise3 = step * sel.per_corner(p["length3"])[:, None] * _folded(top2, band, tilt)
+    r3 = 0.5 * ((m2 + rise3) + (r2 + rise3[before]))
+    return np.stack([r1, m1, r2, m2, r3]), np.zeros((0, len(sel), 3))
+
+
+def _place_rhombicuboctahedral(
+    sel: Selection, p: Mapping[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    return place_repeated(sel, p, _rhombicuboctahedral_step, 5)
+
+
+rhombicuboctahedral = register_operator(
+    OperatorSpec(
+        name="rhombicuboctahedral",
+        summary="small rhombicuboctahedral (Archimedean) extrusion: squares and triangles "
+        "in three bands and a cap",
+        params=(
+            ParamSpec(
+                "angle",
+                "fold between one band of squares and the next, and of the first from the "
+                "face's plane, degrees (TopMod's angle)",
+                45.0,
+                "45 (regular on a square)",
+                -80.0,
+                80.0,
+                safe=SafeRange(20.0, 60.0),
+            ),
+            _relative_length("length1", "the lower squares' height, in mean parent edges"),
+            _relative_length("length2", "the middle band's height, in mean parent edges"),
+            _relative_length("length3", "the upper squares' height, in mean parent edges"),
+            REPEAT,
+        ),
+        roles=(
+            RoleSpec("sides", "square i on parent edge i"),
+            RoleSpec("corners", "triangle i at parent corner i, between squares i-1 and i"),
+            RoleSpec("band", "the middle band: square i over corner i, then over edge i"),
+            RoleSpec("upper_corners", "triangle i over corner i, under the cap's corner i"),
+            RoleSpec("upper", "square i under cap edge i"),
+            TOP_ALIGNED,
+        ),
+        recipe=lambda c: repeated(_rhombicuboctahedral_recipe(), int(c["repeat"])),
+        place=_place_rhombicuboctahedral,
     )
 )

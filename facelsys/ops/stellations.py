@@ -3,7 +3,10 @@
 stellate (TopMod `stellateFace`): one apex a over the centroid; side triangles
 (p_i, p_{i+1}, a). double_stellate: the stellation's side triangles stellated again, each at a
 point b_i raised off side i; side i becomes (p_i, p_{i+1}, b_i) and the kite around the spoke
-a-p_i, triangles (a, p_i, b_i) and (p_i, a, b_{i-1}), is corner i.
+a-p_i, triangles (a, p_i, b_i) and (p_i, a, b_{i-1}), is corner i. With `star`, TopMod's double
+stellation (`doubleStellateFace`: a zero-length stellation, zero-length stellations of its
+triangles, then the first apex raised): b_i stays in the face's plane at the centroid of
+(p_i, p_{i+1}, c), so the patch is a star-shaped pyramid on a flat star.
 """
 
 from __future__ import annotations
@@ -82,6 +85,10 @@ def _place_double(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarr
     centre = (q0 + q1 + a_c) / 3.0
     outward = unit(cross(q1 - q0, a_c - q0))
     b = centre + outward * sel.per_corner(p["spike"])[:, None]
+    star = sel.per_corner(p["star"] > 0.5)
+    if np.any(star):
+        flat = (q0 + q1 + sel.per_corner(sel.centroid)) / 3.0
+        b = np.where(star[:, None], flat, b)
     return b[None], a[None]
 
 
@@ -93,10 +100,18 @@ double_stellate = register_operator(
             HEIGHT,
             ParamSpec(
                 "spike",
-                "lift of each side triangle's new point off that triangle",
+                "lift of each side triangle's new point off that triangle (not used with star)",
                 lambda sel: 0.25 * sel.size,
                 "0.25 * size",
                 safe=SAFE_LENGTH,
+            ),
+            ParamSpec(
+                "star",
+                "TopMod's double stellation: each side's new point in the face's plane, at the "
+                "centroid of (p_i, p_{i+1}, centroid), a star pyramid",
+                0.0,
+                "false",
+                kind="bool",
             ),
         ),
         roles=(

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from facelsys.core.mesh import PolyMesh
+from facelsys.lang.specs import ParamSpec, SafeRange
 from facelsys.schemes.census import Part, Parts, fixed, same, twice
 from facelsys.schemes.common import edge_thirds, midpoints, require_closed, scheme_key, vertex_sums
 from facelsys.schemes.result import SchemeResult, assemble
@@ -66,13 +67,25 @@ register_scheme(
 )
 
 
-def pentagonal(mesh: PolyMesh) -> SchemeResult:
+def pentagonal(mesh: PolyMesh, offset: float = 0.0) -> SchemeResult:
     """Gyro: every edge in thirds, a point per face; per corner i the pentagon
-    (centre, B_{i-1}, p_i, A_i, B_i), A_i and B_i the thirds of edge i near p_i and p_{i+1}."""
+    (centre, B_{i-1}, p_i, A_i, B_i), A_i and B_i the thirds of edge i near p_i and p_{i+1}.
+
+    Each third point B_i is a spoke end of one face (the face whose edge i runs towards it)
+    and the straight corner A of the face across. `offset` (TopMod's pentagonalization
+    offset, `pentagonalSubdivide` in DLFLSubdiv.cc) moves every spoke end that fraction of the
+    way to its own face's centroid, B += offset (c - B): the face across gets a real corner
+    instead of a 180-degree one (whose triangulation has a zero-area triangle)."""
     require_closed(mesh, "pentagonal")
     topo = mesh.topology
     v, e = mesh.n_vertices, topo.n_edges
     thirds, near_tail, near_head = edge_thirds(mesh, 1.0 / 3.0)
+    if offset:
+        # Every third point is near the head of exactly one corner's edge: that corner's face
+        # owns it as a spoke end.
+        owner = np.empty(2 * e, dtype=np.int64)
+        owner[near_head] = topo.corner_face
+        thirds += offset * (mesh.face_centroids[owner] - thirds)
     points = np.concatenate([mesh.vertices, thirds, mesh.face_centroids])
     centre = v + 2 * e + topo.corner_face
     a, b = v + near_tail, v + near_head
@@ -86,7 +99,19 @@ register_scheme(
     SchemeSpec(
         "pentagonal",
         "pentagonalization: n pentagons per face",
-        (),
+        (
+            ParamSpec(
+                "offset",
+                "move each spoke's end this fraction of the way to its face's centroid, so "
+                "no pentagon has a straight corner (TopMod's offset)",
+                0.0,
+                "0 (straight corners at the edge thirds)",
+                0.0,
+                1.0,
+                high_open=True,
+                safe=SafeRange(0.0, 0.5),
+            ),
+        ),
         (CHILD,),
         pentagonal,
         Parts(

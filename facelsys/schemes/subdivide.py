@@ -32,9 +32,14 @@ from facelsys.schemes.result import SchemeResult, assemble
 from facelsys.schemes.specs import CHILD, CORNER, EDGE, FACE, SMOOTH, SchemeSpec, register_scheme
 
 
-def loop_style(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
+def loop_style(mesh: PolyMesh, smooth: float = 0.0, length: float = 1.0) -> SchemeResult:
     """Loop's remeshing on any polygons: edge midpoints, a central face on them, a triangle at
-    every corner. `smooth` (triangle meshes only) applies Loop's masks (Loop's beta)."""
+    every corner. `smooth` (triangle meshes only) applies Loop's masks (Loop's beta).
+
+    `length` (TopMod's Loop-style length, `loopStyleSubdivide` in DLFLSubdiv.cc) keeps that
+    much of each old vertex: v' = length v + (1 - length) m, m the mean of the new points on
+    its edges (their midpoints; with `smooth`, Loop's edge points). 1 leaves it in place, 0
+    pulls it into the plane of its edge points, so the corner triangles shrink."""
     require_closed(mesh, "loop_style")
     topo = mesh.topology
     cv, edge, prev, face, index = corner_arrays(mesh)
@@ -42,9 +47,14 @@ def loop_style(mesh: PolyMesh, smooth: float = 0.0) -> SchemeResult:
     if smooth:
         if np.any(topo.face_degree != 3):
             raise TopologyError("loop_style(smooth: true) needs a triangle mesh")
-        vertices = np.concatenate([_loop_vertices(mesh), _loop_edge_points(mesh)])
+        old, edge_points = _loop_vertices(mesh), _loop_edge_points(mesh)
     else:
-        vertices = np.concatenate([mesh.vertices, midpoints(mesh)])
+        old, edge_points = mesh.vertices, midpoints(mesh)
+    if length != 1.0:
+        # Each old vertex's edges, once each: the edges its corners start (closed mesh).
+        around = vertex_sums(mesh, edge_points[edge]) / topo.vertex_valence[:, None]
+        old = length * old + (1.0 - length) * around
+    vertices = np.concatenate([old, edge_points])
     mid = v + edge
     centre = ("face", topo.face_degree, mid, np.arange(mesh.n_faces), np.zeros(mesh.n_faces))
     corners = np.stack([cv, mid, mid[prev]], axis=1).reshape(-1)
@@ -56,7 +66,19 @@ register_scheme(
     SchemeSpec(
         "loop_style",
         "central face on edge midpoints + a triangle at each corner",
-        (SMOOTH,),
+        (
+            SMOOTH,
+            ParamSpec(
+                "length",
+                "how much of each old vertex stays: v' = length v + (1 - length) (mean of "
+                "the new points on its edges), TopMod's Loop-style length",
+                1.0,
+                "1 (old vertices stay)",
+                0.0,
+                1.0,
+                safe=SafeRange(0.2, 1.0),
+            ),
+        ),
         (FACE, CORNER),
         loop_style,
         Parts(
