@@ -113,7 +113,14 @@ def test_positive_settings_give_fully_valid_meshes(case) -> None:
 
 def test_side_i_stands_on_parent_edge_i() -> None:
     mesh = seeds.prism(5)
-    for name in ("extrude", "stellate", "octahedral", "dodecahedral", "icosahedral"):
+    for name in (
+        "extrude",
+        "stellate",
+        "octahedral",
+        "dodecahedral",
+        "icosahedral",
+        "rhombicuboctahedral",
+    ):
         result = apply_operator(mesh, name, [0])
         sides = np.flatnonzero(result.role_mask(0, "sides"))
         ring = mesh.face(0).tolist()
