@@ -126,6 +126,7 @@ def test_watch_reruns_an_edit_from_the_kept_generations(tmp_path: Path) -> None:
     assert session.kept.reused == 4
     assert said.getvalue().splitlines()[-1].endswith("generations 1-4 kept")
     cold = Session(path)
+    cold.published.version = session.published.version - 1  # its header names the same run
     cold._run_once()
     assert session.published.result == cold.published.result
     assert session.published.error is None
