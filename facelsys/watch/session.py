@@ -101,7 +101,11 @@ STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
 PAYLOAD_CACHE_BYTES = 512 << 20  # payloads of scrubbed generations kept for the page
 LISTED_FACES = 50  # faces of a finding listed in the state (the page's clickable list)
 REPORT_FACES = 100_000  # faces of a finding /report sends for highlighting
-LIVE_TRIANGLES = 400_000  # a larger result is checked only when the page asks (POST /check)
+# A larger result is checked only when the page asks (POST /check): at about 3 us a triangle
+# on this machine's two cores a report would slow the next run (measured: 100k faces, 200k
+# triangles, a save's new mesh 350-440 ms without it, 520-680 ms with it in the background).
+LIVE_TRIANGLES = 100_000
+REPORT_QUIET_SECONDS = 0.3  # how long a result is shown before its report starts
 FINAL = ir.FINAL  # the generation slider's last stop: after the `finally` steps
 
 
@@ -476,14 +480,26 @@ class Session:
             self._check.clear()
             self._report_once()
 
+    def _wants_report(self) -> bool:
+        p = self.published
+        return not (p.final is None or p.report is not None or self._wake.is_set() or p.building)
+
     def _report_once(self) -> None:
         """The report of the shown result, unless it has one, or a run is waiting or under
-        way (whose result will want its own); a run begun meanwhile drops it."""
+        way (whose result will want its own); it starts once the result has been shown for
+        REPORT_QUIET_SECONDS (a slider dragged through many values is not checked at each),
+        and a run begun meanwhile drops it."""
+        with self.lock:
+            if not self._wants_report():
+                return
+            version = self.published.version
+        if self._stopped.wait(REPORT_QUIET_SECONDS):
+            return
         with self.lock:
             p = self.published
-            if p.final is None or p.report is not None or self._wake.is_set() or p.building:
+            if not self._wants_report() or p.version != version:
                 return
-            version, mesh, runs, rules = p.version, p.final, self._started_runs, list(p.rules)
+            mesh, runs, rules = p.final, self._started_runs, list(p.rules)
             p.report = {"version": version, "status": "checking"}
         self.announce()
         report = self._printability(mesh, rules, version in self._asked_reports)
