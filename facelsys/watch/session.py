@@ -129,7 +129,8 @@ class Published:
     building: bool = False
     params: list[dict[str, Any]] = field(default_factory=list)
     paint_labels: list[dict[str, str]] = field(default_factory=list)
-    rules: list[str] = field(default_factory=list)
+    rules: list[str] = field(default_factory=list)  # each rule's label and file:line
+    rule_sources: list[str] = field(default_factory=list)  # each rule's file:line
     seed_name: str = ""
     warnings: list[dict[str, Any]] = field(default_factory=list)
     kept: dict[str, Any] = field(default_factory=dict)
@@ -397,6 +398,7 @@ class Session:
             published.rules = [
                 f"{program.labels[rule.label].name} ({rule.source})" for rule in program.rules
             ]
+            published.rule_sources = [rule.source for rule in program.rules]
             published.seed_name = f"{_seed_name(program)} ({start.n_faces} faces)"
             published.warnings = [_warning(w, run.compiled.sources) for w in run.compiled.warnings]
             published.kept = {
@@ -499,7 +501,7 @@ class Session:
             p = self.published
             if not self._wants_report() or p.version != version:
                 return
-            mesh, runs, rules = p.final, self._started_runs, list(p.rules)
+            mesh, runs, rules = p.final, self._started_runs, list(p.rule_sources)
             p.report = {"version": version, "status": "checking"}
         self.announce()
         report = self._printability(mesh, rules, version in self._asked_reports)
