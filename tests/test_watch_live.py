@@ -334,6 +334,7 @@ def test_warnings_and_the_report_reach_the_page_after_the_mesh(tmp_path: Path) -
         (finding,) = state["report"]["findings"]
         assert finding["check"] == "self_intersection" and finding["kind"] == "defect"
         assert "4 pairs of faces intersect" in finding["message"]
+        assert f"the rule at {program}:10 (generation 2)" in finding["message"]
         full = json.loads(client.get("report"))
         assert full["version"] == state["version"] == 1
         assert sorted(full["findings"][0]["faces"]) == sorted(finding["faces"])
