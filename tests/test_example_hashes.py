@@ -21,7 +21,8 @@ def test_every_example_output_is_as_recorded(tmp_path: Path) -> None:
     tool = _tool()
     recorded = tool.read()
     found = tool.outputs(tmp_path)
-    assert len(recorded) == 84
+    examples = len(list(tool.EXAMPLES.glob("*.flsys")))
+    assert len(recorded) == examples * (len(tool.FORMATS) + 1)  # every format and OBJ's MTL
     assert sorted(found) == sorted(recorded)
     changed = [name for name in recorded if found[name] != recorded[name]]
     assert not changed, f"outputs changed: {changed}"
