@@ -574,3 +574,18 @@ def test_prediction_is_exact_with_the_new_parameters(rules: str) -> None:
         for row, mesh in zip(prediction.rows, meshes, strict=True):
             assert {k: v for k, v in row.per_label.items() if v} == per_label(mesh)
     assert validate(meshes[-1]).ok
+
+
+@pytest.mark.parametrize(
+    "call",
+    [f"{name}(repeat: 3)" for name in sorted(REPEATABLE)]
+    + ["dodecahedral(repeat: 3, hexagonalize: true)", "extrude(repeat: 2, segments: 3)"],
+)
+def test_every_face_of_a_repeat_has_a_path_of_its_own(call: str) -> None:
+    """A repeat's steps make several faces of one role at one index (`sides.1.2`: side 1 of
+    the third step): they are told apart by their order in the recipe."""
+    text = f"seed prism(5)\ngenerations 2\nlabel A\npaint A\nrule A -> {call} {{ top: A }}\n"
+    program = compile_source(text, catalogue=default_catalogue()).program
+    interpreter = Interpreter(program)
+    mesh = interpreter.run(interpreter.start(), program.generations)
+    assert len(np.unique(mesh.face_attrs["path"])) == mesh.n_faces

@@ -3,8 +3,11 @@ other faces replace it (Landreneau et al.'s Platonic extrusions, the paper's Fig
 
 With default parameters on a regular parent each is exact: a triangle's octahedral extrusion is
 a regular octahedron, a pentagon's dodecahedral one a regular dodecahedron, a triangle's
-icosahedral one a regular icosahedron, a square's cuboctahedral one a cuboctahedron. Rings of new
-vertices sit either over the parent's corners or over its edge midpoints (half-step rotated);
+icosahedral one a regular icosahedron, a square's cuboctahedral one a cuboctahedron, and its
+rhombicuboctahedral one a small rhombicuboctahedron. The dodecahedral and rhombicuboctahedral
+ones follow TopMod's constructions (planes tilted and folded by an angle, three lengths); every
+one takes `repeat` (see repeat.py). Rings of new vertices sit either over the parent's corners
+or over its edge midpoints (half-step rotated);
 `placement.edge_radial` scales the latter so a regular parent maps to circumradius length.
 The cap's corner 0 is over parent corner 0 (corner-aligned caps) or over edge 0 (half-step).
 """
