@@ -336,14 +336,16 @@ def test_3mf_reads_in_lib3mf_strictly_with_its_materials(tmp_path: Path) -> None
 
 
 def test_3mf_paints_each_label_for_prusaslicer_with_its_colour(tmp_path: Path) -> None:
-    """Per triangle, PrusaSlicer's painting names the label's extruder (the first 16
-    labels; later ones unpainted), and its config gives one extruder per painted label in the
-    label's colour."""
-    base = hex_prism()
-    names = [f"L{k}" for k in range(18)]
-    colours = [(k * 13, 255 - k * 7, (k * 57) % 256) for k in range(18)]
+    """Per triangle, PrusaSlicer's painting names the label's extruder: the labels that have
+    faces, in label order, the first 16 of them (later ones unpainted); its config gives one
+    extruder per painted label in the label's colour. A label with no face takes none."""
+    base = torus_grid()  # 288 quads
+    names = [f"L{k}" for k in range(19)]
+    colours = [(k * 13, 255 - k * 7, (k * 57) % 256) for k in range(19)]
     table = LabelTable.from_names(names, colours)
-    mesh = base.replace(labels=table, face_label=np.arange(base.n_faces, dtype=np.int32) % 18)
+    labels = np.arange(base.n_faces, dtype=np.int32) % 18
+    labels[labels >= 2] += 1  # L2 has no face
+    mesh = base.replace(labels=table, face_label=labels)
     save_mesh(mesh, tmp_path / "m.3mf")
     with zipfile.ZipFile(tmp_path / "m.3mf") as package:
         root = ET.fromstring(package.read("3D/3dmodel.model"))
@@ -351,10 +353,10 @@ def test_3mf_paints_each_label_for_prusaslicer_with_its_colour(tmp_path: Path) -
     triangles = root.findall(f".//{{{CORE_3MF}}}triangle")
     painted = [paint_label(t.get(f"{{{SLIC3RPE}}}mmu_segmentation")) for t in triangles]
     _, tri_face = triangulate(mesh)
-    want = [k if k < PAINTED_LABELS else None for k in mesh.face_label[tri_face].tolist()]
-    assert painted == want
+    extruder_of = {label: k for k, label in enumerate([0, 1, *range(3, 17)])}
+    assert painted == [extruder_of.get(k) for k in mesh.face_label[tri_face].tolist()]
     settings = dict(line[2:].split(" = ") for line in config.splitlines()[1:])
-    hexes = [f"#{r:02X}{g:02X}{b:02X}" for r, g, b in colours[:PAINTED_LABELS]]
+    hexes = [f"#{r:02X}{g:02X}{b:02X}" for r, g, b in (colours[k] for k in extruder_of)]
     assert settings == {
         "extruder_colour": ";".join(hexes),
         "filament_colour": ";".join(hexes),
@@ -1181,3 +1183,15 @@ def test_every_command_that_writes_meshes_takes_a_size(tmp_path: Path, capsys) -
         err = capsys.readouterr().err
         assert f"argument --size: size '{bad}'" in err and words in err
     assert not (out / "x.3mf").exists()
+
+
+def test_run_notes_the_labels_a_3mf_cannot_paint(tmp_path: Path, capsys) -> None:
+    lines = ["seed icosahedron", "generations 0"]
+    lines += [f"label L{k} #{k * 12:02x}8080" for k in range(18)]
+    lines += [f"paint L{k} where face == {k}" for k in range(18)]
+    program = tmp_path / "many.flsys"
+    program.write_text("\n".join(lines) + "\n")
+    note = "18 labels have faces; the 3MF paints the first 16 for PrusaSlicer"
+    for name, noted in (("m.3mf", True), ("m.ply", False)):
+        assert run_command(["run", str(program), "-o", str(tmp_path / name)]) == 0
+        assert (note in capsys.readouterr().err) == noted, name

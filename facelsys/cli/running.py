@@ -19,6 +19,7 @@ from facelsys.compiler.diagnostics import to_dict as diagnostic_dict
 from facelsys.driver import InvalidResult, validated
 from facelsys.io import check_writable, load_mesh, save_mesh
 from facelsys.io.size import size_factor
+from facelsys.io.threemf import PAINTED_LABELS
 from facelsys.printable import report_printability
 from facelsys.progress import ProgressLine
 from facelsys.runtime.interpreter import explain as explained
@@ -41,6 +42,14 @@ def run(args: argparse.Namespace) -> int:
             raise NotPrintable("not printable (--strict)")
         progress.phase(f"writing {args.output}")
         save_mesh(mesh, args.output, units=units)
+    used = len(mesh.label_counts())
+    if args.output.suffix.lower() == ".3mf" and used > PAINTED_LABELS and not args.quiet:
+        print(
+            f"facelsys: note: {used} labels have faces; the 3MF paints the first "
+            f"{PAINTED_LABELS} for PrusaSlicer, one extruder each (the others print with "
+            "extruder 1)",
+            file=sys.stderr,
+        )
     warned = plan.warnings()  # paint lines whose paths named faces the run did not make
     if warned and not args.json and not args.quiet:
         print(render_all(warned, plan.compiled.sources), file=sys.stderr)

@@ -69,7 +69,7 @@ MESH_FORMATS: dict[str, MeshFormat] = {
         ),
         MeshFormat(
             "3mf",
-            "3MF: triangles, one base material per label (read/write)",
+            "3MF: triangles, a base material and PrusaSlicer's painting per label (read/write)",
             save_3mf,
             load_3mf,
             records_units=True,

@@ -6,10 +6,11 @@ triangle its label twice over:
 - the label's base material (3MF core `basematerials`: name and display colour), which
   lib3mf, trimesh and most viewers read;
 - PrusaSlicer's multi-material painting (`slic3rpe:mmu_segmentation`, the attribute its
-  painting tool saves): label k painted with extruder k + 1, for the first `PAINTED_LABELS`
-  labels (later labels are left unpainted: they print with the object's extruder, 1);
+  painting tool saves): the labels that have triangles, in label order, painted with
+  extruders 1, 2, ... for the first `PAINTED_LABELS` of them (later ones are left unpainted:
+  they print with the object's extruder, 1); a label no face has takes no extruder;
 and `Metadata/Slic3r_PE.config`, the settings PrusaSlicer takes from a project: one extruder
-per painted label (the length of `nozzle_diameter` is its extruder count) and the labels'
+per painted label (the length of `nozzle_diameter` is its extruder count) and those labels'
 colours as extruder and filament colours, so the model shows and slices in them.
 
 Why painting and not a volume per label: PrusaSlicer 2.5 reads neither base materials nor
@@ -19,7 +20,8 @@ per label is a model with open edges (spiky-cube: `prusa-slicer --info` says man
 732 open edges) that slices to empty layers. A painted surface is how PrusaSlicer itself keeps
 colours on one solid, and it slices into one tool per label. 16 labels at most: painted
 states up to 16 read the same in every PrusaSlicer version (a state is 2 bits, 3 meaning 4
-more bits follow; 2.9.6 turned the two largest 4-bit values into an extended form).
+more bits follow; 2.5 reads them as 3 + those bits, up to 18, but later versions take the
+largest of them as the start of a longer form).
 
 Why written here and not through lib3mf: lib3mf cannot put another namespace's attribute on a
 triangle. The package has four parts (content types, relationships, the model, the
@@ -83,14 +85,22 @@ def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
         raise format_error(path, "a 3MF needs at least one triangle")
     positions = np.asarray(mesh.vertices, dtype=np.float32)
     tri_label = mesh.face_label[tri_face]
+    painted = painted_labels(mesh.labels, tri_label)
     big = (len(positions) + len(tris)) * _ROW_BYTES > _ZIP64_BYTES
     with atomic_write(path, "wb") as out, zipfile.ZipFile(out, "w") as package:
         _add(package, "[Content_Types].xml", _CONTENT_TYPES)
         _add(package, "_rels/.rels", _RELATIONSHIPS)
         with package.open(_entry("3D/3dmodel.model"), "w", force_zip64=big) as model:
-            for text in _model_text(mesh.labels, positions, tris, tri_label, units):
+            for text in _model_text(mesh.labels, painted, positions, tris, tri_label, units):
                 model.write(text.encode())
-        _add(package, "Metadata/Slic3r_PE.config", _prusaslicer_config(mesh.labels))
+        _add(package, "Metadata/Slic3r_PE.config", _prusaslicer_config(mesh.labels, painted))
+
+
+def painted_labels(labels: LabelTable, tri_label: np.ndarray) -> list[int]:
+    """The label ids painted for PrusaSlicer, extruder k + 1 for the k-th: those that have
+    triangles, in label order, the first `PAINTED_LABELS` of them."""
+    used = np.bincount(tri_label, minlength=len(labels.names)) > 0
+    return np.flatnonzero(used)[:PAINTED_LABELS].tolist()
 
 
 def _entry(name: str) -> zipfile.ZipInfo:
@@ -133,6 +143,7 @@ def paint_code(extruder: int) -> str:
 
 def _model_text(
     labels: LabelTable,
+    painted: list[int],
     positions: np.ndarray,
     tris: np.ndarray,
     tri_label: np.ndarray,
@@ -158,11 +169,12 @@ def _model_text(
         block = positions[first : first + _ROWS]
         yield (vertex * len(block)) % tuple(block.ravel().tolist())
     yield "</vertices>\n<triangles>\n"
+    paint = [""] * len(labels.names)
+    for extruder, label in enumerate(painted, start=1):
+        paint[label] = f' slic3rpe:mmu_segmentation="{paint_code(extruder)}"'
     templates = np.array(
         [
-            f'<triangle v1="%d" v2="%d" v3="%d" pid="1" p1="{k}"'
-            + (f' slic3rpe:mmu_segmentation="{paint_code(k + 1)}"' if k < PAINTED_LABELS else "")
-            + "/>\n"
+            f'<triangle v1="%d" v2="%d" v3="%d" pid="1" p1="{k}"{paint[k]}/>\n'
             for k in range(len(labels.names))
         ],
         dtype=object,
@@ -174,11 +186,10 @@ def _model_text(
     yield "</build>\n</model>\n"
 
 
-def _prusaslicer_config(labels: LabelTable) -> str:
+def _prusaslicer_config(labels: LabelTable, painted: list[int]) -> str:
     """PrusaSlicer's project settings (its `; key = value` lines) for the painted labels:
     as many extruders, coloured as the labels."""
-    painted = labels.colors[:PAINTED_LABELS]
-    colours = ";".join(f"#{r:02X}{g:02X}{b:02X}" for r, g, b in painted)
+    colours = ";".join("#{:02X}{:02X}{:02X}".format(*labels.colors[k]) for k in painted)
     return (
         "; generated by facelsys\n"
         f"; extruder_colour = {colours}\n"
