@@ -359,21 +359,20 @@ def _icosahedral_profile_rings(
     return _place_profile(sel, p, directions, _icosahedron_profile())
 
 
-def _side_tilt(sel: Selection, u: np.ndarray) -> np.ndarray:
-    """(Cs,) outward tilt from the normal, degrees, of the side triangles (p_i, p_{i+1}, u_i):
-    of u_i's offset from the midpoint of edge i, in the plane across the edge."""
-    normal = sel.per_corner(sel.normal)
-    rise = u - sel.midpoints
-    outward = unit(cross(sel.points[sel.shifted(1)] - sel.points, normal))
-    return np.degrees(np.arctan2(dot(rise, outward), dot(rise, normal)))
-
-
 def _default_side_tilt(sel: Selection) -> np.ndarray:
-    """(S,) the side triangles' tilt at the default height and scale (the regular profile), at
-    each face's corner 0 (a regular face's corners all have the same)."""
-    default = {"height": _icosahedron_profile()[-1][1] * sel.size, "scale": np.ones(len(sel))}
-    u = _icosahedral_profile_rings(sel, default)[0][0]
-    return _side_tilt(sel, u)[sel.corner_start]
+    """(S,) outward tilt from the normal, degrees, of each face's side triangle 0 where the
+    regular profile puts it at the default height and scale (a regular face's side triangles
+    all have the same): of u_0's offset from the midpoint of edge 0, in the plane across it.
+    Read off corner 0 alone, so a placement pays little for it."""
+    rho, eta = _icosahedron_profile()[0]  # u's radial factor and height / edge
+    first = sel.corner_start
+    p0, p1 = sel.points[first], sel.points[sel.shifted(1)[first]]
+    mid = 0.5 * (p0 + p1)
+    to_mid = mid - sel.centroid
+    radial = to_mid / np.cos(np.pi / sel.degree)[:, None]
+    rise = rho * radial + sel.normal * (eta * sel.size)[:, None] - to_mid
+    outward = unit(cross(p1 - p0, sel.normal))
+    return np.degrees(np.arctan2(dot(rise, outward), dot(rise, sel.normal)))
 
 
 def _icosahedral_step(sel: Selection, p: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
