@@ -648,7 +648,7 @@ class Session:
         if mesh is None:
             raise LookupError(
                 f"generation {generation} was not kept: the kept results' memory budget "
-                f"({self.kept.budget / 2**30:.1f} GiB) dropped it; the run keeps generations "
+                f"({self.kept.budget:,} bytes) dropped it; the run keeps generations "
                 f"{', '.join(map(str, sorted(meshes))) or 'none'}"
             )
         return version, generation, mesh
