@@ -68,9 +68,13 @@ class Recipe:
     apexes: int
     faces: tuple[FaceTemplate, ...]
     key: int = field(init=False)
+    _hash: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "key", zlib.crc32(self.name.encode()))
+        # Recipes key caches once per rewrite block: a repeated extrusion has thousands of
+        # templates, whose tuple would be hashed afresh each time.
+        object.__setattr__(self, "_hash", hash((self.name, self.rings, self.apexes, self.faces)))
         for template in self.faces:
             refs = template.corners
             if template.per_corner and len(refs) < 3:
@@ -78,6 +82,9 @@ class Recipe:
             for ref in refs:
                 if ref.ring > self.rings or (ref.ring < 0 and ref.apex >= self.apexes):
                     raise ValueError(f"{self.name}: {ref} refers to a missing vertex")
+
+    def __hash__(self) -> int:
+        return self._hash
 
     @cached_property
     def roles(self) -> tuple[str, ...]:
