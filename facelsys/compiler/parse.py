@@ -610,7 +610,7 @@ def _module(children: list[Any]) -> ast.Module:
     return ast.Module(_FILE.get(), tuple(_value(c) for c in children))
 
 
-_PAINT_AT = re.compile(r"at(\s+)([0-9]+|final)")
+_PAINT_AT = re.compile(r"at([ \t\f\r\n]+)([0-9]+|final)")
 
 
 def _paint_at(children: list[Any]) -> ast.PathPaint:

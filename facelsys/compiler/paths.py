@@ -40,7 +40,7 @@ MAX_PATH_NESTING = 32
 MAX_PATH_NUMBER = 2**31 - 1
 
 _TOKEN = re.compile(
-    r"(?P<blank>(?:\s+|#[^\n]*)+)|(?P<number>[0-9]+)|(?P<name>[A-Za-z_][A-Za-z0-9_]*)"
+    r"(?P<blank>(?:[ \t\f\r\n]+|#[^\n]*)+)|(?P<number>[0-9]+)|(?P<name>[A-Za-z_][A-Za-z0-9_]*)"
     r"|(?P<punct>[./{},\-])|(?P<bad>.)",
     re.DOTALL,
 )
@@ -141,9 +141,11 @@ class _Scanner:
         self.end = offset + len(text)
         self.next = next(self.tokens, (None, "", len(self.where.text)))
 
-    def take(self, value: str) -> bool:
-        kind, text, _ = self.next
-        if kind == "punct" and text == value:
+    def take(self, value: str, touching: bool = False) -> bool:
+        """Take the punctuation `value` if it comes next (`touching`: right after the last
+        token, as inside an atom: `sides.1`, `0-3`, no blank between)."""
+        kind, text, offset = self.next
+        if kind == "punct" and text == value and (not touching or offset == self.end):
             self.advance()
             return True
         return False
@@ -157,6 +159,13 @@ class _Scanner:
     def sequence(self, depth: int) -> Sequence_:
         units = [self.unit(depth)]
         while self.take("/"):
+            if len(units) == MAX_PATH_SEGMENTS:
+                _, text, offset = self.peek()
+                raise FlsysValueError(
+                    f"a path of more than {MAX_PATH_SEGMENTS:,} segments",
+                    self.where.span(offset, len(text)),
+                    "no run makes faces that deep (each segment is one rewrite of the face)",
+                )
             units.append(self.unit(depth))
         return tuple(units)
 
@@ -185,9 +194,9 @@ class _Scanner:
         if kind == "name":
             self.advance()
             low = high = rank_low = rank_high = 0
-            if self.take("."):
+            if self.take(".", touching=True):
                 low, high = self.number("the role index")
-                if self.take("."):
+                if self.take(".", touching=True):
                     rank_low, rank_high = self.number("the rank")
             return Atom(text, low, high, rank_low, rank_high, offset, self.end - offset)
         raise self.error(
@@ -199,7 +208,7 @@ class _Scanner:
 
     def number(self, what: str) -> tuple[int, int]:
         kind, text, offset = self.peek()
-        if kind != "number":
+        if kind != "number" or offset != self.end:
             raise self.error(
                 f"expected a number ({what}), got {_shown(text)}", offset, len(text) or 1,
                 "a role segment is 'role', 'role.i' or 'role.i.k', e.g. sides.2",
@@ -209,10 +218,10 @@ class _Scanner:
 
     def range(self, text: str, offset: int) -> tuple[int, int]:
         low = self.whole(text, offset)
-        if not self.take("-"):
+        if not self.take("-", touching=True):
             return low, low
         kind, high_text, high_offset = self.peek()
-        if kind != "number":
+        if kind != "number" or high_offset != self.end:
             raise self.error(
                 f"expected the end of the range, got {_shown(high_text)}", high_offset,
                 len(high_text) or 1, "a range is 'a-b', both ends included: sides.0-3",
@@ -244,7 +253,8 @@ def _shown(text: str) -> str:
 # One step of a valid list per match: an atom whole, or a '/', ',', '{', '}' (blanks and
 # comments before it), or the end; anything else is a mistake the careful scanner explains.
 _FAST = re.compile(
-    r"(?:\s|#[^\n]*)*(?:(?P<seed>[0-9]{1,10})(?:-(?P<high>[0-9]{1,10}))?(?![0-9A-Za-z_.\-])"
+    r"(?:[ \t\f\r\n]|#[^\n]*)*"
+    r"(?:(?P<seed>[0-9]{1,10})(?:-(?P<high>[0-9]{1,10}))?(?![0-9A-Za-z_.\-])"
     r"|(?P<role>[A-Za-z_][A-Za-z0-9_]*)(?:\.(?P<i>[0-9]{1,10})(?:-(?P<ih>[0-9]{1,10}))?"
     r"(?:\.(?P<r>[0-9]{1,10})(?:-(?P<rh>[0-9]{1,10}))?)?)?(?![0-9A-Za-z_.\-])"
     r"|(?P<punct>[/{},])|(?P<end>$))",
@@ -295,7 +305,7 @@ def _fast(text: str) -> tuple[Sequence_, ...]:
             want_unit = False
             continue
         punct = m["punct"]
-        if punct == "/":
+        if punct == "/" and len(sequence) < MAX_PATH_SEGMENTS:
             want_unit = True
         elif punct == ",":
             (open_groups[-1][0] if open_groups else items).append(tuple(sequence))

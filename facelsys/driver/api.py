@@ -52,7 +52,8 @@ def generate(
         validate: check that the result is a closed, oriented, connected 2-manifold.
 
     Returns the final mesh (with the `finally` steps applied), its faces labelled, with the
-    provenance attributes `rule`, `generation`, `lineage` and `label_args`.
+    provenance attributes `rule`, `generation`, `lineage`, `path` (the hash of the face's
+    path, which `paint L at K on ...` lines name) and `label_args`.
 
     Raises:
         CompileError: the rule file has errors (each located, as `facelsys check` prints).

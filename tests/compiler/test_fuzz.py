@@ -97,6 +97,11 @@ EXPLICIT = {
     ),
     "COMMENT": st.just("# a comment\n"),
     "WS": st.sampled_from([" ", "  ", "\n", "\t", "\n\n  "]),
+    "PAINT_AT": padded(st.sampled_from(["at 0 on", "at 1 on", "at 2\non", "at final on"])),
+    "PATHS": padded(
+        st.sampled_from(["3", "3/top/sides.1", "0-5/top", "3/{top, sides.0-2}", "1/top,\n 2/x"])
+        | st.from_regex(r"[0-9]{1,3}(/[a-z]{1,5}(\.[0-9]{1,2}){0,2}){0,3}", fullmatch=True)
+    ),
 }
 GRAMMAR_TEXTS = from_lark(GRAMMAR, explicit=EXPLICIT)
 # Whole programs from the grammar rarely get past "no seed" and "unknown label": also draw
