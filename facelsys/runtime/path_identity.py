@@ -111,8 +111,9 @@ def rewrite_paths(
     paths = before[result.parent]
     role = np.full(len(paths), -1, dtype=np.int32) if trace is not None else None
     rank = np.zeros(len(paths), dtype=np.int32) if trace is not None else None
+    tables = [_template_table(recipe) for recipe in result.recipes]  # once per group
     for block in result.blocks:
-        roles, ranks = _template_table(result.recipes[block.group])
+        roles, ranks = tables[block.group]
         role_id = int(roles[block.template])
         if role_id < 0:
             continue
