@@ -352,6 +352,29 @@ def test_warnings_and_the_report_reach_the_page_after_the_mesh(tmp_path: Path) -
         )
 
 
+def test_a_paint_line_whose_faces_are_gone_is_a_located_warning_in_the_page(
+    tmp_path: Path,
+) -> None:
+    """An edit that removes the lineage a repaint names: the page lists the run's warning
+    (file:line, the path, the generation) beside the compile warnings; the mesh is shown."""
+    program = tmp_path / "gone.flsys"
+    text = (
+        "seed cube\ngenerations 2\nlabel A #ff0000\nlabel B #0000ff\npaint A\n"
+        "rule A -> extrude(height: 0.2, scale: 0.5) { top: A }\n"
+        "paint B at 1 on 0/sides.2\n"
+    )
+    save(program, text)
+    with watching(program) as (_, client):
+        state = wait(lambda: (s := client.state())["version"] and s, "the first run")
+        assert state["warnings"] == [] and state["error"] is None
+        save(program, text.replace("rule A ->", "rule A when gen > 1 ->"))  # none in gen 1
+        state = wait(lambda: (s := client.state())["version"] == 2 and s, "the edited run")
+        assert state["error"] is None
+        (gone,) = state["warnings"]
+        assert gone["line"] == 7 and "0/sides.2" in gone["message"], gone
+        assert gone["text"].startswith(f"{program}:7:"), gone
+
+
 def test_the_report_checks_thin_walls_with_a_min_feature(tmp_path: Path) -> None:
     """`watch --min-feature X`: walls thinner than X are findings too (a floor 0.1 thick)."""
     program = tmp_path / "thin.flsys"
