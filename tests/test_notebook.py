@@ -461,6 +461,7 @@ def test_the_widgets_front_end_round_trip(widget: Any) -> None:
         page.evaluate("(state) => window.start(state)", _state(widget))
         frame = _viewer_frame(page, "v.drawn >= 1")
         assert "generation 3 of 3 · 384 faces" in frame.locator("#status").text_content()
+        frame.evaluate("window.turnedByTheUser = true")  # the frame a later mesh must reuse
 
         h = page.locator('input[name="h"]')
         assert (h.get_attribute("min"), h.get_attribute("max")) == ("0.1", "2")
@@ -490,6 +491,9 @@ def test_the_widgets_front_end_round_trip(widget: Any) -> None:
         )
         assert "generation 1 of 3" in frame.locator("#status").text_content()
         page.wait_for_function("document.querySelectorAll('iframe').length === 1")
+        # set in place in the same page (the camera stays), not a new page per mesh
+        assert frame.evaluate("window.turnedByTheUser === true && window.facelsysViewer.version")
+        assert frame.evaluate("window.facelsysViewer.version") >= 3
 
         widget.overrides = {"h": 5}  # from Python: the page shows the located error
         page.evaluate("(state) => window.update(state)", _state(widget))

@@ -3,26 +3,14 @@
 // browser viewer's own page (facelsys/viewer: page + viewer.js) in a sandboxed frame.
 //
 // The mesh arrives as the viewer's binary payload in the `payload` trait (a binary buffer
-// of the widget protocol, a DataView here). The viewer's static page reads its mesh as
-// base64 from the page, so each mesh is written into the page between `page_head` and
-// `page_tail` here, in the browser, and shown in a new frame that replaces the old one once
-// it has loaded (no blank frame in between).
-
-const CHUNK = 0x8000; // bytes per String.fromCharCode call while encoding base64
+// of the widget protocol, a DataView here) and is posted, still binary, to the viewer's page
+// (`page_head` + `page_tail`, loaded once with an empty mesh slot), which sets it in place.
 
 function bytesOf(value) {
   if (!value) return new Uint8Array(0);
   if (value instanceof ArrayBuffer) return new Uint8Array(value);
   if (ArrayBuffer.isView(value)) return new Uint8Array(value.buffer, value.byteOffset, value.byteLength);
   return new Uint8Array(0);
-}
-
-function base64(bytes) {
-  const parts = [];
-  for (let i = 0; i < bytes.length; i += CHUNK) {
-    parts.push(String.fromCharCode.apply(null, bytes.subarray(i, i + CHUNK)));
-  }
-  return btoa(parts.join(""));
 }
 
 // A power of ten that cuts the range in 100 to 1000 steps, so a slider's values are round.
@@ -133,26 +121,31 @@ function render({ model, el }) {
   }
 
   // ---- the mesh, drawn by the viewer's page -----------------------------------------------
-  let frame = null;
-  let shownVersion = 0;
+  // One frame, loaded once; each mesh is posted to it (a copy of the buffer, transferred),
+  // and the viewer sets it in place, so the camera stays where the user turned it.
+  const frame = element("iframe", "facelsys-live-view");
+  frame.setAttribute("sandbox", "allow-scripts");
+  let frameReady = false;
+  let posted = 0;
   function showMesh() {
     const bytes = bytesOf(model.get("payload"));
-    if (!bytes.length) return;
-    const version = ++shownVersion;
-    const next = element("iframe", "facelsys-live-view");
-    next.setAttribute("sandbox", "allow-scripts");
-    next.title = `${model.get("file")}: ${model.get("status")}`;
-    next.style.visibility = "hidden";
-    next.addEventListener("load", () => {
-      if (version !== shownVersion) return next.remove(); // a newer mesh came meanwhile
-      next.style.visibility = "visible";
-      if (frame && frame !== next) frame.remove();
-      frame = next;
-      root.dataset.shown = String(version);
-    });
-    next.srcdoc = model.get("page_head") + base64(bytes) + model.get("page_tail");
-    stage.append(next);
+    frame.title = `${model.get("file")}: ${model.get("status")}`;
+    if (!bytes.length || !frameReady) return;
+    const buffer = bytes.slice().buffer; // the model keeps its own bytes
+    frame.contentWindow.postMessage({ type: "facelsys-mesh", id: ++posted, buffer }, "*", [buffer]);
   }
+  function heard(event) {
+    if (event.source !== frame.contentWindow || !event.data) return;
+    if (event.data.type === "facelsys-ready") {
+      frameReady = true;
+      showMesh();
+    } else if (event.data.type === "facelsys-shown") {
+      root.dataset.shown = String(event.data.id);
+    }
+  }
+  window.addEventListener("message", heard);
+  frame.srcdoc = model.get("page_head") + model.get("page_tail");
+  stage.append(frame);
   stage.style.height = `${model.get("height")}px`;
 
   const handlers = {
@@ -172,6 +165,7 @@ function render({ model, el }) {
   showMesh();
   return () => {
     for (const [event, handler] of Object.entries(handlers)) model.off(event, handler);
+    window.removeEventListener("message", heard);
   };
 }
 

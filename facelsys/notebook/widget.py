@@ -62,9 +62,10 @@ def payload_header(payload: bytes) -> dict[str, Any]:
 
 
 def _page_parts(title: str) -> tuple[str, str]:
-    """The static viewer page around the place of its base64 mesh: the front end writes each
-    mesh into it, so the page itself crosses to the browser once."""
-    text = page(title, {"mode": "static", "edges": "auto"}, None)
+    """The static viewer page around the place of its base64 mesh, which stays empty: the
+    front end loads the page once and posts it each mesh (`meshes_from_parent`), so the
+    camera stays where the user turned it and no mesh is ever base64 in the browser."""
+    text = page(title, {"mode": "static", "edges": "auto", "meshes_from_parent": True}, None)
     head, found, tail = text.partition(MESH_SLOT)
     if not found:
         raise RuntimeError("the viewer page has no mesh slot (facelsys/viewer/viewer.html)")

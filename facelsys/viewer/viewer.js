@@ -672,9 +672,24 @@
     viewer.error = text || null;
   }
 
-  // ---- static page: the embedded mesh ---------------------------------------------------
+  // ---- static page: the embedded mesh, or (config.meshes_from_parent: the notebook's
+  // widget) each mesh its parent frame posts, set in place so the camera stays --------------
   if (!live) {
-    setMesh(parsePayload(decodeBase64($("facelsys-mesh").textContent)));
+    const embedded = $("facelsys-mesh").textContent.trim();
+    if (embedded) setMesh(parsePayload(decodeBase64(embedded)));
+    if (config.meshes_from_parent) {
+      window.addEventListener("message", (event) => {
+        const data = event.data;
+        if (event.source !== window.parent || !data || data.type !== "facelsys-mesh") return;
+        try {
+          setMesh(parsePayload(data.buffer));
+          window.parent.postMessage({ type: "facelsys-shown", id: data.id }, "*");
+        } catch (error) {
+          showError(`this mesh could not be shown: ${error.message}`);
+        }
+      });
+      window.parent.postMessage({ type: "facelsys-ready" }, "*");
+    }
     return;
   }
 
