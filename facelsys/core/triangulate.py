@@ -59,10 +59,14 @@ def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
     return mesh.corner_vertex[corners], tri_face
 
 
-def triangle_corners(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+def triangle_corners(mesh: PolyMesh, for_display: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """`triangulate`'s triangles as corner ids (indices into `mesh.corner_vertex`), with their
     faces: which corners of its face a triangle joins is what the viewer's edge overlay
-    needs (a triangle edge is a polygon edge when its second corner follows the first)."""
+    needs (a triangle edge is a polygon edge when its second corner follows the first).
+
+    `for_display`: the faces that need projecting are triangulated together, in one call
+    (each moved to a cell of its own), which is twice as fast for thousands of them but may
+    cut a face along other diagonals than alone; files keep the one-face-at-a-time cut."""
     n_tris = np.maximum(mesh.face_degree - 2, 0)
     tri_offsets = np.zeros(mesh.n_faces + 1, dtype=np.int64)
     np.cumsum(n_tris, out=tri_offsets[1:])
@@ -91,7 +95,8 @@ def triangle_corners(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
     if len(many):
         _halve(mesh, many, tris, tri_offsets)
     if len(robust):
-        tris[ranges(tri_offsets[robust], n_tris[robust])] = _triangulate_projected(mesh, robust)
+        project = _triangulate_together if for_display else _triangulate_projected
+        tris[ranges(tri_offsets[robust], n_tris[robust])] = project(mesh, robust)
     return tris, tri_face
 
 
@@ -165,21 +170,52 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
     return safe
 
 
-def _triangulate_projected(mesh: PolyMesh, faces: np.ndarray) -> np.ndarray:
-    """Corner ids (sum of degree - 2 over `faces`, 3) triangulating `faces` in their planes."""
+def _projected(mesh: PolyMesh, faces: np.ndarray) -> np.ndarray:
+    """(sum of degree over `faces`, 2): each face's corners in its plane, about its centroid."""
     degree = mesh.face_degree[faces]
-    starts = mesh.face_offsets[faces]
-    corners = ranges(starts, degree)
+    corners = ranges(mesh.face_offsets[faces], degree)
     u, w = _plane_basis(mesh.face_normals[faces])
     centre = np.repeat(mesh.face_centroids[faces], degree, axis=0)
     relative = mesh.vertices[mesh.corner_vertex[corners]] - centre
-    planar = np.stack(
+    return np.stack(
         [
             np.einsum("ij,ij->i", relative, np.repeat(u, degree, axis=0)),
             np.einsum("ij,ij->i", relative, np.repeat(w, degree, axis=0)),
         ],
         axis=1,
     )
+
+
+def _triangulate_together(mesh: PolyMesh, faces: np.ndarray) -> np.ndarray:
+    """`_triangulate_projected`'s contract in one manifold3d call: each face's projection is
+    moved to a cell of a square grid (cells twice the largest face, so none touch and the
+    whole stays small enough for manifold3d's tolerance), and the triangles come back
+    grouped by face. Any triangle across two faces, or a face with a wrong count, and the
+    faces are cut one at a time instead."""
+    degree = mesh.face_degree[faces]
+    planar = _projected(mesh, faces)
+    owner = np.repeat(np.arange(len(faces)), degree)
+    cell = 4.0 * float(np.abs(planar).max(initial=0.0)) or 1.0
+    side = int(np.ceil(np.sqrt(len(faces))))
+    planar[:, 0] += (owner % side) * cell
+    planar[:, 1] += (owner // side) * cell
+    together = np.asarray(manifold3d.triangulate(np.split(planar, np.cumsum(degree)[:-1])))
+    together = together.astype(np.int64).reshape(-1, 3)
+    face_of = owner[together]
+    counts = np.bincount(face_of[:, 0], minlength=len(faces))
+    if not (np.all(face_of == face_of[:, :1]) and np.array_equal(counts, degree - 2)):
+        return _triangulate_projected(mesh, faces)
+    grouped = together[np.argsort(face_of[:, 0], kind="stable")]
+    first_corner = np.repeat(np.cumsum(degree) - degree, degree)  # of each planar row
+    local = grouped - first_corner[grouped]
+    return local + np.repeat(mesh.face_offsets[faces], degree - 2)[:, None]
+
+
+def _triangulate_projected(mesh: PolyMesh, faces: np.ndarray) -> np.ndarray:
+    """Corner ids (sum of degree - 2 over `faces`, 3) triangulating `faces` in their planes."""
+    degree = mesh.face_degree[faces]
+    starts = mesh.face_offsets[faces]
+    planar = _projected(mesh, faces)
     polygons = np.split(planar, np.cumsum(degree)[:-1])
     local = [manifold3d.triangulate([polygon]) for polygon in polygons]
     counts = np.array([len(t) for t in local], dtype=np.int64)

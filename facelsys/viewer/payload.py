@@ -53,7 +53,7 @@ def label_legend(mesh: PolyMesh) -> list[dict[str, Any]]:
 def mesh_payload(mesh: PolyMesh, meta: dict[str, Any] | None = None) -> bytes:
     """The viewer blob for `mesh` (positions centred on its bounding box); `meta` adds fields
     to the header. The `seed_face` attribute, when present, is sent so the page can paint."""
-    corners, tri_face = triangle_corners(mesh)
+    corners, tri_face = triangle_corners(mesh, for_display=True)
     triangles = mesh.corner_vertex[corners]
     lo, hi = mesh.bounds if mesh.n_vertices else (np.zeros(3), np.zeros(3))
     centre = (lo + hi) / 2
