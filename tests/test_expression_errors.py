@@ -301,11 +301,11 @@ RISKY_ATOMS = ["0", "2", "0.5", "3", "1e308", "1e-200", "400", "-2", "(-8)", "(1
 
 @st.composite
 def risky(draw, names: tuple[str, ...], depth: int = 2) -> str:
-    """A number-valued expression that may divide by zero, take a negative base to a
-    fractional power, overflow or take the square root of a negative number, in functions
-    nested in one another."""
+    """A number-valued expression that may divide by zero, take a modulus of zero, take a
+    negative base to a fractional power, overflow or take the square root of a negative
+    number, in functions nested in one another."""
     kinds = ["atom", "name", "name", "binary", "power", "negative", "divide", "sqrt", "other"]
-    kinds.append("nested")
+    kinds += ["nested", "mod"]
     kind = draw(st.sampled_from(kinds if depth else ["atom", "name"]))
     if kind == "atom" or (kind == "name" and not names):
         return draw(st.sampled_from(RISKY_ATOMS))
@@ -321,12 +321,18 @@ def risky(draw, names: tuple[str, ...], depth: int = 2) -> str:
         return f"{inner} / ({draw(risky(names, depth - 1))} - {draw(st.sampled_from(['1', '4']))})"
     if kind == "sqrt":
         return f"sqrt({inner} - {draw(st.sampled_from(['0', '1', '3']))})"
+    if kind == "mod":  # a modulus that is 0 for some faces (or all), of a whole part or not
+        whole = draw(st.sampled_from(["floor", "ceil", "round", ""]))
+        modulus = draw(
+            st.sampled_from(["0", "1", "3", f"{whole}({draw(risky(names, depth - 1))})"])
+        )
+        return f"mod({inner}, {modulus})"
     if kind == "nested":  # functions in functions: min(max(x, 1), sqrt(abs(y)))
         other = draw(risky(names, depth - 1))
         outer, middle = draw(st.sampled_from(["min", "max"])), draw(st.sampled_from(["min", "max"]))
         return f"{outer}({middle}({inner}, 1), sqrt(abs({other})), cos({other}))"
     if kind == "other":
-        function = draw(st.sampled_from(["abs", "sin", "min", "max"]))
+        function = draw(st.sampled_from(["abs", "sin", "min", "max", "floor", "ceil", "round"]))
         return f"{function}({inner}, 1)" if function in ("min", "max") else f"{function}({inner})"
     op = draw(st.sampled_from(["+", "-", "*", "/", "^"]))
     return f"({inner} {op} {draw(risky(names, depth - 1))})"

@@ -165,7 +165,10 @@ def per_generation(name: str) -> bool:
 class Function:
     """`name(args)`: between `fewest` and `most` (None: any number of) numbers. `scalar` on
     one face's values, `array(np, *values)` on all faces'; `failure(values)` says why values
-    have no finite real result (see `Failure`); `total`: every finite input has one."""
+    have no finite real result (see `Failure`; the checker also asks it with None for the
+    operands that vary per face, for what fails whatever they are: mod(x, 0)); `total`:
+    every finite input has one; `sign`: the result's sign (+1 or -1; None: unknown, or
+    maybe 0) from its operands' signs (each +1, -1 or None), which the diagnosis reads."""
 
     name: str
     doc: str
@@ -174,11 +177,26 @@ class Function:
     scalar: Callable[..., float]
     array: Callable[..., Any]
     total: bool = False
-    failure: Callable[[Sequence[float]], Failure] = lambda values: None
+    failure: Callable[[Sequence[float | None]], Failure] = lambda values: None
+    sign: Callable[[Sequence[float | None]], float | None] = lambda signs: None
 
 
-def _sqrt_failure(values: Sequence[float]) -> Failure:
-    if values[0] < 0:
+def _least_sign(signs: Sequence[float | None]) -> float | None:
+    """The sign of min(...): negative when one operand is, positive when all are."""
+    if -1.0 in signs:
+        return -1.0
+    return 1.0 if all(s == 1.0 for s in signs) else None
+
+
+def _greatest_sign(signs: Sequence[float | None]) -> float | None:
+    """The sign of max(...): positive when one operand is, negative when all are."""
+    if 1.0 in signs:
+        return 1.0
+    return -1.0 if all(s == -1.0 for s in signs) else None
+
+
+def _sqrt_failure(values: Sequence[float | None]) -> Failure:
+    if values[0] is not None and values[0] < 0:
         return (
             "has no real value (the square root of a negative number)",
             "take sqrt(abs(x)) or sqrt(max(x, 0))",
@@ -186,14 +204,49 @@ def _sqrt_failure(values: Sequence[float]) -> Failure:
     return None
 
 
+def _mod_failure(values: Sequence[float | None]) -> Failure:
+    if values[1] == 0:
+        return (
+            "divides by zero (a modulus of 0)",
+            "the modulus must not be 0, e.g. mod(x, max(m, 1))",
+        )
+    return None
+
+
+def _round(x: float) -> float:
+    """x to the nearest whole number, halves away from zero (round(2.5) = 3, round(-2.5) =
+    -3), exactly: x - trunc(x) is exact in floating point, so 0.49999999999999994 gives 0."""
+    whole = float(math.trunc(x))
+    return whole + math.copysign(1.0, x) if abs(x - whole) >= 0.5 else whole
+
+
+def _round_array(np, v):
+    whole = np.trunc(v)
+    return np.where(np.abs(v - whole) >= 0.5, whole + np.copysign(1.0, v), whole)
+
+
 FUNCTIONS: dict[str, Function] = {
     f.name: f
     for f in (
         Function(
-            "min", "the least", 2, None, min, lambda np, *v: reduce(np.minimum, v), total=True
+            "min",
+            "the least",
+            2,
+            None,
+            min,
+            lambda np, *v: reduce(np.minimum, v),
+            total=True,
+            sign=_least_sign,
         ),
         Function(
-            "max", "the greatest", 2, None, max, lambda np, *v: reduce(np.maximum, v), total=True
+            "max",
+            "the greatest",
+            2,
+            None,
+            max,
+            lambda np, *v: reduce(np.maximum, v),
+            total=True,
+            sign=_greatest_sign,
         ),
         Function("abs", "the magnitude", 1, 1, abs, lambda np, v: np.abs(v), total=True),
         Function(
@@ -207,6 +260,47 @@ FUNCTIONS: dict[str, Function] = {
         ),
         Function("sin", "the sine (radians)", 1, 1, math.sin, lambda np, v: np.sin(v), True),
         Function("cos", "the cosine (radians)", 1, 1, math.cos, lambda np, v: np.cos(v), True),
+        # mod(i, m): the paper's modulus regrouping written out (section 3.3); the floored
+        # remainder, with the sign of m, as Python's % and numpy's mod compute it alike:
+        # mod(-1, 3) = 2, so mod(i + s, m) counts 0 .. m - 1 for any start s.
+        Function(
+            "mod",
+            "the remainder of x / m, from 0 up to m (mod(7, 3) = 1, mod(-1, 3) = 2)",
+            2,
+            2,
+            operator.mod,
+            lambda np, x, m: np.mod(x, m),
+            failure=_mod_failure,
+        ),
+        Function(
+            "floor",
+            "the greatest whole number not above",
+            1,
+            1,
+            lambda x: float(math.floor(x)),
+            lambda np, v: np.floor(v),
+            total=True,
+            sign=lambda signs: -1.0 if signs[0] == -1.0 else None,  # floor(0.5) is 0
+        ),
+        Function(
+            "ceil",
+            "the least whole number not below",
+            1,
+            1,
+            lambda x: float(math.ceil(x)),
+            lambda np, v: np.ceil(v),
+            total=True,
+            sign=lambda signs: 1.0 if signs[0] == 1.0 else None,  # ceil(-0.5) is 0
+        ),
+        Function(
+            "round",
+            "the nearest whole number (halves away from 0)",
+            1,
+            1,
+            _round,
+            _round_array,
+            total=True,
+        ),
     )
 }
 # Calls with a form of their own (`ir.Rand`, `ir.Neighbours`), typed by the checker itself.

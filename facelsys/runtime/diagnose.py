@@ -45,7 +45,7 @@ from facelsys.core.intersect import RELATIVE_TOLERANCE, PairBudget, self_interse
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import EXAMPLES_SHOWN, TOPOLOGY_CHECKS, Check, ValidationReport
 from facelsys.lang import ir
-from facelsys.lang.semantics import number_query
+from facelsys.lang.semantics import FUNCTIONS, number_query
 from facelsys.ops.registry import OPERATORS
 
 # Coordinates beyond this make areas, volumes and the detector's products overflow.
@@ -532,8 +532,8 @@ def _sign(e: ir.Expr) -> float | None:
     if isinstance(e, ir.Unary) and e.op == "-":
         inner = _sign(e.operand)
         return None if inner is None else -inner
-    if isinstance(e, ir.Func) and e.name in ("abs", "sqrt"):
-        return None  # may be 0
+    if isinstance(e, ir.Func):  # by the function's own rule (abs and sqrt: may be 0)
+        return FUNCTIONS[e.name].sign([_sign(a) for a in e.args])
     if isinstance(e, ir.Binary):
         return _sign_of(e.op, _sign(e.left), _sign(e.right))
     if isinstance(e, ir.Chain):  # ((a op b) op c) ...

@@ -16,7 +16,8 @@ from facelsys.compiler import CompileError, ast, compile_source
 from facelsys.compiler.diagnostics import FlsysNameError, FlsysTypeError
 from facelsys.compiler.parse import parse
 from facelsys.core.seeds import make_seed
-from facelsys.lang import ir
+from facelsys.driver import generate
+from facelsys.lang import ir, semantics
 from facelsys.lang.catalogue import Catalogue
 from facelsys.lang.semantics import (
     BINARY,
@@ -153,6 +154,81 @@ def test_a_function_folds_runs_and_predicts_alike(name: str) -> None:
     expr = ir.Func(name, tuple(ir.LabelArg(k, f"a{k}") for k in range(len(args))))
     assert math.isclose(folded, float(evaluate(expr, ctx)[0]), rel_tol=1e-15)
     assert math.isclose(folded, function.scalar(*args), rel_tol=1e-15)
+
+
+# The whole-number functions of the paper's modulus regrouping, by their definitions: the
+# floored remainder (the sign of the divisor), and rounding with halves away from 0.
+WHOLE_NUMBER_VALUES = [
+    ("mod", (7.0, 3.0), 1.0),
+    ("mod", (-1.0, 3.0), 2.0),
+    ("mod", (-7.0, 3.0), 2.0),
+    ("mod", (1.0, -3.0), -2.0),
+    ("mod", (5.5, 2.0), 1.5),
+    ("mod", (-7.5, 2.0), 0.5),
+    ("mod", (6.0, 3.0), 0.0),
+    ("mod", (2.0, 0.5), 0.0),
+    ("floor", (-0.5,), -1.0),
+    ("floor", (2.0,), 2.0),
+    ("floor", (2.999,), 2.0),
+    ("ceil", (-0.5,), 0.0),
+    ("ceil", (0.1,), 1.0),
+    ("ceil", (-2.0,), -2.0),
+    ("round", (2.5,), 3.0),
+    ("round", (-2.5,), -3.0),
+    ("round", (1.5,), 2.0),
+    ("round", (0.49999999999999994,), 0.0),  # 0.5 - 2^-54: x + 0.5 would round it up
+    ("round", (-0.4,), 0.0),
+    ("round", (1e300,), 1e300),
+]
+
+
+@pytest.mark.parametrize(("name", "args", "expected"), WHOLE_NUMBER_VALUES)
+def test_whole_number_functions_fold_run_and_predict_to_their_values(
+    name: str, args: tuple[float, ...], expected: float
+) -> None:
+    text = ", ".join(repr(a) if a >= 0 else f"({a!r})" for a in args)
+    program = compile_source(f"seed cube\nparam p = {name}({text})\n", catalogue=CATALOGUE)
+    assert program.program.params[0].value == expected  # the checker's folding
+    mesh = make_seed("cube")
+    ctx = FaceContext(mesh, np.arange(1), lineage_of(mesh)[:1], 1, 0, np.array([args]))
+    expr = ir.Func(name, tuple(ir.LabelArg(k, f"a{k}") for k in range(len(args))))
+    assert float(evaluate(expr, ctx)[0]) == expected  # the run's array form
+    assert semantics.value(expr, {}, args) == expected  # the prediction's
+
+
+def test_a_modulus_of_zero_is_a_located_error_never_nan(tmp_path: Path) -> None:
+    head = "seed cube\nlabel A\nlabel S(k)\n"
+    with pytest.raises(CompileError, match=r"mod\(3, 0\) divides by zero \(a modulus of 0\)"):
+        compile_source(head + "param p = mod(3, 0)\n", catalogue=CATALOGUE)
+    # whatever i is: the modulus is 0 for every face
+    with pytest.raises(CompileError) as caught:
+        compile_source(head + "rule A -> extrude { sides: S(mod(i, 0)) }\n", catalogue=CATALOGUE)
+    [error] = caught.value.errors
+    assert (error.span.line, error.span.column) == (4, 30)  # at mod(i, 0)
+    assert "divides by zero (a modulus of 0) for every face" in error.message
+    assert error.hint == "the modulus must not be 0, e.g. mod(x, max(m, 1))"
+    # 0 for some faces only: the run (and the prediction, which knows i) stops, located
+    path = tmp_path / "mod.flsys"
+    path.write_text(head + "rule A -> extrude { sides: S(mod(i, i - 1)) }\n")
+    with pytest.raises(semantics.ExpressionError) as stopped:
+        generate(path)
+    assert "mod(1, 0) divides by zero (a modulus of 0)" in str(stopped.value)
+    assert f"{path}:4" in str(stopped.value)
+
+
+def test_the_diagnosis_reads_the_sign_of_a_function_by_its_row() -> None:
+    from facelsys.runtime.diagnose import _sign
+
+    positive, negative, unknown = ir.Const(0.5), ir.Const(-0.5), ir.Query("normal.z")
+    assert _sign(ir.Func("ceil", (positive,))) == 1.0  # ceil(0.5) = 1
+    assert _sign(ir.Func("ceil", (negative,))) is None  # ceil(-0.5) = 0
+    assert _sign(ir.Func("floor", (negative,))) == -1.0
+    assert _sign(ir.Func("floor", (positive,))) is None  # floor(0.5) = 0
+    assert _sign(ir.Func("min", (positive, negative))) == -1.0
+    assert _sign(ir.Func("min", (positive, unknown))) is None
+    assert _sign(ir.Func("max", (unknown, positive))) == 1.0
+    for name in ("abs", "sqrt", "round", "mod"):
+        assert _sign(ir.Func(name, (positive,) * FUNCTIONS[name].fewest)) is None  # maybe 0
 
 
 def _operand(kind: str) -> str:

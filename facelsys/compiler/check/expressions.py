@@ -285,6 +285,16 @@ class Expressions:
                 return None
             values.append(typed.value)
         if any(v is None for v in values):
+            failed = function.failure(values)  # whatever the faces give: mod(x, 0)
+            if failed is not None:
+                what, hint = failed
+                self.state.error(
+                    FlsysValueError,
+                    f"cannot compute this value: this {what} for every face",
+                    e.span,
+                    hint,
+                )
+                return None
             return Typed(NUMBER, None)
         return self._computed(e, NUMBER, semantics.function, e.function, values)
 
