@@ -11,11 +11,12 @@ opens the page and measures, median of --runs:
   generation re-runs);
 - **slider**: the page's slider of the `finally` param moved (what `change` sends).
 
-Each is split into "in the buffers" (the page's `window.facelsysViewer.version` changed: the
-new mesh is in WebGL's buffers) and "drawn" (`.drawn` counted the frame after it), from the
-moment the file was written or the slider moved. Software WebGL (SwiftShader, 2 cores) draws
-slowly, so the two are reported apart. Then `facelsys view` of the 1M-face result: opening the
-written page to its first frame.
+Each is split into "in buffers" (the page's `window.facelsysViewer.times.version`: the new
+mesh is in WebGL's buffers) and "on screen" (the second animation frame after the page drew
+it: WebGL's draw calls return at once and software WebGL, SwiftShader on 2 cores, rasterizes
+them later, about 1.2 us a triangle), from the moment the file was written or the slider
+moved; a page load from the navigation. Then `facelsys view` of the 1M-face result: opening
+the written page.
 
     python benchmarks/bench_browser.py [--runs 5] [--sizes 1k,100k,1m]
 
@@ -69,25 +70,31 @@ def _state(page) -> dict:
     return page.evaluate(VIEWER_STATE)
 
 
+ON_SCREEN = """() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(
+  () => done(performance.timeOrigin + performance.now()))))"""
+
+
+def _on_screen(page) -> float:
+    """Epoch ms when the frame last drawn is on the screen: the second animation frame after
+    it starts only once the compositor has the first (WebGL's draw calls return at once; a
+    software rasterizer finishes them later: at 1M faces seconds later)."""
+    return page.evaluate(ON_SCREEN)
+
+
 def _wait_new(
     page, before: dict, started_ms: float, timeout_s: float = 120.0
 ) -> tuple[float, float]:
-    """Milliseconds from `started_ms` (epoch) to the new mesh in the buffers and to the frame
-    drawn after it: the page's own stamps (`times`) where it keeps them, else the moments a
-    5 ms poll saw the counters change."""
+    """Milliseconds from `started_ms` (epoch) to the new mesh in the buffers (the page's own
+    stamp `times.version`) and to its first frame on the screen."""
     changed = f"window.facelsysViewer && window.facelsysViewer.version !== {before['version']!r}"
     page.wait_for_function(f"() => {changed}", polling=5, timeout=timeout_s * 1000)
-    buffered = _state(page)
     page.wait_for_function(
-        "() => { const v = window.facelsysViewer; return v.times ? v.times.drawn >= "
-        f"v.times.version : v.drawn > {before['drawn']}; }}",
+        "() => { const t = window.facelsysViewer.times; return t.drawn >= t.version; }",
         polling=5,
         timeout=timeout_s * 1000,
     )
-    drawn = _state(page)
-    if drawn["times"]:
-        return drawn["times"]["version"] - started_ms, drawn["times"]["drawn"] - started_ms
-    return buffered["now"] - started_ms, drawn["now"] - started_ms
+    shown = _on_screen(page)
+    return _state(page)["times"]["version"] - started_ms, shown - started_ms
 
 
 def _replace_param(text: str, name: str, value: float) -> str:
@@ -113,6 +120,12 @@ class Watch:
             self.process.wait(10)
         except subprocess.TimeoutExpired:
             self.process.kill()
+
+
+def _print(kind: str, timings: list[tuple[float, float]]) -> None:
+    buffered = _median([b for b, _ in timings])
+    shown = _median([d for _, d in timings])
+    print(f"  {kind:24s} in buffers {buffered}   on screen {shown}")
 
 
 def _median(values: list[float]) -> str:
@@ -143,8 +156,7 @@ def measure(browser, name: str, runs: int) -> dict[str, list[tuple[float, float]
                     timeout=300_000,
                 )
                 state = _state(page)
-                stamp = state["times"]["drawn"] if state["times"] else state["now"]
-                loads.append((stamp - started, stamp - started))
+                loads.append((state["times"]["version"] - started, _on_screen(page) - started))
             results["load"] = loads
             for kind, param, values in (
                 ("save, finally only", "r", R_VALUES),
@@ -179,8 +191,9 @@ def measure(browser, name: str, runs: int) -> dict[str, list[tuple[float, float]
     return results
 
 
-def view_first_frame(browser, runs: int) -> list[float]:
-    """`facelsys view` of the 1M-face program: its page opened, first frame, in ms."""
+def view_first_frame(browser, runs: int) -> list[tuple[float, float]]:
+    """`facelsys view` of the 1M-face program: its page opened to the mesh in the buffers
+    and to the first frame on the screen, in ms."""
     torus, generations = SIZES["1m"]
     with tempfile.TemporaryDirectory() as folder:
         source = Path(folder) / "big.flsys"
@@ -203,8 +216,7 @@ def view_first_frame(browser, runs: int) -> list[float]:
                 timeout=300_000,
             )
             state = _state(page)
-            stamp = state["times"]["drawn"] if state["times"] else state["now"]
-            times.append(stamp - started)
+            times.append((state["times"]["version"] - started, _on_screen(page) - started))
             page.close()
     return times
 
@@ -227,16 +239,9 @@ def main() -> None:
             for name in args.sizes.split(","):
                 print(f"\n{name} faces ({SIZES[name][0]} torus, {SIZES[name][1]} generations)")
                 for kind, timings in measure(browser, name, args.runs).items():
-                    buffered = [b for b, _ in timings]
-                    drawn = [d for _, d in timings]
-                    if kind == "load":
-                        print(f"  {kind:24s} drawn {_median(drawn)}")
-                    else:
-                        print(
-                            f"  {kind:24s} in buffers {_median(buffered)}   drawn {_median(drawn)}"
-                        )
+                    _print(kind, timings)
             if not args.no_view:
-                print(f"  view, first frame        {_median(view_first_frame(browser, args.runs))}")
+                _print("view 1m, page opened", view_first_frame(browser, args.runs))
         finally:
             browser.close()
 
