@@ -61,7 +61,7 @@ def phases(text: str) -> dict[str, float]:
         symbols = Checker(catalogue).check([module])
         t2 = time.process_time()
         assert not symbols.errors, symbols.errors
-        Lowering(symbols).program([module])
+        Lowering(symbols, catalogue).program([module])
         t3 = time.process_time()
     return {
         "parse": t1 - t0,

@@ -5,13 +5,16 @@ cannot drift from the code."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from functools import cache
 from pathlib import Path
 
 from facelsys.base.errors import MeshFormatError
 from facelsys.core.seeds import SEEDS, check_seed_args
 from facelsys.lang.catalogue import Catalogue, SeedFileError
-from facelsys.ops.registry import OPERATORS, OperatorSpec
+from facelsys.lang.specs import RoleSpec
+from facelsys.ops.registry import OPERATOR_ALIASES, OPERATORS, OperatorSpec, operator_names
+from facelsys.ops.ring import RING, ring_order
 from facelsys.schemes import SCHEMES, SchemeSpec
 
 SHAPES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon"}
@@ -20,8 +23,23 @@ SHAPES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon"}
 @cache
 def default_catalogue() -> Catalogue:
     """The operators, schemes and seeds of this installation. It holds the registries
-    themselves, not copies: an operator or scheme registered later is in it too."""
-    return Catalogue(OPERATORS, SCHEMES, SEEDS, check_seed_args, _MeshFiles())
+    themselves, not copies: an operator or scheme registered later is in it too. Operators
+    are found by their aliases too (`cubical` is extrude's spec, whose name the IR keeps)."""
+    return Catalogue(_Operators(), SCHEMES, SEEDS, check_seed_args, _MeshFiles())
+
+
+class _Operators(Mapping[str, OperatorSpec]):
+    """The live operator registry by every name a rule file may use: an operator's own
+    and its aliases' (the schemes' registry holds its aliases as entries of their own)."""
+
+    def __getitem__(self, name: str) -> OperatorSpec:
+        return OPERATORS[OPERATOR_ALIASES.get(name, name)]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(operator_names())
+
+    def __len__(self) -> int:
+        return len(OPERATORS) + len(OPERATOR_ALIASES)
 
 
 class _MeshFiles:
@@ -71,19 +89,37 @@ def _counts(spec: OperatorSpec) -> str:
     return f"{', '.join(parts)}; {vertices} new vertices"
 
 
+def ring_text(spec: OperatorSpec) -> str:
+    """The order of the `ring` role ('at corner i: corners.i, sides.i (ring index 2i,
+    2i+1)'), for an operator that has it, with its default constant parameters."""
+    recipe = spec.recipe_for()
+    order = ring_order(recipe)
+    m = order.per_corner
+    index = "i" if m == 1 else f"{m}i to {m}i+{m - 1}"
+    return f"at corner i: {', '.join(order.segments(recipe))} (ring index {index})"
+
+
+def _role_doc(spec: OperatorSpec, role: RoleSpec) -> str:
+    return f"{role.doc}; {ring_text(spec)}" if role.name == RING else role.doc
+
+
+def operator_text(spec: OperatorSpec) -> str:
+    """One operator as plain text, for `facelsys ops` and `facelsys ops NAME`."""
+    lines = [f"{spec.name}: {spec.summary}"]
+    if spec.aliases:
+        lines.append(f"  also called {', '.join(spec.aliases)}")
+    lines.append(f"  an n-gon becomes {_counts(spec)}")
+    for role in spec.roles:
+        lines.append(f"  role {role.name}: {_role_doc(spec, role)}")
+    for p in spec.params:
+        constant = "" if p.per_face else ", one value per rule"
+        lines.append(f"  param {p.name} = {p.default_doc}, {p.range_text()}{constant}: {p.doc}")
+    return "\n".join(lines) + "\n"
+
+
 def operators_text() -> str:
     """The registry as plain text, for `facelsys ops`."""
-    lines = []
-    for spec in OPERATORS.values():
-        lines.append(f"{spec.name}: {spec.summary}")
-        lines.append(f"  an n-gon becomes {_counts(spec)}")
-        for role in spec.roles:
-            lines.append(f"  role {role.name}: {role.doc}")
-        for p in spec.params:
-            constant = "" if p.per_face else ", one value per rule"
-            lines.append(f"  param {p.name} = {p.default_doc}, {p.range_text()}{constant}: {p.doc}")
-        lines.append("")
-    return "\n".join(lines).rstrip() + "\n"
+    return "\n".join(operator_text(spec) for spec in OPERATORS.values())
 
 
 def _scheme_entries() -> list[SchemeSpec]:
@@ -93,14 +129,18 @@ def _scheme_entries() -> list[SchemeSpec]:
     return [s for s in entries if s.dual_of is None] + [s for s in entries if s.dual_of]
 
 
+def scheme_text(spec: SchemeSpec) -> str:
+    """One scheme entry as a line of plain text, for `facelsys ops` and `facelsys ops NAME`."""
+    conway = f" (Conway {spec.conway})" if spec.conway else ""
+    roles = ", ".join(r.name for r in spec.roles)
+    params = ", ".join(f"{p.name} = {p.default_doc}" for p in spec.params) or "-"
+    return f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}"
+
+
 def schemes_text() -> str:
     """The global schemes, for `facelsys ops`."""
     lines = ["global schemes (in each / at N / finally steps):"]
-    for spec in _scheme_entries():
-        conway = f" (Conway {spec.conway})" if spec.conway else ""
-        roles = ", ".join(r.name for r in spec.roles)
-        params = ", ".join(f"{p.name} = {p.default_doc}" for p in spec.params) or "-"
-        lines.append(f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}")
+    lines += [scheme_text(spec) for spec in _scheme_entries()]
     return "\n".join(lines) + "\n"
 
 
@@ -125,14 +165,16 @@ def operators_markdown() -> str:
         "|---|---|---|---|---|",
     ]
     for spec in OPERATORS.values():
-        roles = "<br>".join(f"`{r.name}`: {r.doc}" for r in spec.roles)
+        roles = "<br>".join(f"`{r.name}`: {_role_doc(spec, r)}" for r in spec.roles)
         params = "<br>".join(
             f"`{p.name}` = {p.default_doc}, {p.range_text()}"
             + ("" if p.per_face else ", one value per rule")
             + f": {p.doc}"
             for p in spec.params
         )
+        also = f" (also {', '.join(f'`{a}`' for a in spec.aliases)})" if spec.aliases else ""
         rows.append(
-            f"| `{spec.name}` | {spec.summary} | {_counts(spec)} | {roles} | {params or '—'} |"
+            f"| `{spec.name}`{also} | {spec.summary} | {_counts(spec)} | {roles} "
+            f"| {params or '—'} |"
         )
     return "\n".join(rows) + "\n"

@@ -20,13 +20,17 @@ from facelsys.ops import (
     apply_operators,
     get_operator,
 )
+from facelsys.ops.ring import in_ring
 from facelsys.testing import closed_meshes, operator_params
 
 
 def test_registry_roles_match_recipes() -> None:
+    # and `ring` (every face but the top's, as one role) where the recipe has faces for it
     for spec in OPERATORS.values():
         recipe = spec.recipe_for()
-        assert sorted(r.name for r in spec.roles) == sorted(recipe.roles), spec.name
+        made = {*recipe.roles, *(["ring"] if in_ring(recipe) else [])}
+        assert sorted(r.name for r in spec.roles) == sorted(made), spec.name
+        assert all(r.gathers == (r.name == "ring") for r in spec.roles), spec.name
         for param in spec.params:
             assert param.doc and param.default_doc, (spec.name, param.name)
 

@@ -13,7 +13,13 @@ from typing import Any
 import numpy as np
 
 from facelsys.base.wording import plural
-from facelsys.catalogue import operators_markdown, operators_text, schemes_text
+from facelsys.catalogue import (
+    operator_text,
+    operators_markdown,
+    operators_text,
+    scheme_text,
+    schemes_text,
+)
 from facelsys.cli.common import parse_assignment
 from facelsys.cli.errors import EXIT_INVALID, EXIT_OK
 from facelsys.core.mesh import PolyMesh
@@ -25,10 +31,11 @@ from facelsys.io.size import scaled_to
 from facelsys.io.threemf import model_units
 from facelsys.ops import apply_operator, get_operator
 from facelsys.ops.recipe import lineage_of
-from facelsys.ops.registry import ParamSpec
+from facelsys.ops.registry import OPERATOR_ALIASES, OPERATORS, ParamSpec, operator_names
 from facelsys.printable import report_printability
 from facelsys.runtime.diagnose import diagnose
 from facelsys.runtime.labelling import RoleLabels, label_roles
+from facelsys.schemes import SCHEMES
 
 
 def _seed_call(name: str, params: list[str]) -> tuple[str, list[float]]:
@@ -207,8 +214,27 @@ def _operator_value(spec: ParamSpec, text: str) -> float:
 
 
 def ops(args: argparse.Namespace) -> int:
+    if args.name is not None:
+        print(_one_entry(args.name), end="")
+        return EXIT_OK
     if args.markdown:
         print(operators_markdown(), end="")
     else:
         print(operators_text() + "\n" + schemes_text(), end="")
     return EXIT_OK
+
+
+def _one_entry(name: str) -> str:
+    """`facelsys ops NAME`: the operator or scheme `name` names (or an alias of), else a
+    ValueError with the nearest name or alias of either."""
+    if name in OPERATORS or name in OPERATOR_ALIASES:
+        spec = get_operator(name)
+        other = "" if spec.name == name else f"{name} is another name for {spec.name}\n"
+        return other + operator_text(spec)
+    if name in SCHEMES:
+        scheme = SCHEMES[name]
+        other = f"{name} is another name for {scheme.alias_of}\n" if scheme.alias_of else ""
+        return other + "global scheme (in each / at N / finally steps):\n" + scheme_text(scheme)
+    close = difflib.get_close_matches(name, [*operator_names(), *SCHEMES], n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else " (`facelsys ops` lists them all)"
+    raise ValueError(f"no operator or scheme is called {name!r}{hint}")

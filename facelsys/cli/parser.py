@@ -336,6 +336,12 @@ def _fuzz(p: argparse.ArgumentParser) -> None:
 
 def _ops(p: argparse.ArgumentParser) -> None:
     p.description = "The registry: face operators (rule targets) and global schemes."
+    p.add_argument(
+        "name",
+        nargs="?",
+        metavar="NAME",
+        help="only this operator or scheme (its name or an alias: the paper's, TopMod's)",
+    )
     p.add_argument("--markdown", action="store_true", help="as the README's Markdown table")
     p.set_defaults(run=lambda args: _meshes().ops(args))
 
@@ -384,7 +390,7 @@ COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
         "search a rule file's params, seeds and generations for an unprintable result",
         _fuzz,
     ),
-    "ops": ("list the operators: parameters, defaults, ranges, roles", _ops),
+    "ops": ("list the operators and schemes (or one): parameters, defaults, roles", _ops),
     "stats": ("print V, E, F, genus, labels, bounding box, volume", _stats),
 }
 

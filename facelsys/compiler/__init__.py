@@ -54,7 +54,7 @@ def compile_file(
                 key=lambda e: (e.span.file, e.span.line, e.span.column) if e.span else ("", 0, 0),
             )
             raise CompileError(errors, sources)
-        program = Lowering(symbols).program(modules)
+        program = Lowering(symbols, catalogue).program(modules)
     return Compiled(program, tuple(symbols.warnings), sources)
 
 

@@ -8,12 +8,14 @@ from facelsys.compiler import ast
 from facelsys.compiler.check import Symbols
 from facelsys.compiler.paths import PathList
 from facelsys.lang import ir, semantics
+from facelsys.lang.catalogue import Catalogue
 from facelsys.lang.semantics import BINARY, TRUTH, UNARY
 
 
 class Lowering:
-    def __init__(self, symbols: Symbols) -> None:
+    def __init__(self, symbols: Symbols, catalogue: Catalogue) -> None:
         self.symbols = symbols
+        self.catalogue = catalogue
         self.draws = 0
 
     def program(self, modules: Sequence[ast.Module]) -> ir.Program:
@@ -105,7 +107,9 @@ class Lowering:
     def apply(self, a: ast.Action, formals: tuple[str, ...]) -> ir.Apply:
         args = tuple((arg.name, self.expr(arg.value, formals)) for arg in a.args)
         outputs = tuple((out.role, self.output(out.target, formals)) for out in a.outputs)
-        return ir.Apply(a.operator, args, outputs)
+        # An alias (`cubical`) is its operator in the IR (`extrude`): the run and the
+        # prediction know operators by their names.
+        return ir.Apply(self.catalogue.operators[a.operator].name, args, outputs)
 
     def output(self, target: ast.LabelRef | ast.LabelList | ast.Action, formals) -> ir.Output:
         if isinstance(target, ast.Action):

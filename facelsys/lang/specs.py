@@ -63,7 +63,9 @@ class ParamSpec:
 
 @dataclass(frozen=True)
 class RoleSpec:
-    """An output role: which of the new faces it names, for labelling."""
+    """An output role: which of the new faces it names, for labelling. `gathers`: a role
+    that names faces of other roles as one (an operator's `ring`), so no face's path has it."""
 
     name: str
     doc: str
+    gathers: bool = False

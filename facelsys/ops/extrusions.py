@@ -118,6 +118,7 @@ extrude = register_operator(
     OperatorSpec(
         name="extrude",
         summary="cubical extrusion: side quads on every edge and a moved copy of the face",
+        aliases=("cubical",),  # the paper's and TopMod's name
         params=(
             ParamSpec(
                 "height",

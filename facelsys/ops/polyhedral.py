@@ -570,6 +570,7 @@ rhombicuboctahedral = register_operator(
         name="rhombicuboctahedral",
         summary="small rhombicuboctahedral (Archimedean) extrusion: squares and triangles "
         "in three bands and a cap",
+        aliases=("small_rhombicuboctahedral",),  # TopMod's name
         params=(
             ParamSpec(
                 "angle",

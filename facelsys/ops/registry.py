@@ -21,6 +21,7 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.lang.specs import ParamSpec, RoleSpec, SafeRange
 from facelsys.ops.patch import rewrite
 from facelsys.ops.recipe import Recipe, Rewrite, RewriteResult
+from facelsys.ops.ring import RING, RING_ROLE, has_ring
 from facelsys.ops.selection import Selection
 
 ParamValues = Mapping[str, np.ndarray]
@@ -77,6 +78,7 @@ class OperatorSpec:
     recipe: Callable[[Mapping[str, float]], Recipe]
     place: Placement
     family: str = "extrusion"
+    aliases: tuple[str, ...] = ()  # other names for it (the paper's, TopMod's): cubical
 
     def param(self, name: str) -> ParamSpec:
         for spec in self.params:
@@ -193,6 +195,13 @@ def _did_you_mean(name: str, choices: Sequence[str]) -> str:
 
 
 OPERATORS: dict[str, OperatorSpec] = {}
+# Every other name of an operator -> its name (`cubical` -> `extrude`), from its `aliases`.
+OPERATOR_ALIASES: dict[str, str] = {}
+
+
+def operator_names() -> list[str]:
+    """Every name a rule file may give an operator: the operators', then their aliases."""
+    return [*OPERATORS, *OPERATOR_ALIASES]
 
 
 CLAMP = ParamSpec(
@@ -250,33 +259,48 @@ def check_params(owner: str, params: Sequence[ParamSpec]) -> None:
 def register_operator(spec: OperatorSpec) -> OperatorSpec:
     """Add `spec` to the registry (rule files, `facelsys ops`, the prediction and the README
     table all read it), after checking it; every extrusion-family operator with parameters
-    also takes `clamp`. Returns the registered spec."""
-    check_name("operator", spec.name)
-    if spec.name in OPERATORS:
-        raise ValueError(f"operator {spec.name} registered twice")
+    also takes `clamp`, and every operator that makes faces around its cap has the role
+    `ring` (all of them as one role, `facelsys.ops.ring`). Its aliases name it too. Returns
+    the registered spec."""
+    for name in (spec.name, *spec.aliases):
+        check_name("operator", name)
+        if name in OPERATORS or name in OPERATOR_ALIASES:
+            raise ValueError(f"operator {name} registered twice")
+    if len(set(spec.aliases)) != len(spec.aliases) or spec.name in spec.aliases:
+        raise ValueError(f"{spec.name}: aliases repeat: {', '.join(spec.aliases)}")
     if spec.family == "extrusion" and spec.params:
         spec = dataclasses.replace(spec, params=(*spec.params, CLAMP))
     check_roles(spec.name, spec.roles)
+    if any(r.name == RING for r in spec.roles):
+        raise ValueError(f"{spec.name}: the role '{RING}' is the registry's (facelsys.ops.ring)")
     check_params(spec.name, spec.params)
-    made = set(spec.recipe_for().roles) - {r.name for r in spec.roles}
+    recipe = spec.recipe_for()
+    if has_ring(recipe):
+        spec = dataclasses.replace(spec, roles=(*spec.roles, RING_ROLE))
+    made = set(recipe.roles) - {r.name for r in spec.roles}
     if made:
         raise ValueError(f"{spec.name}: its recipe makes undeclared roles {sorted(made)}")
     OPERATORS[spec.name] = spec
+    OPERATOR_ALIASES.update(dict.fromkeys(spec.aliases, spec.name))
     return spec
 
 
 def unregister_operator(name: str) -> None:
-    """Remove operator `name` (for tests and plug-ins that add one for a while)."""
-    get_operator(name)
-    del OPERATORS[name]
+    """Remove operator `name` and its aliases (for tests and plug-ins that add one for a
+    while)."""
+    spec = get_operator(name)
+    del OPERATORS[spec.name]
+    for alias in spec.aliases:
+        del OPERATOR_ALIASES[alias]
 
 
 def get_operator(name: str) -> OperatorSpec:
-    """The registered operator `name`, or an error suggesting the nearest name."""
+    """The registered operator `name` (or one of its aliases), or an error suggesting the
+    nearest name or alias."""
     try:
-        return OPERATORS[name]
+        return OPERATORS[OPERATOR_ALIASES.get(name, name)]
     except KeyError:
-        hint = _did_you_mean(name, list(OPERATORS))
+        hint = _did_you_mean(name, operator_names())
         raise OperatorError(f"unknown operator '{name}'{hint}", name) from None
 
 

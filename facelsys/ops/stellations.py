@@ -56,6 +56,7 @@ stellate = register_operator(
     OperatorSpec(
         name="stellate",
         summary="tetrahedral extrusion: a pyramid of triangles over the face, no cap",
+        aliases=("tetrahedral",),  # the paper's name
         params=(HEIGHT,),
         roles=(RoleSpec("sides", "triangle i stands on parent edge i"),),
         recipe=lambda c: _stellate_recipe(),

@@ -39,7 +39,7 @@ from facelsys.ops.patch import rewrite
 from facelsys.ops.recipe import LINEAGE, Rewrite, RewriteResult
 from facelsys.ops.selection import Selection
 from facelsys.runtime.evaluate import FaceContext, evaluate
-from facelsys.runtime.labelling import modulus_labels, random_phase
+from facelsys.runtime.labelling import modulus_labels, random_phase, role_faces, roles_of
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
 from facelsys.runtime.path_identity import (
     PATH,
@@ -385,13 +385,13 @@ class Interpreter:
                 rule[block.start : block.stop] = p.rule
                 made[block.start : block.stop] = generation
             outputs = dict(p.apply.outputs)
-            for role in result.recipes[g].roles:
+            for role in roles_of(result, g):
                 output = outputs.get(role)
                 if output is None:
                     continue  # the role keeps its parent's label and arguments
-                faces, position = result.role_faces(g, role)
+                # (`ring`: the faces around the cap whose roles have no output of their own)
+                faces, position, role_index = role_faces(result, g, role, taken=outputs)
                 parents = p.faces[position]
-                role_index = result.index[faces].astype(np.int64)
                 parent_degree = before.face_degree[parents]
                 if isinstance(output, ir.Apply):
                     nested.append(

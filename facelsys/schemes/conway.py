@@ -375,6 +375,7 @@ register_scheme(
             Selective(_truncate_at, _truncate_layout, ("face", "vertex"), ("vertex", "edge")),
         ),
         conway="t",
+        aliases=("vertex_truncation",),  # TopMod's "Vertex Truncation"
     )
 )
 

@@ -62,7 +62,7 @@ register_scheme(
             (Part("vertex", "vertex", same), Part("face", "face", twice)),
         ),
         conway="n",
-        aliases=("needle",),
+        aliases=("needle", "root3"),  # Conway's; TopMod's "Root-3"
     )
 )
 
@@ -123,7 +123,7 @@ register_scheme(
             ),
         ),
         conway="g",
-        aliases=("gyro",),
+        aliases=("gyro", "pentagonalization"),  # Conway's; the paper's and TopMod's
     )
 )
 

@@ -24,7 +24,13 @@ from dataclasses import dataclass
 
 from facelsys.base.errors import FacelsysError
 from facelsys.lang.specs import ParamSpec, RoleSpec, SafeRange
-from facelsys.ops.registry import OPERATORS, check_name, check_params, check_roles
+from facelsys.ops.registry import (
+    OPERATOR_ALIASES,
+    OPERATORS,
+    check_name,
+    check_params,
+    check_roles,
+)
 from facelsys.schemes.census import SWAPPED, Census, Dual
 from facelsys.schemes.dualize import dual_kernel
 from facelsys.schemes.result import SchemeResult
@@ -198,7 +204,7 @@ def register_scheme(spec: SchemeSpec) -> SchemeSpec:
     for entry in entries:
         if entry.name in SCHEMES:
             raise ValueError(f"scheme {entry.name} registered twice")
-        if entry.name in OPERATORS:
+        if entry.name in OPERATORS or entry.name in OPERATOR_ALIASES:
             raise ValueError(f"scheme {entry.name}: an operator has that name")
     SCHEMES.update({entry.name: entry for entry in entries})
     return spec

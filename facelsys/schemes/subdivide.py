@@ -86,6 +86,7 @@ register_scheme(
             (Part("vertex", "vertex", same), Part("edge", "edge", fixed(6))),
         ),
         conway="u",
+        aliases=("loop",),  # the paper's "Loop style remeshing", "Loop remeshing scheme"
     )
 )
 
@@ -173,7 +174,8 @@ register_scheme(
             ),
         ),
         conway="o",
-        aliases=("ortho",),
+        # Conway's; the paper's "vertex insertion"; TopMod's "Linear Vertex Insertion"
+        aliases=("ortho", "vertex_insertion", "linear_vertex_insertion"),
     )
 )
 

@@ -493,7 +493,7 @@ def test_lower_marks_folded_truth_values() -> None:
 def test_lowering_runs_on_checked_symbols() -> None:
     module = parse(PARAM_H, "x.flsys")
     symbols = Checker(CATALOGUE).check([module])
-    program = Lowering(symbols).program([module])
+    program = Lowering(symbols, CATALOGUE).program([module])
     assert program == compile_source(PARAM_H, catalogue=CATALOGUE).program
 
 

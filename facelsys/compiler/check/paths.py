@@ -131,7 +131,7 @@ def _roles(state: State, statements: Sequence[ast.Statement]) -> dict[int | str,
         spec = catalogue.operators.get(action.operator)
         if spec is None:
             return None
-        from_rules |= {role.name for role in spec.roles}
+        from_rules |= {role.name for role in spec.roles if not role.gathers}
         actions += [out.target for out in action.outputs if isinstance(out.target, ast.Action)]
     by_step: dict[int | str, set[str]] = {}
     for s in statements:

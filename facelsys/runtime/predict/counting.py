@@ -38,6 +38,7 @@ from facelsys.core.seeds import prism
 from facelsys.lang import ir, semantics
 from facelsys.lang.semantics import ExpressionError
 from facelsys.ops import apply_operator, get_operator
+from facelsys.ops.ring import RING, ring_order
 from facelsys.runtime.predict.counts import Counts, Group
 from facelsys.schemes import get_scheme
 
@@ -357,20 +358,23 @@ class Predictor:
         recipe = spec.recipe_for(constants)
         out.vertices += recipe.new_vertices(n)
         outputs = dict(apply.outputs)
-        for template in recipe.faces:
+        ring = ring_order(recipe) if RING in outputs else None
+        drawn: dict[str, list[tuple[int, int]]] = defaultdict(list)  # random starts, per role
+        for k, template in enumerate(recipe.faces):
             degree = len(template.corners) if template.per_corner else n
-            indices = range(n) if template.per_corner else (0,)
+            indices: range | tuple[int, ...] = range(n) if template.per_corner else (0,)
             self.spend(len(indices))
-            output = outputs.get(template.role)
-            role_site = dataclasses.replace(
-                site, text=f"{site.text}, role '{template.role}'", faces=count
-            )
+            role, output = template.role, outputs.get(template.role)
+            if output is None and ring is not None and ring.slot[k] >= 0:
+                # One of the faces around the cap: i is its place there (labelling.role_faces)
+                m, slot = ring.per_corner, int(ring.slot[k])
+                role, output = RING, outputs[RING]
+                indices = tuple(i * m + slot for i in indices)
+            role_site = dataclasses.replace(site, text=f"{site.text}, role '{role}'", faces=count)
             if bound and _random_start(output):
-                # The start is drawn per parent face: the most faces any start gives a group
-                # bounds every draw.
-                made = self.most_by_start(output, degree, n, indices, env, role_site)
-                for group, number in made.items():
-                    out.groups[group] += number
+                # The start is drawn per parent face, one for all faces of the role: the
+                # most faces any start gives a group bounds every draw.
+                drawn[role] += [(degree, i) for i in indices]
                 continue
             for i in indices:
                 # A role face's own degree; i and n: its place on the parent, and the parent's.
@@ -387,24 +391,29 @@ class Predictor:
                         out.vertices += share * inner.vertices
                     else:
                         out.groups[group] += share
+        for role, places in drawn.items():
+            role_site = dataclasses.replace(site, text=f"{site.text}, role '{role}'", faces=count)
+            made = self.most_by_start(outputs[role], n, places, env, role_site)
+            for group, number in made.items():
+                out.groups[group] += number
         return out
 
     def most_by_start(
         self,
         output: ir.Modulus,
-        degree: int,
         n: int,
-        indices: range | tuple,
+        places: list[tuple[int, int]],
         env: dict,
         site: _Site,
     ) -> dict[Group, float]:
-        """Per group, the most role faces of one parent it gets over the modulus's starts."""
+        """Per group, the most role faces of one parent it gets over the modulus's starts;
+        `places` are the role's faces (degree, i) on one parent, which share one start."""
         m = len(output.labels)
         most: dict[Group, float] = defaultdict(float)
-        self.spend(m * len(indices))
+        self.spend(m * len(places))
         for start in range(m):
             made: dict[Group, float] = defaultdict(float)
-            for i in indices:
+            for degree, i in places:
                 role_env = {**env, "i": float(i), "n": float(n), "degree": float(degree)}
                 choice = output.labels[(i + start) % m]
                 made[self.label_group(choice, degree, role_env, site)] += 1.0
