@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from facelsys.base.atomic import atomic_write
+from facelsys.core.labels import face_colors, first_argument
 from facelsys.core.mesh import PolyMesh
 
 VIEWS = {
@@ -42,7 +43,8 @@ def _pyvista():
 
 
 def polydata(mesh: PolyMesh):
-    """The mesh as a pyvista PolyData with an `rgb` colour per face (its label's)."""
+    """The mesh as a pyvista PolyData with an `rgb` colour per face (its label's, or the
+    shade of its label's palette or ramp its first argument picks)."""
     pv = _pyvista()
     degree = mesh.face_degree
     cells = np.empty(mesh.n_faces + mesh.n_corners, dtype=np.int64)
@@ -52,7 +54,8 @@ def polydata(mesh: PolyMesh):
     mask[heads] = False
     cells[mask] = mesh.corner_vertex
     data = pv.PolyData(np.asarray(mesh.vertices), cells)
-    data.cell_data["rgb"] = mesh.labels.color_array()[mesh.face_label]
+    first = first_argument(mesh.face_attrs, mesh.n_faces)
+    data.cell_data["rgb"] = face_colors(mesh.labels, mesh.face_label, first)
     return data
 
 

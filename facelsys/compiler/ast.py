@@ -169,11 +169,25 @@ class RandomSeed:
 
 
 @dataclass(frozen=True)
+class Shades:
+    """A label's palette (`[#a, #b]`) or ramp (`#a .. #b in low .. high`, `ramp`): the
+    colours as written, each with its place, and the ramp's range (None: not given)."""
+
+    colors: tuple[str, ...]
+    color_spans: tuple[Span, ...]
+    ramp: bool
+    low: Expr | None
+    high: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True)
 class LabelDecl:
     name: str
     params: tuple[str, ...]
     color: str | None
     span: Span
+    shades: Shades | None = None
 
 
 @dataclass(frozen=True)

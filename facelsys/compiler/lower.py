@@ -22,7 +22,7 @@ class Lowering:
         statements = [s for m in modules for s in m.statements]
         symbols = self.symbols
         labels = tuple(
-            ir.Label(info.name, info.color, info.arity)
+            ir.Label(info.name, info.color, info.arity, info.shades)
             for info in sorted(symbols.labels.values(), key=lambda i: i.index)
         )
         params = tuple(

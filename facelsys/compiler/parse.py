@@ -395,6 +395,8 @@ def _statement_parts(s: ast.Statement) -> tuple[list[ast.Expr], list[ast.Action 
         return list(s.label.args), []
     if isinstance(s, ast.ParamDecl):
         return [e for e in (s.value, s.low, s.high) if e is not None], []
+    if isinstance(s, ast.LabelDecl) and s.shades is not None:
+        return [e for e in (s.shades.low, s.shades.high) if e is not None], []
     if isinstance(s, ast.Rule):
         guard = [s.guard] if s.guard is not None else []
         return guard, [a.action for a in s.alternatives]
@@ -470,7 +472,7 @@ def _colour_comments(module: ast.Module, text: str) -> list[FlsysWarning]:
     lines = text.split("\n")
     warnings = []
     for s in module.statements:
-        if not isinstance(s, ast.LabelDecl) or s.color is not None:
+        if not isinstance(s, ast.LabelDecl) or s.color is not None or s.shades is not None:
             continue
         line = lines[s.span.end_line - 1]
         match = _COLOUR_ATTEMPT.match(line, s.span.end_column - 1)
@@ -636,12 +638,33 @@ def _seed_shape(children: list[Any]) -> ast.SeedShape:
 def _label(children: list[Any]) -> ast.LabelDecl:
     params: tuple[str, ...] = ()
     color = None
+    shades = None
     for child in children[2:]:
         if isinstance(child, Token):
             color = str(child)
+        elif isinstance(child, ast.Shades):
+            shades = child
         else:
             params = child.value
-    return ast.LabelDecl(str(children[1]), params, color, _span(children))
+    return ast.LabelDecl(str(children[1]), params, color, _span(children), shades)
+
+
+def _shades(ramp: bool) -> Any:
+    """The builder of a label's palette or ramp: its colour tokens (with their places) and
+    a ramp's range."""
+
+    def build(children: list[Any]) -> ast.Shades:
+        colors = [c for c in children if isinstance(c, Token) and c.type == "COLOR"]
+        bounds = next((_value(c) for c in children if isinstance(c, _Part)), (None, None))
+        return ast.Shades(
+            tuple(str(c) for c in colors),
+            tuple(_token_span(c) for c in colors),
+            ramp,
+            *bounds,
+            _span(children),
+        )
+
+    return build
 
 
 def _param(children: list[Any]) -> ast.ParamDecl:
@@ -746,6 +769,8 @@ _BUILDERS: dict[str, Any] = {
     "generations_stmt": _node(lambda k, span: ast.Generations(float(k[0]), span)),
     "random_stmt": lambda c: ast.RandomSeed(float(c[1]), _span(c)),  # 'random' is RANDOM
     "label_stmt": _label,
+    "ramp": _shades(ramp=True),
+    "palette": _shades(ramp=False),
     "formals": _part(lambda k: tuple(str(name) for name in k)),
     "paint_stmt": _node(lambda k, span: ast.Paint(k[0], k[1] if len(k) > 1 else None, span)),
     "paint_at": _paint_at,

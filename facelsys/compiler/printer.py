@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from facelsys.base.colours import Shades
 from facelsys.compiler.paths import compact, wrapped
 from facelsys.lang import ir
 from facelsys.lang.semantics import BINARY, UNARY
@@ -18,6 +19,8 @@ def to_source(program: ir.Program) -> str:
     for label in labels:
         formals = f"({', '.join(f'p{k}' for k in range(label.arity))})" if label.arity else ""
         color = " #{:02x}{:02x}{:02x}".format(*label.color) if label.color else ""
+        if label.shades is not None:
+            color = " " + _shades(label.shades)
         lines.append(f"label {label.name}{formals}{color}")
     for param in program.params:
         bounds = ""
@@ -48,6 +51,17 @@ def to_source(program: ir.Program) -> str:
     if program.final:
         lines.append(f"finally {{ {_items(program.final, labels)} }}")
     return "\n".join(lines) + "\n"
+
+
+def _shades(shades: Shades) -> str:
+    """`[#a, #b]` or `#a .. #b in 0 .. 5`."""
+    colors = ["#{:02x}{:02x}{:02x}".format(*c) for c in shades.colors]
+    if not shades.ramp:
+        return f"[{', '.join(colors)}]"
+    bounds = ""
+    if shades.low is not None and shades.high is not None:
+        bounds = f" in {_number(shades.low)} .. {_number(shades.high)}"
+    return " .. ".join(colors) + bounds
 
 
 def _seed(seed: ir.SeedShape | ir.SeedMesh) -> str:

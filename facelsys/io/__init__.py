@@ -2,7 +2,9 @@
 
 `save_mesh` and `load_mesh` pick the format from the file extension (or `format=`). Polygon
 formats (OBJ, PLY, OFF) keep n-gons and read back exactly; STL, GLB and 3MF are triangulated
-on export; `size=` scales a mesh to a physical size first (`facelsys.io.size`). Every writer
+on export; `size=` scales a mesh to a physical size first (`facelsys.io.size`). A label with
+a palette or ramp is written as one label per colour its faces take (`S.0`, `S.1`, ...: a
+material, a PLY label, a 3MF base material and extruder each; `colored_by_shade`). Every writer
 replaces its file atomically (`facelsys.base.atomic`); every reader opens regular files only,
 within a size limit, and reads in bounded steps (`facelsys.base.files`); malformed files raise
 `MeshFormatError` with the file and, where there is one, the line or byte; every reader
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from facelsys.base.atomic import atomic_files, atomic_write, check_target
+from facelsys.core.labels import first_argument, split_shades
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import triangulate
 from facelsys.io._common import PathLike, format_error
@@ -124,10 +127,23 @@ def save_mesh(
     mesh_format = _format_of(path, format, "write")
     if size is not None:
         mesh = scaled_to(mesh, size, units)
+    mesh = colored_by_shade(mesh)
     if mesh_format.records_units:
         mesh_format.save(mesh, path, units)
     else:
         mesh_format.save(mesh, path)
+
+
+def colored_by_shade(mesh: PolyMesh) -> PolyMesh:
+    """`mesh` with every colour a shaded label's faces take (a palette's or a ramp's, by
+    their first label argument) a label of its own, named `S.0`, `S.1`, ... (its shade's
+    number), for the formats that colour by label; `mesh` itself when no label has shades,
+    so such files are written as they always were."""
+    if not mesh.labels.shades:
+        return mesh
+    first = first_argument(mesh.face_attrs, mesh.n_faces)
+    face_label, table = split_shades(mesh.labels, mesh.face_label, first)
+    return mesh.replace(face_label=face_label, labels=table)
 
 
 def load_mesh(path: PathLike, validate: bool = True, format: str | None = None) -> PolyMesh:
@@ -144,6 +160,7 @@ __all__ = [
     "atomic_files",
     "atomic_write",
     "check_writable",
+    "colored_by_shade",
     "load_mesh",
     "parse_size",
     "save_mesh",

@@ -13,6 +13,8 @@ import json
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
 
+from facelsys.base.colours import Shades
+
 # -- expressions ------------------------------------------------------------------------
 
 
@@ -183,6 +185,7 @@ class Label:
     name: str
     color: tuple[int, int, int] | None
     arity: int
+    shades: Shades | None = None  # a palette or ramp by the first argument (`label S(k) [..]`)
 
 
 @dataclass(frozen=True)

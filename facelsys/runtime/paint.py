@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from facelsys.base.hashing import geometric_lineage
-from facelsys.core.labels import LabelTable
+from facelsys.core.labels import LABEL_ARGS, LabelTable
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.seeds import make_seed
 from facelsys.io import load_mesh
@@ -22,12 +22,13 @@ from facelsys.lang import ir
 from facelsys.ops.recipe import LINEAGE, lineage_of
 from facelsys.runtime.evaluate import FaceContext, evaluate
 
-LABEL_ARGS = "label_args"
-
 
 def label_table(program: ir.Program) -> LabelTable:
+    """The program's labels, their colours and the palettes or ramps declared with them."""
     return LabelTable.from_names(
-        [label.name for label in program.labels], [label.color for label in program.labels]
+        [label.name for label in program.labels],
+        [label.color for label in program.labels],
+        [label.shades for label in program.labels],
     )
 
 

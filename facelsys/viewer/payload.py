@@ -5,6 +5,11 @@ with spaces so the arrays start 4-byte aligned), then the arrays the header list
 dtype, count and byte offset. Typed arrays in JavaScript view those bytes directly, so a
 million-face mesh loads in well under a second where a JSON list of numbers would take many.
 
+A label with a palette or ramp (`label S(k) [#a, #b]`) colours each of its faces by its
+first argument: the header's legend entry of such a label lists its `shades` (number,
+colour, faces), and the array `face_color` (uint8, three per face: r, g, b) gives every
+face's colour; a mesh without such labels sends neither, as before.
+
 Polygons are triangulated for display only: `tri_face` maps every triangle back to its face
 (picking needs it) and `tri_edges` marks which of a triangle's edges are polygon edges
 (bit k: edge from corner k to corner k + 1), so the edge overlay never shows diagonals.
@@ -18,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from facelsys.core.labels import face_colors, first_argument, shade_colors, shade_indices
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import triangle_corners
 
@@ -41,13 +47,31 @@ def polygon_edge_mask(mesh: PolyMesh, corners: np.ndarray, tri_face: np.ndarray)
     return follows[:, 0] | (follows[:, 1] << 1) | (follows[:, 2] << 2)
 
 
-def label_legend(mesh: PolyMesh) -> list[dict[str, Any]]:
-    """Every label of the mesh's table: name, `#rrggbb` colour, face count."""
+def _hex(color: Any) -> str:
+    return "#{:02x}{:02x}{:02x}".format(*(int(c) for c in color))
+
+
+def label_legend(mesh: PolyMesh, shade: np.ndarray | None = None) -> list[dict[str, Any]]:
+    """Every label of the mesh's table: name, `#rrggbb` colour, face count; a label with a
+    palette or ramp also lists `shades`, the colours its faces take (`shade`: each face's,
+    `facelsys.core.labels.shade_indices`) with their numbers and face counts."""
     counts = np.bincount(mesh.face_label, minlength=len(mesh.labels))
-    return [
-        {"name": name, "color": "#{:02x}{:02x}{:02x}".format(*color), "faces": int(count)}
+    legend = [
+        {"name": name, "color": _hex(color), "faces": int(count)}
         for name, color, count in zip(mesh.labels.names, mesh.labels.colors, counts, strict=True)
     ]
+    if shade is None:
+        return legend
+    for label, shades in enumerate(mesh.labels.shades):
+        if shades is None:
+            continue
+        table = shade_colors(shades)
+        used = np.bincount(shade[mesh.face_label == label], minlength=len(table))
+        legend[label]["shades"] = [
+            {"shade": int(s), "color": _hex(table[s]), "faces": int(used[s])}
+            for s in np.flatnonzero(used).tolist()
+        ]
+    return legend
 
 
 def mesh_payload(mesh: PolyMesh, meta: dict[str, Any] | None = None) -> bytes:
@@ -66,6 +90,12 @@ def mesh_payload(mesh: PolyMesh, meta: dict[str, Any] | None = None) -> bytes:
     ]
     if SEED_FACE in mesh.face_attrs:
         arrays.append(("face_seed", np.asarray(mesh.face_attrs[SEED_FACE]).astype("<u4")))
+    shade = None
+    if mesh.labels.shades:  # a label with a palette or ramp: each face's own colour
+        first = first_argument(mesh.face_attrs, mesh.n_faces)
+        shade = shade_indices(mesh.labels, mesh.face_label, first)
+        colors = face_colors(mesh.labels, mesh.face_label, first)
+        arrays.append(("face_color", np.ascontiguousarray(colors, dtype=np.uint8).reshape(-1)))
     listing, offset = [], 0
     for name, values in arrays:
         listing.append(
@@ -77,7 +107,7 @@ def mesh_payload(mesh: PolyMesh, meta: dict[str, Any] | None = None) -> bytes:
         "vertices": mesh.n_vertices,
         "triangles": len(triangles),
         "extent": float(np.linalg.norm(hi - lo)) or 1.0,
-        "labels": label_legend(mesh),
+        "labels": label_legend(mesh, shade),
         **(meta or {}),
         "arrays": listing,
     }

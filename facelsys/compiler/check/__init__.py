@@ -72,6 +72,8 @@ class Checker:
             self.params.generations(s)
         elif isinstance(s, ast.RandomSeed):
             self.params.random(s)
+        elif isinstance(s, ast.LabelDecl) and s.shades is not None:
+            self.labels.shades(s, s.shades)  # after the params: a ramp's range may name them
         elif isinstance(s, ast.Paint):
             self.labels.paint(s)
         elif isinstance(s, ast.Rule):

@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from facelsys.base.colours import Shades
 from facelsys.compiler import ast
 from facelsys.compiler.diagnostics import (
     FlsysError,
@@ -28,6 +29,7 @@ class LabelInfo:
     arity: int
     color: tuple[int, int, int] | None
     span: Span
+    shades: Shades | None = None  # its palette or ramp, once checked
     painted: bool = False
     produced: bool = False
     has_rule: bool = False
