@@ -27,9 +27,19 @@ from facelsys.ops import (
 from facelsys.ops.registry import OPERATOR_ALIASES, operator_names
 from facelsys.schemes import SCHEMES, SchemeError, get_scheme, register_scheme
 from facelsys.testing import registered
-from tests.test_registration import FAN, TENT
 
 CATALOGUE = default_catalogue()
+# A throwaway operator and scheme to register: copies of stellate and kis as declared (the
+# registry derives clamp and ring, so they are left out).
+_STELLATE = OPERATORS["stellate"]
+TENT = dataclasses.replace(
+    _STELLATE,
+    name="tent",
+    aliases=(),
+    params=tuple(p for p in _STELLATE.params if p.name != "clamp"),
+    roles=tuple(r for r in _STELLATE.roles if not r.gathers),
+)
+FAN = dataclasses.replace(SCHEMES["kis"], name="fan", aliases=())
 
 # The names a reader of the paper or a TopMod user writes, and what they are here.
 PAPER_OPERATORS = {

@@ -217,6 +217,12 @@ def argument(draw, spec: ParamSpec, scope: Scope) -> str:
     return repr(value) if value >= 0 else f"-{-value!r}"
 
 
+def _colour(draw) -> str:
+    """`#rrggbb`, hex digits of either case."""
+    return "#" + "".join(draw(st.lists(st.sampled_from("0123456789abcdefABCDEF"),
+                                       min_size=6, max_size=6)))  # fmt: skip
+
+
 def label_ref(draw, scope: Scope) -> str:
     label = draw(st.sampled_from(scope.labels))
     if not label.arity:
@@ -329,8 +335,14 @@ def valid_programs(
         formals = f"({', '.join(FORMAL_NAMES[: label.arity])})" if label.arity else ""
         colour = ""
         if draw(st.booleans()):
-            colour = " #" + "".join(draw(st.lists(st.sampled_from("0123456789abcdefABCDEF"),
-                                                  min_size=6, max_size=6)))  # fmt: skip
+            colour = " " + _colour(draw)
+        if label.arity and draw(st.booleans()):  # a palette or a ramp, by the first argument
+            colours = [_colour(draw) for _ in range(draw(st.integers(1, 4)))]
+            if len(colours) > 1 and draw(st.booleans()):
+                bounds = draw(st.sampled_from(["", " in 0 .. 5", " in -1 .. 1.5"]))
+                colour = " " + " .. ".join(colours) + bounds
+            else:
+                colour = f" [{', '.join(colours)}]"
         trailing = draw(st.sampled_from(["", "", " # a label"]))
         declarations += lines(f"label {label.name}{formals}{colour}{trailing}")
 

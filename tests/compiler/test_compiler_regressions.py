@@ -268,3 +268,10 @@ def test_empty_outputs_keep_a_scheme_step_arguments() -> None:
         "seed cube\nlabel A\neach { sqrt3(smooth: true) {} times 2 }\n", catalogue=CATALOGUE
     ).program
     assert program.each == (ir.Scheme("sqrt3", (("smooth", ir.Const(1.0, True)),), (), 2),)
+
+
+def test_a_path_paint_beside_an_infinite_at_step_is_an_error_not_a_traceback() -> None:
+    # found by the grammar fuzzer: `at 1E310` is infinity, which the path check made an int
+    with pytest.raises(CompileError) as caught:
+        compile_source("seed cube\nlabel A\npaint A at 0 on 3\nat 1E310 {}\n", catalogue=CATALOGUE)
+    assert [e.message for e in caught.value.errors] == ["at needs a whole number >= 1, got inf"]

@@ -9,6 +9,7 @@ tell, so the run warns, located at the line, when a path names no face.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from facelsys.compiler import ast
@@ -139,7 +140,10 @@ def _roles(state: State, statements: Sequence[ast.Statement]) -> dict[int | str,
             continue
         when: int | str = "final" if s.when == "finally" else 1 if s.when == "each" else 0
         if s.when == "at":
-            when = int(s.generation) if s.generation is not None else 0
+            generation = s.generation
+            if generation is None or not math.isfinite(generation):
+                continue  # `at 1e310`: an error of the step's own (`Steps.step`)
+            when = int(generation)
         for item in s.items:
             if isinstance(item, ast.SchemeCall):
                 spec = catalogue.schemes.get(item.name)
