@@ -53,3 +53,30 @@ def test_saves_are_noticed_by_polling_without_watchfiles(
     monkeypatch.setitem(sys.modules, "watchfiles", None)  # `import watchfiles` fails
     watcher, runs = _runs_after_saves(tmp_path / "p.flsys")
     assert watcher == "polling" and runs == [2, 3]
+
+
+@pytest.mark.parametrize("compiles", [True, False])
+def test_a_save_that_lands_while_a_run_runs_is_run_after_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, compiles: bool
+) -> None:
+    """The file is saved after the run has read it but before the save's notification is
+    heard (an editor's save in a run's last moments): the check after the run must still
+    see the change and ask for a run, whether the run succeeded or failed."""
+    path = tmp_path / "late.flsys"
+    first = "seed cube\nlabel A #ff0000\npaint A\n" + ("" if compiles else "rule A ->\n")
+    path.write_text(first)
+    session = Session(path)
+    real = session._run_program
+
+    def saved_meanwhile():
+        try:
+            return real()
+        finally:
+            path.write_text(first + "# saved while the run ran\n")
+
+    monkeypatch.setattr(session, "_run_program", saved_meanwhile)
+    session._run_once()
+    assert (session.published.error is None) == compiles
+    session._wake.clear()
+    session._check_stamps()  # the notification, heard after the run ended
+    assert session._wake.is_set(), "the save during the run was taken as already seen"

@@ -272,10 +272,15 @@ class Session:
             return None
         return info.st_mtime_ns, info.st_size
 
-    def _remember_stamps(self) -> None:
+    def _remember_stamps(self, read: dict[Path, tuple[int, int] | None] | None = None) -> None:
+        """The watched files' stamps as the next check compares them. After a run, `read`:
+        the stamps the files had before the run read them, so a save that lands while it
+        runs (its notification not yet heard) still differs and runs again; files the run
+        found new (an import) are stamped now."""
         with self.lock:
             files = set(self.files)
-        self._stamps = {path: self._stamp(path) for path in files}
+        read = read or {}
+        self._stamps = {path: read[path] if path in read else self._stamp(path) for path in files}
 
     def _poll(self) -> None:
         """Notice saves: by the operating system's file notifications (watchfiles, on the
@@ -354,6 +359,8 @@ class Session:
         started = time.perf_counter()
         with self.lock:
             self._started_runs += 1
+            watched = set(self.files)
+        read = {path: self._stamp(path) for path in watched}  # before the run reads them
         try:
             run, files, mesh, file_values, notes = self._run_program()
             version = self.published.version + 1
@@ -364,13 +371,13 @@ class Session:
             text = render_all(error.errors, error.sources)
             files = {Path(name) for name in error.sources if not name.startswith("<")}
             count = len(error.errors)
-            self._publish_error(f"{text}\n{count} error{'s' if count != 1 else ''}", files)
+            self._publish_error(f"{text}\n{count} error{'s' if count != 1 else ''}", read, files)
             return
         except FacelsysError as error:  # over the budget, an invalid result, a run that stops
-            self._publish_error(str(error))
+            self._publish_error(str(error), read)
             return
         except Exception as error:  # the page shows any failure; the server keeps running
-            self._publish_error(f"{type(error).__name__}: {error}")
+            self._publish_error(f"{type(error).__name__}: {error}", read)
             return
         program, start = run.program, run.start
         meshes = {g: kept for g in self.kept.numbers if (kept := self.kept.mesh(g)) is not None}
@@ -417,7 +424,7 @@ class Session:
             published.building = self._wake.is_set()
             self.files = files
             self._payloads.clear()  # of older versions: the page asks for this one
-        self._remember_stamps()
+        self._remember_stamps(read)
         self._check.set()
         self.announce()
         seconds = time.perf_counter() - started
@@ -461,14 +468,19 @@ class Session:
             "generation": FINAL if final else generations,
         }
 
-    def _publish_error(self, text: str, files: set[Path] | None = None) -> None:
+    def _publish_error(
+        self,
+        text: str,
+        read: dict[Path, tuple[int, int] | None],
+        files: set[Path] | None = None,
+    ) -> None:
         with self.lock:
             self.published.error = text
             self.published.runs += 1
             self.published.building = self._wake.is_set()
             if files:
                 self.files = self.files | files
-        self._remember_stamps()
+        self._remember_stamps(read)
         self._check.set()  # the last good result's report, if a newer run overtook it
         self.announce()
         self._say(f"{self.path.name}: error (the page shows it)\n{text}")
