@@ -196,11 +196,14 @@ def test_an_override_is_shown_reset_and_overtaken_by_the_file(
 
     _slide(page, "h", 1.5)
     wait(lambda: client.state()["overrides"], "the override again")
+    wait(lambda: "overridden" in (row.get_attribute("class") or ""), "the override shown")
+    row.locator("input").focus()  # the hand still on the slider when the file changes
     before = page.evaluate("window.facelsysViewer.version")
     save(program, PROGRAM.replace("param h = 0.5", "param h = 0.8"))
     wait(lambda: "the file now says 0.8" in page.inner_text("#notes"), "the note")
     wait(lambda: "overridden" not in (row.get_attribute("class") or ""), "the file's value")
     assert row.locator(".value").inner_text() == "0.800"
+    assert abs(float(row.locator("input").input_value()) - 0.8) < 0.02  # not the dropped 1.5
     wait_for_page(page, f"v.version > {before}")
     page.close()
 

@@ -898,7 +898,10 @@
     for (const p of params) {
       const row = panel.querySelector(`.param[data-name="${p.name}"]`);
       const input = row.querySelector("input");
-      if (document.activeElement !== input) {
+      // a focused slider keeps what the hand is doing, unless the server dropped its
+      // override (a reset, or the file's newer value): then the slider shows the value used
+      const dropped = row.classList.contains("overridden") && !p.overridden;
+      if (document.activeElement !== input || dropped) {
         input.value = p.value;
         row.querySelector(".value").textContent = format(p.value);
       }
