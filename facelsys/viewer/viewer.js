@@ -1109,9 +1109,15 @@
     } catch (error) {
       return hint(`cannot select by rule: ${error.message}`);
     }
-    const rules = new Set(chosen.map((f) => made.rule[f]));
-    selectWhere((f) => rules.has(made.rule[f]));
-    const names = [...rules].map((r) => (r < 0 ? "the seed" : `rule ${r + 1}: ${state.rules[r] || "?"}`));
+    // what made a face: its rule, or (rule -1) the seed or a global step of its generation
+    const maker = (f) => (made.rule[f] >= 0 ? `r${made.rule[f]}` : `g${made.generation[f]}`);
+    const makers = new Set(chosen.map(maker));
+    selectWhere((f) => makers.has(maker(f)));
+    const names = [...makers].map((key) => {
+      const n = Number(key.slice(1));
+      if (key[0] === "r") return `rule ${n + 1}: ${state.rules[n] || "?"}`;
+      return n === 0 ? "the seed" : `the global steps of generation ${n}`;
+    });
     hint(`faces made by ${names.join(", ")}`);
   }
 
