@@ -226,3 +226,8 @@ def test_a_scheme_may_not_take_an_operator_alias() -> None:
     with pytest.raises(ValueError, match="an operator has that name"):
         register_scheme(dataclasses.replace(FAN, aliases=("cubical",)))
     assert "fan" not in SCHEMES
+
+
+def test_the_api_offers_the_nearest_seed_too() -> None:
+    with pytest.raises(ValueError, match="did you mean 'icosahedron'"):
+        make_seed("icosahedon")

@@ -8,6 +8,7 @@ program paints them.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -302,7 +303,9 @@ def make_seed(name: str, *args: float) -> PolyMesh:
     try:
         shape = SEEDS[name]
     except KeyError:
-        raise ValueError(f"unknown seed {name!r}; seeds are: {', '.join(SEEDS)}") from None
+        close = difflib.get_close_matches(str(name), list(SEEDS), n=1, cutoff=0.6)
+        meant = f"did you mean {close[0]!r}? " if close else ""
+        raise ValueError(f"unknown seed {name!r}; {meant}seeds are: {', '.join(SEEDS)}") from None
     if len(args) > len(shape.params):
         raise ValueError(
             f"seed {name} takes at most {len(shape.params)} parameters "
