@@ -28,13 +28,13 @@ from typing import Any
 import nbclient
 import nbformat
 import pytest
+import watchfiles
 from browser import chromium
 from jupyter_client.kernelspec import KernelSpecManager
 from jupyter_client.manager import KernelManager
 
 import facelsys
 from facelsys.notebook import live, show
-from facelsys.notebook import widget as widget_module
 from facelsys.notebook.display import embedded_bytes
 from facelsys.notebook.widget import payload_header
 from facelsys.viewer import mesh_payload
@@ -303,7 +303,7 @@ def test_without_file_notifications_the_widget_polls(
     def no_notifications(*folders: str, **options: Any) -> Iterator[set]:
         raise OSError("inotify watch limit reached")
 
-    monkeypatch.setattr(widget_module.watchfiles, "watch", no_notifications)
+    monkeypatch.setattr(watchfiles, "watch", no_notifications)
     shutil.copy(ROOT / "examples" / PROGRAM, tmp_path / PROGRAM)
     widget = live(tmp_path / PROGRAM)
     try:

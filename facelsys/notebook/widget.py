@@ -17,7 +17,6 @@ viewer's own page (facelsys/viewer) in a sandboxed frame.
 from __future__ import annotations
 
 import json
-import os
 import struct
 import threading
 import time
@@ -27,7 +26,6 @@ from typing import Any
 
 import anywidget
 import traitlets
-import watchfiles
 
 from facelsys.base.errors import FacelsysError
 from facelsys.base.limits import DEFAULT_MAX_FACES
@@ -37,14 +35,13 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.driver import compile_program, prepare, validated
 from facelsys.driver.kept import Kept
 from facelsys.driver.run import Run
+from facelsys.file_watch import POLL_SECONDS, stamp, watch_files
 from facelsys.lang import ir
 from facelsys.viewer import mesh_payload, page
 
 LIVE_FACES = 500_000  # a bigger generation is not sent to the front end (show_faces= raises it)
 KEPT_BYTES = 512 << 20  # generations kept per widget (a notebook may hold several)
 HEIGHT = 480
-POLL_SECONDS = 0.25  # the fallback when the OS's file notifications are not to be had
-NOTIFY_DEBOUNCE_MS = 30
 MESH_SLOT = '<script type="application/octet-stream" id="facelsys-mesh">'
 
 # The widget watching each file: a re-run cell's new widget takes over from the old one,
@@ -74,14 +71,6 @@ def _page_parts(title: str) -> tuple[str, str]:
 
 def _mib(count: int) -> str:
     return f"{count / 2**20:.1f} MiB" if count >= 2**20 else f"{-(-count // 1024)} KiB"
-
-
-def _stamp(path: Path) -> tuple[int, int] | None:
-    try:
-        info = os.stat(path)
-    except OSError:
-        return None
-    return info.st_mtime_ns, info.st_size
 
 
 class Live(anywidget.AnyWidget):
@@ -304,38 +293,18 @@ class Live(anywidget.AnyWidget):
         super().close()
 
     def _watch(self) -> None:
-        """Re-run when a file of the program changes: told by the OS's file notifications
-        (watchfiles, on the files' folders) where it can, else by polling stamps."""
-        stamps = {path: _stamp(path) for path in self._files}
+        """Re-run when a file of the program changes (facelsys/file_watch.py: the OS's file
+        notifications where it can, else polling stamps)."""
+        stamps = {path: stamp(path) for path in self._files}
 
         def changed() -> None:
             nonlocal stamps
-            now = {path: _stamp(path) for path in self._files}
+            now = {path: stamp(path) for path in self._files}
             if now != stamps:
                 self.rerun()  # a save during the run differs from `now`: it runs again
-                stamps = {path: now.get(path) or _stamp(path) for path in self._files}
+                stamps = {path: now.get(path) or stamp(path) for path in self._files}
 
-        try:
-            while not self._stop.is_set():
-                files = set(self._files)
-                folders = sorted({str(p.parent) for p in files if p.parent.is_dir()})
-                if not folders:
-                    raise OSError("no folder to watch")
-                for _ in watchfiles.watch(
-                    *folders,
-                    stop_event=self._stop,
-                    debounce=NOTIFY_DEBOUNCE_MS,
-                    step=10,
-                    rust_timeout=int(POLL_SECONDS * 1000),
-                    yield_on_timeout=True,
-                    raise_interrupt=False,
-                ):
-                    changed()
-                    if self._files != files:
-                        break  # an import or a seed file came or went: watch its folder too
-        except (OSError, RuntimeError):  # no inotify watches left, no folder
-            while not self._stop.wait(POLL_SECONDS):
-                changed()
+        watch_files(lambda: set(self._files), changed, self._stop)
 
 
 def _param_state(param: ir.Param, file_values: dict[str, float]) -> dict[str, Any]:

@@ -78,6 +78,7 @@ from facelsys.core.mesh import PolyMesh
 from facelsys.core.printability import printability
 from facelsys.driver import compile_program, prepare, validated
 from facelsys.driver.kept import Kept
+from facelsys.file_watch import stamp, watch_files
 from facelsys.lang import ir
 from facelsys.printable import AUTO_TRIANGLES, BYTES_PER_TRIANGLE
 from facelsys.render import render as render_png
@@ -96,8 +97,6 @@ from facelsys.watch.server import (
     json_reply,
 )
 
-POLL_SECONDS = 0.25
-NOTIFY_DEBOUNCE_MS = 30  # notifications of one save arrive within this (an editor's rename)
 STOP_SECONDS = 10.0  # the longest `Session.stop` waits for a run under way
 PAYLOAD_CACHE_BYTES = 512 << 20  # payloads of scrubbed generations kept for the page
 LISTED_FACES = 50  # faces of a finding listed in the state (the page's clickable list)
@@ -264,14 +263,6 @@ class Session:
             self._wake.clear()
             self._run_once()
 
-    @staticmethod
-    def _stamp(path: Path) -> tuple[int, int] | None:
-        try:
-            info = os.stat(path)
-        except OSError:
-            return None
-        return info.st_mtime_ns, info.st_size
-
     def _remember_stamps(self, read: dict[Path, tuple[int, int] | None] | None = None) -> None:
         """The watched files' stamps as the next check compares them. After a run, `read`:
         the stamps the files had before the run read them, so a save that lands while it
@@ -280,48 +271,24 @@ class Session:
         with self.lock:
             files = set(self.files)
         read = read or {}
-        self._stamps = {path: read[path] if path in read else self._stamp(path) for path in files}
+        self._stamps = {path: read[path] if path in read else stamp(path) for path in files}
 
     def _poll(self) -> None:
-        """Notice saves: by the operating system's file notifications (watchfiles, on the
-        watched files' folders) where it can, else by polling their stamps every
-        POLL_SECONDS. Either way a run is requested only when a stamp really changed."""
-        try:
-            self._notified()
-        except (ImportError, OSError, RuntimeError):  # no watchfiles, or no inotify watches left
-            self.watcher = "polling"
-            while not self._stopping:
-                time.sleep(POLL_SECONDS)
-                self._check_stamps()
+        """Notice saves (OS notifications, else polling: facelsys/file_watch.py); a run is
+        requested only when a stamp really changed."""
 
-    def _notified(self) -> None:
-        import watchfiles  # lazy: start-up (only `watch` needs it)
-
-        while not self._stopping:
+        def files() -> set[Path]:
             with self.lock:
-                files = set(self.files)
-            folders = sorted({str(path.parent) for path in files if path.parent.is_dir()})
-            if not folders:
-                raise OSError("no folder to watch")
-            self.watcher = "watchfiles"
-            for _ in watchfiles.watch(
-                *folders,
-                stop_event=self._stopped,
-                debounce=NOTIFY_DEBOUNCE_MS,
-                step=10,
-                rust_timeout=int(POLL_SECONDS * 1000),
-                yield_on_timeout=True,
-                raise_interrupt=False,
-            ):
-                self._check_stamps()  # also on a timeout: a change the notifications missed
-                with self.lock:
-                    if self.files != files:
-                        break  # an import or a seed file came or went: watch its folder too
+                return set(self.files)
+
+        watch_files(
+            files, self._check_stamps, self._stopped, lambda how: setattr(self, "watcher", how)
+        )
 
     def _check_stamps(self) -> None:
         with self.lock:
             files = set(self.files)
-        stamps = {path: self._stamp(path) for path in files}
+        stamps = {path: stamp(path) for path in files}
         if stamps != self._stamps:
             self._stamps = stamps
             self.request_run()
@@ -360,7 +327,7 @@ class Session:
         with self.lock:
             self._started_runs += 1
             watched = set(self.files)
-        read = {path: self._stamp(path) for path in watched}  # before the run reads them
+        read = {path: stamp(path) for path in watched}  # before the run reads them
         try:
             run, files, mesh, file_values, notes = self._run_program()
             version = self.published.version + 1
