@@ -60,6 +60,15 @@ from typing import Any
 from urllib.parse import parse_qsl, urlsplit
 
 TOKEN_HEADER = "X-Facelsys-Token"
+# Every answer's, streams too: never cached, never sniffed, never read by another site or
+# told where it came from; one request per connection.
+ANSWER_HEADERS = {
+    "Cache-Control": "no-store",
+    "X-Content-Type-Options": "nosniff",
+    "Cross-Origin-Resource-Policy": "same-origin",
+    "Referrer-Policy": "no-referrer",
+    "Connection": "close",
+}
 
 
 @dataclass(frozen=True)
@@ -239,11 +248,7 @@ class _Handler(BaseHTTPRequestHandler):
         headers = {
             "Content-Type": reply.kind,
             "Content-Length": str(len(reply.body)),
-            "Cache-Control": "no-store",
-            "X-Content-Type-Options": "nosniff",
-            "Cross-Origin-Resource-Policy": "same-origin",
-            "Referrer-Policy": "no-referrer",
-            "Connection": "close",
+            **ANSWER_HEADERS,
             **reply.headers,
         }
         for name, value in headers.items():
@@ -338,14 +343,7 @@ class _Handler(BaseHTTPRequestHandler):
             self.request_version = "HTTP/1.0"
             self.connection.settimeout(server.limits.send_seconds)
             self.send_response(200)
-            headers = {
-                "Content-Type": "text/event-stream; charset=utf-8",
-                "Cache-Control": "no-store",
-                "X-Content-Type-Options": "nosniff",
-                "Cross-Origin-Resource-Policy": "same-origin",
-                "Referrer-Policy": "no-referrer",
-                "Connection": "close",
-            }
+            headers = {"Content-Type": "text/event-stream; charset=utf-8", **ANSWER_HEADERS}
             for name, value in headers.items():
                 self.send_header(name, value)
             self.end_headers()
