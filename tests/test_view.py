@@ -101,3 +101,28 @@ def test_view_refuses_other_outputs(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main(["view", str(mesh_file), "-o", str(tmp_path / "cube.png")]) == 2
     assert "HTML" in capsys.readouterr().err
     assert not (tmp_path / "cube.png").exists()
+
+
+def test_a_palette_label_shows_each_face_in_its_shade(tmp_path: Path) -> None:
+    """`label S(k) [#a, #b, #c]`: the page colours each face by the shade its argument
+    picks (the payload's face_color), not the label's first colour."""
+    program = tmp_path / "shades.flsys"
+    program.write_text(
+        "seed cube\ngenerations 0\nlabel S(k) [#ff0000, #00ff00, #0000ff]\n"
+        "paint S(0)\npaint S(1) where normal.x > 0.5 or normal.x < -0.5\n"
+        "paint S(2) where normal.y > 0.5 or normal.y < -0.5\n"
+    )
+    page_file = tmp_path / "shades.html"
+    assert main(["view", str(program), "-o", str(page_file), "-q"]) == 0
+    with chromium() as browser:
+        page = browser.new_page(viewport={"width": 640, "height": 480})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(page_file.as_uri())
+        wait_for_viewer(page)
+        page.uncheck("#lighting")
+        wait_for_viewer(page, "v.drawn >= 2")
+        shot = canvas_pixels(page)
+        assert not errors
+    shares = [colour_share(shot, c) for c in ((255, 0, 0), (0, 255, 0), (0, 0, 255))]
+    assert all(share > 0.01 for share in shares), shares  # three faces seen, three shades

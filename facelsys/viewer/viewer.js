@@ -63,13 +63,16 @@
   // ---- shaders ---------------------------------------------------------------------------
   // a_flags: bit 0 selected (tinted), bit 1 a printability finding (striped). A label whose
   // palette entry has alpha 0 is hidden: its triangles collapse outside the clip volume.
+  // a_color: the face's own colour, for labels with a palette or ramp (u_faceColors).
   const SURFACE_VS = `#version 300 es
     in vec3 a_position;
     in uint a_label;
     in uint a_edges;
     in uint a_flags;
+    in vec3 a_color;
     uniform mat4 u_view, u_projection;
     uniform sampler2D u_palette;
+    uniform bool u_faceColors;
     out vec3 v_viewPosition;
     out vec3 v_bary;
     flat out vec3 v_color;
@@ -81,7 +84,7 @@
       int corner = gl_VertexID % 3;
       v_bary = vec3(corner == 0, corner == 1, corner == 2);
       vec4 entry = texelFetch(u_palette, ivec2(int(a_label), 0), 0);
-      v_color = entry.rgb;
+      v_color = u_faceColors ? a_color : entry.rgb;
       v_edges = a_edges;
       v_flags = a_flags;
       gl_Position = entry.a < 0.5 ? vec4(2.0, 2.0, 2.0, 1.0) : u_projection * p;
@@ -150,7 +153,7 @@
     const p = gl.createProgram();
     gl.attachShader(p, compile(gl.VERTEX_SHADER, vsSource));
     gl.attachShader(p, compile(gl.FRAGMENT_SHADER, fsSource));
-    ["a_position", "a_label", "a_edges", "a_flags"].forEach((name, i) => gl.bindAttribLocation(p, i, name));
+    ["a_position", "a_label", "a_edges", "a_flags", "a_color"].forEach((name, i) => gl.bindAttribLocation(p, i, name));
     gl.linkProgram(p);
     if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
     const uniforms = {};
@@ -209,10 +212,27 @@
       buffer(edges, 2, 1, gl.UNSIGNED_BYTE, true),
       buffer(flags, 3, 1, gl.UNSIGNED_BYTE, true, gl.DYNAMIC_DRAW),
     ];
+    const faceColor = arrays.face_color; // r g b per face, for palette labels
+    if (faceColor) {
+      const colors = new Uint8Array(count * 9);
+      for (let t = 0; t < count; t++) {
+        const c = 3 * triFace[t];
+        for (let k = 0; k < 9; k += 3) colors.set(faceColor.subarray(c, c + 3), 9 * t + k);
+      }
+      const b = gl.createBuffer();
+      gl.bindBuffer(gl.ARRAY_BUFFER, b);
+      gl.bufferData(gl.ARRAY_BUFFER, colors, gl.STATIC_DRAW);
+      gl.enableVertexAttribArray(4);
+      gl.vertexAttribPointer(4, 3, gl.UNSIGNED_BYTE, true, 0, 0);
+      buffers.push(b);
+    } else {
+      gl.disableVertexAttribArray(4);
+    }
     gl.bindVertexArray(null);
     const first = !mesh;
     if (first && config.edges === "auto") $("edges").checked = meta.faces <= EDGE_LIMIT;
     mesh = { meta, arrays, flags, buffers, vao, count, selected: new Uint8Array(meta.faces) };
+    mesh.faceColors = Boolean(faceColor);
     mesh.selectedCount = 0;
     setPalette();
     if (first || meta.extent > 2 * camera.extent || meta.extent < camera.extent / 2) frame(meta.extent);
@@ -519,6 +539,7 @@
     gl.enable(gl.CULL_FACE);
     drawWith(surface, (u) => {
       gl.uniform1i(u.u_lighting, $("lighting").checked ? 1 : 0);
+      gl.uniform1i(u.u_faceColors, mesh.faceColors ? 1 : 0);
       gl.uniform1i(u.u_showEdges, $("edges").checked ? 1 : 0);
     });
     viewer.ready = true;
