@@ -36,10 +36,10 @@ def vertex_layout(name: str, mesh: PolyMesh, args: dict) -> list[tuple[str, int]
 
 
 def test_every_scheme_but_dual_has_a_dual() -> None:
-    """`dual` is left out: d d d is d. `dual_pentagonal` is d pentagonal d, snub's dual is
-    `dual_snub`."""
+    """`dual` is left out: d d d is d; so is `displace`, which moves vertices and makes no
+    face. `dual_pentagonal` is d pentagonal d, snub's dual is `dual_snub`."""
     plain = [n for n, s in SCHEMES.items() if not s.dual_of]
-    assert [n for n in plain if f"dual_{n}" not in SCHEMES] == ["dual"]
+    assert [n for n in plain if f"dual_{n}" not in SCHEMES] == ["dual", "displace"]
     assert all(SCHEMES[f"dual_{n}"].dual_of == SCHEMES[n].canonical for n in DUALIZABLE)
     assert not any(n.startswith("dual_") for n in plain)
 

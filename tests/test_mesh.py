@@ -416,7 +416,8 @@ def test_solid_bounds_leave_unused_vertices_out() -> None:
 
 def test_replacing_labels_checks_them_and_shares_the_topology() -> None:
     """A relabelled mesh keeps the geometry arrays and derived topology of the original (no
-    copy, no re-check), but its new labels and attributes are checked like a new mesh's."""
+    copy, no re-check), but its new labels and attributes are checked like a new mesh's; a
+    mesh with its vertices moved keeps the topology too (`displace`), not the geometry."""
     cube = seeds.cube()
     topology = cube.topology
     relabelled = cube.replace(face_label=np.zeros(6, dtype=np.int32))
@@ -426,8 +427,10 @@ def test_replacing_labels_checks_them_and_shares_the_topology() -> None:
         cube.replace(face_label=np.zeros(5, dtype=np.int32))
     with pytest.raises(MeshStructureError, match="must have 6 rows"):
         cube.replace(face_attrs={"rule": np.zeros(4, dtype=np.int32)})
+    cube.face_centroids  # noqa: B018 (geometry cached on the original)
     moved = cube.replace(vertices=cube.vertices + 1.0)
-    assert "topology" not in moved.__dict__
+    assert moved.topology is topology  # connectivity alone makes it; geometry is recomputed
+    assert np.array_equal(moved.face_centroids, cube.face_centroids + 1.0)
     with pytest.raises(MeshStructureError, match="outside"):
         cube.replace(corner_vertex=cube.corner_vertex + 100)
 

@@ -42,6 +42,7 @@ TABLE = {
     "loft": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
     "propeller": lambda v, e, f: (v + 2 * e, 5 * e, f + 2 * e),
     "whirl": lambda v, e, f: (v + 4 * e, 7 * e, f + 2 * e),
+    "displace": lambda v, e, f: (v, e, f),
 }
 TABLE.update({s.name: TABLE[s.alias_of] for s in SCHEMES.values() if s.alias_of in TABLE})
 # "snub" was the kernel of `dual_pentagonal` before the registry: d g, gyro's dual.

@@ -205,8 +205,14 @@ class PolyMesh:
         if unknown:
             raise TypeError(f"unknown PolyMesh fields {sorted(unknown)}")
         fields.update(changes)
-        if changes.keys() & {"vertices", "face_offsets", "corner_vertex"}:
+        if changes.keys() & {"face_offsets", "corner_vertex"}:
             return PolyMesh(**fields)
+        if "vertices" in changes:
+            moved = PolyMesh(**fields)
+            # Connectivity alone makes the topology: vertices moved in place keep it.
+            if "topology" in self.__dict__ and len(moved.vertices) == self.n_vertices:
+                moved.__dict__["topology"] = self.topology
+            return moved
         # Same geometry and connectivity: only the labels and attributes are checked anew,
         # and the derived topology (which depends on nothing else) is shared.
         mesh = object.__new__(PolyMesh)

@@ -29,7 +29,10 @@ class ParamSpec:
     """One operator or scheme parameter. `default` is a number or a function of the selection
     giving one value per face (e.g. proportional to the face size); `default_doc` says which.
     `per_face` False: one value per rule (it shapes the topology), so a rule file must give a
-    constant. `safe`: the values property tests draw (None: tests leave it at its default)."""
+    constant. `per_vertex`: a global step's parameter read at every vertex (`displace`'s
+    amount), which may read the per-face queries as the vertex's own (see
+    `facelsys.schemes.displace.VertexView`) and `gen`. `safe`: the values property tests draw
+    (None: tests leave it at its default)."""
 
     name: str
     doc: str
@@ -43,6 +46,7 @@ class ParamSpec:
     per_face: bool = True
     kind: str = "number"  # or "bool" (true / false, stored as 1.0 / 0.0)
     safe: SafeRange | None = None
+    per_vertex: bool = False
 
     def range_text(self) -> str:
         if self.kind == "bool":

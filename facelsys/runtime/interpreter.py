@@ -50,7 +50,9 @@ from facelsys.runtime.path_identity import (
     rewrite_paths,
     scheme_paths,
 )
+from facelsys.runtime.vertex_step import vertex_step
 from facelsys.schemes import get_scheme
+from facelsys.schemes.displace import VertexStep
 from facelsys.schemes.result import SchemeResult
 
 # Faces from which a generation plans its rule applications on two threads.
@@ -199,7 +201,10 @@ class Interpreter:
         self, mesh: PolyMesh, step: ir.Scheme, generation: int, final: bool = False
     ) -> PolyMesh:
         """A global scheme, `times` times, its roles labelled as the step says."""
-        kernel = get_scheme(step.name).kernel
+        spec = get_scheme(step.name)
+        if isinstance(spec, VertexStep):  # moves vertices, rewrites no face
+            return vertex_step(mesh, spec, step, generation, self.seed)
+        kernel = spec.kernel
         ctx = FaceContext(mesh, np.zeros(1, dtype=np.int64), np.zeros(1, np.uint64), generation)
         args = {name: float(evaluate(expr, ctx)[0]) for name, expr in step.args}
         outputs = dict(step.outputs)

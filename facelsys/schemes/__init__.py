@@ -21,6 +21,9 @@ from facelsys.schemes import conway
 from facelsys.schemes import compose
 
 # isort: split
+from facelsys.schemes import displace
+
+# isort: split
 from facelsys.schemes.census import (
     Census,
     Dual,
@@ -62,6 +65,7 @@ __all__ = [
     "assemble",
     "compose",
     "conway",
+    "displace",
     "edges",
     "fixed",
     "get_scheme",

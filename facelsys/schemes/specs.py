@@ -171,7 +171,8 @@ def _check(spec: SchemeSpec) -> None:
         check_name("scheme", name)
         if name.startswith("dual_"):
             raise ValueError(f"scheme {name}: dual_ names are the registry's (d X d)")
-    check_roles(spec.name, spec.roles)
+    if spec.roles or spec.census.roles:  # a step that keeps every face (displace) has none
+        check_roles(spec.name, spec.roles)
     check_params(spec.name, spec.params)
     names = {r.name for r in spec.roles}
     if set(spec.census.roles) != names:

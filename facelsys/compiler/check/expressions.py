@@ -54,6 +54,9 @@ class Scope:
 
 CONSTANT = Scope(contexts=frozenset())
 PAINT = Scope(contexts=frozenset((Context.FACE, Context.PAINT)))
+# A global step's per-vertex parameter (`ParamSpec.per_vertex`): the per-face queries, read
+# as the vertex's own, rand() and gen; no neighbours, roles or rule parameters.
+VERTEX = Scope(contexts=frozenset((Context.FACE, Context.GENERATION)))
 
 
 def role_scope(formals: tuple[str, ...]) -> Scope:

@@ -8,7 +8,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from facelsys.compiler import ast
-from facelsys.compiler.check.expressions import Expressions, GenTest, Scope, role_scope
+from facelsys.compiler.check.expressions import VERTEX, Expressions, GenTest, Scope, role_scope
 from facelsys.compiler.check.labels import Labels
 from facelsys.compiler.check.state import EXACT_WHOLE, State
 from facelsys.compiler.diagnostics import (
@@ -145,6 +145,8 @@ class Operators:
             wanted = TRUTH if spec.kind == "bool" else NUMBER
             # One value per rule: no per-face value, not even the rule's parameters.
             arg_scope = scope if spec.per_face else Scope(scope.formals, frozenset())
+            if spec.per_vertex:  # a global step's, read at every vertex
+                arg_scope = VERTEX
             typed = self.expressions.expect(arg.value, wanted, arg_scope, f"parameter '{arg.name}'")
             if typed is not None and typed.value is not None and wanted == NUMBER:
                 self._in_range(owner, spec, typed.value, arg.span)
