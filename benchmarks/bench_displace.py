@@ -5,9 +5,10 @@ beside the Loop-style remeshing that comes before it in the terrain:
    identities, the faces' own order the per-vertex sums run in, the normals, the draws) and the
    whole step (`vertex_step`: also the amount read at every vertex, `0.1 * size`, and the
    new mesh), against `loop_style` on the same torus.
-2. After `ambo` (a scheme whose vertex faces share their parent's lineage): how many
-   vertices share their first identity, and the identities' time with the refinement by
-   their neighbours that tells them apart.
+2. After `meta` and `dual_checkerboard` (schemes whose faces at old edges and vertices share
+   their parent's lineage): how many vertices share their first identity, and the
+   identities' time with the refinement by their neighbours that tells them apart, against
+   a mesh that needs none (`bevel`).
 3. examples/terrain.flsys at 8 generations (1M faces) against the same run without its
    displace step (Loop-style remeshing alone).
 
@@ -78,17 +79,19 @@ def parts(mesh) -> None:
 
 
 def refinement(mesh) -> None:
-    ambo = SCHEMES["ambo"].kernel(mesh).mesh
-    ambo.topology.corner_head  # noqa: B018
-    ambo.topology.face_neighbours  # noqa: B018
-    view = VertexView(ambo)
-    first = np.zeros(ambo.n_vertices, dtype=np.uint64)
-    np.add.at(first, ambo.corner_vertex, view.corner_identity)
-    shared = int(np.count_nonzero(_shared(splitmix64(first))))
-    took = best(lambda: VertexView(ambo).identity)
-    unique = len(np.unique(view.identity))
-    print(f"after ambo: {ambo.n_vertices:,} vertices, {shared:,} share their first identity;")
-    print(f"  identities with the refinement {took:6.3f} s, {unique:,} distinct")
+    for name in ("meta", "dual_checkerboard", "bevel"):
+        out = SCHEMES[name].kernel(mesh).mesh
+        out.topology.corner_head  # noqa: B018 (what the schemes before it have built already)
+        view = VertexView(out)
+        first = np.zeros(out.n_vertices, dtype=np.uint64)
+        np.add.at(first, out.corner_vertex, view.corner_identity)
+        shared = int(np.count_nonzero(_shared(splitmix64(first))))
+        took = best(lambda out=out: VertexView(out).identity)
+        unique = len(np.unique(view.identity))
+        print(
+            f"after {name}: {out.n_vertices:,} vertices, {shared:,} share their first "
+            f"identity; identities {took:.3f} s, {unique:,} distinct"
+        )
 
 
 def terrain() -> None:
