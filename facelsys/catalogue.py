@@ -132,7 +132,7 @@ def _scheme_entries() -> list[SchemeSpec]:
 def scheme_text(spec: SchemeSpec) -> str:
     """One scheme entry as a line of plain text, for `facelsys ops` and `facelsys ops NAME`."""
     conway = f" (Conway {spec.conway})" if spec.conway else ""
-    roles = ", ".join(r.name for r in spec.roles)
+    roles = ", ".join(r.name for r in spec.roles) or "none (it moves vertices only)"
     params = ", ".join(f"{p.name} = {p.default_doc}" for p in spec.params) or "-"
     return f"  {spec.name}{conway}: {spec.summary}; roles: {roles}; params: {params}"
 
@@ -151,7 +151,7 @@ def schemes_markdown() -> str:
         "|---|---|---|---|---|",
     ]
     for spec in _scheme_entries():
-        roles = ", ".join(f"`{r.name}`" for r in spec.roles)
+        roles = ", ".join(f"`{r.name}`" for r in spec.roles) or "none (vertices only)"
         params = ", ".join(f"`{p.name}` = {p.default_doc}" for p in spec.params) or "—"
         conway = spec.conway or "—"
         rows.append(f"| `{spec.name}` | {conway} | {spec.summary} | {roles} | {params} |")

@@ -293,8 +293,8 @@ def _view(p: argparse.ArgumentParser) -> None:
 def _watch(p: argparse.ArgumentParser) -> None:
     p.description = (
         "Re-runs the program whenever it (or a file it imports) is saved; the page shows the "
-        "new mesh or the errors, has sliders for the params and paints seed faces into the "
-        "file's paint lines. Ctrl-C stops."
+        "new mesh or the errors, has sliders for the params and a generation slider, and paints "
+        "faces of any generation into the file's paint lines (by lineage path). Ctrl-C stops."
     )
     _program_options(p, budget=PAGE_MAX_FACES)
     _generations(p)
