@@ -379,3 +379,21 @@ def test_painted_paths_is_the_last_word_of_each_path(steps: list) -> None:
 def test_hostile_requests_are_refused(generation, paths, label, match) -> None:
     with pytest.raises(ValueError, match=match):
         with_painted_paths(BASE, generation, paths, label, "cube")
+
+
+def test_the_repainted_example_grows_and_roofs_where_its_paths_say() -> None:
+    """examples/repainted.flsys: the two sides repainted Tower at generation 1 grow towers
+    of their own, and the three caps its last paint line names are Roof; no line misses."""
+    run = prepare(EXAMPLES / "repainted.flsys")
+    mesh = run.built()
+    assert run.warnings() == []
+    roof = mesh.labels.names.index("Roof")
+    assert int((mesh.face_label == roof).sum()) == 3
+    kept = Kept()
+    kept.result(run)
+    roofs = np.flatnonzero(kept.mesh(3).face_label == roof)
+    assert sorted(face_paths(run, kept, 3, roofs)) == [  # `.0` is written as nothing
+        "5/sides.2/top/top",
+        "5/sides/top/top",
+        "5/top/top/top",
+    ]
