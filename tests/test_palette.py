@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from browser import chromium, wait_for_viewer
 
 from facelsys.base.colours import MAX_SHADES, RAMP_STEPS, Shades
 from facelsys.catalogue import default_catalogue
@@ -305,10 +306,16 @@ def test_the_viewer_payload_lists_the_shades_and_each_face_colour(grown) -> None
     header = _header(blob)
     s = next(entry for entry in header["labels"] if entry["name"] == "S")
     assert s["color"] == "#e03c28" and s["faces"] == 48  # the label as before, all its faces
+    # ring index k = 0 .. 7: k mod 3 = 0 for 0, 3, 6; 1 for 1, 4, 7; 2 for 2, 5
+    assert s["ramp"] is False and s["size"] == 3
     assert s["shades"] == [
-        {"shade": 0, "color": "#e03c28", "faces": 18},
-        {"shade": 1, "color": "#2878e0", "faces": 18},
-        {"shade": 2, "color": "#28b040", "faces": 12},
+        {"shade": 0, "color": "#e03c28", "faces": 18, "k": [0.0, 6.0]},
+        {"shade": 1, "color": "#2878e0", "faces": 18, "k": [1.0, 7.0]},
+        {"shade": 2, "color": "#28b040", "faces": 12, "k": [2.0, 5.0]},
+    ]
+    t = next(entry for entry in header["labels"] if entry["name"] == "T")
+    assert t["ramp"] is True and t["shades"] == [
+        {"shade": RAMP_STEPS - 1, "color": "#ffffff", "faces": 6, "k": [15.0, 15.0]}
     ]
     colours = _array(blob, "face_color").reshape(-1, 3)
     first = mesh.face_attrs[LABEL_ARGS][:, 0]
@@ -325,3 +332,27 @@ def test_a_picture_shows_each_face_in_its_shade(grown) -> None:
     s = mesh.face_label == mesh.labels.names.index("S")
     shades = {tuple(c) for c in rgb[s].tolist()}
     assert shades == {RED, BLUE, GREEN}
+
+
+def test_the_page_legend_lists_each_shade_with_its_groups(grown, tmp_path: Path) -> None:
+    path, _ = grown
+    page_file = tmp_path / "palette.html"
+    assert run_command(["view", str(path), "-o", str(page_file), "-q"]) == 0
+    with chromium() as browser:
+        page = browser.new_page(viewport={"width": 640, "height": 480})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(page_file.as_uri())
+        wait_for_viewer(page)
+        rows = page.locator("#legend li.shades")
+        assert rows.count() == 2  # S's palette and T's ramp, each under its label
+        chips = rows.nth(0).locator(".shade")
+        assert chips.all_inner_texts() == ["0..6", "1..7", "2..5"]
+        assert "18 faces" in chips.nth(0).get_attribute("title")
+        assert "floor(k) mod 3 = 2" in chips.nth(2).get_attribute("title")
+        colours = chips.locator(".swatch").evaluate_all(
+            "s => s.map(e => getComputedStyle(e).backgroundColor)"
+        )
+        assert colours == ["rgb(224, 60, 40)", "rgb(40, 120, 224)", "rgb(40, 176, 64)"]
+        assert rows.nth(1).locator(".shade").all_inner_texts() == ["15"]
+        assert not errors

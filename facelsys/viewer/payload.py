@@ -51,24 +51,40 @@ def _hex(color: Any) -> str:
     return "#{:02x}{:02x}{:02x}".format(*(int(c) for c in color))
 
 
-def label_legend(mesh: PolyMesh, shade: np.ndarray | None = None) -> list[dict[str, Any]]:
+def label_legend(
+    mesh: PolyMesh, shade: np.ndarray | None = None, first: np.ndarray | None = None
+) -> list[dict[str, Any]]:
     """Every label of the mesh's table: name, `#rrggbb` colour, face count; a label with a
-    palette or ramp also lists `shades`, the colours its faces take (`shade`: each face's,
-    `facelsys.core.labels.shade_indices`) with their numbers and face counts."""
+    palette or ramp also says which (`ramp`; `size`: its colours) and lists `shades`, the
+    colours its faces take (`shade`: each face's, `facelsys.core.labels.shade_indices`) with
+    their numbers, face counts and the least and greatest first argument k (`first`) of those
+    faces, so the page's legend can say which groups S(k) share a colour."""
     counts = np.bincount(mesh.face_label, minlength=len(mesh.labels))
     legend = [
         {"name": name, "color": _hex(color), "faces": int(count)}
         for name, color, count in zip(mesh.labels.names, mesh.labels.colors, counts, strict=True)
     ]
-    if shade is None:
+    if shade is None or first is None:
         return legend
     for label, shades in enumerate(mesh.labels.shades):
         if shades is None:
             continue
         table = shade_colors(shades)
-        used = np.bincount(shade[mesh.face_label == label], minlength=len(table))
+        own = mesh.face_label == label
+        used = np.bincount(shade[own], minlength=len(table))
+        k_low = np.full(len(table), np.inf)
+        k_high = np.full(len(table), -np.inf)
+        np.minimum.at(k_low, shade[own], first[own])
+        np.maximum.at(k_high, shade[own], first[own])
+        legend[label]["ramp"] = shades.ramp
+        legend[label]["size"] = len(table)
         legend[label]["shades"] = [
-            {"shade": int(s), "color": _hex(table[s]), "faces": int(used[s])}
+            {
+                "shade": int(s),
+                "color": _hex(table[s]),
+                "faces": int(used[s]),
+                "k": [float(k_low[s]), float(k_high[s])],
+            }
             for s in np.flatnonzero(used).tolist()
         ]
     return legend
@@ -90,7 +106,7 @@ def mesh_payload(mesh: PolyMesh, meta: dict[str, Any] | None = None) -> bytes:
     ]
     if SEED_FACE in mesh.face_attrs:
         arrays.append(("face_seed", np.asarray(mesh.face_attrs[SEED_FACE]).astype("<u4")))
-    shade = None
+    shade = first = None
     if mesh.labels.shades:  # a label with a palette or ramp: each face's own colour
         first = first_argument(mesh.face_attrs, mesh.n_faces)
         shade = shade_indices(mesh.labels, mesh.face_label, first)
@@ -107,7 +123,7 @@ def mesh_payload(mesh: PolyMesh, meta: dict[str, Any] | None = None) -> bytes:
         "vertices": mesh.n_vertices,
         "triangles": len(triangles),
         "extent": float(np.linalg.norm(hi - lo)) or 1.0,
-        "labels": label_legend(mesh, shade),
+        "labels": label_legend(mesh, shade, first),
         **(meta or {}),
         "arrays": listing,
     }

@@ -375,7 +375,40 @@
       }
       item.dataset.label = row.name;
       list.append(item);
+      if (row.shades) list.append(shadeRow(row, names.indexOf(row.name)));
     }
+  }
+
+  // A palette's or ramp's shades under its label: one chip per colour its faces take, with
+  // the range of k it covers and its faces; in the live page a chip selects those faces.
+  function shadeRow(row, label) {
+    const item = document.createElement("li");
+    item.className = "shades";
+    const number = (x) => (Number.isInteger(x) ? String(x) : x.toPrecision(3));
+    for (const shade of row.shades) {
+      const [low, high] = shade.k;
+      const chip = document.createElement(live ? "button" : "span");
+      chip.className = "shade";
+      const swatch = document.createElement("span");
+      swatch.className = "swatch";
+      swatch.style.background = shade.color;
+      const range = low === high ? number(low) : `${number(low)}..${number(high)}`;
+      chip.append(swatch, document.createTextNode(range));
+      chip.title =
+        `${row.name}(k), k ${range}: ${shade.faces.toLocaleString("en")} faces, ${shade.color}` +
+        (row.ramp ? ` (ramp step ${shade.shade})` : ` (palette colour ${shade.shade}: floor(k) mod ${row.size} = ${shade.shade})`);
+      if (live) {
+        const rgb = parseInt(shade.color.slice(1), 16);
+        const [r, g, b] = [(rgb >> 16) & 255, (rgb >> 8) & 255, rgb & 255];
+        chip.addEventListener("click", (event) => {
+          event.stopPropagation();
+          const c = mesh.arrays.face_color;
+          selectWhere((f) => mesh.arrays.face_label[f] === label && c[3 * f] === r && c[3 * f + 1] === g && c[3 * f + 2] === b);
+        });
+      }
+      item.append(chip);
+    }
+    return item;
   }
 
   // ---- camera: orbit about a target, Z up, zoom within limits ------------------------------
