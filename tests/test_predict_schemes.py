@@ -292,3 +292,44 @@ def test_max_faces_bounds_every_seed_of_a_stochastic_program(text: str) -> None:
             assert faces <= row.faces_max or not prediction.bounded, (seed, row.generation, text)
     if len({tuple(r) for r in runs}) > 1:
         assert not prediction.exact
+
+
+def test_a_late_geometric_guard_leaves_the_generations_before_it_exact() -> None:
+    # `gen == 4 and center.z > 0` is false in generations 1-3 whatever the geometry: those are
+    # counted exactly; generation 4 relabels by where faces are, which only a run can tell.
+    text = (
+        "seed cube\ngenerations 4\nlabel A\nlabel B\nlabel C\npaint A\npaint B where face == 0\n"
+        "rule B -> extrude(scale: 0.5) { top: B, sides: A }\n"
+        "rule A when gen == 4 and center.z > 0 -> relabel { face: C }\n"
+        "rule A when gen < 4 or normal.x > 2 -> extrude(height: 0.1) { top: A, sides: A }\n"
+    )
+    program, mesh = _program(text)
+    prediction = predict(program, mesh)
+    assert not prediction.exact and prediction.exact_until == 3
+    actual = _run(program, mesh)
+    for row, real in zip(prediction.rows[:4], actual[:4], strict=True):
+        assert (row.faces, row.faces_max) == (real.n_faces, real.n_faces)
+    assert prediction.rows[4].faces_max >= actual[4].n_faces
+    table = prediction.table()
+    assert "(generations up to 3 counted exactly)" in table
+    assert f"{actual[3].n_faces:,}" in table.splitlines()[4]
+    assert prediction.to_dict()["exact_until"] == 3
+
+
+@pytest.mark.parametrize(
+    ("guard", "truth"),
+    [
+        ("gen == 4 and center.z > 0", {3: 0.0, 4: None}),
+        ("center.z > 0 and gen == 4", {3: 0.0, 4: None}),
+        ("gen < 2 or normal.x > 2", {1: 1.0, 2: None}),
+        ("normal.x > 2 or gen < 2", {1: 1.0, 2: None}),
+        ("gen == 1 and gen < 3 and center.z > 0", {1: None, 2: 0.0}),
+    ],
+)
+def test_a_known_side_decides_and_and_or(guard: str, truth: dict) -> None:
+    from facelsys.lang import semantics
+
+    text = f"seed cube\nlabel A\npaint A\nrule A when {guard} -> keep\n"
+    rule = compile_source(text, catalogue=CATALOGUE).program.rules[0]
+    for generation, want in truth.items():
+        assert semantics.value(rule.guard, {"gen": float(generation)}, ()) == want

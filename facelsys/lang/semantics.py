@@ -509,6 +509,18 @@ def _show(value: float) -> str:
     return f"({text})" if value < 0 else text
 
 
+def _combined(op: str, left: float | None, right: float | None) -> float | None:
+    """`left op right` where either may be unknown (None): unknown, except that a known false
+    side decides `and` and a known true side decides `or` (`gen == 5 and center.z > 0`
+    is false in generation 4 whatever the face's centre)."""
+    if left is not None and right is not None:
+        return binary(op, left, right)
+    side = right if left is None else left
+    if side is not None and ((op == "and" and side == 0.0) or (op == "or" and side != 0.0)):
+        return binary(op, side, side)
+    return None
+
+
 def value(e: ir.Expr, known: Mapping[str, float], args: Sequence[float]) -> float | None:
     """The value of `e` for faces alike in what is `known` of them (queries marked `known`,
     by name) and in their label arguments `args`; None when it needs more (another query,
@@ -526,12 +538,11 @@ def value(e: ir.Expr, known: Mapping[str, float], args: Sequence[float]) -> floa
         return None if inner is None else unary(e.op, inner)
     if isinstance(e, ir.Binary):
         left, right = value(e.left, known, args), value(e.right, known, args)
-        return None if left is None or right is None else binary(e.op, left, right)
+        return _combined(e.op, left, right)
     if isinstance(e, ir.Chain):  # left to right, each part evaluated as the run does
         result = value(e.operands[0], known, args)
         for op, operand in zip(e.ops, e.operands[1:], strict=True):
-            right = value(operand, known, args)
-            result = None if result is None or right is None else binary(op, result, right)
+            result = _combined(op, result, value(operand, known, args))
         return result
     if isinstance(e, ir.Func):
         values = [value(a, known, args) for a in e.args]

@@ -47,6 +47,7 @@ class Prediction:
     after_finally: bool = False  # the last row counts the output, after `finally`
     expected_known: bool = True  # False: a guard could not be decided; only max faces holds
     topology_until: int = 0  # generations up to this one were counted on the real mesh
+    exact_until: int = 0  # generations up to this one were counted exactly (inexact: later)
     bounded: bool = True  # False: max faces rests on estimated degrees or labels, no bound
     # Why the rows stop short, when the run is too much to count or to run ("generation 9
     # is more than the prediction can count ..."), or "": a budget check refuses it.
@@ -62,6 +63,7 @@ class Prediction:
             "last_row_after_finally": self.after_finally,
             "expected_known": self.expected_known,
             "topology_until": self.topology_until,
+            "exact_until": self.exact_until,
             "bounded": self.bounded,
             "unpredicted": self.unpredicted or None,
             "generations": [row.__dict__ for row in self.rows],
@@ -73,7 +75,7 @@ class Prediction:
         for row in self.rows:
             faces, vertices, edges = (
                 (_count(row.faces), _count(row.vertices), _count(row.edges))
-                if self.expected_known or row.generation == 0
+                if self.expected_known or row.generation <= self.exact_until
                 else ("?", "?", "?")
             )
             lines.append(
@@ -86,6 +88,8 @@ class Prediction:
             lines.append(f"(generations up to {self.topology_until} counted on the real mesh)")
         if not self.bounded:
             lines.append("(max faces is an estimate, not a bound: it rests on estimated counts)")
+        if not self.exact and self.exact_until:
+            lines.append(f"(generations up to {self.exact_until} counted exactly)")
         lines.append("exact" if self.exact else "inexact: " + "; ".join(self.notes))
         lines += [f"warning: {warning}" for warning in self.warnings]
         return "\n".join(lines)

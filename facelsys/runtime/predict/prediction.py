@@ -138,6 +138,10 @@ def predict_once(
             bound = predictor.scheme(bound, one, bound=True, generation=generation)
 
     stopped = False  # before the last generation: past 1.8e308, over max_faces, or work
+    # Generations up to this one were counted exactly: a later guard that reads geometry
+    # leaves the counts before it as they are.
+    certain = deterministic(program) and not any(len(r.alternatives) > 1 for r in program.rules)
+    exact_until = 0
     unpredicted = ""
     for generation in range(1, generations + 1):
         before = (expected, bound)
@@ -159,6 +163,8 @@ def predict_once(
         if real_run is not None and real_run.mesh is not None:
             topology_until = generation
         rows.append(generation_row(generation, expected, bound, euler, names, seed))
+        if certain and not predictor.notes and not predictor.guessed:
+            exact_until = generation
         if not math.isfinite(rows[-1].faces_max):
             predictor.note(
                 f"generation {generation} has more faces than a number can count (beyond "
@@ -180,6 +186,8 @@ def predict_once(
                 dataclasses.replace(rows[-1], generation=g)
                 for g in range(generation + 1, generations + 1)
             ]
+            if exact_until == generation:
+                exact_until = generations
             break
     after_finally = bool(program.final or program.paints_at(ir.FINAL)) and not stopped
     if after_finally:
@@ -197,6 +205,8 @@ def predict_once(
             after_finally = False
         else:
             last = rows[-1].generation
+            if predictor.notes and exact_until >= last:
+                exact_until = last - 1  # the finally steps were not counted exactly
             rows[-1] = generation_row(
                 last, expected, bound, euler, names, seed
             )  # the output, smoothed
@@ -214,6 +224,7 @@ def predict_once(
         after_finally,
         expected_known=not predictor.guessed,
         topology_until=topology_until,
+        exact_until=exact_until,
         bounded=not predictor.estimated,
         unpredicted=unpredicted,
         warnings=tuple(warnings),
