@@ -36,6 +36,10 @@ MAX_PREDICTION_WORK = 200_000
 # (`generations 1000` with `each { dual times 1000 }` is 1,000,000): each takes about a
 # millisecond even on a cube, and a mesh that does not grow never meets the face budget.
 MAX_SCHEME_STEPS = 10_000
+# Cases one `facelsys sweep` may have (the product of its -D values, samples, seeds and
+# generation counts), counted from the flags before any case is listed: the client keeps a row
+# per case in memory and rewrites the table as cases finish.
+MAX_SWEEP_CASES = 1_000_000
 
 
 def generation_count(value: object) -> int:

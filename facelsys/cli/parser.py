@@ -64,6 +64,12 @@ def _live() -> ModuleType:
     return live
 
 
+def _sweeping() -> ModuleType:
+    from facelsys.cli import sweeping  # lazy: start-up
+
+    return sweeping
+
+
 # -- shared options -----------------------------------------------------------------------
 def _formats_help() -> str:
     from facelsys.io import FORMATS  # lazy: start-up
@@ -334,6 +340,10 @@ def _fuzz(p: argparse.ArgumentParser) -> None:
     p.set_defaults(run=lambda args: _live().fuzz(args))
 
 
+def _sweep(p: argparse.ArgumentParser) -> None:
+    _sweeping().options(p)  # the options live beside the command: they are many
+
+
 def _ops(p: argparse.ArgumentParser) -> None:
     p.description = "The registry: face operators (rule targets) and global schemes."
     p.add_argument(
@@ -389,6 +399,10 @@ COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
     "fuzz": (
         "search a rule file's params, seeds and generations for an unprintable result",
         _fuzz,
+    ),
+    "sweep": (
+        "run a rule file over params, seeds and generations: meshes, a results table, a gallery",
+        _sweep,
     ),
     "ops": ("list the operators and schemes (or one): parameters, defaults, roles", _ops),
     "stats": ("print V, E, F, genus, labels, bounding box, volume", _stats),

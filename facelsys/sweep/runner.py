@@ -1,0 +1,279 @@
+"""`facelsys sweep`: every case of a grid run through the driver on an engine, its files and
+its row written by the client as results come back, resumable.
+
+Before anything is written: the case count is checked against MAX_SWEEP_CASES, the rule
+file is compiled with each `-D` param at its least and its greatest value (unknown names and
+values outside a declared range are the compiler's located errors), and the output folder is
+checked (a folder, new or empty or a sweep's own, of the same program and settings).
+
+Then `DIR/sweep.json` records what the sweep is of (the program's digest, the settings), and
+cases already in `DIR/results.parquet` are skipped (with `retry_failed`, only those that
+succeeded). Results are written as they come: each case's mesh and thumbnail atomically, the
+table (both files at once) at least every FLUSH_SECONDS and at the end, also after a Ctrl-C,
+so an interrupted sweep leaves a table of the cases finished and a second run does the rest.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from facelsys.base.atomic import atomic_files, atomic_write, check_target
+from facelsys.compiler import Compiled
+from facelsys.driver import compile_program
+from facelsys.progress import ProgressLine
+from facelsys.sweep.bundle import Bundle, bundle_of
+from facelsys.sweep.cases import Case, Grid
+from facelsys.sweep.engine import Crashed, Engine, run_tasks
+from facelsys.sweep.gallery import write_gallery
+from facelsys.sweep.table import PARAM_PREFIX, columns, read_rows, write_rows
+from facelsys.sweep.worker import CRASHED, OK, Settings, Task, run_case
+
+MANIFEST = "sweep.json"
+GALLERY = "index.html"
+# The table is rewritten at most this often while cases finish (and always at the end).
+FLUSH_SECONDS = 2.0
+# What a sweep's folder may hold besides its own files (a new folder holds nothing).
+_OWN = {MANIFEST, GALLERY, "results.parquet", "results.csv", "meshes", "pictures"}
+
+
+@dataclass
+class Tally:
+    """What a sweep did: cases run (and of them failed, by status), skipped as done."""
+
+    total: int = 0
+    run: int = 0
+    skipped: int = 0
+    failed: dict[str, int] = field(default_factory=dict)
+    interrupted: bool = False
+
+    @property
+    def failures(self) -> int:
+        return sum(self.failed.values())
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A sweep checked and ready to run: nothing written yet."""
+
+    path: Path
+    folder: Path
+    compiled: Compiled
+    bundle: Bundle
+    grid: Grid
+    settings: Settings
+    engine: Engine
+    retry_failed: bool = False
+
+    @property
+    def params(self) -> list[str]:
+        return [p.name for p in self.compiled.program.params]
+
+    def manifest(self) -> dict[str, Any]:
+        return {
+            "file": str(self.path),
+            "program": self.bundle.key,
+            "params": self.params,
+            "settings": {k: v for k, v in asdict(self.settings).items() if k != "picture_faces"},
+        }
+
+
+def plan_sweep(
+    path: Path,
+    folder: Path,
+    grid: Grid,
+    settings: Settings,
+    engine: Engine,
+    retry_failed: bool = False,
+) -> Plan:
+    """The sweep checked (see the module docstring); a ValueError or CompileError otherwise."""
+    grid = grid.checked()
+    _check_folder(folder)
+    if settings.min_feature is not None and not settings.min_feature > 0:
+        raise ValueError(f"--min-feature must be positive, got {settings.min_feature:g}")
+    if settings.max_faces is not None and settings.max_faces < 1:
+        raise ValueError(f"--max-faces {settings.max_faces}: need 1 or more")
+    if engine.scheduler is None and not 1 <= engine.jobs <= 1024:
+        raise ValueError(f"--jobs {engine.jobs}: need 1 to 1024")
+    compiled = compile_program(path)
+    for end in (0, 1):  # every -D name known, every value in its declared range
+        compile_program(path, grid.defines_at(end))
+    plan = Plan(
+        path, folder, compiled, bundle_of(path, compiled), grid, settings, engine, retry_failed
+    )
+    _check_manifest(plan)
+    return plan
+
+
+def _check_folder(folder: Path) -> None:
+    """-o names a folder to make, an empty one, or a sweep's own."""
+    if folder.exists() or folder.is_symlink():
+        if not folder.is_dir():
+            raise ValueError(f"-o {folder}: not a folder (a sweep writes a folder of files)")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise ValueError(f"-o {folder}: cannot write in this folder")
+        strangers = sorted(e.name for e in folder.iterdir() if e.name not in _OWN)
+        if strangers and not (folder / MANIFEST).is_file():
+            raise ValueError(
+                f"-o {folder}: the folder holds other files ({strangers[0]}, ...), not a "
+                "sweep's: name a new or empty folder"
+            )
+    else:
+        parent = folder.parent
+        if not parent.is_dir():
+            raise ValueError(f"-o {folder}: {parent} is not a folder")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ValueError(f"-o {folder}: cannot make a folder in {parent}")
+
+
+def _check_manifest(plan: Plan) -> None:
+    """A folder of an earlier sweep is resumed only for the same program and settings."""
+    path = plan.folder / MANIFEST
+    if not path.is_file():
+        return
+    try:
+        earlier = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: unreadable ({error}); name a new folder") from None
+    now = plan.manifest()
+    if not isinstance(earlier, dict) or earlier.get("program") != now["program"]:
+        raise ValueError(
+            f"-o {plan.folder}: it holds a sweep of another version of the program (the rule "
+            "file or a file it reads changed since): name a new folder to sweep this one"
+        )
+    if earlier.get("settings") != now["settings"]:
+        changed = sorted(
+            k for k in now["settings"] if earlier.get("settings", {}).get(k) != now["settings"][k]
+        )
+        raise ValueError(
+            f"-o {plan.folder}: it holds a sweep with other settings ({', '.join(changed)}): "
+            "name a new folder, or give the same flags to resume it"
+        )
+
+
+def _case_columns(case: Case) -> dict[str, Any]:
+    row: dict[str, Any] = {"case_id": case.id, "seed": case.seed, "generations": case.generations}
+    row.update({PARAM_PREFIX + name: value for name, value in case.params})
+    return row
+
+
+def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
+    """Run the plan's cases not already done (see the module docstring)."""
+    folder = plan.folder
+    schema = columns(plan.params)
+    earlier = read_rows(folder) if (folder / MANIFEST).is_file() else []
+    rows: dict[str, dict[str, Any]] = {row["case_id"]: row for row in earlier}
+    order: dict[str, int] = {}
+    tally = Tally()
+
+    def todo() -> Iterator[Task]:
+        for case in plan.grid.cases(plan.compiled.program):
+            key = case.id
+            if key in order:  # the same values twice in the flags: one case
+                continue
+            order[key] = len(order)
+            tally.total += 1
+            if _done(rows.get(key), folder, plan.retry_failed):
+                tally.skipped += 1
+                continue
+            yield Task(plan.bundle, case, plan.settings)
+
+    for sub in ("meshes", "pictures"):
+        (folder / sub).mkdir(parents=True, exist_ok=True)
+    with atomic_write(folder / MANIFEST, "w") as handle:
+        json.dump(plan.manifest(), handle, indent=2)
+
+    def flush() -> None:
+        ranked = sorted(rows.values(), key=lambda r: order.get(r["case_id"], len(order)))
+        write_rows(folder, ranked, schema)
+
+    started = time.perf_counter()
+    last_flush, flush_cost = started, 0.0
+    expected = plan.grid.count()
+    results = run_tasks(run_case, todo(), plan.engine)
+    try:
+        for task, result in results:
+            row = _case_columns(task.case)
+            if isinstance(result, Crashed):
+                row.update(status=CRASHED, error_kind="WorkerCrash", error=result.message)
+            else:
+                _write_files(folder, result.files)
+                row.update(result.row)
+            rows[task.case.id] = row
+            tally.run += 1
+            if row["status"] != OK:
+                tally.failed[row["status"]] = tally.failed.get(row["status"], 0) + 1
+            now = time.perf_counter()
+            # a big table takes a while to write: never more than a tenth of the time on it
+            if now - last_flush >= max(FLUSH_SECONDS, 10 * flush_cost):
+                flush()
+                last_flush = time.perf_counter()
+                flush_cost = last_flush - now
+            progress.phase(_progress_text(tally, expected, now - started))
+    except KeyboardInterrupt:
+        tally.interrupted = True
+    finally:
+        results.close()  # the workers end here, also after a Ctrl-C or an error
+        flush()
+    if not tally.interrupted:
+        progress.phase("writing the gallery")
+        note = (
+            f"{plan.path.name}: {tally.total:,} cases on {plan.engine.describe()}; "
+            f"{len(rows):,} rows in results.parquet and results.csv."
+        )
+        ranked = sorted(rows.values(), key=lambda r: order.get(r["case_id"], len(order)))
+        write_gallery(
+            folder / GALLERY, f"facelsys sweep of {plan.path.name}", ranked, plan.params, note
+        )
+    return tally
+
+
+def _done(row: dict[str, Any] | None, folder: Path, retry_failed: bool) -> bool:
+    """Whether a case's earlier row stands: recorded, not to be retried, its files there."""
+    if row is None:
+        return False
+    if row.get("status") != OK:
+        return not retry_failed
+    mesh = row.get("mesh")
+    return mesh is None or (folder / mesh).is_file()
+
+
+def _write_files(folder: Path, files: dict[str, bytes]) -> None:
+    """A case's files (a mesh and its companion at once, a thumbnail), each atomically."""
+    meshes = {name: data for name, data in files.items() if name.startswith("meshes/")}
+    if meshes:
+        targets = [folder / name for name in meshes]
+        for target in targets:
+            check_target(target)
+        with atomic_files(targets, "wb") as handles:
+            for handle, data in zip(handles, meshes.values(), strict=True):
+                handle.write(data)
+    for name, data in files.items():
+        if name not in meshes:
+            with atomic_write(folder / name, "wb") as handle:
+                handle.write(data)
+
+
+def _progress_text(tally: Tally, expected: int, elapsed: float) -> str:
+    todo = max(expected - tally.skipped, tally.run)
+    eta = ""
+    if tally.run and todo > tally.run:
+        left = elapsed / tally.run * (todo - tally.run)
+        eta = f", about {_duration(left)} left"
+    return (
+        f"{tally.run:,}/{todo:,} cases run ({tally.failures:,} failed, "
+        f"{tally.skipped:,} skipped){eta}"
+    )
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
