@@ -288,6 +288,9 @@ MALFORMED_PARAMS = {
     "1e400": b'{"h": 1e400}',
     "a huge integer": b'{"h": ' + b"9" * 400 + b"}",
     "an unknown param": b'{"width": 1}',
+    # h is declared in 0.1 .. 2: refused as -D refuses it, not answered ok and run to fail
+    "above the range": b'{"h": 99}',
+    "below the range": b'{"h": 0.05}',
     "deep nesting": b'{"h": ' + b"[" * 100_000 + b"]" * 100_000 + b"}",
 }
 

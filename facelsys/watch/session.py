@@ -679,11 +679,18 @@ class Session:
         """Override params of the program (name -> finite number), then re-run."""
         numbers: dict[str, float] = {}
         with self.lock:
-            files = {p["name"]: p["file"] for p in self.published.params}
+            declared = {p["name"]: p for p in self.published.params}
+            files = {name: p["file"] for name, p in declared.items()}
             for name, value in values.items():
                 if name not in files:
-                    raise ValueError(f"{name!r} is not a param of the program")
-                numbers[name] = _finite(value, f"param {name}")
+                    raise ValueError(f"{str(name)[:40]!r} is not a param of the program")
+                number = _finite(value, f"param {name}")
+                low, high = declared[name]["low"], declared[name]["high"]
+                if (low is not None and number < low) or (high is not None and number > high):
+                    # refused here, as -D is, not answered ok and then failing the run
+                    span = "..".join("" if b is None else f"{b:g}" for b in (low, high))
+                    raise ValueError(f"param {name}: {number:g} is outside its range {span}")
+                numbers[name] = number
             self.overrides.update(numbers)
             for name in numbers:
                 self._override_base[name] = files[name]
