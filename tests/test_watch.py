@@ -45,7 +45,8 @@ from facelsys.viewer.paint_lines import (
     painted_paths,
     with_painted_faces,
 )
-from facelsys.watch.session import Session, make_server
+from facelsys.watch.routes import make_server
+from facelsys.watch.session import Session
 
 CATALOGUE = default_catalogue()
 
@@ -100,8 +101,11 @@ def test_watch_serves_each_saved_version_and_its_errors(watched: tuple[Path, Cli
     assert client.post("params", {"h": 1.5}) == (200, {"ok": True})
     state = client.settled()
     assert state["overrides"] == {"h": 1.5} and client.header()["extent"] > low
-    assert client.post("params", {"h": 5.0})[0] == 200  # outside the range: a located error
-    assert "h" in client.settled()["error"]
+    # outside the declared range 0.1 .. 2: refused as -D refuses it, the result kept
+    status, answer = client.post("params", {"h": 5.0})
+    assert status == 400 and "param h: 5 is outside its range 0.1..2" in answer["error"]
+    state = client.state()  # no run was asked for
+    assert state["error"] is None and state["overrides"] == {"h": 1.5}
     assert client.post("params", {"width": 1})[0] == 400
 
 

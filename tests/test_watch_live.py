@@ -38,8 +38,9 @@ from facelsys.viewer.paint_lines import (
     with_painted_faces,
 )
 from facelsys.watch.history import History, HistoryError, edit_of
+from facelsys.watch.routes import serving
 from facelsys.watch.server import Broadcast, Limits, LoopbackServer, event_text, json_reply
-from facelsys.watch.session import Session, serving
+from facelsys.watch.session import Session
 
 
 @pytest.fixture(autouse=True)

@@ -30,8 +30,9 @@ from watching import (
 )
 
 from facelsys.viewer.paint_lines import painted_paths
+from facelsys.watch.routes import serving
 from facelsys.watch.server import Limits
-from facelsys.watch.session import Session, serving
+from facelsys.watch.session import Session
 
 VIEWPORT = {"width": 1100, "height": 760}
 

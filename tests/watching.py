@@ -1,7 +1,7 @@
 """Helpers of the `facelsys watch` tests: a watched rule file served on loopback, a real HTTP
 client of it, a raw one (any header, any byte), and the check that nothing is left running.
 
-Every server a test starts goes through `facelsys.watch.session.serving`, which stops and joins the
+Every server a test starts goes through `facelsys.watch.routes.serving`, which stops and joins the
 accept loop, the worker pool, every open connection and the session's threads however the
 test ends (an assertion, a timeout, an exception); `nothing_left` fails a test after which a
 facelsys thread is still alive.
@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 import pytest
 
+from facelsys.watch.routes import serving
 from facelsys.watch.server import TOKEN_HEADER, Limits, LoopbackServer
-from facelsys.watch.session import Session, serving
+from facelsys.watch.session import Session
 
 PROGRAM = """\
 # a cube whose Body faces grow, the Roof faces stay

@@ -11,7 +11,7 @@ from facelsys.cli.errors import EXIT_INVALID, EXIT_OK
 
 
 def watch(args: argparse.Namespace) -> int:
-    from facelsys.watch.session import serve  # lazy: start-up (fuzz needs none of it)
+    from facelsys.watch.routes import serve  # lazy: start-up (fuzz needs none of it)
 
     if args.file.suffix != ".flsys":
         raise ValueError(f"watch runs a .flsys rule file, not {args.file.name}")
