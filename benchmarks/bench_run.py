@@ -19,14 +19,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from facelsys.base.limits import DEFAULT_MAX_FACES
 from facelsys.base.memory import run_memory_policy
 from facelsys.core.validate import validate
 from facelsys.driver import compile_program
-from facelsys.runtime.interpreter import (
-    DEFAULT_MAX_FACES,
-    Interpreter,
-    check_budget,
-)
+from facelsys.runtime.interpreter import Interpreter
+from facelsys.runtime.predict import check_budget
 
 PROGRAM = """
 # Every face extrudes each generation: faces x5 per generation, labels by modulus.

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import settings
 from hypothesis import strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
 
 from facelsys.core.validate import TOPOLOGY_CHECKS, validate
 from facelsys.ops import OPERATORS, apply_operator
@@ -24,10 +24,11 @@ class OperatorSequence(RuleBasedStateMachine):
         self.outward_only = True
         self.history: list[str] = []
 
-    @precondition(lambda self: self.mesh.n_faces < MAX_FACES)
     @rule(data=st.data())
     def apply_random_operator(self, data: st.DataObject) -> None:
         mesh = self.mesh
+        if mesh.n_faces >= MAX_FACES:  # big enough: a precondition would leave no rule to run
+            return
         name = data.draw(st.sampled_from(sorted(OPERATORS)), label="operator")
         count = data.draw(st.integers(1, min(mesh.n_faces, 40)), label="faces")
         faces = np.sort(

@@ -8,6 +8,7 @@ reproducible bit for bit whatever the face order. SplitMix64's finaliser mixes e
 from __future__ import annotations
 
 import zlib
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -78,18 +79,55 @@ def geometric_lineage(
     return hash_parts(total, degree, 0x6E0)
 
 
-def child_lineage(parent: np.ndarray, template: np.ndarray, index: np.ndarray) -> np.ndarray:
+def child_lineage(parent: np.ndarray, template: Any, index: Any) -> np.ndarray:
     """Lineage ids of faces made from `parent` lineages (already well mixed) by an operator
     template code and role index: one mixing round, as this runs on every new face."""
+    parent = np.asarray(parent, dtype=np.uint64)
+    code = np.asarray(template, dtype=np.uint64) << np.uint64(24)
+    index = np.asarray(index)
+    out = np.empty(np.broadcast_shapes(parent.shape, code.shape, index.shape), dtype=np.uint64)
     with np.errstate(over="ignore"):
-        mixed = parent * _M2
-        mixed += (
-            np.uint64(template) << np.uint64(24)
-            if np.ndim(template) == 0
-            else (np.asarray(template, dtype=np.uint64) << np.uint64(24))
-        )
-        mixed += np.asarray(index).astype(np.uint64)
-        return splitmix64(mixed)
+        for part, scratch in _blocks(out):
+            z = out[part]
+            np.multiply(_rows(parent, part), _M2, out=z)
+            z += _rows(code, part)
+            z += _rows(index, part).astype(np.uint64)
+            z += _GOLDEN
+            _mix(z, scratch)
+    return out
+
+
+# Elements per block of a hashing round: the block and its scratch row stay in L2, where a
+# round over whole arrays streams each of its dozen passes through memory (2.5x slower on
+# 4M faces) and allocates a temporary for most of them.
+HASH_BLOCK = 1 << 15
+
+
+def _blocks(out: np.ndarray) -> Iterator[tuple[Any, np.ndarray]]:
+    """Consecutive slices of the 1-D `out` (all of it, for any other shape) with a scratch
+    array of each slice's shape."""
+    if out.ndim != 1:
+        yield ..., np.empty(out.shape, dtype=np.uint64)
+        return
+    n = len(out)
+    scratch = np.empty(min(n, HASH_BLOCK), dtype=np.uint64)
+    for start in range(0, n, HASH_BLOCK):
+        stop = min(start + HASH_BLOCK, n)
+        yield slice(start, stop), scratch[: stop - start]
+
+
+def _rows(values: np.ndarray, part: Any) -> np.ndarray:
+    """`values` in the rows of `part`; a scalar or one broadcast row as itself."""
+    return values if values.ndim == 0 or len(values) == 1 else values[part]
+
+
+def _mix(z: np.ndarray, scratch: np.ndarray) -> None:
+    """SplitMix64's finaliser (after its golden-ratio add) on `z` in place."""
+    for shift, factor in ((30, _M1), (27, _M2), (31, None)):
+        np.right_shift(z, np.uint64(shift), out=scratch)
+        z ^= scratch
+        if factor is not None:
+            z *= factor
 
 
 # -- face paths: a face's identity by where it came from, in the words of a rule file -------
@@ -115,21 +153,23 @@ def seed_paths(n_faces: int) -> np.ndarray:
 
 def child_path(parent: np.ndarray, role: Any, index: Any, rank: Any) -> np.ndarray:
     """Path hashes of faces made from `parent` path hashes as (`role` code, `index`, `rank`)
-    segments, broadcast elementwise: one SplitMix64 round, in place on one array and one
-    scratch buffer, as this runs on every new face."""
+    segments, broadcast elementwise: one SplitMix64 round, block by block in place, as this
+    runs on every new face."""
+    parent = np.asarray(parent, dtype=np.uint64)
+    index, role, rank = np.asarray(index), np.asarray(role), np.asarray(rank)
+    shape = np.broadcast_shapes(parent.shape, index.shape, role.shape, rank.shape)
+    out = np.empty(shape, dtype=np.uint64)
+    constant = role.ndim == 0 and rank.ndim == 0  # one segment kind: one constant
     with np.errstate(over="ignore"):
-        z = np.multiply(np.asarray(parent, dtype=np.uint64), _M2)
-        z += np.multiply(index, _GOLDEN, dtype=np.uint64, casting="unsafe")
-        if np.ndim(role) == 0 and np.ndim(rank) == 0:  # one segment kind: one constant
-            z += np.uint64((int(role) + int(rank) * int(_M1) + int(_GOLDEN)) % (1 << 64))
-        else:
-            z += np.asarray(role).astype(np.uint64)
-            z += np.multiply(rank, _M1, dtype=np.uint64, casting="unsafe")
-            z += _GOLDEN
-        scratch = np.empty_like(z)
-        for shift, factor in ((30, _M1), (27, _M2), (31, None)):
-            np.right_shift(z, np.uint64(shift), out=scratch)
-            z ^= scratch
-            if factor is not None:
-                z *= factor
-        return z
+        for part, scratch in _blocks(out):
+            z = out[part]
+            np.multiply(_rows(parent, part), _M2, out=z)
+            z += np.multiply(_rows(index, part), _GOLDEN, dtype=np.uint64, casting="unsafe")
+            if constant:
+                z += np.uint64((int(role) + int(rank) * int(_M1) + int(_GOLDEN)) % (1 << 64))
+            else:
+                z += _rows(role, part).astype(np.uint64)
+                z += np.multiply(_rows(rank, part), _M1, dtype=np.uint64, casting="unsafe")
+                z += _GOLDEN
+            _mix(z, scratch)
+    return out

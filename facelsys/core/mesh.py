@@ -81,11 +81,11 @@ def _checked_structure(
         raise MeshStructureError(
             f"face_offsets ends at {offsets[-1]} but there are {len(corners)} corners"
         )
-    degree = np.diff(offsets)
-    if np.any(degree < 1):
-        bad = np.flatnonzero(degree < 1)
+    if np.any(offsets[1:] <= offsets[:-1]):  # one compare, no degree array
+        bad = np.flatnonzero(np.diff(offsets) < 1)
         raise MeshStructureError(f"faces {bad[:8].tolist()} have no corners")
-    if len(corners) and (corners.min() < 0 or corners.max() >= len(verts)):
+    # Seen unsigned, a negative id is above every valid one: one pass for both bounds.
+    if len(corners) and corners.view(np.uint64).max() >= len(verts):
         bad = np.flatnonzero((corners < 0) | (corners >= len(verts)))
         raise MeshStructureError(
             f"corner_vertex holds indices outside 0..{len(verts) - 1} "
@@ -139,13 +139,14 @@ class PolyMesh:
             if not np.issubdtype(label_array.dtype, np.integer):
                 raise MeshStructureError(f"face_label must hold integers, got {label_array.dtype}")
             label_array = label_array.astype(np.int32, copy=False)
-        n_used = int(label_array.max()) + 1 if n_faces else 1
+        # Seen unsigned, a negative label is above every valid one: one pass for both bounds.
+        top = int(label_array.view(np.uint32).max()) if n_faces else 0
         if labels is None:
-            labels = LabelTable.default(max(n_used, 1))
-        if n_faces and (label_array.min() < 0 or n_used > len(labels)):
+            labels = LabelTable.default(max(top + 1, 1) if top < 2**31 else 1)
+        if n_faces and top >= len(labels):
             raise MeshStructureError(
                 f"face labels must lie in 0..{len(labels) - 1} (the label table), "
-                f"got {int(label_array.min())}..{n_used - 1}"
+                f"got {int(label_array.min())}..{int(label_array.max())}"
             )
 
         attrs: dict[str, np.ndarray] = {}

@@ -65,15 +65,14 @@ def stacked_recipe(name: str, segments: int) -> Recipe:
 def _cap_rings(sel: Selection, p: Mapping[str, np.ndarray], segments: int) -> np.ndarray:
     """(segments, Cs, 3): ring j at fraction j/k of the height, scale and twist."""
     if np.all(p["scale"] == 1.0) and not np.any(p["twist"]):
-        # A straight prism (the common case): each ring is the face moved along its normal.
-        return np.stack(
-            [
-                sel.add_per_face(
-                    sel.points.copy(), sel.normal * (p["height"] * (j / segments))[:, None]
-                )
-                for j in range(1, segments + 1)
-            ]
-        )
+        # A straight prism (the common case): each ring is the face moved along its normal,
+        # written straight into its row of the result.
+        rings = np.empty((segments, sel.n_corners, 3))
+        for j in range(1, segments + 1):
+            sel.offset_per_face(
+                sel.points, sel.normal * (p["height"] * (j / segments))[:, None], rings[j - 1]
+            )
+        return rings
     radial = corner_radial(sel)
     twist = p["twist"]
     normal = sel.per_corner(sel.normal) if np.any(twist) else None

@@ -21,7 +21,7 @@ one contiguous copy, and gathers over a block stay local.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import partial
@@ -45,35 +45,45 @@ class _GroupLayout:
         sel, recipe = group.selection, group.recipe
         self.selection, self.recipe = sel, recipe
         self.first = first_vertex
-        self.parent_vertex = mesh.corner_vertex[sel.corner]
+        self.parent_vertex = sel.corner_vertices
         self.count = recipe.rings * sel.n_corners + recipe.apexes * len(sel)
 
-    def vertex_ids(self, ref: Ref) -> np.ndarray:
-        """(Cs,) vertex ids of `ref` taken at every selected corner."""
+    def write_vertex_ids(self, ref: Ref, out: np.ndarray) -> None:
+        """Write the (Cs,) vertex ids of `ref` taken at every selected corner into `out`
+        (a column of the template's corner table: no temporary of that size)."""
         sel = self.selection
         if ref.ring < 0:
             base = self.first + self.recipe.rings * sel.n_corners + ref.apex * len(sel)
-            return base + sel.owner
-        if ref.ring == 0:
-            return self.parent_vertex[sel.shifted(ref.offset)] if ref.offset else self.parent_vertex
-        base = self.first + (ref.ring - 1) * sel.n_corners
-        if ref.offset:
-            return base + sel.shifted(ref.offset)
-        return base + np.arange(sel.n_corners, dtype=np.int64)
+            np.add(sel.owner, base, out=out)
+        elif ref.ring == 0:
+            if ref.offset:
+                np.take(self.parent_vertex, sel.shifted(ref.offset), out=out)
+            else:
+                out[...] = self.parent_vertex
+        elif ref.offset:
+            np.add(sel.shifted(ref.offset), self.first + (ref.ring - 1) * sel.n_corners, out=out)
+        else:
+            start = self.first + (ref.ring - 1) * sel.n_corners
+            out[...] = np.arange(start, start + sel.n_corners, dtype=np.int64)
 
 
-def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
+def rewrite(
+    mesh: PolyMesh, groups: Sequence[Rewrite], fresh: Collection[str] = ()
+) -> RewriteResult:
     """Replace the selected faces of every group by their patches, in one pass.
 
     Selections must be disjoint. Faces in no selection are copied unchanged, as are all old
-    vertices (with the same ids), so the unselected part of the mesh is untouched.
+    vertices (with the same ids), so the unselected part of the mesh is untouched. Face
+    attributes travel with their faces (a new face takes its parent's), but those named in
+    `fresh`, which the caller sets anew from `parent` itself: the result has none of them,
+    and no gather of them is made only to be copied and overwritten.
 
     Output layout: the kept faces first, in their old order, then for each group and each
     template of its recipe one contiguous block of faces in parent order. Every block is
     written with contiguous array copies; new vertices likewise (ring by ring, then apexes).
     """
     if clamped(groups):
-        return clamp_groups(mesh, groups, rewrite)
+        return clamp_groups(mesh, groups, partial(rewrite, fresh=fresh))
     topo = mesh.topology
     selected = np.zeros(mesh.n_faces, dtype=bool)
     for rw in groups:
@@ -149,6 +159,7 @@ def rewrite(mesh: PolyMesh, groups: Sequence[Rewrite]) -> RewriteResult:
     attrs = {  # the lineage is made anew above, not gathered from the parents
         name: frozen(out.lineage) if name == LINEAGE else frozen(values[out.parent])
         for name, values in mesh.face_attrs.items()
+        if name not in fresh
     }
     attrs.setdefault(LINEAGE, frozen(out.lineage))
     new_mesh = PolyMesh(
@@ -210,14 +221,14 @@ def _write_template(
         degree = len(template.corners)
         ids = out.corner_vertex[corners].reshape(-1, degree)
         for j, ref in enumerate(template.corners):
-            ids[:, j] = layout.vertex_ids(ref)
-        corner_parent = sel.faces[sel.owner]
+            layout.write_vertex_ids(ref, ids[:, j])
+        corner_parent = sel.face_of_corner
         out.degree[faces] = degree
         out.parent[faces] = corner_parent
         out.index[faces] = sel.index
         out.lineage[faces] = child_lineage(lineage[corner_parent], code, sel.index)
     else:
-        out.corner_vertex[corners] = layout.vertex_ids(Ref(template.ring_face or 0))
+        layout.write_vertex_ids(Ref(template.ring_face or 0), out.corner_vertex[corners])
         out.degree[faces] = sel.degree
         out.parent[faces] = sel.faces
         out.lineage[faces] = child_lineage(lineage[sel.faces], code, 0)

@@ -29,12 +29,14 @@ class Selection:
         self.faces = faces
         self._shifted: dict[int, np.ndarray] = {}
         topo = mesh.topology
-        if len(faces) == mesh.n_faces:  # everything: the mesh's own corner arrays
+        # Every face (faces are sorted and unique): the mesh's own arrays, nothing gathered.
+        self.everything = len(faces) == mesh.n_faces
+        if self.everything:
             self.degree = topo.face_degree
             self.corner_start = mesh.face_offsets[:-1]
             self.owner = topo.corner_face
             self.index = topo.corner_index
-            self.corner = np.arange(mesh.n_corners, dtype=np.int64)
+            self.n_corners = mesh.n_corners
             return
         self.degree = topo.face_degree[faces]
         total = int(self.degree.sum())
@@ -42,13 +44,28 @@ class Selection:
         self.owner = np.repeat(np.arange(len(faces), dtype=np.int64), self.degree)
         self.index = np.arange(total, dtype=np.int64) - self.corner_start[self.owner]
         self.corner = mesh.face_offsets[faces][self.owner] + self.index
+        self.n_corners = total
 
     def __len__(self) -> int:
         return len(self.faces)
 
-    @property
-    def n_corners(self) -> int:
-        return len(self.corner)
+    @cached_property
+    def corner(self) -> np.ndarray:
+        """(Cs,) the mesh corner of each selected corner: set by `__init__` for a part of the
+        mesh, made only when asked for when every face is selected (it is 0..C-1)."""
+        return np.arange(self.n_corners, dtype=np.int64)
+
+    @cached_property
+    def corner_vertices(self) -> np.ndarray:
+        """(Cs,) the vertex of each selected corner."""
+        if self.everything:
+            return self.mesh.corner_vertex
+        return self.mesh.corner_vertex[self.corner]
+
+    @cached_property
+    def face_of_corner(self) -> np.ndarray:
+        """(Cs,) the mesh face of each selected corner (`faces[owner]`)."""
+        return self.owner if self.everything else self.faces[self.owner]
 
     def shifted(self, offset: int) -> np.ndarray:
         """(Cs,) selected-corner positions of corner `i + offset` (mod n) of the same face."""
@@ -91,6 +108,15 @@ class Selection:
             out += np.repeat(values, self.degree, axis=0)
         return out
 
+    def offset_per_face(self, points: np.ndarray, values: np.ndarray, out: np.ndarray) -> None:
+        """out (Cs, k) = points (Cs, k) + the per-face values (S, k) of each corner's face."""
+        n = self.uniform_degree
+        if n is not None:
+            shape = (len(self), n, points.shape[1])
+            np.add(points.reshape(shape), values[:, None, :], out=out.reshape(shape))
+        else:
+            np.add(points, np.repeat(values, self.degree, axis=0), out=out)
+
     def scale_per_face(self, values: np.ndarray, factors: np.ndarray) -> np.ndarray:
         """(Cs, k) per-corner `values` times the per-face `factors` (S,) of their faces."""
         n = self.uniform_degree
@@ -101,27 +127,32 @@ class Selection:
     @cached_property
     def points(self) -> np.ndarray:
         """(Cs, 3) positions p_i of the selected corners."""
-        return np.take(self.mesh.vertices, np.take(self.mesh.corner_vertex, self.corner), axis=0)
+        return np.take(self.mesh.vertices, self.corner_vertices, axis=0)
 
     @cached_property
     def midpoints(self) -> np.ndarray:
         """(Cs, 3) midpoints of edges e_i = (p_i, p_{i+1})."""
         return 0.5 * (self.points + self.points[self.shifted(1)])
 
+    def _of_faces(self, values: np.ndarray) -> np.ndarray:
+        """The selected faces' rows of a per-face mesh array (the read-only array itself when
+        every face is selected)."""
+        return values if self.everything else values[self.faces]
+
     @cached_property
     def centroid(self) -> np.ndarray:
         """(S, 3) face centroids."""
-        return self.mesh.face_centroids[self.faces]
+        return self._of_faces(self.mesh.face_centroids)
 
     @cached_property
     def normal(self) -> np.ndarray:
         """(S, 3) unit Newell normals."""
-        return self.mesh.face_normals[self.faces]
+        return self._of_faces(self.mesh.face_normals)
 
     @cached_property
     def size(self) -> np.ndarray:
         """(S,) mean edge lengths."""
-        return self.mesh.face_sizes[self.faces]
+        return self._of_faces(self.mesh.face_sizes)
 
     @cached_property
     def radial(self) -> np.ndarray:

@@ -55,6 +55,9 @@ from facelsys.schemes import get_scheme
 from facelsys.schemes.displace import VertexStep
 from facelsys.schemes.result import SchemeResult
 
+# The face attributes each rewrite pass sets anew (`_label`), so `rewrite` need not carry them.
+_FRESH = (LABEL_ARGS, RULE, GENERATION, PATH)
+
 # Faces from which a generation plans its rule applications on two threads.
 PARALLEL_PLAN_FACES = 100_000
 
@@ -320,7 +323,7 @@ class Interpreter:
                 break
             groups = self._plan_all(mesh, pending, generation)
             try:
-                result = rewrite(mesh, groups)
+                result = rewrite(mesh, groups, fresh=_FRESH)
             except ClampError as error:  # name the rules whose faces found no clear height
                 rules = sorted({p.rule for p in pending if np.isin(p.faces, error.faces).any()})
                 where = ", ".join(f"rule at {self.program.rules[k].source}" for k in rules)
@@ -381,9 +384,11 @@ class Interpreter:
         applications their roles ask for, to run next."""
         mesh = result.mesh
         labels = mesh.face_label.copy()
-        args = mesh.face_attrs[LABEL_ARGS].copy()
-        rule = mesh.face_attrs[RULE].copy()
-        made = mesh.face_attrs[GENERATION].copy()
+        # The attributes `rewrite` left to this pass (`_FRESH`): the parents' values,
+        # gathered once into arrays of our own, then overwritten where the pass says.
+        args = before.face_attrs[LABEL_ARGS][result.parent]
+        rule = before.face_attrs[RULE][result.parent]
+        made = before.face_attrs[GENERATION][result.parent]
         nested: list[_Pending] = []
         for g, p in enumerate(pending):
             for block in result.group_blocks(g):
@@ -421,9 +426,16 @@ class Interpreter:
                 self._assign(
                     output, faces, ctx, labels, args, parent_lineage, role, generation, where
                 )
-        attrs = {**mesh.face_attrs, LABEL_ARGS: frozen(args), RULE: frozen(rule)}
-        attrs[GENERATION] = frozen(made)
-        attrs[PATH] = frozen(rewrite_paths(paths_of(before), result, self.path_trace))
+        made_here = {
+            LABEL_ARGS: frozen(args),
+            RULE: frozen(rule),
+            GENERATION: frozen(made),
+            PATH: frozen(rewrite_paths(paths_of(before), result, self.path_trace)),
+        }
+        carried = {**mesh.face_attrs, **made_here}
+        # In the order the attributes had before the pass (a new one, such as a first
+        # pass's lineage, after them).
+        attrs = {name: carried[name] for name in {**before.face_attrs, **carried}}
         return mesh.replace(face_label=frozen(labels), face_attrs=attrs), nested
 
     def _assign(
