@@ -192,13 +192,19 @@ def test_a_role_made_later_is_an_error_then_and_fine_after() -> None:
     assert errors_of("paint Roof at 0 on 3/top\n")[0].message.endswith("by generation 0")
 
 
-def test_at_beyond_the_generations_is_located() -> None:
-    error = errors_of("paint Roof at 4 on 3/top\n")[0]
-    assert (error.span.line, error.span.column) == (LINE, 15)
-    assert "at needs a whole number from 0 to 3, got 4" in error.message
-    assert "3 generations" in (error.hint or "")
-    big = errors_of("paint Roof at 99999999999999999999999 on 3\n")[0]
-    assert (big.span.line, big.span.column) == (LINE, 15)
+def test_at_beyond_the_generations_is_a_located_warning_and_kept() -> None:
+    """Like an `at N` block past the end: lowering `generations` below a line the page wrote
+    keeps the file running; `run -n` past it applies the line."""
+    compiled = compile_source(HEAD + "paint Roof at 4 on 3/top\n", catalogue=CATALOGUE)
+    (warning,) = [w for w in compiled.warnings if "never applies" in w.message]
+    assert (warning.span.line, warning.span.column) == (LINE, 15)
+    assert warning.message == "paint at 4 never applies: the program has 3 generations"
+    assert "-n 5" in (warning.hint or "")
+    assert [(p.at, p.paths) for p in compiled.program.path_paints] == [(4, ("3/top",))]
+    for bad in ("99999999999999999999999", "1001"):
+        error = errors_of(f"paint Roof at {bad} on 3\n")[0]
+        assert (error.span.line, error.span.column) == (LINE, 15)
+        assert "at needs a whole number" in error.message
 
 
 def test_unknown_label_and_argument_count_are_located() -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from facelsys.base.limits import MAX_GENERATIONS
 from facelsys.compiler import ast
 from facelsys.compiler.check.expressions import Scope
 from facelsys.compiler.check.labels import Labels
@@ -56,6 +57,7 @@ class PathPaints:
             info.painted = True
         generations = state.symbols.generations
         at: int | str = "final"
+        late = False  # after the file's last generation: applies only if a run goes on
         if s.at != "final":
             assert isinstance(s.at, float)
             at = state.whole(
@@ -63,19 +65,25 @@ class PathPaints:
                 s.at_span,
                 "at",
                 0,
-                generations,
-                f"the program has {generations} generations (0 is the painted seed; "
-                "'at final' is after the finally steps)",
+                MAX_GENERATIONS,
+                f"no run has more than {MAX_GENERATIONS:,} generations",
             )
-            if s.at > generations:
+            if at != s.at:
                 return
+            late = at > generations
+            if late:  # like an `at N` block past the end (e.g. `generations` lowered later)
+                state.warn(
+                    f"paint at {at} never applies: the program has {generations} generations",
+                    s.at_span,
+                    f"facelsys run -n {at + 1} (or more) applies it",
+                )
         paths = s.paths
         assert isinstance(paths, PathList)  # the parser read it
         shape = check_shape(paths)
         if shape:
             state.symbols.errors.extend(shape)
             return
-        if roles is not None and self._unknown_roles(paths, roles, at):
+        if roles is not None and not late and self._unknown_roles(paths, roles, at):
             return
         count, characters, segments = measure(paths)
         self.count += count
