@@ -22,7 +22,7 @@ import numpy as np
 
 from facelsys.base.hashing import hash_parts
 from facelsys.ops.recipe import RewriteResult
-from facelsys.ops.ring import RING, ring_order
+from facelsys.ops.ring import RING, has_ring, ring_order
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,8 @@ def roles_of(result: RewriteResult, group: int) -> tuple[str, ...]:
     """The roles a mapping may name for rewrite group `group`: its recipe's, and `ring` when
     the recipe makes faces around its cap."""
     recipe = result.recipes[group]
-    return (*recipe.roles, RING) if ring_order(recipe).per_corner else recipe.roles
+    # `has_ring`, not the ring's order: its solve (and scipy's import) only where `ring` is used.
+    return (*recipe.roles, RING) if has_ring(recipe) else recipe.roles
 
 
 def label_roles(
