@@ -21,8 +21,10 @@ from hypothesis import strategies as st
 from painting import CORE_3MF, SLIC3RPE, paint_label
 
 import facelsys.io.obj
+import facelsys.io.off
 import facelsys.io.ply
 import facelsys.io.stl
+import facelsys.io.text
 import facelsys.io.threemf
 from facelsys.base.errors import MeshFormatError
 from facelsys.core.geometry import unit_normals
@@ -522,13 +524,14 @@ def test_obj_keeps_face_order_and_labels(tmp_path: Path) -> None:
 def test_obj_faces_written_in_blocks_read_the_same(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Blocks of faces (bounding memory on big meshes) change nothing in the file, also when a
-    label run crosses a block boundary."""
+    """Blocks of faces and vertices (bounding memory on big meshes) change nothing in the
+    file, also when a label run crosses a block boundary."""
     mesh = torus_grid(ring=6, sides=5, labels=2)
     (tmp_path / "whole").mkdir()
     (tmp_path / "blocks").mkdir()
     save_mesh(mesh, tmp_path / "whole" / "m.obj")
-    monkeypatch.setattr(facelsys.io.obj, "_BLOCK", 7)
+    monkeypatch.setattr(facelsys.io.obj, "ROWS", 7)
+    monkeypatch.setattr(facelsys.io.text, "ROWS", 7)
     save_mesh(mesh, tmp_path / "blocks" / "m.obj")
     whole = (tmp_path / "whole" / "m.obj").read_bytes()
     assert (tmp_path / "blocks" / "m.obj").read_bytes() == whole
@@ -1195,3 +1198,43 @@ def test_run_notes_the_labels_a_3mf_cannot_paint(tmp_path: Path, capsys) -> None
     for name, noted in (("m.3mf", True), ("m.ply", False)):
         assert run_command(["run", str(program), "-o", str(tmp_path / name)]) == 0
         assert (note in capsys.readouterr().err) == noted, name
+
+
+@pytest.mark.parametrize("rows", [7, 1 << 14])
+def test_obj_and_off_text_is_python_formatting(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, rows: int
+) -> None:
+    """OBJ and OFF lines are what `%r` and `%d` print, in blocks with and without a face of
+    more than MOST_DEGREE corners (those blocks go by `%` templates) and with coordinates
+    the fast path hands to Python (tiny, powers of two, negative zero)."""
+    from facelsys.core.seeds import prism
+
+    mesh = prism(20)
+    vertices = mesh.vertices.copy()
+    vertices[0] = [1e-7, -0.0, 0.5]
+    vertices[1, 2] += 1e-17
+    table = LabelTable.from_names(["Body", "B"])
+    face_label = np.arange(mesh.n_faces) % 3 // 2
+    mesh = mesh.replace(vertices=vertices, face_label=face_label, labels=table)
+    monkeypatch.setattr(facelsys.io.obj, "ROWS", rows)
+    monkeypatch.setattr(facelsys.io.text, "ROWS", rows)
+    save_mesh(mesh, tmp_path / "m.obj")
+    save_mesh(mesh, tmp_path / "m.off")
+    faces = mesh.faces()
+    names = mesh.labels.names
+    obj = ["# facelsys polygon mesh", "mtllib m.mtl"]
+    obj += [f"v {x!r} {y!r} {z!r}" for x, y, z in mesh.vertices.tolist()]
+    for k, face in enumerate(faces):
+        label = int(mesh.face_label[k])
+        if k == 0 or label != mesh.face_label[k - 1]:
+            obj.append(f"usemtl {names[label]}")
+        obj.append("f " + " ".join(str(i + 1) for i in face))
+    assert (tmp_path / "m.obj").read_text().splitlines() == obj
+    colors = mesh.labels.colors
+    off = ["OFF", f"{mesh.n_vertices} {mesh.n_faces} 0"]
+    off += [f"{x!r} {y!r} {z!r}" for x, y, z in mesh.vertices.tolist()]
+    off += [
+        " ".join(map(str, [len(face), *face, *colors[int(mesh.face_label[k])]]))
+        for k, face in enumerate(faces)
+    ]
+    assert (tmp_path / "m.off").read_text().splitlines() == off

@@ -1,4 +1,4 @@
-"""Helpers shared by the format modules: error messages, bulk text formatting, colour maths,
+"""Helpers shared by the format modules: error messages, `%` templates for rows, colour maths,
 and the last step of every reader (drop unused vertices, build the mesh, validate)."""
 
 from __future__ import annotations
@@ -36,11 +36,6 @@ def gc_paused() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
-
-
-def float_text(values: np.ndarray) -> list[float]:
-    """Python floats, whose `%r` is the shortest text that reads back bit-exactly."""
-    return np.asarray(values, dtype=np.float64).ravel().tolist()
 
 
 def row_text(degree: np.ndarray, fields: list[int], template: Callable[[int], str]) -> str:

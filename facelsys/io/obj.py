@@ -32,11 +32,11 @@ from facelsys.io._common import (
     PathLike,
     assemble,
     check_indices,
-    float_text,
     format_error,
     gc_paused,
     parse_tokens,
 )
+from facelsys.io.text import MOST_DEGREE, ROWS, Row, coordinate_lines
 
 _DEFAULT_LABEL = "default"
 _NAME_KEYS = ("usemtl", "g", "o")  # label sources, in order of preference
@@ -50,10 +50,10 @@ def save_obj(mesh: PolyMesh, path: PathLike) -> None:
     or neither. An existing MTL that facelsys did not write is refused, not replaced."""
     path = Path(path)
     mtl_path = check_mtl_target(path)
-    with atomic_files([mtl_path, path], "w") as (mtl, obj):
-        mtl.write(_mtl_text(mesh.labels))
-        obj.write(f"# facelsys polygon mesh\nmtllib {mtl_path.name}\n")
-        obj.write(("v %r %r %r\n" * mesh.n_vertices) % tuple(float_text(mesh.vertices)))
+    with atomic_files([mtl_path, path], "wb") as (mtl, obj):
+        mtl.write(_mtl_text(mesh.labels).encode())
+        obj.write(f"# facelsys polygon mesh\nmtllib {mtl_path.name}\n".encode())
+        obj.writelines(coordinate_lines(mesh.vertices, b"v "))
         obj.writelines(_face_lines(mesh))
 
 
@@ -79,33 +79,46 @@ def check_mtl_target(path: PathLike) -> Path:
     return mtl_path
 
 
-_BLOCK = 1 << 18  # faces formatted per `%` call: bounds the temporary int tuples' memory
-
-
-def _face_lines(mesh: PolyMesh) -> Iterator[str]:
-    """The `f` lines in face order, with a `usemtl` line wherever the label changes, in blocks
-    of faces: the per-face templates are laid out by numpy, the label switches prefixed only
-    to the faces that start a run, and each block filled by one `%` call."""
+def _face_lines(mesh: PolyMesh) -> Iterator[bytes]:
+    """The `f` lines in face order, with a `usemtl` line wherever the label changes, a block
+    of faces at a time: a slot per corner up to the block's largest degree, masked past each
+    face's own (`facelsys.io.text`)."""
     if mesh.n_faces == 0:
         return
-    degree = mesh.face_degree
-    kinds = np.unique(degree)
-    by_degree = np.full(int(kinds.max()) + 1, "", dtype=object)
-    by_degree[kinds] = [_face_template(int(d)) for d in kinds]
-    templates = by_degree[degree]
+    degree, offsets = mesh.face_degree, mesh.face_offsets
     label = mesh.face_label
-    starts = np.flatnonzero(np.r_[True, label[1:] != label[:-1]])
-    switch = np.array([f"usemtl {name}\n".replace("%", "%%") for name in mesh.labels.names])
-    templates[starts] = switch.astype(object)[label[starts]] + templates[starts]
-    corners, offsets = mesh.corner_vertex + 1, mesh.face_offsets
-    for first in range(0, mesh.n_faces, _BLOCK):
-        last = min(first + _BLOCK, mesh.n_faces)
-        fields = corners[offsets[first] : offsets[last]].tolist()
-        yield "".join(templates[first:last].tolist()) % tuple(fields)
+    starts = np.r_[True, label[1:] != label[:-1]]
+    switch = [f"usemtl {name}\n".encode() for name in mesh.labels.names] + [b""]
+    corners = mesh.corner_vertex
+    for first in range(0, mesh.n_faces, ROWS):
+        last = min(first + ROWS, mesh.n_faces)
+        most = int(degree[first:last].max())
+        if most > MOST_DEGREE:
+            yield _python_face_lines(mesh, first, last, starts)
+            continue
+        row = Row(last - first)
+        row.choice(switch, np.where(starts[first:last], label[first:last], len(switch) - 1))
+        row.text(b"f")
+        slot = offsets[first:last, None] + np.arange(most)
+        present = np.arange(most) < degree[first:last, None]
+        ids = corners[np.minimum(slot, offsets[last] - 1)] + 1
+        for k in range(most):
+            row.text(b" ", present[:, k])
+            row.digits(ids[:, k], present=present[:, k])
+        row.text(b"\n")
+        yield row.render()
 
 
-def _face_template(degree: int) -> str:
-    return "f" + " %d" * degree + "\n"
+def _python_face_lines(mesh: PolyMesh, first: int, last: int, starts: np.ndarray) -> bytes:
+    """Faces first..last by `%` templates, for blocks with a face of very many corners."""
+    degree = mesh.face_degree[first:last]
+    templates = np.array(["f" + " %d" * int(d) + "\n" for d in degree], dtype=object)
+    names = np.array([f"usemtl {n}\n".replace("%", "%%") for n in mesh.labels.names], object)
+    begins = np.flatnonzero(starts[first:last])
+    templates[begins] = names[mesh.face_label[first:last][begins]] + templates[begins]
+    offsets = mesh.face_offsets
+    fields = (mesh.corner_vertex[offsets[first] : offsets[last]] + 1).tolist()
+    return ("".join(templates.tolist()) % tuple(fields)).encode()
 
 
 def _mtl_text(labels: LabelTable) -> str:

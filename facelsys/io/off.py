@@ -19,11 +19,11 @@ from facelsys.base.atomic import atomic_write
 from facelsys.base.files import open_input, text_blocks
 from facelsys.core.labels import LabelTable
 from facelsys.core.mesh import PolyMesh
+from facelsys.io import text
 from facelsys.io._common import (
     PathLike,
     assemble,
     check_indices,
-    float_text,
     format_error,
     gc_paused,
     interleave_rows,
@@ -39,13 +39,40 @@ Row = tuple[int, list[str]]  # (line number, tokens)
 
 def save_off(mesh: PolyMesh, path: PathLike) -> None:
     """Write `mesh` as ascii OFF with per-face label colours."""
-    degree = mesh.face_degree
+    with atomic_write(path, "wb") as out:
+        out.write(f"OFF\n{mesh.n_vertices} {mesh.n_faces} 0\n".encode())
+        out.writelines(text.coordinate_lines(mesh.vertices, b""))
+        out.writelines(_face_lines(mesh))
+
+
+def _face_lines(mesh: PolyMesh) -> Iterator[bytes]:
+    """The `k i0 .. ik-1 r g b` lines, a block of faces at a time: a slot per corner up to
+    the block's largest degree, masked past each face's own (`facelsys.io.text`); blocks
+    with a face of very many corners by `%` templates."""
+    degree, offsets, corners = mesh.face_degree, mesh.face_offsets, mesh.corner_vertex
     colors = mesh.labels.color_array()[mesh.face_label]
-    fields = interleave_rows(degree, mesh.corner_vertex, colors).tolist()
-    with atomic_write(path, "w") as out:
-        out.write(f"OFF\n{mesh.n_vertices} {mesh.n_faces} 0\n")
-        out.write(("%r %r %r\n" * mesh.n_vertices) % tuple(float_text(mesh.vertices)))
-        out.write(row_text(degree, fields, lambda d: f"{d}" + " %d" * d + " %d %d %d\n"))
+    for first in range(0, mesh.n_faces, text.ROWS):
+        last = min(first + text.ROWS, mesh.n_faces)
+        most = int(degree[first:last].max())
+        if most > text.MOST_DEGREE:
+            span = slice(offsets[first], offsets[last])
+            fields = interleave_rows(degree[first:last], corners[span], colors[first:last])
+            template = lambda d: f"{d}" + " %d" * d + " %d %d %d\n"  # noqa: E731
+            yield row_text(degree[first:last], fields.tolist(), template).encode()
+            continue
+        row = text.Row(last - first)
+        row.digits(degree[first:last])
+        slot = offsets[first:last, None] + np.arange(most)
+        present = np.arange(most) < degree[first:last, None]
+        ids = corners[np.minimum(slot, offsets[last] - 1)]
+        for k in range(most):
+            row.text(b" ", present[:, k])
+            row.digits(ids[:, k], present=present[:, k])
+        for k in range(3):
+            row.text(b" ")
+            row.digits(colors[first:last, k])
+        row.text(b"\n")
+        yield row.render()
 
 
 def load_off(path: PathLike, validate: bool = True) -> PolyMesh:

@@ -1,0 +1,98 @@
+"""The numpy text layout (facelsys.io.text) prints exactly what Python's `%` prints: `%r` of
+float64 and `%.{d}f` of float32, for every value, including the ones it hands to Python."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from facelsys.io import text
+
+
+def _shortest_text(values: np.ndarray) -> list[str]:
+    row = text.Row(len(values))
+    python = text.shortest(row, values)
+    row.text(b"\n")
+    out = row.render(python, lambda i: repr(float(values[i])) + "\n")
+    return out.decode().split("\n")[:-1]
+
+
+def _fixed_text(values: np.ndarray, decimals: int) -> list[str]:
+    row = text.Row(len(values))
+    python = text.fixed(row, values, decimals)
+    row.text(b"\n")
+    form = f"%.{decimals}f"
+    out = row.render(python, lambda i: form % float(values[i]) + "\n")
+    return out.decode().split("\n")[:-1]
+
+
+SPECIAL = [0.0, -0.0, 0.5, 1.0, 2.0, 0.1, 0.125, 0.375, 0.15, 2.675, 1.005, 123.456, 1e-4,
+           9.999999999999999e-5, 1e16, 9999999999999998.0, 1e15 + 0.5, 2.0**53, 2.0**53 - 1,
+           0.30000000000000004, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
+           float("inf"), float("-inf"), float("nan")]  # fmt: skip
+
+
+def test_shortest_is_repr_on_hard_and_random_values() -> None:
+    rng = np.random.default_rng(19)
+    digits = rng.integers(0, 9, 20_000)
+    samples = [
+        np.array(SPECIAL),
+        rng.standard_normal(20_000),  # 16-17 digits
+        rng.standard_normal(20_000) * 10.0 ** rng.integers(-6, 18, 20_000),  # every decade
+        np.rint(rng.standard_normal(20_000) * 10.0**digits) / 10.0**digits,  # short decimals
+        rng.integers(-(10**15), 10**15, 20_000).astype(np.float64),
+        rng.standard_normal(20_000).astype(np.float32).astype(np.float64),
+        np.ldexp(rng.integers(2**52, 2**53, 20_000).astype(float), rng.integers(-60, 3, 20_000)),
+    ]
+    bits = rng.integers(0, 2**63, 20_000, dtype=np.uint64).view(np.float64)
+    samples.append(bits[np.isfinite(bits)])
+    for values in samples:
+        assert _shortest_text(values) == [repr(v) for v in values.tolist()]
+
+
+def test_the_fast_path_proves_most_coordinates() -> None:
+    """Typical coordinates (16-17 digits) are not handed to Python."""
+    values = np.random.default_rng(1).standard_normal(10_000)
+    assert text.shortest(text.Row(len(values)), values).sum() < 10
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=50))
+def test_shortest_is_repr_on_any_floats(values: list[float]) -> None:
+    assert _shortest_text(np.array(values, dtype=np.float64)) == [repr(v) for v in values]
+
+
+@pytest.mark.parametrize("decimals", [1, 2, 5, 8, 9, 12, 16])
+def test_fixed_is_percent_f_of_float32(decimals: int) -> None:
+    rng = np.random.default_rng(decimals)
+    values = (rng.standard_normal(20_000) * 10.0 ** rng.integers(-12, 10, 20_000)).astype(
+        np.float32
+    )
+    ties = np.arange(-64, 64, dtype=np.float32) / np.float32(2 ** min(decimals + 1, 20))
+    with np.errstate(over="ignore"):  # float64's largest values are float32's infinity
+        special = np.array(SPECIAL, dtype=np.float32)
+    values = np.concatenate([values, ties, special])
+    form = f"%.{decimals}f"
+    assert _fixed_text(values, decimals) == [form % v for v in values.tolist()]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats(width=32, allow_nan=True, allow_infinity=True), min_size=1, max_size=50),
+    st.integers(1, 16),
+)
+def test_fixed_is_percent_f_on_any_float32(values: list[float], decimals: int) -> None:
+    form = f"%.{decimals}f"
+    assert _fixed_text(np.array(values, dtype=np.float32), decimals) == [form % v for v in values]
+
+
+def test_digits_with_absent_slots() -> None:
+    row = text.Row(3)
+    row.digits(np.array([0, 7, 1234567890123]))
+    row.text(b",", present=np.array([True, False, True]))
+    row.digits(np.array([5, 50, 500]), present=np.array([False, True, True]))
+    row.choice([b"", b"ab", b"c"], np.array([1, 0, 2]))
+    row.text(b"\n")
+    assert row.render() == b"0,ab\n750\n1234567890123,500c\n"
