@@ -68,6 +68,10 @@ def _cap_rings(sel: Selection, p: Mapping[str, np.ndarray], segments: int) -> np
         # A straight prism (the common case): each ring is the face moved along its normal,
         # written straight into its row of the result.
         rings = np.empty((segments, sel.n_corners, 3))
+        if segments == 1 and "points" not in sel.__dict__:  # the corners gathered in place
+            np.take(sel.mesh.vertices, sel.corner_vertices, axis=0, out=rings[0])
+            sel.offset_per_face(rings[0], sel.normal * p["height"][:, None], rings[0])
+            return rings
         for j in range(1, segments + 1):
             sel.offset_per_face(
                 sel.points, sel.normal * (p["height"] * (j / segments))[:, None], rings[j - 1]
