@@ -219,23 +219,40 @@ class Interpreter:
             for role, output in outputs.items():
                 faces = np.flatnonzero(result.role_mask(role))
                 role_index = result.index[faces].astype(np.int64)
-                degree = mesh.face_degree[result.parent[faces]]
-                role_ctx = FaceContext(
-                    out,
-                    faces,
-                    out.face_attrs[LINEAGE][faces],
-                    generation,
-                    self.seed,
-                    label_args[faces],
-                    role_index,
-                    degree,
-                    labels,
-                )
-                parent_lineage = mesh.face_attrs[LINEAGE][result.parent[faces]]
+
+                def role_ctx(
+                    faces: np.ndarray = faces,
+                    role_index: np.ndarray = role_index,
+                    before: PolyMesh = mesh,
+                    out: PolyMesh = out,
+                    labels: np.ndarray = labels,
+                    label_args: np.ndarray = label_args,
+                    result: SchemeResult = result,
+                ) -> FaceContext:
+                    return FaceContext(
+                        out,
+                        faces,
+                        out.face_attrs[LINEAGE][faces],
+                        generation,
+                        self.seed,
+                        label_args[faces],
+                        role_index,
+                        before.face_degree[result.parent[faces]],
+                        labels,
+                    )
+
+                def parent_lineage(
+                    faces: np.ndarray = faces,
+                    before: PolyMesh = mesh,
+                    result: SchemeResult = result,
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+                    return before.face_attrs[LINEAGE][result.parent[faces]], None
+
                 where = f"scheme {step.name} at {step.source}"
                 self._assign(
                     output,
                     faces,
+                    role_index,
                     role_ctx,
                     labels,
                     label_args,
@@ -401,30 +418,53 @@ class Interpreter:
                     continue  # the role keeps its parent's label and arguments
                 # (`ring`: the faces around the cap whose roles have no output of their own)
                 faces, position, role_index = role_faces(result, g, role, taken=outputs)
-                parents = p.faces[position]
-                parent_degree = before.face_degree[parents]
                 if isinstance(output, ir.Apply):
+                    parent_degree = before.face_degree[p.faces[position]]
                     nested.append(
                         _Pending(
                             output, p.rule, faces, p.label_args[position], role_index, parent_degree
                         )
                     )
                     continue
-                ctx = FaceContext(
-                    mesh,
-                    faces,
-                    mesh.face_attrs[LINEAGE][faces],
-                    generation,
-                    self.seed,
-                    p.label_args[position],
-                    role_index,
-                    parent_degree,
-                    labels,
-                )
-                parent_lineage = before.face_attrs[LINEAGE][parents]
+
+                def ctx(
+                    faces: np.ndarray = faces,
+                    position: np.ndarray = position,
+                    role_index: np.ndarray = role_index,
+                    p: _Pending = p,
+                ) -> FaceContext:
+                    return FaceContext(
+                        mesh,
+                        faces,
+                        mesh.face_attrs[LINEAGE][faces],
+                        generation,
+                        self.seed,
+                        p.label_args[position],
+                        role_index,
+                        before.face_degree[p.faces[position]],
+                        labels,
+                    )
+
+                def parent_lineage(
+                    position: np.ndarray = position, p: _Pending = p
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+                    lineage = before.face_attrs[LINEAGE]
+                    if len(position) > len(p.faces):  # several faces a parent: each once
+                        return lineage[p.faces], position
+                    return lineage[p.faces[position]], None
+
                 where = f"rule at {self.program.rules[p.rule].source}"
                 self._assign(
-                    output, faces, ctx, labels, args, parent_lineage, role, generation, where
+                    output,
+                    faces,
+                    role_index,
+                    ctx,
+                    labels,
+                    args,
+                    parent_lineage,
+                    role,
+                    generation,
+                    where,
                 )
         made_here = {
             LABEL_ARGS: frozen(args),
@@ -439,10 +479,23 @@ class Interpreter:
         return mesh.replace(face_label=frozen(labels), face_attrs=attrs), nested
 
     def _assign(
-        self, output, faces, ctx, labels, args, parent_lineage, role, generation, where
+        self,
+        output,
+        faces,
+        role_index,
+        context: Callable[[], FaceContext],
+        labels,
+        args,
+        parent_lineage: Callable[[], tuple[np.ndarray, np.ndarray | None]],
+        role,
+        generation,
+        where,
     ) -> None:
         """Write the labels (and label arguments) an output gives `faces` into the arrays;
-        `where` names the rule or scheme, for errors."""
+        `where` names the rule or scheme, for errors. The faces' evaluation `context` and
+        their parents' lineage are made only if asked for (label arguments, a random start):
+        plain labels and modulus lists read neither. `parent_lineage()` is the lineage of
+        the faces' parents, or of each parent once and each face's parent among them."""
 
         def what(out: ir.LabelOut, k: int) -> str:
             name = self.program.labels[out.label].name
@@ -450,21 +503,27 @@ class Interpreter:
 
         if isinstance(output, ir.LabelOut):
             labels[faces] = output.label
-            for j, expr in enumerate(output.args):
-                args[faces, j] = evaluate(expr, ctx, what(output, j))
+            if output.args:
+                ctx = context()
+                for j, expr in enumerate(output.args):
+                    args[faces, j] = evaluate(expr, ctx, what(output, j))
             return
         m = len(output.labels)
         if output.start is None:
-            start = random_phase(
-                parent_lineage, m, seed=self.seed, generation=generation, role=role
-            )
+            # A parent with several faces of the role (sides: one a corner) is drawn once.
+            lineage, parent_of = parent_lineage()
+            start = random_phase(lineage, m, seed=self.seed, generation=generation, role=role)
+            if parent_of is not None:
+                start = start[parent_of]
         else:
             start = output.start
-        pick = modulus_labels(ctx.role_index, list(range(m)), start)
+        pick = modulus_labels(role_index, list(range(m)), start)
+        ctx = context() if any(choice.args for choice in output.labels) else None
         for j, choice in enumerate(output.labels):
             chosen = pick == j
             labels[faces[chosen]] = choice.label
             for a, expr in enumerate(choice.args):  # for the faces that take this label
+                assert ctx is not None
                 args[faces[chosen], a] = evaluate(expr, ctx.subset(chosen), what(choice, a))
 
 
