@@ -1,7 +1,7 @@
 """End to end: compile, paint, run a deterministic program to ~5M faces, validate.
 
 Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory]
-Prints per-generation times, the end-to-end output faces per second (goal: >= 2M/s including
+Prints per-generation times, the end-to-end output faces per second (goal: >= 4M/s including
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
 it keeps freed memory in the process, in 4 KB pages, unless --default-memory (see
 facelsys/base/memory.py for why, with the figures).
@@ -9,6 +9,10 @@ facelsys/base/memory.py for why, with the figures).
 Pass 1 is what `facelsys run` does in a new process; pass 2 repeats it on the memory pass 1
 left, so it is the compute alone. They differ by the first touch of fresh memory: pass 1's sys
 time, mostly page faults.
+
+What `facelsys run FILE -o out.ply` does beyond this: Python's start and imports (before
+pass 1's clock starts), the printability note (off above 2M triangles: 10M here) and the write.
+`--output out.ply` times the write too (`save_mesh`, after validation; not in "end to end").
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from facelsys.base.limits import DEFAULT_MAX_FACES
 from facelsys.base.memory import run_memory_policy
 from facelsys.core.validate import validate
 from facelsys.driver import compile_program
+from facelsys.io import save_mesh
 from facelsys.runtime.interpreter import Interpreter
 from facelsys.runtime.predict import check_budget
 
@@ -55,6 +60,9 @@ def main() -> None:
         help="run N times in one process (default 2): pass 2 on reuses pass 1's memory, so "
         "it shows the compute alone, without the first touch of fresh memory",
     )
+    parser.add_argument(
+        "--output", type=Path, help="also write each pass's mesh here (PLY, OBJ, ...), timed"
+    )
     args = parser.parse_args()
     if not args.default_memory:
         run_memory_policy()
@@ -66,13 +74,13 @@ def main() -> None:
         for run in range(1, args.passes + 1):
             if args.passes > 1:
                 print(f"pass {run}" + (" (memory of pass 1 reused)" if run > 1 else ""))
-            faces, total, sys_seconds = one_pass(path)
+            faces, total, sys_seconds = one_pass(path, args.output)
             results.append((total, sys_seconds))
             if run == 1:
                 peak = max_rss_mb() - baseline
             print(
                 f"end to end:   {total:.3f} s for {faces:,} faces = "
-                f"{faces / total / 1e6:.2f}M output faces/s (goal >= 2M/s)"
+                f"{faces / total / 1e6:.2f}M output faces/s (goal >= 4M/s)"
             )
         print(
             f"peak memory:  {peak:,.0f} MB over the baseline = "
@@ -87,9 +95,9 @@ def main() -> None:
             )
 
 
-def one_pass(path: Path) -> tuple[int, float, float]:
-    """Compile, run and validate once; print the phases; return (faces, seconds, sys
-    seconds)."""
+def one_pass(path: Path, output: Path | None = None) -> tuple[int, float, float]:
+    """Compile, run and validate once (then write to `output`, if given, timed apart);
+    print the phases; return (faces, seconds, sys seconds) up to the validation."""
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
     program = compile_program(path).program
@@ -117,6 +125,11 @@ def one_pass(path: Path) -> tuple[int, float, float]:
         f"sys {cpu.ru_stime - cpu0.ru_stime:.3f} s (sys: mostly page faults), "
         f"{cpu.ru_minflt - cpu0.ru_minflt:,} minor faults"
     )
+    if output is not None:
+        t3 = time.perf_counter()
+        save_mesh(mesh, output)
+        t4 = time.perf_counter()
+        print(f"write:        {t4 - t3:.3f} s ({output.suffix[1:]}); with it {t4 - t0:.3f} s")
     return mesh.n_faces, t2 - t0, cpu.ru_stime - cpu0.ru_stime
 
 
