@@ -1238,3 +1238,72 @@ def test_obj_and_off_text_is_python_formatting(
         for k, face in enumerate(faces)
     ]
     assert (tmp_path / "m.off").read_text().splitlines() == off
+
+
+def _zipfile_package(path: Path, entries: list[tuple[str, bytes]], zip64: bool) -> None:
+    """The entries as `zipfile` writes them with the 3MF writer's fixed headers."""
+    with zipfile.ZipFile(path, "w") as package:
+        for name, data in entries:
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.create_system = 3
+            info.external_attr = 0o644 << 16
+            with package.open(info, "w", force_zip64=zip64 and name.endswith(".model")) as out:
+                out.write(data)
+
+
+@pytest.mark.parametrize("zip64", [False, True])
+def test_package_lays_out_the_bytes_zipfile_does(tmp_path: Path, zip64: bool) -> None:
+    """facelsys.io.package with zlib is byte for byte `zipfile`'s package, so 3MF files
+    below the ISA-L size are what they were; ZIP64 sizes (forced for a model that may pass
+    2 GiB) too."""
+    from facelsys.io.package import Package, zlib_deflater
+
+    rng = np.random.default_rng(3)
+    model = b"".join(b'<v x="%d"/>\n' % k for k in rng.integers(0, 10**6, 50_000))
+    entries = [("[Content_Types].xml", b"<Types/>\n"), ("3D/3dmodel.model", model),
+               ("Metadata/x.config", b"; a = b\n")]  # fmt: skip
+    _zipfile_package(tmp_path / "zipfile.zip", entries, zip64)
+    with open(tmp_path / "package.zip", "wb") as out:
+        package = Package(out)
+        for name, data in entries:
+            if name.endswith(".model"):
+                with package.stream(name, zlib_deflater(), zip64) as write:
+                    for k in range(0, len(data), 1 << 16):  # chunks do not change the deflate
+                        write(data[k : k + (1 << 16)])
+            else:
+                package.add(name, data)
+        package.close()
+    assert (tmp_path / "package.zip").read_bytes() == (tmp_path / "zipfile.zip").read_bytes()
+
+
+def test_large_3mf_deflated_by_isal_reads_everywhere(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Past FAST_DEFLATE_BYTES the model part is deflated by ISA-L: the parts unpack to the
+    same bytes as zlib's package, and zipfile (CRCs), lib3mf (strict), trimesh and facelsys's
+    reader read the mesh."""
+    pytest.importorskip("lxml", reason="trimesh reads 3MF only with lxml installed")
+    mesh = torus_grid()
+    save_mesh(mesh, tmp_path / "zlib.3mf")
+    monkeypatch.setattr(facelsys.io.threemf, "FAST_DEFLATE_BYTES", 0)
+    save_mesh(mesh, tmp_path / "isal.3mf")
+    assert (tmp_path / "isal.3mf").read_bytes() != (tmp_path / "zlib.3mf").read_bytes()
+    with (
+        zipfile.ZipFile(tmp_path / "isal.3mf") as fast,
+        zipfile.ZipFile(tmp_path / "zlib.3mf") as slow,
+    ):
+        assert fast.testzip() is None
+        assert fast.namelist() == slow.namelist()
+        assert all(fast.read(name) == slow.read(name) for name in slow.namelist())
+    model = lib3mf.get_wrapper().CreateModel()
+    reader = model.QueryReader("3mf")
+    reader.SetStrictModeActive(True)
+    reader.ReadFromFile(str(tmp_path / "isal.3mf"))
+    assert reader.GetWarningCount() == 0
+    objects = model.GetMeshObjects()
+    assert objects.MoveNext()
+    assert objects.GetCurrentMeshObject().GetTriangleCount() == 2 * mesh.n_faces
+    assert trimesh.load(tmp_path / "isal.3mf", force="mesh").is_watertight
+    back = load_mesh(tmp_path / "isal.3mf")
+    assert back.n_faces == 2 * mesh.n_faces

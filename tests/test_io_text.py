@@ -12,20 +12,16 @@ from facelsys.io import text
 
 
 def _shortest_text(values: np.ndarray) -> list[str]:
-    row = text.Row(len(values))
-    python = text.shortest(row, values)
-    row.text(b"\n")
-    out = row.render(python, lambda i: repr(float(values[i])) + "\n")
-    return out.decode().split("\n")[:-1]
+    """repr of each value as `coordinate_lines` writes it (one value per line, in triples)."""
+    padded = np.concatenate([values, np.zeros(-len(values) % 3)]).reshape(-1, 3)
+    out = b"".join(text.coordinate_lines(padded, b"")).decode().split()
+    return out[: len(values)]
 
 
 def _fixed_text(values: np.ndarray, decimals: int) -> list[str]:
-    row = text.Row(len(values))
-    python = text.fixed(row, values, decimals)
-    row.text(b"\n")
-    form = f"%.{decimals}f"
-    out = row.render(python, lambda i: form % float(values[i]) + "\n")
-    return out.decode().split("\n")[:-1]
+    padded = np.concatenate([values, np.zeros(-len(values) % 3, np.float32)]).reshape(-1, 3)
+    out = b"".join(text.fixed_lines(padded, decimals, [b"", b" ", b" ", b"\n"])).decode()
+    return out.split()[: len(values)]
 
 
 SPECIAL = [0.0, -0.0, 0.5, 1.0, 2.0, 0.1, 0.125, 0.375, 0.15, 2.675, 1.005, 123.456, 1e-4,
@@ -52,10 +48,20 @@ def test_shortest_is_repr_on_hard_and_random_values() -> None:
         assert _shortest_text(values) == [repr(v) for v in values.tolist()]
 
 
-def test_the_fast_path_proves_most_coordinates() -> None:
+def test_the_fast_path_proves_most_coordinates(monkeypatch: pytest.MonkeyPatch) -> None:
     """Typical coordinates (16-17 digits) are not handed to Python."""
-    values = np.random.default_rng(1).standard_normal(10_000)
-    assert text.shortest(text.Row(len(values)), values).sum() < 10
+    values = np.random.default_rng(1).standard_normal((10_000, 3))
+    by_python: list[int] = []
+    real = text._spliced
+
+    def spliced(out, ends, python_rows, python):  # type: ignore[no-untyped-def]
+        by_python.append(int(python_rows.sum()))
+        return real(out, ends, python_rows, python)
+
+    monkeypatch.setattr(text, "_spliced", spliced)
+    lines = b"".join(text.coordinate_lines(values, b"v ")).decode().splitlines()
+    assert lines == [f"v {x!r} {y!r} {z!r}" for x, y, z in values.tolist()]
+    assert sum(by_python) < 10
 
 
 @settings(max_examples=300, deadline=None)
@@ -88,11 +94,11 @@ def test_fixed_is_percent_f_on_any_float32(values: list[float], decimals: int) -
     assert _fixed_text(np.array(values, dtype=np.float32), decimals) == [form % v for v in values]
 
 
-def test_digits_with_absent_slots() -> None:
-    row = text.Row(3)
-    row.digits(np.array([0, 7, 1234567890123]))
-    row.text(b",", present=np.array([True, False, True]))
-    row.digits(np.array([5, 50, 500]), present=np.array([False, True, True]))
-    row.choice([b"", b"ab", b"c"], np.array([1, 0, 2]))
-    row.text(b"\n")
-    assert row.render() == b"0,ab\n750\n1234567890123,500c\n"
+def test_integer_rows_with_heads_separators_and_tails() -> None:
+    values = np.array([0, 7, 1234567890123, 5, 50, 500, 9])
+    offsets = np.array([0, 1, 3, 6, 7])
+    out = text.integer_lines(
+        values, offsets, np.array([0, 1, 0, 1]), np.array([2, 2, 3, 2]),
+        [b"", b"<", b"\n", b"/>\n", b" ", b"-"], [0, 4, 5],
+    )  # fmt: skip
+    assert out == b"0\n<7 1234567890123\n5 50-500/>\n<9\n"

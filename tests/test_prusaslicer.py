@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from painting import CORE_3MF, SLIC3RPE, paint_label
 
+import facelsys.io.threemf
 from facelsys.core.labels import LabelTable
 from facelsys.core.seeds import make_seed
 from facelsys.core.triangulate import triangulate
@@ -166,3 +167,16 @@ def test_prusaslicer_paints_the_first_16_of_more_labels(prusa_slicer: str, tmp_p
     assert tools == list(range(PAINTED_LABELS))
     used = [float(x) for x in settings["filament used [mm]"].split(",")]
     assert len(used) == PAINTED_LABELS and all(x > 0 for x in used)
+
+
+def test_prusaslicer_loads_a_3mf_deflated_by_isal(
+    prusa_slicer: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Large models' parts are deflated by ISA-L (facelsys.io.package): PrusaSlicer reads such
+    a package as the zlib one, one closed solid with every facet."""
+    monkeypatch.setattr(facelsys.io.threemf, "FAST_DEFLATE_BYTES", 0)
+    path = tmp_path / "fast.3mf"
+    assert run_command(["run", str(SPIKY), "-o", str(path), "-q", "--size", "80mm"]) == 0
+    facts = info(slicer(prusa_slicer, tmp_path, "--info", str(path)))
+    assert facts["manifold"] == "yes"
+    assert int(facts["number_of_facets"]) == load_mesh(path).n_faces

@@ -1,4 +1,4 @@
-"""Helpers shared by the format modules: error messages, `%` templates for rows, colour maths,
+"""Helpers shared by the format modules: error messages, colour maths,
 and the last step of every reader (drop unused vertices, build the mesh, validate)."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -36,28 +36,6 @@ def gc_paused() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
-
-
-def row_text(degree: np.ndarray, fields: list[int], template: Callable[[int], str]) -> str:
-    """Rows of integers, one per face, with per-degree templates such as `"f" + " %d" * d`:
-    the templates are laid out by numpy and filled by one `%` call (no loop over faces)."""
-    if len(degree) == 0:
-        return ""
-    kinds = np.unique(degree)
-    table = np.full(int(kinds.max()) + 1, "", dtype=object)
-    table[kinds] = [template(int(d)) for d in kinds]
-    return "".join(table[degree].tolist()) % tuple(fields)
-
-
-def interleave_rows(degree: np.ndarray, corners: np.ndarray, tail: np.ndarray) -> np.ndarray:
-    """Per face: its corner values then its `tail` row, flattened (for `row_text`)."""
-    width = tail.shape[1]
-    face_shift = np.arange(len(degree), dtype=np.int64) * width
-    out = np.empty(len(corners) + tail.size, dtype=np.int64)
-    out[np.arange(len(corners), dtype=np.int64) + np.repeat(face_shift, degree)] = corners
-    tail_start = face_shift + np.cumsum(degree)
-    out[tail_start[:, None] + np.arange(width)] = tail
-    return out
 
 
 def srgb_to_linear(srgb: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ from facelsys.io._common import (
     gc_paused,
     parse_tokens,
 )
-from facelsys.io.text import MOST_DEGREE, ROWS, Row, coordinate_lines
+from facelsys.io.text import ROWS, coordinate_lines, integer_lines
 
 _DEFAULT_LABEL = "default"
 _NAME_KEYS = ("usemtl", "g", "o")  # label sources, in order of preference
@@ -81,44 +81,25 @@ def check_mtl_target(path: PathLike) -> Path:
 
 def _face_lines(mesh: PolyMesh) -> Iterator[bytes]:
     """The `f` lines in face order, with a `usemtl` line wherever the label changes, a block
-    of faces at a time: a slot per corner up to the block's largest degree, masked past each
-    face's own (`facelsys.io.text`)."""
-    if mesh.n_faces == 0:
-        return
-    degree, offsets = mesh.face_degree, mesh.face_offsets
+    of faces at a time (`facelsys.io.text.integer_lines`)."""
     label = mesh.face_label
     starts = np.r_[True, label[1:] != label[:-1]]
-    switch = [f"usemtl {name}\n".encode() for name in mesh.labels.names] + [b""]
-    corners = mesh.corner_vertex
+    names = mesh.labels.names
+    heads = [b"f ", *(f"usemtl {name}\nf ".encode() for name in names)]
+    pieces = [*heads, b"\n", b" "]
+    newline, space = len(heads), len(heads) + 1
+    offsets, corners = mesh.face_offsets, mesh.corner_vertex
     for first in range(0, mesh.n_faces, ROWS):
         last = min(first + ROWS, mesh.n_faces)
-        most = int(degree[first:last].max())
-        if most > MOST_DEGREE:
-            yield _python_face_lines(mesh, first, last, starts)
-            continue
-        row = Row(last - first)
-        row.choice(switch, np.where(starts[first:last], label[first:last], len(switch) - 1))
-        row.text(b"f")
-        slot = offsets[first:last, None] + np.arange(most)
-        present = np.arange(most) < degree[first:last, None]
-        ids = corners[np.minimum(slot, offsets[last] - 1)] + 1
-        for k in range(most):
-            row.text(b" ", present[:, k])
-            row.digits(ids[:, k], present=present[:, k])
-        row.text(b"\n")
-        yield row.render()
-
-
-def _python_face_lines(mesh: PolyMesh, first: int, last: int, starts: np.ndarray) -> bytes:
-    """Faces first..last by `%` templates, for blocks with a face of very many corners."""
-    degree = mesh.face_degree[first:last]
-    templates = np.array(["f" + " %d" * int(d) + "\n" for d in degree], dtype=object)
-    names = np.array([f"usemtl {n}\n".replace("%", "%%") for n in mesh.labels.names], object)
-    begins = np.flatnonzero(starts[first:last])
-    templates[begins] = names[mesh.face_label[first:last][begins]] + templates[begins]
-    offsets = mesh.face_offsets
-    fields = (mesh.corner_vertex[offsets[first] : offsets[last]] + 1).tolist()
-    return ("".join(templates.tolist()) % tuple(fields)).encode()
+        head = np.where(starts[first:last], label[first:last] + 1, 0)
+        yield integer_lines(
+            corners[offsets[first] : offsets[last]] + 1,
+            offsets[first : last + 1] - offsets[first],
+            head,
+            np.full(last - first, newline),
+            pieces,
+            [space, space],
+        )
 
 
 def _mtl_text(labels: LabelTable) -> str:

@@ -15,6 +15,7 @@ from typing import BinaryIO
 
 import numpy as np
 
+from facelsys.base.arrays import ranges
 from facelsys.base.atomic import atomic_write
 from facelsys.base.files import open_input, text_blocks
 from facelsys.core.labels import LabelTable
@@ -26,10 +27,8 @@ from facelsys.io._common import (
     check_indices,
     format_error,
     gc_paused,
-    interleave_rows,
     labels_from_colors,
     parse_tokens,
-    row_text,
 )
 
 _HEADERS = ("OFF", "COFF", "NOFF", "CNOFF")
@@ -46,33 +45,22 @@ def save_off(mesh: PolyMesh, path: PathLike) -> None:
 
 
 def _face_lines(mesh: PolyMesh) -> Iterator[bytes]:
-    """The `k i0 .. ik-1 r g b` lines, a block of faces at a time: a slot per corner up to
-    the block's largest degree, masked past each face's own (`facelsys.io.text`); blocks
-    with a face of very many corners by `%` templates."""
+    """The `k i0 .. ik-1 r g b` lines, a block of faces at a time
+    (`facelsys.io.text.integer_lines`)."""
     degree, offsets, corners = mesh.face_degree, mesh.face_offsets, mesh.corner_vertex
     colors = mesh.labels.color_array()[mesh.face_label]
     for first in range(0, mesh.n_faces, text.ROWS):
         last = min(first + text.ROWS, mesh.n_faces)
-        most = int(degree[first:last].max())
-        if most > text.MOST_DEGREE:
-            span = slice(offsets[first], offsets[last])
-            fields = interleave_rows(degree[first:last], corners[span], colors[first:last])
-            template = lambda d: f"{d}" + " %d" * d + " %d %d %d\n"  # noqa: E731
-            yield row_text(degree[first:last], fields.tolist(), template).encode()
-            continue
-        row = text.Row(last - first)
-        row.digits(degree[first:last])
-        slot = offsets[first:last, None] + np.arange(most)
-        present = np.arange(most) < degree[first:last, None]
-        ids = corners[np.minimum(slot, offsets[last] - 1)]
-        for k in range(most):
-            row.text(b" ", present[:, k])
-            row.digits(ids[:, k], present=present[:, k])
-        for k in range(3):
-            row.text(b" ")
-            row.digits(colors[first:last, k])
-        row.text(b"\n")
-        yield row.render()
+        count = degree[first:last]
+        row_offsets = np.zeros(last - first + 1, dtype=np.int64)
+        np.cumsum(count + 4, out=row_offsets[1:])
+        start = row_offsets[:-1]
+        values = np.empty(int(row_offsets[-1]), dtype=np.int64)
+        values[start] = count
+        values[ranges(start + 1, count)] = corners[offsets[first] : offsets[last]]
+        values[(start + count + 1)[:, None] + np.arange(3)] = colors[first:last]
+        none = np.zeros(last - first, dtype=np.int64)
+        yield text.integer_lines(values, row_offsets, none, none + 1, [b"", b"\n", b" "], [2, 2])
 
 
 def load_off(path: PathLike, validate: bool = True) -> PolyMesh:

@@ -25,15 +25,17 @@ largest of them as the start of a longer form).
 
 Why written here and not through lib3mf: lib3mf cannot put another namespace's attribute on a
 triangle. The package has four parts (content types, relationships, the model, the
-PrusaSlicer config); the model is formatted a block of rows at a time (per-label templates
-filled by one `%` call, no loop over triangles) and streamed into the zip. Coordinates are
+PrusaSlicer config); the model is formatted a block of rows at a time (`facelsys.io.text`:
+compiled, no Python call per number, the bytes `%` printed) and streamed into the zip
+(`facelsys.io.package`), deflated in a second thread meanwhile. Coordinates are
 float32 (the 3MF data model), printed with enough decimals to keep every float32 digit
 relative to the mesh's extent. The model unit is millimetre unless `units` says what one
 model unit is (the CLI's `--units`), so a slicer shows the size the report measured.
 
 Same mesh, same bytes: zip entries carry a fixed 1980 timestamp and attributes, nothing else
-varies (no UUIDs: the production extension is not used), and the same zlib deflates the same
-bytes the same way.
+varies (no UUIDs: the production extension is not used), and the same deflater deflates the
+same bytes the same way: zlib's level 6 up to FAST_DEFLATE_BYTES of model (about 1M
+triangles), ISA-L's level 1 past it (the model part's own bytes are the same either way).
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ from facelsys.core.labels import LabelTable, sanitize_label_name
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import triangulate
 from facelsys.io._common import PathLike, format_error
+from facelsys.io.package import Package, fast_deflater, zlib_deflater
+from facelsys.io.text import ROWS, fixed_lines, integer_lines
 from facelsys.io.triangles import weld
 
 # float32 carries 24 bits: 9 significant decimal digits always give the same float back.
@@ -72,9 +76,12 @@ PAINTED_LABELS = 16
 # PrusaSlicer's default nozzle, one per extruder: the length is what sets the extruder count.
 _NOZZLE_MM = "0.4"
 _SLIC3RPE = "http://schemas.slic3r.org/3mf/2017/06"
-_ROWS = 1 << 18  # vertices or triangles formatted per `%` call
 _ZIP64_BYTES = 1 << 30  # a model part that may pass 2 GiB is written with ZIP64 sizes
 _ROW_BYTES = 120  # a generous bound on one formatted vertex or triangle row
+# A model part whose bound passes this (about 1M triangles) is deflated by ISA-L's level 1,
+# not zlib's level 6: 14x the speed (over 1 GB/s), the part 14 % larger (`package`). Below
+# it, zlib as ever: at most about a second, the smaller file, and the same bytes.
+FAST_DEFLATE_BYTES = 1 << 27
 
 
 def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
@@ -86,14 +93,17 @@ def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
     positions = np.asarray(mesh.vertices, dtype=np.float32)
     tri_label = mesh.face_label[tri_face]
     painted = painted_labels(mesh.labels, tri_label)
-    big = (len(positions) + len(tris)) * _ROW_BYTES > _ZIP64_BYTES
-    with atomic_write(path, "wb") as out, zipfile.ZipFile(out, "w") as package:
-        _add(package, "[Content_Types].xml", _CONTENT_TYPES)
-        _add(package, "_rels/.rels", _RELATIONSHIPS)
-        with package.open(_entry("3D/3dmodel.model"), "w", force_zip64=big) as model:
+    estimate = (len(positions) + len(tris)) * _ROW_BYTES
+    deflater = fast_deflater() if estimate > FAST_DEFLATE_BYTES else zlib_deflater()
+    with atomic_write(path, "wb") as out:
+        package = Package(out)
+        package.add("[Content_Types].xml", _CONTENT_TYPES.encode())
+        package.add("_rels/.rels", _RELATIONSHIPS.encode())
+        with package.stream("3D/3dmodel.model", deflater, estimate > _ZIP64_BYTES) as write:
             for text in _model_text(mesh.labels, painted, positions, tris, tri_label, units):
-                model.write(text.encode())
-        _add(package, "Metadata/Slic3r_PE.config", _prusaslicer_config(mesh.labels, painted))
+                write(text)
+        package.add("Metadata/Slic3r_PE.config", _prusaslicer_config(mesh.labels, painted).encode())
+        package.close()
 
 
 def painted_labels(labels: LabelTable, tri_label: np.ndarray) -> list[int]:
@@ -101,19 +111,6 @@ def painted_labels(labels: LabelTable, tri_label: np.ndarray) -> list[int]:
     triangles, in label order, the first `PAINTED_LABELS` of them."""
     used = np.bincount(tri_label, minlength=len(labels.names)) > 0
     return np.flatnonzero(used)[:PAINTED_LABELS].tolist()
-
-
-def _entry(name: str) -> zipfile.ZipInfo:
-    """A deflated zip entry whose header holds nothing that varies (time, system, mode)."""
-    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.create_system = 3  # Unix, whatever the system writing it
-    info.external_attr = 0o644 << 16  # rw-r--r--
-    return info
-
-
-def _add(package: zipfile.ZipFile, name: str, text: str) -> None:
-    package.writestr(_entry(name), text.encode())
 
 
 _CONTENT_TYPES = """<?xml version="1.0" encoding="utf-8"?>
@@ -148,8 +145,10 @@ def _model_text(
     tris: np.ndarray,
     tri_label: np.ndarray,
     units: str,
-) -> Iterator[str]:
-    """The model part, in pieces: header and materials, vertex rows, triangle rows."""
+) -> Iterator[bytes]:
+    """The model part, in pieces: header and materials, blocks of vertex rows and of
+    triangle rows (laid out by `facelsys.io.text`; a row with a value the fast path cannot
+    format goes by `%`)."""
     bases = "".join(
         f'<base name={quoteattr(name)} displaycolor="#{r:02X}{g:02X}{b:02X}FF"/>\n'
         for name, (r, g, b) in zip(labels.names, labels.colors, strict=True)
@@ -162,28 +161,27 @@ def _model_text(
         f'<resources>\n<basematerials id="1">\n{bases}</basematerials>\n'
         f'<object id="2" name="facelsys" type="model" pid="1" pindex="{int(tri_label[0])}">\n'
         "<mesh>\n<vertices>\n"
-    )
+    ).encode()
     decimals = _decimals(positions)
-    vertex = f'<vertex x="%.{decimals}f" y="%.{decimals}f" z="%.{decimals}f"/>\n'
-    for first in range(0, len(positions), _ROWS):
-        block = positions[first : first + _ROWS]
-        yield (vertex * len(block)) % tuple(block.ravel().tolist())
-    yield "</vertices>\n<triangles>\n"
+    yield from fixed_lines(positions, decimals, [b'<vertex x="', b'" y="', b'" z="', b'"/>\n'])
+    yield b"</vertices>\n<triangles>\n"
     paint = [""] * len(labels.names)
     for extruder, label in enumerate(painted, start=1):
         paint[label] = f' slic3rpe:mmu_segmentation="{paint_code(extruder)}"'
-    templates = np.array(
-        [
-            f'<triangle v1="%d" v2="%d" v3="%d" pid="1" p1="{k}"{paint[k]}/>\n'
-            for k in range(len(labels.names))
-        ],
-        dtype=object,
-    )
-    for first in range(0, len(tris), _ROWS):
-        rows = templates[tri_label[first : first + _ROWS]]
-        yield "".join(rows.tolist()) % tuple(tris[first : first + _ROWS].ravel().tolist())
-    yield '</triangles>\n</mesh>\n</object>\n</resources>\n<build>\n<item objectid="2"/>\n'
-    yield "</build>\n</model>\n"
+    tails = [f'" pid="1" p1="{k}"{paint[k]}/>\n'.encode() for k in range(len(labels.names))]
+    pieces = [b'<triangle v1="', b'" v2="', b'" v3="', *tails]
+    for first in range(0, len(tris), ROWS):
+        block = tris[first : first + ROWS]
+        yield integer_lines(
+            block.reshape(-1),
+            np.arange(0, 3 * len(block) + 1, 3),
+            np.zeros(len(block), dtype=np.int64),
+            tri_label[first : first + ROWS] + 3,
+            pieces,
+            [0, 1, 2],
+        )
+    yield b'</triangles>\n</mesh>\n</object>\n</resources>\n<build>\n<item objectid="2"/>\n'
+    yield b"</build>\n</model>\n"
 
 
 def _prusaslicer_config(labels: LabelTable, painted: list[int]) -> str:
