@@ -131,17 +131,13 @@ class Topology:
 
     # -- edges ---------------------------------------------------------------------------
     @cached_property
-    def _adjacency(self) -> VertexAdjacency | None:
-        """The vertex adjacency of a mesh whose every directed edge is used once and reversed
-        once (any valid closed oriented mesh), or None otherwise (the general search in
-        `_edge_sort` then applies): so it is built exactly when `is_closed_manifold_edges`.
+    def _out_edges(self):  # -> scipy.sparse.csr_array | None (scipy is imported lazily)
+        """The directed edges in a sparse matrix, row tail and column head, valued by corner,
+        rows sorted by head; None when no pairing can exist: an odd number of corners, a loop
+        edge, or a directed edge used twice (merged as a duplicate).
 
-        Directed edges go into a sparse matrix, row tail and column head, valued by corner:
-        scipy converts it to CSR by a counting sort (linear, where sorting the edge keys is
-        C log C and took two threads), sorting only within rows of a few entries. The edges
-        pair up exactly when no entry was merged as a duplicate, no edge is a loop and the
-        matrix equals its transpose in pattern; the transpose, at the same position, holds
-        the reverse corner of every entry."""
+        scipy converts the entries to CSR by a counting sort (linear, where sorting the edge
+        keys is C log C and took two threads), sorting only within rows of a few entries."""
         from scipy.sparse import csr_array  # lazy: start-up (0.1 s `check` does not need)
 
         if self.n_corners == 0 or self.n_corners % 2:
@@ -155,7 +151,28 @@ class Topology:
         corners = np.arange(self.n_corners, dtype=index_type(self.n_corners))
         out_edges = csr_array((corners, (tail, head)), shape=shape)  # duplicates are summed
         del tail, head, corners
-        if out_edges.nnz != self.n_corners:
+        return out_edges if out_edges.nnz == self.n_corners else None
+
+    @property
+    def directed_edge_graph(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """CSR (offsets, heads) of every directed edge grouped by tail, heads ascending, or
+        None where `_out_edges` is. On a closed oriented mesh each edge is listed from both
+        ends, so this is `vertex_graph`, had before the edges are paired (the validator's
+        components start from it while the pairing runs)."""
+        out_edges = self._out_edges
+        return None if out_edges is None else (out_edges.indptr, out_edges.indices)
+
+    @cached_property
+    def _adjacency(self) -> VertexAdjacency | None:
+        """The vertex adjacency of a mesh whose every directed edge is used once and reversed
+        once (any valid closed oriented mesh), or None otherwise (the general search in
+        `_edge_sort` then applies): so it is built exactly when `is_closed_manifold_edges`.
+
+        The edges pair up exactly when `_out_edges` has every corner (no loop, no duplicate)
+        and equals its transpose in pattern; the transpose, at the same position, holds the
+        reverse corner of every entry."""
+        out_edges = self._out_edges
+        if out_edges is None:
             return None
         in_edges = out_edges.T.tocsr()  # sorted rows, as the CSC conversion writes them
         if not (

@@ -7,19 +7,20 @@ message of a pass or a `Failure` (its text and where it is). A check records on 
 what later ones read (the faces of fewer than 3 corners, the used vertices, the components).
 
 All work is whole-array passes. Two worker threads run beside the main thread's edge pairing
-and fan walk (numpy releases the GIL): the repeated-vertex search and the geometry start with
-the findings, the components beside the fan walk.
+and fan walk (numpy releases the GIL): the repeated-vertex search, the geometry and the
+components all start with the findings (the components once the directed edges are grouped).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
+from facelsys.base.errors import TopologyError
 from facelsys.base.wording import plural
 from facelsys.core.geometry import SolidMeasures, flatness
 from facelsys.core.mesh import PolyMesh
@@ -106,7 +107,10 @@ def component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
 
     topo = mesh.topology
     if manifold:
-        offsets, neighbours = topo.vertex_graph
+        graph_arrays = topo.directed_edge_graph  # = vertex_graph on a closed manifold
+        if graph_arrays is None:
+            raise TopologyError("the vertex graph needs every directed edge used once")
+        offsets, neighbours = graph_arrays
         # The edge weights do not matter: one broadcast 1.0 stands for all of them, where scipy
         # would copy any other array to float64 (C x 8 bytes at the validator's memory peak).
         weights = np.broadcast_to(np.float64(1.0), neighbours.shape)
@@ -177,7 +181,11 @@ class Findings:
         self.measuring: Future[SolidMeasures] | None = (
             workers.submit(lambda: mesh.solid_measures) if self.finite else None
         )
-        self.manifold_components: Future[tuple[int, np.ndarray]] | None = None  # vertex_manifold
+        # The components of the vertex graph, right on a manifold (which later checks find
+        # out), as soon as the directed edges are grouped: beside the pairing and fan walk.
+        self.manifold_components: Future[tuple[int, np.ndarray]] = workers.submit(
+            component_labels, mesh, True
+        )
         self.vertex_ok = False  # vertex_manifold, when it runs and passes
         self.genus: int | None = None  # euler, when it runs and passes
         self.volume: float | None = None  # volume, when it runs
@@ -313,9 +321,6 @@ def _oriented(found: Findings) -> Verdict:
 
 
 def _vertex_manifold(found: Findings) -> Verdict:
-    # The components of the vertex graph, right on a manifold, are found beside the fan walk
-    # that decides whether it is one.
-    found.manifold_components = found.workers.submit(component_labels, found.mesh, True)
     pinched = found.topo.pinched_vertices
     found.vertex_ok = len(pinched) == 0
     if found.vertex_ok:
@@ -329,11 +334,10 @@ def _vertex_manifold(found: Findings) -> Verdict:
 
 def _connected(found: Findings) -> Verdict:
     if found.vertex_ok:
-        assert found.manifold_components is not None
         count, face_component = found.manifold_components.result()
     else:
-        if found.manifold_components is not None:
-            found.manifold_components.result()  # wrong for a pinched mesh; let it end first
+        # Wrong (or refused) off a manifold: let it end first, whatever it found.
+        wait([found.manifold_components])
         count, face_component = component_labels(found.mesh, False)
     found.n_components, found.face_component = count, face_component
     if count == 1:
