@@ -1307,3 +1307,28 @@ def test_large_3mf_deflated_by_isal_reads_everywhere(
     assert trimesh.load(tmp_path / "isal.3mf", force="mesh").is_watertight
     back = load_mesh(tmp_path / "isal.3mf")
     assert back.n_faces == 2 * mesh.n_faces
+
+
+def test_compiled_quad_test_agrees_with_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled test of clearly convex quads changes no quad's verdict: random quads in
+    every shape (convex, concave, folded, nearly straight corners, zero area) judged with and
+    without it."""
+    import facelsys.core.triangulate as tri
+
+    rng = np.random.default_rng(19)
+    count = 40_000
+    square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    scale = rng.choice([0.0, 1e-7, 1e-6, 1e-3, 0.3, 1.0], size=(count, 1, 1))
+    corners = square + scale * rng.standard_normal((count, 4, 3))
+    corners[: count // 8, 1] = (corners[: count // 8, 0] + corners[: count // 8, 2]) / 2  # 180°
+    corners[count // 8 : count // 4] = 0.0  # no area
+    mesh = PolyMesh.from_faces(corners.reshape(-1, 3), np.arange(4 * count).reshape(-1, 4))
+    monkeypatch.setattr(tri, "QUAD_KERNEL_FACES", 0)
+    with_kernel = tri._fan_safe(mesh)
+    numpy_only = tri._fan_safe_of(mesh.vertices, mesh.face_offsets, mesh.corner_vertex)
+    np.testing.assert_array_equal(with_kernel, numpy_only)
+    assert 0.3 < numpy_only.mean() < 0.9
+    from facelsys.core.triangulate_kernels import clearly_convex_quads
+
+    clear = clearly_convex_quads(mesh.vertices, mesh.corner_vertex.reshape(-1, 4))
+    assert not (clear & ~numpy_only).any() and clear.sum() > 0.9 * (numpy_only.sum() - count // 8)

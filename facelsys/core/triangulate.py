@@ -48,6 +48,9 @@ STRAIGHT_TURN = 1e-6
 # Convex faces with more corners than this are cut by halving, not fanned (see above). Every
 # example's faces have at most 6, so their files are the fan's.
 FAN_DEGREE = 12
+# Meshes of this many quads or more are first tested by the compiled quad test (below it,
+# numba's import costs more than the test saves).
+QUAD_KERNEL_FACES = 1 << 16
 
 
 def triangulate(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -128,6 +131,29 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
     """(F,) True where the fan is the triangulation: the face, projected onto its Newell
     plane, is strictly convex, or it has no area (no plane to project to).
 
+    A mesh of QUAD_KERNEL_FACES quads or more first takes the compiled test of quads convex
+    by a clear margin (`facelsys.core.triangulate_kernels`, which says True only where this
+    does); only the others are judged here."""
+    if mesh.n_faces >= QUAD_KERNEL_FACES and uniform_degree(mesh.face_offsets) == 4:
+        from facelsys.core.triangulate_kernels import (  # lazy: numba, for big quad meshes
+            clearly_convex_quads,
+        )
+
+        quads = mesh.corner_vertex.reshape(-1, 4)
+        safe = clearly_convex_quads(np.ascontiguousarray(mesh.vertices, dtype=np.float64), quads)
+        doubt = np.flatnonzero(~safe)
+        if len(doubt):
+            offsets = np.arange(0, 4 * len(doubt) + 1, 4, dtype=np.int64)
+            safe[doubt] = _fan_safe_of(mesh.vertices, offsets, quads[doubt].reshape(-1))
+        return safe
+    return _fan_safe_of(mesh.vertices, mesh.face_offsets, mesh.corner_vertex)
+
+
+def _fan_safe_of(
+    vertices: np.ndarray, face_offsets: np.ndarray, corner_vertex: np.ndarray
+) -> np.ndarray:
+    """`_fan_safe` of the faces given by `face_offsets` and `corner_vertex`, in numpy.
+
     Block by block of faces: the dozen per-corner temporaries stay cache-sized instead of
     taking 100 bytes a corner of fresh memory. The normals are the blocks' own (the same
     values as `mesh.face_normals`, which a whole-mesh pass would cost as much again). On a
@@ -135,8 +161,8 @@ def _fan_safe(mesh: PolyMesh) -> np.ndarray:
     corner is a row shift and its normal broadcasts along the rows (no index arrays,
     gathers or repeats; a (faces, degree) table broadcasting over its short rows measured
     1.5x slower)."""
-    safe = np.empty(mesh.n_faces, dtype=bool)
-    for f0, f1, block in measured_blocks(mesh.vertices, mesh.face_offsets, mesh.corner_vertex):
+    safe = np.empty(len(face_offsets) - 1, dtype=bool)
+    for f0, f1, block in measured_blocks(vertices, face_offsets, corner_vertex):
         degree = block.degree
         newell = block.newell()
         normals = unit_normals(newell)
