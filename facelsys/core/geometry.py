@@ -273,11 +273,10 @@ def measured_blocks(
     block_corners: int = MEASURE_BLOCK_CORNERS,
 ) -> Iterator[tuple[int, int, MeasuredBlock]]:
     """(f0, f1, block) for consecutive face ranges of about `block_corners` corners."""
-    columns = np.ascontiguousarray(vertices.T)  # take() copies a strided source per call
     # Blocks take the shortcuts of the whole mesh's degree, so values never depend on blocking.
     degree = uniform_degree(face_offsets)
     for f0, f1, offsets in face_blocks(face_offsets, block_corners):
-        xyz = block_positions(columns, corner_vertex[face_offsets[f0] : face_offsets[f1]])
+        xyz = block_positions(vertices, corner_vertex[face_offsets[f0] : face_offsets[f1]])
         yield f0, f1, MeasuredBlock(xyz, offsets, degree)
 
 
@@ -305,9 +304,9 @@ def face_blocks(
         yield f0, f1, face_offsets[f0 : f1 + 1] - face_offsets[f0]
 
 
-def block_positions(columns: np.ndarray, corners: np.ndarray) -> np.ndarray:
-    """(3, c) positions of `corners` from vertex coordinates stored as (3, V) rows."""
-    xyz = np.empty((3, len(corners)))
-    for k in range(3):
-        np.take(columns[k], corners, out=xyz[k], mode="clip")
-    return xyz
+def block_positions(vertices: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(3, c) positions of a block's `corners` from (V, 3) `vertices`: one gather of whole
+    rows, transposed while the block is in cache. (Gathering from a (3, V) copy of the
+    vertices is a little faster, but the copy is 24 bytes a vertex at the validator's memory
+    peak, and take() copies a strided column whole on every call.)"""
+    return np.ascontiguousarray(np.take(vertices, corners, axis=0).T)
