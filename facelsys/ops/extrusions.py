@@ -88,7 +88,7 @@ def _cap_rings(sel: Selection, p: Mapping[str, np.ndarray], segments: int) -> np
         )
         factor = 1.0 + (p["scale"] - 1.0) * f
         rings.append(lifted(sel, twisted, factor, p["height"] * f))
-    return np.stack(rings)
+    return rings[0][None] if segments == 1 else np.stack(rings)  # one ring: no copy
 
 
 def _no_apex(sel: Selection) -> np.ndarray:

@@ -54,7 +54,7 @@ class _GroupLayout:
         sel = self.selection
         if ref.ring < 0:
             base = self.first + self.recipe.rings * sel.n_corners + ref.apex * len(sel)
-            np.add(sel.owner, base, out=out)
+            np.add(sel.owner, np.int64(base), out=out)  # an int64 sum, owner int32 or not
         elif ref.ring == 0:
             if ref.offset:
                 np.take(self.parent_vertex, sel.shifted(ref.offset), out=out)

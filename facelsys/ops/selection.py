@@ -7,6 +7,7 @@ from functools import cached_property
 import numpy as np
 
 from facelsys.core.mesh import PolyMesh
+from facelsys.core.topology import index_type
 
 
 def exclusive_cumsum(values: np.ndarray) -> np.ndarray:
@@ -41,9 +42,12 @@ class Selection:
         self.degree = topo.face_degree[faces]
         total = int(self.degree.sum())
         self.corner_start = exclusive_cumsum(self.degree)
-        self.owner = np.repeat(np.arange(len(faces), dtype=np.int64), self.degree)
-        self.index = np.arange(total, dtype=np.int64) - self.corner_start[self.owner]
-        self.corner = mesh.face_offsets[faces][self.owner] + self.index
+        # Positions among the selected faces and within a face in int32 where they fit: a
+        # plan keeps them until its rewrite is written, beside every other group's.
+        self.owner = np.repeat(np.arange(len(faces), dtype=index_type(len(faces))), self.degree)
+        index = np.arange(total, dtype=np.int64)
+        index -= self.corner_start[self.owner]
+        self.index = index.astype(index_type(int(self.degree.max(initial=1))))
         self.n_corners = total
 
     def __len__(self) -> int:
@@ -51,16 +55,24 @@ class Selection:
 
     @cached_property
     def corner(self) -> np.ndarray:
-        """(Cs,) the mesh corner of each selected corner: set by `__init__` for a part of the
-        mesh, made only when asked for when every face is selected (it is 0..C-1)."""
-        return np.arange(self.n_corners, dtype=np.int64)
+        """(Cs,) the mesh corner of each selected corner (0..C-1 when every face is), made
+        only when asked for: the rewrite reads `corner_vertices`, not this."""
+        return self._corners()
+
+    def _corners(self) -> np.ndarray:
+        if self.everything:
+            return np.arange(self.n_corners, dtype=np.int64)
+        corner = self.mesh.face_offsets[self.faces][self.owner]
+        corner += self.index
+        return corner
 
     @cached_property
     def corner_vertices(self) -> np.ndarray:
         """(Cs,) the vertex of each selected corner."""
         if self.everything:
             return self.mesh.corner_vertex
-        return self.mesh.corner_vertex[self.corner]
+        corner = self.__dict__.get("corner")
+        return self.mesh.corner_vertex[self._corners() if corner is None else corner]
 
     @cached_property
     def face_of_corner(self) -> np.ndarray:
