@@ -96,7 +96,8 @@ def report_printability(
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     if phase is not None:
         phase(f"checking printability of {triangles:,} triangles")
-    report = printability(mesh, args.min_feature, args.units or "mm", rule_sources)
+    # --strict asks for a verdict: the self-intersection search stops at its first pair
+    report = printability(mesh, args.min_feature, args.units or "mm", rule_sources, args.strict)
     for finding in report.findings:
         # Advisory findings (bent faces) are notes outside --strict, not warnings.
         if args.strict:

@@ -48,9 +48,10 @@ LEVEL_RATIO = 4.0  # cell sizes of consecutive grid levels
 CELL_FACTOR = 0.5  # cell size over the largest box extent of its level (measured best)
 FINEST_CELL = 2.0**-36  # of the diagonal: smaller triangles share the finest level
 PAIR_CHUNK = 1 << 21  # candidate pairs held in memory at once
-CHUNK_PROBES = 8192  # probe triangles per parallel work item of the compiled search
-MAX_CHUNKS = 4096
-PAIRS_PER_PROBE = 2  # room per probe for pairs found; a chunk that finds more runs again
+LEAF = 4  # boxes per leaf of the compiled search's hierarchy
+TASK_LEVELS = 11  # the search cut into tasks of subtrees this many levels below the root
+MAX_CHUNKS = 1024  # parallel work items (runs of tasks), each writing its own pairs
+PAIRS_PER_PROBE = 2  # room per triangle for pairs found; a chunk that finds more runs again
 CROSSING, FLAT = 1, 2  # kinds of a triangle pair: crossing or touching, coplanar contact
 
 
@@ -194,23 +195,22 @@ def search_triangles(
     kernels.frames(vertices, triangles, float(tol), normal, offset, raw, solid, lo, hi)
     star = kernels.flat_stars(vertices, triangles, raw, normal, solid)
     del raw
-    grid = kernels.build_grid(lo, hi, solid)
-    level, keys, ids, order, start, sizes, origin, present = grid
-    probes = len(order)
-    if probes < 2:
+    order, boxes, nodes, first_node = kernels.build_tree(lo, hi, solid, LEAF)
+    del lo, hi
+    if len(order) < 2:
         return none
+    tasks = kernels.plan(nodes, first_node, max(0, len(first_node) - 2 - TASK_LEVELS))
     if budget is not None:
         n_chunks, limit = 1, int(budget.left)
     else:
-        n_chunks, limit = min(MAX_CHUNKS, max(1, -(-probes // CHUNK_PROBES))), -1
-    bounds = (np.arange(n_chunks + 1, dtype=np.int64) * probes) // n_chunks
-    per_chunk = int(np.diff(bounds).max())
-    capacity = 1 if first else PAIRS_PER_PROBE * per_chunk + 16
+        n_chunks, limit = max(1, min(MAX_CHUNKS, len(tasks))), -1
+    bounds = (np.arange(n_chunks + 1, dtype=np.int64) * len(tasks)) // n_chunks
+    capacity = 1 if first else PAIRS_PER_PROBE * (len(order) // n_chunks) + 16
     tri_query = np.zeros(0, np.bool_) if query is None else np.asarray(query, dtype=np.bool_)
     found = np.zeros(n_chunks, np.int64)
     examined = np.zeros(n_chunks, np.int64)
-    args = (vertices, triangles, normal, offset, star, lo, hi, level, keys, ids, order, start)
-    args += (sizes, origin, present, tri_query, float(tol), bounds)
+    args = (vertices, triangles, normal, offset, star, order, boxes, nodes, first_node, LEAF)
+    args += (tri_query, float(tol), tasks, bounds)
 
     def run(chunks: np.ndarray, room: int) -> tuple[np.ndarray, np.ndarray]:
         out = np.empty((n_chunks, room, 2), np.int64)

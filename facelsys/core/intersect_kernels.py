@@ -36,11 +36,6 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-LEVEL_RATIO = 4.0  # cell sizes of consecutive grid levels
-FINEST_CELL = 2.0**-36  # of the diagonal: smaller triangles share the finest level
-CELL_SLACK = 1.0 + 2.0**-10  # cells a little larger than their level's largest box: rounding
-NO_CELL = -1
-
 
 def _jit(parallel: bool = False):
     """njit with an on-disk cache where numba can write one, in memory where it cannot."""
@@ -172,118 +167,103 @@ def flat_stars(vertices: np.ndarray, triangles: np.ndarray, raw, normal, solid) 
     return _star_flags(triangles, angle, good, n)
 
 
-# -- broad phase: the loose grid -----------------------------------------------------------
+# -- broad phase: a bounding-volume hierarchy over the Morton order ------------------------
 
 
 @_jit()
-def _hash(m, x, y, z, mask):  # pragma: no cover
-    h = (
-        np.uint64(x) * np.uint64(0x9E3779B97F4A7C15)
-        + np.uint64(y) * np.uint64(0xC2B2AE3D27D4EB4F)
-        + np.uint64(z) * np.uint64(0x165667B19E3779F9)
-        + np.uint64(m) * np.uint64(0x27D4EB2F165667C5)
-    )
-    h ^= h >> np.uint64(31)
-    return np.int64(h & np.uint64(mask))
+def _spread(v):  # pragma: no cover
+    """The low 16 bits of v, two zero bits after each (one coordinate of a Morton code)."""
+    x = np.uint64(v) & np.uint64(0xFFFF)
+    x = (x | (x << np.uint64(16))) & np.uint64(0x0000FF0000FF)
+    x = (x | (x << np.uint64(8))) & np.uint64(0x00F00F00F00F)
+    x = (x | (x << np.uint64(4))) & np.uint64(0x0C30C30C30C3)
+    x = (x | (x << np.uint64(2))) & np.uint64(0x249249249249)
+    return x
 
 
 @_jit()
-def build_grid(lo, hi, solid):  # pragma: no cover
-    """The loose grid of the solid boxes (lo, hi (T, 3)): per triangle its level (-1: not
-    solid); the cells' hash table (keys (M, 4): level and cell, ids (M,)); the
-    entries grouped by cell (`order`, cells numbered by first appearance, cell c holding
-    order[start[c]:start[c+1]]); the level's cell sizes and the origin."""
+def _radix_order(codes):  # pragma: no cover
+    """Stable order of 48-bit `codes`: three passes of 16 bits."""
+    n = len(codes)
+    order = np.arange(n)
+    spare = np.empty(n, dtype=np.int64)
+    count = np.empty(65537, dtype=np.int64)
+    for shift in (0, 16, 32):
+        count[:] = 0
+        for k in range(n):
+            count[((codes[order[k]] >> np.uint64(shift)) & np.uint64(0xFFFF)) + 1] += 1
+        for d in range(65536):
+            count[d + 1] += count[d]
+        for k in range(n):
+            d = (codes[order[k]] >> np.uint64(shift)) & np.uint64(0xFFFF)
+            spare[count[d]] = order[k]
+            count[d] += 1
+        order, spare = spare, order
+    return order
+
+
+@_jit()
+def build_tree(lo, hi, solid, leaf):  # pragma: no cover
+    """The hierarchy of the solid boxes (lo, hi (T, 3)): `order` (N,) the solid triangles
+    along a Morton curve of their box centres; their boxes in that order (N, 6) (lo xyz, hi
+    xyz); and the node boxes (M, 6), level by level from the leaves (`leaf` boxes each, level
+    0) up to the root, level l's nodes at first[l]:first[l + 1], node k of level l holding
+    order positions [k leaf 2^l, (k + 1) leaf 2^l)."""
     n = lo.shape[0]
-    origin = np.full(3, np.inf)
-    far = np.full(3, -np.inf)
-    top = 0.0
-    count = 0
+    active = 0
+    cmin = np.full(3, np.inf)
+    cmax = np.full(3, -np.inf)
     for t in range(n):
         if solid[t]:
-            count += 1
-            e = 0.0
+            active += 1
             for a in range(3):
-                origin[a] = min(origin[a], lo[t, a])
-                far[a] = max(far[a], hi[t, a])
-                e = max(e, hi[t, a] - lo[t, a])
-            top = max(top, e)
-    level = np.full(n, -1, dtype=np.int64)
-    if count == 0:
-        top = 1.0
-        origin[:] = 0.0
-        far[:] = 0.0
-    if top <= 0.0:
-        top = 1.0
-    diagonal = math.sqrt(
-        (far[0] - origin[0]) ** 2 + (far[1] - origin[1]) ** 2 + (far[2] - origin[2]) ** 2
-    )
-    finest = max(0, int(math.log(top / max(diagonal * FINEST_CELL, 1e-300)) / math.log(4.0)))
-    sizes = np.empty(finest + 1)
-    for m in range(finest + 1):
-        sizes[m] = top / LEVEL_RATIO**m * CELL_SLACK
-    size = 1
-    while size < 2 * count + 2:
-        size *= 2
-    mask = size - 1
-    keys = np.zeros((size, 4), dtype=np.int64)
-    ids = np.full(size, NO_CELL, dtype=np.int64)
-    cell_of = np.full(n, NO_CELL, dtype=np.int64)
-    n_cells = 0
+                c = 0.5 * (lo[t, a] + hi[t, a])
+                cmin[a] = min(cmin[a], c)
+                cmax[a] = max(cmax[a], c)
+    ids = np.empty(active, dtype=np.int64)
+    codes = np.empty(active, dtype=np.uint64)
+    k = 0
     for t in range(n):
-        if not solid[t]:
-            continue
-        e = max(max(hi[t, 0] - lo[t, 0], hi[t, 1] - lo[t, 1]), hi[t, 2] - lo[t, 2])
-        ratio = max(top / max(e, 1e-300), 1.0)
-        m = min(math.floor(math.log(ratio) / math.log(LEVEL_RATIO)), finest)
-        level[t] = m
-        s = sizes[m]
-        x = np.int64(math.floor((lo[t, 0] - origin[0]) / s)) + 1
-        y = np.int64(math.floor((lo[t, 1] - origin[1]) / s)) + 1
-        z = np.int64(math.floor((lo[t, 2] - origin[2]) / s)) + 1
-        h = _hash(m, x, y, z, mask)
-        while True:
-            c = ids[h]
-            if c == NO_CELL:
-                ids[h] = n_cells
-                keys[h, 0], keys[h, 1], keys[h, 2], keys[h, 3] = m, x, y, z
-                cell_of[t] = n_cells
-                n_cells += 1
-                break
-            if keys[h, 0] == m and keys[h, 1] == x and keys[h, 2] == y and keys[h, 3] == z:
-                cell_of[t] = c
-                break
-            h = (h + 1) & mask
-    start = np.zeros(n_cells + 1, dtype=np.int64)
-    for t in range(n):
-        if cell_of[t] != NO_CELL:
-            start[cell_of[t] + 1] += 1
-    for c in range(n_cells):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    order = np.empty(count, dtype=np.int64)
-    for t in range(n):
-        c = cell_of[t]
-        if c != NO_CELL:
-            order[fill[c]] = t
-            fill[c] += 1
-    present = np.zeros(finest + 1, dtype=np.bool_)
-    for t in range(n):
-        if level[t] >= 0:
-            present[level[t]] = True
-    return level, keys, ids, order, start, sizes, origin, present
-
-
-@_jit()
-def _lookup(keys, ids, m, x, y, z):  # pragma: no cover
-    mask = len(ids) - 1
-    h = _hash(m, x, y, z, mask)
-    while True:
-        c = ids[h]
-        if c == NO_CELL:
-            return NO_CELL
-        if keys[h, 0] == m and keys[h, 1] == x and keys[h, 2] == y and keys[h, 3] == z:
-            return c
-        h = (h + 1) & mask
+        if solid[t]:
+            ids[k] = t
+            code = np.uint64(0)
+            for a in range(3):
+                span = cmax[a] - cmin[a]
+                c = 0.5 * (lo[t, a] + hi[t, a])
+                q = 0 if not span > 0 else min(int((c - cmin[a]) / span * 65535.0), 65535)
+                code |= _spread(max(q, 0)) << np.uint64(a)
+            codes[k] = code
+            k += 1
+    order = ids[_radix_order(codes)]
+    boxes = np.empty((active, 6))
+    for p in range(active):
+        for a in range(3):
+            boxes[p, a] = lo[order[p], a]
+            boxes[p, a + 3] = hi[order[p], a]
+    counts = [max(1, (active + leaf - 1) // leaf)]
+    while counts[-1] > 1:
+        counts.append((counts[-1] + 1) // 2)
+    first = np.zeros(len(counts) + 1, dtype=np.int64)
+    for level in range(len(counts)):
+        first[level + 1] = first[level] + counts[level]
+    nodes = np.empty((first[-1], 6))
+    nodes[:, :3] = np.inf
+    nodes[:, 3:] = -np.inf
+    for p in range(active):
+        node = p // leaf
+        for a in range(3):
+            nodes[node, a] = min(nodes[node, a], boxes[p, a])
+            nodes[node, a + 3] = max(nodes[node, a + 3], boxes[p, a + 3])
+    for level in range(1, len(counts)):
+        for node in range(counts[level]):
+            here = first[level] + node
+            for child in (2 * node, 2 * node + 1):
+                if child < counts[level - 1]:
+                    below = first[level - 1] + child
+                    for a in range(3):
+                        nodes[here, a] = min(nodes[here, a], nodes[below, a])
+                        nodes[here, a + 3] = max(nodes[here, a + 3], nodes[below, a + 3])
+    return order, boxes, nodes, first
 
 
 # -- narrow phase: the numpy detector's tests, one pair at a time --------------------------
@@ -479,6 +459,74 @@ def narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work):  #
 # -- both phases ---------------------------------------------------------------------------
 
 
+@_jit()
+def _apart(a, p, b, q):  # pragma: no cover
+    """Boxes a[p] and b[q] (lo xyz, hi xyz) do not overlap."""
+    return (
+        a[p, 0] > b[q, 3]
+        or b[q, 0] > a[p, 3]
+        or a[p, 1] > b[q, 4]
+        or b[q, 1] > a[p, 4]
+        or a[p, 2] > b[q, 5]
+        or b[q, 2] > a[p, 5]
+    )
+
+
+@_jit()
+def _children(first_node, level, node):  # pragma: no cover
+    """The first child of node (level > 0) and whether it has a second."""
+    return 2 * node, 2 * node + 1 < first_node[level] - first_node[level - 1]
+
+
+@_jit()
+def plan(nodes, first_node, grain):  # pragma: no cover
+    """The search cut into tasks (K, 4) (level a, node a, level b, node b: node a's boxes
+    among themselves when it is b, else against b's) no higher than level `grain`, in a fixed
+    order: the walk of the hierarchy from the root down to them, node pairs apart dropped."""
+    top = len(first_node) - 2
+    stack = np.empty((4 * top + 16, 4), dtype=np.int64)
+    tasks = []
+    stack[0] = (top, 0, top, 0)
+    depth = 1
+    while depth > 0:
+        depth -= 1
+        la, ka, lb, kb = stack[depth, 0], stack[depth, 1], stack[depth, 2], stack[depth, 3]
+        if la == lb and ka == kb:
+            if la <= grain:
+                tasks.append((la, ka, lb, kb))
+                continue
+            c0, two = _children(first_node, la, ka)
+            if two:
+                stack[depth] = (la - 1, c0, la - 1, c0 + 1)
+                stack[depth + 1] = (la - 1, c0 + 1, la - 1, c0 + 1)
+                depth += 2
+            stack[depth] = (la - 1, c0, la - 1, c0)
+            depth += 1
+            continue
+        if _apart(nodes, first_node[la] + ka, nodes, first_node[lb] + kb):
+            continue
+        if max(la, lb) <= grain:
+            tasks.append((la, ka, lb, kb))
+            continue
+        if la >= lb:
+            c0, two = _children(first_node, la, ka)
+            if two:
+                stack[depth] = (la - 1, c0 + 1, lb, kb)
+                depth += 1
+            stack[depth] = (la - 1, c0, lb, kb)
+        else:
+            c0, two = _children(first_node, lb, kb)
+            if two:
+                stack[depth] = (la, ka, lb - 1, c0 + 1)
+                depth += 1
+            stack[depth] = (la, ka, lb - 1, c0)
+        depth += 1
+    out = np.empty((len(tasks), 4), dtype=np.int64)
+    for t in range(len(tasks)):
+        out[t, 0], out[t, 1], out[t, 2], out[t, 3] = tasks[t]
+    return out
+
+
 @_jit(parallel=True)
 def run_search(
     vertices,
@@ -486,18 +534,14 @@ def run_search(
     normal,
     offset,
     star,
-    lo,
-    hi,
-    level,
-    keys,
-    ids,
     order,
-    start,
-    sizes,
-    origin,
-    present,
+    boxes,
+    nodes,
+    first_node,
+    leaf,
     query,
     tol,
+    tasks,
     bounds,
     chunks,
     capacity,
@@ -508,96 +552,165 @@ def run_search(
     limit,
     first,
 ):  # pragma: no cover
-    """Every intersecting pair, probe by probe: chunk c (of `chunks`) takes the probes
-    order[bounds[c]:bounds[c+1]] and writes up to `capacity` pairs (i < j) to out[c] (C, cap,
-    2) and their kinds (1 crossing or touching, 2 coplanar) to kind[c]; found[c] counts its
-    pairs (beyond `capacity`: run it again with room), examined[c] its candidate pairs
-    (boxes overlapping). A chunk stops once it examined `limit` (>= 0) candidates, or, with
-    `first`, at its first pair or once a chunk before it found one (the lowest chunk with a
-    pair is never stopped early, so the first pair reported does not depend on the
-    schedule). With `query` (T,) not empty, only pairs with a query triangle count."""
+    """Every intersecting pair, task by task (see `plan`): chunk c (of `chunks`) runs tasks
+    bounds[c]:bounds[c+1], each a walk down two subtrees of the hierarchy at once that drops
+    node pairs whose boxes are apart, down to pairs of leaves, whose boxes it pairs (each pair
+    of boxes is met once: in the walk of its lowest common ancestor). It writes up to
+    `capacity` pairs (i < j) to out[c] (C, cap, 2) and their kinds (1 crossing or touching, 2
+    coplanar) to kind[c]; found[c] counts its pairs (beyond `capacity`: run it again with
+    room), examined[c] its candidate pairs (boxes overlapping). A chunk stops once it examined
+    `limit` (>= 0) candidates (examined[c] is then -1 - that), or, with `first`, at its first
+    pair or once a chunk before it found one (the lowest chunk with a pair is never stopped
+    early, so the pair reported does not depend on the schedule). With `query` (T,) not
+    empty, only pairs with a query triangle count."""
     use_query = len(query) > 0
+    total = len(order)
     for slot in prange(len(chunks)):
         c = chunks[slot]
         a = np.empty((3, 3))
         b = np.empty((3, 3))
         work = np.empty((16, 3))
+        stack = np.empty((4 * len(first_node) + 16, 4), dtype=np.int64)
         n_found = 0
         n_seen = 0
         stop = False
-        for p in range(bounds[c], bounds[c + 1]):
-            if stop:
-                break
-            if first and (p - bounds[c]) % 64 == 0:
+        for task in range(bounds[c], bounds[c + 1]):
+            if first:
                 for e in range(c):
                     if found[e] > 0:
                         stop = True
-                if stop:
-                    break
-            i = order[p]
-            mi = level[i]
-            for m in range(mi + 1):
-                if stop:
-                    break
-                if not present[m]:
+            if stop:
+                break
+            stack[0] = tasks[task]
+            depth = 1
+            while depth > 0 and not stop:
+                depth -= 1
+                la, ka, lb, kb = stack[depth, 0], stack[depth, 1], stack[depth, 2], stack[depth, 3]
+                same = la == lb and ka == kb
+                if same and la > 0:
+                    c0, two = _children(first_node, la, ka)
+                    if two:
+                        stack[depth] = (la - 1, c0, la - 1, c0 + 1)
+                        stack[depth + 1] = (la - 1, c0 + 1, la - 1, c0 + 1)
+                        depth += 2
+                    stack[depth] = (la - 1, c0, la - 1, c0)
+                    depth += 1
                     continue
-                s = sizes[m]
-                x0 = np.int64(math.floor((lo[i, 0] - origin[0]) / s))
-                y0 = np.int64(math.floor((lo[i, 1] - origin[1]) / s))
-                z0 = np.int64(math.floor((lo[i, 2] - origin[2]) / s))
-                x1 = np.int64(math.floor((hi[i, 0] - origin[0]) / s)) + 1
-                y1 = np.int64(math.floor((hi[i, 1] - origin[1]) / s)) + 1
-                z1 = np.int64(math.floor((hi[i, 2] - origin[2]) / s)) + 1
-                for z in range(z0, z1 + 1):
-                    for y in range(y0, y1 + 1):
-                        for x in range(x0, x1 + 1):
-                            cell = _lookup(keys, ids, m, x, y, z)
-                            if cell == NO_CELL:
-                                continue
-                            for q in range(start[cell], start[cell + 1]):
-                                j = order[q]
-                                if m == mi and j <= i:
-                                    continue
-                                if not (
-                                    lo[i, 0] <= hi[j, 0]
-                                    and lo[j, 0] <= hi[i, 0]
-                                    and lo[i, 1] <= hi[j, 1]
-                                    and lo[j, 1] <= hi[i, 1]
-                                    and lo[i, 2] <= hi[j, 2]
-                                    and lo[j, 2] <= hi[i, 2]
-                                ):
-                                    continue
-                                if use_query and not (query[i] or query[j]):
-                                    continue
-                                if limit >= 0 and n_seen >= limit:
-                                    stop = True
-                                    break
-                                n_seen += 1
-                                k = narrow(
-                                    vertices, triangles, normal, offset, star, i, j, tol, a, b, work
-                                )
-                                if k:
-                                    if n_found < capacity:
-                                        out[c, n_found, 0] = min(i, j)
-                                        out[c, n_found, 1] = max(i, j)
-                                        kind[c, n_found] = k
-                                    n_found += 1
-                                    if first:
-                                        found[c] = n_found  # seen by the chunks after it
-                                        stop = True
-                                        break
-                            if stop:
-                                break
-                        if stop:
-                            break
+                if not same:
+                    if _apart(nodes, first_node[la] + ka, nodes, first_node[lb] + kb):
+                        continue
+                    if la > 0 or lb > 0:
+                        if la >= lb:
+                            c0, two = _children(first_node, la, ka)
+                            if two:
+                                stack[depth] = (la - 1, c0 + 1, lb, kb)
+                                depth += 1
+                            stack[depth] = (la - 1, c0, lb, kb)
+                        else:
+                            c0, two = _children(first_node, lb, kb)
+                            if two:
+                                stack[depth] = (la, ka, lb - 1, c0 + 1)
+                                depth += 1
+                            stack[depth] = (la, ka, lb - 1, c0)
+                        depth += 1
+                        continue
+                # two leaves (or one leaf with itself): their boxes
+                a1 = min((ka + 1) * leaf, total)
+                b1 = min((kb + 1) * leaf, total)
+                for p in range(ka * leaf, a1):
                     if stop:
                         break
+                    i = order[p]
+                    for q in range(p + 1 if same else kb * leaf, b1):
+                        if _apart(boxes, p, boxes, q):
+                            continue
+                        j = order[q]
+                        if use_query and not (query[i] or query[j]):
+                            continue
+                        if limit >= 0 and n_seen >= limit:
+                            stop = True
+                            break
+                        n_seen += 1
+                        k = narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work)
+                        if k:
+                            if n_found < capacity:
+                                out[c, n_found, 0] = min(i, j)
+                                out[c, n_found, 1] = max(i, j)
+                                kind[c, n_found] = k
+                            n_found += 1
+                            if first:
+                                found[c] = n_found  # seen by the chunks after it
+                                stop = True
+                                break
         found[c] = n_found
-        examined[c] = n_seen
-        if stop and limit >= 0 and n_seen >= limit:
-            examined[c] = -n_seen - 1  # stopped by the limit: say so
+        examined[c] = -n_seen - 1 if stop and limit >= 0 and n_seen >= limit else n_seen
 
 
 def threads() -> int:
     """Threads the parallel kernels use."""
     return numba.get_num_threads()
+
+
+# -- regions -------------------------------------------------------------------------------
+
+
+@_jit()
+def _root(parent, f):  # pragma: no cover
+    while parent[f] != f:
+        parent[f] = parent[parent[f]]  # path halving
+        f = parent[f]
+    return f
+
+
+@_jit()
+def contact_regions(n_faces, pairs, kinds, tri_face, triangles, vertices):  # pragma: no cover
+    """Faces in contact grouped: union-find over the faces of the triangle `pairs` (P, 2).
+    Per face its region (F,) (-1: in none), regions numbered by their smallest face; per
+    region its face count, pair count, whether some pair of it lies flat on each other (kind
+    2), its box (R, 6) and its smallest face."""
+    parent = np.arange(n_faces)
+    involved = np.zeros(n_faces, dtype=np.bool_)
+    for k in range(len(pairs)):
+        fa, fb = tri_face[pairs[k, 0]], tri_face[pairs[k, 1]]
+        involved[fa] = True
+        involved[fb] = True
+        ra, rb = _root(parent, fa), _root(parent, fb)
+        if ra < rb:
+            parent[rb] = ra
+        elif rb < ra:
+            parent[ra] = rb
+    label = np.full(n_faces, -1, dtype=np.int64)
+    region_of = np.full(n_faces, -1, dtype=np.int64)
+    smallest = np.empty(n_faces, dtype=np.int64)
+    count = 0
+    for f in range(n_faces):
+        if involved[f]:
+            r = _root(parent, f)
+            if region_of[r] < 0:
+                region_of[r] = count
+                smallest[count] = f
+                count += 1
+            label[f] = region_of[r]
+    faces = np.zeros(count, dtype=np.int64)
+    n_pairs = np.zeros(count, dtype=np.int64)
+    flat = np.zeros(count, dtype=np.bool_)
+    box = np.empty((count, 6))
+    box[:, :3] = np.inf
+    box[:, 3:] = -np.inf
+    for f in range(n_faces):
+        if label[f] >= 0:
+            faces[label[f]] += 1
+    for k in range(len(pairs)):
+        r = label[tri_face[pairs[k, 0]]]
+        n_pairs[r] += 1
+        if kinds[k] == 2:
+            flat[r] = True
+    for t in range(len(triangles)):
+        r = label[tri_face[t]]
+        if r >= 0:
+            for c in range(3):
+                v = triangles[t, c]
+                for a in range(3):
+                    box[r, a] = min(box[r, a], vertices[v, a])
+                    box[r, a + 3] = max(box[r, a + 3], vertices[v, a])
+    return label, faces, n_pairs, flat, box, smallest[:count].copy()

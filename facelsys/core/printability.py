@@ -22,6 +22,7 @@ import numpy as np
 from facelsys.base.provenance import GENERATION, RULE
 from facelsys.base.wording import plural
 from facelsys.core.intersect import (
+    Intersections,
     candidate_pairs,
     default_tolerance,
     self_intersections,
@@ -36,6 +37,35 @@ ZERO_AREA = 1e-12  # area over perimeter squared: the validator's zero-area limi
 # triangulations) and every smoothed result has them. They are notes: the mesh is still
 # printable, and only --strict (which refuses any finding) counts them.
 ADVISORY_CHECKS = frozenset({"non_planar"})
+LISTED = 100  # faces, pairs and regions a finding lists (its counts say how many in all)
+
+
+@dataclass(frozen=True)
+class ContactRegion:
+    """Faces in contact with each other, joined through touching pairs (a connected group):
+    how many faces and pairs, whether some pair lies flat on each other (coplanar contact:
+    'flat contact'; else the faces cross or touch across: 'crossing'), its smallest face and
+    its bounding box."""
+
+    faces: int
+    pairs: int
+    flat: bool
+    face: int
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+    @property
+    def kind(self) -> str:
+        return "flat contact" if self.flat else "crossing"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "faces": self.faces,
+            "pairs": self.pairs,
+            "kind": self.kind,
+            "face": self.face,
+            "bbox": [list(self.lo), list(self.hi)],
+        }
 
 
 @dataclass(frozen=True)
@@ -46,6 +76,8 @@ class Finding:
     message: str
     faces: np.ndarray
     pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    regions: tuple[ContactRegion, ...] = ()  # the largest LISTED, largest first
+    region_count: int = 0
 
     @property
     def advisory(self) -> bool:
@@ -58,11 +90,14 @@ class Finding:
             "kind": "note" if self.advisory else "defect",
             "message": self.message,
             "count": len(self.faces),
-            "faces": self.faces[:100].tolist(),
+            "faces": self.faces[:LISTED].tolist(),
         }
         if len(self.pairs):
-            out["pairs"] = self.pairs[:100].tolist()
+            out["pairs"] = self.pairs[:LISTED].tolist()
             out["pair_count"] = len(self.pairs)
+        if self.region_count:
+            out["regions"] = [r.to_dict() for r in self.regions]
+            out["region_count"] = self.region_count
         return out
 
 
@@ -76,6 +111,7 @@ class PrintabilityReport:
     min_edge_length: float
     min_wall_thickness: float | None  # only measured up to min_feature
     max_non_planarity: float
+    complete: bool = True  # False: the self-intersection search stopped at its first pair
 
     @property
     def ok(self) -> bool:
@@ -100,6 +136,7 @@ class PrintabilityReport:
             "min_edge_length": self.min_edge_length,
             "min_wall_thickness": self.min_wall_thickness,
             "max_non_planarity": self.max_non_planarity,
+            "complete": self.complete,
             "findings": [f.to_dict() for f in self.findings],
         }
 
@@ -119,20 +156,18 @@ def printability(
     min_feature: float | None = None,
     units: str = "mm",
     rule_sources: Sequence[str] | None = None,
+    verdict: bool = False,
 ) -> PrintabilityReport:
     """Every printability check on a valid mesh. `min_feature` (model units) turns on the
-    short-edge and thin-wall checks; `rule_sources[k]` names rule k in messages."""
+    short-edge and thin-wall checks; `rule_sources[k]` names rule k in messages. With
+    `verdict` (what --strict and fuzz ask: printable or not), the self-intersection search,
+    the costly check, stops at its first pair (the same pair on every run)."""
     if units not in UNITS_MM:
         raise ValueError(f"unknown unit {units!r}; use one of {', '.join(UNITS_MM)}")
     findings: list[Finding] = []
-    hits = self_intersections(mesh)
+    hits = self_intersections(mesh, first=verdict)
     if len(hits):
-        a, b = hits.pairs[0]
-        message = (
-            f"{len(hits.pairs):,} pairs of faces intersect or touch (e.g. faces {a} and {b}"
-            f"{_provenance(mesh, hits.faces, rule_sources)})"
-        )
-        findings.append(Finding("self_intersection", message, hits.faces, hits.pairs))
+        findings.append(_intersection_finding(mesh, hits, rule_sources, verdict))
 
     lengths = mesh.corner_edge_lengths
     min_edge = float(lengths.min()) if len(lengths) else 0.0
@@ -199,7 +234,58 @@ def printability(
         min_edge,
         thickness,
         float(deviation.max()) if len(deviation) else 0.0,
+        not (verdict and len(hits)),
     )
+
+
+def _intersection_finding(
+    mesh: PolyMesh, hits: Intersections, rule_sources: Sequence[str] | None, verdict: bool
+) -> Finding:
+    """The self-intersection finding: how many pairs, grouped in regions of faces in contact
+    (largest first), each flat contact or crossing; or, for a verdict, the first pair."""
+    a, b = hits.pairs[0]
+    provenance = _provenance(mesh, hits.faces, rule_sources)
+    if verdict:
+        message = (
+            f"faces {a} and {b} intersect or touch{provenance} (the search stopped at this "
+            "first pair)"
+        )
+        return Finding("self_intersection", message, hits.faces, hits.pairs)
+    from facelsys.core import intersect_kernels as kernels  # lazy: numba, ~0.3 s to import
+
+    triangles, _ = triangulate(mesh)
+    _, faces, pairs, flat, box, smallest = kernels.contact_regions(
+        mesh.n_faces,
+        hits.triangle_pairs,
+        hits.kinds,
+        hits.triangle_face,
+        triangles,
+        np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+    )
+    largest = np.argsort(-faces, kind="stable")[:LISTED]
+    regions = tuple(
+        ContactRegion(
+            int(faces[r]),
+            int(pairs[r]),
+            bool(flat[r]),
+            int(smallest[r]),
+            tuple(float(x) for x in box[r, :3]),
+            tuple(float(x) for x in box[r, 3:]),
+        )
+        for r in largest.tolist()
+    )
+    top, count = regions[0], len(faces)
+    example = f"e.g. faces {a} and {b}{provenance}"
+    if count == 1:
+        grouped = f"in one region ({top.kind}; {example})"
+    else:
+        where = ", ".join(f"{(lo + hi) / 2:.4g}" for lo, hi in zip(top.lo, top.hi, strict=True))
+        grouped = (
+            f"in {count:,} regions (largest {top.faces:,} faces, {top.kind}, around ({where}); "
+            f"{example})"
+        )
+    message = f"{len(hits.pairs):,} pairs of faces intersect or touch {grouped}"
+    return Finding("self_intersection", message, hits.faces, hits.pairs, regions, count)
 
 
 def _length(value: float, units: str) -> str:
