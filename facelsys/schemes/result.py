@@ -52,7 +52,9 @@ def assemble(
         offsets = np.zeros(len(degree) + 1, dtype=np.int64)
         np.cumsum(degree, out=offsets[1:])
     attrs = {name: frozen(values[parent]) for name, values in old.face_attrs.items()}
-    code = np.uint64(scheme_key) * np.uint64(64) + role.astype(np.uint64)
+    base = np.uint64(scheme_key) * np.uint64(64)
+    # One role: one template code for every face, not an array of it.
+    code = base if len(roles) == 1 else base + role.astype(np.uint64)
     attrs[LINEAGE] = frozen(child_lineage(lineage_of(old)[parent], code, index))
     mesh = PolyMesh(
         frozen(vertices),
