@@ -80,7 +80,7 @@ class Package:
         def compress() -> None:
             try:
                 while (data := work.get()) is not None:
-                    entry.crc = zlib.crc32(data, entry.crc)
+                    entry.crc = isal_zlib.crc32(data, entry.crc)  # zlib's CRC-32, 4x faster
                     entry.size += len(data)
                     packed = deflater.compress(data)
                     entry.compressed += len(packed)

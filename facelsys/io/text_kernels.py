@@ -52,9 +52,14 @@ def _inline(function: Callable[..., Any]) -> Any:
     return njit(inline="always")(function)
 
 
-_U1, _U2, _U10, _U48, _U100 = (np.uint64(k) for k in (1, 2, 10, 48, 100))
+_U1, _U2, _U8, _U10, _U16, _U32, _U48, _U100, _U255, _U10000 = (
+    np.uint64(k) for k in (1, 2, 8, 10, 16, 32, 48, 100, 255, 10000)
+)
 _PAIRS = np.frombuffer("".join(f"{k:02d}" for k in range(100)).encode(), np.uint8).copy()
 _POW10 = np.array([10**k for k in range(19)], dtype=np.int64)
+_UPOW10 = _POW10.astype(np.uint64)
+# "00" .. "99" as 16-bit words, the first digit in the low byte (the first in memory)
+_PAIR_WORDS = _PAIRS.reshape(-1, 2).astype(np.uint64) @ np.array([1, 256], dtype=np.uint64)
 _POW10F = 10.0 ** np.arange(23)  # exact floats, 10^0 .. 10^22
 _SPLIT = 134217729.0  # 2^27 + 1: Dekker's splitter
 _P_HIGH = _POW10F * _SPLIT - (_POW10F * _SPLIT - _POW10F)
@@ -103,8 +108,30 @@ def _digits(value):  # pragma: no cover - compiled
 
 @_inline
 def _integer(out, at, value):  # pragma: no cover - compiled
-    """Decimal digits of value >= 0, no leading zeros."""
-    return _padded(out, at, value, _digits(value))
+    """Decimal digits of value >= 0, no leading zeros. Below 10^8 without a branch on the
+    length (which mispredicts as lengths vary): eight zero-padded digits packed into one
+    word, the leading zeros shifted out, eight bytes stored (the bytes past the number are
+    overwritten by what follows; every buffer has room past its end)."""
+    if value >= _POW10[8]:
+        return _padded(out, at, value, _digits(value))
+    v = np.uint64(value)
+    digits = 1
+    for k in range(1, 8):
+        digits += v >= _UPOW10[k]
+    high = v // _U10000
+    low = v - high * _U10000
+    h1 = high // _U100
+    l1 = low // _U100
+    word = (
+        _PAIR_WORDS[h1]
+        | _PAIR_WORDS[high - h1 * _U100] << _U16
+        | _PAIR_WORDS[l1] << _U32
+        | _PAIR_WORDS[low - l1 * _U100] << _U48
+    )
+    word >>= _U8 * np.uint64(8 - digits)
+    for k in range(8):
+        out[at + k] = np.uint8((word >> np.uint64(8 * k)) & _U255)
+    return at + digits
 
 
 @_inline
