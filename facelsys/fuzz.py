@@ -7,6 +7,15 @@ mesh, not printable (any finding of the printability report) or the run stops wi
 (e.g. a clamped extrusion that cannot clear). Hypothesis then shrinks the failure to a minimal
 case — fewest generations, simplest values — printed as a `facelsys run` command that fails the
 same way (`--strict`). The search is derandomized: the same file and flags give the same case.
+
+Hypothesis itself searches one case at a time. With `jobs` N > 1 (or a Dask `scheduler`),
+N independent searches run at once on the sweep's engine (facelsys.sweep.engine), each trying
+a share of the examples: search 0 is the derandomized search of one job, search k > 0 draws
+from the seed k, so the result is the same for the same N. Each shrinks its own failure, and
+the one kept has the fewest generations (then the lowest search number). So N jobs try as
+many cases as one in about 1/N of the time, over N different paths through the space; it is
+not the one search of `jobs=1` made faster. The searches carry the rule file and what it
+reads (facelsys.sweep.bundle), so cluster workers need no shared disk.
 """
 
 from __future__ import annotations
@@ -14,8 +23,9 @@ from __future__ import annotations
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from hypothesis import HealthCheck, Phase, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, seed, settings
 from hypothesis import strategies as st
 from hypothesis.errors import Unsatisfiable
 
@@ -23,6 +33,9 @@ from facelsys.base.errors import BudgetError, FacelsysError
 from facelsys.core.printability import printability
 from facelsys.core.validate import validate
 from facelsys.driver import prepare
+
+if TYPE_CHECKING:
+    from facelsys.sweep.bundle import Bundle
 
 MAX_GENERATIONS = 12
 DEFAULT_MAX_FACES = 200_000
@@ -72,10 +85,89 @@ def fuzz(
     max_faces: int = DEFAULT_MAX_FACES,
     min_feature: float | None = None,
     units: str = "mm",
+    jobs: int = 1,
+    scheduler: str | None = None,
 ) -> FuzzResult:
-    """Search `examples` cases of the rule file at `path` for a failure (see module); a
-    BudgetError when its first generation is over `max_faces` already, or every case is."""
+    """Search `examples` cases of the rule file at `path` for a failure (see module), in
+    `jobs` searches at once (on the Dask cluster at `scheduler` if given); a BudgetError when
+    its first generation is over `max_faces` already, or every case is."""
     path = Path(path)
+    if not 1 <= jobs <= MAX_SEARCHES:
+        raise ValueError(f"--jobs {jobs}: need 1 to {MAX_SEARCHES}")
+    if jobs == 1 and scheduler is None:
+        return _search(path, examples, max_faces, min_feature, units)
+    from facelsys.sweep.bundle import bundle_of  # lazy: the engine only for parallel searches
+    from facelsys.sweep.engine import Crashed, Engine, run_tasks  # lazy: idem
+
+    plan = prepare(path, generations=1, max_faces=max_faces, knob="--max-faces")
+    bundle = bundle_of(path, plan.compiled)
+    share = -(-examples // jobs)
+    searches = [Search(bundle, share, max_faces, min_feature, units, k) for k in range(jobs)]
+    found: list[tuple[int, int, FuzzResult]] = []
+    tried, unsatisfiable = 0, 0
+    for search, result in run_tasks(run_search, searches, Engine(jobs, scheduler)):
+        if isinstance(result, Crashed):
+            raise ValueError(f"fuzz search {search.index} stopped: {result.message}")
+        if result is None:
+            unsatisfiable += 1
+            continue
+        tried += result.examples
+        if result.case is not None:
+            found.append((result.case.generations, search.index, result))
+    if unsatisfiable == jobs:
+        raise _over_budget(path, max_faces)
+    if not found:
+        return FuzzResult(tried)
+    best = min(found, key=lambda item: item[:2])[2]
+    return FuzzResult(tried, best.case, best.problem)
+
+
+# Parallel searches at most (each a process, or a task on a cluster).
+MAX_SEARCHES = 256
+
+
+@dataclass(frozen=True)
+class Search:
+    """One of a parallel fuzz's searches, as a worker gets it."""
+
+    bundle: Bundle
+    examples: int
+    max_faces: int
+    min_feature: float | None
+    units: str
+    index: int
+
+
+def run_search(search: Search) -> FuzzResult | None:
+    """A search on a worker, on its copy of the rule file (None: every case it drew was over
+    the budget); its problem named with the client's file names."""
+    from facelsys.sweep.bundle import materialized  # lazy: on a worker
+
+    local = materialized(search.bundle)
+    try:
+        result = _search(
+            local, search.examples, search.max_faces, search.min_feature, search.units, search.index
+        )
+    except BudgetError:
+        return None
+    return FuzzResult(result.examples, result.case, search.bundle.restore(result.problem, local))
+
+
+def _over_budget(path: Path, max_faces: int) -> BudgetError:
+    return BudgetError(
+        f"no case of {path.name} fits the budget of {max_faces:,} faces (--max-faces raises it)"
+    )
+
+
+def _search(
+    path: Path,
+    examples: int,
+    max_faces: int,
+    min_feature: float | None,
+    units: str,
+    index: int = 0,
+) -> FuzzResult:
+    """One Hypothesis search: derandomized for `index` 0, else drawn from the seed `index`."""
     plan = prepare(path, generations=1, max_faces=max_faces, knob="--max-faces")
     program = plan.program
     prediction = plan.prediction(MAX_GENERATIONS, max_faces)
@@ -96,7 +188,7 @@ def fuzz(
         max_examples=examples,
         database=None,
         deadline=None,
-        derandomize=True,
+        derandomize=index == 0,
         suppress_health_check=list(HealthCheck),
         phases=[Phase.explicit, Phase.generate, Phase.shrink],
     )
@@ -107,14 +199,14 @@ def fuzz(
         if problem:
             raise _Failure(case, problem)
 
+    if index:
+        probe = seed(index)(probe)
     try:
         probe()
     except _Failure as found:
         return FuzzResult(examples, found.case, found.problem)
     except Unsatisfiable:  # every case drawn was over the budget
-        raise BudgetError(
-            f"no case of {path.name} fits the budget of {max_faces:,} faces (--max-faces raises it)"
-        ) from None
+        raise _over_budget(path, max_faces) from None
     return FuzzResult(examples)
 
 

@@ -24,7 +24,9 @@ def fuzz(args: argparse.Namespace) -> int:
     from facelsys.fuzz import fuzz as search  # lazy: start-up (Hypothesis, for fuzz alone)
 
     units = args.units or "mm"
-    result = search(args.file, args.examples, args.max_faces, args.min_feature, units)
+    result = search(
+        args.file, args.examples, args.max_faces, args.min_feature, units, args.jobs, args.scheduler
+    )
     if result.case is None:
         print(f"no failure in {result.examples} examples")
         return EXIT_OK

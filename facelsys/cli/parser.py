@@ -336,6 +336,15 @@ def _fuzz(p: argparse.ArgumentParser) -> None:
         default=FUZZ_MAX_FACES,
         help=f"face budget per case (default {FUZZ_MAX_FACES:,})",
     )
+    p.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        default=1,
+        help="independent searches at once, each trying a share of --examples (default 1: "
+        "one derandomized search)",
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the searches on a Dask cluster")
     _printability_options(p, strict=False)
     p.set_defaults(run=lambda args: _live().fuzz(args))
 

@@ -45,8 +45,9 @@ class Bundle:
         return digest.hexdigest()
 
     def restore(self, text: str, local: Path) -> str:
-        """`text` with the worker's copy's folder named as the client's."""
-        return text.replace(str(local), self.root)
+        """`text` with the worker's copy (`local`: its main file) named as the client's."""
+        copy = local.parents[len(Path(self.main).parts) - 1]
+        return text.replace(str(copy), self.root)
 
 
 def bundle_of(path: Path, compiled: Compiled) -> Bundle:

@@ -17,8 +17,11 @@ installed, nothing else: a task carries what it reads (facelsys.sweep.bundle).
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -28,6 +31,8 @@ R = TypeVar("R")
 
 # Tasks queued per worker beyond the one it runs.
 QUEUED_PER_WORKER = 2
+# Seconds between a pool worker's checks that its client still runs.
+CLIENT_CHECK = 1.0
 # Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 10
 
@@ -72,14 +77,28 @@ def run_tasks(
 
 
 # -- the local pool ---------------------------------------------------------------------------
-def _worker_start() -> None:
-    """A pool worker: Ctrl-C is the client's to answer; numpy's arrays on 4 KB pages, as a
+def _worker_start(client: int) -> None:
+    """A pool worker: Ctrl-C is the client's to answer, and a worker ends when its client
+    process is gone (killed, so it could not end them); numpy's arrays on 4 KB pages, as a
     command-line run has them (facelsys.base.memory; freed memory is handed back, so a case's
     peak memory is its own)."""
     from facelsys.base.memory import avoid_huge_pages  # lazy: in the worker, not the client
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     avoid_huge_pages()
+    threading.Thread(target=_end_with, args=(client,), name="client-watch", daemon=True).start()
+
+
+def _end_with(client: int) -> None:
+    """End this process once `client` no longer runs (checked every CLIENT_CHECK seconds)."""
+    while True:
+        time.sleep(CLIENT_CHECK)
+        try:
+            os.kill(client, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # the pid is someone else's now: the client is gone too
+            os._exit(1)
 
 
 def _new_pool(jobs: int):
@@ -88,7 +107,9 @@ def _new_pool(jobs: int):
 
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["facelsys.sweep.worker", "facelsys.driver.run", "facelsys.io"])
-    return ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_start)
+    return ProcessPoolExecutor(
+        jobs, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),)
+    )
 
 
 def _stop(pool, now: bool = True) -> None:
@@ -97,12 +118,12 @@ def _stop(pool, now: bool = True) -> None:
         pool.shutdown(wait=True)
         return
     processes = list(getattr(pool, "_processes", {}).values())  # no public call before 3.14
-    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.terminate()
     for process in processes:
         process.join(timeout=5)
+    pool.shutdown(wait=True, cancel_futures=True)  # its queues closed: nothing left behind
 
 
 def _pool(function: Callable[[T], R], tasks: Iterable[T], jobs: int) -> Iterator[tuple[T, Any]]:
@@ -151,6 +172,8 @@ def _pool(function: Callable[[T], R], tasks: Iterable[T], jobs: int) -> Iterator
                 pool = _new_pool(jobs)
     finally:
         _stop(pool, now=not finished)
+        del pool
+        gc.collect()  # the pool's queues (in reference cycles) unregister their semaphores now
 
 
 # -- Dask -------------------------------------------------------------------------------------
@@ -187,7 +210,7 @@ def _dask(function: Callable[[T], R], tasks: Iterable[T], address: str) -> Itera
             return future
 
         first = [f for f in (submit() for _ in range(room)) if f is not None]
-        finished = as_completed(first)
+        finished = as_completed(first, loop=client.loop)
         for future in finished:
             task = running.pop(future)
             try:

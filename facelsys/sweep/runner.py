@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from facelsys.base.atomic import atomic_files, atomic_write, check_target
-from facelsys.compiler import Compiled
+from facelsys.compiler import Compiled, CompileError
 from facelsys.driver import compile_program
 from facelsys.progress import ProgressLine
 from facelsys.sweep.bundle import Bundle, bundle_of
@@ -101,13 +101,25 @@ def plan_sweep(
     if engine.scheduler is None and not 1 <= engine.jobs <= 1024:
         raise ValueError(f"--jobs {engine.jobs}: need 1 to 1024")
     compiled = compile_program(path)
-    for end in (0, 1):  # every -D name known, every value in its declared range
-        compile_program(path, grid.defines_at(end))
+    for end in (0, 1):
+        _check_defines(path, grid.defines_at(end))
     plan = Plan(
         path, folder, compiled, bundle_of(path, compiled), grid, settings, engine, retry_failed
     )
     _check_manifest(plan)
     return plan
+
+
+def _check_defines(path: Path, defines: dict[str, float]) -> None:
+    """Every -D name declared, every value in its declared range: the compiler's located
+    errors (with its did-you-mean) about the -D values; what else a value breaks (an
+    expression it makes undefined) is that case's own failure, recorded in its row."""
+    try:
+        compile_program(path, defines)
+    except CompileError as error:
+        about = [e for e in error.errors if e.message.startswith("-D ")]
+        if about:
+            raise CompileError(about, error.sources) from None
 
 
 def _check_folder(folder: Path) -> None:
@@ -209,8 +221,9 @@ def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
             if row["status"] != OK:
                 tally.failed[row["status"]] = tally.failed.get(row["status"], 0) + 1
             now = time.perf_counter()
-            # a big table takes a while to write: never more than a tenth of the time on it
-            if now - last_flush >= max(FLUSH_SECONDS, 10 * flush_cost):
+            # the first row at once (the table shows the sweep is on); then a big table, which
+            # takes a while to write, never more than a tenth of the time
+            if tally.run == 1 or now - last_flush >= max(FLUSH_SECONDS, 10 * flush_cost):
                 flush()
                 last_flush = time.perf_counter()
                 flush_cost = last_flush - now

@@ -98,7 +98,7 @@ def run_case(task: Task) -> Outcome:
     row["seconds"] = time.perf_counter() - started
     row["peak_memory_bytes"] = memory.peak()
     if row.get("error"):
-        row["error"] = task.bundle.restore(row["error"], local.parent)
+        row["error"] = task.bundle.restore(row["error"], local)
     if files and settings.picture_faces and row["faces"] <= settings.picture_faces:
         files[picture_path(case)] = _thumbnail(mesh)
         row["picture"] = picture_path(case)

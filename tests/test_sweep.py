@@ -1,0 +1,411 @@
+"""`facelsys sweep`: every case as `facelsys run` makes it (numbers and mesh bytes), on the
+process pool and on a Dask LocalCluster; resume; failing and over-budget cases recorded;
+Ctrl-C (a real SIGINT to a subprocess) leaving a consistent table a second run completes;
+hostile flags refused with exit 2 before anything is written; the two table files agreeing;
+the gallery escaped and sortable (in Chromium); the engine surviving a worker that dies.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from facelsys.cli import main
+from facelsys.cli.meshes import mesh_stats
+from facelsys.driver import compile_program
+from facelsys.io import load_mesh
+from facelsys.sweep.cases import Grid, parse_axis, parse_counts
+from facelsys.sweep.engine import Crashed, Engine, run_tasks
+from facelsys.sweep.gallery import write_gallery
+from facelsys.sweep.table import columns, read_csv
+from tests.browser import chromium
+
+# sqrt(h - gen): a run error in the generation where gen passes h, so which cases fail
+# depends on the case's values.
+PROGRAM = """\
+seed cube
+generations 2
+random 3
+
+label Body #c8c8c8
+label Top #e03c28
+
+paint Body
+
+param h = 1.5 in 0 .. 3
+param s = 0.5 in 0.2 .. 0.8
+
+rule Body -> extrude(height: sqrt(h - gen) * size, scale: s) { top: Top, sides: Body }
+rule Top -> inset(scale: 0.7) { top: Body }
+"""
+# the same program importing its second rule from a library one folder up (a bundle's case)
+MAIN = PROGRAM.replace(
+    "rule Top -> inset(scale: 0.7) { top: Body }\n", 'import "../lib/top.flsys"\n'
+)
+LIBRARY = "rule Top -> inset(scale: 0.7) { top: Body }\n"
+SCHEMA_PARAMS = ["h", "s"]
+VARYING = {"seconds", "peak_memory_bytes", "worker"}  # what differs between two runs of a case
+
+
+@pytest.fixture
+def program(tmp_path: Path) -> Path:
+    (tmp_path / "rules").mkdir()
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "top.flsys").write_text(LIBRARY)
+    path = tmp_path / "rules" / "t.flsys"
+    path.write_text(MAIN)
+    return path
+
+
+def sweep(*words: object) -> int:
+    return main(["sweep", *map(str, words), "-q"])
+
+
+def table(folder: Path) -> list[dict]:
+    return pq.read_table(folder / "results.parquet").to_pylist()
+
+
+def stable(row: dict) -> dict:
+    return {k: v for k, v in row.items() if k not in VARYING}
+
+
+def test_cases_match_single_runs(program: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    code = sweep(program, "-o", out, "-D", "h=1.2,2.5", "--seeds", "1,2", "--gens", "1..2")
+    assert code == 0
+    rows = table(out)
+    assert len(rows) == 8
+    statuses = {(r["param_h"], r["generations"]): r["status"] for r in rows}
+    assert statuses == {(1.2, 1): "ok", (1.2, 2): "error", (2.5, 1): "ok", (2.5, 2): "ok"}
+    for row in rows:
+        if row["status"] != "ok":
+            assert row["error_kind"] == "ExpressionError"
+            assert str(program) in row["error"]  # named as the user's file, not a copy
+            assert row["mesh"] is None
+            continue
+        capsys.readouterr()
+        single = tmp_path / f"single-{row['case_id']}.ply"
+        args = ["run", program, "-o", single, "-q", "--seed", row["seed"]]
+        args += ["-n", row["generations"], "-D", f"h={row['param_h']!r}"]
+        assert main(list(map(str, args))) == 0
+        assert (out / row["mesh"]).read_bytes() == single.read_bytes()
+        numbers = mesh_stats(load_mesh(single))
+        assert (row["vertices"], row["edges"], row["faces"], row["genus"]) == (
+            numbers["vertices"],
+            numbers["edges"],
+            numbers["faces"],
+            numbers["genus"],
+        )
+        assert row["volume"] == pytest.approx(numbers["volume"])
+        assert row["param_s"] == 0.5 and row["valid"]
+        # the same printability verdict `run` warned of (walls meeting at generation 2)
+        unprintable = "not printable" in capsys.readouterr().err
+        assert row["printable"] == ("no" if unprintable else "yes")
+        assert (row["findings_self_intersection"] == 1) == unprintable
+    # the two table files agree value for value, in the documented schema
+    schema = columns(SCHEMA_PARAMS)
+    assert list(pq.read_table(out / "results.parquet").schema.names) == list(schema)
+    assert read_csv(out / "results.csv", schema) == rows
+
+
+def test_dask_local_cluster_gives_the_pools_results(program: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    flags = ["-D", "h=2.5", "-D", "s=0.3..0.7:2", "--gens", "1..2", "--no-pictures"]
+    assert sweep(program, "-o", tmp_path / "pool", "-j", "2", *flags) == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert sweep(program, "-o", tmp_path / "dask", "--scheduler", address, *flags) == 0
+        workers = {r["worker"] for r in table(tmp_path / "dask")}
+    pool, dask = table(tmp_path / "pool"), table(tmp_path / "dask")
+    assert len(pool) == 4 and all(r["status"] == "ok" for r in pool)
+    assert [stable(r) for r in pool] == [stable(r) for r in dask]
+    for row in pool:
+        assert (tmp_path / "pool" / row["mesh"]).read_bytes() == (
+            tmp_path / "dask" / row["mesh"]
+        ).read_bytes()
+    assert all(w.split(":")[1] != str(os.getpid()) for w in workers)  # ran on the workers
+
+
+def test_resume_reuses_finished_cases(program: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    assert sweep(program, "-o", out, "-D", "h=2.5", "--gens", "1", "--no-pictures") == 0
+    first = table(out)
+    capsys.readouterr()
+    words = ["sweep", program, "-o", out, "-D", "h=2.5,2.8", "--gens", "1", "--no-pictures"]
+    assert main(list(map(str, words))) == 0
+    assert "2 cases run" not in capsys.readouterr().out
+    rows = table(out)
+    assert len(rows) == 2
+    kept = next(r for r in rows if r["case_id"] == first[0]["case_id"])
+    assert kept == first[0]  # not run again: its time and worker are the first run's
+    # the same flags again: nothing to do
+    assert sweep(program, "-o", out, "-D", "h=2.5,2.8", "--gens", "1", "--no-pictures") == 0
+    assert table(out) == rows
+
+
+def test_failing_and_over_budget_cases_are_rows(program: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code = sweep(program, "-o", out, "-D", "h=0.5,2.9", "--gens", "1..3", "--max-faces", "60")
+    assert code == 0
+    rows = {(r["param_h"], r["generations"]): r for r in table(out)}
+    assert rows[0.5, 1]["status"] == "error"  # sqrt(0.5 - 1)
+    over = rows[2.9, 3]
+    assert over["status"] == "over budget" and over["error_kind"] == "BudgetError"
+    assert "60" in over["error"] and over["faces"] is None  # refused before it was built
+    assert rows[2.9, 1]["status"] == "ok"
+    # the mesh files are those of the cases that succeeded, nothing else
+    written = sorted(p.name for p in (out / "meshes").iterdir())
+    assert written == sorted(Path(r["mesh"]).name for r in rows.values() if r["mesh"])
+
+
+def test_retry_failed_reruns_only_failures(program: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    flags = ["-D", "h=2.9", "--gens", "1..3", "--no-pictures"]
+    assert sweep(program, "-o", out, *flags, "--max-faces", "60") == 0
+    before = {r["generations"]: r for r in table(out)}
+    assert before[3]["status"] == "over budget"
+    # a different budget is a different sweep: refused, nothing changed
+    assert sweep(program, "-o", out, *flags, "--max-faces", "1000", "--retry-failed") == 2
+    assert sweep(program, "-o", out, *flags, "--max-faces", "60", "--retry-failed") == 0
+    after = {r["generations"]: r for r in table(out)}
+    assert after[1] == before[1]
+    assert after[3]["status"] == "over budget" and after[3]["seconds"] != before[3]["seconds"]
+
+
+def test_a_changed_program_is_not_resumed(program: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    assert sweep(program, "-o", out, "--gens", "1", "--no-pictures") == 0
+    (program.parent.parent / "lib" / "top.flsys").write_text(LIBRARY.replace("0.7", "0.6"))
+    capsys.readouterr()
+    assert sweep(program, "-o", out, "--gens", "1", "--no-pictures") == 2
+    assert "another version of the program" in capsys.readouterr().err
+
+
+def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    words = [sys.executable, "-m", "facelsys", "sweep", str(program), "-o", str(out), "-j", "1"]
+    words += ["-D", "h=2.9", "-D", "s=0.2..0.8:1000", "--gens", "1", "--no-pictures"]
+    words += ["--no-printability", "--stats-only"]
+    # its own process group, which the Ctrl-C goes to as a terminal's does: workers included
+    process = subprocess.Popen(words, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (out / "results.parquet").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert process.poll() is None, process.communicate()[1]
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted" in err and "run the same command again" in err
+    rows = table(out)
+    schema = columns(SCHEMA_PARAMS)
+    assert read_csv(out / "results.csv", schema) == rows
+    assert 0 < len(rows) < 1000 and all(r["status"] == "ok" for r in rows)
+    assert not (out / "index.html").exists()
+    # a second run does the rest, and only the rest
+    finished = subprocess.run(words, capture_output=True, text=True)
+    assert finished.returncode == 0, finished.stderr
+    again = table(out)
+    assert len(again) == 1000
+    assert {r["case_id"]: r for r in again if r["case_id"] in {x["case_id"] for x in rows}} == {
+        r["case_id"]: r for r in rows
+    }
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["-D", "h=0..3:10000000"], "over the 1,000,000 cases"),
+        (["-D", "h=0..3:1e12"], "is not a whole number"),
+        (["-D", "h=0.1..2:1000", "-D", "s=0.2..0.8:1001"], "the sweep has 1,001,000 cases"),
+        (["--seeds", "0..99999999999"], "over the 1,000,000 cases"),
+        (["-D", "hh=1"], "did you mean 'h'?"),
+        (["-D", "h=1,5"], "-D h=5 is outside the param's range 0..3"),
+        (["-D", "h=1", "-D", "h=2"], "-D h is given twice"),
+        (["-D", "h=nan"], "not a finite number"),
+        (["-D", "h"], "write NAME=V1,V2"),
+        (["-D", "h=1..2"], "needs its number of steps"),
+        (["--gens", "0..5000"], "at most 1,000"),
+        (["--gens", "3..1"], "need 0 <= first <= last"),
+        (["--seeds", "-1"], "--seeds -1: need 0 or more"),
+        (["--samples", "0"], "--samples 0"),
+        (["--jobs", "0"], "--jobs 0"),
+        (["--max-faces", "0"], "--max-faces 0"),
+        (["--min-feature", "-1"], "--min-feature must be positive"),
+    ],
+)
+def test_hostile_flags_are_refused_before_anything_is_written(
+    program: Path, tmp_path: Path, capsys, flags: list[str], message: str
+) -> None:
+    out = tmp_path / "out"
+    assert sweep(program, "-o", out, *flags) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("target", ["file", "/dev/null", "foreign", "missing-parent"])
+def test_output_that_is_not_a_sweep_folder_is_refused(
+    program: Path, tmp_path: Path, capsys, target: str
+) -> None:
+    if target == "file":
+        out = tmp_path / "a.txt"
+        out.write_text("mine")
+    elif target == "foreign":
+        out = tmp_path / "photos"
+        out.mkdir()
+        (out / "holiday.jpg").write_text("mine")
+    elif target == "missing-parent":
+        out = tmp_path / "no" / "such" / "place"
+    else:
+        out = Path(target)
+    before = sorted(os.listdir(tmp_path))
+    assert sweep(program, "-o", out, "--gens", "1") == 2
+    assert f"-o {out}" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == before
+    if target == "foreign":
+        assert os.listdir(out) == ["holiday.jpg"]
+
+
+def test_samples_are_reproducible_and_in_range(program: Path) -> None:
+    compiled = compile_program(program).program
+    grid = Grid((parse_axis("h=2.5,2.8"),), 5, 7, parse_counts("1,2", "--seeds"), None)
+    cases = list(grid.checked().cases(compiled))
+    assert grid.count() == len(cases) == 20
+    assert [c.id for c in cases] == [c.id for c in grid.cases(compiled)]
+    drawn = {dict(c.params)["s"] for c in cases}
+    assert len(drawn) == 5 and all(0.2 <= s <= 0.8 for s in drawn)
+    assert {dict(c.params)["h"] for c in cases} == {2.5, 2.8}
+    other = Grid((parse_axis("h=2.5,2.8"),), 5, 8, parse_counts("1,2", "--seeds"), None)
+    assert {dict(c.params)["s"] for c in other.cases(compiled)} != drawn
+    # every param with a range given by -D: nothing left to draw
+    given = Grid((parse_axis("h=2.5"), parse_axis("s=0.5")), 3, 0, None, None)
+    with pytest.raises(ValueError, match="no param left to draw"):
+        list(given.cases(compiled))
+
+
+def test_grid_ends_are_exact() -> None:
+    assert parse_axis("h=0.2..1.0:5").expanded() == (0.2, 0.4, 0.6000000000000001, 0.8, 1.0)
+    assert parse_axis("h=3").expanded() == (3.0,)
+    assert parse_axis("h=1..2:1").expanded() == (1.0,)
+
+
+def _dies_on_three(item: int) -> int:
+    if item == 3:
+        os._exit(7)  # a worker that dies: the kernel's OOM kill, a crash in native code
+    return item * 10
+
+
+def test_the_pool_survives_a_worker_that_dies() -> None:
+    results = dict(run_tasks(_dies_on_three, range(8), Engine(jobs=2)))
+    assert sorted(results) == list(range(8))
+    assert isinstance(results.pop(3), Crashed)
+    assert results == {k: k * 10 for k in results}
+
+
+class _Cells(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.scripts: list[str] = []
+        self.in_script = False
+        self.rows = 0
+
+    def handle_starttag(self, tag: str, attrs) -> None:
+        self.in_script = tag == "script"
+        self.rows += tag == "tr"
+
+    def handle_endtag(self, tag: str) -> None:
+        self.in_script = False
+
+    def handle_data(self, data: str) -> None:
+        if self.in_script:
+            self.scripts.append(data)
+
+
+def test_gallery_escapes_values_and_sorts(tmp_path: Path) -> None:
+    hostile = '<script>alert("x")</script>'
+    rows = [
+        {"case_id": f"c{k}", "param_h": h, "seed": k, "status": "ok", "faces": faces}
+        for k, (h, faces) in enumerate([(0.5, 300), (2.0, 40), (1.0, 1000)])
+    ]
+    rows.append({"case_id": "c3", "param_h": None, "status": "error", "error": hostile})
+    page = tmp_path / "index.html"
+    write_gallery(page, "sweep <of> t.flsys", rows, ["h"], "a & b")
+    text = page.read_text()
+    parsed = _Cells()
+    parsed.feed(text)
+    assert parsed.rows == 5 and len(parsed.scripts) == 1 and hostile not in text
+    assert "sweep &lt;of&gt; t.flsys" in text and "a &amp; b" in text
+    with chromium() as browser:
+        view = browser.new_page()
+        view.goto(page.as_uri())
+
+        def column(index: int) -> list[str]:
+            return view.eval_on_selector_all(
+                "#results tbody tr", f"rows => rows.map(r => r.cells[{index}].textContent)"
+            )
+
+        headers = view.eval_on_selector_all("#results th", "hs => hs.map(h => h.textContent)")
+        faces = headers.index("faces")
+        view.click(f"#results th:nth-child({faces + 1})")
+        assert column(faces) == ["40", "300", "1000", ""]  # numbers as numbers, empty last
+        view.click(f"#results th:nth-child({faces + 1})")
+        assert column(faces) == ["1000", "300", "40", ""]
+        view.fill("#filter", "error")
+        shown = view.eval_on_selector_all(
+            "#results tbody tr", "rs => rs.filter(r => !r.hidden).length"
+        )
+        assert shown == 1 and view.text_content("#shown") == "1"
+        assert view.evaluate("document.scripts.length") == 1  # the hostile value is text
+
+
+def test_gallery_of_a_sweep_has_thumbnails(program: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert sweep(program, "-o", out, "-D", "h=2.5", "--gens", "1..2", "--picture-faces", "40") == 0
+    rows = {r["generations"]: r for r in table(out)}
+    assert rows[1]["faces"] <= 40 < rows[2]["faces"]  # the budget by faces
+    assert rows[2]["picture"] is None
+    picture = out / rows[1]["picture"]
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = (out / "index.html").read_text()
+    assert rows[1]["picture"] in page and rows[1]["mesh"] in page and rows[2]["mesh"] in page
+
+
+# a dent as deep as d: its floor meets the cube's far side past d = 1 (tests/test_printability)
+DENT = """seed cube
+generations 2
+label Body #c0c0c0
+label Dent #e03c28
+label Floor #404040
+paint Body
+param d = 0.3 in 0.1 .. {high}
+rule Body when normal.z > 0.9 -> inset(scale: 0.5) {{ top: Dent, sides: Floor }}
+rule Dent -> extrude(height: -d) {{ top: Floor, sides: Floor }}
+"""
+
+
+def test_fuzz_searches_in_parallel_on_the_engine(tmp_path: Path, capsys) -> None:
+    (tmp_path / "lib").mkdir()
+    rules = tmp_path / "lib" / "deep.flsys"
+    rules.write_text(DENT.format(high=2))
+    assert main(["fuzz", str(rules), "--examples", "30", "--jobs", "2"]) == 1
+    out = capsys.readouterr().out
+    assert "intersect or touch" in out
+    command = out.strip().splitlines()[-1].split()
+    assert command[:3] == ["facelsys", "run", str(rules)]
+    assert 1.0 <= float(command[command.index("-D") + 1].split("=")[1]) <= 2.0
+    # the same jobs give the same case
+    assert main(["fuzz", str(rules), "--examples", "30", "--jobs", "2"]) == 1
+    assert capsys.readouterr().out == out
+    rules.write_text(DENT.format(high=0.8))
+    assert main(["fuzz", str(rules), "--examples", "15", "--jobs", "2"]) == 0
+    assert capsys.readouterr().out.strip() == "no failure in 16 examples"  # 2 searches of 8
+    assert main(["fuzz", str(rules), "--jobs", "0"]) == 2
