@@ -206,39 +206,43 @@ def search_triangles(
         n_chunks, limit = max(1, min(MAX_CHUNKS, len(tasks))), -1
     bounds = (np.arange(n_chunks + 1, dtype=np.int64) * len(tasks)) // n_chunks
     capacity = 1 if first else PAIRS_PER_PROBE * (len(order) // n_chunks) + 16
-    tri_query = np.zeros(0, np.bool_) if query is None else np.asarray(query, dtype=np.bool_)
+    tri_query = np.zeros(0, np.bool_) if query is None else np.asarray(query, np.bool_)[order]
     found = np.zeros(n_chunks, np.int64)
     examined = np.zeros(n_chunks, np.int64)
-    args = (vertices, triangles, normal, offset, star, order, boxes, nodes, first_node, LEAF)
+    tris, verts, stars, planes, lines = kernels.reorder(
+        order, triangles, vertices, star, normal, offset
+    )
+    del normal, offset, star
+    args = (verts, tris, planes, lines, stars, order, boxes, nodes, first_node, LEAF)
     args += (tri_query, float(tol), tasks, bounds)
 
-    def run(chunks: np.ndarray, room: int) -> tuple[np.ndarray, np.ndarray]:
-        out = np.empty((n_chunks, room, 2), np.int64)
-        kind = np.empty((n_chunks, room), np.int8)
-        kernels.run_search(*args, chunks, room, out, kind, found, examined, limit, first)
-        return out, kind
-
-    out, kind = run(np.arange(n_chunks, dtype=np.int64), capacity)
-    pieces = {c: (out[c, : found[c]], kind[c, : found[c]]) for c in range(n_chunks)}
-    over = np.flatnonzero(found > capacity)
-    if len(over) and not first:  # room for the chunks that found more, and run them again
-        again, more = run(over.astype(np.int64), int(found[over].max()))
-        pieces.update({c: (again[c, : found[c]], more[c, : found[c]]) for c in over.tolist()})
-    if budget is not None:
-        used = int(examined[0])
-        if used < 0:
-            budget.cut, used = True, -used - 1
-        budget.left -= used
+    resume = bounds[:-1].copy()
+    pieces: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(n_chunks)]
+    chunks = np.arange(n_chunks, dtype=np.int64)
+    room = capacity
+    while len(chunks):  # chunks that ran out of room go on where they stopped, with more
+        out = np.empty((len(chunks), room, 2), np.int64)
+        kind = np.empty((len(chunks), room), np.int8)
+        kernels.run_search(*args, chunks, room, out, kind, found, examined, limit, first, resume)
+        for slot, c in enumerate(chunks.tolist()):
+            if found[c]:
+                pieces[c].append((out[slot, : found[c]].copy(), kind[slot, : found[c]].copy()))
+            if limit >= 0:
+                used = int(examined[c])
+                if used < 0:
+                    budget.cut, used = True, -used - 1
+                budget.left -= used
+                limit -= used
+        del out, kind
+        chunks = chunks[resume[chunks] < bounds[chunks + 1]]
+        room *= 2
     if first:
-        hit = np.flatnonzero(found)
-        if len(hit) == 0:
-            return none
-        return pieces[int(hit[0])][0][:1].copy(), pieces[int(hit[0])][1][:1].copy()
-    chosen = [c for c in range(n_chunks) if found[c]]
-    if not chosen:
+        hit = [c for c in range(n_chunks) if pieces[c]]
+        return pieces[hit[0]][0] if hit else none
+    parts = [piece for chunk in pieces for piece in chunk]
+    if not parts:
         return none
-    pairs = np.concatenate([pieces[c][0] for c in chosen])
-    return pairs, np.concatenate([pieces[c][1] for c in chosen])
+    return np.concatenate([p for p, _ in parts]), np.concatenate([k for _, k in parts])
 
 
 # -- broad phase ---------------------------------------------------------------------------

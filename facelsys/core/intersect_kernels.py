@@ -276,9 +276,9 @@ def _corner(vertices, triangles, t, k, out):  # pragma: no cover
 
 
 @_jit()
-def _edge_lines(tri, nx, ny, nz, m, mo):  # pragma: no cover
-    """Inward unit in-plane normals m (3, 3) of a triangle's edges k = (k, k+1) and their
-    offsets mo (3,), from its corners `tri` (3, 3) and unit normal."""
+def _edge_lines(tri, nx, ny, nz, line):  # pragma: no cover
+    """Inward unit in-plane normals of a triangle's edges k = (k, k+1) and their offsets,
+    line[4 k: 4 k + 4], from its corners `tri` (3, 3) and unit normal."""
     for k in range(3):
         ex = tri[(k + 1) % 3, 0] - tri[k, 0]
         ey = tri[(k + 1) % 3, 1] - tri[k, 1]
@@ -288,39 +288,60 @@ def _edge_lines(tri, nx, ny, nz, m, mo):  # pragma: no cover
         cz = nx * ey - ny * ex
         size = 1.0 / max(math.sqrt(cx * cx + cy * cy + cz * cz), 1e-300)
         cx, cy, cz = cx * size, cy * size, cz * size
-        m[k, 0], m[k, 1], m[k, 2] = cx, cy, cz
-        mo[k] = cx * tri[k, 0] + cy * tri[k, 1] + cz * tri[k, 2]
+        line[4 * k], line[4 * k + 1], line[4 * k + 2] = cx, cy, cz
+        line[4 * k + 3] = cx * tri[k, 0] + cy * tri[k, 1] + cz * tri[k, 2]
 
 
 @_jit()
-def _straddles(d, shared):  # pragma: no cover
-    one_side = (d[0] >= 0 and d[1] >= 0 and d[2] >= 0) or (d[0] <= 0 and d[1] <= 0 and d[2] <= 0)
-    zeros = (d[0] == 0) + (d[1] == 0) + (d[2] == 0)
+def _near_zero(d, tol):  # pragma: no cover
+    return 0.0 if abs(d) <= tol else d
+
+
+@_jit()
+def _straddles3(d0, d1, d2, shared):  # pragma: no cover
+    """False where a triangle's corners (distances d0..d2 to the other's plane) lie on one
+    side of it, touching it at most at the shared vertex."""
+    one_side = (d0 >= 0 and d1 >= 0 and d2 >= 0) or (d0 <= 0 and d1 <= 0 and d2 <= 0)
+    zeros = (d0 == 0) + (d1 == 0) + (d2 == 0)
     return not (one_side and zeros <= shared)
 
 
 @_jit()
-def _interval(proj, dist):  # pragma: no cover
-    lo, hi = np.inf, -np.inf
-    for k in range(3):
-        if dist[k] == 0:
-            lo, hi = min(lo, proj[k]), max(hi, proj[k])
-    for i in range(3):
-        j = (i + 1) % 3
-        di, dj = dist[i], dist[j]
-        if di * dj < 0:
-            t = di / (di - dj)
-            v = proj[i] + (proj[j] - proj[i]) * t
-            lo, hi = min(lo, v), max(hi, v)
+def _crossing(lo, hi, p0, p1, d0, d1):  # pragma: no cover
+    """The interval (lo, hi) grown by where edge p0-p1 (distances d0, d1) crosses the plane."""
+    if d0 * d1 < 0:
+        t = d0 / (d0 - d1)
+        v = p0 + (p1 - p0) * t
+        return min(lo, v), max(hi, v)
     return lo, hi
 
 
 @_jit()
-def _distances(m, mo, pts, out):  # pragma: no cover
-    """out[k, j]: in-plane distance of pts[j] inside edge line k (negative: outside)."""
+def _interval3(p0, p1, p2, d0, d1, d2):  # pragma: no cover
+    """Where a triangle meets the other's plane, along the planes' common line: its corners
+    along the line p0..p2 and their distances to the plane d0..d2."""
+    lo, hi = np.inf, -np.inf
+    if d0 == 0:
+        lo, hi = min(lo, p0), max(hi, p0)
+    if d1 == 0:
+        lo, hi = min(lo, p1), max(hi, p1)
+    if d2 == 0:
+        lo, hi = min(lo, p2), max(hi, p2)
+    lo, hi = _crossing(lo, hi, p0, p1, d0, d1)
+    lo, hi = _crossing(lo, hi, p1, p2, d1, d2)
+    return _crossing(lo, hi, p2, p0, d2, d0)
+
+
+@_jit()
+def _distances(lines, t, pts, out):  # pragma: no cover
+    """out[k, j]: in-plane distance of pts[j] inside triangle t's edge line k (negative:
+    outside)."""
     for k in range(3):
         for j in range(3):
-            out[k, j] = (m[k, 0] * pts[j, 0] + m[k, 1] * pts[j, 1] + m[k, 2] * pts[j, 2]) - mo[k]
+            m = 4 * k
+            out[k, j] = (
+                lines[t, m] * pts[j, 0] + lines[t, m + 1] * pts[j, 1] + lines[t, m + 2] * pts[j, 2]
+            ) - lines[t, m + 3]
 
 
 @_jit()
@@ -354,10 +375,10 @@ def _cone_separated(dist, own, other, own_apex, other_apex, tol):  # pragma: no 
 
 
 @_jit()
-def narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work):  # pragma: no cover
-    """0: triangles i and j do not intersect beyond shared vertices; 1: they cross or touch;
-    2: they lie flat on each other (coplanar). `a`, `b` (3, 3) and `work` (16, 3) are
-    scratch."""
+def narrow(vertices, triangles, planes, lines, star, i, j, tol, a, b, work):  # pragma: no cover
+    """0: triangles i and j (planes (T, 4): unit normal, offset; lines (T, 12): `reorder`'s
+    edge lines) do not intersect beyond shared vertices; 1: they cross or touch; 2: they lie
+    flat on each other (coplanar). `a`, `b` (3, 3) and `work` (16, 3) are scratch."""
     shared = 0
     a_hit = 0  # bit r: a's corner r is one of b's
     b_hit = 0
@@ -373,10 +394,10 @@ def narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work):  #
                 return 0
     if shared >= 3:
         return 1 if shared == 3 else 0
-    for k in range(3):
-        _corner(vertices, triangles, i, k, a)
-        _corner(vertices, triangles, j, k, b)
     if shared == 2:
+        for k in range(3):
+            _corner(vertices, triangles, i, k, a)
+            _corner(vertices, triangles, j, k, b)
         a_own = 0
         while (a_hit >> a_own) & 1:
             a_own += 1
@@ -384,11 +405,11 @@ def narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work):  #
         while (b_hit >> b_own) & 1:
             b_own += 1
         da = (
-            normal[i, 0] * b[b_own, 0] + normal[i, 1] * b[b_own, 1] + normal[i, 2] * b[b_own, 2]
-        ) - offset[i]
+            planes[i, 0] * b[b_own, 0] + planes[i, 1] * b[b_own, 1] + planes[i, 2] * b[b_own, 2]
+        ) - planes[i, 3]
         db = (
-            normal[j, 0] * a[a_own, 0] + normal[j, 1] * a[a_own, 1] + normal[j, 2] * a[a_own, 2]
-        ) - offset[j]
+            planes[j, 0] * a[a_own, 0] + planes[j, 1] * a[a_own, 1] + planes[j, 2] * a[a_own, 2]
+        ) - planes[j, 3]
         if not (abs(da) <= tol and abs(db) <= tol):
             return 0
         p, q = (a_own + 1) % 3, (a_own + 2) % 3
@@ -398,46 +419,64 @@ def narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work):  #
         c1x, c1y, c1z = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
         c2x, c2y, c2z = ey * gz - ez * gy, ez * gx - ex * gz, ex * gy - ey * gx
         return 2 if (c1x * c2x + c1y * c2y + c1z * c2z) > 0 else 0
-    d2 = work[0]
-    d1 = work[1]
-    for k in range(3):
-        v = (normal[i, 0] * b[k, 0] + normal[i, 1] * b[k, 1]) + normal[i, 2] * b[k, 2]
-        v -= offset[i]
-        d2[k] = 0.0 if abs(v) <= tol else v
-    if not _straddles(d2, shared):
+    # Scalars from here (registers, not scratch arrays): b's corners against a's plane first,
+    # the test that rejects most pairs.
+    n1x, n1y, n1z, o1 = planes[i, 0], planes[i, 1], planes[i, 2], planes[i, 3]
+    v = triangles[j, 0]
+    bx0, by0, bz0 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+    v = triangles[j, 1]
+    bx1, by1, bz1 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+    v = triangles[j, 2]
+    bx2, by2, bz2 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+    e0 = _near_zero(((n1x * bx0 + n1y * by0) + n1z * bz0) - o1, tol)
+    e1 = _near_zero(((n1x * bx1 + n1y * by1) + n1z * bz1) - o1, tol)
+    e2 = _near_zero(((n1x * bx2 + n1y * by2) + n1z * bz2) - o1, tol)
+    if not _straddles3(e0, e1, e2, shared):
         return 0
-    for k in range(3):
-        v = (normal[j, 0] * a[k, 0] + normal[j, 1] * a[k, 1]) + normal[j, 2] * a[k, 2]
-        v -= offset[j]
-        d1[k] = 0.0 if abs(v) <= tol else v
-    if not _straddles(d1, shared):
+    n2x, n2y, n2z, o2 = planes[j, 0], planes[j, 1], planes[j, 2], planes[j, 3]
+    v = triangles[i, 0]
+    ax0, ay0, az0 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+    v = triangles[i, 1]
+    ax1, ay1, az1 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+    v = triangles[i, 2]
+    ax2, ay2, az2 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+    f0 = _near_zero(((n2x * ax0 + n2y * ay0) + n2z * az0) - o2, tol)
+    f1 = _near_zero(((n2x * ax1 + n2y * ay1) + n2z * az1) - o2, tol)
+    f2 = _near_zero(((n2x * ax2 + n2y * ay2) + n2z * az2) - o2, tol)
+    if not _straddles3(f0, f1, f2, shared):
         return 0
-    coplanar = d1[0] == 0 and d1[1] == 0 and d1[2] == 0 and d2[0] == 0 and d2[1] == 0
-    coplanar = coplanar and d2[2] == 0
+    coplanar = f0 == 0 and f1 == 0 and f2 == 0 and e0 == 0 and e1 == 0 and e2 == 0
     if not coplanar:
-        n1x, n1y, n1z = normal[i, 0], normal[i, 1], normal[i, 2]
-        n2x, n2y, n2z = normal[j, 0], normal[j, 1], normal[j, 2]
         dx = n1y * n2z - n1z * n2y
         dy = n1z * n2x - n1x * n2z
         dz = n1x * n2y - n1y * n2x
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
         dx, dy, dz = dx / length, dy / length, dz / length
-        pa = work[2]
-        pb = work[3]
-        for k in range(3):
-            pa[k] = (a[k, 0] * dx + a[k, 1] * dy) + a[k, 2] * dz
-            pb[k] = (b[k, 0] * dx + b[k, 1] * dy) + b[k, 2] * dz
-        lo1, hi1 = _interval(pa, d1)
-        lo2, hi2 = _interval(pb, d2)
+        lo1, hi1 = _interval3(
+            (ax0 * dx + ay0 * dy) + az0 * dz,
+            (ax1 * dx + ay1 * dy) + az1 * dz,
+            (ax2 * dx + ay2 * dy) + az2 * dz,
+            f0,
+            f1,
+            f2,
+        )
+        lo2, hi2 = _interval3(
+            (bx0 * dx + by0 * dy) + bz0 * dz,
+            (bx1 * dx + by1 * dy) + bz1 * dz,
+            (bx2 * dx + by2 * dy) + bz2 * dz,
+            e0,
+            e1,
+            e2,
+        )
         overlap = min(hi1, hi2) - max(lo1, lo2)
         hit = overlap > tol if shared == 1 else overlap >= -tol
         return 1 if hit else 0
-    ma, mb, mao, mbo = work[2:5], work[5:8], work[8], work[9]
-    _edge_lines(a, normal[i, 0], normal[i, 1], normal[i, 2], ma, mao)
-    _edge_lines(b, normal[j, 0], normal[j, 1], normal[j, 2], mb, mbo)
+    for k in range(3):
+        _corner(vertices, triangles, i, k, a)
+        _corner(vertices, triangles, j, k, b)
     da, db = work[10:13], work[13:16]
-    _distances(ma, mao, b, da)  # b's corners against a's edges
-    _distances(mb, mbo, a, db)
+    _distances(lines, i, b, da)  # b's corners against a's edges
+    _distances(lines, j, a, db)
     if shared == 0:
         for k in range(3):
             if da[k, 0] < -tol and da[k, 1] < -tol and da[k, 2] < -tol:
@@ -460,6 +499,45 @@ def narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work):  #
 
 
 @_jit()
+def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cover
+    """The triangles in search order (N, 3), their vertices renumbered by first use and
+    copied in that order (with their star flags), their planes (N, 4): normal, offset, and
+    edge lines (N, 12): per edge its inward unit in-plane normal and offset. Neighbours in
+    space then sit near each other in memory, and no pair test takes a square root."""
+    n = len(order)
+    new = np.full(len(vertices), -1, dtype=np.int64)
+    tris = np.empty((n, 3), dtype=np.int64)
+    planes = np.empty((n, 4))
+    count = 0
+    for p in range(n):
+        t = order[p]
+        for k in range(3):
+            v = triangles[t, k]
+            if new[v] < 0:
+                new[v] = count
+                count += 1
+            tris[p, k] = new[v]
+        for a in range(3):
+            planes[p, a] = normal[t, a]
+        planes[p, 3] = offset[t]
+    verts = np.empty((count, 3))
+    stars = np.empty(count, dtype=np.bool_)
+    for v in range(len(vertices)):
+        if new[v] >= 0:
+            for a in range(3):
+                verts[new[v], a] = vertices[v, a]
+            stars[new[v]] = star[v]
+    lines = np.empty((n, 12))
+    corners = np.empty((3, 3))
+    for p in range(n):
+        for k in range(3):
+            for a in range(3):
+                corners[k, a] = verts[tris[p, k], a]
+        _edge_lines(corners, planes[p, 0], planes[p, 1], planes[p, 2], lines[p])
+    return tris, verts, stars, planes, lines
+
+
+@_jit()
 def _apart(a, p, b, q):  # pragma: no cover
     """Boxes a[p] and b[q] (lo xyz, hi xyz) do not overlap."""
     return (
@@ -470,6 +548,20 @@ def _apart(a, p, b, q):  # pragma: no cover
         or a[p, 2] > b[q, 5]
         or b[q, 2] > a[p, 5]
     )
+
+
+@_jit()
+def _off_plane(planes, p, boxes, q, tol):  # pragma: no cover
+    """Box q lies wholly on one side of triangle p's plane, clear of it by more than twice
+    `tol` (and rounding): then so do its triangle's corners, and the pair test would reject
+    it. Decided from the box alone, without reading the triangle's corners."""
+    dist, reach = -planes[p, 3], 0.0
+    for a in range(3):
+        half = 0.5 * (boxes[q, a + 3] - boxes[q, a])
+        dist += planes[p, a] * (boxes[q, a] + half)
+        reach += abs(planes[p, a]) * half
+    margin = 2.0 * tol + 1e-12 * (abs(planes[p, 3]) + reach + abs(dist))
+    return abs(dist) - reach > margin
 
 
 @_jit()
@@ -531,8 +623,8 @@ def plan(nodes, first_node, grain):  # pragma: no cover
 def run_search(
     vertices,
     triangles,
-    normal,
-    offset,
+    planes,
+    lines,
     star,
     order,
     boxes,
@@ -551,18 +643,22 @@ def run_search(
     examined,
     limit,
     first,
+    resume,
 ):  # pragma: no cover
     """Every intersecting pair, task by task (see `plan`): chunk c (of `chunks`) runs tasks
-    bounds[c]:bounds[c+1], each a walk down two subtrees of the hierarchy at once that drops
+    resume[c]:bounds[c+1], each a walk down two subtrees of the hierarchy at once that drops
     node pairs whose boxes are apart, down to pairs of leaves, whose boxes it pairs (each pair
     of boxes is met once: in the walk of its lowest common ancestor). It writes up to
-    `capacity` pairs (i < j) to out[c] (C, cap, 2) and their kinds (1 crossing or touching, 2
-    coplanar) to kind[c]; found[c] counts its pairs (beyond `capacity`: run it again with
-    room), examined[c] its candidate pairs (boxes overlapping). A chunk stops once it examined
+    `capacity` pairs (i < j) to out[slot] (len(chunks), cap, 2) and their kinds (1 crossing
+    or touching, 2 coplanar) to kind[slot]; found[c] counts them. A task that finds no room
+    is left: resume[c] says where to go on (bounds[c+1]: done), with room elsewhere.
+    examined[c] counts the
+    candidate pairs (boxes overlapping). A chunk stops once it examined
     `limit` (>= 0) candidates (examined[c] is then -1 - that), or, with `first`, at its first
     pair or once a chunk before it found one (the lowest chunk with a pair is never stopped
     early, so the pair reported does not depend on the schedule). With `query` (T,) not
-    empty, only pairs with a query triangle count."""
+    empty (in search order), only pairs with a query triangle count. Triangles, planes and
+    vertices are `reorder`'s: indexed by search position; pairs are written as triangle ids."""
     use_query = len(query) > 0
     total = len(order)
     for slot in prange(len(chunks)):
@@ -574,7 +670,12 @@ def run_search(
         n_found = 0
         n_seen = 0
         stop = False
-        for task in range(bounds[c], bounds[c + 1]):
+        full = False
+        done = bounds[c + 1]
+        for task in range(resume[c], bounds[c + 1]):
+            if full:
+                break
+            at_start = n_found
             if first:
                 for e in range(c):
                     if found[e] > 0:
@@ -620,29 +721,35 @@ def run_search(
                 for p in range(ka * leaf, a1):
                     if stop:
                         break
-                    i = order[p]
                     for q in range(p + 1 if same else kb * leaf, b1):
                         if _apart(boxes, p, boxes, q):
                             continue
-                        j = order[q]
-                        if use_query and not (query[i] or query[j]):
+                        if use_query and not (query[p] or query[q]):
                             continue
                         if limit >= 0 and n_seen >= limit:
                             stop = True
                             break
                         n_seen += 1
-                        k = narrow(vertices, triangles, normal, offset, star, i, j, tol, a, b, work)
+                        if _off_plane(planes, p, boxes, q, tol) or _off_plane(
+                            planes, q, boxes, p, tol
+                        ):
+                            continue
+                        k = narrow(vertices, triangles, planes, lines, star, p, q, tol, a, b, work)
                         if k:
-                            if n_found < capacity:
-                                out[c, n_found, 0] = min(i, j)
-                                out[c, n_found, 1] = max(i, j)
-                                kind[c, n_found] = k
+                            if n_found == capacity:  # no room: this task again, with room
+                                full, stop, done, n_found = True, True, task, at_start
+                                break
+                            i, j = order[p], order[q]
+                            out[slot, n_found, 0] = min(i, j)
+                            out[slot, n_found, 1] = max(i, j)
+                            kind[slot, n_found] = k
                             n_found += 1
                             if first:
                                 found[c] = n_found  # seen by the chunks after it
                                 stop = True
                                 break
         found[c] = n_found
+        resume[c] = done
         examined[c] = -n_seen - 1 if stop and limit >= 0 and n_seen >= limit else n_seen
 
 
