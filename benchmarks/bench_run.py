@@ -63,6 +63,12 @@ def main() -> None:
     parser.add_argument(
         "--output", type=Path, help="also write each pass's mesh here (PLY, OBJ, ...), timed"
     )
+    parser.add_argument(
+        "--max-faces",
+        type=int,
+        default=DEFAULT_MAX_FACES,
+        help=f"the face budget, as `facelsys run --max-faces` (default {DEFAULT_MAX_FACES:,})",
+    )
     args = parser.parse_args()
     if not args.default_memory:
         run_memory_policy()
@@ -74,7 +80,7 @@ def main() -> None:
         for run in range(1, args.passes + 1):
             if args.passes > 1:
                 print(f"pass {run}" + (" (memory of pass 1 reused)" if run > 1 else ""))
-            faces, total, sys_seconds = one_pass(path, args.output)
+            faces, total, sys_seconds = one_pass(path, args.output, args.max_faces)
             results.append((total, sys_seconds))
             if run == 1:
                 peak = max_rss_mb() - baseline
@@ -95,7 +101,9 @@ def main() -> None:
             )
 
 
-def one_pass(path: Path, output: Path | None = None) -> tuple[int, float, float]:
+def one_pass(
+    path: Path, output: Path | None = None, max_faces: int = DEFAULT_MAX_FACES
+) -> tuple[int, float, float]:
     """Compile, run and validate once (then write to `output`, if given, timed apart);
     print the phases; return (faces, seconds, sys seconds) up to the validation."""
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
@@ -106,7 +114,7 @@ def one_pass(path: Path, output: Path | None = None) -> tuple[int, float, float]
     t1 = time.perf_counter()
     print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
     # As `facelsys run` does: predict the face counts and check them against the budget.
-    refused = check_budget(program, mesh, program.generations, DEFAULT_MAX_FACES)
+    refused = check_budget(program, mesh, program.generations, max_faces)
     if refused:
         raise SystemExit(refused)
     last = time.perf_counter()
