@@ -1,12 +1,19 @@
-"""Benchmark: self-intersection detection on 0.5M-1.8M triangles, beside pymeshlab.
+"""Benchmark: self-intersection detection on 0.5M-1.8M triangles, beside pymeshlab and CGAL.
 
 Run from the repository root:
 
     python benchmarks/bench_intersect.py --peer-path /tmp/bench-peers   # all cases
     python benchmarks/bench_intersect.py --quick                        # 0.5M case only
+    python benchmarks/bench_intersect.py --compile                      # numba's first call
 
-pymeshlab (GPL, not a dependency): `pip install --target /tmp/bench-peers pymeshlab`, then
-pass `--peer-path /tmp/bench-peers`; without it only facelsys is timed.
+pymeshlab and libigl (GPL, not dependencies): `pip install --target /tmp/bench-peers pymeshlab
+libigl`, then pass `--peer-path /tmp/bench-peers`; without them only facelsys is timed. CGAL
+runs as libigl's `igl.copyleft.cgal.remesh_self_intersections(V, F, detect_only=True)` (exact
+arithmetic; the pairs it returns are counted as flagged triangles).
+
+`--compile` times, each in a fresh process with an empty numba cache (NUMBA_CACHE_DIR in a
+temporary folder), the first search of a small mesh (numba compiles the kernels and writes
+the cache), then the same in another fresh process (it loads them).
 
 Cases (the meshes of ../shared/reference/validity-and-io.md, and a clean torus):
 - `box-poke-0.5M`, `box-poke-1.8M`: a unit box whose inset top is extruded by -1.5 (its walls
@@ -17,11 +24,12 @@ Cases (the meshes of ../shared/reference/validity-and-io.md, and a clean torus):
 - `torus-1M`: a 512 x 1024 quad torus, triangulated: clean, curved, no finding.
 
 Timed calls, inputs made outside the timers: facelsys
-`triangle_intersections(vertices, triangles, tol=1e-10 x diagonal)` (frames, grid, narrow
-phase: everything); pymeshlab `compute_selection_by_self_intersections_per_face()` on a
-MeshSet holding the same triangles. Per case and tool: one warm-up, then the median of
-`--repeat` runs in rotating order. Printed: seconds, the ratio pymeshlab / facelsys (> 1:
-facelsys is faster) and how many triangles each flags. Nothing is asserted.
+`triangle_intersections(vertices, triangles, tol=1e-10 x diagonal)` (frames, hierarchy, pair
+tests: everything); pymeshlab `compute_selection_by_self_intersections_per_face()` on a
+MeshSet holding the same triangles; CGAL as above. Per case and tool: one warm-up, then the
+median of `--repeat` runs in rotating order. Printed: seconds, the ratio peer / facelsys (> 1:
+facelsys is faster), how many triangles each flags, and the load average after the case.
+Nothing is asserted.
 """
 
 from __future__ import annotations
@@ -102,7 +110,49 @@ def tools(vertices: np.ndarray, triangles: np.ndarray, peers: bool) -> dict[str,
             return meshset.current_mesh().face_selection_array().copy()
 
         out["pymeshlab"] = pymeshlab_run
+        try:
+            from igl.copyleft import cgal
+        except ImportError as error:
+            print(f"cgal: not importable ({error}); see --peer-path")
+            return out
+
+        def cgal_run() -> np.ndarray:
+            found = cgal.remesh_self_intersections(vertices, triangles, detect_only=True)[2]
+            flagged = np.zeros(len(triangles), dtype=bool)
+            flagged[np.asarray(found, dtype=np.int64).reshape(-1)] = True
+            return flagged
+
+        out["cgal"] = cgal_run
     return out
+
+
+COMPILE = """
+import time
+start = time.perf_counter()
+import numpy as np
+from facelsys.core import seeds
+from facelsys.core.intersect import self_intersections
+mesh = seeds.torus(24, 12)
+ready = time.perf_counter()
+self_intersections(mesh)
+print(f"{ready - start:.2f} {time.perf_counter() - ready:.2f}")
+"""
+
+
+def compile_times() -> None:
+    """First search in a fresh process: with an empty numba cache, then with it written."""
+    import os
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("empty cache (compiles, writes it)", "cache written (loads it)"):
+            done = subprocess.run(
+                [sys.executable, "-c", COMPILE], env=env, capture_output=True, text=True
+            )
+            imports, first = done.stdout.split()
+            print(f"fresh process, {label}: imports {imports} s, first search {first} s")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,7 +161,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="timed runs per tool (median)")
     parser.add_argument("--no-peers", action="store_true", help="time facelsys alone")
     parser.add_argument("--peer-path", action="append", default=[], metavar="DIR")
+    parser.add_argument("--compile", action="store_true", help="numba's first-call times only")
     args = parser.parse_args(argv)
+    if args.compile:
+        compile_times()
+        return 0
     for path in args.peer_path:
         sys.path.append(path)
     kept = keep_memory()
@@ -137,12 +191,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"{name:<15} {len(triangles):>10,} {tool:<10} {timing.median():9.2f} "
                 f"{timing.median('user'):7.2f} {int(np.sum(timing.result)):>9,} {ratio:>7}"
             )
-        if "pymeshlab" in timings:
-            a, b = timings["facelsys"].result, timings["pymeshlab"].result
-            print(
-                f"{'':<15} flagged by both {int(np.sum(a & b)):,}, only facelsys "
-                f"{int(np.sum(a & ~b)):,}, only pymeshlab {int(np.sum(~a & b)):,}"
-            )
+        for peer in ("pymeshlab", "cgal"):
+            if peer in timings:
+                a, b = timings["facelsys"].result, timings[peer].result
+                print(
+                    f"{'':<15} flagged by facelsys and {peer} {int(np.sum(a & b)):,}, only "
+                    f"facelsys {int(np.sum(a & ~b)):,}, only {peer} {int(np.sum(~a & b)):,}"
+                )
+        print(f"{'':<15} load average {Path('/proc/loadavg').read_text().split()[0]} (1 min)")
         del vertices, triangles, calls, timings
     return 0
 
