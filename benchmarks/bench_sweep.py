@@ -9,7 +9,7 @@ median wall time, cases/s and faces/s, and the ratios that matter: 2 workers ove
 engine, and the cluster over the pool. The load average is printed before and after: on a
 shared machine other processes take cores from the 2-worker runs first.
 
-    python benchmarks/bench_sweep.py                       # 24 cases of spiky-cube, 3 runs
+    python benchmarks/bench_sweep.py                       # 16 cases of spiky-cube, 3 runs
     python benchmarks/bench_sweep.py --cases 48 --gens 4 --runs 5
 
 Nothing here asserts a time.
@@ -18,6 +18,7 @@ Nothing here asserts a time.
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import statistics
 import subprocess
@@ -34,8 +35,9 @@ def _load() -> str:
     return " ".join(Path("/proc/loadavg").read_text().split()[:3])
 
 
-def sweep_once(folder: Path, cases: int, gens: int, engine: list[str]) -> tuple[float, int]:
-    """One sweep in a new process: its wall time and the faces it wrote."""
+def sweep_once(folder: Path, cases: int, gens: int, engine: list[str]) -> tuple[float, int, float]:
+    """One sweep in a new process: its wall time, the faces it wrote and the seconds its
+    cases took in their workers (over the wall time: how many workers were busy)."""
     import pyarrow.parquet as pq
 
     words = [sys.executable, "-m", "facelsys", "sweep", str(EXAMPLE), "-o", str(folder)]
@@ -46,20 +48,30 @@ def sweep_once(folder: Path, cases: int, gens: int, engine: list[str]) -> tuple[
     wall = time.perf_counter() - started
     rows = pq.read_table(folder / "results.parquet").to_pylist()
     assert len(rows) == cases and all(r["status"] == "ok" for r in rows), rows[:1]
-    return wall, sum(r["faces"] for r in rows)
+    return wall, sum(r["faces"] for r in rows), sum(r["seconds"] for r in rows)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", type=int, default=24)
-    parser.add_argument("--gens", type=int, default=3)
+    parser.add_argument("--cases", type=int, default=16)
+    parser.add_argument("--gens", type=int, default=5)  # ~7,000 faces a case: work, not start-up
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
+    import warnings
+
     from distributed import LocalCluster
+
+    warnings.filterwarnings("ignore", message="Port .* is already in use")
 
     print(f"load before: {_load()}; {args.cases} cases of {EXAMPLE.name}, {args.gens} generations")
     clusters = {
-        n: LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        n: LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
         for n in (1, 2)
     }
     contenders = {
@@ -69,6 +81,7 @@ def main() -> None:
         "dask, 2 workers": ["--scheduler", clusters[2].scheduler_address],
     }
     walls: dict[str, list[float]] = {name: [] for name in contenders}
+    busy: dict[str, list[float]] = {name: [] for name in contenders}
     faces = 0
     try:
         with tempfile.TemporaryDirectory(prefix="bench-sweep-") as scratch:
@@ -78,16 +91,22 @@ def main() -> None:
             for run in range(args.runs):
                 for name in names[run % len(names) :] + names[: run % len(names)]:
                     folder = Path(scratch) / f"run{run}-{names.index(name)}"
-                    wall, faces = sweep_once(folder, args.cases, args.gens, contenders[name])
+                    wall, faces, work = sweep_once(folder, args.cases, args.gens, contenders[name])
                     walls[name].append(wall)
+                    busy[name].append(work / wall)
     finally:
         for cluster in clusters.values():
             cluster.close()
     median = {name: statistics.median(values) for name, values in walls.items()}
-    print(f"{'engine':<18} {'median s':>9} {'cases/s':>9} {'faces/s':>10}   runs")
+    print(f"{'engine':<18} {'median s':>9} {'cases/s':>9} {'faces/s':>10} {'busy':>5}   runs")
     for name, wall in median.items():
         runs = ", ".join(f"{w:.2f}" for w in walls[name])
-        print(f"{name:<18} {wall:9.2f} {args.cases / wall:9.1f} {faces / wall:10,.0f}   {runs}")
+        working = statistics.median(busy[name])
+        print(
+            f"{name:<18} {wall:9.2f} {args.cases / wall:9.1f} {faces / wall:10,.0f} "
+            f"{working:5.2f}   {runs}"
+        )
+    print("busy: the cases' own seconds in their workers over the wall time (workers at work)")
     print(f"2 workers over 1, pool: {median['pool, 1 worker'] / median['pool, 2 workers']:.2f}x")
     print(f"2 workers over 1, dask: {median['dask, 1 worker'] / median['dask, 2 workers']:.2f}x")
     print(

@@ -238,6 +238,8 @@ def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None
         (["--gens", "3..1"], "need 0 <= first <= last"),
         (["--seeds", "-1"], "--seeds -1: need 0 or more"),
         (["--samples", "0"], "--samples 0"),
+        (["--samples", "3", "-D", "h=1", "-D", "s=0.5"], "no param left to draw"),
+        (["--samples", "3", "--sample-seed", "-1"], "--sample-seed -1"),
         (["--jobs", "0"], "--jobs 0"),
         (["--max-faces", "0"], "--max-faces 0"),
         (["--min-feature", "-1"], "--min-feature must be positive"),

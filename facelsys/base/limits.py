@@ -38,7 +38,8 @@ MAX_PREDICTION_WORK = 200_000
 MAX_SCHEME_STEPS = 10_000
 # Cases one `facelsys sweep` may have (the product of its -D values, samples, seeds and
 # generation counts), counted from the flags before any case is listed: the client keeps a row
-# per case in memory and rewrites the table as cases finish.
+# per case in memory (about 1.3 KB: 1.3 GB for a million) and rewrites the table as cases
+# finish (100,000 rows in about 2.7 s here, under load).
 MAX_SWEEP_CASES = 1_000_000
 
 

@@ -201,6 +201,8 @@ class Grid:
             raise ValueError(f"-D {twice[0]} is given twice; give its values in one -D")
         if self.samples is not None and not 1 <= self.samples <= MAX_SWEEP_CASES:
             raise ValueError(f"--samples {self.samples}: need 1 to {MAX_SWEEP_CASES:,}")
+        if not 0 <= self.sample_seed < 2**63:
+            raise ValueError(f"--sample-seed {self.sample_seed}: need 0 to 2**63 - 1")
         total = self.count()
         if total > MAX_SWEEP_CASES:
             raise ValueError(
@@ -214,11 +216,10 @@ class Grid:
         checks every value against the declared range, in the compiler's located words."""
         return {axis.name: axis.extremes[end] for axis in self.axes}
 
-    def cases(self, program: ir.Program) -> Iterator[Case]:
-        """The cases of `program` (compiled with the file's own values), in a fixed order:
-        samples, then -D values, then seeds, then generations, the last varying fastest."""
-        declared = [p.name for p in program.params]
-        given = {axis.name: axis.expanded() for axis in self.axes}
+    def sampled(self, program: ir.Program) -> list[ir.Param]:
+        """The params `--samples` draws (those with a declared range no -D names); a
+        ValueError when it is asked for and there are none."""
+        given = {axis.name for axis in self.axes}
         sampled = [
             p
             for p in program.params
@@ -229,6 +230,14 @@ class Grid:
                 "--samples: no param left to draw (every param with a declared range is "
                 "given by -D, or none has a range: `param h = 1 in 0 .. 2`)"
             )
+        return sampled
+
+    def cases(self, program: ir.Program) -> Iterator[Case]:
+        """The cases of `program` (compiled with the file's own values), in a fixed order:
+        samples, then -D values, then seeds, then generations, the last varying fastest."""
+        declared = [p.name for p in program.params]
+        given = {axis.name: axis.expanded() for axis in self.axes}
+        sampled = self.sampled(program)
         points = _samples(sampled, self.samples, self.sample_seed) if self.samples else [{}]
         seeds = self.seeds.expanded() if self.seeds is not None else (program.random_seed,)
         gens = (

@@ -103,6 +103,7 @@ def plan_sweep(
     compiled = compile_program(path)
     for end in (0, 1):
         _check_defines(path, grid.defines_at(end))
+    grid.sampled(compiled.program)
     plan = Plan(
         path, folder, compiled, bundle_of(path, compiled), grid, settings, engine, retry_failed
     )

@@ -100,8 +100,11 @@ def run_case(task: Task) -> Outcome:
     if row.get("error"):
         row["error"] = task.bundle.restore(row["error"], local)
     if files and settings.picture_faces and row["faces"] <= settings.picture_faces:
-        files[picture_path(case)] = _thumbnail(mesh)
-        row["picture"] = picture_path(case)
+        try:
+            files[picture_path(case)] = _thumbnail(mesh)
+            row["picture"] = picture_path(case)
+        except (ImportError, OSError, RuntimeError, ValueError):  # no picture; the case stands
+            pass
     return Outcome(row, files)
 
 
