@@ -226,7 +226,8 @@ def _problem(path: Path, case: Case, max_faces: int, min_feature: float | None, 
     report = validate(mesh)
     if not report.ok:
         return f"not a valid mesh: {report.summary()}"
-    printable = printability(mesh, min_feature, units, [r.source for r in plan.program.rules])
+    sources = [r.source for r in plan.program.rules]
+    printable = printability(mesh, min_feature, units, sources, verdict=True)
     # fuzz checks strictly: a note (bent faces) is a finding too
     if printable.flawless:
         return ""
