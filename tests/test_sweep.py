@@ -277,6 +277,17 @@ def test_output_that_is_not_a_sweep_folder_is_refused(
         assert os.listdir(out) == ["holiday.jpg"]
 
 
+def test_a_scheduler_that_does_not_answer_is_refused_before_anything_is_written(
+    program: Path, tmp_path: Path, capsys, monkeypatch
+) -> None:
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("facelsys.sweep.engine.CONNECT_TIMEOUT", 1)
+    out = tmp_path / "out"
+    assert sweep(program, "-o", out, "--scheduler", "tcp://127.0.0.1:9") == 2
+    assert "--scheduler tcp://127.0.0.1:9: cannot connect" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_samples_are_reproducible_and_in_range(program: Path) -> None:
     compiled = compile_program(program).program
     grid = Grid((parse_axis("h=2.5,2.8"),), 5, 7, parse_counts("1,2", "--seeds"), None)

@@ -177,6 +177,12 @@ def _pool(function: Callable[[T], R], tasks: Iterable[T], jobs: int) -> Iterator
 
 
 # -- Dask -------------------------------------------------------------------------------------
+def check_scheduler(address: str) -> None:
+    """A ValueError now, before anything is written, when no Dask scheduler answers at
+    `address` within CONNECT_TIMEOUT seconds."""
+    connect(address).close()
+
+
 def connect(address: str):
     """A Dask client of the scheduler at `address`, or a ValueError naming it."""
     try:

@@ -29,7 +29,7 @@ from facelsys.driver import compile_program
 from facelsys.progress import ProgressLine
 from facelsys.sweep.bundle import Bundle, bundle_of
 from facelsys.sweep.cases import Case, Grid
-from facelsys.sweep.engine import Crashed, Engine, run_tasks
+from facelsys.sweep.engine import Crashed, Engine, check_scheduler, run_tasks
 from facelsys.sweep.gallery import write_gallery
 from facelsys.sweep.table import PARAM_PREFIX, columns, read_rows, write_rows
 from facelsys.sweep.worker import CRASHED, OK, Settings, Task, run_case
@@ -100,6 +100,8 @@ def plan_sweep(
         raise ValueError(f"--max-faces {settings.max_faces}: need 1 or more")
     if engine.scheduler is None and not 1 <= engine.jobs <= 1024:
         raise ValueError(f"--jobs {engine.jobs}: need 1 to 1024")
+    if engine.scheduler is not None:
+        check_scheduler(engine.scheduler)
     compiled = compile_program(path)
     for end in (0, 1):
         _check_defines(path, grid.defines_at(end))
