@@ -102,3 +102,10 @@ def test_integer_rows_with_heads_separators_and_tails() -> None:
         [b"", b"<", b"\n", b"/>\n", b" ", b"-"], [0, 4, 5],
     )  # fmt: skip
     assert out == b"0\n<7 1234567890123\n5 50-500/>\n<9\n"
+    edges = [0, 9, 10, 99_999_999, 10**8, 10**8 + 7, 10**16 - 1, 10**16, 2**63 - 1]
+    edges += list(np.random.default_rng(2).integers(0, 2**63 - 1, 1000))
+    out = text.integer_lines(
+        np.array(edges), np.arange(len(edges) + 1), np.zeros(len(edges)),
+        np.zeros(len(edges)) + 1, [b"", b"\n"], [0],
+    )  # fmt: skip
+    assert out.decode().split() == [str(v) for v in edges]

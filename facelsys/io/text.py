@@ -61,6 +61,15 @@ def _decimal_lines(
     return _spliced(out, ends, python_rows, python)
 
 
+def _pack_words(pieces: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pieces of text as uint64 words, each piece padded to whole words, with each piece's
+    first word and its length in bytes."""
+    padded = [p + b"\0" * (-len(p) % 8) for p in pieces]
+    words = np.frombuffer(b"".join(padded) or b"\0" * 8, np.uint64)
+    starts = np.concatenate([[0], np.cumsum([len(p) // 8 for p in padded])[:-1]])
+    return words, starts.astype(np.int64), np.array([len(p) for p in pieces], dtype=np.int64)
+
+
 def integer_lines(
     values: np.ndarray,
     offsets: np.ndarray,
@@ -72,9 +81,10 @@ def integer_lines(
     """Rows of integers >= 0 (row r: values[offsets[r]:offsets[r + 1]]) between pieces of
     text: piece head[r] first, piece separators[k] before the k-th value (the last one for
     every later value; separators[0] is unused), piece tail[r] last."""
-    text, starts, lengths = _pack(pieces)
-    widest = int(lengths.max())
-    out = np.empty((len(offsets) - 1) * 2 * widest + len(values) * (19 + widest), dtype=np.uint8)
+    text, starts, lengths = _pack_words(pieces)
+    widest = int(lengths.max()) + 8
+    bound = (len(offsets) - 1) * 2 * widest + len(values) * (27 + widest) + 16
+    out = np.empty(bound + -bound % 8, dtype=np.uint8)  # whole words, one to spare
     ends = _kernels().integer_rows(
         out,
         np.ascontiguousarray(values, dtype=np.int64),

@@ -52,8 +52,8 @@ def _inline(function: Callable[..., Any]) -> Any:
     return njit(inline="always")(function)
 
 
-_U1, _U2, _U8, _U10, _U16, _U32, _U48, _U100, _U255, _U10000 = (
-    np.uint64(k) for k in (1, 2, 8, 10, 16, 32, 48, 100, 255, 10000)
+_U1, _U2, _U8, _U10, _U16, _U32, _U48, _U64, _U100, _U10000 = (
+    np.uint64(k) for k in (1, 2, 8, 10, 16, 32, 48, 64, 100, 10000)
 )
 _PAIRS = np.frombuffer("".join(f"{k:02d}" for k in range(100)).encode(), np.uint8).copy()
 _POW10 = np.array([10**k for k in range(19)], dtype=np.int64)
@@ -108,30 +108,8 @@ def _digits(value):  # pragma: no cover - compiled
 
 @_inline
 def _integer(out, at, value):  # pragma: no cover - compiled
-    """Decimal digits of value >= 0, no leading zeros. Below 10^8 without a branch on the
-    length (which mispredicts as lengths vary): eight zero-padded digits packed into one
-    word, the leading zeros shifted out, eight bytes stored (the bytes past the number are
-    overwritten by what follows; every buffer has room past its end)."""
-    if value >= _POW10[8]:
-        return _padded(out, at, value, _digits(value))
-    v = np.uint64(value)
-    digits = 1
-    for k in range(1, 8):
-        digits += v >= _UPOW10[k]
-    high = v // _U10000
-    low = v - high * _U10000
-    h1 = high // _U100
-    l1 = low // _U100
-    word = (
-        _PAIR_WORDS[h1]
-        | _PAIR_WORDS[high - h1 * _U100] << _U16
-        | _PAIR_WORDS[l1] << _U32
-        | _PAIR_WORDS[low - l1 * _U100] << _U48
-    )
-    word >>= _U8 * np.uint64(8 - digits)
-    for k in range(8):
-        out[at + k] = np.uint8((word >> np.uint64(8 * k)) & _U255)
-    return at + digits
+    """Decimal digits of value >= 0, no leading zeros."""
+    return _padded(out, at, value, _digits(value))
 
 
 @_inline
@@ -323,25 +301,93 @@ def fixed_rows(out, values, decimals, python, text, starts, lengths):  # pragma:
     return ends
 
 
-# -- integers --------------------------------------------------------------------------------
+# -- integers ----------------------------------------------------------------------------
+# Integer rows are written through a uint64 view of the buffer: a constant piece is stored a
+# word at a time and a number's digits as one word (a byte at a time took twice as long).
+@_inline
+def _put_word(words, at, word):  # pragma: no cover - compiled
+    """The 8 bytes of `word` (little-endian) at byte `at`; the bytes past the ones meant are
+    overwritten by what follows (every buffer has a word of room past its end)."""
+    i = at >> 3
+    shift = np.uint64((at & 7) << 3)
+    if shift == 0:
+        words[i] = word
+    else:
+        words[i] = (words[i] & ((_U1 << shift) - _U1)) | (word << shift)
+        words[i + 1] = word >> (_U64 - shift)
+
+
+@_inline
+def _word_piece(words, at, text, start, length):  # pragma: no cover - compiled
+    """Piece of text `text[start:]` (uint64 words, the piece's bytes padded to whole words)
+    of `length` bytes at byte `at`."""
+    k = 0
+    while k < length:
+        _put_word(words, at + k, text[start + (k >> 3)])
+        k += 8
+    return at + length
+
+
+@_inline
+def _eight(value):  # pragma: no cover - compiled
+    """value < 10^8 as eight zero-padded ASCII digits in one word, the first in its low byte."""
+    high = value // _U10000
+    low = value - high * _U10000
+    h1 = high // _U100
+    l1 = low // _U100
+    return (
+        _PAIR_WORDS[h1]
+        | _PAIR_WORDS[high - h1 * _U100] << _U16
+        | _PAIR_WORDS[l1] << _U32
+        | _PAIR_WORDS[low - l1 * _U100] << _U48
+    )
+
+
+@_inline
+def _word_integer(words, at, value):  # pragma: no cover - compiled
+    """Decimal digits of value >= 0, no leading zeros: the leading chunk of up to 8 digits
+    with its zeros shifted out (no branch on the length), then whole chunks of 8."""
+    v = np.uint64(value)
+    chunks = 1
+    while chunks < 3 and v >= _UPOW10[8 * chunks]:
+        chunks += 1
+    lead = v
+    for _ in range(chunks - 1):
+        lead = lead // _UPOW10[8]
+    digits = 1
+    for k in range(1, 8):
+        digits += lead >= _UPOW10[k]
+    _put_word(words, at, _eight(lead) >> (_U8 * np.uint64(8 - digits)))
+    at += digits
+    for c in range(chunks - 2, -1, -1):
+        chunk = v
+        for _ in range(c):
+            chunk = chunk // _UPOW10[8]
+        _put_word(words, at, _eight(chunk % _UPOW10[8]))
+        at += 8
+    return at
+
+
 @_jit
 def integer_rows(
     out, values, offsets, head, tail, separators, text, starts, lengths
 ):  # pragma: no cover - compiled
     """Rows of integers >= 0: row r is piece head[r], values[offsets[r]:offsets[r + 1]] with
     piece separators[min(k, last)] before the k-th value (k >= 1; separators[0] is unused),
-    then piece tail[r]. Returns each row's end in `out`."""
+    then piece tail[r]. `out` is viewed as uint64 words (its length a multiple of 8), `text`
+    is uint64 words, each piece starting at word starts[p]. Returns each row's end."""
+    words = out.view(np.uint64)
     rows = len(offsets) - 1
     ends = np.empty(rows, dtype=np.int64)
     last = len(separators) - 1
     at = 0
     for r in range(rows):
-        at = _piece(out, at, text, starts[head[r]], lengths[head[r]])
+        at = _word_piece(words, at, text, starts[head[r]], lengths[head[r]])
         for k in range(offsets[r], offsets[r + 1]):
             if k > offsets[r]:
                 s = separators[min(k - offsets[r], last)]
-                at = _piece(out, at, text, starts[s], lengths[s])
-            at = _integer(out, at, values[k])
-        at = _piece(out, at, text, starts[tail[r]], lengths[tail[r]])
+                at = _word_piece(words, at, text, starts[s], lengths[s])
+            at = _word_integer(words, at, values[k])
+        at = _word_piece(words, at, text, starts[tail[r]], lengths[tail[r]])
         ends[r] = at
     return ends
