@@ -21,6 +21,7 @@ one contiguous copy, and gathers over a block stay local.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Collection, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -35,6 +36,10 @@ from facelsys.ops.recipe import LINEAGE, FaceBlock, Ref, Rewrite, RewriteResult,
 
 # Output faces from which a rewrite pass writes its blocks on two threads.
 PARALLEL_REWRITE_FACES = 100_000
+# Selected corners from which such a pass writes a corner template in two halves, so the
+# largest block (an extrusion's sides: four faces in five) does not keep one thread alone.
+SPLIT_TEMPLATE_CORNERS = 200_000
+ALL = slice(None)
 
 
 class _GroupLayout:
@@ -48,23 +53,26 @@ class _GroupLayout:
         self.parent_vertex = sel.corner_vertices
         self.count = recipe.rings * sel.n_corners + recipe.apexes * len(sel)
 
-    def write_vertex_ids(self, ref: Ref, out: np.ndarray) -> None:
-        """Write the (Cs,) vertex ids of `ref` taken at every selected corner into `out`
-        (a column of the template's corner table: no temporary of that size)."""
+    def write_vertex_ids(self, ref: Ref, out: np.ndarray, part: slice = ALL) -> None:
+        """Write the vertex ids of `ref` taken at the selected corners `part` (all of them by
+        default) into `out` (a column of the template's corner table: no temporary of that
+        size)."""
         sel = self.selection
         if ref.ring < 0:
             base = self.first + self.recipe.rings * sel.n_corners + ref.apex * len(sel)
-            np.add(sel.owner, np.int64(base), out=out)  # an int64 sum, owner int32 or not
+            np.add(sel.owner[part], np.int64(base), out=out)  # an int64 sum, owner int32 or not
         elif ref.ring == 0:
             if ref.offset:
-                np.take(self.parent_vertex, sel.shifted(ref.offset), out=out)
+                np.take(self.parent_vertex, sel.shifted(ref.offset)[part], out=out)
             else:
-                out[...] = self.parent_vertex
+                out[...] = self.parent_vertex[part]
         elif ref.offset:
-            np.add(sel.shifted(ref.offset), self.first + (ref.ring - 1) * sel.n_corners, out=out)
+            base = self.first + (ref.ring - 1) * sel.n_corners
+            np.add(sel.shifted(ref.offset)[part], np.int64(base), out=out)
         else:
-            start = self.first + (ref.ring - 1) * sel.n_corners
-            out[...] = np.arange(start, start + sel.n_corners, dtype=np.int64)
+            start, stop, _ = part.indices(sel.n_corners)
+            first = self.first + (ref.ring - 1) * sel.n_corners
+            out[...] = np.arange(first + start, first + stop, dtype=np.int64)
 
 
 def rewrite(
@@ -132,22 +140,43 @@ def rewrite(
     tasks: list[Callable[[], None]] = []
     blocks: list[FaceBlock] = []
     v = mesh.n_vertices
+    parallel = n_faces >= PARALLEL_REWRITE_FACES
     for g, rw in enumerate(groups):
         sel, recipe = rw.selection, rw.recipe
         layout = _GroupLayout(mesh, rw, v)
         tasks.append(partial(_write_vertices, out.vertices, v, rw))
         v += layout.count
+        halves = 2 if parallel and sel.n_corners >= SPLIT_TEMPLATE_CORNERS else 1
         for t, template in enumerate(recipe.faces):
             n = sel.n_corners if template.per_corner else len(sel)
-            corners = sel.n_corners * (len(template.corners) if template.per_corner else 1)
-            faces = slice(f, f + n)
-            tasks.append(
-                partial(_write_template, out, layout, lineage, g, t, faces, slice(c, c + corners))
-            )
+            degree = len(template.corners) if template.per_corner else 1
+            if template.per_corner and halves > 1:
+                sel.face_of_corner  # noqa: B018 (shared by both halves: made before either)
+                for ref in template.corners:
+                    if ref.offset:
+                        sel.shifted(ref.offset)
+                cuts = [0, n // 2, n]
+                for a, b in itertools.pairwise(cuts):
+                    tasks.append(
+                        partial(
+                            _write_corner_template,
+                            out,
+                            layout,
+                            lineage,
+                            g,
+                            t,
+                            slice(f + a, f + b),
+                            slice(c + a * degree, c + b * degree),
+                            slice(a, b),
+                        )
+                    )
+            else:
+                faces, corners = slice(f, f + n), slice(c, c + sel.n_corners * degree)
+                tasks.append(partial(_write_template, out, layout, lineage, g, t, faces, corners))
             position = sel.owner if template.per_corner else np.arange(len(sel), dtype=np.int64)
             blocks.append(FaceBlock(g, t, f, f + n, position))
-            f, c = f + n, c + corners
-    if n_faces >= PARALLEL_REWRITE_FACES and len(tasks) > 1:
+            f, c = f + n, c + sel.n_corners * degree  # a ring template: one n-gon a face
+    if parallel and len(tasks) > 1:
         with ThreadPoolExecutor(max_workers=2) as pool:  # numpy releases the GIL
             for task in [pool.submit(task) for task in tasks]:
                 task.result()
@@ -216,21 +245,42 @@ def _write_template(
     selected face whose corner i follows the parent's corner i."""
     sel, recipe = layout.selection, layout.recipe
     template = recipe.faces[t]
-    code = np.uint64(recipe.key * 4096 + t)
     if template.per_corner:
-        degree = len(template.corners)
-        ids = out.corner_vertex[corners].reshape(-1, degree)
-        for j, ref in enumerate(template.corners):
-            layout.write_vertex_ids(ref, ids[:, j])
-        corner_parent = sel.face_of_corner
-        out.degree[faces] = degree
-        out.parent[faces] = corner_parent
-        out.index[faces] = sel.index
-        out.lineage[faces] = child_lineage(lineage[corner_parent], code, sel.index)
-    else:
-        layout.write_vertex_ids(Ref(template.ring_face or 0), out.corner_vertex[corners])
-        out.degree[faces] = sel.degree
-        out.parent[faces] = sel.faces
-        out.lineage[faces] = child_lineage(lineage[sel.faces], code, 0)
+        _write_corner_template(out, layout, lineage, group, t, faces, corners, ALL)
+        return
+    code = np.uint64(recipe.key * 4096 + t)
+    layout.write_vertex_ids(Ref(template.ring_face or 0), out.corner_vertex[corners])
+    out.degree[faces] = sel.degree
+    out.parent[faces] = sel.faces
+    out.lineage[faces] = child_lineage(lineage[sel.faces], code, 0)
+    out.group[faces] = group
+    out.template[faces] = t
+
+
+def _write_corner_template(
+    out: _Outputs,
+    layout: _GroupLayout,
+    lineage: np.ndarray,
+    group: int,
+    t: int,
+    faces: slice,
+    corners: slice,
+    part: slice,
+) -> None:
+    """The faces corner template `t` of a group makes at the selected corners `part` (one
+    face each, in `faces`; their corners in `corners`)."""
+    sel, recipe = layout.selection, layout.recipe
+    template = recipe.faces[t]
+    degree = len(template.corners)
+    ids = out.corner_vertex[corners].reshape(-1, degree)
+    for j, ref in enumerate(template.corners):
+        layout.write_vertex_ids(ref, ids[:, j], part)
+    corner_parent = sel.face_of_corner[part]
+    index = sel.index[part]
+    out.degree[faces] = degree
+    out.parent[faces] = corner_parent
+    out.index[faces] = index
+    code = np.uint64(recipe.key * 4096 + t)
+    out.lineage[faces] = child_lineage(lineage[corner_parent], code, index)
     out.group[faces] = group
     out.template[faces] = t
