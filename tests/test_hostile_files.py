@@ -140,7 +140,7 @@ if named:  # no O_TMPFILE: temporary files with names, as on other systems
     atomic._can_link = lambda folder, target: False
 
 def stall(*args, **kwargs):
-    yield b"x" * (1 << 20) if target.endswith(".ply") else "# " + "x" * (1 << 20) + "\n"
+    yield b"x" * (1 << 20) if target.endswith(".ply") else b"# " + b"x" * (1 << 20) + b"\n"
     open(target + ".ready", "w").close()
     time.sleep(60)
 

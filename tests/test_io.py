@@ -1257,7 +1257,7 @@ def test_package_lays_out_the_bytes_zipfile_does(tmp_path: Path, zip64: bool) ->
     """facelsys.io.package with zlib is byte for byte `zipfile`'s package, so 3MF files
     below the ISA-L size are what they were; ZIP64 sizes (forced for a model that may pass
     2 GiB) too."""
-    from facelsys.io.package import Package, zlib_deflater
+    from facelsys.io.package import Package
 
     rng = np.random.default_rng(3)
     model = b"".join(b'<v x="%d"/>\n' % k for k in rng.integers(0, 10**6, 50_000))
@@ -1268,7 +1268,7 @@ def test_package_lays_out_the_bytes_zipfile_does(tmp_path: Path, zip64: bool) ->
         package = Package(out)
         for name, data in entries:
             if name.endswith(".model"):
-                with package.stream(name, zlib_deflater(), zip64) as write:
+                with package.stream(name, fast=False, zip64=zip64) as write:
                     for k in range(0, len(data), 1 << 16):  # chunks do not change the deflate
                         write(data[k : k + (1 << 16)])
             else:

@@ -22,8 +22,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import IO, Any
 
-from isal import isal_zlib
-
 _ZIP64_LIMIT = (1 << 31) - 1  # zipfile's: sizes and offsets past it need ZIP64 fields
 _DOS_DATE = (0 << 9) | (1 << 5) | 1  # 1980-01-01
 _DOS_TIME = 0
@@ -45,14 +43,14 @@ class _Entry:
     zip64: bool = False
 
 
-def fast_deflater() -> Any:
-    """ISA-L's raw deflate at level 1: about 16x zlib's level 6 on 3MF model text."""
-    return isal_zlib.compressobj(1, isal_zlib.DEFLATED, -15)
+def _deflater(fast: bool) -> tuple[Any, Any]:
+    """(raw deflate, CRC-32): ISA-L's level 1 (about 16x zlib's level 6 on 3MF model text)
+    and its CRC-32 (the same checksum, 4x zlib's), or zlib's default level 6, as `zipfile`."""
+    if fast:
+        from isal import isal_zlib  # lazy: only large 3MF models need it
 
-
-def zlib_deflater() -> Any:
-    """zlib's raw deflate at its default level (6), as `zipfile` uses."""
-    return zlib.compressobj(zlib.Z_DEFAULT_COMPRESSION, zlib.DEFLATED, -15)
+        return isal_zlib.compressobj(1, isal_zlib.DEFLATED, -15), isal_zlib.crc32
+    return zlib.compressobj(zlib.Z_DEFAULT_COMPRESSION, zlib.DEFLATED, -15), zlib.crc32
 
 
 class Package:
@@ -65,13 +63,15 @@ class Package:
 
     def add(self, name: str, data: bytes) -> None:
         """A small entry, deflated by zlib in one call."""
-        with self.stream(name, zlib_deflater(), zip64=False) as write:
+        with self.stream(name, fast=False, zip64=False) as write:
             write(data)
 
     @contextmanager
-    def stream(self, name: str, deflater: Any, zip64: bool) -> Iterator[Any]:
-        """Yields `write(bytes)`: the entry's data, deflated by `deflater` in a second thread.
-        `zip64`: sizes may pass 2 GiB (decided before the first byte, as `zipfile` does)."""
+    def stream(self, name: str, fast: bool, zip64: bool) -> Iterator[Any]:
+        """Yields `write(bytes)`: the entry's data, deflated in a second thread, by ISA-L if
+        `fast`, else zlib. `zip64`: sizes may pass 2 GiB (decided before the first byte, as
+        `zipfile` does)."""
+        deflater, crc32 = _deflater(fast)
         entry = _Entry(name.encode("ascii"), self.out.tell(), zip64=zip64)
         self.out.write(_local_header(entry))
         work: queue.Queue[bytes | None] = queue.Queue(_QUEUED)
@@ -80,7 +80,7 @@ class Package:
         def compress() -> None:
             try:
                 while (data := work.get()) is not None:
-                    entry.crc = isal_zlib.crc32(data, entry.crc)  # zlib's CRC-32, 4x faster
+                    entry.crc = crc32(data, entry.crc)
                     entry.size += len(data)
                     packed = deflater.compress(data)
                     entry.compressed += len(packed)

@@ -60,7 +60,7 @@ from facelsys.core.labels import LabelTable, sanitize_label_name
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import triangulate
 from facelsys.io._common import PathLike, format_error
-from facelsys.io.package import Package, fast_deflater, zlib_deflater
+from facelsys.io.package import Package
 from facelsys.io.text import ROWS, fixed_lines, integer_lines
 from facelsys.io.triangles import weld
 
@@ -94,12 +94,12 @@ def save_3mf(mesh: PolyMesh, path: PathLike, units: str = "mm") -> None:
     tri_label = mesh.face_label[tri_face]
     painted = painted_labels(mesh.labels, tri_label)
     estimate = (len(positions) + len(tris)) * _ROW_BYTES
-    deflater = fast_deflater() if estimate > FAST_DEFLATE_BYTES else zlib_deflater()
     with atomic_write(path, "wb") as out:
         package = Package(out)
         package.add("[Content_Types].xml", _CONTENT_TYPES.encode())
         package.add("_rels/.rels", _RELATIONSHIPS.encode())
-        with package.stream("3D/3dmodel.model", deflater, estimate > _ZIP64_BYTES) as write:
+        fast, zip64 = estimate > FAST_DEFLATE_BYTES, estimate > _ZIP64_BYTES
+        with package.stream("3D/3dmodel.model", fast, zip64) as write:
             for text in _model_text(mesh.labels, painted, positions, tris, tri_label, units):
                 write(text)
         package.add("Metadata/Slic3r_PE.config", _prusaslicer_config(mesh.labels, painted).encode())
