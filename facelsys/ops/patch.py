@@ -146,17 +146,16 @@ def rewrite(
         layout = _GroupLayout(mesh, rw, v)
         tasks.append(partial(_write_vertices, out.vertices, v, rw))
         v += layout.count
-        halves = 2 if parallel and sel.n_corners >= SPLIT_TEMPLATE_CORNERS else 1
+        split = parallel and sel.n_corners >= SPLIT_TEMPLATE_CORNERS
         for t, template in enumerate(recipe.faces):
             n = sel.n_corners if template.per_corner else len(sel)
             degree = len(template.corners) if template.per_corner else 1
-            if template.per_corner and halves > 1:
+            if template.per_corner and split:
                 sel.face_of_corner  # noqa: B018 (shared by both halves: made before either)
                 for ref in template.corners:
                     if ref.offset:
                         sel.shifted(ref.offset)
-                cuts = [0, n // 2, n]
-                for a, b in itertools.pairwise(cuts):
+                for a, b in itertools.pairwise((0, n // 2, n)):
                     tasks.append(
                         partial(
                             _write_corner_template,
