@@ -17,16 +17,16 @@ Cases, built once in this process and handed to the runs as .npz files:
 - `slivers`: a cube whose faces are extruded with `repeat: 64, segments: 64, height: 0.01`:
   degenerate slivers stacked 4,096 deep (the report once took 75 s).
 
-Tools, each in a new process that loads the case, imports what it needs, and times only the
-call (a warm numba cache: the first run of a fresh install also compiles, see
-bench_intersect.py --compile): `facelsys` the whole printability report
-(facelsys.core.printability.printability: self-intersections, float32 safety, planarity);
-`verdict` the same as --strict asks (the search stops at its first pair); `pymeshlab`
-`compute_selection_by_self_intersections_per_face()`; `cgal` libigl's
-`remesh_self_intersections(detect_only=True)`. Runs rotate through the tools `--repeat` times;
-printed: the median wall seconds, seconds per million triangles, the peak memory growth of the
-run's process, what it found, the ratio of each peer to facelsys (> 1: facelsys is faster)
-and the load average when the case ran. Nothing is asserted.
+Tools, each in a new process that loads the case and times only the call — for facelsys that
+includes importing numba and loading the compiled kernels from its cache, 0.4-1.2 s (a fresh
+install's first run also compiles them, see bench_intersect.py --compile): `facelsys` the
+whole printability report (facelsys.core.printability.printability: self-intersections,
+float32 safety, planarity); `verdict` the same as --strict asks (the search stops at its
+first pair); `pymeshlab` `compute_selection_by_self_intersections_per_face()`; `cgal`
+libigl's `remesh_self_intersections(detect_only=True)`. Runs rotate through the tools
+`--repeat` times; printed: the median wall seconds, seconds per million triangles, the peak
+memory growth of the run's process, what it found, the ratio of each peer to facelsys (> 1:
+facelsys is faster) and the load average when the case ran. Nothing is asserted.
 """
 
 from __future__ import annotations
