@@ -223,7 +223,11 @@ def search_triangles(
     while len(chunks):  # chunks that ran out of room go on where they stopped, with more
         out = np.empty((len(chunks), room, 2), np.int64)
         kind = np.empty((len(chunks), room), np.int8)
-        kernels.run_search(*args, chunks, room, out, kind, found, examined, limit, first, resume)
+        # Chunks handed to the threads one at a time, not in equal runs: contact is uneven.
+        with kernels.numba.parallel_chunksize(1):
+            kernels.run_search(
+                *args, chunks, room, out, kind, found, examined, limit, first, resume
+            )
         for slot, c in enumerate(chunks.tolist()):
             if found[c]:
                 pieces[c].append((out[slot, : found[c]].copy(), kind[slot, : found[c]].copy()))
