@@ -57,11 +57,9 @@ def main() -> None:
     parser.add_argument("--gens", type=int, default=5)  # ~7,000 faces a case: work, not start-up
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
-    import warnings
-
     from distributed import LocalCluster
 
-    warnings.filterwarnings("ignore", message="Port .* is already in use")
+    logging.getLogger("distributed").setLevel(logging.ERROR)  # the clusters' closing chatter
 
     print(f"load before: {_load()}; {args.cases} cases of {EXAMPLE.name}, {args.gens} generations")
     clusters = {
@@ -69,7 +67,7 @@ def main() -> None:
             n_workers=n,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
             silence_logs=logging.ERROR,
         )
         for n in (1, 2)

@@ -121,7 +121,7 @@ def test_dask_local_cluster_gives_the_pools_results(program: Path, tmp_path: Pat
     flags = ["-D", "h=2.5", "-D", "s=0.3..0.7:2", "--gens", "1..2", "--no-pictures"]
     assert sweep(program, "-o", tmp_path / "pool", "-j", "2", *flags) == 0
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as cluster:
         address = cluster.scheduler_address
         assert sweep(program, "-o", tmp_path / "dask", "--scheduler", address, *flags) == 0
