@@ -26,7 +26,7 @@ from facelsys.sweep.cases import Grid, parse_axis, parse_counts
 from facelsys.sweep.engine import Crashed, Engine, run_tasks
 from facelsys.sweep.gallery import write_gallery
 from facelsys.sweep.table import columns, read_csv
-from tests.browser import chromium
+from browser import chromium
 
 # sqrt(h - gen): a run error in the generation where gen passes h, so which cases fail
 # depends on the case's values.
