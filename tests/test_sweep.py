@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from browser import chromium
 
 from facelsys.cli import main
 from facelsys.cli.meshes import mesh_stats
@@ -26,7 +27,6 @@ from facelsys.sweep.cases import Grid, parse_axis, parse_counts
 from facelsys.sweep.engine import Crashed, Engine, run_tasks
 from facelsys.sweep.gallery import write_gallery
 from facelsys.sweep.table import columns, read_csv
-from browser import chromium
 
 # sqrt(h - gen): a run error in the generation where gen passes h, so which cases fail
 # depends on the case's values.
