@@ -192,11 +192,13 @@ def test_contact_regions_group_the_faces_in_contact():
     (finding,) = report.defects
     assert finding.region_count == 1 and finding.regions[0].kind == "flat contact"
     assert finding.regions[0].faces == len(finding.faces)
+    assert finding.regions[0].pairs == len(finding.pairs)  # face pairs, as the message counts
     assert "in one region (flat contact" in finding.message
     poked = extruded(inset.mesh, cap, height=-1.5).mesh
     (finding,) = printability(poked).defects
     assert finding.regions[0].kind == "crossing"
     assert sum(r.faces for r in finding.regions) == len(finding.faces)
+    assert sum(r.pairs for r in finding.regions) == len(finding.pairs)
     data = finding.to_dict()
     assert data["region_count"] == finding.region_count and "bbox" in data["regions"][0]
 

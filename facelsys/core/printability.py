@@ -254,7 +254,7 @@ def _intersection_finding(
     from facelsys.core import intersect_kernels as kernels  # lazy: numba, ~0.3 s to import
 
     triangles, _ = triangulate(mesh)
-    _, faces, pairs, flat, box, smallest = kernels.contact_regions(
+    label, faces, _, flat, box, smallest = kernels.contact_regions(
         mesh.n_faces,
         hits.triangle_pairs,
         hits.kinds,
@@ -262,6 +262,8 @@ def _intersection_finding(
         triangles,
         np.ascontiguousarray(mesh.vertices, dtype=np.float64),
     )
+    # pairs of faces per region, as the finding counts them (not the triangle pairs)
+    pairs = np.bincount(label[hits.pairs[:, 0]], minlength=len(faces))
     largest = np.argsort(-faces, kind="stable")[:LISTED]
     regions = tuple(
         ContactRegion(
