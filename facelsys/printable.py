@@ -24,6 +24,11 @@ BYTES_PER_TRIANGLE = 1000
 # would dwarf the run itself. `validate` always checks.
 AUTO_TRIANGLES = 2_000_000
 
+# Unasked (no --printability or --strict), the search stops once it has this many touching
+# triangle pairs: where walls meet flat a mesh of 2M triangles has 15M of them, and finding
+# them all took 100 s of a 105 s run; the report then says "at least".
+AUTO_PAIRS = 200_000
+
 
 def add_printability_options(
     p: argparse.ArgumentParser, strict: bool = True, always: bool = False
@@ -96,8 +101,12 @@ def report_printability(
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     if phase is not None:
         phase(f"checking printability of {triangles:,} triangles")
-    # --strict asks for a verdict: the self-intersection search stops at its first pair
-    report = printability(mesh, args.min_feature, args.units or "mm", rule_sources, args.strict)
+    # --strict asks for a verdict: the self-intersection search stops at its first pair;
+    # unasked, at AUTO_PAIRS pairs
+    most = None if args.strict or args.printability else AUTO_PAIRS
+    report = printability(
+        mesh, args.min_feature, args.units or "mm", rule_sources, args.strict, most
+    )
     for finding in report.findings:
         # Advisory findings (bent faces) are notes outside --strict, not warnings.
         if args.strict:

@@ -16,6 +16,7 @@ from facelsys.core import intersect_kernels, seeds
 from facelsys.core.intersect import (
     CROSSING,
     FLAT,
+    FoundCap,
     PairBudget,
     default_tolerance,
     search_triangles,
@@ -234,3 +235,30 @@ def test_corners_out_of_range_are_refused(bad):
     vertices = np.zeros((3, 3))
     with pytest.raises(ValueError, match="must index the 3 vertices"):
         search_triangles(vertices, np.array([[0, 1, 2], *bad]))
+
+
+def test_a_cap_keeps_the_report_bounded_and_says_at_least() -> None:
+    """Unasked, `run` stops the search at its share of AUTO_PAIRS per chunk: some of the
+    pairs, the same whatever the thread count, said as "at least"; asked, all of them."""
+    mesh = poked_box(-1.0, 4)  # a cap flat on the bottom: thousands of pairs in contact
+    whole = self_intersections(mesh)
+    cap = FoundCap(most=50)
+    some = self_intersections(mesh, cap=cap)
+    assert cap.cut and 0 < len(some.triangle_pairs) < len(whole.triangle_pairs)
+    kept = {tuple(p) for p in whole.triangle_pairs.tolist()}
+    assert {tuple(p) for p in some.triangle_pairs.tolist()} <= kept
+    before = intersect_kernels.threads()
+    try:
+        for count in (1, 2):
+            intersect_kernels.numba.set_num_threads(count)
+            again = self_intersections(mesh, cap=FoundCap(most=50))
+            assert np.array_equal(again.triangle_pairs, some.triangle_pairs)
+    finally:
+        intersect_kernels.numba.set_num_threads(before)
+    roomy = FoundCap(most=10 * len(whole.triangle_pairs))
+    assert np.array_equal(self_intersections(mesh, cap=roomy).pairs, whole.pairs)
+    assert not roomy.cut
+    capped = printability(mesh, most=50)
+    (finding,) = capped.defects
+    assert finding.message.startswith("at least ") and "--printability" in finding.message
+    assert not capped.complete and printability(mesh).complete

@@ -67,6 +67,18 @@ class PairBudget:
     cut: bool = False
 
 
+@dataclass
+class FoundCap:
+    """A cap on the triangle pairs a search collects, for a report that must stay bounded
+    where millions of faces touch: each of the search's chunks first stops at its share of
+    `most`; while fewer than `most` are found in all, those that stopped go on with twice the
+    room (so what is kept depends on the chunks alone, not on the thread count). `cut` is set
+    when the search ended so, and the answer then holds only the pairs found until then."""
+
+    most: int
+    cut: bool = False
+
+
 @dataclass(frozen=True)
 class Intersections:
     """Intersecting face pairs of a mesh (`pairs` (K, 2), a < b, sorted; a == b for a face
@@ -103,20 +115,22 @@ def self_intersections(
     tol: float | None = None,
     budget: PairBudget | None = None,
     first: bool = False,
+    cap: FoundCap | None = None,
 ) -> Intersections:
     """Face pairs of `mesh` that intersect (polygons triangulated internally).
 
     `query` (F,) bool restricts the answer to pairs with at least one face in it (what the
     clamped extrusion asks about its new faces); `tol` defaults to 1e-10 of the diagonal; a
     `budget` caps the candidate pairs examined (see `PairBudget`); `first` stops at the first
-    pair found (a verdict: empty or not), the same pair on every run.
+    pair found (a verdict: empty or not), the same pair on every run; a `cap` bounds the
+    triangle pairs collected (see `FoundCap`).
     """
 
     triangles, tri_face = triangulate(mesh)
     if tol is None:
         tol = default_tolerance(mesh.vertices)
     tri_query = None if query is None else np.asarray(query, dtype=bool)[tri_face]
-    hits, kinds = search_triangles(mesh.vertices, triangles, tri_query, tol, budget, first)
+    hits, kinds = search_triangles(mesh.vertices, triangles, tri_query, tol, budget, first, cap)
     n_faces = mesh.n_faces
     faces = np.zeros((0, 2), np.int64)
     if len(hits):
@@ -174,9 +188,11 @@ def search_triangles(
     tol: float = 0.0,
     budget: PairBudget | None = None,
     first: bool = False,
+    cap: FoundCap | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The intersecting triangle pairs (K, 2) (i < j, in probe order: the same on every run
-    and thread count) and their kinds (K,) (CROSSING or FLAT); with `first`, at most one."""
+    and thread count) and their kinds (K,) (CROSSING or FLAT); with `first`, at most one;
+    with a `cap`, about `cap.most` at most (each chunk its share)."""
     from facelsys.core import intersect_kernels as kernels  # lazy: numba, ~0.3 s to import
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
@@ -206,6 +222,8 @@ def search_triangles(
         n_chunks, limit = max(1, min(MAX_CHUNKS, len(tasks))), -1
     bounds = (np.arange(n_chunks + 1, dtype=np.int64) * len(tasks)) // n_chunks
     capacity = 1 if first else PAIRS_PER_PROBE * (len(order) // n_chunks) + 16
+    if cap is not None and not first:
+        capacity = max(1, -(-cap.most // n_chunks))  # each chunk its share, then it stops
     tri_query = np.zeros(0, np.bool_) if query is None else np.asarray(query, np.bool_)[order]
     found = np.zeros(n_chunks, np.int64)
     examined = np.zeros(n_chunks, np.int64)
@@ -239,6 +257,11 @@ def search_triangles(
                 limit -= used
         del out, kind
         chunks = chunks[resume[chunks] < bounds[chunks + 1]]
+        if cap is not None and not first and len(chunks):
+            kept = sum(len(p) for chunk in pieces for p, _ in chunk)
+            if kept >= cap.most:  # enough: the chunks that ran out of room stop there
+                cap.cut = True
+                break
         room *= 2
     if first:
         hit = [c for c in range(n_chunks) if pieces[c]]

@@ -22,6 +22,7 @@ import numpy as np
 from facelsys.base.provenance import GENERATION, RULE
 from facelsys.base.wording import plural
 from facelsys.core.intersect import (
+    FoundCap,
     Intersections,
     candidate_pairs,
     default_tolerance,
@@ -111,7 +112,7 @@ class PrintabilityReport:
     min_edge_length: float
     min_wall_thickness: float | None  # only measured up to min_feature
     max_non_planarity: float
-    complete: bool = True  # False: the self-intersection search stopped at its first pair
+    complete: bool = True  # False: the self-intersection search stopped early (verdict, cap)
 
     @property
     def ok(self) -> bool:
@@ -157,17 +158,22 @@ def printability(
     units: str = "mm",
     rule_sources: Sequence[str] | None = None,
     verdict: bool = False,
+    most: int | None = None,
 ) -> PrintabilityReport:
     """Every printability check on a valid mesh. `min_feature` (model units) turns on the
     short-edge and thin-wall checks; `rule_sources[k]` names rule k in messages. With
     `verdict` (what --strict and fuzz ask: printable or not), the self-intersection search,
-    the costly check, stops at its first pair (the same pair on every run)."""
+    the costly check, stops at its first pair (the same pair on every run); with `most`, once
+    it has about that many touching triangle pairs (a report that stays bounded in time
+    where millions of faces touch: it then says "at least")."""
     if units not in UNITS_MM:
         raise ValueError(f"unknown unit {units!r}; use one of {', '.join(UNITS_MM)}")
     findings: list[Finding] = []
-    hits = self_intersections(mesh, first=verdict)
+    cap = None if most is None else FoundCap(most)
+    hits = self_intersections(mesh, first=verdict, cap=cap)
+    cut = cap is not None and cap.cut
     if len(hits):
-        findings.append(_intersection_finding(mesh, hits, rule_sources, verdict))
+        findings.append(_intersection_finding(mesh, hits, rule_sources, verdict, cut))
 
     lengths = mesh.corner_edge_lengths
     min_edge = float(lengths.min()) if len(lengths) else 0.0
@@ -234,12 +240,16 @@ def printability(
         min_edge,
         thickness,
         float(deviation.max()) if len(deviation) else 0.0,
-        not (verdict and len(hits)),
+        not (verdict and len(hits)) and not cut,
     )
 
 
 def _intersection_finding(
-    mesh: PolyMesh, hits: Intersections, rule_sources: Sequence[str] | None, verdict: bool
+    mesh: PolyMesh,
+    hits: Intersections,
+    rule_sources: Sequence[str] | None,
+    verdict: bool,
+    cut: bool = False,
 ) -> Finding:
     """The self-intersection finding: how many pairs, grouped in regions of faces in contact
     (largest first), each flat contact or crossing; or, for a verdict, the first pair."""
@@ -287,6 +297,11 @@ def _intersection_finding(
             f"{example})"
         )
     message = f"{len(hits.pairs):,} pairs of faces intersect or touch {grouped}"
+    if cut:  # the search stopped at its cap: these are some of the pairs, not all
+        message = (
+            f"at least {message} (the search stopped there, with so many in contact; "
+            "--printability finds them all)"
+        )
     return Finding("self_intersection", message, hits.faces, hits.pairs, regions, count)
 
 
