@@ -103,6 +103,11 @@ def test_run_names_the_rule_and_generation_and_strict_writes_nothing(tmp_path: P
     strict = tmp_path / "strict.ply"
     code, _, err = run(capsys, "run", str(rules), "-D", "d=1.5", "-o", str(strict), "--strict")
     assert code == 1 and "nothing written" in err and not strict.exists()
+    args = ("run", str(rules), "-D", "d=1.5", "-o", str(strict), "--strict", "--json")
+    code, out, _ = run(capsys, *args)  # what was found reaches a tool too
+    answer = json.loads(out)
+    assert code == 1 and answer["ok"] is False and not strict.exists()
+    assert answer["printability"]["findings"][0]["check"] == "self_intersection"
     code, out, _ = run(capsys, "run", str(rules), "-o", str(strict), "--json")
     assert code == 0 and json.loads(out)["printability"]["printable"] is True
 

@@ -34,7 +34,12 @@ ANSWERED = (KeyboardInterrupt, OSError, FacelsysError, ValueError)
 
 
 class NotPrintable(FacelsysError):
-    """`--strict` refuses a valid mesh the printability report has findings on (exit 1)."""
+    """`--strict` refuses a valid mesh the printability report has findings on (exit 1);
+    `printability` is the report's JSON, which `--json` answers with."""
+
+    def __init__(self, message: str, printability: dict[str, Any] | None = None) -> None:
+        super().__init__(message)
+        self.printability = printability
 
 
 def answer(args: argparse.Namespace | None, error: BaseException) -> int:
@@ -49,7 +54,8 @@ def answer(args: argparse.Namespace | None, error: BaseException) -> int:
         where = f"{error.filename}: " if error.filename else ""
         return _bad_input(args, f"{where}{error.strerror or error}")
     if isinstance(error, NotPrintable):
-        return _result_refused(args, str(error), {})
+        found = {"error": str(error), "printability": error.printability}
+        return _result_refused(args, str(error), found if error.printability else {})
     if not isinstance(error, FacelsysError) or isinstance(error, BudgetError):
         return _bad_input(args, str(error))
     from facelsys.compiler.diagnostics import CompileError  # lazy: start-up

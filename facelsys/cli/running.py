@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         sources = [r.source for r in plan.program.rules]
         printable, refused = report_printability(mesh, args, sources, progress.phase)
         if refused:
-            raise NotPrintable("not printable (--strict)")
+            raise NotPrintable("not printable (--strict)", printable and printable.to_dict())
         progress.phase(f"writing {args.output}")
         save_mesh(mesh, args.output, units=units)
     used = len(mesh.label_counts())
