@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from html.parser import HTMLParser
 from pathlib import Path
@@ -286,6 +288,69 @@ def test_a_scheduler_that_does_not_answer_is_refused_before_anything_is_written(
     assert sweep(program, "-o", out, "--scheduler", "tcp://127.0.0.1:9") == 2
     assert "--scheduler tcp://127.0.0.1:9: cannot connect" in capsys.readouterr().err
     assert not out.exists()
+
+
+def _peer(says: bytes | None) -> str:
+    """The address of a local TCP server that is no Dask scheduler: it accepts, then sends
+    `says` (or nothing, keeping the connection open)."""
+    server = socket.create_server(("127.0.0.1", 0))
+    held: list[socket.socket] = []
+
+    def serve() -> None:
+        while True:
+            connection, _ = server.accept()
+            held.append(connection)
+            if says is not None:
+                connection.sendall(says)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+GARBAGE = b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n"  # read as a 3 EiB frame
+
+
+@pytest.mark.parametrize(
+    ("address", "reason"),
+    [
+        ("silent", "no Dask scheduler answered in 1 s"),
+        ("garbage", "not a Dask scheduler (its handshake failed: MemoryError"),
+        ("foo", "not a scheduler address like tcp://host:8786 (missing port number"),
+    ],
+)
+def test_a_peer_that_is_no_scheduler_is_refused_in_time(
+    program: Path, tmp_path: Path, capsys, monkeypatch, address: str, reason: str
+) -> None:
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("facelsys.sweep.engine.CONNECT_TIMEOUT", 1)
+    if address != "foo":
+        address = _peer(None if address == "silent" else GARBAGE)
+    out = tmp_path / "out"
+    assert sweep(program, "-o", out, "--scheduler", address) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"facelsys: error: --scheduler {address}: {reason}")
+    assert err.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["sweep", "fuzz"])
+def test_a_refused_scheduler_is_one_line_and_nothing_after(
+    program: Path, tmp_path: Path, command: str
+) -> None:
+    """In a process of its own, as a user sees it: no traceback, no Client.__del__ noise."""
+    pytest.importorskip("distributed")
+    flags = ["-o", tmp_path / "out"] if command == "sweep" else []
+    for address in ("foo", _peer(GARBAGE)):
+        done = subprocess.run(
+            [sys.executable, "-m", "facelsys", command, program, *flags, "--scheduler", address],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert done.returncode == 2
+        assert done.stderr.startswith(f"facelsys: error: --scheduler {address}: ")
+        assert done.stderr.count("\n") == 1, done.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_samples_are_reproducible_and_in_range(program: Path) -> None:

@@ -184,17 +184,87 @@ def check_scheduler(address: str) -> None:
 
 
 def connect(address: str):
-    """A Dask client of the scheduler at `address`, or a ValueError naming it."""
+    """A Dask client of the scheduler at `address`, or a ValueError naming it within
+    CONNECT_TIMEOUT seconds whatever the peer does (`probe` first: Dask's own handshake waits
+    forever on a peer that accepts and says nothing, and a failed Client prints its
+    garbage-collection errors later)."""
     try:
         from distributed import Client  # lazy: start-up (Dask only for --scheduler)
     except ImportError:
         raise ValueError(
             "--scheduler needs Dask distributed: pip install 'facelsys[sweep]'"
         ) from None
+    probe(address)
     try:
         return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as error:
         raise ValueError(f"--scheduler {address}: cannot connect ({error})") from None
+
+
+def probe(address: str) -> None:
+    """A ValueError unless a Dask scheduler answers at `address` within CONNECT_TIMEOUT
+    seconds: the asking runs in a daemon thread the deadline abandons (a name lookup or a
+    peer that never answers cannot hold the command up), and whatever it raises (garbage
+    from the peer read as a frame of exabytes) is the refusal's reason."""
+    seconds = CONNECT_TIMEOUT
+    outcome: list[str | None] = []
+    asking = threading.Thread(
+        target=lambda: outcome.append(_ask(address, seconds)),
+        name="scheduler-probe",
+        daemon=True,
+    )
+    asking.start()
+    asking.join(seconds + 1)  # _ask keeps to the deadline itself; this in case it cannot
+    if not outcome:
+        raise ValueError(f"--scheduler {address}: no Dask scheduler answered in {seconds:g} s")
+    if outcome[0] is not None:
+        raise ValueError(f"--scheduler {address}: {outcome[0]}")
+
+
+def _ask(address: str, seconds: float) -> str | None:
+    """Why `address` is not a Dask scheduler answering within `seconds`, or None if it is."""
+    import asyncio  # lazy: start-up
+    import socket  # lazy: start-up
+
+    from distributed.comm.addressing import parse_address, parse_host_port  # lazy: start-up
+
+    deadline = time.monotonic() + seconds
+    try:
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls"):
+            host, port = parse_host_port(location)
+            socket.create_connection((host, port), timeout=deadline - time.monotonic()).close()
+    except (ValueError, TypeError) as error:
+        return f"not a scheduler address like tcp://host:8786 ({error})"
+    except OSError as error:
+        return f"cannot connect ({error.strerror or error})"
+    try:
+        identity = asyncio.run(_identity(address, deadline))
+    except TimeoutError:
+        return f"no Dask scheduler answered in {seconds:g} s"
+    except Exception as error:  # whatever the peer's bytes make of Dask's reader
+        return f"not a Dask scheduler (its handshake failed: {type(error).__name__}: {error})"
+    kind = identity.get("type") if isinstance(identity, dict) else None
+    if kind != "Scheduler":
+        return f"not a Dask scheduler (it says it is {kind or 'nothing'})"
+    return None
+
+
+async def _identity(address: str, deadline: float) -> Any:
+    """What the peer at `address` says it is, asked with Dask's own protocol."""
+    import asyncio  # lazy: start-up
+
+    from distributed.comm import connect as open_comm  # lazy: start-up
+
+    async def ask() -> Any:
+        comm = await open_comm(address, timeout=max(deadline - time.monotonic(), 0.1))
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    return await asyncio.wait_for(ask(), max(deadline - time.monotonic(), 0.1))
 
 
 def _dask(function: Callable[[T], R], tasks: Iterable[T], address: str) -> Iterator[tuple[T, Any]]:
