@@ -370,8 +370,19 @@ def test_samples_are_reproducible_and_in_range(program: Path) -> None:
         list(given.cases(compiled))
 
 
-def test_grid_ends_are_exact() -> None:
-    assert parse_axis("h=0.2..1.0:5").expanded() == (0.2, 0.4, 0.6000000000000001, 0.8, 1.0)
+def test_grid_points_are_the_decimals_a_user_types(program: Path) -> None:
+    assert parse_axis("h=0.2..1.0:3").expanded() == (0.2, 0.6, 1.0)  # not 0.6000000000000001
+    assert parse_axis("h=0.3..1.5:4").expanded() == (0.3, 0.7, 1.1, 1.5)  # not 1.0999999999999999
+    assert parse_axis("h=0.2..1.0:5").expanded() == (0.2, 0.4, 0.6, 0.8, 1.0)
+    assert parse_axis("h=0..1:4").expanded() == (0.0, 1 / 3, 2 / 3, 1.0)  # the nearest floats
+    compiled = compile_program(program).program
+
+    def ids(*defines: str) -> list[str]:
+        grid = Grid(tuple(parse_axis(d) for d in defines), None, 0, None, None)
+        return [case.id for case in grid.cases(compiled)]
+
+    assert ids("h=0.2..1.0:3") == ids("h=0.2,0.6,1.0")
+    assert ids("h=0.3..1.5:4", "s=0.2..0.8:4") == ids("h=0.3,0.7,1.1,1.5", "s=0.2,0.4,0.6,0.8")
     assert parse_axis("h=3").expanded() == (3.0,)
     assert parse_axis("h=1..2:1").expanded() == (1.0,)
 

@@ -16,6 +16,7 @@ import json
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
 from facelsys.base.limits import MAX_SWEEP_CASES, generation_count
 from facelsys.lang import ir
@@ -54,14 +55,21 @@ class Axis:
     high: float = 0.0
 
     def expanded(self) -> tuple[float, ...]:
+        """The values; a grid's points are the floats nearest their exact values, taking
+        the ends as the decimals written (`0.2..1.0:3` has 0.6, as `-D h=0.6` gives it, not
+        float steps' 0.6000000000000001), so a point's case id is that of the same value in a
+        list."""
         if self.values is not None:
             return self.values
         if self.count == 1:
             return (self.low,)
-        step = (self.high - self.low) / (self.count - 1)
-        return tuple(
-            self.low + k * step if k < self.count - 1 else self.high for k in range(self.count)
-        )
+        low, high = Fraction(repr(self.low)), Fraction(repr(self.high))
+        scale = math.lcm(low.denominator, high.denominator) * (self.count - 1)
+        start = low.numerator * (scale // low.denominator)
+        span = high.numerator * (scale // high.denominator) - start
+        steps = self.count - 1
+        # int / int is correctly rounded: each point exact until its one rounding to a float
+        return tuple((start + k * span // steps) / scale for k in range(self.count))
 
     @property
     def extremes(self) -> tuple[float, float]:
