@@ -28,6 +28,7 @@ from facelsys.io import load_mesh
 from facelsys.sweep.cases import Grid, parse_axis, parse_counts
 from facelsys.sweep.engine import Crashed, Engine, run_tasks
 from facelsys.sweep.gallery import write_gallery
+from facelsys.sweep.runner import Tally, _progress_text
 from facelsys.sweep.table import columns, read_csv
 
 # sqrt(h - gen): a run error in the generation where gen passes h, so which cases fail
@@ -136,6 +137,23 @@ def test_dask_local_cluster_gives_the_pools_results(program: Path, tmp_path: Pat
             tmp_path / "dask" / row["mesh"]
         ).read_bytes()
     assert all(w.split(":")[1] != str(os.getpid()) for w in workers)  # ran on the workers
+
+
+def test_progress_in_a_log_is_not_a_line_a_case(program: Path, tmp_path: Path, capsys, monkeypatch):
+    monkeypatch.setattr("facelsys.progress.PROGRESS_AFTER", 0.0)  # every line shown at once
+    monkeypatch.setattr("facelsys.progress.LOG_TICK", 1e9)  # the ticker's later lines never
+    flags = ["-D", "h=2.5", "--seeds", "0..29", "--stats-only", "--no-pictures", "-j", "1"]
+    assert main(["sweep", str(program), "-o", str(tmp_path / "out"), *flags]) == 0
+    counts = [line for line in capsys.readouterr().err.splitlines() if "cases run" in line]
+    assert 1 <= len(counts) <= 2  # the ticker's first line, and the final count
+    assert counts[-1].startswith("30/30 cases run (0 failed, 0 skipped) (")
+
+
+def test_time_left_waits_for_the_pace() -> None:
+    assert "left" not in _progress_text(Tally(run=4), 100, 60.0)  # a pool's first batch
+    assert "left" not in _progress_text(Tally(run=50), 100, 1.0)  # a second of results
+    assert _progress_text(Tally(run=11), 100, 10.0).endswith(", about 89 s left")
+    assert "left" not in _progress_text(Tally(run=100), 100, 10.0)
 
 
 def test_resume_reuses_finished_cases(program: Path, tmp_path: Path, capsys) -> None:

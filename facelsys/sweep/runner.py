@@ -38,6 +38,10 @@ MANIFEST = "sweep.json"
 GALLERY = "index.html"
 # The table is rewritten at most this often while cases finish (and always at the end).
 FLUSH_SECONDS = 2.0
+# The estimate of the time left waits for this many cases and seconds after the first result
+# (the first results of a pool come together, and say little of the pace).
+ETA_AFTER_CASES = 5
+ETA_AFTER_SECONDS = 5.0
 # What a sweep's folder may hold besides its own files (a new folder holds nothing).
 _OWN = {MANIFEST, GALLERY, "results.parquet", "results.csv", "meshes", "pictures"}
 
@@ -207,8 +211,8 @@ def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
         ranked = sorted(rows.values(), key=lambda r: order.get(r["case_id"], len(order)))
         write_rows(folder, ranked, schema)
 
-    started = time.perf_counter()
-    last_flush, flush_cost = started, 0.0
+    last_flush, flush_cost = time.perf_counter(), 0.0
+    first_result: float | None = None
     expected = plan.grid.count()
     results = run_tasks(run_case, todo(), plan.engine)
     try:
@@ -224,19 +228,21 @@ def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
             if row["status"] != OK:
                 tally.failed[row["status"]] = tally.failed.get(row["status"], 0) + 1
             now = time.perf_counter()
+            first_result = now if first_result is None else first_result
             # the first row at once (the table shows the sweep is on); then a big table, which
             # takes a while to write, never more than a tenth of the time
             if tally.run == 1 or now - last_flush >= max(FLUSH_SECONDS, 10 * flush_cost):
                 flush()
                 last_flush = time.perf_counter()
                 flush_cost = last_flush - now
-            progress.phase(_progress_text(tally, expected, now - started))
+            _report(progress, _progress_text(tally, expected, now - first_result))
     except KeyboardInterrupt:
         tally.interrupted = True
     finally:
         results.close()  # the workers end here, also after a Ctrl-C or an error
         flush()
     if not tally.interrupted:
+        progress.phase(_progress_text(tally, expected, None))
         progress.phase("writing the gallery")
         note = (
             f"{plan.path.name}: {tally.total:,} cases on {plan.engine.describe()}; "
@@ -275,12 +281,31 @@ def _write_files(folder: Path, files: dict[str, bytes]) -> None:
                 handle.write(data)
 
 
-def _progress_text(tally: Tally, expected: int, elapsed: float) -> str:
+def _report(progress: ProgressLine, text: str) -> None:
+    """A case's progress: on a terminal the line rewritten at once; in a log, where a line a
+    case would be thousands, the text kept for the progress ticker, which adds a line every
+    LOG_TICK seconds (as `facelsys run` in a log)."""
+    if progress.stream.isatty():
+        progress.phase(text)
+    else:
+        with progress.lock:
+            progress.current = text
+
+
+def _progress_text(tally: Tally, expected: int, since_first: float | None) -> str:
+    """The count of cases, with the time left once the pace is known: the cases finished
+    after the first result over the `since_first` seconds since it (not counting the start
+    of the workers, nor the first batch of a pool arriving together)."""
     todo = max(expected - tally.skipped, tally.run)
     eta = ""
-    if tally.run and todo > tally.run:
-        left = elapsed / tally.run * (todo - tally.run)
-        eta = f", about {_duration(left)} left"
+    paced = tally.run - 1
+    if (
+        since_first is not None
+        and todo > tally.run
+        and paced >= ETA_AFTER_CASES
+        and since_first >= ETA_AFTER_SECONDS
+    ):
+        eta = f", about {_duration(since_first / paced * (todo - tally.run))} left"
     return (
         f"{tally.run:,}/{todo:,} cases run ({tally.failures:,} failed, "
         f"{tally.skipped:,} skipped){eta}"
