@@ -109,6 +109,8 @@ def test_cases_match_single_runs(program: Path, tmp_path: Path, capsys) -> None:
         )
         assert row["volume"] == pytest.approx(numbers["volume"])
         assert row["param_s"] == 0.5 and row["valid"]
+        checks = {k: v for k, v in row.items() if k.startswith("findings_")}
+        assert len(checks) == 5 and all(isinstance(v, int) for v in checks.values()), checks
         # the same printability verdict `run` warned of (walls meeting at generation 2)
         unprintable = "not printable" in capsys.readouterr().err
         assert row["printable"] == ("no" if unprintable else "yes")

@@ -23,9 +23,12 @@ from typing import Any
 from facelsys.base.errors import BudgetError, FacelsysError
 from facelsys.sweep.bundle import Bundle, materialized
 from facelsys.sweep.cases import Case
+from facelsys.sweep.table import COLUMNS
 
 # A thumbnail's size in pixels: a contact sheet's cell.
 THUMBNAIL = (320, 240)
+# The prefix of the table's per-check columns, findings_<check>.
+FINDINGS = "findings_"
 
 OK, INVALID, NOT_PRINTABLE, OVER_BUDGET, ERROR, CRASHED = (
     "ok",
@@ -193,7 +196,8 @@ def _printability(row: dict[str, Any], mesh, settings: Settings, sources) -> Non
         row["printable"] = "not checked"
         return
     report = printability(mesh, settings.min_feature, settings.units, sources)
-    counts = {"self_intersection": 0, "short_edge": 0, "thin_wall": 0, "float32": 0}
+    # every check of the table's findings_<check> columns, 0 unless found (not empty)
+    counts = {name.removeprefix(FINDINGS): 0 for name in COLUMNS if name.startswith(FINDINGS)}
     for finding in report.findings:
         counts[finding.check] = counts.get(finding.check, 0) + 1
     notes = sum(f.advisory for f in report.findings)
