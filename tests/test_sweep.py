@@ -151,6 +151,14 @@ def test_progress_in_a_log_is_not_a_line_a_case(program: Path, tmp_path: Path, c
     assert counts[-1].startswith("30/30 cases run (0 failed, 0 skipped) (")
 
 
+def test_no_empty_folders_for_files_not_written(program: Path, tmp_path: Path) -> None:
+    assert sweep(program, "-o", tmp_path / "a", "-D", "h=2.5", "--gens", "1", "--stats-only") == 0
+    own = ["index.html", "results.csv", "results.parquet", "sweep.json"]
+    assert sorted(os.listdir(tmp_path / "a")) == own
+    assert sweep(program, "-o", tmp_path / "b", "-D", "h=2.5", "--gens", "1", "--no-pictures") == 0
+    assert sorted(os.listdir(tmp_path / "b")) == sorted([*own, "meshes"])
+
+
 def test_time_left_waits_for_the_pace() -> None:
     assert "left" not in _progress_text(Tally(run=4), 100, 60.0)  # a pool's first batch
     assert "left" not in _progress_text(Tally(run=50), 100, 1.0)  # a second of results

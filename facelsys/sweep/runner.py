@@ -202,8 +202,7 @@ def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
                 continue
             yield Task(plan.bundle, case, plan.settings)
 
-    for sub in ("meshes", "pictures"):
-        (folder / sub).mkdir(parents=True, exist_ok=True)
+    folder.mkdir(parents=True, exist_ok=True)
     with atomic_write(folder / MANIFEST, "w") as handle:
         json.dump(plan.manifest(), handle, indent=2)
 
@@ -266,7 +265,10 @@ def _done(row: dict[str, Any] | None, folder: Path, retry_failed: bool) -> bool:
 
 
 def _write_files(folder: Path, files: dict[str, bytes]) -> None:
-    """A case's files (a mesh and its companion at once, a thumbnail), each atomically."""
+    """A case's files (a mesh and its companion at once, a thumbnail), each atomically; their
+    subfolder made by the first (none for a sweep that writes no such file)."""
+    for name in files:
+        (folder / name).parent.mkdir(exist_ok=True)
     meshes = {name: data for name, data in files.items() if name.startswith("meshes/")}
     if meshes:
         targets = [folder / name for name in meshes]
