@@ -59,7 +59,9 @@ def options(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="the random samples' seed (default 0: the same K points every run)",
     )
-    p.add_argument("--seeds", metavar="A..B|LIST", help="random seeds (default: the file's)")
+    p.add_argument(
+        "--seeds", metavar="A..B|LIST", help="random seeds, 0 or more (default: the file's)"
+    )
     p.add_argument("--gens", metavar="A..B|LIST", help="generation counts (default: the file's)")
     p.add_argument(
         "--format", default="ply", choices=sorted(FORMATS), help="mesh format (default ply)"

@@ -113,11 +113,19 @@ def parse_axis(text: str) -> Axis:
     return Axis(name, text, len(values), values=values)
 
 
+# Digits a whole number may have: far beyond every bound its caller checks (which then names
+# the bound), far below what makes int() slow.
+WHOLE_DIGITS = 1000
+
+
 def _whole(text: str, what: str) -> int:
-    """A whole number written in `text` (digits only: `1e12` is refused, not expanded)."""
+    """A whole number written in `text` (digits only: `1e12` is refused, not expanded); its
+    caller checks it against the bound it has."""
     text = text.strip()
-    if not text.lstrip("-").isdigit() or len(text) > 20:
+    if not text.lstrip("-").isdigit():
         raise ValueError(f"{what}: {text!r} is not a whole number")
+    if len(text) > WHOLE_DIGITS:
+        raise ValueError(f"{what}: a number of {len(text):,} digits, over any limit")
     return int(text)
 
 
@@ -151,16 +159,16 @@ def parse_counts(text: str, flag: str) -> Counts:
     if ".." in text:
         low_text, _, high_text = text.partition("..")
         low, high = _whole(low_text, flag), _whole(high_text, flag)
-        if not 0 <= low <= high:
-            raise ValueError(f"{flag} {text}: need 0 <= first <= last")
         counts = Counts(flag, low, high)
+        if low > high:
+            raise ValueError(f"{flag} {text}: need first <= last")
     else:
         items = text.split(",")
         _bounded(len(items), flag)
         values = tuple(_whole(item, flag) for item in items)
-        if any(v < 0 for v in values):
-            raise ValueError(f"{flag} {text}: need 0 or more")
         counts = Counts(flag, min(values), max(values), values)
+    if counts.low < 0:
+        raise ValueError(f"{flag} {text}: need whole numbers of 0 or more")
     _bounded(counts.count, f"{flag} {text}")
     return counts
 
