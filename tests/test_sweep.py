@@ -236,6 +236,7 @@ def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
     assert "interrupted" in err and "run the same command again" in err
+    assert "leaked" not in err and "Warning" not in err  # the workers ended leave nothing
     rows = table(out)
     schema = columns(SCHEMA_PARAMS)
     assert read_csv(out / "results.csv", schema) == rows

@@ -81,10 +81,16 @@ def _worker_start(client: int) -> None:
     """A pool worker: Ctrl-C is the client's to answer, and a worker ends when its client
     process is gone (killed, so it could not end them); numpy's arrays on 4 KB pages, as a
     command-line run has them (facelsys.base.memory; freed memory is handed back, so a case's
-    peak memory is its own)."""
-    from facelsys.base.memory import avoid_huge_pages  # lazy: in the worker, not the client
+    peak memory is its own). A worker starts no process, so "fork" is its default start
+    method: a semaphore made in it (numba's threading-layer lock) is then unlinked at once, not
+    named to the resource tracker, which would warn of it as leaked when the worker is ended
+    mid-case (a Ctrl-C, the kernel's SIGKILL)."""
+    import multiprocessing  # lazy: in the worker, not the client
+
+    from facelsys.base.memory import avoid_huge_pages  # lazy: idem
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    multiprocessing.set_start_method("fork", force=True)
     avoid_huge_pages()
     threading.Thread(target=_end_with, args=(client,), name="client-watch", daemon=True).start()
 
