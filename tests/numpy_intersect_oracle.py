@@ -1,6 +1,8 @@
 """The numpy self-intersection detector that facelsys.core.intersect ran before its search was
 compiled (facelsys.core.intersect_kernels), kept whole as a test oracle: the compiled search
-must find exactly its pairs (tests/test_intersect_kernels.py). Not used by the package.
+must find exactly its pairs (tests/test_intersect_kernels.py). Not used by the package. Its
+grid broad phase stays in core (`candidate_pairs`: the thin-wall check uses it) and is
+imported from there; the narrow phase below is the old one.
 
 What follows is its module docstring as it was.
 
@@ -40,19 +42,15 @@ Triangles without area (no plane) are left out: the validator's `zero_area` chec
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from facelsys.core.intersect import candidate_pairs  # the grid broad phase, kept in core
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import triangulate
 
 RELATIVE_TOLERANCE = 1e-10  # of the bounding-box diagonal
-LEVEL_RATIO = 4.0  # cell sizes of consecutive grid levels
-CELL_FACTOR = 0.5  # cell size over the largest box extent of its level (measured best)
-FINEST_CELL = 2.0**-36  # of the diagonal: smaller triangles share the finest level
-PAIR_CHUNK = 1 << 21  # candidate pairs held in memory at once
 
 
 @dataclass
@@ -164,180 +162,6 @@ def triangle_intersections(
 
 
 # -- broad phase ---------------------------------------------------------------------------
-
-
-def candidate_pairs(
-    boxes: np.ndarray,
-    active: np.ndarray,
-    query: np.ndarray | None = None,
-    among_query: bool = True,
-    budget: PairBudget | None = None,
-):
-    """Yield chunks (first, second) of overlapping pairs among the active `boxes` (B, 6)
-    (lo xyz, hi xyz), each pair once; with `query` (B,) bool, only pairs touching it, and
-    without `among_query` only pairs of a query box and another box; with a `budget`, no more
-    candidates than it allows (coarser levels first)."""
-    ids = np.flatnonzero(active)
-    if len(ids) < 2:
-        return
-    extent = np.max(boxes[:, 3:] - boxes[:, :3], axis=1)
-    top = float(extent[ids].max()) or 1.0
-    diagonal = float(np.linalg.norm(boxes[ids, 3:].max(axis=0) - boxes[ids, :3].min(axis=0)))
-    finest = max(0, int(math.log(top / max(diagonal * FINEST_CELL, 1e-300), LEVEL_RATIO)))
-    # Level l holds extents in (top / R^(l+1), top / R^l]: at most 3 cells per axis there.
-    ratio = np.maximum(top / np.maximum(extent, 1e-300), 1.0)
-    level = np.minimum(np.floor(np.log(ratio) / math.log(LEVEL_RATIO)), finest).astype(np.int64)
-    origin = boxes[ids, :3].min(axis=0)
-    prepared = _Boxes.of(boxes, ids)
-    in_query = np.ones(len(boxes), dtype=bool) if query is None else np.asarray(query, bool)
-    for m in np.unique(level[ids]).tolist():
-        size = CELL_FACTOR * top / LEVEL_RATIO**m
-        here, finer = ids[level[ids] == m], ids[level[ids] > m]
-        mine, others = here[in_query[here]], here[~in_query[here]]
-        # Within the level: query boxes among themselves and against the others; finer
-        # boxes against this level's boxes when one of the two is a query box.
-        passes = [(mine, others), (finer[~in_query[finer]], mine)]
-        if among_query:
-            passes += [(mine, None), (finer[in_query[finer]], here)]
-        else:
-            passes.append((finer[in_query[finer]], others))
-        for probe, stored in passes:
-            if len(probe) and (stored is None or len(stored)):
-                yield from _join(prepared, probe, stored, origin, size, budget)
-
-
-def _step_table(most: int) -> np.ndarray:
-    """(most^3, most^3, 4): for a box spanning (sx, sy, sz) cells (code ((sz-1) most + sy-1)
-    most + sx-1), its k-th cell's offset from the first and that cell's first-along flags."""
-    table = np.zeros((most**3, most**3, 4), dtype=np.int64)
-    for code in range(most**3):
-        sx, sy = code % most + 1, (code // most) % most + 1
-        sz = code // (most * most) + 1
-        k = np.arange(sx * sy * sz)
-        step = np.stack([k % sx, (k // sx) % sy, k // (sx * sy)], axis=1)
-        table[code, : len(k), :3] = step
-        table[code, : len(k), 3] = ((step == 0) * np.array([1, 2, 4])).sum(axis=1)
-    return table
-
-
-MOST_CELLS = 4  # per axis: extent <= 2 cells spans 3, one more for rounding
-STEPS = _step_table(MOST_CELLS)
-
-
-def _cells(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, origin: np.ndarray, size: float):
-    """Every (box, cell) pair of the grid of cell `size`: box ids (N,), cells (N, 3), and
-    flags (N,) with bit k set where the cell is the box's first along axis k."""
-    first = np.floor((lo[ids] - origin) / size).astype(np.int64)
-    span = np.floor((hi[ids] - origin) / size).astype(np.int64) - first
-    np.clip(span, 0, MOST_CELLS - 1, out=span)  # a box of its level spans at most 3
-    count = (span[:, 0] + 1) * (span[:, 1] + 1) * (span[:, 2] + 1)
-    code = (span[:, 2] * MOST_CELLS + span[:, 1]) * MOST_CELLS + span[:, 0]
-    owner = np.repeat(np.arange(len(ids)), count)
-    k = np.arange(len(owner), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
-    step = STEPS[np.repeat(code, count), k]
-    return ids[owner], first[owner] + step[:, :3], step[:, 3].astype(np.int8)
-
-
-SWEEP = np.array([1.0, 1.3, 1.7])  # a direction no mesh plane is likely to be normal to
-
-
-@dataclass(frozen=True)
-class _Boxes:
-    """The boxes (B, 6) as the grid joins read them: lo, hi (B, 3), sides (6, B) one
-    contiguous row each, the top corner of the active ones, and along `SWEEP` each box's
-    start rank and how many starts lie at or before its end (its reach)."""
-
-    lo: np.ndarray
-    hi: np.ndarray
-    sides: np.ndarray
-    top: np.ndarray
-    rank: np.ndarray
-    reach: np.ndarray
-
-    @staticmethod
-    def of(boxes: np.ndarray, active: np.ndarray) -> _Boxes:
-        start = boxes[:, :3] @ SWEEP
-        order = np.argsort(start)
-        rank = np.empty(len(start), dtype=np.int64)
-        rank[order] = np.arange(len(start))
-        reach = np.searchsorted(start[order], boxes[:, 3:] @ SWEEP, side="right")
-        sides = np.ascontiguousarray(boxes.T)
-        return _Boxes(sides[:3].T, sides[3:].T, sides, boxes[active, 3:].max(axis=0), rank, reach)
-
-
-def _join(boxes: _Boxes, probe, stored, origin, size, budget: PairBudget | None = None):
-    """Overlapping box pairs (probe, stored), or among `probe` when `stored` is None, each
-    found in the one grid cell that holds the lowest corner of the two boxes' overlap: the
-    cell that is, along every axis, the first of one of the two boxes.
-
-    Within a cell, entries are sorted by the rank of their box's start along `SWEEP`, so a
-    probe box pairs only with the run of entries starting before it ends (sort and sweep).
-    """
-    if budget is not None and budget.left <= 0:  # nothing left to spend: skip the join
-        budget.cut = True
-        return
-    p_box, p_cell, p_flag = _cells(boxes.lo, boxes.hi, probe, origin, size)
-    if stored is None:
-        s_box, s_cell, s_flag = p_box, p_cell, p_flag
-    else:
-        s_box, s_cell, s_flag = _cells(boxes.lo, boxes.hi, stored, origin, size)
-    dims = np.floor((boxes.top - origin) / size).astype(np.int64) + 1
-    hashed = math.prod(int(d) for d in dims) * (len(boxes.rank) + 1) >= 2**62
-
-    def keys(cells: np.ndarray) -> np.ndarray:
-        if hashed:  # too many cells to number with the sweep rank: hash them, no sweep
-            return (cells[:, 0] * 73856093) ^ (cells[:, 1] * 19349663) ^ (cells[:, 2] * 83492791)
-        return (cells[:, 2] * dims[1] + cells[:, 1]) * dims[0] + cells[:, 0]
-
-    s_key, p_key = keys(s_cell), keys(p_cell)
-    if hashed:
-        s_comp, p_first, p_last = s_key, p_key, p_key + 1
-    else:  # composite key: the cell, then the rank of the box's start along the sweep
-        scale = len(boxes.rank) + 1
-        s_comp = s_key * scale + boxes.rank[s_box]
-        p_first, p_last = p_key * scale, p_key * scale + boxes.reach[p_box]
-        s_cell = p_cell = None  # numbered exactly: the keys say it all (and memory peaks here)
-    del s_key, p_key
-    order = np.argsort(s_comp)
-    s_comp, s_box, s_flag = s_comp[order], s_box[order], s_flag[order]
-    if hashed:
-        s_cell = s_cell[order]
-    if stored is None:  # each unordered pair once: an entry with the ones sorted after it
-        p_box, p_cell, p_flag, p_last = s_box, s_cell, s_flag, p_last[order]
-        begin = np.arange(1, len(order) + 1)
-    else:
-        begin = np.searchsorted(s_comp, p_first, side="left")
-    count = np.maximum(np.searchsorted(s_comp, p_last, side="left") - begin, 0)
-    del s_comp, p_first, p_last, order
-    total = np.cumsum(count)
-    if budget is not None and len(total) and total[-1] > budget.left:
-        budget.cut = True
-        total = total[: np.searchsorted(total, budget.left, side="right")]  # whole probes
-    if budget is not None and len(total):
-        budget.left -= int(total[-1])
-    if len(total) == 0 or total[-1] == 0:
-        return
-    cuts = np.searchsorted(total, np.arange(0, int(total[-1]), PAIR_CHUNK), side="right")
-    edges = np.unique(np.append(cuts, len(total)))
-    for a, b in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
-        n = count[a:b]
-        owner = np.repeat(np.arange(a, b), n)
-        at = np.arange(len(owner)) + np.repeat(begin[a:b] - (np.cumsum(n) - n), n)
-        sel = np.flatnonzero((np.take(p_flag, owner) | np.take(s_flag, at)) == 7)
-        owner, at = owner[sel], at[sel]
-        if hashed:
-            same = np.flatnonzero(np.all(p_cell[owner] == s_cell[at], axis=1))
-            owner, at = owner[same], at[same]
-        first, second = np.take(p_box, owner), np.take(s_box, at)
-        for k in range(3):
-            lo, hi = boxes.sides[k], boxes.sides[k + 3]
-            ok = np.flatnonzero(
-                (np.take(lo, first) <= np.take(hi, second))
-                & (np.take(lo, second) <= np.take(hi, first))
-            )
-            first, second = first[ok], second[ok]
-        if len(first):
-            yield first, second
 
 
 # -- narrow phase --------------------------------------------------------------------------
