@@ -1332,3 +1332,42 @@ def test_compiled_quad_test_agrees_with_the_numpy_one(monkeypatch: pytest.Monkey
 
     clear = clearly_convex_quads(mesh.vertices, mesh.corner_vertex.reshape(-1, 4))
     assert not (clear & ~numpy_only).any() and clear.sum() > 0.9 * (numpy_only.sum() - count // 8)
+
+
+@pytest.mark.parametrize("where", ["compress", "flush"])
+def test_a_deflate_that_fails_raises_in_the_writer_never_hangs(monkeypatch, where: str) -> None:
+    """A disk that fills up while the model part is deflated (in the second thread), even in
+    its last flush, reaches the writer as its error; the writer does not wait for ever."""
+    import io
+    import threading
+    import zlib
+
+    from facelsys.io import package
+
+    class Full:
+        def __init__(self) -> None:
+            self.inner = zlib.compressobj(6, zlib.DEFLATED, -15)
+
+        def compress(self, data: bytes) -> bytes:
+            if where == "compress":
+                raise OSError(28, "No space left on device")
+            return self.inner.compress(data)
+
+        def flush(self) -> bytes:
+            raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(package, "_deflater", lambda fast: (Full(), zlib.crc32))
+    caught: list[BaseException] = []
+
+    def write() -> None:
+        try:
+            with package.Package(io.BytesIO()).stream("3D/3dmodel.model", False, False) as out:
+                for _ in range(20):
+                    out(b"x" * 1000)
+        except OSError as error:
+            caught.append(error)
+
+    writer = threading.Thread(target=write, daemon=True)
+    writer.start()
+    writer.join(10)
+    assert not writer.is_alive() and caught and caught[0].errno == 28

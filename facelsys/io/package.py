@@ -78,6 +78,7 @@ class Package:
         failed: list[BaseException] = []
 
         def compress() -> None:
+            ended = False  # the producer's end mark taken: nothing more will come
             try:
                 while (data := work.get()) is not None:
                     entry.crc = crc32(data, entry.crc)
@@ -85,12 +86,13 @@ class Package:
                     packed = deflater.compress(data)
                     entry.compressed += len(packed)
                     self.out.write(packed)
+                ended = True
                 packed = deflater.flush()
                 entry.compressed += len(packed)
                 self.out.write(packed)
             except BaseException as error:  # handed to the caller's thread
                 failed.append(error)
-                while work.get() is not None:  # let the producer finish
+                while not ended and work.get() is not None:  # let the producer finish
                     pass
 
         worker = threading.Thread(target=compress, name="deflate", daemon=True)
