@@ -72,8 +72,10 @@ class FoundCap:
     """A cap on the triangle pairs a search collects, for a report that must stay bounded
     where millions of faces touch: each of the search's chunks first stops at its share of
     `most`; while fewer than `most` are found in all, those that stopped go on with twice the
-    room (so what is kept depends on the chunks alone, not on the thread count). `cut` is set
-    when the search ended so, and the answer then holds only the pairs found until then."""
+    room (so what is kept depends on the chunks alone, not on the thread count). A chunk
+    keeps whole tasks only, so where one task holds more pairs than a chunk's room the
+    search keeps a few times `most` (6.6x at most measured). `cut` is set when the search
+    ended so, and the answer then holds only the pairs found until then."""
 
     most: int
     cut: bool = False
@@ -192,7 +194,7 @@ def search_triangles(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The intersecting triangle pairs (K, 2) (i < j, in probe order: the same on every run
     and thread count) and their kinds (K,) (CROSSING or FLAT); with `first`, at most one;
-    with a `cap`, about `cap.most` at most (each chunk its share)."""
+    with a `cap`, at least `cap.most` if there are as many (see `FoundCap`)."""
     from facelsys.core import intersect_kernels as kernels  # lazy: numba, ~0.3 s to import
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)

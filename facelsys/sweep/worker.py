@@ -188,14 +188,19 @@ def _printability(row: dict[str, Any], mesh, settings: Settings, sources) -> Non
     import numpy as np  # lazy: a worker imports numpy on its first case
 
     from facelsys.core.printability import printability  # lazy: idem
-    from facelsys.printable import AUTO_TRIANGLES  # lazy: idem
+    from facelsys.printable import AUTO_PAIRS, AUTO_TRIANGLES  # lazy: idem
 
     triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
     wanted = settings.printability == "always" or settings.strict
     if settings.printability == "never" or (triangles > AUTO_TRIANGLES and not wanted):
         row["printable"] = "not checked"
         return
-    report = printability(mesh, settings.min_feature, settings.units, sources)
+    # as run: --strict asks for a verdict (the first pair), unasked the search stops at
+    # AUTO_PAIRS touching pairs (a case where walls meet flat costs seconds, not minutes)
+    most = None if wanted else AUTO_PAIRS
+    report = printability(
+        mesh, settings.min_feature, settings.units, sources, settings.strict, most
+    )
     # every check of the table's findings_<check> columns, 0 unless found (not empty)
     counts = {name.removeprefix(FINDINGS): 0 for name in COLUMNS if name.startswith(FINDINGS)}
     for finding in report.findings:
