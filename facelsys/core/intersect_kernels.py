@@ -571,6 +571,38 @@ def _children(first_node, level, node):  # pragma: no cover
 
 
 @_jit()
+def _push_own(stack, depth, first_node, level, node):  # pragma: no cover
+    """Push a node's boxes among themselves as its children's pairs (c0-c1, c1-c1, c0-c0);
+    the new depth."""
+    c0, two = _children(first_node, level, node)
+    if two:
+        stack[depth] = (level - 1, c0, level - 1, c0 + 1)
+        stack[depth + 1] = (level - 1, c0 + 1, level - 1, c0 + 1)
+        depth += 2
+    stack[depth] = (level - 1, c0, level - 1, c0)
+    return depth + 1
+
+
+@_jit()
+def _push_across(stack, depth, first_node, la, ka, lb, kb):  # pragma: no cover
+    """Push two nodes' boxes against each other as the higher node's children against the
+    other; the new depth."""
+    if la >= lb:
+        c0, two = _children(first_node, la, ka)
+        if two:
+            stack[depth] = (la - 1, c0 + 1, lb, kb)
+            depth += 1
+        stack[depth] = (la - 1, c0, lb, kb)
+    else:
+        c0, two = _children(first_node, lb, kb)
+        if two:
+            stack[depth] = (la, ka, lb - 1, c0 + 1)
+            depth += 1
+        stack[depth] = (la, ka, lb - 1, c0)
+    return depth + 1
+
+
+@_jit()
 def plan(nodes, first_node, grain):  # pragma: no cover
     """The search cut into tasks (K, 4) (level a, node a, level b, node b: node a's boxes
     among themselves when it is b, else against b's) no higher than level `grain`, in a fixed
@@ -587,32 +619,14 @@ def plan(nodes, first_node, grain):  # pragma: no cover
             if la <= grain:
                 tasks.append((la, ka, lb, kb))
                 continue
-            c0, two = _children(first_node, la, ka)
-            if two:
-                stack[depth] = (la - 1, c0, la - 1, c0 + 1)
-                stack[depth + 1] = (la - 1, c0 + 1, la - 1, c0 + 1)
-                depth += 2
-            stack[depth] = (la - 1, c0, la - 1, c0)
-            depth += 1
+            depth = _push_own(stack, depth, first_node, la, ka)
             continue
         if _apart(nodes, first_node[la] + ka, nodes, first_node[lb] + kb):
             continue
         if max(la, lb) <= grain:
             tasks.append((la, ka, lb, kb))
             continue
-        if la >= lb:
-            c0, two = _children(first_node, la, ka)
-            if two:
-                stack[depth] = (la - 1, c0 + 1, lb, kb)
-                depth += 1
-            stack[depth] = (la - 1, c0, lb, kb)
-        else:
-            c0, two = _children(first_node, lb, kb)
-            if two:
-                stack[depth] = (la, ka, lb - 1, c0 + 1)
-                depth += 1
-            stack[depth] = (la, ka, lb - 1, c0)
-        depth += 1
+        depth = _push_across(stack, depth, first_node, la, ka, lb, kb)
     out = np.empty((len(tasks), 4), dtype=np.int64)
     for t in range(len(tasks)):
         out[t, 0], out[t, 1], out[t, 2], out[t, 3] = tasks[t]
@@ -689,31 +703,13 @@ def run_search(
                 la, ka, lb, kb = stack[depth, 0], stack[depth, 1], stack[depth, 2], stack[depth, 3]
                 same = la == lb and ka == kb
                 if same and la > 0:
-                    c0, two = _children(first_node, la, ka)
-                    if two:
-                        stack[depth] = (la - 1, c0, la - 1, c0 + 1)
-                        stack[depth + 1] = (la - 1, c0 + 1, la - 1, c0 + 1)
-                        depth += 2
-                    stack[depth] = (la - 1, c0, la - 1, c0)
-                    depth += 1
+                    depth = _push_own(stack, depth, first_node, la, ka)
                     continue
                 if not same:
                     if _apart(nodes, first_node[la] + ka, nodes, first_node[lb] + kb):
                         continue
                     if la > 0 or lb > 0:
-                        if la >= lb:
-                            c0, two = _children(first_node, la, ka)
-                            if two:
-                                stack[depth] = (la - 1, c0 + 1, lb, kb)
-                                depth += 1
-                            stack[depth] = (la - 1, c0, lb, kb)
-                        else:
-                            c0, two = _children(first_node, lb, kb)
-                            if two:
-                                stack[depth] = (la, ka, lb - 1, c0 + 1)
-                                depth += 1
-                            stack[depth] = (la, ka, lb - 1, c0)
-                        depth += 1
+                        depth = _push_across(stack, depth, first_node, la, ka, lb, kb)
                         continue
                 # two leaves (or one leaf with itself): their boxes
                 a1 = min((ka + 1) * leaf, total)
