@@ -13,6 +13,19 @@ from facelsys.ops import apply_operator
 from facelsys.schemes.subdivide import catmull_clark
 from facelsys.testing import genus_two
 
+# A rule file with a dent as deep as d (format `high`: d's upper bound): its floor meets the
+# cube's far side past d = 1, so `run` reports it (tests/test_printability, tests/test_sweep).
+DENT = """seed cube
+generations 2
+label Body #c0c0c0
+label Dent #e03c28
+label Floor #404040
+paint Body
+param d = 0.3 in 0.1 .. {high}
+rule Body when normal.z > 0.9 -> inset(scale: 0.5) {{ top: Dent, sides: Floor }}
+rule Dent -> extrude(height: -d) {{ top: Floor, sides: Floor }}
+"""
+
 
 @dataclass(frozen=True)
 class Defect:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from printability_defects import DEFECTS, UNPRINTABLE, clean_controls
+from printability_defects import DEFECTS, DENT, UNPRINTABLE, clean_controls
 from reference_intersections import reference_pairs
 
 from facelsys.base.errors import FacelsysError
@@ -26,17 +26,6 @@ from facelsys.io import save_mesh
 from facelsys.runtime.interpreter import Interpreter
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
-DENT = """seed cube
-generations 2
-label Body #c0c0c0
-label Dent #e03c28
-label Floor #404040
-paint Body
-param d = 0.3 in 0.1 .. {high}
-rule Body when normal.z > 0.9 -> inset(scale: 0.5) {{ top: Dent, sides: Floor }}
-rule Dent -> extrude(height: -d) {{ top: Floor, sides: Floor }}
-"""
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:

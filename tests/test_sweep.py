@@ -20,6 +20,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 from browser import chromium
+from printability_defects import DENT
 
 from facelsys.cli import main
 from facelsys.cli.meshes import mesh_stats
@@ -501,19 +502,6 @@ def test_gallery_of_a_sweep_has_thumbnails(program: Path, tmp_path: Path) -> Non
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "index.html").read_text()
     assert rows[1]["picture"] in page and rows[1]["mesh"] in page and rows[2]["mesh"] in page
-
-
-# a dent as deep as d: its floor meets the cube's far side past d = 1 (tests/test_printability)
-DENT = """seed cube
-generations 2
-label Body #c0c0c0
-label Dent #e03c28
-label Floor #404040
-paint Body
-param d = 0.3 in 0.1 .. {high}
-rule Body when normal.z > 0.9 -> inset(scale: 0.5) {{ top: Dent, sides: Floor }}
-rule Dent -> extrude(height: -d) {{ top: Floor, sides: Floor }}
-"""
 
 
 def test_fuzz_searches_in_parallel_on_the_engine(tmp_path: Path, capsys) -> None:
