@@ -357,6 +357,16 @@ def test_a_slow_client_blocks_no_one_and_is_dropped(tmp_path: Path) -> None:
     assert status == 408 and "too slow" in _error_of(body)
 
 
+def test_a_client_that_sends_nothing_is_answered_408(watched: tuple[Path, Client]) -> None:
+    """Silent past the idle limit before its request line: a 408, not a closed connection
+    (http.server's logging of the answer wanted a request line that was never read)."""
+    _, client = watched
+    with socket.create_connection(("127.0.0.1", client.port), timeout=30) as silent:
+        status, _, body = parse_answer(read_all(silent))
+    assert status == 408 and "too slow" in _error_of(body)
+    assert client.state()["version"] == 1
+
+
 def test_a_trickling_client_is_dropped_at_the_request_deadline(
     watched: tuple[Path, Client],
 ) -> None:

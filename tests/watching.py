@@ -44,7 +44,9 @@ label Roof #e03c28
 label Side #2850e0
 """
 # short waits, so the slow-client tests end soon; generous enough for a loaded machine
-TEST_LIMITS = Limits(idle_seconds=0.5, request_seconds=2.0, send_seconds=10.0)
+# Short enough that slow-client tests end fast, long enough that a test's own client, on a
+# loaded CI machine, sends its request line within the idle limit.
+TEST_LIMITS = Limits(idle_seconds=2.0, request_seconds=4.0, send_seconds=10.0)
 
 
 def save(path: Path, text: str | bytes) -> None:

@@ -194,7 +194,9 @@ class _Handler(BaseHTTPRequestHandler):
         )
         self._socket_reader, self.rfile = self.rfile, io.BufferedReader(self._reader)
         self._answered = self._body_read = False
-        self.command = ""
+        # what http.server sets only once it has read a request line: a client too slow to
+        # send one is still answered 408, not dropped by an error in the answer's logging
+        self.command = self.requestline = ""
 
     def finish(self) -> None:
         try:
