@@ -216,10 +216,33 @@ def test_retry_failed_reruns_only_failures(program: Path, tmp_path: Path) -> Non
 def test_a_changed_program_is_not_resumed(program: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
     assert sweep(program, "-o", out, "--gens", "1", "--no-pictures") == 0
-    (program.parent.parent / "lib" / "top.flsys").write_text(LIBRARY.replace("0.7", "0.6"))
+    library = program.parent.parent / "lib" / "top.flsys"
+    library.write_text(LIBRARY.replace("0.7", "0.6"))
     capsys.readouterr()
     assert sweep(program, "-o", out, "--gens", "1", "--no-pictures") == 2
-    assert "another version of the program" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "another version of the program" in err
+    assert f"({library} changed since, not only in comments" in err  # which file
+
+
+def test_an_edit_that_changes_no_result_is_resumed(
+    program: Path, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """Comments, blank lines and spacing (which move every rule's line) are not a new
+    program; the sweep goes on, and names the files as the user does (relative)."""
+    monkeypatch.chdir(tmp_path)
+    main_file = Path("rules") / "t.flsys"
+    flags = ["-o", "out", "-D", "h=0.5,2.5", "--gens", "1", "--no-pictures"]
+    assert sweep(main_file, *flags) == 0
+    first = table(Path("out"))
+    failed = next(r for r in first if r["status"] != "ok")
+    assert failed["error"].startswith("rule at rules/t.flsys:")  # as `run rules/t.flsys` says
+    assert str(tmp_path) not in failed["error"]
+    program.write_text("# a comment\n\n" + MAIN.replace(" -> ", "  ->  "))
+    capsys.readouterr()
+    assert sweep(main_file, *flags, "-D", "s=0.5,0.6") == 0  # 2 cases done, 2 new
+    rows = {r["case_id"]: r for r in table(Path("out"))}
+    assert len(rows) == 4 and all(rows[r["case_id"]] == r for r in first)
 
 
 def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None:
@@ -270,6 +293,10 @@ def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None
         (["--gens", "3..1"], "--gens 3..1: need first <= last"),
         (["--seeds", "-1"], "--seeds -1: need whole numbers of 0 or more"),
         (["--seeds=-3..2"], "--seeds -3..2: need whole numbers of 0 or more"),
+        (["--seeds", "-3..2"], "--seeds -3..2: need whole numbers of 0 or more"),
+        (["--seeds", "-3,-1"], "--seeds -3,-1: need whole numbers of 0 or more"),
+        (["--gens", "-1..2"], "--gens -1..2: need whole numbers of 0 or more"),
+        (["-D", "h=-1..2:3"], "-D h=-1 is outside the param's range 0..3"),
         (["--seeds", "99999999999999999999999"], "seeds are below 2**63"),
         (["--seeds", "1,99999999999999999999999"], "seeds are below 2**63"),
         (["--gens", "99999999999999999999999"], "at most 1,000"),
@@ -292,11 +319,27 @@ def test_hostile_flags_are_refused_before_anything_is_written(
     assert not out.exists()
 
 
-@pytest.mark.parametrize("target", ["file", "/dev/null", "foreign", "missing-parent"])
+@pytest.mark.parametrize(
+    ("target", "kind"),
+    [
+        ("file", "a regular file, not a folder"),
+        ("/dev/null", "a character device, not a folder"),
+        ("foreign", "the folder holds other files"),
+        ("missing-parent", "is missing, not a folder"),
+        ("loop", "a symlink loop (too many levels of symlinks), not a folder"),
+        ("dangling", "a symlink to nothing, not a folder"),
+    ],
+)
 def test_output_that_is_not_a_sweep_folder_is_refused(
-    program: Path, tmp_path: Path, capsys, target: str
+    program: Path, tmp_path: Path, capsys, target: str, kind: str
 ) -> None:
-    if target == "file":
+    if target == "loop":
+        out = tmp_path / "loop"
+        out.symlink_to(out)
+    elif target == "dangling":
+        out = tmp_path / "dangling"
+        out.symlink_to(tmp_path / "nowhere")
+    elif target == "file":
         out = tmp_path / "a.txt"
         out.write_text("mine")
     elif target == "foreign":
@@ -309,7 +352,8 @@ def test_output_that_is_not_a_sweep_folder_is_refused(
         out = Path(target)
     before = sorted(os.listdir(tmp_path))
     assert sweep(program, "-o", out, "--gens", "1") == 2
-    assert f"-o {out}" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"-o {out}" in err and kind in err
     assert sorted(os.listdir(tmp_path)) == before
     if target == "foreign":
         assert os.listdir(out) == ["holiday.jpg"]
@@ -440,12 +484,12 @@ class _Cells(HTMLParser):
     def __init__(self) -> None:
         super().__init__()
         self.scripts: list[str] = []
+        self.tags: list[str] = []
         self.in_script = False
-        self.rows = 0
 
     def handle_starttag(self, tag: str, attrs) -> None:
         self.in_script = tag == "script"
-        self.rows += tag == "tr"
+        self.tags.append(tag)
 
     def handle_endtag(self, tag: str) -> None:
         self.in_script = False
@@ -455,6 +499,13 @@ class _Cells(HTMLParser):
             self.scripts.append(data)
 
 
+def _column(view, index: int) -> list[str]:
+    """A column's texts as the page draws them (its current page of rows)."""
+    return view.eval_on_selector_all(
+        "#results tbody tr", f"rows => rows.map(r => r.cells[{index}].textContent)"
+    )
+
+
 def test_gallery_escapes_values_and_sorts(tmp_path: Path) -> None:
     hostile = '<script>alert("x")</script>'
     rows = [
@@ -462,34 +513,89 @@ def test_gallery_escapes_values_and_sorts(tmp_path: Path) -> None:
         for k, (h, faces) in enumerate([(0.5, 300), (2.0, 40), (1.0, 1000)])
     ]
     rows.append({"case_id": "c3", "param_h": None, "status": "error", "error": hostile})
+    rows[0]["volume"] = 123456.789  # shown as the table files' readers see it: %.4g
     page = tmp_path / "index.html"
     write_gallery(page, "sweep <of> t.flsys", rows, ["h"], "a & b")
     text = page.read_text()
     parsed = _Cells()
     parsed.feed(text)
-    assert parsed.rows == 5 and len(parsed.scripts) == 1 and hostile not in text
+    assert parsed.tags.count("script") == 2 and hostile not in text  # the data, the code
+    assert "</script" not in parsed.scripts[0]  # no value closes the data block
     assert "sweep &lt;of&gt; t.flsys" in text and "a &amp; b" in text
     with chromium() as browser:
         view = browser.new_page()
         view.goto(page.as_uri())
-
-        def column(index: int) -> list[str]:
-            return view.eval_on_selector_all(
-                "#results tbody tr", f"rows => rows.map(r => r.cells[{index}].textContent)"
-            )
-
         headers = view.eval_on_selector_all("#results th", "hs => hs.map(h => h.textContent)")
         faces = headers.index("faces")
+        assert _column(view, headers.index("volume"))[0] == "1.235e+05"
+        assert _column(view, headers.index("error"))[3] == hostile  # as text
         view.click(f"#results th:nth-child({faces + 1})")
-        assert column(faces) == ["40", "300", "1000", ""]  # numbers as numbers, empty last
+        assert _column(view, faces) == ["40", "300", "1000", ""]  # numbers as numbers, empty last
         view.click(f"#results th:nth-child({faces + 1})")
-        assert column(faces) == ["1000", "300", "40", ""]
+        assert _column(view, faces) == ["1000", "300", "40", ""]
         view.fill("#filter", "error")
-        shown = view.eval_on_selector_all(
-            "#results tbody tr", "rs => rs.filter(r => !r.hidden).length"
-        )
-        assert shown == 1 and view.text_content("#shown") == "1"
-        assert view.evaluate("document.scripts.length") == 1  # the hostile value is text
+        assert view.eval_on_selector_all("#results tbody tr", "rs => rs.length") == 1
+        assert view.text_content("#shown") == "1"
+        assert view.evaluate("document.scripts.length") == 2  # the hostile value is text
+
+
+def test_gallery_sorts_and_filters_every_row_of_a_large_sweep(tmp_path: Path) -> None:
+    """100,000 rows: a sort orders all of them (the pages after the first too), empty cells
+    last both ways, ties in the table's order; a filter counts over all of them."""
+    import numpy as np
+
+    count = 100_000
+    rng = np.random.default_rng(5)
+    volumes = rng.random(count).round(3).tolist()  # many ties
+    rows = [
+        {
+            "case_id": f"c{k}",
+            "seed": k,
+            "status": "ok" if k % 7 else "error",
+            "volume": None if k % 11 == 0 else volumes[k],
+        }
+        for k in range(count)
+    ]
+    page = tmp_path / "index.html"
+    write_gallery(page, "large", rows, [], "")
+    known = sorted((r["volume"], r["seed"]) for r in rows if r["volume"] is not None)
+    empty = [r["seed"] for r in rows if r["volume"] is None]
+    ascending = [seed for _, seed in known] + empty
+    descending = [seed for _, seed in sorted(known, key=lambda p: (-p[0], p[1]))] + empty
+    with chromium() as browser:
+        view = browser.new_page()
+        view.goto(page.as_uri())
+        headers = view.eval_on_selector_all("#results th", "hs => hs.map(h => h.textContent)")
+        seeds, volume = headers.index("seed"), headers.index("volume")
+
+        def every_page() -> list[int]:
+            """The seeds of every page in turn, turned by the page's own next button."""
+            return view.evaluate(
+                """column => {
+                    const seen = [], next = document.getElementById("next");
+                    const pages = Number(document.getElementById("page").textContent
+                        .split(" of ")[1]);
+                    for (let k = 0; k < pages; k++) {
+                        if (k) next.click();
+                        for (const row of document.querySelectorAll("#results tbody tr"))
+                            seen.push(Number(row.cells[column].textContent));
+                    }
+                    return seen;
+                }""",
+                seeds,
+            )
+
+        view.click(f"#results th:nth-child({volume + 1})")
+        assert view.text_content("#page") == "1 of 500"
+        assert [int(t) for t in _column(view, seeds)] == ascending[:200]
+        assert every_page() == ascending
+        view.click(f"#results th:nth-child({volume + 1})")
+        assert view.text_content("#page") == "1 of 500"  # a new sort starts at its first page
+        assert every_page() == descending
+        view.fill("#filter", "error")
+        failed = [s for s in descending if s % 7 == 0]
+        assert view.text_content("#shown") == f"{len(failed):,}"
+        assert every_page() == failed
 
 
 def test_gallery_of_a_sweep_has_thumbnails(program: Path, tmp_path: Path) -> None:

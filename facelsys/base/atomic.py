@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from facelsys.base.errors import MeshFormatError
-from facelsys.base.files import file_kind
+from facelsys.base.files import SYMLINK_LOOP, file_kind
 
 PathLike = str | os.PathLike[str]
 
@@ -97,7 +97,7 @@ def _resolve(path: PathLike, follow_symlinks: bool = True) -> _Target:
         link = None
     except OSError as error:
         if error.errno == errno.ELOOP:
-            raise WriteTargetError(f"{given}: a symlink loop; nothing written") from None
+            raise WriteTargetError(f"{given}: {SYMLINK_LOOP}; nothing written") from None
         raise
     real = given
     if link is not None and stat.S_ISLNK(link.st_mode) and not follow_symlinks:
@@ -109,7 +109,7 @@ def _resolve(path: PathLike, follow_symlinks: bool = True) -> _Target:
             status = None  # a dangling link: the file it names is created
         except OSError as error:
             if error.errno == errno.ELOOP:
-                raise WriteTargetError(f"{given}: a symlink loop; nothing written") from None
+                raise WriteTargetError(f"{given}: {SYMLINK_LOOP}; nothing written") from None
             raise
         real = Path(os.path.realpath(given))
         if status is not None and not stat.S_ISREG(status.st_mode):

@@ -66,9 +66,28 @@ def max_input_bytes() -> int:
     return int(text)
 
 
+# How a path that is a symlink loop is named, by every reader and writer of user paths.
+SYMLINK_LOOP = "a symlink loop (too many levels of symlinks)"
+
+
 def file_kind(mode: int) -> str:
     """'a FIFO (named pipe)', 'a character device', ... for a non-regular file's mode."""
     return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
+
+
+def path_kind(path: PathLike) -> str | None:
+    """What `path` is, in the words of `file_kind` ('a folder', 'a FIFO (named pipe)', ...,
+    'a regular file'), SYMLINK_LOOP, 'a symlink to nothing' (its target missing); None when
+    nothing is there. For front ends refusing a path by what it is, in one wording."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            return SYMLINK_LOOP
+        if error.errno in (errno.ENOENT, errno.ENOTDIR):
+            return "a symlink to nothing" if os.path.islink(path) else None
+        raise
+    return "a regular file" if stat.S_ISREG(mode) else file_kind(mode)
 
 
 def _stat(path: PathLike) -> os.stat_result:
@@ -76,7 +95,7 @@ def _stat(path: PathLike) -> os.stat_result:
         return os.stat(path)
     except OSError as error:
         if error.errno == errno.ELOOP:
-            raise InputFileError(path, "a symlink loop (too many levels of symlinks)") from None
+            raise InputFileError(path, SYMLINK_LOOP) from None
         raise
 
 

@@ -8,6 +8,7 @@ This module's top imports argparse alone: the parser builds the command's option
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -15,6 +16,9 @@ from facelsys.base.limits import DEFAULT_MAX_FACES, MAX_SWEEP_CASES
 
 # Thumbnails are drawn for results up to this many faces (a picture of more takes seconds).
 PICTURE_FACES = 200_000
+# A word that is a value, not a flag, though it starts with '-': a negative number, range or
+# list (`-3..2`, `-3,-1`, `-0.5..0.5:3`).
+NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.,:eE+-]*$")
 
 
 def options(p: argparse.ArgumentParser) -> None:
@@ -34,6 +38,11 @@ def options(p: argparse.ArgumentParser) -> None:
         "on. Re-running the same command skips the cases in the table (Ctrl-C keeps the table "
         "of the cases finished), so a larger grid reuses them."
     )
+    # argparse takes a word after a flag for its value when it looks like a negative number
+    # ('-3', '-0.5'), else for a flag: so `--seeds -3..2` and `-D` values such as `-1,2`
+    # reach their checks (which name what is wrong) rather than 'expected one argument'.
+    # The sweep has no flag that looks like such a value.
+    p._negative_number_matcher = NEGATIVE_VALUE  # no public way to widen it
     p.add_argument("file", type=Path, help="the .flsys rule file")
     p.add_argument("-o", "--output", required=True, type=Path, help="output folder")
     p.add_argument(

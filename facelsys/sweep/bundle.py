@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import json
 import os
 import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from facelsys.compiler import Compiled
 from facelsys.lang import ir
@@ -29,25 +31,66 @@ _COMPANIONS = (".mtl",)
 @dataclass(frozen=True)
 class Bundle:
     """`files` (path relative to `root` -> bytes), the main file's relative path, and the
-    client's `root` (to name files in messages as the user knows them)."""
+    client's `root` as the user names it (`shown`: relative to the working folder when the
+    user named the rule file by a relative path), to name files in messages as run does."""
 
     root: str
     main: str
     files: tuple[tuple[str, bytes], ...]
+    shown: str = ""
 
     @property
     def key(self) -> str:
-        """A digest of the files and their places: what a worker caches its copy by, and
-        what tells a resumed sweep whether the program changed."""
+        """A digest of the files' bytes and their places: what a worker caches its copy by."""
         digest = hashlib.sha256(self.main.encode())
         for name, data in self.files:
             digest.update(b"\0" + name.encode() + b"\0" + hashlib.sha256(data).digest())
         return digest.hexdigest()
 
+    def digests(self) -> dict[str, str]:
+        """Each file's SHA-256 by its name as the user knows it (what a resumed sweep names
+        when the program changed)."""
+        return {self.name(name): hashlib.sha256(data).hexdigest() for name, data in self.files}
+
+    def name(self, relative: str) -> str:
+        """A file of the bundle by the path the user would write."""
+        shown = self.shown or self.root
+        return relative if shown == os.curdir else os.path.join(shown, relative)
+
     def restore(self, text: str, local: Path) -> str:
-        """`text` with the worker's copy (`local`: its main file) named as the client's."""
-        copy = local.parents[len(Path(self.main).parts) - 1]
-        return text.replace(str(copy), self.root)
+        """`text` with the worker's copy (`local`: its main file) named as the client's
+        files, by the paths the user would write."""
+        copy = str(local.parents[len(Path(self.main).parts) - 1])
+        shown = self.shown or self.root
+        inside = "" if shown == os.curdir else shown + os.sep
+        return text.replace(copy + os.sep, inside).replace(copy, shown)
+
+
+# IR fields that say where a thing is written, not what it does: a comment or a blank line
+# moves them and changes no result.
+_PLACES = ("source", "column", "end_column")
+
+
+def identity(compiled: Compiled, bundle: Bundle) -> str:
+    """What a sweep's results depend on, as a digest: the compiled program (its IR without
+    source places, so comments, spacing and line moves do not count) and the bytes of every
+    file it reads that is not a rule file (a seed mesh, its MTL). A resumed sweep goes on
+    when this is the same."""
+    program = json.loads(compiled.program.to_json())
+    digest = hashlib.sha256(json.dumps(_placeless(program), sort_keys=True).encode())
+    rules = {str(Path(os.path.abspath(name)).relative_to(bundle.root)) for name in compiled.sources}
+    for name, data in bundle.files:
+        if name not in rules:
+            digest.update(b"\0" + name.encode() + b"\0" + hashlib.sha256(data).digest())
+    return digest.hexdigest()
+
+
+def _placeless(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _placeless(v) for k, v in value.items() if k not in _PLACES}
+    if isinstance(value, list):
+        return [_placeless(v) for v in value]
+    return value
 
 
 def bundle_of(path: Path, compiled: Compiled) -> Bundle:
@@ -66,7 +109,8 @@ def bundle_of(path: Path, compiled: Compiled) -> Bundle:
     # the compiled texts are what was checked: a file saved since is not sent in its place
     for name, text in compiled.sources.items():
         contents[str(Path(os.path.abspath(name)).relative_to(root))] = text.encode("utf-8")
-    return Bundle(str(root), str(main.relative_to(root)), tuple(sorted(contents.items())))
+    shown = str(root) if path.is_absolute() else os.path.relpath(root)
+    return Bundle(str(root), str(main.relative_to(root)), tuple(sorted(contents.items())), shown)
 
 
 _copies: dict[str, Path] = {}

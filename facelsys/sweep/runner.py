@@ -24,10 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from facelsys.base.atomic import atomic_files, atomic_write, check_target
+from facelsys.base.files import path_kind
 from facelsys.compiler import Compiled, CompileError
 from facelsys.driver import compile_program
 from facelsys.progress import ProgressLine
-from facelsys.sweep.bundle import Bundle, bundle_of
+from facelsys.sweep.bundle import Bundle, bundle_of, identity
 from facelsys.sweep.cases import Case, Grid
 from facelsys.sweep.engine import Crashed, Engine, check_scheduler, run_tasks
 from facelsys.sweep.gallery import write_gallery
@@ -81,7 +82,8 @@ class Plan:
     def manifest(self) -> dict[str, Any]:
         return {
             "file": str(self.path),
-            "program": self.bundle.key,
+            "program": identity(self.compiled, self.bundle),
+            "files": self.bundle.digests(),
             "params": self.params,
             "settings": {k: v for k, v in asdict(self.settings).items() if k != "picture_faces"},
         }
@@ -131,9 +133,12 @@ def _check_defines(path: Path, defines: dict[str, float]) -> None:
 
 def _check_folder(folder: Path) -> None:
     """-o names a folder to make, an empty one, or a sweep's own."""
-    if folder.exists() or folder.is_symlink():
-        if not folder.is_dir():
-            raise ValueError(f"-o {folder}: not a folder (a sweep writes a folder of files)")
+    kind = path_kind(folder)
+    if kind is not None:
+        if kind != "a folder":
+            raise ValueError(
+                f"-o {folder}: {kind}, not a folder (a sweep writes a folder of files)"
+            )
         if not os.access(folder, os.W_OK | os.X_OK):
             raise ValueError(f"-o {folder}: cannot write in this folder")
         strangers = sorted(e.name for e in folder.iterdir() if e.name not in _OWN)
@@ -144,8 +149,9 @@ def _check_folder(folder: Path) -> None:
             )
     else:
         parent = folder.parent
-        if not parent.is_dir():
-            raise ValueError(f"-o {folder}: {parent} is not a folder")
+        above = path_kind(parent)
+        if above != "a folder":
+            raise ValueError(f"-o {folder}: {parent} is {above or 'missing'}, not a folder")
         if not os.access(parent, os.W_OK | os.X_OK):
             raise ValueError(f"-o {folder}: cannot make a folder in {parent}")
 
@@ -160,10 +166,22 @@ def _check_manifest(plan: Plan) -> None:
     except (OSError, ValueError) as error:
         raise ValueError(f"{path}: unreadable ({error}); name a new folder") from None
     now = plan.manifest()
-    if not isinstance(earlier, dict) or earlier.get("program") != now["program"]:
+    if not isinstance(earlier, dict):
+        raise ValueError(f"{path}: not a sweep's record; name a new folder")
+    # a folder of an earlier facelsys records the digest of the files' bytes (the bundle key)
+    if earlier.get("program") not in (now["program"], plan.bundle.key):
+        was = earlier.get("files")
+        was = was if isinstance(was, dict) else {}
+        changed = sorted(n for n in {*was, *now["files"]} if was.get(n) != now["files"].get(n))
+        what = (
+            f"{', '.join(changed)} changed since"
+            if was and changed
+            else "the files it reads changed since"
+        )
         raise ValueError(
-            f"-o {plan.folder}: it holds a sweep of another version of the program (the rule "
-            "file or a file it reads changed since): name a new folder to sweep this one"
+            f"-o {plan.folder}: it holds a sweep of another version of the program ({what}, "
+            "not only in comments or spacing: its results would differ): name a new folder to "
+            "sweep this one"
         )
     if earlier.get("settings") != now["settings"]:
         changed = sorted(
