@@ -325,11 +325,12 @@ def test_apply_names_the_crossing_and_the_switch(tmp_path: Path, capsys) -> None
 
 def test_coordinates_too_far_out_are_named_not_searched(tmp_path: Path, capsys) -> None:
     """A height of 1e308 puts vertices where products overflow: the search would meet NaNs
-    ('cannot convert float NaN to integer'); the error says what happened instead."""
+    ('cannot convert float NaN to integer'); the error says what happened instead, at the
+    rule that placed them (exit 2, before validation)."""
     rules = tmp_path / "far.flsys"
     rules.write_text(
         "seed cube\ngenerations 1\nlabel A\nrule A -> extrude(height: abs(1e308) + 0.1)\n"
     )
     code = main(["run", str(rules), "-o", str(tmp_path / "far.ply"), "-q"])
     err = capsys.readouterr().err
-    assert code == 1 and "too far out to measure" in err and "Traceback" not in err
+    assert code == 2 and "too far out to measure" in err and "Traceback" not in err

@@ -26,6 +26,10 @@ def check(args: argparse.Namespace) -> int:
             report["prediction"] = prediction.to_dict()
         print(json.dumps(report, indent=2))
         return EXIT_OK
+    if args.quiet:
+        if prediction is not None:
+            print(prediction.table())
+        return EXIT_OK
     rules = len(program.program.rules)
     warnings = len(program.warnings)
     print(

@@ -28,7 +28,8 @@ def fuzz(args: argparse.Namespace) -> int:
         args.file, args.examples, args.max_faces, args.min_feature, units, args.jobs, args.scheduler
     )
     if result.case is None:
-        print(f"no failure in {result.examples} examples")
+        if not args.quiet:
+            print(f"no failure in {result.examples} examples")
         return EXIT_OK
     print(f"failure: {result.problem}")
     print("minimal failing case:")

@@ -86,6 +86,8 @@ def validate_file(args: argparse.Namespace) -> int:
     mesh = _mesh_with_units(args)
     report = validate(mesh)
     printable, refused = report_printability(mesh, args) if report.ok else (None, False)
+    if args.quiet:
+        return EXIT_OK if report.ok and not refused else EXIT_INVALID
     if not report.ok:  # a negative volume of a sound surface: crossing or inside-out?
         report = diagnose(None, mesh, report).report
     if args.json:
@@ -125,6 +127,8 @@ def stats(args: argparse.Namespace) -> int:
     printable, refused = report_printability(mesh, args) if numbers["valid"] else (None, False)
     if printable:
         numbers["printability"] = printable.to_dict()
+    if args.quiet:
+        return EXIT_INVALID if refused else EXIT_OK
     if args.json:
         print(json.dumps({"file": str(args.file), **numbers}, indent=2))
         return EXIT_INVALID if refused else EXIT_OK

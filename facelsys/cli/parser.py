@@ -130,7 +130,17 @@ def _generations(p: argparse.ArgumentParser, text: str = "override the file's ge
     p.add_argument("-n", "--generations", type=generations_flag, help=text)
 
 
+# -q of the commands whose answer is a mesh file's report (as `grep -q`, for scripts).
+ANSWER_QUIET = (
+    "print nothing: the exit code answers (1 when invalid or --strict refuses); errors and "
+    "printability findings still on stderr"
+)
+
+
 def _quiet(p: argparse.ArgumentParser, text: str = "print nothing on success") -> None:
+    """-q/--quiet, which every command that reads a file or writes one takes: no progress,
+    no summary, no warnings of the rule file; what is wrong and what was asked for (a
+    chain, the IR) still printed."""
     p.add_argument("-q", "--quiet", action="store_true", help=text)
 
 
@@ -188,6 +198,7 @@ def _validate(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", type=Path)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     _printability_options(p, always=True)
+    _quiet(p, ANSWER_QUIET)
     p.set_defaults(run=lambda args: _meshes().validate_file(args))
 
 
@@ -217,6 +228,7 @@ def _check(p: argparse.ArgumentParser) -> None:
         help="print face, vertex and edge counts per generation, before any geometry",
     )
     _generations(p, "with --predict: this many generations (default: the file's)")
+    _quiet(p, "no warnings, no line when the file compiles (errors still; --predict's table)")
     p.set_defaults(run=lambda args: _checking().check(args), builds_meshes=False)
 
 
@@ -258,6 +270,7 @@ def _explain(p: argparse.ArgumentParser) -> None:
     _program_options(p, budget=EXPLAIN_MAX_FACES)
     p.add_argument("--face", type=int, required=True, help="face index in the final mesh")
     _generations(p)
+    _quiet(p, "no warnings (the chain still)")
     p.set_defaults(run=lambda args: _running().explain(args))
 
 
@@ -318,6 +331,7 @@ def _compile(p: argparse.ArgumentParser) -> None:
     )
     _program_options(p, seed=False)
     p.add_argument("--ir", action="store_true", help="print the IR (the default output)")
+    _quiet(p, "no warnings (the IR still)")
     p.set_defaults(run=lambda args: _checking().compile_ir(args), builds_meshes=False)
 
 
@@ -346,6 +360,7 @@ def _fuzz(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the searches on a Dask cluster")
     _printability_options(p, strict=False)
+    _quiet(p, "no line when nothing fails (a failing case is still printed)")
     p.set_defaults(run=lambda args: _live().fuzz(args))
 
 
@@ -373,6 +388,7 @@ def _stats(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", type=Path, help="a mesh file")
     p.add_argument("--json", action="store_true", help="print as JSON")
     _printability_options(p)
+    _quiet(p, ANSWER_QUIET)
     p.set_defaults(run=lambda args: _meshes().stats(args))
 
 

@@ -38,6 +38,7 @@ from facelsys.ops.clamp import ClampError
 from facelsys.ops.patch import rewrite
 from facelsys.ops.recipe import LINEAGE, Rewrite, RewriteResult
 from facelsys.ops.selection import Selection
+from facelsys.runtime.diagnose import MEASURABLE
 from facelsys.runtime.evaluate import FaceContext, evaluate
 from facelsys.runtime.labelling import modulus_labels, random_phase, role_faces, roles_of
 from facelsys.runtime.paint import LABEL_ARGS, painted_seed, seed_mesh
@@ -373,13 +374,40 @@ class Interpreter:
             value = evaluate(expr, ctx, f"{what} '{name}'")
             values[name] = value[0] if not spec.param(name).per_face else value
         try:
-            return spec.plan_selection(selection, values)
+            # a finite value can still place vertices where their products overflow: checked
+            # below, named at the rule, not left to numpy's warnings in every later step
+            with np.errstate(over="ignore", invalid="ignore"):
+                plan = spec.plan_selection(selection, values)
         except FacelsysError as error:
             raise ProgramRunError(
                 f"rule at {self.program.rules[p.rule].source}: {error}"
             ) from error
         finally:
             selection.drop_geometry()
+        self._check_reach(plan, p, generation)
+        return plan
+
+    def _check_reach(self, plan: Rewrite, p: _Pending, generation: int) -> None:
+        """A ProgramRunError naming the rule when it places a new vertex at or beyond
+        MEASURABLE (or at no finite place): lengths and areas of such points overflow, so no
+        later step (validation, a query, the next rule) could measure the mesh."""
+        # max and -min, not abs: no temporary the size of the positions; NaN propagates
+        ends = [
+            value
+            for positions in (plan.ring_positions, plan.apex_positions)
+            if positions.size
+            for value in (float(positions.max()), -float(positions.min()))
+        ]
+        if all(value < MEASURABLE for value in ends):
+            return
+        lost = any(value != value for value in ends)  # NaN: a place that is no number
+        where = f"rule at {self.program.rules[p.rule].source} (generation {generation})"
+        place = "at no finite place" if lost else f"at {max(ends):.3g}"
+        raise ProgramRunError(
+            f"{where}: {p.apply.operator} places new vertices {place}, too far out to "
+            f"measure (beyond {MEASURABLE:.0e}); hint: keep heights and offsets near the "
+            "shape's size, e.g. 0.2 * size"
+        )
 
     def _context(self, mesh: PolyMesh, p: _Pending, generation: int) -> FaceContext:
         return FaceContext(
