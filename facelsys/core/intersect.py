@@ -4,13 +4,11 @@ Topology guarantees a closed manifold, not an embedded one: a negative extrusion
 through the shape, two caps can land flat on each other. This module finds every such pair.
 
 The search runs compiled (facelsys.core.intersect_kernels, numba): per triangle a frame (unit
-normal, box), then a loose hierarchical grid — levels a factor 4 apart in cell size, every
-triangle stored once at the level its box fits — that each triangle probes for the boxes it
-overlaps, testing each at once. No candidate pair is stored: memory is linear in the
-triangles and the pairs found, whatever the contacts. Fractal meshes mix face sizes over many
-octaves; a level per factor 4 keeps cells from filling up with tiny triangles or large ones
-spanning thousands of cells — why a single grid, or a k-d tree over centroids with one
-radius, does not fit (the README has the measurements).
+normal, box), then a bounding-volume hierarchy over the Morton order of the boxes, walked two
+subtrees at once, testing each overlapping pair of boxes as it is met. No candidate pair is
+stored: memory is linear in the triangles and the pairs found, whatever the contacts. The
+numpy grid below (levels a factor 4 apart in cell size, every box stored once at the level
+its size fits) serves the thin-wall check, which joins boxes of two kinds.
 
 Narrow phase — Möller's interval test ("A fast triangle-triangle intersection test", 1997) with
 Guigue–Devillers style handling of coplanar pairs (separating axes in the common plane), every
@@ -27,9 +25,6 @@ element counts:
 - at a vertex whose triangles, seen along their mean normal, wind once around it facing it
   (a flat star), neighbours cannot meet beyond what they share: settled without a test.
 Triangles without area (no plane) are left out: the validator's `zero_area` check names them.
-
-The numpy grid below (`candidate_pairs`) joins boxes of two kinds for the thin-wall check
-(segments against triangles).
 """
 
 from __future__ import annotations
@@ -40,6 +35,7 @@ from functools import cached_property
 
 import numpy as np
 
+from facelsys.base.arrays import distinct
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.triangulate import triangulate
 
@@ -86,7 +82,8 @@ class Intersections:
     """Intersecting face pairs of a mesh (`pairs` (K, 2), a < b, sorted; a == b for a face
     whose own triangles overlap), the triangle pairs behind them (`triangle_pairs` (P, 2),
     i < j, in the search's deterministic order), each one's kind (`kinds` (P,): CROSSING or
-    FLAT) and the face of each triangle (`triangle_face` (T,))."""
+    FLAT), the face of each triangle (`triangle_face` (T,)) and the triangles searched
+    (`triangles` (T, 3) vertex ids: the mesh's triangulation)."""
 
     pairs: np.ndarray
     triangle_pairs: np.ndarray
@@ -94,6 +91,7 @@ class Intersections:
     n_faces: int = 0
     kinds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
     triangle_face: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    triangles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
 
     @cached_property
     def faces(self) -> np.ndarray:
@@ -102,7 +100,7 @@ class Intersections:
         if len(self.pairs) == 0:
             return np.zeros(0, np.int64)
         if self.n_faces <= 0:
-            return np.unique(self.pairs)
+            return distinct(self.pairs)
         mask = np.zeros(self.n_faces, dtype=bool)
         mask[self.pairs.reshape(-1)] = True
         return np.flatnonzero(mask)
@@ -118,8 +116,10 @@ def self_intersections(
     budget: PairBudget | None = None,
     first: bool = False,
     cap: FoundCap | None = None,
+    triangulated: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Intersections:
-    """Face pairs of `mesh` that intersect (polygons triangulated internally).
+    """Face pairs of `mesh` that intersect (polygons triangulated internally, or as
+    `triangulated` gives them: `triangulate(mesh)`'s answer, when the caller has it).
 
     `query` (F,) bool restricts the answer to pairs with at least one face in it (what the
     clamped extrusion asks about its new faces); `tol` defaults to 1e-10 of the diagonal; a
@@ -128,7 +128,7 @@ def self_intersections(
     triangle pairs collected (see `FoundCap`).
     """
 
-    triangles, tri_face = triangulate(mesh)
+    triangles, tri_face = triangulate(mesh) if triangulated is None else triangulated
     if tol is None:
         tol = default_tolerance(mesh.vertices)
     tri_query = None if query is None else np.asarray(query, dtype=bool)[tri_face]
@@ -137,9 +137,9 @@ def self_intersections(
     faces = np.zeros((0, 2), np.int64)
     if len(hits):
         a, b = tri_face[hits[:, 0]], tri_face[hits[:, 1]]
-        key = np.unique(np.minimum(a, b) * np.int64(n_faces) + np.maximum(a, b))
+        key = distinct(np.minimum(a, b) * np.int64(n_faces) + np.maximum(a, b))
         faces = np.stack([key // n_faces, key % n_faces], axis=1)
-    return Intersections(faces, hits, tol, n_faces, kinds, tri_face)
+    return Intersections(faces, hits, tol, n_faces, kinds, tri_face, triangles)
 
 
 def exact_self_intersections(mesh: PolyMesh) -> Intersections:

@@ -3,24 +3,22 @@ the broad and narrow phases in one pass, so no candidate pair is ever stored.
 
 Why compiled: the detector's work is per candidate pair — tens per triangle, 500M on a 10M
 triangle result whose walls meet flat —, and in numpy every pair costs a dozen gathers and
-temporaries (the numpy detector took 667 s and 9.5 GB there). Here each probe triangle looks
-up its neighbourhood in a hashed grid and tests each box it overlaps at once, in registers.
+temporaries (the numpy detector took 667 s and 9.5 GB there). Here the walk of the hierarchy
+tests each pair of boxes as it meets them, in registers.
 
 Arithmetic is the numpy detector's, operation for operation (no fused multiply-add, no fast
 math), so the same pairs are found; `tests/test_intersect_kernels.py` checks that against the
 numpy detector kept in tests/ as an oracle.
 
-Broad phase — a loose hierarchical grid: levels a factor 4 apart; a triangle goes to the level
-whose cell size s its largest box extent does not exceed and is stored once, in the cell of its
-box's lowest corner. A probe looks, at its own level and every coarser one, in the cells from
-one before its lowest corner's to its highest corner's (at most 3 x 3 x 3): a stored box of
-extent <= s that overlaps it starts there. Same-level pairs are kept from the lower triangle
-id, others from the finer triangle: each pair once. Cells are found by open-addressing hashing
-and numbered by first appearance, so entries lie in the mesh's own (mostly spatial) order.
+Broad phase — a bounding-volume hierarchy over the Morton order of the box centres: leaves
+of LEAF boxes, each level's nodes the boxes of two nodes below. The search walks two subtrees
+at once from their lowest common ancestor and drops node pairs whose boxes are apart, so each
+pair of overlapping boxes is met exactly once. Most candidates of a clean mesh are neighbours
+sharing a vertex whose star is flat (see `flat_stars`): they end at a test of vertex ids.
 
-Parallel: probes are cut into chunks processed in any order, each writing its own slice; the
-answer is the chunks' slices in chunk order, so it does not depend on the thread count or on
-the schedule.
+Parallel: the walk is cut into tasks (subtree pairs), runs of tasks into chunks processed in
+any order, each writing its own slice; the answer is the chunks' slices in chunk order, so it
+does not depend on the thread count or on the schedule.
 
 Importing this module imports numba (about 0.3 s): facelsys.core.intersect imports it lazily,
 on the first search. `@njit(cache=True)` keeps the compiled code (beside this file, or in
@@ -183,26 +181,51 @@ def _spread(v):  # pragma: no cover
 
 @_jit()
 def _radix_order(codes):  # pragma: no cover
-    """Stable order of 48-bit `codes`: three passes of 16 bits."""
+    """Stable order of 48-bit `codes`: least significant digit first, a byte a pass, codes
+    carried with their positions (sequential reads, 256 write streams: cache-friendly), and
+    a pass skipped where every code has the same byte."""
     n = len(codes)
-    order = np.arange(n)
-    spare = np.empty(n, dtype=np.int64)
-    count = np.empty(65537, dtype=np.int64)
-    for shift in (0, 16, 32):
-        count[:] = 0
+    count = np.zeros((6, 257), dtype=np.int64)
+    for k in range(n):
+        c = codes[k]
+        for d in range(6):
+            count[d, ((c >> np.uint64(8 * d)) & np.uint64(0xFF)) + 1] += 1
+    keys, order = codes.copy(), np.arange(n)
+    spare_keys, spare = np.empty_like(keys), np.empty_like(order)
+    for d in range(6):
+        if count[d].max() == n:
+            continue  # one byte value for all: the pass would not move anything
+        for b in range(256):
+            count[d, b + 1] += count[d, b]
+        shift = np.uint64(8 * d)
         for k in range(n):
-            count[((codes[order[k]] >> np.uint64(shift)) & np.uint64(0xFFFF)) + 1] += 1
-        for d in range(65536):
-            count[d + 1] += count[d]
-        for k in range(n):
-            d = (codes[order[k]] >> np.uint64(shift)) & np.uint64(0xFFFF)
-            spare[count[d]] = order[k]
-            count[d] += 1
+            b = (keys[k] >> shift) & np.uint64(0xFF)
+            at = count[d, b]
+            spare_keys[at] = keys[k]
+            spare[at] = order[k]
+            count[d, b] = at + 1
+        keys, spare_keys = spare_keys, keys
         order, spare = spare, order
     return order
 
 
-@_jit()
+@_jit(parallel=True)
+def _morton_codes(lo, hi, ids, cmin, cmax):  # pragma: no cover
+    """Morton codes (16 bits an axis) of the box centres of triangles `ids`."""
+    codes = np.empty(len(ids), dtype=np.uint64)
+    for k in prange(len(ids)):
+        t = ids[k]
+        code = np.uint64(0)
+        for a in range(3):
+            span = cmax[a] - cmin[a]
+            c = 0.5 * (lo[t, a] + hi[t, a])
+            q = 0 if not span > 0 else min(int((c - cmin[a]) / span * 65535.0), 65535)
+            code |= _spread(max(q, 0)) << np.uint64(a)
+        codes[k] = code
+    return codes
+
+
+@_jit(parallel=True)
 def build_tree(lo, hi, solid, leaf):  # pragma: no cover
     """The hierarchy of the solid boxes (lo, hi (T, 3)): `order` (N,) the solid triangles
     along a Morton curve of their box centres; their boxes in that order (N, 6) (lo xyz, hi
@@ -221,22 +244,15 @@ def build_tree(lo, hi, solid, leaf):  # pragma: no cover
                 cmin[a] = min(cmin[a], c)
                 cmax[a] = max(cmax[a], c)
     ids = np.empty(active, dtype=np.int64)
-    codes = np.empty(active, dtype=np.uint64)
     k = 0
     for t in range(n):
         if solid[t]:
             ids[k] = t
-            code = np.uint64(0)
-            for a in range(3):
-                span = cmax[a] - cmin[a]
-                c = 0.5 * (lo[t, a] + hi[t, a])
-                q = 0 if not span > 0 else min(int((c - cmin[a]) / span * 65535.0), 65535)
-                code |= _spread(max(q, 0)) << np.uint64(a)
-            codes[k] = code
             k += 1
+    codes = _morton_codes(lo, hi, ids, cmin, cmax)
     order = ids[_radix_order(codes)]
     boxes = np.empty((active, 6))
-    for p in range(active):
+    for p in prange(active):
         for a in range(3):
             boxes[p, a] = lo[order[p], a]
             boxes[p, a + 3] = hi[order[p], a]
@@ -249,11 +265,11 @@ def build_tree(lo, hi, solid, leaf):  # pragma: no cover
     nodes = np.empty((first[-1], 6))
     nodes[:, :3] = np.inf
     nodes[:, 3:] = -np.inf
-    for p in range(active):
-        node = p // leaf
-        for a in range(3):
-            nodes[node, a] = min(nodes[node, a], boxes[p, a])
-            nodes[node, a + 3] = max(nodes[node, a + 3], boxes[p, a + 3])
+    for node in prange(counts[0]):
+        for p in range(node * leaf, min((node + 1) * leaf, active)):
+            for a in range(3):
+                nodes[node, a] = min(nodes[node, a], boxes[p, a])
+                nodes[node, a + 3] = max(nodes[node, a + 3], boxes[p, a + 3])
     for level in range(1, len(counts)):
         for node in range(counts[level]):
             here = first[level] + node
@@ -276,20 +292,21 @@ def _corner(vertices, triangles, t, k, out):  # pragma: no cover
 
 
 @_jit()
-def _edge_lines(tri, nx, ny, nz, line):  # pragma: no cover
+def _edge_lines(verts, corners, nx, ny, nz, line):  # pragma: no cover
     """Inward unit in-plane normals of a triangle's edges k = (k, k+1) and their offsets,
-    line[4 k: 4 k + 4], from its corners `tri` (3, 3) and unit normal."""
+    line[4 k: 4 k + 4], from its corners (vertex ids into `verts`) and unit normal."""
     for k in range(3):
-        ex = tri[(k + 1) % 3, 0] - tri[k, 0]
-        ey = tri[(k + 1) % 3, 1] - tri[k, 1]
-        ez = tri[(k + 1) % 3, 2] - tri[k, 2]
+        v, w = corners[k], corners[(k + 1) % 3]
+        ex = verts[w, 0] - verts[v, 0]
+        ey = verts[w, 1] - verts[v, 1]
+        ez = verts[w, 2] - verts[v, 2]
         cx = ny * ez - nz * ey
         cy = nz * ex - nx * ez
         cz = nx * ey - ny * ex
         size = 1.0 / max(math.sqrt(cx * cx + cy * cy + cz * cz), 1e-300)
         cx, cy, cz = cx * size, cy * size, cz * size
         line[4 * k], line[4 * k + 1], line[4 * k + 2] = cx, cy, cz
-        line[4 * k + 3] = cx * tri[k, 0] + cy * tri[k, 1] + cz * tri[k, 2]
+        line[4 * k + 3] = cx * verts[v, 0] + cy * verts[v, 1] + cz * verts[v, 2]
 
 
 @_jit()
@@ -498,7 +515,7 @@ def narrow(vertices, triangles, planes, lines, star, i, j, tol, a, b, work):  # 
 # -- both phases ---------------------------------------------------------------------------
 
 
-@_jit()
+@_jit(parallel=True)
 def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cover
     """The triangles in search order (N, 3), their vertices renumbered by first use and
     copied in that order (with their star flags), their planes (N, 4): normal, offset, and
@@ -507,9 +524,8 @@ def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cov
     n = len(order)
     new = np.full(len(vertices), -1, dtype=np.int64)
     tris = np.empty((n, 3), dtype=np.int64)
-    planes = np.empty((n, 4))
     count = 0
-    for p in range(n):
+    for p in range(n):  # numbering by first use: one pass in order
         t = order[p]
         for k in range(3):
             v = triangles[t, k]
@@ -517,23 +533,21 @@ def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cov
                 new[v] = count
                 count += 1
             tris[p, k] = new[v]
-        for a in range(3):
-            planes[p, a] = normal[t, a]
-        planes[p, 3] = offset[t]
     verts = np.empty((count, 3))
     stars = np.empty(count, dtype=np.bool_)
-    for v in range(len(vertices)):
+    for v in prange(len(vertices)):
         if new[v] >= 0:
             for a in range(3):
                 verts[new[v], a] = vertices[v, a]
             stars[new[v]] = star[v]
+    planes = np.empty((n, 4))
     lines = np.empty((n, 12))
-    corners = np.empty((3, 3))
-    for p in range(n):
-        for k in range(3):
-            for a in range(3):
-                corners[k, a] = verts[tris[p, k], a]
-        _edge_lines(corners, planes[p, 0], planes[p, 1], planes[p, 2], lines[p])
+    for p in prange(n):
+        t = order[p]
+        for a in range(3):
+            planes[p, a] = normal[t, a]
+        planes[p, 3] = offset[t]
+        _edge_lines(verts, tris[p], planes[p, 0], planes[p, 1], planes[p, 2], lines[p])
     return tris, verts, stars, planes, lines
 
 
@@ -562,6 +576,21 @@ def _off_plane(planes, p, boxes, q, tol):  # pragma: no cover
         reach += abs(planes[p, a]) * half
     margin = 2.0 * tol + 1e-12 * (abs(planes[p, 3]) + reach + abs(dist))
     return abs(dist) - reach > margin
+
+
+@_jit()
+def _star_neighbours(triangles, star, i, j):  # pragma: no cover
+    """Triangles i and j share one or two vertices, one of them a flat star's: then they
+    meet only there (see `flat_stars`), as `narrow` would find; decided from the vertex ids
+    alone, the test most candidate pairs of a clean mesh end at."""
+    shared = 0
+    starred = False
+    for r in range(3):
+        v = triangles[i, r]
+        if v == triangles[j, 0] or v == triangles[j, 1] or v == triangles[j, 2]:
+            shared += 1
+            starred = starred or star[v]
+    return starred and shared < 3
 
 
 @_jit()
@@ -726,6 +755,8 @@ def run_search(
                             stop = True
                             break
                         n_seen += 1
+                        if _star_neighbours(triangles, star, p, q):
+                            continue
                         if _off_plane(planes, p, boxes, q, tol) or _off_plane(
                             planes, q, boxes, p, tol
                         ):

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from facelsys.base.arrays import distinct
 from facelsys.base.provenance import GENERATION, RULE
 from facelsys.base.wording import plural
 from facelsys.core.intersect import (
@@ -170,22 +171,23 @@ def printability(
         raise ValueError(f"unknown unit {units!r}; use one of {', '.join(UNITS_MM)}")
     findings: list[Finding] = []
     cap = None if most is None else FoundCap(most)
-    hits = self_intersections(mesh, first=verdict, cap=cap)
+    triangulated = triangulate(mesh)  # once, for the search and the float32 check
+    hits = self_intersections(mesh, first=verdict, cap=cap, triangulated=triangulated)
     cut = cap is not None and cap.cut
     if len(hits):
         findings.append(_intersection_finding(mesh, hits, rule_sources, verdict, cut))
 
-    lengths = mesh.corner_edge_lengths
-    min_edge = float(lengths.min()) if len(lengths) else 0.0
+    # the shortest edge from the validator's reductions: no per-corner array unless asked
+    min_edge = mesh.solid_measures.shortest_edge if mesh.n_corners else 0.0
     thickness = None
     if min_feature is not None:
-        short = lengths < min_feature
+        short = mesh.corner_edge_lengths < min_feature
         if np.any(short):
-            faces = np.unique(mesh.topology.corner_face[short])
+            faces = distinct(mesh.topology.corner_face[short])
             findings.append(
                 Finding(
                     "short_edge",
-                    f"{plural(len(np.unique(mesh.topology.edge_of_corner[short])), 'edge')} "
+                    f"{plural(len(distinct(mesh.topology.edge_of_corner[short])), 'edge')} "
                     f"shorter than {_length(min_feature, units)} "
                     f"(shortest {_length(min_edge, units)}, in face {faces[0]}"
                     f"{_provenance(mesh, faces, rule_sources)})",
@@ -208,7 +210,7 @@ def printability(
                 )
             )
 
-    collapsed = float32_collapse(mesh)
+    collapsed = float32_collapse(mesh, triangulated)
     if len(collapsed):
         findings.append(
             Finding(
@@ -263,13 +265,12 @@ def _intersection_finding(
         return Finding("self_intersection", message, hits.faces, hits.pairs)
     from facelsys.core import intersect_kernels as kernels  # lazy: numba, ~0.3 s to import
 
-    triangles, _ = triangulate(mesh)
     label, faces, _, flat, box, smallest = kernels.contact_regions(
         mesh.n_faces,
         hits.triangle_pairs,
         hits.kinds,
         hits.triangle_face,
-        triangles,
+        hits.triangles,
         np.ascontiguousarray(mesh.vertices, dtype=np.float64),
     )
     # pairs of faces per region, as the finding counts them (not the triangle pairs)
@@ -390,36 +391,30 @@ def _segment_hits(p: np.ndarray, q: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return np.where(inside, t, np.inf)
 
 
-def float32_collapse(mesh: PolyMesh) -> np.ndarray:
+def float32_collapse(
+    mesh: PolyMesh, triangulated: tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
     """Sorted ids of faces with a triangle that, coordinates rounded to float32, loses an edge
     (two corners land on one point), gets no area (the validator's zero-area limit) or turns
-    over (its normal reverses)."""
+    over (its normal reverses). `triangulated`: `triangulate(mesh)`, when the caller has it."""
+    from facelsys.core import printability_kernels as kernels  # lazy: numba, ~0.3 s to import
 
-    triangles, tri_face = triangulate(mesh)
-    rounded = mesh.vertices.astype(np.float32).astype(np.float64)
-    bad = np.zeros(len(triangles), dtype=bool)
-    normals = []
-    for coords in (mesh.vertices, rounded):
-        p = coords[triangles]
-        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        perimeter = sum(np.linalg.norm(p[:, (k + 1) % 3] - p[:, k], axis=1) for k in range(3))
-        area = 0.5 * np.linalg.norm(n, axis=1)
-        normals.append((n, area <= ZERO_AREA * perimeter**2))
-    (n64, flat64), (n32, flat32) = normals
-    p32 = rounded[triangles]
-    for k in range(3):
-        bad |= np.all(p32[:, k] == p32[:, (k + 1) % 3], axis=1)
-    bad |= flat32 & ~flat64
-    bad |= np.einsum("tx,tx->t", n64, n32) < 0
-    return np.unique(tri_face[bad])
+    triangles, tri_face = triangulate(mesh) if triangulated is None else triangulated
+    vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    bad = kernels.float32_flags(vertices, np.ascontiguousarray(triangles), ZERO_AREA)
+    return distinct(tri_face[bad])
 
 
 def non_planarity(mesh: PolyMesh) -> np.ndarray:
     """(F,) largest distance of a face's corners from its plane (Newell normal through the
-    centroid), relative to its mean edge length; 0 for triangles."""
-    topo = mesh.topology
-    offsets = mesh.corner_positions.T - mesh.face_centroids[topo.corner_face]
-    distance = np.abs(np.einsum("cx,cx->c", offsets, mesh.face_normals[topo.corner_face]))
-    worst = np.maximum.reduceat(distance, mesh.face_offsets[:-1]) if len(distance) else distance
-    size = mesh.face_sizes
-    return np.divide(worst, size, out=np.zeros_like(worst), where=size > 0)
+    centroid), relative to its mean edge length; 0 for triangles (to rounding)."""
+    from facelsys.core import printability_kernels as kernels  # lazy: numba, ~0.3 s to import
+
+    return kernels.plane_deviation(
+        np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+        mesh.face_offsets,
+        mesh.corner_vertex,
+        mesh.face_centroids,
+        mesh.face_normals,
+        mesh.face_sizes,
+    )

@@ -38,6 +38,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from facelsys.base.arrays import distinct
 from facelsys.base.errors import FacelsysError
 from facelsys.core.intersect import self_intersections
 from facelsys.core.mesh import PolyMesh
@@ -83,7 +84,7 @@ def clamp_groups(mesh: PolyMesh, groups: Sequence[Rewrite], rewrite) -> RewriteR
             culprits = np.union1d(position[hits[group[hits] == g]], flipped[g]).astype(np.int64)
             fractions[g][culprits] *= SHRINK
             stuck.append(groups[g].selection.faces[culprits])
-    stuck_faces = np.unique(np.concatenate(stuck))
+    stuck_faces = distinct(np.concatenate(stuck))
     raise ClampError(
         f"clamp: {len(stuck_faces)} faces (e.g. face {stuck_faces[0]}) collide or turn "
         f"inside out at every height down to 1/{2**ROUNDS} of theirs (a neighbour folds over "
@@ -144,7 +145,7 @@ def _flipped_rims(
         across = before + (np.mod(across - before + np.pi, 2 * np.pi) - np.pi)
         interior = across - wall
         bad = (interior <= FLIP_MARGIN) | (interior >= 2 * np.pi - FLIP_MARGIN)
-        out.append(np.unique(sel.owner[rim[bad]]))
+        out.append(distinct(sel.owner[rim[bad]]))
     return out
 
 

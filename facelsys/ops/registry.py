@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from facelsys.base.arrays import distinct
 from facelsys.base.errors import FacelsysError
 from facelsys.core.mesh import PolyMesh
 from facelsys.lang.specs import ParamSpec, RoleSpec, SafeRange
@@ -181,7 +182,7 @@ def _face_indices(mesh: PolyMesh, faces: Any) -> np.ndarray:
     array = array.astype(np.int64).reshape(-1)
     if len(array) and (array.min() < 0 or array.max() >= mesh.n_faces):
         raise ValueError(f"face ids must lie in 0..{mesh.n_faces - 1}")
-    unique = np.unique(array)
+    unique = distinct(array)
     if len(unique) != len(array):
         raise ValueError("face ids must not repeat")
     if not np.array_equal(unique, array):

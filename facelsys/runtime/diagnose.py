@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from facelsys.base.arrays import distinct
 from facelsys.base.provenance import GENERATION, RULE
 from facelsys.base.wording import plural
 from facelsys.compiler.printer import expression_text
@@ -76,7 +77,7 @@ class CrossingSearch:
     @property
     def faces(self) -> np.ndarray:
         """Sorted ids of every face in some crossing pair."""
-        return np.unique(self.pairs)
+        return distinct(self.pairs)
 
     @property
     def complete(self) -> bool:
@@ -199,7 +200,7 @@ def blame(program: ir.Program | None, mesh: PolyMesh, report: ValidationReport) 
     or '' (no such faces, no program, or the mesh records no rules)."""
     if program is None or RULE not in mesh.face_attrs:
         return ""
-    faces = np.unique(np.concatenate([check.faces for check in report.failures] or [[]]))
+    faces = distinct(np.concatenate([check.faces for check in report.failures] or [[]]))
     made_by = np.unique(mesh.face_attrs[RULE][faces.astype(np.int64)]) if len(faces) else []
     sources = [program.rules[k].source for k in made_by if 0 <= k < len(program.rules)]
     return f" (faces made by the rules at {', '.join(sources)})" if sources else ""
