@@ -26,6 +26,10 @@ from facelsys.base.errors import TopologyError
 # Most walking steps (the sum of the distinct vertex valences) for which `pinched_vertices`
 # walks fans step by step: each step is a few whole-array calls on the vertices of one valence.
 _MAX_WALK = 4096
+# Meshes of this many corners or more pair their edges and walk their fans compiled
+# (`_fan_check`, facelsys.core.validate_kernels); below it numba's start in a new process
+# (about 0.6 s) costs more than the compiled passes save.
+COMPILED_CORNERS = 1 << 21
 
 
 def _pointer_rounds(max_cycle: int) -> int:
@@ -62,6 +66,18 @@ class VertexAdjacency:
         return self.corner[self.upper], self.reverse_corner[self.upper]
 
 
+@dataclass(frozen=True, eq=False)
+class FanCheck:
+    """The compiled edge pairing and fan walk of a big mesh (`Topology._fan_check`):
+    whether every directed edge is used once and reversed once (no loop), the CSR offsets of
+    the corners by vertex (None after a loop edge stopped the grouping) and, when paired, the
+    pinched vertices."""
+
+    paired: bool
+    offsets: np.ndarray | None
+    pinched: np.ndarray | None
+
+
 class Topology:
     """Derived, read-only connectivity of one mesh; built lazily, each part on first use."""
 
@@ -71,6 +87,8 @@ class Topology:
         self.n_vertices = int(n_vertices)
         self.n_faces = len(face_offsets) - 1
         self.n_corners = len(corner_vertex)
+        # Big enough for the compiled passes (`_fan_check`, the validator's components).
+        self.compiled = self.n_corners >= max(COMPILED_CORNERS, 1)
 
     # -- per face / per corner -----------------------------------------------------------
     @cached_property
@@ -163,6 +181,34 @@ class Topology:
         return None if out_edges is None else (out_edges.indptr, out_edges.indices)
 
     @cached_property
+    def _fan_check(self) -> FanCheck | None:
+        """The edge pairing and fan walk in two compiled passes over the corners grouped by
+        vertex, for meshes of COMPILED_CORNERS corners or more (None below): the validator's
+        questions answered without `_adjacency`'s sparse matrices, which stay for the edge
+        numbering. Its temporaries (8 bytes a corner) are dropped on return."""
+        if not self.compiled:
+            return None
+        from facelsys.core import validate_kernels as kernels  # lazy: numba, for big meshes
+
+        offsets = np.empty(self.n_vertices + 1, dtype=index_type(self.n_corners))
+        heads = np.empty(self.n_corners, dtype=index_type(self.n_vertices))
+        tails_in = np.empty_like(heads)
+        if not kernels.group_edges(self.corner_vertex, self.face_offsets, offsets, heads, tails_in):
+            return FanCheck(False, None, None)
+        pinched = np.empty(self.n_vertices, dtype=np.int64)  # written only where pinched
+        paired, count = kernels.check_fans(offsets, heads, tails_in, pinched)
+        return FanCheck(
+            bool(paired), _frozen(offsets), _frozen(pinched[:count].copy()) if paired else None
+        )
+
+    @property
+    def _paired(self) -> bool:
+        """Every directed edge used once and reversed once, no loop edge (what
+        `is_closed_manifold_edges` says), from the compiled check on big meshes."""
+        check = self._fan_check
+        return check.paired if check is not None else self._adjacency is not None
+
+    @cached_property
     def _adjacency(self) -> VertexAdjacency | None:
         """The vertex adjacency of a mesh whose every directed edge is used once and reversed
         once (any valid closed oriented mesh), or None otherwise (the general search in
@@ -171,6 +217,9 @@ class Topology:
         The edges pair up exactly when `_out_edges` has every corner (no loop, no duplicate)
         and equals its transpose in pattern; the transpose, at the same position, holds the
         reverse corner of every entry."""
+        check = self._fan_check
+        if check is not None and not check.paired:
+            return None
         out_edges = self._out_edges
         if out_edges is None:
             return None
@@ -224,13 +273,13 @@ class Topology:
     @cached_property
     def edge_use_count(self) -> np.ndarray:
         """(E,) how many corners use each undirected edge (2 on a closed manifold)."""
-        if self._adjacency is not None:
+        if self._paired:
             return _frozen(np.full(self.n_corners // 2, 2, dtype=np.int64))
         return _frozen(np.diff(np.append(self._edge_starts, self.n_corners)))
 
     @property
     def n_edges(self) -> int:
-        if self._adjacency is not None:
+        if self._paired:
             return self.n_corners // 2
         return len(self._edge_starts)
 
@@ -295,7 +344,7 @@ class Topology:
     @cached_property
     def is_closed_manifold_edges(self) -> bool:
         """True when every edge is shared by exactly two faces with opposite directions."""
-        if self._adjacency is not None:
+        if self._paired:
             return True
         return bool(self.n_corners) and bool(np.all(self.opposite_corner >= 0))
 
@@ -305,9 +354,17 @@ class Topology:
         """(V,) corners (= faces, = edges on a closed manifold) at each vertex: the row
         lengths of the vertex adjacency where it is built (each corner owns one edge out of
         its vertex), else a count."""
+        check = self.__dict__.get("_fan_check")
         adjacency = self.__dict__.get("_adjacency")
-        if adjacency is not None:
-            return _frozen(np.diff(adjacency.offsets).astype(np.int64))
+        offsets = (
+            check.offsets
+            if check is not None and check.offsets is not None
+            else None
+            if adjacency is None
+            else adjacency.offsets
+        )
+        if offsets is not None:
+            return _frozen(np.diff(offsets).astype(np.int64))
         return _frozen(np.bincount(self.corner_vertex, minlength=self.n_vertices))
 
     @cached_property
@@ -346,7 +403,11 @@ class Topology:
 
         A fan of one corner c would have swing(c) = c: the corners before and after c in its
         face would sit at one vertex, so the face would be a 2-gon or visit that vertex twice.
-        So fans have two corners or more, and vertices of valence 2 and 3 are not walked."""
+        So fans have two corners or more, and vertices of valence 2 and 3 are not walked.
+        Big meshes have the compiled walk's answer, the same test (`_fan_check`)."""
+        check = self._fan_check
+        if check is not None and check.paired:
+            return check.pinched
         valence = self.vertex_valence
         vertices_of_valence = np.bincount(valence)
         valences = np.flatnonzero(vertices_of_valence)

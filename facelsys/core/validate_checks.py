@@ -24,6 +24,7 @@ from facelsys.base.errors import TopologyError
 from facelsys.base.wording import plural
 from facelsys.core.geometry import SolidMeasures, flatness
 from facelsys.core.mesh import PolyMesh
+from facelsys.core.topology import index_type
 
 EXAMPLES_SHOWN = 8
 
@@ -101,11 +102,21 @@ def component_labels(mesh: PolyMesh, manifold: bool) -> tuple[int, np.ndarray]:
 
     On a manifold (closed edges, one fan per vertex) the pieces are those of the vertex-edge
     graph, the smallest graph to search; otherwise faces are linked through shared edges only,
-    so pieces touching at a pinched vertex or a crowded edge still count apart."""
+    so pieces touching at a pinched vertex or a crowded edge still count apart. Big meshes
+    find the manifold's pieces compiled, by union-find (numbered alike: by smallest vertex)."""
+    topo = mesh.topology
+    if manifold and topo.compiled:
+        from facelsys.core import validate_kernels as kernels  # lazy: numba, for big meshes
+
+        labels = np.empty(mesh.n_vertices, dtype=index_type(mesh.n_vertices))
+        face_labels = np.empty(mesh.n_faces, dtype=labels.dtype)
+        count = kernels.vertex_components(
+            mesh.corner_vertex, mesh.face_offsets, labels, face_labels
+        )
+        return int(count), face_labels
     from scipy.sparse import csr_array, csr_matrix  # lazy: scipy takes 0.2 s to import
     from scipy.sparse.csgraph import connected_components  # lazy: as above
 
-    topo = mesh.topology
     if manifold:
         graph_arrays = topo.directed_edge_graph  # = vertex_graph on a closed manifold
         if graph_arrays is None:
