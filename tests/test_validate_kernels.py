@@ -1,7 +1,8 @@
 """The compiled validator passes (facelsys.core.validate_kernels) give the numpy path's answers:
 the same reports, message for message and index for index, and the same topology, on valid,
 broken and shuffled meshes, hypothesis-drawn ones and hand-made ones (long rows, pinches,
-pieces of equal size, mixed degrees)."""
+pieces of equal size, mixed degrees). And small meshes' sorted pairing builds scipy's
+vertex adjacency, array for array."""
 
 from __future__ import annotations
 
@@ -215,6 +216,30 @@ def damaged(draw: st.DrawFn) -> PolyMesh:
 @given(damaged())
 def test_compiled_passes_answer_as_numpy_on_random_meshes(mesh: PolyMesh) -> None:
     assert_same_answers(mesh)
+
+
+def assert_same_adjacency(mesh: PolyMesh) -> None:
+    """The sorted pairing of a small mesh and scipy's sparse one agree, dtypes included."""
+    mine = _fresh(mesh).topology._sorted_adjacency()
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        monkeypatch.setattr(topology, "SORTED_CORNERS", 0)
+        theirs = _fresh(mesh).topology._adjacency
+    assert (mine is None) == (theirs is None)
+    if mine is not None:
+        for name in ("offsets", "heads", "corner", "reverse_corner"):
+            a, b = getattr(mine, name), getattr(theirs, name)
+            assert a.dtype == b.dtype and np.array_equal(a, b), name
+
+
+@pytest.mark.parametrize("name", sorted(MESHES))
+def test_sorted_pairing_builds_scipys_adjacency(name: str) -> None:
+    assert_same_adjacency(MESHES[name]())
+
+
+@settings(max_examples=150, deadline=None)
+@given(damaged())
+def test_sorted_pairing_builds_scipys_adjacency_on_random_meshes(mesh: PolyMesh) -> None:
+    assert_same_adjacency(mesh)
 
 
 def test_a_big_mesh_takes_the_compiled_passes() -> None:

@@ -30,6 +30,9 @@ _MAX_WALK = 4096
 # (`_fan_check`, facelsys.core.validate_kernels); below it numba's start in a new process
 # (about 0.6 s) costs more than the compiled passes save.
 COMPILED_CORNERS = 1 << 21
+# Meshes of fewer corners than this pair their edges by sorting the directed edge keys, in
+# numpy alone: a seed's pairing (which a run's prediction reads) then imports no scipy.
+SORTED_CORNERS = 1 << 16
 
 
 def _pointer_rounds(max_cycle: int) -> int:
@@ -220,6 +223,8 @@ class Topology:
         check = self._fan_check
         if check is not None and not check.paired:
             return None
+        if self.n_corners < SORTED_CORNERS:
+            return self._sorted_adjacency()
         out_edges = self._out_edges
         if out_edges is None:
             return None
@@ -234,6 +239,34 @@ class Topology:
             _frozen(out_edges.indices),
             _frozen(out_edges.data),
             _frozen(in_edges.data),
+        )
+
+    def _sorted_adjacency(self) -> VertexAdjacency | None:
+        """`_adjacency` of a small mesh by one sort of the directed edge keys tail * V + head
+        (rows by tail, heads ascending: scipy's layout), a search for each key's reverse, and
+        the same index types."""
+        if self.n_corners == 0 or self.n_corners % 2:
+            return None
+        tail, head = self.corner_vertex, self.corner_head
+        if np.any(tail == head):
+            return None
+        corner, keys = sort_edge_keys(tail, head, self.n_vertices)
+        if np.any(keys[1:] == keys[:-1]):
+            return None  # a directed edge used twice
+        n = np.int64(max(self.n_vertices, 1))
+        heads = keys % n
+        at = np.searchsorted(keys, heads * n + keys // n)
+        at[at == len(keys)] = 0
+        if not np.array_equal(keys[at], heads * n + keys // n):
+            return None  # an edge never run the other way
+        offsets = np.zeros(self.n_vertices + 1, dtype=index_type(self.n_corners))
+        np.cumsum(np.bincount(tail, minlength=self.n_vertices), out=offsets[1:])
+        corner_type = index_type(self.n_corners)
+        return VertexAdjacency(
+            _frozen(offsets),
+            _frozen(heads.astype(index_type(self.n_vertices))),
+            _frozen(corner.astype(corner_type)),
+            _frozen(corner[at].astype(corner_type)),
         )
 
     @cached_property
