@@ -16,13 +16,15 @@ from facelsys.base.memory import available_bytes
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.printability import UNITS_MM, PrintabilityReport, printability
 
-# Peak memory of the report per triangle, measured: about 850 B (1.8M triangles, 1.55 GB).
-BYTES_PER_TRIANGLE = 1000
+# Peak memory of the report per triangle, measured: about 300 B (10.2M triangles, 3.1 GB).
+BYTES_PER_TRIANGLE = 400
 
 # Above this many triangles `run` and `stats` skip the report unless asked (--printability or
-# --strict): at ~3 s per million triangles, and minutes where millions of faces touch, it
-# would dwarf the run itself. `validate` always checks.
-AUTO_TRIANGLES = 2_000_000
+# --strict): every result of the default face budget (20M faces) in quads or triangles is
+# checked, at about 1 s per million triangles (the bounded report: see AUTO_PAIRS).
+# `validate` always checks.
+AUTO_TRIANGLES = 40_000_000
+SECONDS_PER_TRIANGLE = 1e-6  # what the notes promise a report takes, measured (README)
 
 # Unasked (no --printability or --strict), the search stops once it has this many touching
 # triangle pairs: where walls meet flat a mesh of 2M triangles has 15M of them, and finding
@@ -55,7 +57,7 @@ def add_printability_options(
         which.add_argument(
             "--no-printability",
             action="store_true",
-            help="skip the printability report (about 3 s per million triangles)",
+            help="skip the printability report (about 1 s per million triangles)",
         )
         if always:
             p.set_defaults(printability=True)
@@ -63,7 +65,8 @@ def add_printability_options(
             which.add_argument(
                 "--printability",
                 action="store_true",
-                help=f"report also above {AUTO_TRIANGLES:,} triangles (--strict does too)",
+                help=f"find every touching pair (unasked, the report stops at {AUTO_PAIRS:,} "
+                f"and says 'at least'), and report above {AUTO_TRIANGLES:,} triangles too",
             )
 
 
@@ -82,8 +85,8 @@ def report_printability(
     if triangles > AUTO_TRIANGLES and not (args.strict or args.printability):
         print(
             f"facelsys: note: printability not checked: {triangles:,} triangles, over "
-            f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more); --printability "
-            "or --strict checks",
+            f"{AUTO_TRIANGLES:,} (about {SECONDS_PER_TRIANGLE * triangles:.0f} s or more); "
+            "--printability or --strict checks",
             file=sys.stderr,
         )
         return None, False

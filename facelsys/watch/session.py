@@ -52,7 +52,7 @@ from facelsys.driver import compile_program, prepare, validated
 from facelsys.driver.kept import Kept
 from facelsys.file_watch import stamp, watch_files
 from facelsys.lang import ir
-from facelsys.printable import AUTO_TRIANGLES, BYTES_PER_TRIANGLE
+from facelsys.printable import AUTO_TRIANGLES, BYTES_PER_TRIANGLE, SECONDS_PER_TRIANGLE
 from facelsys.render import render as render_png
 from facelsys.runtime.paths import PathMismatch, face_paths
 from facelsys.viewer import SEED_FACE, mesh_payload
@@ -472,7 +472,7 @@ class Session:
             return {
                 "status": "skipped",
                 "note": f"printability not checked: {triangles:,} triangles, over "
-                f"{AUTO_TRIANGLES:,} (about {3e-6 * triangles:.0f} s or more; "
+                f"{AUTO_TRIANGLES:,} (about {SECONDS_PER_TRIANGLE * triangles:.0f} s or more; "
                 "facelsys run --printability checks)",
             }
         if triangles > LIVE_TRIANGLES and not asked:
@@ -480,7 +480,7 @@ class Session:
                 "status": "skipped",
                 "can_check": True,
                 "note": f"printability not checked yet: {triangles:,} triangles (about "
-                f"{3e-6 * triangles:.0f} s or more)",
+                f"{SECONDS_PER_TRIANGLE * triangles:.0f} s or more)",
             }
         available = available_bytes()
         if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
