@@ -25,11 +25,11 @@ from pathlib import Path
 
 from facelsys.base.limits import DEFAULT_MAX_FACES
 from facelsys.base.memory import run_memory_policy
-from facelsys.core.validate import validate
+from facelsys.core.validate import validate, warm_up
 from facelsys.driver import compile_program
 from facelsys.io import save_mesh
 from facelsys.runtime.interpreter import Interpreter
-from facelsys.runtime.predict import check_budget
+from facelsys.runtime.predict import budget_error, predict
 
 PROGRAM = """
 # Every face extrudes each generation: faces x5 per generation, labels by modulus.
@@ -64,6 +64,13 @@ def main() -> None:
         "--output", type=Path, help="also write each pass's mesh here (PLY, OBJ, ...), timed"
     )
     parser.add_argument(
+        "--no-warm-up",
+        action="store_true",
+        help="do not load the validator's compiled passes during the generations (as "
+        "`facelsys run` does once it has predicted a big result): the validator then waits "
+        "for numba's start",
+    )
+    parser.add_argument(
         "--max-faces",
         type=int,
         default=DEFAULT_MAX_FACES,
@@ -80,7 +87,9 @@ def main() -> None:
         for run in range(1, args.passes + 1):
             if args.passes > 1:
                 print(f"pass {run}" + (" (memory of pass 1 reused)" if run > 1 else ""))
-            faces, total, sys_seconds = one_pass(path, args.output, args.max_faces)
+            faces, total, sys_seconds = one_pass(
+                path, args.output, args.max_faces, warm=not args.no_warm_up
+            )
             results.append((total, sys_seconds))
             if run == 1:
                 peak = max_rss_mb() - baseline
@@ -102,10 +111,14 @@ def main() -> None:
 
 
 def one_pass(
-    path: Path, output: Path | None = None, max_faces: int = DEFAULT_MAX_FACES
+    path: Path,
+    output: Path | None = None,
+    max_faces: int = DEFAULT_MAX_FACES,
+    warm: bool = True,
 ) -> tuple[int, float, float]:
     """Compile, run and validate once (then write to `output`, if given, timed apart);
-    print the phases; return (faces, seconds, sys seconds) up to the validation."""
+    print the phases; return (faces, seconds, sys seconds) up to the validation. `warm`:
+    load the validator's compiled passes while the generations run, as `facelsys run` does."""
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
     program = compile_program(path).program
@@ -113,10 +126,14 @@ def one_pass(
     mesh = interpreter.start()
     t1 = time.perf_counter()
     print(f"compile + seed: {t1 - t0:.3f} s, {mesh.n_faces:,} seed faces")
-    # As `facelsys run` does: predict the face counts and check them against the budget.
-    refused = check_budget(program, mesh, program.generations, max_faces)
+    # As `facelsys run` does (driver.run.prepare): predict the face counts, check them against
+    # the budget, and start loading the validator's compiled passes for a big result.
+    prediction = predict(program, mesh, program.generations, max_faces=max_faces)
+    refused = budget_error(prediction, max_faces)
     if refused:
         raise SystemExit(refused)
+    if warm:
+        warm_up(prediction.rows[-1].faces)
     last = time.perf_counter()
     print(f"predict + budget: {last - t1:.3f} s")
     for generation in range(1, program.generations + 1):

@@ -75,7 +75,7 @@ def test_every_front_end_asks_the_drivers_budget(
     runs: list[int],
 ) -> None:
     refusal = "the driver's budget says no"
-    monkeypatch.setattr(driver_run, "check_budget", lambda *a, **k: refusal)
+    monkeypatch.setattr(driver_run, "budget_error", lambda *a, **k: refusal)
     with pytest.raises(facelsys.BudgetError, match=refusal):
         facelsys.generate(SPIKY)
     with pytest.raises(facelsys.BudgetError, match=refusal):

@@ -6,6 +6,8 @@ vertex adjacency, array for array."""
 
 from __future__ import annotations
 
+import sys
+
 import defects
 import numpy as np
 import pytest
@@ -30,6 +32,7 @@ def _both(mesh: PolyMesh) -> tuple[PolyMesh, PolyMesh]:
     assert not plain.topology.compiled
     with pytest.MonkeyPatch.context() as monkeypatch:
         monkeypatch.setattr(topology, "COMPILED_CORNERS", 1)
+        monkeypatch.setattr(topology, "COLD_CORNERS", 1)
         compiled = _fresh(mesh)
         assert compiled.topology.compiled  # decided as the topology is made
     return plain, compiled
@@ -242,19 +245,28 @@ def test_sorted_pairing_builds_scipys_adjacency_on_random_meshes(mesh: PolyMesh)
     assert_same_adjacency(mesh)
 
 
-def test_a_big_mesh_takes_the_compiled_passes() -> None:
-    """Past COMPILED_CORNERS the topology answers from the compiled check, unpatched."""
-    mesh = seeds.torus(1024, 512)  # 2M corners
+def test_a_big_mesh_takes_the_compiled_passes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """From COMPILED_CORNERS on, with numba in the process, the topology answers from the
+    compiled check, unpatched; without numba only from COLD_CORNERS on."""
+    import facelsys.core.validate_kernels  # noqa: F401  (numba in the process)
+
+    mesh = seeds.torus(256, 256)
+    assert mesh.n_corners == topology.COMPILED_CORNERS
     assert mesh.topology.compiled
     report = validate(mesh)
     assert report.ok and report.genus == 1
     assert mesh.topology.__dict__["_fan_check"].paired
     assert "_adjacency" not in mesh.topology.__dict__  # no sparse matrices were built
+    monkeypatch.delitem(sys.modules, "numba")
+    assert not _fresh(mesh).topology.compiled
+    monkeypatch.setattr(topology, "COLD_CORNERS", mesh.n_corners)
+    assert _fresh(mesh).topology.compiled
 
 
 def test_a_million_corner_fan_is_not_quadratic(monkeypatch: pytest.MonkeyPatch) -> None:
     """An apex of valence 2**20 is sorted and bisected, not compared pairwise."""
     monkeypatch.setattr(topology, "COMPILED_CORNERS", 1)
+    monkeypatch.setattr(topology, "COLD_CORNERS", 1)
     report = validate(_double_cone(1 << 20))
     assert report.ok and report.genus == 0
 
@@ -262,6 +274,7 @@ def test_a_million_corner_fan_is_not_quadratic(monkeypatch: pytest.MonkeyPatch) 
 def test_pinched_long_row_is_found(monkeypatch: pytest.MonkeyPatch) -> None:
     """Two fans of 20 and 24 corners at one vertex: a long row (sorted) that is pinched."""
     monkeypatch.setattr(topology, "COMPILED_CORNERS", 1)
+    monkeypatch.setattr(topology, "COLD_CORNERS", 1)
     mesh = _joined(_double_cone(20), _double_cone(24), glue=True)
     assert mesh.topology.pinched_vertices.tolist() == [0]
     assert validate(mesh).check("vertex_manifold").ok is False
@@ -271,6 +284,7 @@ def test_a_one_corner_fan_is_a_pinch(monkeypatch: pytest.MonkeyPatch) -> None:
     """A 2-gon's corner is a fan of its own, as the numpy walk finds
     (tests/test_mesh.py), whichever corner the compiled walk starts from."""
     monkeypatch.setattr(topology, "COMPILED_CORNERS", 1)
+    monkeypatch.setattr(topology, "COLD_CORNERS", 1)
     octahedron = seeds.make_seed("octahedron")
     vertices = np.concatenate([octahedron.vertices, [(2.0, 0.0, 0.0)]])
     for at in (0, 8):
@@ -279,3 +293,17 @@ def test_a_one_corner_fan_is_a_pinch(monkeypatch: pytest.MonkeyPatch) -> None:
         mesh = PolyMesh.from_faces(vertices, faces)
         assert mesh.topology.is_closed_manifold_edges
         assert mesh.topology.pinched_vertices.tolist() == [0]
+
+
+def test_warm_up_loads_the_passes_once_for_big_results(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run predicted at WARM_FACES or more starts one loading thread; smaller ones none."""
+    from facelsys.core import validate as validate_module
+
+    monkeypatch.setattr(validate_module, "_warming", [])
+    assert validate_module.warm_up(validate_module.WARM_FACES - 1) is None
+    thread = validate_module.warm_up(validate_module.WARM_FACES)
+    assert thread is not None
+    assert validate_module.warm_up(10 * validate_module.WARM_FACES) is None  # started already
+    thread.join(timeout=120)
+    assert not thread.is_alive()
+    assert "facelsys.core.validate_kernels" in sys.modules

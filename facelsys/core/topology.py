@@ -16,6 +16,7 @@ elements.
 from __future__ import annotations
 
 import itertools
+import sys
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -27,9 +28,12 @@ from facelsys.base.errors import TopologyError
 # walks fans step by step: each step is a few whole-array calls on the vertices of one valence.
 _MAX_WALK = 4096
 # Meshes of this many corners or more pair their edges and walk their fans compiled
-# (`_fan_check`, facelsys.core.validate_kernels); below it numba's start in a new process
-# (about 0.6 s) costs more than the compiled passes save.
-COMPILED_CORNERS = 1 << 21
+# (`_fan_check`, facelsys.core.validate_kernels), and the validator finds their pieces so,
+# in a process that has numba already (a warm-up, the printability search); without it, from
+# COLD_CORNERS on, where the compiled passes save about what numba's start costs (0.4-0.5 s
+# in a new process: bench_run's 20M corners validate in 0.3 s instead of 0.7 s).
+COMPILED_CORNERS = 1 << 18
+COLD_CORNERS = 1 << 24
 # Meshes of fewer corners than this pair their edges by sorting the directed edge keys, in
 # numpy alone: a seed's pairing (which a run's prediction reads) then imports no scipy.
 SORTED_CORNERS = 1 << 16
@@ -91,7 +95,9 @@ class Topology:
         self.n_faces = len(face_offsets) - 1
         self.n_corners = len(corner_vertex)
         # Big enough for the compiled passes (`_fan_check`, the validator's components).
-        self.compiled = self.n_corners >= max(COMPILED_CORNERS, 1)
+        self.compiled = self.n_corners >= max(COMPILED_CORNERS, 1) and (
+            "numba" in sys.modules or self.n_corners >= COLD_CORNERS
+        )
 
     # -- per face / per corner -----------------------------------------------------------
     @cached_property
@@ -186,7 +192,7 @@ class Topology:
     @cached_property
     def _fan_check(self) -> FanCheck | None:
         """The edge pairing and fan walk in two compiled passes over the corners grouped by
-        vertex, for meshes of COMPILED_CORNERS corners or more (None below): the validator's
+        vertex, for `compiled` meshes (None for the others): the validator's
         questions answered without `_adjacency`'s sparse matrices, which stay for the edge
         numbering. Its temporaries (8 bytes a corner) are dropped on return."""
         if not self.compiled:

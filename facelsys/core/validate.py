@@ -24,6 +24,7 @@ order above; `validate` runs them and gathers the report.
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +44,7 @@ __all__ = [
     "failures_text",
     "require_valid",
     "validate",
+    "warm_up",
 ]
 
 # `finite` and the checks of connectivity alone: an operator or scheme keeps all of these by
@@ -184,6 +186,31 @@ def _validate(
         found.genus,
         found.volume,
     )
+
+
+# Runs predicted to make this many faces or more load the compiled passes while they run.
+WARM_FACES = 1_000_000
+_warming: list[threading.Thread] = []  # the one loading thread of this process, once started
+
+
+def warm_up(faces: float) -> threading.Thread | None:
+    """Start loading the validator's compiled passes (numba's import and start: 0.4-0.5 s of
+    a core in a new process) on a background thread when a mesh of about `faces` faces is to
+    be validated, WARM_FACES or more, where they save about as much: a run calls this once it
+    has predicted its result, so the loading overlaps the generations instead of delaying the
+    validator. The thread, or None when the mesh is smaller or loading has already started."""
+    if faces < WARM_FACES or _warming:
+        return None
+    thread = threading.Thread(target=_load_kernels, name="validator-warm-up", daemon=True)
+    _warming.append(thread)
+    thread.start()
+    return thread
+
+
+def _load_kernels() -> None:
+    from facelsys.core import validate_kernels  # lazy: numba, on the warm-up thread
+
+    validate_kernels.load()
 
 
 def require_valid(mesh: PolyMesh, context: str) -> ValidationReport:

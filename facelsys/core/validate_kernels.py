@@ -221,3 +221,16 @@ def vertex_components(corner_vertex, face_offsets, labels, face_labels):  # prag
     for f in range(face_offsets.shape[0] - 1):
         face_labels[f] = labels[corner_vertex[face_offsets[f]]]
     return count
+
+
+def load() -> None:
+    """Load (or compile) every pass for the index types of meshes below 2**31 corners, on a
+    tetrahedron: what a first call on a big mesh would otherwise wait for."""
+    corner_vertex = np.array([0, 1, 2, 0, 2, 3, 0, 3, 1, 1, 3, 2], dtype=np.int64)
+    face_offsets = np.arange(0, 13, 3, dtype=np.int64)
+    offsets = np.empty(5, dtype=np.int32)
+    heads, tails_in = np.empty(12, dtype=np.int32), np.empty(12, dtype=np.int32)
+    group_edges(corner_vertex, face_offsets, offsets, heads, tails_in)
+    check_fans(offsets, heads, tails_in, np.empty(4, dtype=np.int64))
+    labels = np.empty(4, dtype=np.int32)
+    vertex_components(corner_vertex, face_offsets, labels, np.empty(4, dtype=np.int32))

@@ -15,13 +15,19 @@ from facelsys.base.limits import DEFAULT_MAX_FACES, generation_count
 from facelsys.compiler import Compiled
 from facelsys.compiler.diagnostics import FlsysWarning
 from facelsys.core.mesh import PolyMesh
-from facelsys.core.validate import MeshValidityError, ValidationReport, failures_text, validate
+from facelsys.core.validate import (
+    MeshValidityError,
+    ValidationReport,
+    failures_text,
+    validate,
+    warm_up,
+)
 from facelsys.driver.compiling import compile_program
 from facelsys.lang import ir
 from facelsys.runtime.diagnose import Diagnosis, diagnose
 from facelsys.runtime.interpreter import Interpreter, Progress
 from facelsys.runtime.path_identity import paint_warnings
-from facelsys.runtime.predict import Prediction, check_budget, predict
+from facelsys.runtime.predict import Prediction, budget_error, predict
 
 Phase = Callable[[str], None]
 
@@ -168,7 +174,9 @@ def prepare(
     interpreter = Interpreter(program, seed, trace=trace)
     start = interpreter.start(path.parent, max_faces, knob=knob)
     if max_faces is not None:
-        error = check_budget(program, start, count, max_faces, knob=knob)
+        prediction = predict(program, start, count, max_faces=max_faces)
+        error = budget_error(prediction, max_faces, knob)
         if error:
             raise BudgetError(error)
+        warm_up(prediction.rows[-1].faces)  # a big result: load the validator's kernels now
     return Run(path, compiled, interpreter, start, count)
