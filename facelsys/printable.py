@@ -16,8 +16,8 @@ from facelsys.base.memory import available_bytes
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.printability import UNITS_MM, PrintabilityReport, printability
 
-# Peak memory of the report per triangle, measured: about 300 B (10.2M triangles, 3.1 GB).
-BYTES_PER_TRIANGLE = 400
+# Peak memory of the report per triangle, measured: about 210 B (10.2M triangles, 2.1 GB).
+BYTES_PER_TRIANGLE = 300
 
 # Above this many triangles `run` and `stats` skip the report unless asked (--printability or
 # --strict): every result of the default face budget (20M faces) in quads or triangles is

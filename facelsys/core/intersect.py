@@ -229,11 +229,9 @@ def search_triangles(
     tri_query = np.zeros(0, np.bool_) if query is None else np.asarray(query, np.bool_)[order]
     found = np.zeros(n_chunks, np.int64)
     examined = np.zeros(n_chunks, np.int64)
-    tris, verts, stars, planes, lines = kernels.reorder(
-        order, triangles, vertices, star, normal, offset
-    )
+    tris, verts, stars, planes = kernels.reorder(order, triangles, vertices, star, normal, offset)
     del normal, offset, star
-    args = (verts, tris, planes, lines, stars, order, boxes, nodes, first_node, LEAF)
+    args = (verts, tris, planes, stars, order, boxes, nodes, first_node, LEAF)
     args += (tri_query, float(tol), tasks, bounds)
 
     resume = bounds[:-1].copy()

@@ -350,15 +350,15 @@ def _interval3(p0, p1, p2, d0, d1, d2):  # pragma: no cover
 
 
 @_jit()
-def _distances(lines, t, pts, out):  # pragma: no cover
+def _distances(line, pts, out):  # pragma: no cover
     """out[k, j]: in-plane distance of pts[j] inside triangle t's edge line k (negative:
     outside)."""
     for k in range(3):
         for j in range(3):
             m = 4 * k
             out[k, j] = (
-                lines[t, m] * pts[j, 0] + lines[t, m + 1] * pts[j, 1] + lines[t, m + 2] * pts[j, 2]
-            ) - lines[t, m + 3]
+                line[m] * pts[j, 0] + line[m + 1] * pts[j, 1] + line[m + 2] * pts[j, 2]
+            ) - line[m + 3]
 
 
 @_jit()
@@ -392,10 +392,12 @@ def _cone_separated(dist, own, other, own_apex, other_apex, tol):  # pragma: no 
 
 
 @_jit()
-def narrow(vertices, triangles, planes, lines, star, i, j, tol, a, b, work):  # pragma: no cover
-    """0: triangles i and j (planes (T, 4): unit normal, offset; lines (T, 12): `reorder`'s
-    edge lines) do not intersect beyond shared vertices; 1: they cross or touch; 2: they lie
-    flat on each other (coplanar). `a`, `b` (3, 3) and `work` (16, 3) are scratch."""
+def narrow(vertices, triangles, planes, star, i, j, tol, a, b, work, lines):  # pragma: no cover
+    """0: triangles i and j (planes (T, 4): unit normal, offset) do not intersect beyond
+    shared vertices; 1: they cross or touch; 2: they lie flat on each other (coplanar).
+    `a`, `b` (3, 3), `work` (16, 3) and `lines` (2, 12) are scratch: the edge lines of a
+    coplanar pair are computed when one is met (few are; stored per triangle they were a
+    third of the search's memory)."""
     shared = 0
     a_hit = 0  # bit r: a's corner r is one of b's
     b_hit = 0
@@ -492,8 +494,10 @@ def narrow(vertices, triangles, planes, lines, star, i, j, tol, a, b, work):  # 
         _corner(vertices, triangles, i, k, a)
         _corner(vertices, triangles, j, k, b)
     da, db = work[10:13], work[13:16]
-    _distances(lines, i, b, da)  # b's corners against a's edges
-    _distances(lines, j, a, db)
+    _edge_lines(vertices, triangles[i], planes[i, 0], planes[i, 1], planes[i, 2], lines[0])
+    _edge_lines(vertices, triangles[j], planes[j, 0], planes[j, 1], planes[j, 2], lines[1])
+    _distances(lines[0], b, da)  # b's corners against a's edges
+    _distances(lines[1], a, db)
     if shared == 0:
         for k in range(3):
             if da[k, 0] < -tol and da[k, 1] < -tol and da[k, 2] < -tol:
@@ -518,9 +522,8 @@ def narrow(vertices, triangles, planes, lines, star, i, j, tol, a, b, work):  # 
 @_jit(parallel=True)
 def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cover
     """The triangles in search order (N, 3), their vertices renumbered by first use and
-    copied in that order (with their star flags), their planes (N, 4): normal, offset, and
-    edge lines (N, 12): per edge its inward unit in-plane normal and offset. Neighbours in
-    space then sit near each other in memory, and no pair test takes a square root."""
+    copied in that order (with their star flags), and their planes (N, 4): normal, offset.
+    Neighbours in space then sit near each other in memory."""
     n = len(order)
     new = np.full(len(vertices), -1, dtype=np.int64)
     tris = np.empty((n, 3), dtype=np.int64)
@@ -541,14 +544,12 @@ def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cov
                 verts[new[v], a] = vertices[v, a]
             stars[new[v]] = star[v]
     planes = np.empty((n, 4))
-    lines = np.empty((n, 12))
     for p in prange(n):
         t = order[p]
         for a in range(3):
             planes[p, a] = normal[t, a]
         planes[p, 3] = offset[t]
-        _edge_lines(verts, tris[p], planes[p, 0], planes[p, 1], planes[p, 2], lines[p])
-    return tris, verts, stars, planes, lines
+    return tris, verts, stars, planes
 
 
 @_jit()
@@ -667,7 +668,6 @@ def run_search(
     vertices,
     triangles,
     planes,
-    lines,
     star,
     order,
     boxes,
@@ -695,13 +695,12 @@ def run_search(
     `capacity` pairs (i < j) to out[slot] (len(chunks), cap, 2) and their kinds (1 crossing
     or touching, 2 coplanar) to kind[slot]; found[c] counts them. A task that finds no room
     is left: resume[c] says where to go on (bounds[c+1]: done), with room elsewhere.
-    examined[c] counts the
-    candidate pairs (boxes overlapping). A chunk stops once it examined
+    examined[c] counts the candidate pairs (boxes overlapping). A chunk stops once it examined
     `limit` (>= 0) candidates (examined[c] is then -1 - that), or, with `first`, at its first
     pair or once a chunk before it found one (the lowest chunk with a pair is never stopped
     early, so the pair reported does not depend on the schedule). With `query` (T,) not
-    empty (in search order), only pairs with a query triangle count. Triangles, planes and
-    vertices are `reorder`'s: indexed by search position; pairs are written as triangle ids."""
+    empty (in search order), only pairs with a query triangle count. Triangles, planes, stars
+    and vertices are `reorder`'s: indexed by search position; pairs are written as triangle ids."""
     use_query = len(query) > 0
     total = len(order)
     for slot in prange(len(chunks)):
@@ -709,6 +708,7 @@ def run_search(
         a = np.empty((3, 3))
         b = np.empty((3, 3))
         work = np.empty((16, 3))
+        lines = np.empty((2, 12))
         stack = np.empty((4 * len(first_node) + 16, 4), dtype=np.int64)
         n_found = 0
         n_seen = 0
@@ -761,7 +761,7 @@ def run_search(
                             planes, q, boxes, p, tol
                         ):
                             continue
-                        k = narrow(vertices, triangles, planes, lines, star, p, q, tol, a, b, work)
+                        k = narrow(vertices, triangles, planes, star, p, q, tol, a, b, work, lines)
                         if k:
                             if n_found == capacity:  # no room: this task again, with room
                                 full, stop, done, n_found = True, True, task, at_start
