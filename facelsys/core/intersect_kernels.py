@@ -89,15 +89,20 @@ def frames(vertices, triangles, tol, normal, offset, raw, solid, lo, hi):  # pra
 
 
 @_jit()
-def _vertex_sums(triangles, raw, n_vertices):  # pragma: no cover
-    """(V, 3) sums of the raw normals of each vertex's triangles, corner-major (as
-    np.bincount over the corners adds them)."""
+def _vertex_axes(triangles, raw, n_vertices):  # pragma: no cover
+    """(V, 3) unit mean normals: the sums of the raw normals of each vertex's triangles,
+    corner-major (as np.bincount over the corners adds them), normalized (a floor of 1e-300
+    on the length)."""
     sums = np.zeros((n_vertices, 3))
     for k in range(3):
         for t in range(triangles.shape[0]):
             v = triangles[t, k]
             for a in range(3):
                 sums[v, a] += raw[t, a]
+    for v in range(n_vertices):
+        x, y, z = sums[v, 0], sums[v, 1], sums[v, 2]
+        size = 1.0 / max(math.sqrt((x * x + y * y) + z * z), 1e-300)
+        sums[v, 0], sums[v, 1], sums[v, 2] = x * size, y * size, z * size
     return sums
 
 
@@ -153,12 +158,7 @@ def flat_stars(vertices: np.ndarray, triangles: np.ndarray, raw, normal, solid) 
     lie in disjoint sectors and each projects one to one. That settles most neighbour pairs
     before any narrow-phase test."""
     n = len(vertices)
-    sums = _vertex_sums(triangles, raw, n)
-    size = 1.0 / np.maximum(
-        np.sqrt(sums[:, 0] * sums[:, 0] + sums[:, 1] * sums[:, 1] + sums[:, 2] * sums[:, 2]),
-        1e-300,
-    )
-    axis = sums * size[:, None]
+    axis = _vertex_axes(triangles, raw, n)
     angle = np.empty((3, len(triangles)))
     good = np.empty((3, len(triangles)), dtype=np.bool_)
     _corner_angles(vertices, triangles, normal, solid, axis, angle, good)
