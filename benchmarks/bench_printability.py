@@ -21,8 +21,10 @@ Tools, each in a new process that loads the case and times only the call — for
 includes importing numba and loading the compiled kernels from its cache, 0.4-1.2 s (a fresh
 install's first run also compiles them, see bench_intersect.py --compile): `facelsys` the
 whole printability report (facelsys.core.printability.printability: self-intersections,
-float32 safety, planarity); `verdict` the same as --strict asks (the search stops at its
-first pair); `pymeshlab` `compute_selection_by_self_intersections_per_face()`; `cgal`
+every touching pair, float32 safety, planarity: what --printability asks); `bounded` the
+report `run` and `stats` make unasked (the search stops at about AUTO_PAIRS touching pairs
+and says "at least"); `verdict` the same as --strict asks (the search stops at its first
+pair); `pymeshlab` `compute_selection_by_self_intersections_per_face()`; `cgal`
 libigl's `remesh_self_intersections(detect_only=True)`. Runs rotate through the tools
 `--repeat` times; printed: the median wall seconds, seconds per million triangles, the peak
 memory growth of the run's process, what it found, the ratio of each peer to facelsys (> 1:
@@ -44,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-TOOLS = ("facelsys", "verdict", "pymeshlab", "cgal")
+TOOLS = ("facelsys", "bounded", "verdict", "pymeshlab", "cgal")
 
 
 def build(case: str):
@@ -101,10 +103,12 @@ def worker(tool: str, path: str, peers: list[str]) -> dict:
     triangles, tri_face = triangulate(mesh)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     start = time.perf_counter()
-    if tool in ("facelsys", "verdict"):
+    if tool in ("facelsys", "bounded", "verdict"):
         from facelsys.core.printability import printability
+        from facelsys.printable import AUTO_PAIRS
 
-        report = printability(mesh, verdict=tool == "verdict")
+        most = AUTO_PAIRS if tool == "bounded" else None
+        report = printability(mesh, verdict=tool == "verdict", most=most)
         wall = time.perf_counter() - start
         found = {f.check: len(f.faces) for f in report.findings}
         hits = [f for f in report.findings if f.check == "self_intersection"]
@@ -134,7 +138,7 @@ def worker(tool: str, path: str, peers: list[str]) -> dict:
 
 
 def available(tool: str, peers: list[str]) -> bool:
-    if tool in ("facelsys", "verdict"):
+    if tool in ("facelsys", "bounded", "verdict"):
         return True
     module = "pymeshlab" if tool == "pymeshlab" else "igl.copyleft.cgal"
     code = f"import sys; sys.path.extend({peers!r}); import {module}"
