@@ -1,16 +1,22 @@
 """Throughput of `facelsys sweep`: cases/s and output faces/s on 1 and 2 local workers, on the
-process pool and on a Dask LocalCluster (processes, one thread each), in the same run.
+process pool and on a Dask LocalCluster (processes, one thread each), in the same run, for two
+sizes of case: "large" (spiky-cube at 7 generations, 134,172 faces, 1-2 s a case: the work
+dominates) and "tiny" (5 generations, about 7,000 faces, well under 0.1 s a case: the start
+and the per-case costs dominate).
 
 Each measurement is the whole command in a new process (`python -m facelsys sweep ...`, its
 own output folder, meshes written as PLY, no thumbnails), so the pool's start-up is in it; a
 cluster is started before its command and is not (a cluster outlives its sweeps). The
 contenders run interleaved in a rotating order, `--runs` times each; the table gives the
-median wall time, cases/s and faces/s, and the ratios that matter: 2 workers over 1 on each
-engine, and the cluster over the pool. The load average is printed before and after: on a
-shared machine other processes take cores from the 2-worker runs first.
+median wall time, cases/s and faces/s, how many workers were busy (the cases' own seconds
+over the wall time), and the ratios that matter: 2 workers over 1 on each engine, and the
+cluster over the pool. `--old DIR` adds the pool of another checkout (e.g. `git archive` of an
+earlier commit unpacked in DIR) as further contenders, for an A/B in the same run. The load
+average is printed before and after: on a shared machine other processes take cores from the
+2-worker runs first.
 
-    python benchmarks/bench_sweep.py                       # 16 cases of spiky-cube, 3 runs
-    python benchmarks/bench_sweep.py --cases 48 --gens 4 --runs 5
+    python benchmarks/bench_sweep.py                       # large and tiny, 3 runs each
+    python benchmarks/bench_sweep.py --sizes large --runs 5 --old /tmp/old
 
 Nothing here asserts a time.
 """
@@ -35,14 +41,21 @@ def _load() -> str:
     return " ".join(Path("/proc/loadavg").read_text().split()[:3])
 
 
-def sweep_once(folder: Path, cases: int, gens: int, engine: list[str]) -> tuple[float, int, float]:
-    """One sweep in a new process: its wall time, the faces it wrote and the seconds its
-    cases took in their workers (over the wall time: how many workers were busy)."""
+# name -> (cases, generations)
+SIZES = {"large": (8, 7), "tiny": (16, 5)}
+
+
+def sweep_once(
+    folder: Path, cases: int, gens: int, engine: list[str], root: Path = ROOT
+) -> tuple[float, int, float]:
+    """One sweep in a new process (facelsys from `root`): its wall time, the faces it wrote
+    and the seconds its cases took in their workers (over the wall time: how many workers
+    were busy)."""
     import pyarrow.parquet as pq
 
     words = [sys.executable, "-m", "facelsys", "sweep", str(EXAMPLE), "-o", str(folder)]
     words += ["-D", f"h=0.1..2:{cases}", "--gens", str(gens), "--no-pictures", "-q", *engine]
-    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     started = time.perf_counter()
     subprocess.run(words, check=True, env=env)
     wall = time.perf_counter() - started
@@ -51,17 +64,58 @@ def sweep_once(folder: Path, cases: int, gens: int, engine: list[str]) -> tuple[
     return wall, sum(r["faces"] for r in rows), sum(r["seconds"] for r in rows)
 
 
+def measure(size: str, contenders: dict, runs: int, scratch: Path) -> None:
+    """One size's table (see the module docstring)."""
+    cases, gens = SIZES[size]
+    walls: dict[str, list[float]] = {name: [] for name in contenders}
+    busy: dict[str, list[float]] = {name: [] for name in contenders}
+    faces = 0
+    names = list(contenders)
+    print(f"\n{size}: {cases} cases of {EXAMPLE.name} at {gens} generations; load {_load()}")
+    for k, (engine, root) in enumerate(contenders.values()):  # warm-up: bytecode, caches
+        sweep_once(scratch / f"{size}-warm-{k}", cases, gens, engine, root)
+    for run in range(runs):
+        for name in names[run % len(names) :] + names[: run % len(names)]:
+            folder = scratch / f"{size}-run{run}-{names.index(name)}"
+            engine, root = contenders[name]
+            wall, faces, work = sweep_once(folder, cases, gens, engine, root)
+            walls[name].append(wall)
+            busy[name].append(work / wall)
+    median = {name: statistics.median(values) for name, values in walls.items()}
+    print(f"{'engine':<22} {'median s':>9} {'cases/s':>9} {'faces/s':>10} {'busy':>5}   runs")
+    for name, wall in median.items():
+        listed = ", ".join(f"{w:.2f}" for w in walls[name])
+        working = statistics.median(busy[name])
+        print(
+            f"{name:<22} {wall:9.2f} {cases / wall:9.2f} {faces / wall:10,.0f} "
+            f"{working:5.2f}   {listed}"
+        )
+    for engine in ("pool", "dask", "old pool"):
+        one, two = f"{engine}, 1 worker", f"{engine}, 2 workers"
+        if one in median:
+            print(f"2 workers over 1, {engine}: {median[one] / median[two]:.2f}x")
+    print(
+        "dask over pool, 2 workers: "
+        f"{median['pool, 2 workers'] / median['dask, 2 workers']:.2f}x (above 1: dask faster)"
+    )
+    if "old pool, 2 workers" in median:
+        for n in ("1 worker", "2 workers"):
+            ratio = median[f"old pool, {n}"] / median[f"pool, {n}"]
+            print(f"pool over old pool, {n}: {ratio:.2f}x (above 1: the new pool faster)")
+    print(f"load after: {_load()}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", type=int, default=16)
-    parser.add_argument("--gens", type=int, default=5)  # ~7,000 faces a case: work, not start-up
+    parser.add_argument("--sizes", nargs="+", choices=list(SIZES), default=list(SIZES))
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--old", type=Path, help="a checkout whose pool is measured beside")
     args = parser.parse_args()
     from distributed import LocalCluster
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # the clusters' closing chatter
 
-    print(f"load before: {_load()}; {args.cases} cases of {EXAMPLE.name}, {args.gens} generations")
+    print(f"load before: {_load()}")
     clusters = {
         n: LocalCluster(
             n_workers=n,
@@ -73,45 +127,22 @@ def main() -> None:
         for n in (1, 2)
     }
     contenders = {
-        "pool, 1 worker": ["-j", "1"],
-        "pool, 2 workers": ["-j", "2"],
-        "dask, 1 worker": ["--scheduler", clusters[1].scheduler_address],
-        "dask, 2 workers": ["--scheduler", clusters[2].scheduler_address],
+        "pool, 1 worker": (["-j", "1"], ROOT),
+        "pool, 2 workers": (["-j", "2"], ROOT),
+        "dask, 1 worker": (["--scheduler", clusters[1].scheduler_address], ROOT),
+        "dask, 2 workers": (["--scheduler", clusters[2].scheduler_address], ROOT),
     }
-    walls: dict[str, list[float]] = {name: [] for name in contenders}
-    busy: dict[str, list[float]] = {name: [] for name in contenders}
-    faces = 0
+    if args.old is not None:
+        contenders["old pool, 1 worker"] = (["-j", "1"], args.old.resolve())
+        contenders["old pool, 2 workers"] = (["-j", "2"], args.old.resolve())
+    print("busy: the cases' own seconds in their workers over the wall time (workers at work)")
     try:
         with tempfile.TemporaryDirectory(prefix="bench-sweep-") as scratch:
-            names = list(contenders)
-            for k, engine in enumerate(contenders.values()):  # warm-up: bytecode, imports
-                sweep_once(Path(scratch) / f"warm-{k}", args.cases, args.gens, engine)
-            for run in range(args.runs):
-                for name in names[run % len(names) :] + names[: run % len(names)]:
-                    folder = Path(scratch) / f"run{run}-{names.index(name)}"
-                    wall, faces, work = sweep_once(folder, args.cases, args.gens, contenders[name])
-                    walls[name].append(wall)
-                    busy[name].append(work / wall)
+            for size in args.sizes:
+                measure(size, contenders, args.runs, Path(scratch))
     finally:
         for cluster in clusters.values():
             cluster.close()
-    median = {name: statistics.median(values) for name, values in walls.items()}
-    print(f"{'engine':<18} {'median s':>9} {'cases/s':>9} {'faces/s':>10} {'busy':>5}   runs")
-    for name, wall in median.items():
-        runs = ", ".join(f"{w:.2f}" for w in walls[name])
-        working = statistics.median(busy[name])
-        print(
-            f"{name:<18} {wall:9.2f} {args.cases / wall:9.1f} {faces / wall:10,.0f} "
-            f"{working:5.2f}   {runs}"
-        )
-    print("busy: the cases' own seconds in their workers over the wall time (workers at work)")
-    print(f"2 workers over 1, pool: {median['pool, 1 worker'] / median['pool, 2 workers']:.2f}x")
-    print(f"2 workers over 1, dask: {median['dask, 1 worker'] / median['dask, 2 workers']:.2f}x")
-    print(
-        "dask over pool, 2 workers: "
-        f"{median['pool, 2 workers'] / median['dask, 2 workers']:.2f}x (above 1: dask faster)"
-    )
-    print(f"load after: {_load()}")
 
 
 if __name__ == "__main__":

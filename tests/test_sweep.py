@@ -56,6 +56,8 @@ MAIN = PROGRAM.replace(
 )
 LIBRARY = "rule Top -> inset(scale: 0.7) { top: Body }\n"
 SCHEMA_PARAMS = ["h", "s"]
+# a larger program: 9 generations take seconds (a case for timeouts)
+SPIKY = Path(__file__).resolve().parent.parent / "examples" / "spiky-cube.flsys"
 VARYING = {"seconds", "peak_memory_bytes", "worker"}  # what differs between two runs of a case
 
 
@@ -276,6 +278,33 @@ def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None
     }
 
 
+def test_a_second_ctrl_c_during_the_close_loses_no_row(program: Path, tmp_path: Path) -> None:
+    """Two Ctrl-C a moment apart: the second lands while the sweep closes; every mesh the
+    sweep wrote has its row in the table (the rows are committed before the workers end)."""
+    out = tmp_path / "out"
+    words = [sys.executable, "-m", "facelsys", "sweep", str(program), "-o", str(out), "-j", "2"]
+    words += ["-D", "h=2.9", "-D", "s=0.2..0.8:1000", "--gens", "1", "--no-pictures"]
+    words += ["--no-printability"]
+    process = subprocess.Popen(words, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (
+        (out / "results.parquet").exists() and len(os.listdir(out / "meshes")) >= 20
+    ):
+        time.sleep(0.05)
+    assert process.poll() is None, process.communicate()[1]
+    os.killpg(process.pid, signal.SIGINT)
+    time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    # 130; or, when the second comes once the table is committed, the process ends by it
+    assert process.returncode in (130, -signal.SIGINT), err
+    assert "Traceback" not in err, err
+    rows = table(out)
+    meshes = {f"meshes/{name}" for name in os.listdir(out / "meshes")}
+    assert meshes and meshes <= {r["mesh"] for r in rows}
+    assert read_csv(out / "results.csv", columns(SCHEMA_PARAMS)) == rows
+
+
 @pytest.mark.parametrize(
     ("flags", "message"),
     [
@@ -476,8 +505,121 @@ def _dies_on_three(item: int) -> int:
 def test_the_pool_survives_a_worker_that_dies() -> None:
     results = dict(run_tasks(_dies_on_three, range(8), Engine(jobs=2)))
     assert sorted(results) == list(range(8))
-    assert isinstance(results.pop(3), Crashed)
+    crashed = results.pop(3)
+    assert isinstance(crashed, Crashed) and "exit code 7" in crashed.message
     assert results == {k: k * 10 for k in results}
+
+
+def _hangs_on_two(task: tuple[int, str]) -> int:
+    """Task 2 hangs where no signal but SIGKILL reaches it (all blocked), its pid noted."""
+    item, folder = task
+    if item == 2:
+        Path(folder, "hung.pid").write_text(str(os.getpid()))
+        signal.pthread_sigmask(signal.SIG_BLOCK, set(signal.Signals))
+        time.sleep(3600)
+    return item * 10
+
+
+@pytest.mark.parametrize("where", ["pool", "dask"])
+def test_a_case_past_its_timeout_is_ended_and_the_others_go_on(tmp_path: Path, where: str):
+    tasks = [(k, str(tmp_path)) for k in range(6)]
+    if where == "pool":
+        results = dict(run_tasks(_hangs_on_two, tasks, Engine(jobs=2, timeout=3)))
+    else:
+        distributed = pytest.importorskip("distributed")
+        with distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0"
+        ) as cluster:
+            engine = Engine(scheduler=cluster.scheduler_address, timeout=3)
+            results = dict(run_tasks(_hangs_on_two, tasks, engine))
+    hung = results.pop(tasks[2])
+    assert isinstance(hung, Crashed) and hung.timed_out, hung
+    assert "--case-timeout" in hung.message
+    assert results == {task: task[0] * 10 for task in results} and len(results) == 5
+    pid = int((tmp_path / "hung.pid").read_text())
+    deadline = time.monotonic() + 60  # killed, not waited for: gone (a restart takes a while)
+    while _running(pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _running(pid)
+
+
+def _running(pid: int) -> bool:
+    """Whether `pid` runs (a zombie, dead but not reaped by its parent, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_case_timeout_in_a_sweep_is_a_row(tmp_path: Path) -> None:
+    """The 9-generation case (2.6M faces) takes seconds; it is ended at 1 s, the quick one
+    stands."""
+    out = tmp_path / "out"
+    flags = ["--gens", "1,9", "--stats-only", "--no-printability", "-j", "2"]
+    assert sweep(SPIKY, "-o", out, *flags, "--case-timeout", "1") == 0
+    rows = {r["generations"]: r for r in table(out)}
+    assert rows[1]["status"] == "ok"
+    assert rows[9]["status"] == "timed out" and rows[9]["error_kind"] == "timeout"
+    assert "1 s" in rows[9]["error"] and rows[9]["faces"] is None
+
+
+def test_a_worker_ends_when_its_clients_pipe_closes() -> None:
+    """The watchdog is the pipe, not the client's pid: a pid reused by another process of
+    the same user (here the test itself, still running) does not keep a worker alive."""
+    import multiprocessing
+
+    from facelsys.sweep.engine import _end_with
+
+    context = multiprocessing.get_context("forkserver")  # as the pool: no copy of `alive`
+    life, alive = context.Pipe(duplex=False)
+    watcher = context.Process(target=_end_with, args=(life,))
+    watcher.start()
+    time.sleep(0.2)
+    assert watcher.is_alive()  # its client's end open: it waits
+    alive.close()
+    watcher.join(30)
+    assert watcher.exitcode == 1
+
+
+def test_a_pool_worker_ends_when_its_client_is_killed(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    words = [sys.executable, "-m", "facelsys", "sweep", str(SPIKY), "-o", str(out), "-j", "1"]
+    words += ["--gens", "9", "--stats-only", "--no-printability"]
+    client = subprocess.Popen(words, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while not workers and time.monotonic() < deadline:  # the pool server's children
+        time.sleep(0.1)
+        servers = [p for p in _children(client.pid) if b"forkserver" in _cmdline(p)]
+        workers = [w for server in servers for w in _children(server)]
+    client.kill()  # SIGKILL: it cannot end its workers itself
+    client.wait()
+    deadline = time.monotonic() + 30
+    while any(map(_running, workers)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert workers and not any(map(_running, workers))
+
+
+def _children(pid: int) -> list[int]:
+    return [
+        int(p.name)
+        for p in Path("/proc").iterdir()
+        if p.name.isdigit() and _parent(int(p.name)) == pid
+    ]
+
+
+def _parent(pid: int) -> int | None:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[1])
+    except (OSError, ValueError):
+        return None
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
 
 
 class _Cells(HTMLParser):

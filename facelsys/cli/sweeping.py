@@ -103,6 +103,13 @@ def options(p: argparse.ArgumentParser) -> None:
         help=f"thumbnails of results up to N faces (default {PICTURE_FACES:,})",
     )
     p.add_argument(
+        "--case-timeout",
+        type=float,
+        metavar="SECONDS",
+        help="a case running longer is ended (its worker process killed, on a cluster "
+        "restarted) and recorded with status 'timed out'; the others go on (default: none)",
+    )
+    p.add_argument(
         "--retry-failed",
         action="store_true",
         help="also re-run the cases the table records as failed",
@@ -116,7 +123,7 @@ def sweep(args: argparse.Namespace) -> int:
     from facelsys.cli.errors import EXIT_OK  # lazy: start-up
     from facelsys.progress import EXIT_INTERRUPTED, ProgressLine  # lazy: start-up
     from facelsys.sweep.cases import Grid, parse_axis, parse_generations, parse_seeds  # lazy: idem
-    from facelsys.sweep.engine import Engine, default_jobs  # lazy: start-up
+    from facelsys.sweep.engine import Engine, default_jobs, prestart  # lazy: start-up
     from facelsys.sweep.runner import plan_sweep, run_sweep  # lazy: start-up
     from facelsys.sweep.worker import Settings  # lazy: start-up
 
@@ -128,7 +135,9 @@ def sweep(args: argparse.Namespace) -> int:
         generations=None if args.gens is None else parse_generations(args.gens),
     )
     jobs = default_jobs() if args.jobs is None else args.jobs
-    engine = Engine(jobs, args.scheduler)
+    engine = Engine(jobs, args.scheduler, args.case_timeout)
+    if 1 <= jobs <= 1024:
+        prestart(engine)  # the pool's server warms while the sweep is planned
     budget = args.max_faces
     if budget is None:
         budget = DEFAULT_MAX_FACES if args.scheduler else DEFAULT_MAX_FACES // max(jobs, 1)

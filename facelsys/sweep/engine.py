@@ -2,48 +2,60 @@
 a Dask distributed cluster, behind one call, `run_tasks(function, tasks, engine)`, which yields
 each task with its result as they finish (not in order).
 
-Local pool: `jobs` processes from a fork server that has imported the driver once, so a worker
-starts in milliseconds; they ignore SIGINT (the client alone answers Ctrl-C, and ends them).
-At most two tasks per worker are queued, so a Ctrl-C loses little and memory stays bounded.
-A worker that dies (killed by the kernel for memory, a crash in native code) breaks the pool:
-the tasks that were running are then re-run one at a time in a new pool, and a task that kills
-its worker alone is yielded as `Crashed`; the others go on.
+Local pool: `jobs` processes forked from a server (multiprocessing's forkserver) that has
+imported the driver and loaded numba's kernels once (facelsys.sweep.preload), so a worker is warm
+from its first case; `prestart` starts that server early, so its imports overlap the client's
+own start and planning. Each worker holds one task at a time, sent down its own pipe, so the
+client knows which case each worker runs and since when: a case past `timeout` seconds has its
+worker killed (SIGKILL: a case stuck in native code answers nothing else) and is yielded as
+`Crashed(timed_out=True)`; a worker that dies (killed by the kernel for memory, a crash in
+native code) is yielded as `Crashed` with its task; a new worker takes the place of either and
+the others go on. Workers ignore SIGINT (the client alone answers Ctrl-C, and ends them), and
+each ends when its client is gone: a pipe whose only writer the client holds reads as closed
+the moment the client dies, however it dies (no process id to be reused).
 
 Dask: `distributed.Client(address)`; the scheduler retries a task whose worker died on
 another worker (its `allowed-failures`, 3 by default) before giving up with KilledWorker,
-which is yielded as `Crashed` too. Results come back to the client. Workers need facelsys
-installed, nothing else: a task carries what it reads (facelsys.sweep.bundle).
+which is yielded as `Crashed` too. With `timeout`, each task runs in a thread of its worker
+that is waited for `timeout` seconds; past it the task answers `Crashed(timed_out=True)` and
+the client has the worker's nanny restart that worker process (the stuck thread cannot be
+stopped otherwise). Results come back to the client. Workers need facelsys installed, nothing
+else: a task carries what it reads (facelsys.sweep.bundle).
 """
 
 from __future__ import annotations
 
-import gc
+import contextlib
 import os
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 T = TypeVar("T")
 R = TypeVar("R")
 
-# Tasks queued per worker beyond the one it runs.
+# Tasks kept queued per Dask thread beyond the one it runs.
 QUEUED_PER_WORKER = 2
-# Seconds between a pool worker's checks that its client still runs.
-CLIENT_CHECK = 1.0
 # Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT = 10
+# What a pool worker says when it starts a task (then its result follows).
+STARTED = "started"
+# What the pool's server imports (and warms) once, for every worker it forks.
+PRELOAD = ["facelsys.sweep.preload"]
 
 
 @dataclass(frozen=True)
 class Engine:
     """`jobs` local processes, or the Dask scheduler at `scheduler` (then `jobs` is the
-    number of tasks kept queued per cluster thread)."""
+    number of tasks kept queued per cluster thread); `timeout` seconds a task may take (None:
+    no limit)."""
 
     jobs: int = 1
     scheduler: str | None = None
+    timeout: float | None = None
 
     def describe(self) -> str:
         if self.scheduler is not None:
@@ -53,9 +65,12 @@ class Engine:
 
 @dataclass(frozen=True)
 class Crashed:
-    """A task whose process died (or whose function raised, a bug): what is known of why."""
+    """A task whose process died, that ran past its time (`timed_out`), or whose function
+    raised (a bug): what is known of why."""
 
     message: str
+    timed_out: bool = False
+    worker: str | None = field(default=None, compare=False)  # a Dask worker to restart
 
 
 def default_jobs() -> int:
@@ -72,114 +87,208 @@ def run_tasks(
     """Each task with `function(task)` (or `Crashed`), as they finish. Closing the iterator
     (or a Ctrl-C while it waits) stops the workers; nothing is left running."""
     if engine.scheduler is not None:
-        return _dask(function, tasks, engine.scheduler)
-    return _pool(function, tasks, engine.jobs)
+        return _dask(function, tasks, engine.scheduler, engine.timeout)
+    return _pool(function, tasks, engine.jobs, engine.timeout)
 
 
 # -- the local pool ---------------------------------------------------------------------------
-def _worker_start(client: int) -> None:
-    """A pool worker: Ctrl-C is the client's to answer, and a worker ends when its client
-    process is gone (killed, so it could not end them); numpy's arrays on 4 KB pages, as a
-    command-line run has them (facelsys.base.memory; freed memory is handed back, so a case's
-    peak memory is its own). A worker starts no process, so "fork" is its default start
-    method: a semaphore made in it (numba's threading-layer lock) is then unlinked at once, not
-    named to the resource tracker, which would warn of it as leaked when the worker is ended
-    mid-case (a Ctrl-C, the kernel's SIGKILL)."""
+def _context():
+    """The forkserver context, its server preloading PRELOAD."""
+    import multiprocessing  # lazy: start-up
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(PRELOAD)
+    return context
+
+
+def prestart(engine: Engine) -> None:
+    """Start the pool's server now (it imports and warms in its own process while the client
+    goes on), for a pool engine; nothing for Dask."""
+    if engine.scheduler is None:
+        from multiprocessing import forkserver  # lazy: start-up
+
+        _context()
+        forkserver.ensure_running()
+
+
+def _serve(function: Callable[[Any], Any], tasks, life, threads: int) -> None:
+    """A pool worker: tasks from `tasks` (None ends it), each answered on the same pipe; the
+    process ends once `life` reads as closed (its client is gone). Ctrl-C is the client's to
+    answer. numpy's arrays on 4 KB pages, as a command-line run has them
+    (facelsys.base.memory: freed memory is handed back, so a case's peak memory is its own);
+    `threads` for numba's kernels, so the pool's workers share the cores rather than each
+    taking all. A worker starts no process, so "fork" is its default start method: a
+    semaphore made in it is then unlinked at once, not named to the resource tracker, which
+    would warn of it as leaked when the worker is ended mid-case."""
     import multiprocessing  # lazy: in the worker, not the client
 
     from facelsys.base.memory import avoid_huge_pages  # lazy: idem
+    from facelsys.sweep.worker import use_threads  # lazy: idem
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     multiprocessing.set_start_method("fork", force=True)
     avoid_huge_pages()
-    threading.Thread(target=_end_with, args=(client,), name="client-watch", daemon=True).start()
-
-
-def _end_with(client: int) -> None:
-    """End this process once `client` no longer runs (checked every CLIENT_CHECK seconds)."""
+    use_threads(threads)
+    threading.Thread(target=_end_with, args=(life,), name="client-watch", daemon=True).start()
     while True:
-        time.sleep(CLIENT_CHECK)
         try:
-            os.kill(client, 0)
-        except ProcessLookupError:
-            os._exit(1)
-        except PermissionError:  # the pid is someone else's now: the client is gone too
-            os._exit(1)
+            task = tasks.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        tasks.send(STARTED)  # the case's time starts now, not when the task was sent
+        try:
+            result = function(task)
+        except Exception as error:  # the function's own bug: recorded, not fatal
+            result = Crashed(f"{type(error).__name__}: {error}")
+        tasks.send(result)
 
 
-def _new_pool(jobs: int):
-    import multiprocessing  # lazy: start-up
-    from concurrent.futures import ProcessPoolExecutor  # lazy: start-up
-
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["facelsys.sweep.worker", "facelsys.driver.run", "facelsys.io"])
-    return ProcessPoolExecutor(
-        jobs, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),)
-    )
-
-
-def _stop(pool, now: bool = True) -> None:
-    """Free the pool: its processes ended `now` (the running tasks dropped), else once idle."""
-    if not now:
-        pool.shutdown(wait=True)
-        return
-    processes = list(getattr(pool, "_processes", {}).values())  # no public call before 3.14
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
-    for process in processes:
-        process.join(timeout=5)
-    pool.shutdown(wait=True, cancel_futures=True)  # its queues closed: nothing left behind
-
-
-def _pool(function: Callable[[T], R], tasks: Iterable[T], jobs: int) -> Iterator[tuple[T, Any]]:
-    from concurrent.futures import FIRST_COMPLETED, wait  # lazy: start-up
-    from concurrent.futures.process import BrokenProcessPool  # lazy: start-up
-
-    upcoming = iter(tasks)
-    suspects: list[T] = []  # running when a worker died: re-run one at a time
-    pool = _new_pool(jobs)
-    running: dict[Any, T] = {}
-    finished = False
+def _end_with(life) -> None:
+    """End this process once the client's end of `life` is closed (it never writes)."""
     try:
         while True:
-            alone = bool(suspects)
-            room = 1 if alone else jobs * (1 + QUEUED_PER_WORKER)
-            while len(running) < room:
-                task = suspects.pop(0) if alone else next(upcoming, None)
-                if task is None:
-                    break
-                running[pool.submit(function, task)] = task
-                if alone:
-                    break
-            if not running:
-                finished = True
+            life.recv_bytes()
+    except (EOFError, OSError):
+        os._exit(1)
+
+
+@dataclass
+class _Worker:
+    process: Any
+    tasks: Any  # the client's end of the worker's task pipe
+    task: Any = None
+    since: float | None = None  # when its task started (None: sent, not started yet)
+
+
+class _Pool:
+    """`jobs` workers, each running one task at a time (see the module docstring)."""
+
+    def __init__(self, function: Callable[[Any], Any], jobs: int) -> None:
+        self.context = _context()
+        self.function = function
+        self.threads = max(default_jobs() // jobs, 1)
+        self.life, self.alive = self.context.Pipe(duplex=False)  # workers read, the client holds
+        self.workers = [self._start() for _ in range(jobs)]
+
+    def _start(self) -> _Worker:
+        mine, theirs = self.context.Pipe()
+        process = self.context.Process(
+            target=_serve,
+            args=(self.function, theirs, self.life, self.threads),
+            name="facelsys-sweep-worker",
+            daemon=True,
+        )
+        process.start()
+        theirs.close()
+        return _Worker(process, mine)
+
+    def replace(self, worker: _Worker) -> _Worker:
+        """End `worker` at once (SIGKILL) and start another in its place (returned)."""
+        _kill(worker.process)
+        worker.tasks.close()
+        fresh = self._start()
+        self.workers[self.workers.index(worker)] = fresh
+        return fresh
+
+    def close(self) -> None:
+        """End every worker: idle ones are told to, busy ones killed (their tasks dropped)."""
+        for worker in self.workers:
+            if worker.task is None:
+                with contextlib.suppress(OSError):  # it died meanwhile: joined below
+                    worker.tasks.send(None)
+            else:
+                worker.process.kill()
+        for worker in self.workers:
+            worker.process.join(timeout=5)
+            if worker.process.is_alive():
+                _kill(worker.process)
+            worker.tasks.close()
+        self.alive.close()
+        self.life.close()
+
+
+def _kill(process) -> None:
+    process.kill()
+    process.join(timeout=5)
+
+
+def _pool(
+    function: Callable[[T], R], tasks: Iterable[T], jobs: int, timeout: float | None
+) -> Iterator[tuple[T, Any]]:
+    from multiprocessing.connection import wait  # lazy: start-up
+
+    upcoming = iter(tasks)
+    pool = _Pool(function, jobs)
+
+    def feed(worker: _Worker) -> None:
+        """The next task to an idle worker (a new worker if this one died meanwhile)."""
+        task = next(upcoming, None)
+        while task is not None:
+            try:
+                worker.tasks.send(task)
+            except OSError:  # died since its last answer
+                worker = pool.replace(worker)
+                continue
+            worker.task, worker.since = task, None
+            return
+
+    try:
+        for worker in list(pool.workers):
+            feed(worker)
+        while True:
+            busy = [w for w in pool.workers if w.task is not None]
+            if not busy:
                 return
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            broken = False
-            for future in done:
-                task = running.pop(future)
-                try:
-                    result = future.result()
-                except BrokenProcessPool:
-                    broken = True
-                    if alone:
-                        yield task, Crashed("its worker process died (killed, or a crash)")
-                    else:
-                        suspects.append(task)
-                    continue
-                except Exception as error:  # the function's own bug: recorded, not fatal
-                    result = Crashed(f"{type(error).__name__}: {error}")
-                yield task, result
-            if broken:
-                suspects.extend(running.values())
-                running.clear()
-                _stop(pool)
-                pool = _new_pool(jobs)
+            started = [w.since for w in busy if w.since is not None]
+            left = None
+            if timeout is not None and started:
+                left = max(min(started) + timeout - time.monotonic(), 0.0)
+            ready = set(wait([w.tasks for w in busy] + [w.process.sentinel for w in busy], left))
+            for worker in busy:
+                task = worker.task
+                if worker.tasks in ready or worker.process.sentinel in ready:
+                    result = _answer(worker)
+                    if isinstance(result, str) and result == STARTED:
+                        worker.since = time.monotonic()
+                        continue
+                    worker.task = None
+                    # the next task goes out before this result is handled: the worker works
+                    # while the client writes
+                    feed(worker if worker.process.is_alive() else pool.replace(worker))
+                    yield task, result
+                elif (
+                    timeout is not None
+                    and worker.since is not None
+                    and time.monotonic() - worker.since >= timeout
+                ):
+                    worker.task = None
+                    feed(pool.replace(worker))
+                    yield (
+                        task,
+                        Crashed(
+                            f"ran past the {timeout:g} s a case may take (--case-timeout); its "
+                            "worker process was killed",
+                            timed_out=True,
+                        ),
+                    )
     finally:
-        _stop(pool, now=not finished)
-        del pool
-        gc.collect()  # the pool's queues (in reference cycles) unregister their semaphores now
+        pool.close()
+
+
+def _answer(worker: _Worker) -> Any:
+    """What a worker whose pipe or process is ready answered: its result, or `Crashed` when
+    it died without one."""
+    try:
+        if worker.tasks.poll():
+            return worker.tasks.recv()
+    except (EOFError, OSError):
+        pass
+    worker.process.join(timeout=5)
+    code = worker.process.exitcode
+    how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+    return Crashed(f"its worker process died ({how}: killed, or a crash)")
 
 
 # -- Dask -------------------------------------------------------------------------------------
@@ -273,7 +382,35 @@ async def _identity(address: str, deadline: float) -> Any:
     return await asyncio.wait_for(ask(), max(deadline - time.monotonic(), 0.1))
 
 
-def _dask(function: Callable[[T], R], tasks: Iterable[T], address: str) -> Iterator[tuple[T, Any]]:
+def _bounded(function: Callable[[T], R], task: T, timeout: float) -> R | Crashed:
+    """`function(task)` on a Dask worker, waited for `timeout` seconds in a thread of its own;
+    past it, `Crashed(timed_out=True)` naming this worker, which the client restarts."""
+    from distributed import get_worker  # lazy: on a Dask worker
+
+    outcome: list[Any] = []
+
+    def run() -> None:
+        try:
+            outcome.append(function(task))
+        except Exception as error:  # the function's own bug: recorded, not fatal
+            outcome.append(Crashed(f"{type(error).__name__}: {error}"))
+
+    worker = threading.Thread(target=run, name="facelsys-case", daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if outcome:
+        return outcome[0]
+    return Crashed(
+        f"ran past the {timeout:g} s a case may take (--case-timeout); its Dask worker "
+        "was restarted",
+        timed_out=True,
+        worker=get_worker().address,
+    )
+
+
+def _dask(
+    function: Callable[[T], R], tasks: Iterable[T], address: str, timeout: float | None
+) -> Iterator[tuple[T, Any]]:
     from distributed import as_completed  # lazy: start-up
 
     client = connect(address)
@@ -287,7 +424,10 @@ def _dask(function: Callable[[T], R], tasks: Iterable[T], address: str) -> Itera
             task = next(upcoming, None)
             if task is None:
                 return None
-            future = client.submit(function, task, pure=False)
+            if timeout is None:
+                future = client.submit(function, task, pure=False)
+            else:
+                future = client.submit(_bounded, function, task, timeout, pure=False)
             running[future] = task
             return future
 
@@ -300,6 +440,8 @@ def _dask(function: Callable[[T], R], tasks: Iterable[T], address: str) -> Itera
             except Exception as error:  # KilledWorker, or the function's own bug
                 result = Crashed(f"{type(error).__name__}: {error}")
             future.release()
+            if isinstance(result, Crashed) and result.worker is not None:
+                _restart(client, result.worker)
             yield task, result
             following = submit()
             if following is not None:
@@ -308,3 +450,11 @@ def _dask(function: Callable[[T], R], tasks: Iterable[T], address: str) -> Itera
         if running:
             client.cancel(list(running))
         client.close()
+
+
+def _restart(client: Any, worker: str) -> None:
+    """Have the nanny of `worker` restart it (its stuck case's thread holds a core); a worker
+    without a nanny cannot be, and goes on (its other tasks are not lost either way: the
+    scheduler re-runs those of a restarted worker)."""
+    with contextlib.suppress(Exception):  # no nanny, or the worker is gone already
+        client.restart_workers([worker], raise_for_error=False)

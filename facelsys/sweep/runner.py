@@ -8,15 +8,21 @@ checked (a folder, new or empty or a sweep's own, of the same program and settin
 
 Then `DIR/sweep.json` records what the sweep is of (the program's digest, the settings), and
 cases already in `DIR/results.parquet` are skipped (with `retry_failed`, only those that
-succeeded). Results are written as they come: each case's mesh and thumbnail atomically, the
-table (both files at once) at least every FLUSH_SECONDS and at the end, also after a Ctrl-C,
-so an interrupted sweep leaves a table of the cases finished and a second run does the rest.
+succeeded). Results are written as they come, by a writer thread: each case's mesh and
+thumbnail atomically, then its row; the table (both files at once) at least every
+FLUSH_SECONDS and at the end, also after a Ctrl-C (a second one waits for that commit), so an
+interrupted sweep leaves a table of the cases finished and a second run does the rest.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import queue
+import signal
+import sys
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
@@ -33,16 +39,21 @@ from facelsys.sweep.cases import Case, Grid
 from facelsys.sweep.engine import Crashed, Engine, check_scheduler, run_tasks
 from facelsys.sweep.gallery import write_gallery
 from facelsys.sweep.table import PARAM_PREFIX, columns, read_rows, write_rows
-from facelsys.sweep.worker import CRASHED, OK, Settings, Task, run_case
+from facelsys.sweep.worker import CRASHED, OK, TIMED_OUT, Settings, Task, run_case
 
 MANIFEST = "sweep.json"
 GALLERY = "index.html"
 # The table is rewritten at most this often while cases finish (and always at the end).
 FLUSH_SECONDS = 2.0
+# Finished cases waiting for the writer thread (their files in memory) before the client
+# waits for it.
+WRITE_QUEUE = 32
 # The estimate of the time left waits for this many cases and seconds after the first result
 # (the first results of a pool come together, and say little of the pace).
 ETA_AFTER_CASES = 5
 ETA_AFTER_SECONDS = 5.0
+# The longest --case-timeout: a week (a longer one is no limit; a larger number is a typo).
+MAX_CASE_TIMEOUT = 7 * 24 * 3600
 # What a sweep's folder may hold besides its own files (a new folder holds nothing).
 _OWN = {MANIFEST, GALLERY, "results.parquet", "results.csv", "meshes", "pictures"}
 
@@ -106,6 +117,11 @@ def plan_sweep(
         raise ValueError(f"--max-faces {settings.max_faces}: need 1 or more")
     if engine.scheduler is None and not 1 <= engine.jobs <= 1024:
         raise ValueError(f"--jobs {engine.jobs}: need 1 to 1024")
+    if engine.timeout is not None and not 0 < engine.timeout <= MAX_CASE_TIMEOUT:
+        raise ValueError(
+            f"--case-timeout {engine.timeout:g}: need more than 0 and at most "
+            f"{MAX_CASE_TIMEOUT:,} seconds (a week)"
+        )
     if engine.scheduler is not None:
         check_scheduler(engine.scheduler)
     compiled = compile_program(path)
@@ -228,36 +244,42 @@ def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
         ranked = sorted(rows.values(), key=lambda r: order.get(r["case_id"], len(order)))
         write_rows(folder, ranked, schema)
 
-    last_flush, flush_cost = time.perf_counter(), 0.0
     first_result: float | None = None
     expected = plan.grid.count()
+    writer = _Writer(folder, rows, flush)
     results = run_tasks(run_case, todo(), plan.engine)
+    failure: BaseException | None = None
     try:
         for task, result in results:
             row = _case_columns(task.case)
-            if isinstance(result, Crashed):
+            files: dict[str, bytes] = {}
+            if isinstance(result, Crashed) and result.timed_out:
+                row.update(status=TIMED_OUT, error_kind="timeout", error=result.message)
+            elif isinstance(result, Crashed):
                 row.update(status=CRASHED, error_kind="WorkerCrash", error=result.message)
             else:
-                _write_files(folder, result.files)
                 row.update(result.row)
-            rows[task.case.id] = row
+                files = result.files
+            writer.put(task.case.id, row, files)
             tally.run += 1
             if row["status"] != OK:
                 tally.failed[row["status"]] = tally.failed.get(row["status"], 0) + 1
             now = time.perf_counter()
             first_result = now if first_result is None else first_result
-            # the first row at once (the table shows the sweep is on); then a big table, which
-            # takes a while to write, never more than a tenth of the time
-            if tally.run == 1 or now - last_flush >= max(FLUSH_SECONDS, 10 * flush_cost):
-                flush()
-                last_flush = time.perf_counter()
-                flush_cost = last_flush - now
             _report(progress, _progress_text(tally, expected, now - first_result))
     except KeyboardInterrupt:
         tally.interrupted = True
     finally:
-        results.close()  # the workers end here, also after a Ctrl-C or an error
-        flush()
+        # the rows first (the writer's queue written, then the table committed), a second
+        # Ctrl-C held off until then: the cases finished are not lost to an impatient key;
+        # then the workers end
+        with _interrupts_held(progress, tally.interrupted) as pressed:
+            failure = writer.close()
+            flush()
+        tally.interrupted = tally.interrupted or bool(pressed)
+        results.close()
+    if failure is not None:
+        raise failure
     if not tally.interrupted:
         progress.phase(_progress_text(tally, expected, None))
         progress.phase("writing the gallery")
@@ -270,6 +292,83 @@ def run_sweep(plan: Plan, progress: ProgressLine) -> Tally:
             folder / GALLERY, f"facelsys sweep of {plan.path.name}", ranked, plan.params, note
         )
     return tally
+
+
+class _Writer:
+    """A thread that writes each finished case's files, then records its row, and commits
+    the table after the first row and then at least every FLUSH_SECONDS (never more than a
+    tenth of the time: a big table takes a while to write). So the client's main thread only
+    reads results and keeps the workers fed, and a worker's next case never waits for an
+    fsync; a mesh is on disk before its row can be committed. At most WRITE_QUEUE cases wait
+    (their bytes in memory). An error of the writer (a full disk) stops it; `put` and
+    `close` then return it to the main thread."""
+
+    def __init__(self, folder: Path, rows: dict[str, dict[str, Any]], flush) -> None:
+        self.folder, self.rows, self.flush = folder, rows, flush
+        self.queue: queue.Queue = queue.Queue(maxsize=WRITE_QUEUE)
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, name="sweep-writer", daemon=True)
+        self.thread.start()
+
+    def put(self, key: str, row: dict[str, Any], files: dict[str, bytes]) -> None:
+        while self.error is None:
+            try:
+                self.queue.put((key, row, files), timeout=0.5)
+                return
+            except queue.Full:
+                continue
+        raise self.error
+
+    def close(self) -> BaseException | None:
+        """Every queued case written and recorded (or the writer's error)."""
+        while self.thread.is_alive():
+            try:
+                self.queue.put(None, timeout=0.5)
+                break
+            except queue.Full:
+                continue
+        self.thread.join()
+        return self.error
+
+    def _run(self) -> None:
+        last, cost, first = time.perf_counter(), 0.0, True
+        try:
+            while (item := self.queue.get()) is not None:
+                key, row, files = item
+                _write_files(self.folder, files)
+                self.rows[key] = row
+                now = time.perf_counter()
+                if first or now - last >= max(FLUSH_SECONDS, 10 * cost):
+                    self.flush()
+                    first, last = False, time.perf_counter()
+                    cost = last - now
+        except BaseException as error:  # re-raised in the main thread
+            self.error = error
+
+
+@contextlib.contextmanager
+def _interrupts_held(progress: ProgressLine, interrupted: bool) -> Iterator[list[bool]]:
+    """SIGINT held while the table is committed (on the main thread), so a second Ctrl-C
+    during the close cannot cut it: one meanwhile says so and is noted in the list yielded
+    (the sweep is then interrupted, answered after the commit); after a first Ctrl-C the
+    wait is said."""
+    pressed: list[bool] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield pressed
+        return
+
+    def note(signum: int, frame: Any) -> None:
+        if not pressed:
+            print("\nfacelsys: writing the table of the finished cases first", file=sys.stderr)
+        pressed.append(True)
+
+    if interrupted:
+        progress.phase("writing the table of the finished cases")
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _done(row: dict[str, Any] | None, folder: Path, retry_failed: bool) -> bool:

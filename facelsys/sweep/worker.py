@@ -30,13 +30,14 @@ THUMBNAIL = (320, 240)
 # The prefix of the table's per-check columns, findings_<check>.
 FINDINGS = "findings_"
 
-OK, INVALID, NOT_PRINTABLE, OVER_BUDGET, ERROR, CRASHED = (
+OK, INVALID, NOT_PRINTABLE, OVER_BUDGET, ERROR, CRASHED, TIMED_OUT = (
     "ok",
     "invalid",
     "not printable",
     "over budget",
     "error",
     "crashed",
+    "timed out",
 )
 
 
@@ -82,7 +83,7 @@ def picture_path(case: Case) -> str:
 def run_case(task: Task) -> Outcome:
     """The case's row and files; every error of the case is recorded in the row."""
     case, settings = task.case, task.settings
-    _warm_up()
+    warm_up()  # at once in a pool worker (its server warmed it); a Dask worker's first case
     memory = _PeakMemory()
     started = time.perf_counter()
     row: dict[str, Any] = {"status": OK, "worker": f"{socket.gethostname()}:{os.getpid()}"}
@@ -114,19 +115,36 @@ def run_case(task: Task) -> Outcome:
 _warm: list[bool] = []
 
 
-def _warm_up() -> None:
-    """A process's first case first imports what every case uses and runs the printability
-    report once on a cube (numba loads its compiled kernels), so no case's time or memory
-    counts this process's one-time start."""
+def warm_up() -> None:
+    """Import what every case uses and run the printability report once on a mesh with
+    contacts, two overlapping cubes (numba loads every kernel a report uses: the contact
+    search and its regions too), once per process, so no case's time or memory counts the
+    process's one-time start. The pool's server runs it before it forks any worker
+    (facelsys.sweep.preload), so each worker starts warm."""
     if _warm:
         return
-    from facelsys.core.printability import printability  # lazy: once per worker process
+    import numpy as np  # lazy: only a worker warms
+
+    from facelsys.core.mesh import PolyMesh  # lazy: idem
+    from facelsys.core.printability import printability  # lazy: idem
     from facelsys.core.seeds import make_seed  # lazy: idem
 
     for module in ("facelsys.driver.run", "facelsys.io"):
         importlib.import_module(module)
-    printability(make_seed("cube"))
+    cube = make_seed("cube")
+    both = PolyMesh.from_faces(
+        np.concatenate([cube.vertices, cube.vertices + 0.5]),
+        [*cube.faces(), *([v + cube.n_vertices for v in f] for f in cube.faces())],
+    )
+    printability(both)
     _warm.append(True)
+
+
+def use_threads(count: int) -> None:
+    """numba's kernels on `count` threads in this process."""
+    import numba  # lazy: loaded by warm_up already
+
+    numba.set_num_threads(max(1, min(count, numba.config.NUMBA_NUM_THREADS)))
 
 
 def _failed(row: dict[str, Any], status: str, kind: str, message: str) -> None:
