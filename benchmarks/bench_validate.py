@@ -5,6 +5,12 @@ Run from the repository root:
     python benchmarks/bench_validate.py            # 100k and 1M cases
     python benchmarks/bench_validate.py --quick    # 100k cases only (< 30 s)
     python benchmarks/bench_validate.py --repeat 9 --json bench.json
+    python benchmarks/bench_validate.py --compiled  # numba loaded first, as after a warm-up
+
+Which path facelsys takes: meshes of COMPILED_CORNERS corners or more (the 1M cases) pair
+edges, walk fans and find pieces compiled (facelsys/core/validate_kernels.py) once numba is in
+the process (`--compiled` loads it first, outside the timers, as a run's warm-up does), and
+below COLD_CORNERS take the numpy and scipy path otherwise (the default here).
 
 Every case is timed as the median of `--repeat` runs after one warm-up run, each run on
 fresh objects so that no derived data is cached between runs:
@@ -54,7 +60,7 @@ except ImportError:
 
 from bench_common import Sample, keep_memory, timed
 
-from facelsys.core import seeds
+from facelsys.core import seeds, topology
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.validate import validate
 from facelsys.core.validate_checks import component_labels, faces_with_repeated_vertex
@@ -280,17 +286,20 @@ PHASES: list[tuple[str, str, Callable[[PolyMesh], Any]]] = [
     ),
     (
         "edge pairing",
-        "n_edges (directed edges to CSR by counting, transpose)",
-        lambda m: m.topology.n_edges,
+        "is_closed_manifold_edges (sparse CSR, or compiled rows)",
+        lambda m: m.topology.is_closed_manifold_edges,
     ),
-    ("opposite", "opposite_corner", lambda m: m.topology.opposite_corner),
-    ("fans", "vertex_valence (adjacency row lengths)", lambda m: m.topology.vertex_valence),
-    ("fans", "pinched_vertices (fan walk)", lambda m: m.topology.pinched_vertices),
-    ("components", "component_labels (scipy csgraph, vertex graph)", lambda m: _components(m)),
+    ("fans", "vertex_valence (row lengths)", lambda m: m.topology.vertex_valence),
+    ("fans", "pinched_vertices (fan walk; compiled: with the pairing)", lambda m: _pinched(m)),
+    ("components", "component_labels (scipy csgraph, or union-find)", lambda m: _components(m)),
     ("geometry", "solid_measures (volume, edges, flatness, bounds)", lambda m: m.solid_measures),
     ("checks", "validate() on the cached mesh (recomputes components)", lambda m: validate(m)),
 ]
 REPEATED_IN_CHECKS = "components"  # not cached: validate() computes it again
+
+
+def _pinched(mesh: PolyMesh) -> Any:
+    return mesh.topology.pinched_vertices
 
 
 def _components(mesh: PolyMesh) -> Any:
@@ -377,7 +386,7 @@ def print_report(
         f"\nfacelsys validation benchmark: median of {repeat} runs after 1 warm-up, fresh "
         f"objects each run; numpy {env['numpy']}, {env['cpus']} cpus, load "
         f"{env['load_start'][0]:.2f} at start, {env['load_end'][0]:.2f} at end\n"
-        f"memory: {env['memory']}\n"
+        f"memory: {env['memory']}\npath: {env['path']}\n"
     )
     for name, why in env["peers_missing"].items():
         out.write(f"  skipped peer {name}: {why}\n")
@@ -454,6 +463,12 @@ def main(argv: list[str] | None = None) -> int:
         help="keep freed memory mapped (glibc mallopt): time without page faults",
     )
     parser.add_argument(
+        "--compiled",
+        action="store_true",
+        help="load numba's compiled passes first (outside the timers): the 1M cases then "
+        "validate as in a run that warmed them up",
+    )
+    parser.add_argument(
         "--peer-path",
         action="append",
         default=[],
@@ -473,10 +488,19 @@ def main(argv: list[str] | None = None) -> int:
             else "--keep-memory unavailable (not glibc): returned to the kernel"
         )
 
+    if args.compiled:
+        from facelsys.core import validate_kernels  # lazy: numba, only when asked
+
+        validate_kernels.load()
     runners, versions, missing = ({}, {}, {}) if args.no_peers else _load_peers()
     peer_names = list(runners)
     env = _environment(versions, missing)
     env["memory"] = memory
+    env["path"] = (
+        f"compiled passes from {topology.COMPILED_CORNERS:,} corners (--compiled)"
+        if args.compiled
+        else f"numpy and scipy below {topology.COLD_CORNERS:,} corners"
+    )
     print(
         f"building meshes ({'quick: 100k only' if args.quick else '100k and 1M'}) ...", flush=True
     )

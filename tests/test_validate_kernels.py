@@ -300,6 +300,7 @@ def test_warm_up_loads_the_passes_once_for_big_results(monkeypatch: pytest.Monke
     from facelsys.core import validate as validate_module
 
     monkeypatch.setattr(validate_module, "_warming", [])
+    interval = sys.getswitchinterval()
     assert validate_module.warm_up(validate_module.WARM_FACES - 1) is None
     thread = validate_module.warm_up(validate_module.WARM_FACES)
     assert thread is not None
@@ -307,3 +308,4 @@ def test_warm_up_loads_the_passes_once_for_big_results(monkeypatch: pytest.Monke
     thread.join(timeout=120)
     assert not thread.is_alive()
     assert "facelsys.core.validate_kernels" in sys.modules
+    assert sys.getswitchinterval() == interval  # the loading thread's shorter one undone

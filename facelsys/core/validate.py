@@ -24,6 +24,7 @@ order above; `validate` runs them and gathers the report.
 
 from __future__ import annotations
 
+import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -190,6 +191,7 @@ def _validate(
 
 # Runs predicted to make this many faces or more load the compiled passes while they run.
 WARM_FACES = 1_000_000
+WARM_SWITCH_INTERVAL = 0.0005  # seconds: how long the loading thread may keep the GIL
 _warming: list[threading.Thread] = []  # the one loading thread of this process, once started
 
 
@@ -208,9 +210,17 @@ def warm_up(faces: float) -> threading.Thread | None:
 
 
 def _load_kernels() -> None:
-    from facelsys.core import validate_kernels  # lazy: numba, on the warm-up thread
+    """The warm-up thread: import and load the passes, handing the GIL back every 0.5 ms
+    meanwhile (not every 5 ms) so the run's threads, which mostly wait in numpy, find it free
+    at once (the run's interval is back when loading is done)."""
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(min(interval, WARM_SWITCH_INTERVAL))
+    try:
+        from facelsys.core import validate_kernels  # lazy: numba, on the warm-up thread
 
-    validate_kernels.load()
+        validate_kernels.load()
+    finally:
+        sys.setswitchinterval(interval)
 
 
 def require_valid(mesh: PolyMesh, context: str) -> ValidationReport:
