@@ -25,8 +25,8 @@ coincident (distinct) vertices, and clean areas.
 What it does: runs `facelsys.core.intersect.self_intersections(mesh)` without a cap (every
 triangle pair; the time and counts printed), then draws `--samples` boxes (seeded; 40 % centred
 on a found pair, 40 % on a random point of the surface, area-weighted, 20 % in clean areas:
-boxes without any found pair), each holding about `--triangles` triangles (every triangle whose
-bounding box overlaps the box). CGAL (`igl.copyleft.cgal.remesh_self_intersections(V, F,
+boxes none of whose triangles is in a pair found), each holding about `--triangles` triangles
+(every triangle whose bounding box overlaps the box). CGAL (`igl.copyleft.cgal.remesh_self_intersections(V, F,
 detect_only=True)`) runs on each box's triangles with their vertices, and its pairs are
 compared with facelsys's pairs that have both triangles in the box.
 
@@ -345,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not 1 <= args.samples <= 10_000 or not 10 <= args.triangles <= 200_000:
         parser.error("--samples must be 1..10000 and --triangles 10..200000")
+    sys.stdout.reconfigure(line_buffering=True)  # progress shows when piped to a file
     sys.path.insert(0, str(ROOT))
     sys.path.extend(args.peer_path)
     try:
@@ -379,6 +380,7 @@ def main(argv: list[str] | None = None) -> int:
     tol = Fraction(found.tolerance)
     keys = np.sort(pairs, axis=1)
     keys = np.unique(keys[:, 0] * np.int64(n) + keys[:, 1])
+    first, second = keys // n, keys % n
     flagged = np.zeros(n, dtype=bool)
     flagged[pairs.reshape(-1)] = True
     boxes = Boxes(vertices, triangles, args.triangles)
@@ -411,12 +413,12 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 t = int(clean_pool[rng.integers(len(clean_pool))])
             ids = boxes.around(boxes.centroid[t])
-            in_box = np.zeros(n, dtype=bool)
-            in_box[ids] = True
-            mine = keys[in_box[keys // n] & in_box[keys % n]]
-            tries += 1
-            if kind != "clean" or len(mine) == 0 or tries >= 200:
+            tries += 1  # a clean box: none of its triangles in any pair found
+            if kind != "clean" or not flagged[ids].any() or tries >= 200:
                 break
+        in_box = np.zeros(n, dtype=bool)
+        in_box[ids] = True
+        mine = keys[in_box[first] & in_box[second]]
         sample = Sample(kind, boxes.centroid[t], len(ids))
         clock = time.perf_counter()
         theirs = cgal_pairs(cgal, vertices, triangles, ids)
@@ -442,11 +444,11 @@ def main(argv: list[str] | None = None) -> int:
             ids_a, ids_b = triangles[i].tolist(), triangles[j].tolist()
             pa = tuple(point(v) for v in ids_a)
             pb = tuple(point(v) for v in ids_b)
-            d2 = beyond_shared2(ids_a, ids_b, pa, pb)
-            distance = float(d2) ** 0.5
             own_a = {pa[k] for k in range(3) if ids_a[k] not in ids_b}
             own_b = {pb[k] for k in range(3) if ids_b[k] not in ids_a}
-            coincident = bool(own_a & own_b)
+            coincident = bool(own_a & own_b)  # a common point beyond the shared: distance 0
+            d2 = Fraction(0) if coincident else beyond_shared2(ids_a, ids_b, pa, pb)
+            distance = float(d2) ** 0.5
             sample.coincident += coincident
             sample.farthest = max(sample.farthest, distance)
             if d2 > tol * tol:
@@ -467,6 +469,12 @@ def main(argv: list[str] | None = None) -> int:
                     else f"  within tolerance: {i}, {j}: {what}exact distance 0"
                 )
         sample.seconds = time.perf_counter() - clock
+        if len(extra):
+            print(
+                f"  only facelsys: {sample.coincident:,} touch at coincident vertices, the "
+                f"farthest of the rest {sample.farthest:.3g} apart (exact); "
+                f"{sample.seconds:.1f} s"
+            )
         samples.append(sample)
     return summary(samples, search, float(tol))
 
@@ -491,7 +499,7 @@ def summary(samples: list[Sample], search: float, tol: float) -> int:
             f"{kind:8} {len(group):5} {total('triangles'):10,} {total('cgal'):6,} "
             f"{total('facelsys'):9,} {total('both'):7,} {total('only_cgal'):10,} "
             f"{total('only_facelsys'):14,} {total('coincident'):13,} {far:9.2g} "
-            f"{total('false_positive'):11,} {sum(s.seconds for s in samples if s in group):8.1f}"
+            f"{total('false_positive'):11,} {sum(s.seconds for s in group):8.1f}"
         )
     misses = sum(s.only_cgal for s in samples)
     false = sum(s.false_positive for s in samples)
