@@ -26,9 +26,10 @@ What it does: runs `facelsys.core.intersect.self_intersections(mesh)` without a 
 triangle pair; the time and counts printed), then draws `--samples` boxes (seeded; 40 % centred
 on a found pair, 40 % on a random point of the surface, area-weighted, 20 % in clean areas:
 boxes none of whose triangles is in a pair found), each holding about `--triangles` triangles
-(every triangle whose bounding box overlaps the box). CGAL (`igl.copyleft.cgal.remesh_self_intersections(V, F,
-detect_only=True)`) runs on each box's triangles with their vertices, and its pairs are
-compared with facelsys's pairs that have both triangles in the box.
+(every triangle whose bounding box overlaps the box). CGAL
+(`igl.copyleft.cgal.remesh_self_intersections(V, F, detect_only=True)`) runs on each box's
+triangles with their vertices, and its pairs are compared with facelsys's pairs that have both
+triangles in the box.
 
 Neighbours, handled alike on both sides: facelsys ignores the contact of two triangles at what
 they share by vertex id (the shared vertex; the shared edge, unless they fold over). CGAL
