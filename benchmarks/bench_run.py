@@ -132,10 +132,10 @@ def one_pass(
     refused = budget_error(prediction, max_faces)
     if refused:
         raise SystemExit(refused)
-    if warm:
-        warm_up(prediction.rows[-1].faces)
+    started = warm_up(prediction.rows[-1].faces) if warm else None
     last = time.perf_counter()
-    print(f"predict + budget: {last - t1:.3f} s")
+    state = "started" if started else "not started (done before, or no core to spare)"
+    print(f"predict + budget: {last - t1:.3f} s; validator warm-up {state if warm else 'off'}")
     for generation in range(1, program.generations + 1):
         mesh = interpreter.run(mesh, generation, first=generation)
         now = time.perf_counter()

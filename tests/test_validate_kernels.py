@@ -296,10 +296,14 @@ def test_a_one_corner_fan_is_a_pinch(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_warm_up_loads_the_passes_once_for_big_results(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A run predicted at WARM_FACES or more starts one loading thread; smaller ones none."""
+    """A run predicted at WARM_FACES or more starts one loading thread while a core is spare;
+    smaller ones, or a saturated machine, none."""
     from facelsys.core import validate as validate_module
 
     monkeypatch.setattr(validate_module, "_warming", [])
+    monkeypatch.setattr(validate_module.os, "getloadavg", lambda: (9.0, 9.0, 9.0))
+    assert validate_module.warm_up(validate_module.WARM_FACES) is None  # no core to spare
+    monkeypatch.setattr(validate_module.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     interval = sys.getswitchinterval()
     assert validate_module.warm_up(validate_module.WARM_FACES - 1) is None
     thread = validate_module.warm_up(validate_module.WARM_FACES)

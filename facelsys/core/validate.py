@@ -24,6 +24,7 @@ order above; `validate` runs them and gathers the report.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -200,13 +201,26 @@ def warm_up(faces: float) -> threading.Thread | None:
     a core in a new process) on a background thread when a mesh of about `faces` faces is to
     be validated, WARM_FACES or more, where they save about as much: a run calls this once it
     has predicted its result, so the loading overlaps the generations instead of delaying the
-    validator. The thread, or None when the mesh is smaller or loading has already started."""
-    if faces < WARM_FACES or _warming:
+    validator. Only while the machine has a core to spare (the 1-minute load average below
+    the cores): on a saturated machine the loading would only slow the generations (by more
+    than the validator gains, measured at load 6 on 2 cores). The thread, or None when the
+    mesh is smaller, the cores are busy or loading has already started."""
+    if faces < WARM_FACES or _warming or not _spare_core():
         return None
     thread = threading.Thread(target=_load_kernels, name="validator-warm-up", daemon=True)
     _warming.append(thread)
     thread.start()
     return thread
+
+
+def _spare_core() -> bool:
+    """Whether the 1-minute load average leaves this process a core beside its own."""
+    try:
+        load = os.getloadavg()[0]
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # no load average or affinity here: do not guess
+        return False
+    return load < cores
 
 
 def _load_kernels() -> None:
