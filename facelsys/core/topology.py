@@ -10,7 +10,8 @@ Vocabulary (as in the corner-table and half-edge literature):
   same vertex (seen from outside); its cycles are the vertex fans ("orbits").
 
 Every array is computed once, by sorting, counting or gathering, never by a Python loop over
-elements.
+elements; big meshes answer the validator's pairing and fan questions in compiled passes
+(`_fan_check`, facelsys.core.validate_kernels).
 """
 
 from __future__ import annotations
@@ -261,9 +262,10 @@ class Topology:
             return None  # a directed edge used twice
         n = np.int64(max(self.n_vertices, 1))
         heads = keys % n
-        at = np.searchsorted(keys, heads * n + keys // n)
+        reverse = heads * n + keys // n
+        at = np.searchsorted(keys, reverse)
         at[at == len(keys)] = 0
-        if not np.array_equal(keys[at], heads * n + keys // n):
+        if not np.array_equal(keys[at], reverse):
             return None  # an edge never run the other way
         offsets = np.zeros(self.n_vertices + 1, dtype=index_type(self.n_corners))
         np.cumsum(np.bincount(tail, minlength=self.n_vertices), out=offsets[1:])
@@ -394,16 +396,11 @@ class Topology:
         lengths of the vertex adjacency where it is built (each corner owns one edge out of
         its vertex), else a count."""
         check = self.__dict__.get("_fan_check")
+        if check is not None and check.offsets is not None:
+            return _frozen(np.diff(check.offsets).astype(np.int64))
         adjacency = self.__dict__.get("_adjacency")
-        offsets = (
-            check.offsets
-            if check is not None and check.offsets is not None
-            else None
-            if adjacency is None
-            else adjacency.offsets
-        )
-        if offsets is not None:
-            return _frozen(np.diff(offsets).astype(np.int64))
+        if adjacency is not None:
+            return _frozen(np.diff(adjacency.offsets).astype(np.int64))
         return _frozen(np.bincount(self.corner_vertex, minlength=self.n_vertices))
 
     @cached_property

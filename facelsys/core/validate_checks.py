@@ -193,7 +193,8 @@ class Findings:
             workers.submit(lambda: mesh.solid_measures) if self.finite else None
         )
         # The components of the vertex graph, right on a manifold (which later checks find
-        # out), as soon as the directed edges are grouped: beside the pairing and fan walk.
+        # out): beside the pairing and fan walk (scipy's search starts once the directed
+        # edges are grouped; the compiled union-find needs only the faces).
         self.manifold_components: Future[tuple[int, np.ndarray]] = workers.submit(
             component_labels, mesh, True
         )
