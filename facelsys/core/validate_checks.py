@@ -9,6 +9,8 @@ what later ones read (the faces of fewer than 3 corners, the used vertices, the 
 All work is whole-array passes. Two worker threads run beside the main thread's edge pairing
 and fan walk (numpy releases the GIL): the repeated-vertex search, the geometry and the
 components all start with the findings (the components once the directed edges are grouped).
+Big meshes, whose pairing, walk and components are compiled (`Topology.compiled`), give the
+geometry a worker to itself and run the rest on the main thread, one after the other.
 """
 
 from __future__ import annotations
@@ -187,16 +189,20 @@ class Findings:
             used = self.topo.vertex_valence > 0
             self.bad_vertices = np.flatnonzero(used & ~np.isfinite(mesh.vertices).all(axis=1))
         self.finite = len(self.bad_vertices) == 0
-        self.repeating: Future[np.ndarray] = workers.submit(faces_with_repeated_vertex, mesh)
+        # Compiled meshes leave the geometry, their longest part (0.29 s of 0.35 at 5M quads),
+        # a core to itself: the main thread runs the other passes (None: not submitted).
+        on_main = self.topo.compiled
+        self.repeating: Future[np.ndarray] | None = (
+            None if on_main else workers.submit(faces_with_repeated_vertex, mesh)
+        )
         # The geometry writes nothing of face size: little on top of the pairing.
         self.measuring: Future[SolidMeasures] | None = (
             workers.submit(lambda: mesh.solid_measures) if self.finite else None
         )
         # The components of the vertex graph, right on a manifold (which later checks find
-        # out): beside the pairing and fan walk (scipy's search starts once the directed
-        # edges are grouped; the compiled union-find needs only the faces).
-        self.manifold_components: Future[tuple[int, np.ndarray]] = workers.submit(
-            component_labels, mesh, True
+        # out), as soon as the directed edges are grouped: beside the pairing and fan walk.
+        self.manifold_components: Future[tuple[int, np.ndarray]] | None = (
+            None if on_main else workers.submit(component_labels, mesh, True)
         )
         self.vertex_ok = False  # vertex_manifold, when it runs and passes
         self.genus: int | None = None  # euler, when it runs and passes
@@ -247,7 +253,10 @@ def _face_degree(found: Findings) -> Verdict:
 def _repeated_vertex(found: Findings) -> Verdict:
     # The edge pairing, on this thread while the worker looks for repeats.
     found.edges_ok = found.topo.is_closed_manifold_edges
-    repeated = found.repeated = found.repeating.result()
+    repeating = found.repeating
+    repeated = found.repeated = (
+        faces_with_repeated_vertex(found.mesh) if repeating is None else repeating.result()
+    )
     if len(repeated) == 0:
         return "no face visits a vertex twice"
     return Failure(
@@ -346,10 +355,14 @@ def _vertex_manifold(found: Findings) -> Verdict:
 
 def _connected(found: Findings) -> Verdict:
     if found.vertex_ok:
-        count, face_component = found.manifold_components.result()
+        components = found.manifold_components
+        count, face_component = (
+            component_labels(found.mesh, True) if components is None else components.result()
+        )
     else:
         # Wrong (or refused) off a manifold: let it end first, whatever it found.
-        wait([found.manifold_components])
+        if found.manifold_components is not None:
+            wait([found.manifold_components])
         count, face_component = component_labels(found.mesh, False)
     found.n_components, found.face_component = count, face_component
     if count == 1:
