@@ -65,7 +65,7 @@ def assert_same_answers(mesh: PolyMesh) -> None:
     ta, tb = a.topology, b.topology
     # The compiled check decides the pairing itself (a wrong 'not paired' would fall back to
     # the numpy search and hide behind its right answers).
-    assert tb._fan_check.paired == (ta._adjacency is not None)
+    assert tb.fan_check.paired == (ta._adjacency is not None)
     assert tb.is_closed_manifold_edges == ta.is_closed_manifold_edges
     assert tb.n_edges == ta.n_edges
     assert np.array_equal(tb.edge_use_count, ta.edge_use_count)
@@ -255,7 +255,7 @@ def test_a_big_mesh_takes_the_compiled_passes(monkeypatch: pytest.MonkeyPatch) -
     assert mesh.topology.compiled
     report = validate(mesh)
     assert report.ok and report.genus == 1
-    assert mesh.topology.__dict__["_fan_check"].paired
+    assert mesh.topology.__dict__["fan_check"].paired
     assert "_adjacency" not in mesh.topology.__dict__  # no sparse matrices were built
     monkeypatch.delitem(sys.modules, "numba")
     assert not _fresh(mesh).topology.compiled
@@ -313,3 +313,15 @@ def test_warm_up_loads_the_passes_once_for_big_results(monkeypatch: pytest.Monke
     assert not thread.is_alive()
     assert "facelsys.core.validate_kernels" in sys.modules
     assert sys.getswitchinterval() == interval  # the loading thread's shorter one undone
+
+
+def test_operators_questions_do_not_start_the_compiled_check() -> None:
+    """A scheme asks `is_closed_manifold_edges` and then numbers edges: on a compiled mesh
+    that stays the sparse pairing alone, with no compiled pass on top."""
+    import facelsys.core.validate_kernels  # noqa: F401  (numba in the process)
+
+    topo = seeds.torus(256, 256).topology
+    assert topo.compiled
+    assert topo.is_closed_manifold_edges and topo.n_edges == topo.n_corners // 2
+    assert len(topo.edge_of_corner) == topo.n_corners
+    assert "fan_check" not in topo.__dict__

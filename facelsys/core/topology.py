@@ -11,7 +11,7 @@ Vocabulary (as in the corner-table and half-edge literature):
 
 Every array is computed once, by sorting, counting or gathering, never by a Python loop over
 elements; big meshes answer the validator's pairing and fan questions in compiled passes
-(`_fan_check`, facelsys.core.validate_kernels).
+(`fan_check`, facelsys.core.validate_kernels).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from facelsys.base.errors import TopologyError
 # walks fans step by step: each step is a few whole-array calls on the vertices of one valence.
 _MAX_WALK = 4096
 # Meshes of this many corners or more pair their edges and walk their fans compiled
-# (`_fan_check`, facelsys.core.validate_kernels), and the validator finds their pieces so,
+# (`fan_check`, facelsys.core.validate_kernels), and the validator finds their pieces so,
 # in a process that has numba already (a warm-up, the printability search); without it, from
 # COLD_CORNERS on, where the compiled passes save about what numba's start costs (0.4-0.5 s
 # in a new process: bench_run's 20M corners validate in 0.3 s instead of 0.7 s).
@@ -76,7 +76,7 @@ class VertexAdjacency:
 
 @dataclass(frozen=True, eq=False)
 class FanCheck:
-    """The compiled edge pairing and fan walk of a big mesh (`Topology._fan_check`):
+    """The compiled edge pairing and fan walk of a big mesh (`Topology.fan_check`):
     whether every directed edge is used once and reversed once (no loop), the CSR offsets of
     the corners by vertex (None after a loop edge stopped the grouping) and, when paired, the
     pinched vertices."""
@@ -95,7 +95,7 @@ class Topology:
         self.n_vertices = int(n_vertices)
         self.n_faces = len(face_offsets) - 1
         self.n_corners = len(corner_vertex)
-        # Big enough for the compiled passes (`_fan_check`, the validator's components).
+        # Big enough for the compiled passes (`fan_check`, the validator's components).
         self.compiled = self.n_corners >= max(COMPILED_CORNERS, 1) and (
             "numba" in sys.modules or self.n_corners >= COLD_CORNERS
         )
@@ -191,11 +191,14 @@ class Topology:
         return None if out_edges is None else (out_edges.indptr, out_edges.indices)
 
     @cached_property
-    def _fan_check(self) -> FanCheck | None:
+    def fan_check(self) -> FanCheck | None:
         """The edge pairing and fan walk in two compiled passes over the corners grouped by
-        vertex, for `compiled` meshes (None for the others): the validator's
-        questions answered without `_adjacency`'s sparse matrices, which stay for the edge
-        numbering. Its temporaries (8 bytes a corner) are dropped on return."""
+        vertex, for `compiled` meshes (None for the others): the validator's questions
+        answered without `_adjacency`'s sparse matrices, which stay for the edge numbering.
+        Once computed (the validator asks first), `is_closed_manifold_edges`, `n_edges`,
+        `vertex_valence` and `pinched_vertices` answer from it; the operators, which want the
+        edge numbering anyway, never start it. Its temporaries (8 bytes a corner) are dropped
+        on return."""
         if not self.compiled:
             return None
         from facelsys.core import validate_kernels as kernels  # lazy: numba, for big meshes
@@ -214,8 +217,8 @@ class Topology:
     @property
     def _paired(self) -> bool:
         """Every directed edge used once and reversed once, no loop edge (what
-        `is_closed_manifold_edges` says), from the compiled check on big meshes."""
-        check = self._fan_check
+        `is_closed_manifold_edges` says), from the compiled check where it has run."""
+        check = self.__dict__.get("fan_check")
         return check.paired if check is not None else self._adjacency is not None
 
     @cached_property
@@ -227,7 +230,7 @@ class Topology:
         The edges pair up exactly when `_out_edges` has every corner (no loop, no duplicate)
         and equals its transpose in pattern; the transpose, at the same position, holds the
         reverse corner of every entry."""
-        check = self._fan_check
+        check = self.__dict__.get("fan_check")
         if check is not None and not check.paired:
             return None
         if self.n_corners < SORTED_CORNERS:
@@ -395,7 +398,7 @@ class Topology:
         """(V,) corners (= faces, = edges on a closed manifold) at each vertex: the row
         lengths of the vertex adjacency where it is built (each corner owns one edge out of
         its vertex), else a count."""
-        check = self.__dict__.get("_fan_check")
+        check = self.__dict__.get("fan_check")
         if check is not None and check.offsets is not None:
             return _frozen(np.diff(check.offsets).astype(np.int64))
         adjacency = self.__dict__.get("_adjacency")
@@ -440,8 +443,8 @@ class Topology:
         A fan of one corner c would have swing(c) = c: the corners before and after c in its
         face would sit at one vertex, so the face would be a 2-gon or visit that vertex twice.
         So fans have two corners or more, and vertices of valence 2 and 3 are not walked.
-        Big meshes have the compiled walk's answer, the same test (`_fan_check`)."""
-        check = self._fan_check
+        Where the compiled walk has run, its answer: the same test (`fan_check`)."""
+        check = self.__dict__.get("fan_check")
         if check is not None and check.paired:
             return check.pinched
         valence = self.vertex_valence

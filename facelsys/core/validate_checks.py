@@ -251,7 +251,9 @@ def _face_degree(found: Findings) -> Verdict:
 
 
 def _repeated_vertex(found: Findings) -> Verdict:
-    # The edge pairing, on this thread while the worker looks for repeats.
+    # The edge pairing (compiled with the fan walk on big meshes), on this thread while the
+    # worker looks for repeats.
+    found.topo.fan_check  # noqa: B018  (computed here, read by the topology's answers)
     found.edges_ok = found.topo.is_closed_manifold_edges
     repeating = found.repeating
     repeated = found.repeated = (
