@@ -17,6 +17,11 @@ average is printed before and after: on a shared machine other processes take co
 
     python benchmarks/bench_sweep.py                       # large and tiny, 3 runs each
     python benchmarks/bench_sweep.py --sizes large --runs 5 --old /tmp/old
+    python benchmarks/bench_sweep.py --gallery 100000      # the gallery's sort and filter
+
+`--gallery ROWS` measures the gallery instead: a page of ROWS made-up rows opened in headless
+Chromium (tests/browser.py), then the time from a click on a column's header (or a word typed
+in the filter) to the page drawn again, median of 5 per column.
 
 Nothing here asserts a time.
 """
@@ -105,12 +110,73 @@ def measure(size: str, contenders: dict, runs: int, scratch: Path) -> None:
     print(f"load after: {_load()}")
 
 
+def gallery(count: int) -> None:
+    """The gallery's sort and filter at `count` rows, in Chromium (see the module docstring)."""
+    import random
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from browser import chromium
+
+    from facelsys.sweep.gallery import write_gallery
+
+    draw = random.Random(1)
+    rows = [
+        {
+            "case_id": f"c{k}",
+            "param_h": draw.random(),
+            "seed": k,
+            "generations": 3,
+            "status": "ok" if k % 9 else "error",
+            "faces": draw.randrange(10**6),
+            "volume": draw.random(),
+            "seconds": draw.random(),
+            "error": None if k % 9 else "rule at t.flsys:4: a height is not finite",
+            "mesh": f"meshes/c{k}.ply",
+        }
+        for k in range(count)
+    ]
+    print(f"load before: {_load()}; the gallery of {count:,} rows")
+    with tempfile.TemporaryDirectory(prefix="bench-gallery-") as scratch:
+        page = Path(scratch) / "index.html"
+        write_gallery(page, "bench", rows, ["h"], "")
+        with chromium() as browser:
+            view = browser.new_page()
+            started = time.perf_counter()
+            view.goto(page.as_uri())
+            view.wait_for_selector("#results tbody tr")
+            print(
+                f"page of {page.stat().st_size / 2**20:.1f} MiB open in "
+                f"{time.perf_counter() - started:.2f} s"
+            )
+            headers = view.eval_on_selector_all("#results th", "hs => hs.map(h => h.textContent)")
+            for name in ("h", "faces", "status", "volume"):
+                times = []
+                for _ in range(5):
+                    started = time.perf_counter()
+                    view.click(f"#results th:nth-child({headers.index(name) + 1})")
+                    view.evaluate("0")  # the click's handler has run and the page is drawn
+                    times.append(time.perf_counter() - started)
+                print(f"sort by {name:<8} {statistics.median(times) * 1000:7.0f} ms (median of 5)")
+            times = []
+            for word in ("error", "c12", "ok", "9"):
+                started = time.perf_counter()
+                view.fill("#filter", word)
+                view.evaluate("0")
+                times.append(time.perf_counter() - started)
+            print(f"filter         {statistics.median(times) * 1000:7.0f} ms (median of 4 words)")
+    print(f"load after: {_load()}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", nargs="+", choices=list(SIZES), default=list(SIZES))
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--old", type=Path, help="a checkout whose pool is measured beside")
+    parser.add_argument("--gallery", type=int, metavar="ROWS", help="measure the gallery")
     args = parser.parse_args()
+    if args.gallery:
+        gallery(args.gallery)
+        return
     from distributed import LocalCluster
 
     logging.getLogger("distributed").setLevel(logging.ERROR)  # the clusters' closing chatter
