@@ -1,14 +1,16 @@
 """End to end: compile, paint, run a deterministic program to ~5M faces, validate.
 
-Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory]
+Run: python benchmarks/bench_run.py [--ring 80] [--passes 2] [--default-memory] [--no-warm-up]
 Prints per-generation times, the end-to-end output faces per second (goal: >= 4M/s including
 validation) and the peak memory per output face (max RSS growth / final faces). Like the CLI,
 it keeps freed memory in the process, in 4 KB pages, unless --default-memory (see
 facelsys/base/memory.py for why, with the figures).
 
 Pass 1 is what `facelsys run` does in a new process; pass 2 repeats it on the memory pass 1
-left, so it is the compute alone. They differ by the first touch of fresh memory: pass 1's sys
-time, mostly page faults.
+left, so it is the compute alone. They differ by the first touch of fresh memory (pass 1's sys
+time, mostly page faults) and by numba's start for the validator's compiled passes: loaded on a
+background thread during the generations when a core is spare, as `facelsys run` does
+(`validate.warm_up`; the line after predict says whether it started), else by the validator.
 
 What `facelsys run FILE -o out.ply` does beyond this: Python's start and imports (before
 pass 1's clock starts), the printability note (off above 2M triangles: 10M here) and the write.
