@@ -13,7 +13,8 @@ background thread during the generations when a core is spare, as `facelsys run`
 (`validate.warm_up`; the line after predict says whether it started), else by the validator.
 
 What `facelsys run FILE -o out.ply` does beyond this: Python's start and imports (before
-pass 1's clock starts), the printability note (off above 2M triangles: 10M here) and the write.
+pass 1's clock starts), the printability report (on by default up to AUTO_TRIANGLES, 40M; it
+uses numba too, so a run pays numba's start once whichever comes first) and the write.
 `--output out.ply` times the write too (`save_mesh`, after validation; not in "end to end").
 """
 
