@@ -16,8 +16,12 @@ from facelsys.base.memory import available_bytes
 from facelsys.core.mesh import PolyMesh
 from facelsys.core.printability import UNITS_MM, PrintabilityReport, printability
 
-# Peak memory of the report per triangle, measured: about 210 B (10.2M triangles, 2.1 GB).
+# Peak memory of the report per triangle, measured: bounded (a verdict, or stopped at
+# AUTO_PAIRS) about 210 B (10.2M clean triangles, 2.1 GB) and 176 B (3M triangles, walls
+# touching); finding every pair grows with the pairs: 466 B at 3M triangles with 10.8M face
+# pairs, 450 B at bench_run's 10M.
 BYTES_PER_TRIANGLE = 300
+BYTES_PER_TRIANGLE_EVERY_PAIR = 700
 
 # Above this many triangles `run` and `stats` skip the report unless asked (--printability or
 # --strict): every result of the default face budget (20M faces) in quads or triangles is
@@ -70,6 +74,12 @@ def add_printability_options(
             )
 
 
+def report_bytes(triangles: int, every_pair: bool) -> int:
+    """What the report of `triangles` is expected to take at its peak: more when it must find
+    every touching pair (--printability, validate) than when it is bounded."""
+    return triangles * (BYTES_PER_TRIANGLE_EVERY_PAIR if every_pair else BYTES_PER_TRIANGLE)
+
+
 def report_printability(
     mesh: PolyMesh,
     args: argparse.Namespace,
@@ -90,13 +100,18 @@ def report_printability(
             file=sys.stderr,
         )
         return None, False
+    # --strict asks for a verdict: the self-intersection search stops at its first pair;
+    # unasked, at AUTO_PAIRS pairs
+    most = None if args.strict or args.printability else AUTO_PAIRS
+    every_pair = most is None and not args.strict
+    needed = report_bytes(triangles, every_pair)
     available = available_bytes()
-    if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
+    if available is not None and needed > 0.8 * available:
         kind = "error" if args.strict else "warning"
         print(
             f"facelsys: {kind}: printability report skipped: {triangles:,} triangles need "
-            f"about {triangles * BYTES_PER_TRIANGLE / 2**30:.1f} GiB, more than this machine "
-            "has free (--no-printability silences this)",
+            f"about {needed / 2**30:.1f} GiB, more than this machine has free "
+            "(--no-printability silences this)",
             file=sys.stderr,
         )
         return None, bool(args.strict)
@@ -104,9 +119,6 @@ def report_printability(
         raise ValueError(f"--min-feature must be positive, got {args.min_feature:g}")
     if phase is not None:
         phase(f"checking printability of {triangles:,} triangles")
-    # --strict asks for a verdict: the self-intersection search stops at its first pair;
-    # unasked, at AUTO_PAIRS pairs
-    most = None if args.strict or args.printability else AUTO_PAIRS
     report = printability(
         mesh, args.min_feature, args.units or "mm", rule_sources, args.strict, most
     )

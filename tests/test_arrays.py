@@ -26,6 +26,13 @@ def test_distinct_is_np_unique_on_floats_with_nan(values):
     assert np.array_equal(distinct(values), np.unique(values), equal_nan=True)
 
 
+def test_distinct_of_other_kinds_is_np_unique():
+    values = np.array([1 + 1j, np.nan, 1 + 1j, complex(np.nan, np.nan)])
+    assert np.array_equal(distinct(values), np.unique(values), equal_nan=True)
+    dates = np.array(["2026-12-20", "NaT", "NaT", "2026-01-01"], dtype="datetime64[D]")
+    assert np.array_equal(distinct(dates), np.unique(dates), equal_nan=True)
+
+
 def test_distinct_flattens_and_handles_empty():
     assert np.array_equal(distinct(np.array([[3, 1], [1, 2]])), [1, 2, 3])
     assert distinct(np.zeros(0, np.int64)).shape == (0,)

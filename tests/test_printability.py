@@ -171,13 +171,21 @@ def test_random_clamped_programs_stay_valid_and_embedded(tmp_path_factory, text,
 
 
 def test_a_report_too_big_for_memory_is_skipped_and_said(tmp_path: Path, capsys, monkeypatch):
+    """The memory gate estimates what the report asked for takes: finding every pair
+    (validate) more than a verdict (--strict) or the bounded report."""
     import facelsys.printable
 
     path = tmp_path / "cube.ply"
     save_mesh(clean_controls()["cube"], path)
-    monkeypatch.setattr(facelsys.printable, "BYTES_PER_TRIANGLE", 2**60)
+    every, bounded = (facelsys.printable.report_bytes(12, flag) for flag in (True, False))
+    assert every > bounded
+    # free memory between the two: the verdict fits, every pair does not
+    monkeypatch.setattr(facelsys.printable, "available_bytes", lambda: (every + bounded) / 1.6)
     code, _, err = run(capsys, "validate", str(path))
     assert code == 0 and "warning: printability report skipped" in err
+    code, _, err = run(capsys, "validate", str(path), "--strict")
+    assert code == 0 and "skipped" not in err
+    monkeypatch.setattr(facelsys.printable, "available_bytes", lambda: bounded)
     code, _, err = run(capsys, "validate", str(path), "--strict")
     assert code == 1 and "error: printability report skipped" in err
 

@@ -9,7 +9,8 @@ from facelsys.core.printability import ZERO_AREA
 
 
 def float32_flags_numpy(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """The report's float32 check as it was written in numpy."""
+    """The report's float32 check as it was written in numpy, and a coordinate beyond
+    float32's range (which that version let through)."""
     rounded = vertices.astype(np.float32).astype(np.float64)
     bad = np.zeros(len(triangles), dtype=bool)
     normals = []
@@ -25,6 +26,7 @@ def float32_flags_numpy(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarr
         bad |= np.all(p32[:, k] == p32[:, (k + 1) % 3], axis=1)
     bad |= flat32 & ~flat64
     bad |= np.einsum("tx,tx->t", n64, n32) < 0
+    bad |= ~np.isfinite(p32).all(axis=(1, 2))
     return bad
 
 
@@ -45,6 +47,18 @@ def test_float32_flags_match_numpy(seed):
     expected = float32_flags_numpy(vertices, triangles)
     assert 0.05 < expected.mean() < 0.95  # the cases are hard ones, both ways
     assert np.array_equal(kernels.float32_flags(vertices, triangles, ZERO_AREA), expected)
+
+
+def test_float32_flags_a_coordinate_beyond_float32s_range():
+    import warnings
+
+    vertices = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1e39, 0, 0], [1e39, 1, 0]])
+    triangles = np.array([[0, 1, 2], [3, 4, 1]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpy's overflow to inf, in the oracle
+        expected = float32_flags_numpy(vertices, triangles)
+    got = kernels.float32_flags(vertices, triangles, ZERO_AREA)
+    assert got.tolist() == expected.tolist() == [False, True]
 
 
 def test_float32_flags_on_shared_vertices():

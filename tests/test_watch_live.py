@@ -413,20 +413,23 @@ def test_a_large_result_is_checked_when_the_page_asks(tmp_path: Path, monkeypatc
 def test_a_report_a_newer_run_overtakes_is_dropped(tmp_path: Path, monkeypatch) -> None:
     """The report of run 1 is slow; run 2 starts meanwhile: run 1's report is never shown,
     run 2's is."""
+    from facelsys.printable import AUTO_PAIRS
     from facelsys.watch import session as live
 
     program = tmp_path / "dent.flsys"
     save(program, DENT)
     gate, entered = threading.Event(), threading.Event()
     checked: list[int] = []
+    bounds: list[int | None] = []
     real = live.printability
 
-    def slow(mesh: Any, *args: Any) -> Any:
+    def slow(mesh: Any, *args: Any, **kwargs: Any) -> Any:
         checked.append(mesh.n_faces)
+        bounds.append(kwargs.get("most"))
         if len(checked) == 1:
             entered.set()
             gate.wait(20)
-        return real(mesh, *args)
+        return real(mesh, *args, **kwargs)
 
     monkeypatch.setattr(live, "printability", slow)
     with watching(program) as (_, client):
@@ -440,6 +443,8 @@ def test_a_report_a_newer_run_overtakes_is_dropped(tmp_path: Path, monkeypatch) 
             "run 2's report",
         )
         assert state["report"]["version"] == 2 and len(checked) == 2
+    # bounded as run's unasked report: a live page never waits for every touching pair
+    assert bounds == [AUTO_PAIRS, AUTO_PAIRS]
 
 
 # -- painting generated faces, undo and redo ----------------------------------------------------

@@ -18,8 +18,12 @@ def distinct(values: np.ndarray) -> np.ndarray:
 
     Why not np.unique: since numpy 2.3 its plain form hashes integers, which costs about a
     microsecond per distinct value here (25M face pairs: 36 s, against 0.3 s for a sort);
-    it stays fast only where few values repeat many times."""
-    flat = np.sort(np.asarray(values).reshape(-1))
+    it stays fast only where few values repeat many times. Other kinds than booleans,
+    integers and floats (complex, dates, strings) go to np.unique."""
+    flat = np.asarray(values).reshape(-1)
+    if flat.dtype.kind not in "biuf":
+        return np.unique(flat)
+    flat = np.sort(flat)
     if len(flat) < 2:
         return flat
     keep = np.empty(len(flat), dtype=bool)

@@ -351,8 +351,8 @@ def _interval3(p0, p1, p2, d0, d1, d2):  # pragma: no cover
 
 @_jit()
 def _distances(line, pts, out):  # pragma: no cover
-    """out[k, j]: in-plane distance of pts[j] inside triangle t's edge line k (negative:
-    outside)."""
+    """out[k, j]: in-plane distance of pts[j] inside edge line k of `line` (a triangle's
+    `_edge_lines`; negative: outside)."""
     for k in range(3):
         for j in range(3):
             m = 4 * k
@@ -392,9 +392,10 @@ def _cone_separated(dist, own, other, own_apex, other_apex, tol):  # pragma: no 
 
 
 @_jit()
-def narrow(vertices, triangles, planes, star, i, j, tol, a, b, work, lines):  # pragma: no cover
+def narrow(vertices, triangles, planes, i, j, tol, a, b, work, lines):  # pragma: no cover
     """0: triangles i and j (planes (T, 4): unit normal, offset) do not intersect beyond
     shared vertices; 1: they cross or touch; 2: they lie flat on each other (coplanar).
+    Pairs at a flat star are settled before (`_star_neighbours`).
     `a`, `b` (3, 3), `work` (16, 3) and `lines` (2, 12) are scratch: the edge lines of a
     coplanar pair are computed when one is met (few are; stored per triangle they were a
     third of the search's memory)."""
@@ -407,10 +408,6 @@ def narrow(vertices, triangles, planes, star, i, j, tol, a, b, work, lines):  # 
                 shared += 1
                 a_hit |= 1 << r
                 b_hit |= 1 << c
-    if shared < 3:
-        for r in range(3):
-            if (a_hit >> r) & 1 and star[triangles[i, r]]:
-                return 0
     if shared >= 3:
         return 1 if shared == 3 else 0
     if shared == 2:
@@ -761,7 +758,7 @@ def run_search(
                             planes, q, boxes, p, tol
                         ):
                             continue
-                        k = narrow(vertices, triangles, planes, star, p, q, tol, a, b, work, lines)
+                        k = narrow(vertices, triangles, planes, p, q, tol, a, b, work, lines)
                         if k:
                             if n_found == capacity:  # no room: this task again, with room
                                 full, stop, done, n_found = True, True, task, at_start

@@ -215,8 +215,9 @@ def printability(
         findings.append(
             Finding(
                 "float32",
-                f"{len(collapsed)} faces lose an edge, vanish or flip when coordinates are "
-                f"rounded to float32 as STL and 3MF store them (e.g. face {collapsed[0]}"
+                f"{len(collapsed)} faces lose an edge, vanish, flip or overflow when "
+                "coordinates are rounded to float32 as STL and 3MF store them "
+                f"(e.g. face {collapsed[0]}"
                 f"{_provenance(mesh, collapsed, rule_sources)})",
                 collapsed,
             )
@@ -395,8 +396,9 @@ def float32_collapse(
     mesh: PolyMesh, triangulated: tuple[np.ndarray, np.ndarray] | None = None
 ) -> np.ndarray:
     """Sorted ids of faces with a triangle that, coordinates rounded to float32, loses an edge
-    (two corners land on one point), gets no area (the validator's zero-area limit) or turns
-    over (its normal reverses). `triangulated`: `triangulate(mesh)`, when the caller has it."""
+    (two corners land on one point), gets no area (the validator's zero-area limit), turns
+    over (its normal reverses) or overflows (a coordinate beyond float32's range).
+    `triangulated`: `triangulate(mesh)`, when the caller has it."""
     from facelsys.core import printability_kernels as kernels  # lazy: numba, ~0.3 s to import
 
     triangles, tri_face = triangulate(mesh) if triangulated is None else triangulated

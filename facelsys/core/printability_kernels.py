@@ -4,9 +4,10 @@ Why compiled: each check is a few dozen flops per triangle, but in numpy it is a
 passes over (T, 3, 3) temporaries — the float32 check took 8-14 s and 2 GB on 10M triangles,
 more than the self-intersection search. One pass per triangle, in registers, is 0.1 s.
 
-Arithmetic is the numpy formulation's, operation for operation (np.cross's order, norms
-summed left to right, no fused multiply-add), so the verdicts are the same;
-tests/test_printability_kernels.py checks that against the numpy version kept there.
+Arithmetic is the numpy formulation's (np.cross's order, norms summed left to right, no
+fused multiply-add); dot products are summed left to right where numpy's einsum may pair
+them otherwise, so a non-planarity can differ in its last bit (1e-16 of it).
+tests/test_printability_kernels.py checks the kernels against the numpy versions kept there.
 Imported lazily, with the self-intersection kernels, by the report only.
 """
 
@@ -46,7 +47,8 @@ def _f32(x):  # pragma: no cover
 @_jit(parallel=True)
 def float32_flags(vertices, triangles, zero_area):  # pragma: no cover
     """(T,) True where the triangle, coordinates rounded to float32, loses an edge (two
-    corners on one point), gets no area where it had some, or turns over."""
+    corners on one point), gets no area where it had some, turns over, or leaves float32's
+    range (a coordinate beyond 3.4e38 becomes infinite)."""
     n = triangles.shape[0]
     bad = np.empty(n, dtype=np.bool_)
     for t in prange(n):
@@ -63,7 +65,13 @@ def float32_flags(vertices, triangles, zero_area):  # pragma: no cover
             or (qx == rx and qy == ry and qz == rz)
             or (rx == px and ry == py and rz == pz)
         )
-        bad[t] = merged or (flat32 and not flat64) or ((mx * kx + my * ky) + mz * kz) < 0
+        finite = (
+            math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
+            and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz)
+            and math.isfinite(rx) and math.isfinite(ry) and math.isfinite(rz)
+        )  # fmt: skip
+        turned = ((mx * kx + my * ky) + mz * kz) < 0
+        bad[t] = not finite or merged or (flat32 and not flat64) or turned
     return bad
 
 

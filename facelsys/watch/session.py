@@ -52,7 +52,7 @@ from facelsys.driver import compile_program, prepare, validated
 from facelsys.driver.kept import Kept
 from facelsys.file_watch import stamp, watch_files
 from facelsys.lang import ir
-from facelsys.printable import AUTO_TRIANGLES, BYTES_PER_TRIANGLE, SECONDS_PER_TRIANGLE
+from facelsys.printable import AUTO_PAIRS, AUTO_TRIANGLES, SECONDS_PER_TRIANGLE, report_bytes
 from facelsys.render import render as render_png
 from facelsys.runtime.paths import PathMismatch, face_paths
 from facelsys.viewer import SEED_FACE, mesh_payload
@@ -483,14 +483,15 @@ class Session:
                 f"{SECONDS_PER_TRIANGLE * triangles:.0f} s or more)",
             }
         available = available_bytes()
-        if available is not None and triangles * BYTES_PER_TRIANGLE > 0.8 * available:
+        needed = report_bytes(triangles, every_pair=False)
+        if available is not None and needed > 0.8 * available:
             return {
                 "status": "skipped",
                 "note": f"printability not checked: {triangles:,} triangles need about "
-                f"{triangles * BYTES_PER_TRIANGLE / 2**30:.1f} GiB, more than is free",
+                f"{needed / 2**30:.1f} GiB, more than is free",
             }
-        try:
-            report = printability(mesh, self.min_feature, self.units, rules)
+        try:  # bounded as run's unasked report: it competes with the next run for the cores
+            report = printability(mesh, self.min_feature, self.units, rules, most=AUTO_PAIRS)
         except Exception as error:  # a report that fails says so; the page keeps its mesh
             return {"status": "failed", "note": f"{type(error).__name__}: {error}"}
         findings = [
