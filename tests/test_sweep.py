@@ -247,6 +247,34 @@ def test_an_edit_that_changes_no_result_is_resumed(
     assert len(rows) == 4 and all(rows[r["case_id"]] == r for r in first)
 
 
+def test_a_seed_mesh_is_part_of_the_programs_identity(tmp_path: Path) -> None:
+    """The rule file's comments do not count, the seed mesh's bytes do."""
+    from facelsys.sweep.bundle import bundle_of, identity
+
+    cube = tmp_path / "cube.obj"
+    facelsys_save(cube, 0.0)
+    rules = tmp_path / "seeded.flsys"
+    rules.write_text('seed mesh "cube.obj"\nlabel A\nrule A -> extrude(height: 0.2) { top: A }\n')
+
+    def digest() -> str:
+        compiled = compile_program(rules)
+        return identity(compiled, bundle_of(rules, compiled))
+
+    first = digest()
+    rules.write_text("# the same program\n" + rules.read_text())
+    assert digest() == first
+    facelsys_save(cube, 0.25)  # another seed shape: another program
+    assert digest() != first
+
+
+def facelsys_save(path: Path, shift: float) -> None:
+    """A cube as an OBJ, moved by `shift`."""
+    import facelsys
+
+    cube = facelsys.make_seed("cube")
+    facelsys.save_mesh(cube.replace(vertices=cube.vertices + shift), path)
+
+
 def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     words = [sys.executable, "-m", "facelsys", "sweep", str(program), "-o", str(out), "-j", "1"]
