@@ -365,6 +365,9 @@ def test_a_second_ctrl_c_during_the_close_loses_no_row(program: Path, tmp_path: 
         (["--jobs", "0"], "--jobs 0"),
         (["--max-faces", "0"], "--max-faces 0"),
         (["--min-feature", "-1"], "--min-feature must be positive"),
+        (["--case-timeout", "0"], "--case-timeout 0: need more than 0"),
+        (["--case-timeout", "nan"], "--case-timeout nan: need more than 0"),
+        (["--case-timeout", "1e400"], "--case-timeout inf: need more than 0 and at most 604,800"),
     ],
 )
 def test_hostile_flags_are_refused_before_anything_is_written(
