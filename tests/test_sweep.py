@@ -800,3 +800,25 @@ def test_fuzz_searches_in_parallel_on_the_engine(tmp_path: Path, capsys) -> None
     assert main(["fuzz", str(rules), "--examples", "15", "--jobs", "2"]) == 0
     assert capsys.readouterr().out.strip() == "no failure in 16 examples"  # 2 searches of 8
     assert main(["fuzz", str(rules), "--jobs", "0"]) == 2
+
+
+def test_a_case_whose_report_would_not_fit_in_memory_is_not_checked(monkeypatch):
+    """The sweep's report keeps run's memory gate: a case whose report would not fit in the
+    memory free when it gets there says `not checked` (a failure with --strict)."""
+    import facelsys.base.memory
+    from facelsys.core import seeds
+    from facelsys.sweep import worker
+
+    mesh = seeds.cube()
+    monkeypatch.setattr(facelsys.base.memory, "available_bytes", lambda: 1000)
+    row: dict = {"status": "ok"}
+    worker._printability(row, mesh, worker.Settings(), None)
+    assert row == {"status": "ok", "printable": "not checked"}
+    row = {"status": "ok"}
+    worker._printability(row, mesh, worker.Settings(strict=True), None)
+    assert row["printable"] == "not checked" and row["status"] == worker.NOT_PRINTABLE
+    assert "more than is free" in row["error"]
+    monkeypatch.setattr(facelsys.base.memory, "available_bytes", lambda: 2**40)
+    row = {"status": "ok"}
+    worker._printability(row, mesh, worker.Settings(), None)
+    assert row["printable"] == "yes"

@@ -202,11 +202,14 @@ def _numbers(row: dict[str, Any], mesh, report) -> None:
 
 
 def _printability(row: dict[str, Any], mesh, settings: Settings, sources) -> None:
-    """The report as `facelsys run` makes it: skipped above AUTO_TRIANGLES unless asked."""
+    """The report as `facelsys run` makes it: skipped above AUTO_TRIANGLES unless asked, and
+    where it would not fit in the memory free when the case gets there (the cases running
+    beside it hold theirs)."""
     import numpy as np  # lazy: a worker imports numpy on its first case
 
+    from facelsys.base.memory import available_bytes  # lazy: idem
     from facelsys.core.printability import printability  # lazy: idem
-    from facelsys.printable import AUTO_PAIRS, AUTO_TRIANGLES  # lazy: idem
+    from facelsys.printable import AUTO_PAIRS, AUTO_TRIANGLES, report_bytes  # lazy: idem
 
     triangles = int(np.maximum(mesh.face_degree - 2, 0).sum())
     wanted = settings.printability == "always" or settings.strict
@@ -216,6 +219,19 @@ def _printability(row: dict[str, Any], mesh, settings: Settings, sources) -> Non
     # as run: --strict asks for a verdict (the first pair), unasked the search stops at
     # AUTO_PAIRS touching pairs (a case where walls meet flat costs seconds, not minutes)
     most = None if wanted else AUTO_PAIRS
+    needed = report_bytes(triangles, every_pair=most is None and not settings.strict)
+    available = available_bytes()
+    if available is not None and needed > 0.8 * available:
+        row["printable"] = "not checked"
+        if settings.strict:
+            _failed(
+                row,
+                NOT_PRINTABLE,
+                "NotPrintable",
+                f"printability report skipped: {triangles:,} triangles need about "
+                f"{needed / 2**30:.1f} GiB, more than is free",
+            )
+        return
     report = printability(
         mesh, settings.min_feature, settings.units, sources, settings.strict, most
     )
