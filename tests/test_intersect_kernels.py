@@ -215,19 +215,21 @@ def test_faces_are_computed_once():
 def test_kernels_compile_without_a_cache_where_none_can_be_written(monkeypatch):
     """numba refuses cache=True where it finds no writable cache folder (a read-only install,
     no writable home): the kernels are then compiled in memory."""
-    real = intersect_kernels.njit
+    from facelsys.core import compiled
+
+    real = compiled.njit
 
     def no_cache(**options):
         if options.get("cache"):
             raise RuntimeError("cannot cache function 'f': no locator available for file 'x'")
         return real(**options)
 
-    monkeypatch.setattr(intersect_kernels, "njit", no_cache)
+    monkeypatch.setattr(compiled, "njit", no_cache)
 
     def twice(x):
         return 2 * x
 
-    assert intersect_kernels._jit()(twice)(21) == 42
+    assert compiled.jit()(twice)(21) == 42
 
 
 @pytest.mark.parametrize("bad", [[[0, 1, 7]], [[-1, 0, 1]]])

@@ -32,25 +32,14 @@ import math
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
-
-def _jit(parallel: bool = False):
-    """njit with an on-disk cache where numba can write one, in memory where it cannot."""
-
-    def wrap(function):
-        try:
-            return njit(cache=True, parallel=parallel, nogil=True)(function)
-        except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-            return njit(cache=False, parallel=parallel, nogil=True)(function)
-
-    return wrap
-
+from facelsys.core.compiled import jit
 
 # -- frames --------------------------------------------------------------------------------
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def frames(vertices, triangles, tol, normal, offset, raw, solid, lo, hi):  # pragma: no cover
     """Per triangle (T, 3) of vertices (V, 3): unnormalised normal `raw` (T, 3), unit
     `normal` (T, 3) and its `offset` (T,), `solid` (T,) (has area), and its box grown by
@@ -88,7 +77,7 @@ def frames(vertices, triangles, tol, normal, offset, raw, solid, lo, hi):  # pra
             hi[t, a] = max(max(p0, p1), p2) + tol
 
 
-@_jit()
+@jit()
 def _vertex_axes(triangles, raw, n_vertices):  # pragma: no cover
     """(V, 3) unit mean normals: the sums of the raw normals of each vertex's triangles,
     corner-major (as np.bincount over the corners adds them), normalized (a floor of 1e-300
@@ -106,7 +95,7 @@ def _vertex_axes(triangles, raw, n_vertices):  # pragma: no cover
     return sums
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def _corner_angles(vertices, triangles, normal, solid, axis, angle, good):  # pragma: no cover
     """Per corner (3, T): its angle seen along its vertex's mean normal `axis` (V, 3) and
     whether it is good (faces the axis, turns positively, has area)."""
@@ -134,7 +123,7 @@ def _corner_angles(vertices, triangles, normal, solid, axis, angle, good):  # pr
             good[k, t] = (facing > 0.1) and (a > 0) and solid[t]
 
 
-@_jit()
+@jit()
 def _star_flags(triangles, angle, good, n_vertices):  # pragma: no cover
     """(V,) flat-star flags from the corner angles, summed corner-major."""
     bad = np.zeros(n_vertices, dtype=np.bool_)
@@ -168,7 +157,7 @@ def flat_stars(vertices: np.ndarray, triangles: np.ndarray, raw, normal, solid) 
 # -- broad phase: a bounding-volume hierarchy over the Morton order ------------------------
 
 
-@_jit()
+@jit()
 def _spread(v):  # pragma: no cover
     """The low 16 bits of v, two zero bits after each (one coordinate of a Morton code)."""
     x = np.uint64(v) & np.uint64(0xFFFF)
@@ -179,7 +168,7 @@ def _spread(v):  # pragma: no cover
     return x
 
 
-@_jit()
+@jit()
 def _radix_order(codes):  # pragma: no cover
     """Stable order of 48-bit `codes`: least significant digit first, a byte a pass, codes
     carried with their positions (sequential reads, 256 write streams: cache-friendly), and
@@ -209,7 +198,7 @@ def _radix_order(codes):  # pragma: no cover
     return order
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def _morton_codes(lo, hi, ids, cmin, cmax):  # pragma: no cover
     """Morton codes (16 bits an axis) of the box centres of triangles `ids`."""
     codes = np.empty(len(ids), dtype=np.uint64)
@@ -225,7 +214,7 @@ def _morton_codes(lo, hi, ids, cmin, cmax):  # pragma: no cover
     return codes
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def build_tree(lo, hi, solid, leaf):  # pragma: no cover
     """The hierarchy of the solid boxes (lo, hi (T, 3)): `order` (N,) the solid triangles
     along a Morton curve of their box centres; their boxes in that order (N, 6) (lo xyz, hi
@@ -285,13 +274,13 @@ def build_tree(lo, hi, solid, leaf):  # pragma: no cover
 # -- narrow phase: the numpy detector's tests, one pair at a time --------------------------
 
 
-@_jit()
+@jit()
 def _corner(vertices, triangles, t, k, out):  # pragma: no cover
     v = triangles[t, k]
     out[k, 0], out[k, 1], out[k, 2] = vertices[v, 0], vertices[v, 1], vertices[v, 2]
 
 
-@_jit()
+@jit()
 def _edge_lines(verts, corners, nx, ny, nz, line):  # pragma: no cover
     """Inward unit in-plane normals of a triangle's edges k = (k, k+1) and their offsets,
     line[4 k: 4 k + 4], from its corners (vertex ids into `verts`) and unit normal."""
@@ -309,12 +298,12 @@ def _edge_lines(verts, corners, nx, ny, nz, line):  # pragma: no cover
         line[4 * k + 3] = cx * verts[v, 0] + cy * verts[v, 1] + cz * verts[v, 2]
 
 
-@_jit()
+@jit()
 def _near_zero(d, tol):  # pragma: no cover
     return 0.0 if abs(d) <= tol else d
 
 
-@_jit()
+@jit()
 def _straddles3(d0, d1, d2, shared):  # pragma: no cover
     """False where a triangle's corners (distances d0..d2 to the other's plane) lie on one
     side of it, touching it at most at the shared vertex."""
@@ -323,7 +312,7 @@ def _straddles3(d0, d1, d2, shared):  # pragma: no cover
     return not (one_side and zeros <= shared)
 
 
-@_jit()
+@jit()
 def _crossing(lo, hi, p0, p1, d0, d1):  # pragma: no cover
     """The interval (lo, hi) grown by where edge p0-p1 (distances d0, d1) crosses the plane."""
     if d0 * d1 < 0:
@@ -333,7 +322,7 @@ def _crossing(lo, hi, p0, p1, d0, d1):  # pragma: no cover
     return lo, hi
 
 
-@_jit()
+@jit()
 def _interval3(p0, p1, p2, d0, d1, d2):  # pragma: no cover
     """Where a triangle meets the other's plane, along the planes' common line: its corners
     along the line p0..p2 and their distances to the plane d0..d2."""
@@ -349,7 +338,7 @@ def _interval3(p0, p1, p2, d0, d1, d2):  # pragma: no cover
     return _crossing(lo, hi, p2, p0, d2, d0)
 
 
-@_jit()
+@jit()
 def _distances(line, pts, out):  # pragma: no cover
     """out[k, j]: in-plane distance of pts[j] inside edge line k of `line` (a triangle's
     `_edge_lines`; negative: outside)."""
@@ -361,7 +350,7 @@ def _distances(line, pts, out):  # pragma: no cover
             ) - line[m + 3]
 
 
-@_jit()
+@jit()
 def _cone_separated(dist, own, other, own_apex, other_apex, tol):  # pragma: no cover
     """Does a line along one of own's two edges at the shared vertex separate the triangles?"""
     for k in range(3):
@@ -391,7 +380,7 @@ def _cone_separated(dist, own, other, own_apex, other_apex, tol):  # pragma: no 
     return False
 
 
-@_jit()
+@jit()
 def narrow(vertices, triangles, planes, i, j, tol, a, b, work, lines):  # pragma: no cover
     """0: triangles i and j (planes (T, 4): unit normal, offset) do not intersect beyond
     shared vertices; 1: they cross or touch; 2: they lie flat on each other (coplanar).
@@ -516,7 +505,7 @@ def narrow(vertices, triangles, planes, i, j, tol, a, b, work, lines):  # pragma
 # -- both phases ---------------------------------------------------------------------------
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cover
     """The triangles in search order (N, 3), their vertices renumbered by first use and
     copied in that order (with their star flags), and their planes (N, 4): normal, offset.
@@ -549,7 +538,7 @@ def reorder(order, triangles, vertices, star, normal, offset):  # pragma: no cov
     return tris, verts, stars, planes
 
 
-@_jit()
+@jit()
 def _apart(a, p, b, q):  # pragma: no cover
     """Boxes a[p] and b[q] (lo xyz, hi xyz) do not overlap."""
     return (
@@ -562,7 +551,7 @@ def _apart(a, p, b, q):  # pragma: no cover
     )
 
 
-@_jit()
+@jit()
 def _off_plane(planes, p, boxes, q, tol):  # pragma: no cover
     """Box q lies wholly on one side of triangle p's plane, clear of it by more than twice
     `tol` (and rounding): then so do its triangle's corners, and the pair test would reject
@@ -576,7 +565,7 @@ def _off_plane(planes, p, boxes, q, tol):  # pragma: no cover
     return abs(dist) - reach > margin
 
 
-@_jit()
+@jit()
 def _star_neighbours(triangles, star, i, j):  # pragma: no cover
     """Triangles i and j share one or two vertices, one of them a flat star's: then they
     meet only there (see `flat_stars`), as `narrow` would find; decided from the vertex ids
@@ -591,13 +580,13 @@ def _star_neighbours(triangles, star, i, j):  # pragma: no cover
     return starred and shared < 3
 
 
-@_jit()
+@jit()
 def _children(first_node, level, node):  # pragma: no cover
     """The first child of node (level > 0) and whether it has a second."""
     return 2 * node, 2 * node + 1 < first_node[level] - first_node[level - 1]
 
 
-@_jit()
+@jit()
 def _push_own(stack, depth, first_node, level, node):  # pragma: no cover
     """Push a node's boxes among themselves as its children's pairs (c0-c1, c1-c1, c0-c0);
     the new depth."""
@@ -610,7 +599,7 @@ def _push_own(stack, depth, first_node, level, node):  # pragma: no cover
     return depth + 1
 
 
-@_jit()
+@jit()
 def _push_across(stack, depth, first_node, la, ka, lb, kb):  # pragma: no cover
     """Push two nodes' boxes against each other as the higher node's children against the
     other; the new depth."""
@@ -629,7 +618,7 @@ def _push_across(stack, depth, first_node, la, ka, lb, kb):  # pragma: no cover
     return depth + 1
 
 
-@_jit()
+@jit()
 def plan(nodes, first_node, grain):  # pragma: no cover
     """The search cut into tasks (K, 4) (level a, node a, level b, node b: node a's boxes
     among themselves when it is b, else against b's) no higher than level `grain`, in a fixed
@@ -660,7 +649,7 @@ def plan(nodes, first_node, grain):  # pragma: no cover
     return out
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def run_search(
     vertices,
     triangles,
@@ -785,7 +774,7 @@ def threads() -> int:
 # -- regions -------------------------------------------------------------------------------
 
 
-@_jit()
+@jit()
 def _root(parent, f):  # pragma: no cover
     while parent[f] != f:
         parent[f] = parent[parent[f]]  # path halving
@@ -793,7 +782,7 @@ def _root(parent, f):  # pragma: no cover
     return f
 
 
-@_jit()
+@jit()
 def contact_regions(n_faces, pairs, kinds, tri_face, triangles, vertices):  # pragma: no cover
     """Faces in contact grouped: union-find over the faces of the triangle `pairs` (P, 2).
     Per face its region (F,) (-1: in none), regions numbered by their smallest face; per

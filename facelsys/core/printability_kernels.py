@@ -18,10 +18,10 @@ import math
 import numpy as np
 from numba import prange
 
-from facelsys.core.intersect_kernels import _jit
+from facelsys.core.compiled import jit
 
 
-@_jit()
+@jit()
 def _normal_flat(px, py, pz, qx, qy, qz, rx, ry, rz, zero_area):  # pragma: no cover
     """Triangle pqr's raw normal (np.cross(q - p, r - p)) and whether it has no area (area
     <= zero_area x perimeter squared)."""
@@ -39,12 +39,12 @@ def _normal_flat(px, py, pz, qx, qy, qz, rx, ry, rz, zero_area):  # pragma: no c
     return nx, ny, nz, area <= zero_area * (perimeter * perimeter)
 
 
-@_jit()
+@jit()
 def _f32(x):  # pragma: no cover
     return np.float64(np.float32(x))
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def float32_flags(vertices, triangles, zero_area):  # pragma: no cover
     """(T,) True where the triangle, coordinates rounded to float32, loses an edge (two
     corners on one point), gets no area where it had some, turns over, or leaves float32's
@@ -75,7 +75,7 @@ def float32_flags(vertices, triangles, zero_area):  # pragma: no cover
     return bad
 
 
-@_jit(parallel=True)
+@jit(parallel=True)
 def plane_deviation(
     vertices, face_offsets, corner_vertex, centroids, normals, sizes
 ):  # pragma: no cover

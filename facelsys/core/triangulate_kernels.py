@@ -17,23 +17,14 @@ QUAD_KERNEL_FACES quads or more. The compiled code is cached on disk where numba
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
-from numba import njit
+
+from facelsys.core.compiled import jit
 
 _MARGIN = (2e-6) ** 2  # of the turn's sine, squared
 
 
-def _jit(function: Callable[..., Any]) -> Any:
-    try:
-        return njit(cache=True, nogil=True)(function)
-    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(cache=False, nogil=True)(function)
-
-
-@_jit
+@jit()
 def clearly_convex_quads(vertices, quads):  # pragma: no cover - compiled
     """(F,) True where quad f of `quads` (F, 4) vertex ids is convex by the margin above."""
     count = quads.shape[0]

@@ -35,25 +35,15 @@ written the kernels are compiled in memory on each first call.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
-from numba import njit
+
+from facelsys.core.compiled import jit
 
 # Rows up to this many corners compare pairwise (in cache, no sort); longer ones sort.
 SHORT_ROW = 16
 
 
-def _jit(function: Callable[..., Any]) -> Any:
-    """njit with an on-disk cache where numba can write one, in memory where it cannot."""
-    try:
-        return njit(cache=True, nogil=True)(function)
-    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(cache=False, nogil=True)(function)
-
-
-@_jit
+@jit()
 def group_edges(corner_vertex, face_offsets, offsets, heads, tails_in):  # pragma: no cover
     """Fill CSR `offsets` (V+1,) and, per corner of each vertex's row, `heads` and
     `tails_in` (C,); False (the rows unfinished) at the first loop edge (a corner whose
@@ -82,7 +72,7 @@ def group_edges(corner_vertex, face_offsets, offsets, heads, tails_in):  # pragm
     return True
 
 
-@_jit
+@jit()
 def _bisect(heads, start, stop, vertex):  # pragma: no cover
     """Where `vertex` is among the sorted heads of a long row start..stop (0 for the first),
     or -1."""
@@ -96,7 +86,7 @@ def _bisect(heads, start, stop, vertex):  # pragma: no cover
     return low - start if low < stop and heads[low] == vertex else -1
 
 
-@_jit
+@jit()
 def _sort_row(heads, tails_in, start, stop):  # pragma: no cover
     """Sort the row start..stop by head (long rows only: a call and three small arrays)."""
     order = np.argsort(heads[start:stop], kind="mergesort")
@@ -106,7 +96,7 @@ def _sort_row(heads, tails_in, start, stop):  # pragma: no cover
     tails_in[start:stop] = row_tails
 
 
-@_jit
+@jit()
 def check_fans(offsets, heads, tails_in, pinched):  # pragma: no cover
     """Whether the edges pair up, and then how many vertices are pinched, their ids written
     to the front of `pinched` (V,) in ascending order. Sorts long rows in place."""
@@ -179,7 +169,7 @@ def check_fans(offsets, heads, tails_in, pinched):  # pragma: no cover
     return True, count
 
 
-@_jit
+@jit()
 def vertex_components(corner_vertex, face_offsets, labels, face_labels):  # pragma: no cover
     """The pieces of the vertex-edge graph: the number of pieces; `labels` (V,) of the used
     vertices (-1 for unused ones) and `face_labels` (F,) of each face's first corner, pieces

@@ -37,14 +37,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-
-def _jit(function: Callable[..., Any]) -> Any:
-    """njit without the GIL (the 3MF writer deflates in another thread meanwhile), cached on
-    disk where numba can write a cache."""
-    try:
-        return njit(cache=True, nogil=True)(function)
-    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return njit(cache=False, nogil=True)(function)
+from facelsys.core.compiled import jit
 
 
 def _inline(function: Callable[..., Any]) -> Any:
@@ -225,7 +218,7 @@ def _shortest(value):  # pragma: no cover - compiled
     return best_q, best_n, True
 
 
-@_jit
+@jit()  # GIL released: the 3MF writer deflates in another thread meanwhile
 def shortest_rows(out, values, python, text, starts, lengths):  # pragma: no cover - compiled
     """Rows of `repr` of values (rows, c): piece 0, value 0, piece 1, ..., value c-1, piece c.
     Returns each row's end in `out`; sets python[r] for rows left out."""
@@ -275,7 +268,7 @@ def _fixed(value, decimals, five):  # pragma: no cover - compiled
     return quotient + np.int64(up), True
 
 
-@_jit
+@jit()
 def fixed_rows(out, values, decimals, python, text, starts, lengths):  # pragma: no cover - compiled
     """Rows of `%.{decimals}f` of float32 values (rows, c) between pieces, as
     `shortest_rows`."""
@@ -368,7 +361,7 @@ def _word_integer(words, at, value):  # pragma: no cover - compiled
     return at
 
 
-@_jit
+@jit()
 def integer_rows(
     out, values, offsets, head, tail, separators, text, starts, lengths
 ):  # pragma: no cover - compiled
