@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from children import default_signals
 
 from facelsys import cli
 from facelsys import progress as progress_line
@@ -228,6 +229,7 @@ def test_a_real_sigint_early_in_a_run_exits_130(tmp_path: Path, delay: float) ->
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_signals,
     )  # fmt: skip  (about 3 s of work: the signal lands in the imports or the first generations)
     time.sleep(delay)
     process.send_signal(signal.SIGINT)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from children import default_signals
 
 import facelsys.base.atomic
 from facelsys.base.errors import MeshFormatError
@@ -154,6 +155,7 @@ def _start_writer(target: Path, named: bool) -> subprocess.Popen[bytes]:
     child = subprocess.Popen(
         [sys.executable, "-c", WRITER, str(target), "named" if named else "unnamed"],
         stderr=subprocess.PIPE,
+        preexec_fn=default_signals,
     )
     ready = Path(f"{target}.ready")
     deadline = time.monotonic() + TIMEOUT

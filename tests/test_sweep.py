@@ -20,6 +20,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 from browser import chromium
+from children import default_signals
 from printability_defects import DENT
 
 from facelsys.cli import main
@@ -281,7 +282,9 @@ def test_ctrl_c_leaves_a_consistent_table(program: Path, tmp_path: Path) -> None
     words += ["-D", "h=2.9", "-D", "s=0.2..0.8:1000", "--gens", "1", "--no-pictures"]
     words += ["--no-printability", "--stats-only"]
     # its own process group, which the Ctrl-C goes to as a terminal's does: workers included
-    process = subprocess.Popen(words, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    process = subprocess.Popen(
+        words, stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=default_signals
+    )
     deadline = time.monotonic() + 120
     while not (out / "results.parquet").exists() and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -313,7 +316,9 @@ def test_a_second_ctrl_c_during_the_close_loses_no_row(program: Path, tmp_path: 
     words = [sys.executable, "-m", "facelsys", "sweep", str(program), "-o", str(out), "-j", "2"]
     words += ["-D", "h=2.9", "-D", "s=0.2..0.8:1000", "--gens", "1", "--no-pictures"]
     words += ["--no-printability"]
-    process = subprocess.Popen(words, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    process = subprocess.Popen(
+        words, stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=default_signals
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (
         (out / "results.parquet").exists() and len(os.listdir(out / "meshes")) >= 20

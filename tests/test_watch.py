@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pytest
 from browser import chromium
+from children import default_signals
 from watching import (
     COLOURS,
     PROGRAM,
@@ -188,6 +189,7 @@ def _watch_command(*arguments: str) -> Iterator[tuple[subprocess.Popen, queue.Qu
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_signals,
     )
     lines: queue.Queue = queue.Queue()
     reader = threading.Thread(target=lambda: [lines.put(line) for line in process.stdout])
