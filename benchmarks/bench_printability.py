@@ -60,18 +60,12 @@ def build(case: str):
         sys.path.insert(0, str(ROOT / "benchmarks"))
         from bench_run import PROGRAM
 
-        from facelsys.driver import compile_program
-        from facelsys.runtime.interpreter import Interpreter
+        from facelsys.driver.api import generate
 
         with tempfile.TemporaryDirectory() as folder:
             path = Path(folder) / "bench.flsys"
             path.write_text(PROGRAM.format(ring=80))
-            program = compile_program(path).program
-        interpreter = Interpreter(program)
-        mesh = interpreter.start()
-        for generation in range(1, program.generations + 1):
-            mesh = interpreter.run(mesh, generation, first=generation)
-        return mesh
+            return generate(path, max_faces=None, validate=False)
     if case == "bumpy-5M":
         mesh = seeds.torus(250, 80)
         v = mesh.vertices

@@ -25,10 +25,10 @@ BYTES_PER_TRIANGLE_EVERY_PAIR = 700
 
 # Above this many triangles `run` and `stats` skip the report unless asked (--printability or
 # --strict): every result of the default face budget (20M faces) in quads or triangles is
-# checked, at about 1 s per million triangles (the bounded report: see AUTO_PAIRS).
+# checked, at about 1.2 s per million triangles (the bounded report: see AUTO_PAIRS).
 # `validate` always checks.
 AUTO_TRIANGLES = 40_000_000
-SECONDS_PER_TRIANGLE = 1e-6  # what the notes promise a report takes, measured (README)
+SECONDS_PER_TRIANGLE = 1.2e-6  # what the notes say a report takes: 1.2 s per M measured (README)
 
 # Unasked (no --printability or --strict), the search stops once it has this many touching
 # triangle pairs: where walls meet flat a mesh of 2M triangles has 15M of them, and finding
@@ -61,7 +61,7 @@ def add_printability_options(
         which.add_argument(
             "--no-printability",
             action="store_true",
-            help="skip the printability report (about 1 s per million triangles)",
+            help="skip the printability report (about 1.2 s per million triangles)",
         )
         if always:
             p.set_defaults(printability=True)

@@ -87,19 +87,13 @@ SHOWN = 3  # explained pairs printed per sample (all misses and false positives 
 
 
 def build():
-    """PROGRAM's result, run through the driver as benchmarks/bench_printability.py does."""
-    from facelsys.driver import compile_program
-    from facelsys.runtime.interpreter import Interpreter
+    """PROGRAM's result, run through the driver (`facelsys.generate`, as `facelsys run`)."""
+    from facelsys.driver.api import generate
 
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "held_back.flsys"
         path.write_text(PROGRAM)
-        program = compile_program(path).program
-    interpreter = Interpreter(program)
-    mesh = interpreter.start()
-    for generation in range(1, program.generations + 1):
-        mesh = interpreter.run(mesh, generation, first=generation)
-    return mesh
+        return generate(path, max_faces=None, validate=False)
 
 
 # -- exact geometry (Fractions: every double is a rational) ---------------------------------

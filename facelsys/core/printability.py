@@ -171,7 +171,7 @@ def printability(
         raise ValueError(f"unknown unit {units!r}; use one of {', '.join(UNITS_MM)}")
     findings: list[Finding] = []
     cap = None if most is None else FoundCap(most)
-    triangulated = triangulate(mesh)  # once, for the search and the float32 check
+    triangulated = triangulate(mesh)  # once, for the search, the walls and the float32 check
     hits = self_intersections(mesh, first=verdict, cap=cap, triangulated=triangulated)
     cut = cap is not None and cap.cut
     if len(hits):
@@ -194,7 +194,7 @@ def printability(
                     faces,
                 )
             )
-        walls = wall_thickness(mesh, min_feature)
+        walls = wall_thickness(mesh, min_feature, triangulated)
         thin = np.flatnonzero(walls < min_feature)
         if len(thin):
             thickness = float(walls[thin].min())
@@ -344,12 +344,15 @@ def _ranges(values: list[int]) -> str:
     return ", ".join(str(v) for v in values[:5]) + (", ..." if len(values) > 5 else "")
 
 
-def wall_thickness(mesh: PolyMesh, reach: float) -> np.ndarray:
+def wall_thickness(
+    mesh: PolyMesh, reach: float, triangulated: tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
     """(F,) distance from each face's centroid, along its inward normal, to the nearest other
     face — where that is closer than `reach`; inf elsewhere. One segment per face, joined
-    with the triangles by the detector's grid."""
+    with the triangles by the detector's grid. `triangulated`: `triangulate(mesh)`, when the
+    caller has it."""
 
-    triangles, tri_face = triangulate(mesh)
+    triangles, tri_face = triangulate(mesh) if triangulated is None else triangulated
     corners = mesh.vertices[triangles]
     start = mesh.face_centroids
     end = start - mesh.face_normals * reach
